@@ -1,0 +1,32 @@
+"""The backend registry: an explicit dict from name to class.
+
+Heavy engines (exudyn, pymunk, sympy) are imported inside their backend's methods, so this
+module imports without them.
+"""
+
+from __future__ import annotations
+
+from .base import Backend, BackendError, Capability, RawSolution
+from .lagrange import LagrangeBackend
+
+REGISTRY: dict[str, type[Backend]] = {
+    LagrangeBackend.name: LagrangeBackend,
+}
+
+
+class UnknownBackendError(KeyError):
+    def __str__(self) -> str:
+        return str(self.args[0])
+
+
+def get_backend(name: str) -> Backend:
+    """An instance of the backend called ``name``; a clear error lists the known ones."""
+    try:
+        return REGISTRY[name]()
+    except KeyError:
+        raise UnknownBackendError(
+            f"unknown backend {name!r} (known: {', '.join(REGISTRY)})") from None
+
+
+__all__ = ["Backend", "BackendError", "Capability", "RawSolution", "REGISTRY", "get_backend",
+           "UnknownBackendError"]

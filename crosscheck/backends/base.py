@@ -1,0 +1,269 @@
+"""The backend interface: one public ``run`` that does the shared work, one hook per backend.
+
+A backend subclasses :class:`Backend`, declares ``name``, ``capabilities``, ``integrator``
+and a frozen ``Settings`` dataclass (its documented numerical defaults), and implements
+:meth:`Backend._solve`, which integrates from the common deployment state and returns a
+:class:`RawSolution`.  Everything else (settings validation, derived channels, events,
+invariants, warnings, failure checks, timing) happens here, once, for every backend.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import math
+import platform
+import time
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+import numpy as np
+import pandas as pd
+
+from .. import __version__
+from ..invariants import energy_balance, relative_energy_residual
+from ..physics import params as P
+from ..physics.atmosphere import ISA_MAX_ALTITUDE, ISA_MIN_ALTITUDE
+from ..physics.deployment import DeploymentState, deployment_state
+from ..physics.geometry import derived_channels
+from ..scenario import Scenario, ScenarioError
+from ..trajectory import ATTITUDE_COLUMNS, COLUMNS, Trajectory
+
+
+class Capability(enum.Flag):
+    """What a backend can represent.  Comparison and tests read these, never backend names."""
+
+    NONE = 0
+    ATTITUDE = enum.auto()  # angles and rates of P, riser and B
+    RISER_TENSION = enum.auto()  # the constraint force in the riser
+    APPARENT_MASS_EXACT = enum.auto()  # the orientation-dependent apparent mass, exactly
+    APPARENT_MASS_APPROXIMATE = enum.auto()  # an approximation of it
+    CONSTRAINT_DRIFT = enum.auto()  # the riser length is not exact and its drift is reported
+    TRANSVERSE_FORCE = enum.auto()  # reports the transverse force residual of the massless link
+
+    @property
+    def apparent_mass(self) -> str:
+        """"exact", "approximate" or "none"."""
+        if Capability.APPARENT_MASS_EXACT in self:
+            return "exact"
+        if Capability.APPARENT_MASS_APPROXIMATE in self:
+            return "approximate"
+        return "none"
+
+    def names(self) -> list[str]:
+        return [c.name.lower() for c in Capability if c.value and c in self]
+
+
+class BackendError(RuntimeError):
+    """A numerical failure of a backend (divergence, NaN, drift): one line, no traceback."""
+
+
+@dataclass
+class RawSolution:
+    """What a backend's ``_solve`` returns.
+
+    ``channels`` holds ``t`` and either ``q``/``dq`` arrays of shape (n, 5) (the rest is
+    derived here) or any MODEL.md §7 columns directly; ``tension`` when the backend has it;
+    extras (``riser_drift``, ``transverse_force``, ...) are kept as extra columns.
+    ``events`` may hold exact event records the backend located itself:
+    ``{"design_altitude": {"t": ..., "v_b": ...}}``.
+    """
+
+    channels: dict[str, np.ndarray]
+    reached_stop: bool
+    stats: dict[str, Any] = field(default_factory=dict)
+    events: dict[str, dict[str, float]] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
+
+
+class Backend(ABC):
+    """Base class of every formulation."""
+
+    name: ClassVar[str]
+    description: ClassVar[str]
+    capabilities: ClassVar[Capability]
+    integrator: ClassVar[str]
+    Settings: ClassVar[type]
+
+    # ------------------------------------------------------------------ hooks
+    @abstractmethod
+    def _solve(self, scenario: Scenario, start: DeploymentState, p: np.ndarray,
+               settings: Any) -> RawSolution:
+        """Integrate the descent from ``start`` until ``stop_altitude`` or ``max_time``."""
+
+    def engine_version(self) -> str:
+        """The version of the engine behind the backend (numba, exudyn, pymunk, ...)."""
+        return f"crosscheck {__version__}"
+
+    # ------------------------------------------------------------------ shared work
+    def settings_for(self, scenario: Scenario, **overrides: Any) -> Any:
+        """The backend's settings: documented defaults < ``[solver.<name>]`` < ``overrides``."""
+        merged = dict(scenario.solver.get(self.name, {}))
+        merged.update(overrides)
+        known = {f.name: f for f in dataclasses.fields(self.Settings)}
+        values = {}
+        for key, value in merged.items():
+            if key not in known:
+                raise ScenarioError(scenario.source, f"solver.{self.name}.{key}", value,
+                                    f"unknown setting (known: {', '.join(known)})")
+            default = getattr(self.Settings(), key)
+            if isinstance(default, bool):
+                ok = isinstance(value, bool)
+            elif isinstance(default, int | float):
+                ok = isinstance(value, int | float) and not isinstance(value, bool)
+                if ok:
+                    value = type(default)(value)
+            else:
+                ok = isinstance(value, type(default))
+            if not ok:
+                raise ScenarioError(scenario.source, f"solver.{self.name}.{key}", value,
+                                    f"expected {type(default).__name__}")
+            values[key] = value
+        settings = self.Settings(**values)
+        check = getattr(settings, "validate", None)
+        if check is not None:
+            problem = check()
+            if problem:
+                key, msg = problem
+                raise ScenarioError(scenario.source, f"solver.{self.name}.{key}",
+                                    getattr(settings, key), msg)
+        return settings
+
+    def run(self, scenario: Scenario, **settings_overrides: Any) -> Trajectory:
+        """Run the descent of ``scenario`` and return its :class:`Trajectory`.
+
+        Raises :class:`BackendError` on a numerical failure; never returns a table that
+        contains NaN where the backend claims a quantity.
+        """
+        settings = self.settings_for(scenario, **settings_overrides)
+        start = deployment_state(scenario)
+        p = P.pack(scenario)
+        t0 = time.perf_counter()
+        raw = self._solve(scenario, start, p, settings)
+        wall = time.perf_counter() - t0
+        columns = self._columns(raw, p)
+        self._check_finite(columns)
+        warnings = list(raw.warnings)
+        if Capability.ATTITUDE in self.capabilities:
+            columns.update(energy_balance(columns, p))
+        events = self._events(scenario, start, columns, raw)
+        warnings += self._warnings(scenario, columns, raw)
+        data = pd.DataFrame({c: columns[c] for c in COLUMNS})
+        for extra, values in columns.items():
+            if extra not in COLUMNS:
+                data[extra] = values
+        meta = {
+            "backend": self.name,
+            "description": self.description,
+            "status": "ok",
+            "engine": self.engine_version(),
+            "integrator": self.integrator,
+            "capabilities": self.capabilities.names(),
+            "apparent_mass": self.capabilities.apparent_mass,
+            "settings": dataclasses.asdict(settings),
+            "wall_time": wall,
+            "stats": raw.stats,
+            "events": events,
+            "invariants": self._invariants(columns),
+            "warnings": warnings,
+            "scenario": {"name": scenario.meta.name, "source": scenario.source,
+                         "digest": scenario.digest()},
+            "versions": {"python": platform.python_version(), "numpy": np.__version__,
+                         "crosscheck": __version__},
+        }
+        return Trajectory(data=data, meta=meta)
+
+    # ------------------------------------------------------------------ helpers
+    def _columns(self, raw: RawSolution, p: np.ndarray) -> dict[str, np.ndarray]:
+        ch = dict(raw.channels)
+        t = np.asarray(ch.pop("t"), dtype=float)
+        out: dict[str, np.ndarray] = {"t": t}
+        if "q" in ch:
+            q, dq = np.asarray(ch.pop("q")), np.asarray(ch.pop("dq"))
+            names = ("x_p", "y_p", "phi_p", "phi_c", "phi_b")
+            for i, name in enumerate(names):
+                out[name] = q[:, i]
+                out["d" + name] = dq[:, i]
+            out.update(derived_channels(q, dq, p))
+        out.update({k: np.asarray(v, dtype=float) for k, v in ch.items()})
+        for c in COLUMNS:
+            if c not in out:
+                out[c] = np.full(len(t), np.nan)
+        return out
+
+    def _check_finite(self, columns: dict[str, np.ndarray]) -> None:
+        required = ["t", "x_b", "y_b", "vx_b", "vy_b", "v_b"]
+        if Capability.ATTITUDE in self.capabilities:
+            required += list(ATTITUDE_COLUMNS)
+        if Capability.RISER_TENSION in self.capabilities:
+            required.append("tension")
+        for c in required:
+            bad = ~np.isfinite(columns[c])
+            if bad.any():
+                t_bad = columns["t"][np.argmax(bad)]
+                raise BackendError(f"{self.name}: {c} is not finite from t = {t_bad:.6g} s "
+                                   "(the solution diverged)")
+
+    def _events(self, scenario: Scenario, start: DeploymentState,
+                columns: dict[str, np.ndarray], raw: RawSolution) -> dict[str, Any]:
+        t, y, v = columns["t"], columns["y_b"], columns["v_b"]
+        events: dict[str, Any] = {
+            "deployment": {"t": start.time, "x_b": start.x_b, "y_b": start.y_b,
+                           "v_b": math.hypot(start.vx, start.vy),
+                           "flight_path_angle_deg": math.degrees(start.flight_path_angle)},
+            "stop": {"t": float(t[-1]), "x_b": float(columns["x_b"][-1]), "y_b": float(y[-1]),
+                     "v_b": float(v[-1]), "reached_stop_altitude": bool(raw.reached_stop)},
+        }
+        design = raw.events.get("design_altitude") or crossing(t, y, v, P.DESIGN_POINT_ALTITUDE)
+        if design:
+            events["design_altitude"] = {"altitude": P.DESIGN_POINT_ALTITUDE, **design}
+        if Capability.RISER_TENSION in self.capabilities:
+            i = int(np.argmax(columns["tension"]))
+            events["peak_tension"] = {"t": float(t[i]), "tension": float(columns["tension"][i])}
+        return events
+
+    def _warnings(self, scenario: Scenario, columns: dict[str, np.ndarray],
+                  raw: RawSolution) -> list[str]:
+        out = []
+        if not raw.reached_stop:
+            out.append(f"max_time reached at t = {columns['t'][-1]:.6g} s before the stop "
+                       f"altitude {scenario.simulation.stop_altitude:g} m")
+        if Capability.RISER_TENSION in self.capabilities:
+            slack = columns["tension"] < 0.0
+            if slack.any():
+                out.append(f"slack riser (tension < 0) in {int(slack.sum())} samples, first at "
+                           f"t = {columns['t'][np.argmax(slack)]:.6g} s, min "
+                           f"{columns['tension'].min():.4g} N")
+        if scenario.environment.atmosphere == "isa":
+            y = np.concatenate((columns["y_p"], columns["y_b"]))
+            y = y[np.isfinite(y)]
+            if y.size and (y.max() > ISA_MAX_ALTITUDE or y.min() < ISA_MIN_ALTITUDE):
+                out.append("altitude outside the ISA model's range −1…20 km")
+        return out
+
+    def _invariants(self, columns: dict[str, np.ndarray]) -> dict[str, float]:
+        inv: dict[str, float] = {}
+        if "energy_residual" in columns:
+            inv["energy_residual_max_J"] = float(np.max(np.abs(columns["energy_residual"])))
+            inv["energy_residual_relative"] = relative_energy_residual(columns)
+        if "riser_drift" in columns:
+            inv["riser_drift_max_m"] = float(np.max(np.abs(columns["riser_drift"])))
+        if "transverse_force" in columns and "tension" in columns:
+            peak = max(float(np.max(np.abs(columns["tension"]))), 1e-300)
+            inv["transverse_force_max_N"] = float(np.max(np.abs(columns["transverse_force"])))
+            inv["transverse_force_relative"] = inv["transverse_force_max_N"] / peak
+        if "tension" in columns and np.isfinite(columns["tension"]).all():
+            inv["slack_samples"] = int(np.sum(columns["tension"] < 0.0))
+        return inv
+
+
+def crossing(t: np.ndarray, y: np.ndarray, v: np.ndarray, level: float) -> dict[str, float]:
+    """First downward crossing of ``level`` by y, linearly interpolated; {} when none."""
+    above = y > level
+    idx = np.nonzero(above[:-1] & ~above[1:])[0]
+    if idx.size == 0:
+        return {}
+    i = int(idx[0])
+    w = (y[i] - level) / (y[i] - y[i + 1])
+    return {"t": float(t[i] + w * (t[i + 1] - t[i])), "v_b": float(v[i] + w * (v[i + 1] - v[i]))}

@@ -1,0 +1,178 @@
+"""``lagrange``: the paper's 5-DOF Lagrange equations, eq. 12 as derived (MODEL.md §2).
+
+A(q) q̈ = B(q) q̇² + C(q, q̇) + Q, with q = (xp, yp, φp, φc, φb).  A is the paper's (it is
+right); B and C are the derived ones (``crosscheck errata`` lists where the printed ones
+differ).  The right-hand side and the integrator are compiled with numba.  The riser tension
+is recovered from B's Newton equation (MODEL.md §4), and the transverse component of that
+equation, which must vanish for a massless link, is reported.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+from numba import njit
+
+from ..integrate import STATUS_MAX_TIME, STATUS_OK, STATUS_TEXT, integrate
+from ..physics import params as P
+from ..physics.geometry import projectile_state
+from ..physics.loads import parachute_nongravity, projectile_nongravity
+from .base import Backend, BackendError, Capability, RawSolution
+
+
+@njit(cache=True)
+def accelerations(y, p):
+    """q̈ (5,) and the total non-riser force on B (Fx, Fy) for state y = (q, q̇)."""
+    q, dq = y[:5], y[5:10]
+    mp, mb, g = p[P.MP], p[P.MB], p[P.G]
+    lp, lc, lb = p[P.LP], p[P.LC], p[P.LB]
+    phi = q[2:5]
+    dphi = dq[2:5]
+    ell = np.array([lp, lc, lb])
+    sin, cos = np.sin(phi), np.cos(phi)
+    vx, vy = dq[0], dq[1]
+    # loads (shared physics)
+    fpx, fpy, mzp, a11, a22, a66 = parachute_nongravity(vx, vy, phi[0], q[1], p)
+    fpy -= mp * g
+    xb, yb, vxb, vyb = projectile_state(q, dq, p)
+    fbx, fby, mzb = projectile_nongravity(vxb, vyb, phi[2], yb, p)
+    fby -= mb * g
+    # mass matrix A (eq. 12, as printed: correct)
+    A = np.empty((5, 5))
+    cp, sp = cos[0], sin[0]
+    A[0, 0] = mp + mb + a11 * cp * cp + a22 * sp * sp
+    A[0, 1] = A[1, 0] = (a22 - a11) * cp * sp
+    A[1, 1] = mp + mb + a11 * sp * sp + a22 * cp * cp
+    for k in range(3):
+        A[0, 2 + k] = A[2 + k, 0] = -mb * ell[k] * sin[k]
+        A[1, 2 + k] = A[2 + k, 1] = -mb * ell[k] * cos[k]
+        for j in range(3):
+            A[2 + j, 2 + k] = mb * ell[j] * ell[k] * math.cos(phi[j] - phi[k])
+    A[2, 2] += p[P.JP] + a66
+    A[4, 4] += p[P.JB]
+    # B q̇² + C (derived)
+    rhs = np.zeros(5)
+    w2 = dphi * dphi
+    for k in range(3):
+        rhs[0] += mb * ell[k] * w2[k] * cos[k]
+        rhs[1] -= mb * ell[k] * w2[k] * sin[k]
+        for j in range(3):
+            rhs[2 + j] -= mb * ell[j] * ell[k] * w2[k] * math.sin(phi[j] - phi[k])
+    s2, c2 = 2.0 * sp * cp, cp * cp - sp * sp
+    dam = a22 - a11
+    rhs[0] -= dam * dphi[0] * (vx * s2 + vy * c2)
+    rhs[1] -= dam * dphi[0] * (vx * c2 - vy * s2)
+    ve, vn = vx * cp - vy * sp, vx * sp + vy * cp
+    rhs[2] += dam * ve * vn
+    # generalized forces Q = Jpᵀ Fp + Jbᵀ Fb − Mzp ∂φp/∂q − Mzb ∂φb/∂q (eq. 24 generalized)
+    rhs[0] += fpx + fbx
+    rhs[1] += fpy + fby
+    for k in range(3):
+        # ∂rb/∂φk = −lk n(φk)
+        rhs[2 + k] -= ell[k] * (fbx * sin[k] + fby * cos[k])
+    rhs[2] -= mzp
+    rhs[4] -= mzb
+    return np.linalg.solve(A, rhs), fbx, fby
+
+
+@njit(cache=True)
+def rhs(t, y, p):
+    """(q̇, q̈) for the integrator."""
+    out = np.empty(10)
+    out[:5] = y[5:10]
+    out[5:], _, _ = accelerations(y, p)
+    return out
+
+
+@njit(cache=True)
+def events(t, y, p):
+    """g0: B's CM above the stop altitude; g1: above the design-point altitude."""
+    xb, yb, _, _ = projectile_state(y[:5], y[5:10], p)
+    return np.array([yb - p[P.STOP_ALTITUDE], yb - p[P.DESIGN_ALTITUDE]])
+
+
+@njit(cache=True)
+def riser_force(y, p):
+    """(tension, transverse) from B's Newton equation: mb a_b − F_b = −T e(φc) + 0·n(φc)."""
+    ddq, fbx, fby = accelerations(y, p)
+    q, dq = y[:5], y[5:10]
+    lp, lc, lb, mb = p[P.LP], p[P.LC], p[P.LB], p[P.MB]
+    ell = (lp, lc, lb)
+    ax, ay = ddq[0], ddq[1]
+    for k in range(3):
+        s, c = math.sin(q[2 + k]), math.cos(q[2 + k])
+        # r̈b = r̈p − Σ lk φ̈k n(φk) − Σ lk φ̇k² e(φk)
+        ax -= ell[k] * (ddq[2 + k] * s + dq[2 + k] ** 2 * c)
+        ay -= ell[k] * (ddq[2 + k] * c - dq[2 + k] ** 2 * s)
+    rx, ry = mb * ax - fbx, mb * ay - fby
+    sc, cc = math.sin(q[3]), math.cos(q[3])
+    return -(rx * cc - ry * sc), rx * sc + ry * cc
+
+
+@njit(cache=True)
+def riser_forces(ys, p):
+    n = ys.shape[0]
+    out = np.empty((n, 2))
+    for i in range(n):
+        out[i, 0], out[i, 1] = riser_force(ys[i], p)
+    return out
+
+
+@dataclass(frozen=True)
+class LagrangeSettings:
+    """Numerical settings of ``lagrange`` (compiled DOP853)."""
+
+    rtol: float = 1e-11
+    atol: float = 1e-11
+    max_step: float = 0.5  # s; keeps the step from skipping a short transient
+
+    def validate(self):
+        for key in ("rtol", "atol", "max_step"):
+            if getattr(self, key) <= 0:
+                return key, "must be positive"
+        return None
+
+
+def solution_to_raw(name, sol, channels, stats_extra=None):
+    """Common conversion of an :class:`~crosscheck.integrate.Solution`; loud on failure."""
+    if sol.status not in (STATUS_OK, STATUS_MAX_TIME):
+        t_fail = sol.t[-1] if len(sol.t) else float("nan")
+        raise BackendError(f"{name}: integration failed near t = {t_fail:.6g} s: "
+                           f"{STATUS_TEXT[sol.status]}")
+    stats = {"steps": sol.n_steps, "rejected_steps": sol.n_rejected,
+             "function_evaluations": sol.n_fev, **(stats_extra or {})}
+    events = {}
+    if np.isfinite(sol.event_t[1]):
+        events["design_altitude"] = {"t": float(sol.event_t[1])}
+    return RawSolution(channels=channels, reached_stop=sol.status == STATUS_OK, stats=stats,
+                       events=events)
+
+
+class LagrangeBackend(Backend):
+    name = "lagrange"
+    description = "5-DOF Lagrange equations (eq. 12 as derived), numba-compiled RHS and DOP853"
+    capabilities = (Capability.ATTITUDE | Capability.RISER_TENSION
+                    | Capability.APPARENT_MASS_EXACT | Capability.TRANSVERSE_FORCE)
+    integrator = "DOP853 (compiled, adaptive, 7th-order dense output)"
+    Settings = LagrangeSettings
+
+    def engine_version(self) -> str:
+        return f"numba {numba.__version__}"
+
+    def _solve(self, scenario, start, p, settings):
+        sim = scenario.simulation
+        sol = integrate(rhs, events, start.state, start.time, start.time + sim.max_time,
+                        sim.output_step, p, rtol=settings.rtol, atol=settings.atol,
+                        max_step=settings.max_step)
+        forces = riser_forces(sol.y, p)
+        raw = solution_to_raw(self.name, sol, {
+            "t": sol.t, "q": sol.y[:, :5], "dq": sol.y[:, 5:10],
+            "tension": forces[:, 0], "transverse_force": forces[:, 1]})
+        if "design_altitude" in raw.events:
+            i = 1
+            _, _, vx, vy = projectile_state(sol.event_y[i, :5], sol.event_y[i, 5:], p)
+            raw.events["design_altitude"]["v_b"] = math.hypot(vx, vy)
+        return raw

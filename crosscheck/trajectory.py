@@ -1,0 +1,153 @@
+"""The one result type: a descent trajectory with fixed columns and its metadata.
+
+Columns are those of shared/MODEL.md §7, in that order; extras (energy balance, riser drift,
+transverse link force, ...) follow.  One row per output step from deployment to the stop,
+and the exact stop state as the last row.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+COLUMNS: tuple[str, ...] = (
+    "t", "x_p", "y_p", "phi_p", "phi_c", "phi_b", "dx_p", "dy_p", "dphi_p", "dphi_c", "dphi_b",
+    "x_b", "y_b", "vx_b", "vy_b", "v_b", "v_p", "theta_b", "theta_p", "alpha_b", "alpha_p",
+    "tension",
+)
+ATTITUDE_COLUMNS = ("phi_p", "phi_c", "phi_b", "dphi_p", "dphi_c", "dphi_b", "alpha_b", "alpha_p")
+
+UNITS = {
+    "t": "s", "x_p": "m", "y_p": "m", "x_b": "m", "y_b": "m", "dx_p": "m/s", "dy_p": "m/s",
+    "vx_b": "m/s", "vy_b": "m/s", "v_b": "m/s", "v_p": "m/s", "tension": "N",
+    **{c: "rad" for c in ("phi_p", "phi_c", "phi_b", "theta_b", "theta_p", "alpha_b", "alpha_p")},
+    **{c: "rad/s" for c in ("dphi_p", "dphi_c", "dphi_b")},
+    "energy": "J", "work": "J", "energy_residual": "J", "riser_drift": "m",
+    "transverse_force": "N",
+}
+
+
+class TrajectoryError(ValueError):
+    """A trajectory file that cannot be read or lacks required columns."""
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """Samples (a DataFrame with :data:`COLUMNS` first) plus metadata.
+
+    ``meta`` holds at least: backend, engine, engine_version, settings, wall_time, events,
+    warnings, scenario (name, source, digest), capabilities, status.
+    """
+
+    data: pd.DataFrame
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self):
+        missing = [c for c in COLUMNS if c not in self.data.columns]
+        if missing:
+            raise TrajectoryError(f"trajectory lacks columns: {', '.join(missing)}")
+        order = list(COLUMNS) + [c for c in self.data.columns if c not in COLUMNS]
+        if list(self.data.columns) != order:
+            object.__setattr__(self, "data", self.data[order])
+
+    # -- access
+    def __getitem__(self, column: str) -> np.ndarray:
+        return self.data[column].to_numpy()
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.data["t"].to_numpy()
+
+    @property
+    def backend(self) -> str:
+        return str(self.meta.get("backend", "?"))
+
+    @property
+    def extras(self) -> list[str]:
+        return [c for c in self.data.columns if c not in COLUMNS]
+
+    def __len__(self) -> int:
+        return len(self.data)
+
+    # -- export
+    def to_frame(self) -> pd.DataFrame:
+        return self.data.copy()
+
+    def to_csv(self, path: str | Path) -> Path:
+        """Write the samples as CSV (atomically), full float precision."""
+        path = Path(path)
+        _atomic_write(path, self.data.to_csv(index=False, float_format="%.17g"))
+        return path
+
+    def to_parquet(self, path: str | Path) -> Path:
+        path = Path(path)
+        tmp = path.with_suffix(path.suffix + ".tmp")
+        self.data.to_parquet(tmp, index=False)
+        os.replace(tmp, path)
+        return path
+
+    def to_json(self, path: str | Path) -> Path:
+        """Write the metadata as JSON (atomically)."""
+        path = Path(path)
+        _atomic_write(path, json.dumps(_jsonable(self.meta), indent=2, sort_keys=False) + "\n")
+        return path
+
+    @classmethod
+    def from_csv(cls, path: str | Path, meta: dict[str, Any] | None = None) -> Trajectory:
+        """Read a trajectory CSV; the metadata come from the sidecar ``.json`` when present."""
+        path = Path(path)
+        try:
+            data = pd.read_csv(path)
+        except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) \
+                as exc:
+            raise TrajectoryError(f"{path}: cannot be read as CSV ({exc})") from None
+        if meta is None:
+            side = path.with_suffix(".json")
+            meta = json.loads(side.read_text()) if side.exists() else {}
+        return cls(data=data, meta=meta)
+
+
+def _atomic_write(path: Path, text: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def _jsonable(value: Any) -> Any:
+    """Convert numpy scalars/arrays and non-finite floats for JSON (NaN → null)."""
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return [_jsonable(v) for v in value.tolist()]
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def atomic_write_text(path: str | Path, text: str) -> None:
+    """Write a text file so that no half-written file is ever left behind."""
+    _atomic_write(Path(path), text)
+
+
+def to_jsonable(value: Any) -> Any:
+    """Public form of the JSON conversion used for the run metadata."""
+    return _jsonable(value)
