@@ -65,7 +65,7 @@ def _rms_norm(x):
     return np.sqrt(np.mean(x * x))
 
 
-@njit(cache=True)
+@njit  # not cached: numba cannot cache a function taking another jitted function
 def _dense_coefficients(fun, p, t_old, h, y_old, y_new, f_new, K, F):
     n_extra = _A_EXTRA.shape[0]
     for j in range(n_extra):
@@ -100,7 +100,7 @@ def _interpolate(F, y_old, t_old, h, t):
     return y + y_old
 
 
-@njit(cache=True)
+@njit  # not cached: numba cannot cache a function taking another jitted function
 def _locate(events, p, F, y_old, t_old, h, k, g_old, g_new):
     """First root of event k in (t_old, t_old + h] by the Illinois method on the interpolant."""
     a, b, fa, fb = t_old, t_old + h, g_old, g_new
@@ -125,7 +125,7 @@ def _locate(events, p, F, y_old, t_old, h, k, g_old, g_new):
     return b
 
 
-@njit(cache=True)
+@njit  # not cached: numba cannot cache a function taking another jitted function
 def _integrate(fun, events, y0, t0, t_end, t_first, dt_out, p, rtol, atol, max_step,
                h_first, max_steps):
     n = y0.shape[0]

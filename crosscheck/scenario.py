@@ -159,7 +159,7 @@ class Scenario:
                 if value:
                     out["solver"] = {k: dict(v) for k, v in value.items()}
                 continue
-            out[f.name] = dataclasses.asdict(value)
+            out[f.name] = _drop_none(dataclasses.asdict(value))
         return out
 
     def digest(self) -> str:
@@ -173,6 +173,10 @@ class Scenario:
         apply_overrides(data, overrides.items(), self.source)
         return scenario_from_dict(data, self.source, self.provenance)
 
+
+
+def _drop_none(d: dict[str, Any]) -> dict[str, Any]:
+    return {k: _drop_none(v) if isinstance(v, dict) else v for k, v in d.items() if v is not None}
 
 
 # ----------------------------------------------------------------------------- schema

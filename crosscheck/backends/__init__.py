@@ -8,9 +8,13 @@ from __future__ import annotations
 
 from .base import Backend, BackendError, Capability, RawSolution
 from .lagrange import LagrangeBackend
+from .newton import NewtonBackend
+from .point_mass import PointMassBackend
 
 REGISTRY: dict[str, type[Backend]] = {
     LagrangeBackend.name: LagrangeBackend,
+    NewtonBackend.name: NewtonBackend,
+    PointMassBackend.name: PointMassBackend,
 }
 
 

@@ -26,7 +26,7 @@ from ..invariants import energy_balance, relative_energy_residual
 from ..physics import params as P
 from ..physics.atmosphere import ISA_MAX_ALTITUDE, ISA_MIN_ALTITUDE
 from ..physics.deployment import DeploymentState, deployment_state
-from ..physics.geometry import derived_channels
+from ..physics.geometry import derived_channels, flight_angles
 from ..scenario import Scenario, ScenarioError
 from ..trajectory import ATTITUDE_COLUMNS, COLUMNS, Trajectory
 
@@ -53,6 +53,14 @@ class Capability(enum.Flag):
 
     def names(self) -> list[str]:
         return [c.name.lower() for c in Capability if c.value and c in self]
+
+
+SLACK_TOLERANCE = 1e-6  # a tension below −1e-6 of the system's weight is a slack riser
+
+
+def scenario_weight(scenario: Scenario) -> float:
+    """(mp + mb) g, N: the scale of the riser tension."""
+    return (scenario.parachute.mass + scenario.projectile.mass) * scenario.environment.g
 
 
 class BackendError(RuntimeError):
@@ -91,6 +99,14 @@ class Backend(ABC):
     def _solve(self, scenario: Scenario, start: DeploymentState, p: np.ndarray,
                settings: Any) -> RawSolution:
         """Integrate the descent from ``start`` until ``stop_altitude`` or ``max_time``."""
+
+    def prepare(self, scenario: Scenario, start: DeploymentState, p: np.ndarray,
+                settings: Any) -> None:
+        """One-off work excluded from the run's wall time (compilation, derivation).
+
+        The default does nothing; its time is reported as ``prepare_time``.
+        """
+        return None
 
     def engine_version(self) -> str:
         """The version of the engine behind the backend (numba, exudyn, pymunk, ...)."""
@@ -140,8 +156,10 @@ class Backend(ABC):
         start = deployment_state(scenario)
         p = P.pack(scenario)
         t0 = time.perf_counter()
+        self.prepare(scenario, start, p, settings)
+        t1 = time.perf_counter()
         raw = self._solve(scenario, start, p, settings)
-        wall = time.perf_counter() - t0
+        wall = time.perf_counter() - t1
         columns = self._columns(raw, p)
         self._check_finite(columns)
         warnings = list(raw.warnings)
@@ -149,6 +167,10 @@ class Backend(ABC):
             columns.update(energy_balance(columns, p))
         events = self._events(scenario, start, columns, raw)
         warnings += self._warnings(scenario, columns, raw)
+        invariants = self._invariants(columns)
+        if Capability.RISER_TENSION in self.capabilities:
+            invariants["slack_samples"] = int(np.sum(
+                columns["tension"] < -SLACK_TOLERANCE * scenario_weight(scenario)))
         data = pd.DataFrame({c: columns[c] for c in COLUMNS})
         for extra, values in columns.items():
             if extra not in COLUMNS:
@@ -163,9 +185,10 @@ class Backend(ABC):
             "apparent_mass": self.capabilities.apparent_mass,
             "settings": dataclasses.asdict(settings),
             "wall_time": wall,
+            "prepare_time": t1 - t0,
             "stats": raw.stats,
             "events": events,
-            "invariants": self._invariants(columns),
+            "invariants": invariants,
             "warnings": warnings,
             "scenario": {"name": scenario.meta.name, "source": scenario.source,
                          "digest": scenario.digest()},
@@ -187,6 +210,10 @@ class Backend(ABC):
                 out["d" + name] = dq[:, i]
             out.update(derived_channels(q, dq, p))
         out.update({k: np.asarray(v, dtype=float) for k, v in ch.items()})
+        if "q" in raw.channels and "vx_b" in ch:
+            # B's own CM velocity (maximal coordinates) rather than the chain's
+            out["v_b"], out["theta_b"], out["alpha_b"] = flight_angles(
+                out["phi_b"], out["vx_b"], out["vy_b"])
         for c in COLUMNS:
             if c not in out:
                 out[c] = np.full(len(t), np.nan)
@@ -230,7 +257,7 @@ class Backend(ABC):
             out.append(f"max_time reached at t = {columns['t'][-1]:.6g} s before the stop "
                        f"altitude {scenario.simulation.stop_altitude:g} m")
         if Capability.RISER_TENSION in self.capabilities:
-            slack = columns["tension"] < 0.0
+            slack = columns["tension"] < -SLACK_TOLERANCE * scenario_weight(scenario)
             if slack.any():
                 out.append(f"slack riser (tension < 0) in {int(slack.sum())} samples, first at "
                            f"t = {columns['t'][np.argmax(slack)]:.6g} s, min "
@@ -253,8 +280,6 @@ class Backend(ABC):
             peak = max(float(np.max(np.abs(columns["tension"]))), 1e-300)
             inv["transverse_force_max_N"] = float(np.max(np.abs(columns["transverse_force"])))
             inv["transverse_force_relative"] = inv["transverse_force_max_N"] / peak
-        if "tension" in columns and np.isfinite(columns["tension"]).all():
-            inv["slack_samples"] = int(np.sum(columns["tension"] < 0.0))
         return inv
 
 

@@ -136,6 +136,11 @@ class LagrangeSettings:
         return None
 
 
+def warm_up(fun, event_fun, y0, t0, p):
+    """Compile the integrator for ``fun`` (a very short run), so wall times exclude it."""
+    integrate(fun, event_fun, y0, t0, t0 + 1e-9, 1.0, p)
+
+
 def solution_to_raw(name, sol, channels, stats_extra=None):
     """Common conversion of an :class:`~crosscheck.integrate.Solution`; loud on failure."""
     if sol.status not in (STATUS_OK, STATUS_MAX_TIME):
@@ -161,6 +166,10 @@ class LagrangeBackend(Backend):
 
     def engine_version(self) -> str:
         return f"numba {numba.__version__}"
+
+    def prepare(self, scenario, start, p, settings):
+        warm_up(rhs, events, start.state, start.time, p)
+        riser_forces(start.state[None, :], p)
 
     def _solve(self, scenario, start, p, settings):
         sim = scenario.simulation

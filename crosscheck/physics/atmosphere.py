@@ -1,4 +1,8 @@
-"""Air density: the 1976 standard atmosphere (−1 km to 20 km) or a constant (MODEL.md §3)."""
+"""Air density: the 1976 standard atmosphere (−1 km to 20 km) or a constant (MODEL.md §3).
+
+With a flat Earth and constant g the altitude is taken as geopotential altitude, as in the
+ICAO tables (below 2 km the two differ by less than 0.03 % in density).
+"""
 
 from __future__ import annotations
 

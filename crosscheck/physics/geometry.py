@@ -53,19 +53,20 @@ def derived_channels(q: np.ndarray, dq: np.ndarray, p: np.ndarray) -> dict[str, 
             - dq[:, 4] * lb * np.sin(phi_b))
     vy_b = (dq[:, 1] - dq[:, 2] * lp * np.cos(phi_p) - dq[:, 3] * lc * np.cos(phi_c)
             - dq[:, 4] * lb * np.cos(phi_b))
-    theta_b = np.arctan2(vy_b, vx_b)
-    theta_p = np.arctan2(dq[:, 1], dq[:, 0])
+    v_b, theta_b, alpha_b = flight_angles(phi_b, vx_b, vy_b)
+    v_p, theta_p, alpha_p = flight_angles(phi_p, dq[:, 0], dq[:, 1])
     return {
-        "x_b": x_b, "y_b": y_b, "vx_b": vx_b, "vy_b": vy_b,
-        "v_b": np.hypot(vx_b, vy_b), "v_p": np.hypot(dq[:, 0], dq[:, 1]),
-        "theta_b": theta_b, "theta_p": theta_p,
-        "alpha_b": _wrap(-phi_b - theta_b) * (np.hypot(vx_b, vy_b) > 0),
-        "alpha_p": _wrap(-phi_p - theta_p) * (np.hypot(dq[:, 0], dq[:, 1]) > 0),
+        "x_b": x_b, "y_b": y_b, "vx_b": vx_b, "vy_b": vy_b, "v_b": v_b, "v_p": v_p,
+        "theta_b": theta_b, "theta_p": theta_p, "alpha_b": alpha_b, "alpha_p": alpha_p,
     }
 
 
-def _wrap(a: np.ndarray) -> np.ndarray:
-    return np.pi - np.mod(np.pi - a, 2.0 * np.pi)
+def flight_angles(phi: np.ndarray, vx: np.ndarray, vy: np.ndarray):
+    """Speed, flight-path angle θ = atan2(vy, vx) and angle of attack wrap(−φ − θ) (0 at rest)."""
+    v = np.hypot(vx, vy)
+    theta = np.arctan2(vy, vx)
+    alpha = np.pi - np.mod(np.pi - (-phi - theta), 2.0 * np.pi)
+    return v, theta, np.where(v > 0, alpha, 0.0)
 
 
 def minimal_from_maximal(rp, phi_p, rb, phi_b, vp, dphi_p, vb, dphi_b, p):

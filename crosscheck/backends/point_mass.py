@@ -1,0 +1,106 @@
+"""``point-mass``: the paper's simplified Newton model (its literature [2, 4]).
+
+The whole system is one point mass mp + mb at the combined CM, with the summed drag of both
+bodies, ½ρv²(CTp Sp + CDb Sb), ρ at the CM.  No attitude, no tension, no apparent mass.  For
+the output, B's CM is placed ahead of the combined CM along the velocity, at the distance the
+straight chain puts it (mp/(mp+mb)·(lp + lc + lb)), and P's CM behind it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+from numba import njit
+
+from ..integrate import integrate
+from ..physics import params as P
+from ..physics.atmosphere import density
+from .base import Backend, Capability
+from .lagrange import solution_to_raw, warm_up
+
+
+@njit(cache=True)
+def rhs(t, y, p):
+    vx, vy = y[2], y[3]
+    v = math.hypot(vx, vy)
+    m = p[P.MP] + p[P.MB]
+    k = 0.5 * density(y[1], p) * (p[P.CTP] * p[P.SP] + p[P.CDB] * p[P.SB]) * v / m
+    return np.array([vx, vy, -k * vx, -k * vy - p[P.G]])
+
+
+@njit(cache=True)
+def _offset(y, p):
+    """B's CM offset ahead of the combined CM along the velocity."""
+    v = math.hypot(y[2], y[3])
+    if v == 0.0:
+        return 0.0, 0.0
+    d = p[P.MP] / (p[P.MP] + p[P.MB]) * (p[P.LP] + p[P.LC] + p[P.LB])
+    return d * y[2] / v, d * y[3] / v
+
+
+@njit(cache=True)
+def events(t, y, p):
+    yb = y[1] + _offset(y, p)[1]
+    return np.array([yb - p[P.STOP_ALTITUDE], yb - p[P.DESIGN_ALTITUDE]])
+
+
+@dataclass(frozen=True)
+class PointMassSettings:
+    """Numerical settings of ``point-mass`` (compiled DOP853)."""
+
+    rtol: float = 1e-11
+    atol: float = 1e-11
+
+    def validate(self):
+        for key in ("rtol", "atol"):
+            if getattr(self, key) <= 0:
+                return key, "must be positive"
+        return None
+
+
+class PointMassBackend(Backend):
+    name = "point-mass"
+    description = "the paper's simplified Newton model: one point mass, summed drag"
+    capabilities = Capability.NONE
+    integrator = "DOP853 (compiled)"
+    Settings = PointMassSettings
+
+    def engine_version(self) -> str:
+        return f"numba {numba.__version__}"
+
+    @staticmethod
+    def _initial(start, p):
+        """The combined CM's position and velocity at deployment."""
+        mp, mb = p[P.MP], p[P.MB]
+        xc = (mp * start.q[0] + mb * start.x_b) / (mp + mb)
+        yc = (mp * start.q[1] + mb * start.y_b) / (mp + mb)
+        return np.array([xc, yc, start.vx, start.vy])
+
+    def prepare(self, scenario, start, p, settings):
+        warm_up(rhs, events, self._initial(start, p), start.time, p)
+
+    def _solve(self, scenario, start, p, settings):
+        mp, mb = p[P.MP], p[P.MB]
+        m = mp + mb
+        y0 = self._initial(start, p)
+        sim = scenario.simulation
+        sol = integrate(rhs, events, y0, start.time, start.time + sim.max_time,
+                        sim.output_step, p, rtol=settings.rtol, atol=settings.atol)
+        ys = sol.y
+        v = np.hypot(ys[:, 2], ys[:, 3])
+        ux, uy = ys[:, 2] / v, ys[:, 3] / v
+        ahead = mp / m * (p[P.LP] + p[P.LC] + p[P.LB])
+        behind = mb / m * (p[P.LP] + p[P.LC] + p[P.LB])
+        theta = np.arctan2(ys[:, 3], ys[:, 2])
+        raw = solution_to_raw(self.name, sol, {
+            "t": sol.t, "x_b": ys[:, 0] + ahead * ux, "y_b": ys[:, 1] + ahead * uy,
+            "x_p": ys[:, 0] - behind * ux, "y_p": ys[:, 1] - behind * uy,
+            "dx_p": ys[:, 2], "dy_p": ys[:, 3], "vx_b": ys[:, 2], "vy_b": ys[:, 3],
+            "v_b": v, "v_p": v, "theta_b": theta, "theta_p": theta})
+        if "design_altitude" in raw.events:
+            e = sol.event_y[1]
+            raw.events["design_altitude"]["v_b"] = math.hypot(e[2], e[3])
+        return raw

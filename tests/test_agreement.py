@@ -1,0 +1,86 @@
+"""The paper's case: lagrange, newton (and the others in their own files) agree, and the
+invariants hold over the whole descent."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from crosscheck.backends import get_backend
+from crosscheck.tolerances import AGREEMENT
+
+
+@pytest.fixture(scope="module")
+def newton_paper(paper):
+    return get_backend("newton").run(paper, rtol=1e-12, atol=1e-12)
+
+
+def _differences(a, b):
+    n = min(len(a), len(b)) - 1  # the last rows are the two stops, at slightly other times
+    assert np.allclose(a.t[:n], b.t[:n], rtol=0, atol=1e-9)
+    pos = np.hypot(a["x_b"][:n] - b["x_b"][:n], a["y_b"][:n] - b["y_b"][:n])
+    ten = np.abs(a["tension"][:n] - b["tension"][:n]) / np.max(b["tension"])
+    return float(pos.max()), float(ten.max())
+
+
+def test_newton_agrees_with_lagrange_over_the_whole_descent(newton_paper, lagrange_paper):
+    pos, ten = _differences(newton_paper, lagrange_paper)
+    tol = AGREEMENT["newton"]
+    assert pos < tol["position_m"] and ten < tol["tension_rel_peak"]
+    # both reach the ground at the same time
+    assert newton_paper.t[-1] == pytest.approx(lagrange_paper.t[-1], abs=1e-6)
+
+
+def test_point_mass_tracks_the_trajectory_only(paper, lagrange_paper):
+    pm = get_backend("point-mass").run(paper)
+    n = min(len(pm), len(lagrange_paper)) - 1
+    pos = np.hypot(pm["x_b"][:n] - lagrange_paper["x_b"][:n],
+                   pm["y_b"][:n] - lagrange_paper["y_b"][:n]).max()
+    assert pos < AGREEMENT["point-mass"]["position_m"]
+    assert np.isnan(pm["tension"]).all() and np.isnan(pm["phi_b"]).all()
+
+
+def test_lagrange_transverse_riser_force_vanishes(lagrange_paper):
+    inv = lagrange_paper.meta["invariants"]
+    assert inv["transverse_force_relative"] < 1e-6
+    tension = lagrange_paper["tension"]
+    assert np.all(np.abs(lagrange_paper["transverse_force"]) < 1e-6 * np.abs(tension).max())
+
+
+def test_newton_riser_drift_stays_below_1e_6_m(newton_paper, paper):
+    assert newton_paper.meta["invariants"]["riser_drift_max_m"] < 1e-6
+    # without stabilization and with a loose tolerance the drift grows: the check can fail
+    loose = get_backend("newton").run(paper, rtol=1e-5, atol=1e-5, baumgarte_omega=0.0)
+    assert loose.meta["invariants"]["riser_drift_max_m"] > \
+        newton_paper.meta["invariants"]["riser_drift_max_m"]
+
+
+@pytest.mark.parametrize("which", ["lagrange", "newton"])
+def test_energy_balance_closes(which, lagrange_paper, newton_paper):
+    tr = {"lagrange": lagrange_paper, "newton": newton_paper}[which]
+    inv = tr.meta["invariants"]
+    # E − E0 − W, including the apparent mass's kinetic energy and the frozen-density work
+    assert inv["energy_residual_relative"] < 1e-6
+    assert abs(tr["work"][-1]) > 0.5 * abs(tr["energy"][0] - tr["energy"][-1])
+
+
+def test_energy_balance_detects_a_missing_apparent_mass_energy(lagrange_paper, paper):
+    """Leave the apparent mass's kinetic energy out of E and the balance no longer closes."""
+    from crosscheck.invariants import energy_balance, relative_energy_residual
+    from crosscheck.physics import params as P
+
+    columns = {c: lagrange_paper[c] for c in lagrange_paper.data.columns}
+    p = P.pack(paper)
+    good = relative_energy_residual(energy_balance(columns, p))
+    p[[P.K11, P.K22, P.K66]] = 0.0
+    wrong = relative_energy_residual(energy_balance(columns, p))
+    assert good < 1e-6 and wrong > 100 * good
+
+
+def test_stop_is_exact_and_samples_on_the_grid(lagrange_paper, newton_paper, paper):
+    for tr in (lagrange_paper, newton_paper):
+        assert tr["y_b"][-1] == pytest.approx(paper.simulation.stop_altitude, abs=1e-9)
+        k = np.round((tr.t[:-1] - tr.t[0]) / paper.simulation.output_step)
+        assert np.allclose(tr.t[:-1], tr.t[0] + k * paper.simulation.output_step, atol=1e-12)
+        assert np.all(np.diff(k) == 1)
+        assert np.all(tr["y_b"][:-1] > paper.simulation.stop_altitude)

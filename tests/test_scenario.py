@@ -1,0 +1,112 @@
+"""Scenario files: loading, overrides, and a one-line error for each kind of mistake."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+from crosscheck.cli import main
+from crosscheck.scenario import ScenarioError, load_scenario
+
+from .conftest import PAPER, VERIFICATION
+
+BAD_CASES = {
+    # name: (text edit of the paper file, key named in the message, value named)
+    "unknown key": (("mass = 12.0", "mass = 12.0\ncolour = \"red\""), "projectile.colour", "red"),
+    "unknown table": (("[riser]", "[wind]\nspeed = 3.0\n\n[riser]"), "wind", "speed"),
+    "missing key": (("length = 1.0", ""), "riser.length", "<missing>"),
+    "wrong type": (("mass = 12.0", "mass = \"twelve\""), "projectile.mass", "twelve"),
+    "non-positive mass": (("mass = 0.15", "mass = -0.15"), "parachute.mass", "-0.15"),
+    "non-positive length": (("length = 1.0", "length = 0.0"), "riser.length", "0.0"),
+    "non-positive area": (("reference_area = 0.062", "reference_area = 0"),
+                          "parachute.reference_area", "0"),
+    "stop above deployment": (("stop_altitude = 0.0", "stop_altitude = 5000.0"),
+                              "simulation.stop_altitude", "5000.0"),
+    "malformed TOML": (("[riser]", "[riser"), "<toml>", ""),
+}
+
+
+def _write_bad(tmp_path, edit):
+    old, new = edit
+    text = PAPER.read_text()
+    assert old in text, old
+    path = tmp_path / "bad.toml"
+    path.write_text(text.replace(old, new, 1))
+    return path
+
+
+def test_paper_case_loads_with_provenance(paper):
+    assert paper.projectile.mass == 12.0
+    assert paper.parachute.apparent_mass.k11 == 1.1
+    assert paper.provenance["parachute.reference_area"][0] == "paper"
+    assert paper.provenance["riser.length"][0] == "assumed"
+    assert paper.provenance["flight.launch_angle_deg"][0] == "calibrated"
+    # every value of the physical tables carries its provenance
+    for section in ("flight", "projectile", "parachute", "riser"):
+        table = paper.to_dict()[section]
+        for key in table:
+            if key != "apparent_mass":
+                assert f"{section}.{key}" in paper.provenance, f"{section}.{key}"
+
+
+def test_scenario_is_frozen(paper):
+    with pytest.raises(AttributeError):
+        paper.riser.length = 2.0
+
+
+def test_override_changes_value_and_revalidates():
+    s = load_scenario(PAPER, ["parachute.reference_area=0.07", "riser.length=2"])
+    assert s.parachute.reference_area == 0.07 and s.riser.length == 2.0
+    assert s.provenance["riser.length"][0] == "override"
+    with pytest.raises(ScenarioError, match="parachute.colour"):
+        load_scenario(PAPER, ["parachute.colour=1"])
+    with pytest.raises(ScenarioError, match="riser.length = -1"):
+        load_scenario(PAPER, ["riser.length=-1"])
+
+
+def test_solver_table_overrides_backend_settings(paper):
+    from crosscheck.backends import get_backend
+
+    backend = get_backend("lagrange")
+    s = load_scenario(PAPER, ["solver.lagrange.rtol=1e-8"])
+    assert backend.settings_for(s).rtol == 1e-8
+    assert backend.settings_for(paper).rtol == backend.Settings().rtol
+    with pytest.raises(ScenarioError, match="solver.lagrange.bogus"):
+        backend.settings_for(load_scenario(PAPER, ["solver.lagrange.bogus=1"]))
+
+
+@pytest.mark.parametrize("case", sorted(BAD_CASES))
+def test_bad_scenario_one_line_error(case, tmp_path, capsys):
+    edit, key, value = BAD_CASES[case]
+    path = _write_bad(tmp_path, edit)
+    code = main(["run", str(path), "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert "Traceback" not in err
+    assert str(path) in lines[0] and key in lines[0] and value in lines[0]
+    assert not (tmp_path / "out" / "lagrange.csv").exists()
+
+
+def test_bad_override_on_command_line(tmp_path, capsys):
+    code = main(["run", str(PAPER), "--set", "projectile.mass=0", "--out", str(tmp_path)])
+    err = capsys.readouterr().err
+    assert code == 2 and "projectile.mass = 0" in err and len(err.strip().splitlines()) == 1
+
+
+def test_console_script_prints_no_traceback(tmp_path):
+    path = _write_bad(tmp_path, BAD_CASES["non-positive mass"][0])
+    proc = subprocess.run([sys.executable, "-m", "crosscheck.cli", "run", str(path)],
+                          capture_output=True, text=True, cwd=tmp_path)
+    assert proc.returncode == 2
+    assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
+    assert "parachute.mass = -0.15" in proc.stderr
+
+
+@pytest.mark.parametrize("path", sorted(VERIFICATION.glob("*.toml")), ids=lambda p: p.stem)
+def test_verification_cases_load(path):
+    s = load_scenario(path)
+    assert s.deployment is not None and s.environment.atmosphere == "constant"
