@@ -8,6 +8,7 @@ traceback is shown unless ``CROSSCHECK_DEBUG=1``.
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import os
 import sys
@@ -17,6 +18,11 @@ from pathlib import Path
 from .scenario import ScenarioError
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
+
+#: modules that add a subcommand: each has ``add_parser(subparsers)``, which registers its
+#: parser with ``set_defaults(handler=run)``; ``run(args) -> int`` may raise ScenarioError or
+#: UsageError for user mistakes.
+EXTENSIONS: list[str] = []
 
 
 class UsageError(Exception):
@@ -61,6 +67,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--high", type=float, default=45.0, help="highest elevation tried, deg")
     p.add_argument("--write", action="store_true",
                    help="record the calibrated value in the scenario file")
+    for module in EXTENSIONS:
+        importlib.import_module(module).add_parser(sub)
     return parser
 
 
@@ -69,7 +77,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return COMMANDS[args.command](args)
+        return args.handler(args) if hasattr(args, "handler") else COMMANDS[args.command](args)
     except ScenarioError as exc:
         return _fail(f"error: {exc}", EXIT_USAGE)
     except UsageError as exc:
