@@ -1,0 +1,67 @@
+"""Contracts on the code's shape: the physics core imports no outer layer and does no I/O,
+and the registry's backends honour the interface."""
+
+from __future__ import annotations
+
+import ast
+import dataclasses
+from pathlib import Path
+
+import pytest
+
+from crosscheck.backends import REGISTRY, Backend, Capability
+
+PHYSICS = Path(__file__).resolve().parents[1] / "crosscheck" / "physics"
+FORBIDDEN_MODULES = {"matplotlib", "pandas", "pathlib", "os", "io", "json", "tomllib", "csv",
+                     "exudyn", "pymunk", "sympy"}
+
+
+@pytest.mark.parametrize("path", sorted(PHYSICS.glob("*.py")), ids=lambda p: p.name)
+def test_physics_core_imports_no_outer_layer_and_does_no_io(path):
+    tree = ast.parse(path.read_text())
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom):
+            mod = node.module or ""
+            if node.level >= 2:  # ..something: outside crosscheck.physics
+                assert mod == "scenario", f"{path.name} imports crosscheck.{mod}"
+            assert mod.split(".")[0] not in FORBIDDEN_MODULES, f"{path.name}: {mod}"
+        elif isinstance(node, ast.Import):
+            for alias in node.names:
+                assert alias.name.split(".")[0] not in FORBIDDEN_MODULES, alias.name
+        elif isinstance(node, ast.Call) and isinstance(node.func, ast.Name):
+            assert node.func.id not in {"open", "print"}, f"{path.name} calls {node.func.id}"
+
+
+@pytest.mark.parametrize("name", sorted(REGISTRY))
+def test_backend_declares_the_interface(name):
+    cls = REGISTRY[name]
+    assert issubclass(cls, Backend) and cls.name == name
+    assert isinstance(cls.capabilities, Capability)
+    assert cls.description and cls.integrator
+    assert dataclasses.is_dataclass(cls.Settings)
+    settings = cls.Settings()  # every setting has a documented default
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        setattr(settings, dataclasses.fields(settings)[0].name, 0)
+    # exact and approximate apparent mass exclude each other
+    assert not (Capability.APPARENT_MASS_EXACT in cls.capabilities
+                and Capability.APPARENT_MASS_APPROXIMATE in cls.capabilities)
+
+
+@pytest.mark.parametrize("name", sorted(REGISTRY))
+def test_backend_rejects_unknown_settings(name, paper):
+    from crosscheck.scenario import ScenarioError
+
+    with pytest.raises(ScenarioError, match=f"solver.{name}.no_such_setting"):
+        REGISTRY[name]().settings_for(paper, no_such_setting=1)
+
+
+def test_importing_the_registry_loads_no_heavy_engine():
+    import subprocess
+    import sys
+
+    code = ("import sys, crosscheck.backends, crosscheck.cli; "
+            "print(','.join(m for m in ('exudyn', 'pymunk', 'sympy', 'matplotlib') "
+            "if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.strip()
+    assert out == ""
