@@ -5,7 +5,8 @@ read from scipy at import) but the loop runs inside numba, so no Python is execu
 step.  Output is sampled on a fixed grid from the 7th-order interpolant, and events are
 located on the same interpolant to ~1e-13 s.
 
-``fun(t, y, p) -> dy`` and ``events(t, y, p) -> g`` are numba-jitted functions.  Event 0 is
+``fun(t, y, p, out)`` writes dy/dt into ``out`` (no allocation per call) and
+``events(t, y, p) -> g`` returns the event values; both are numba-jitted functions.  Event 0 is
 terminal; every event is a downward crossing (g goes from > 0 to ≤ 0) and only its first
 occurrence is recorded.
 """
@@ -66,24 +67,28 @@ def _rms_norm(x):
 
 
 @njit  # not cached: numba cannot cache a function taking another jitted function
-def _dense_coefficients(fun, p, t_old, h, y_old, y_new, f_new, K, F):
+def _dense_coefficients(fun, p, t_old, h, y_old, y_new, f_new, K, F, ytmp):
+    n = y_old.shape[0]
     n_extra = _A_EXTRA.shape[0]
     for j in range(n_extra):
         s = N_STAGES + 1 + j
-        dy = np.zeros_like(y_old)
-        for i in range(s):
-            dy += _A_EXTRA[j, i] * K[i]
-        K[s] = fun(t_old + _C_EXTRA[j] * h, y_old + h * dy, p)
-    f_old = K[0]
-    delta = y_new - y_old
-    F[0] = delta
-    F[1] = h * f_old - delta
-    F[2] = 2.0 * delta - h * (f_new + f_old)
+        for m in range(n):
+            acc = 0.0
+            for i in range(s):
+                acc += _A_EXTRA[j, i] * K[i, m]
+            ytmp[m] = y_old[m] + h * acc
+        fun(t_old + _C_EXTRA[j] * h, ytmp, p, K[s])
+    for m in range(n):
+        delta = y_new[m] - y_old[m]
+        F[0, m] = delta
+        F[1, m] = h * K[0, m] - delta
+        F[2, m] = 2.0 * delta - h * (f_new[m] + K[0, m])
     for r in range(_D.shape[0]):
-        acc = np.zeros_like(y_old)
-        for i in range(K.shape[0]):
-            acc += _D[r, i] * K[i]
-        F[3 + r] = h * acc
+        for m in range(n):
+            acc = 0.0
+            for i in range(K.shape[0]):
+                acc += _D[r, i] * K[i, m]
+            F[3 + r, m] = h * acc
 
 
 @njit(cache=True)
@@ -134,8 +139,13 @@ def _integrate(fun, events, y0, t0, t_end, t_first, dt_out, p, rtol, atol, max_s
     y_out = np.empty((n_out_max, n))
     K = np.empty((N_STAGES + 1 + _A_EXTRA.shape[0], n))
     F = np.empty((3 + _D.shape[0], n))
+    ytmp = np.empty(n)
+    y_new = np.empty(n)
+    f_new = np.empty(n)
+    scale = np.empty(n)
     t, y = t0, y0.copy()
-    f = fun(t, y, p)
+    f = np.empty(n)
+    fun(t, y, p, f)
     n_fev = 1
     g_old = events(t, y, p)
     n_ev = g_old.shape[0]
@@ -151,7 +161,7 @@ def _integrate(fun, events, y0, t0, t_end, t_first, dt_out, p, rtol, atol, max_s
         i_out = 1
     h = h_first
     if h <= 0.0:
-        scale = atol + np.abs(y) * rtol
+        scale[:] = atol + np.abs(y) * rtol
         d0 = _rms_norm(y / scale)
         d1 = _rms_norm(f / scale)
         h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
@@ -168,35 +178,41 @@ def _integrate(fun, events, y0, t0, t_end, t_first, dt_out, p, rtol, atol, max_s
             status = STATUS_STEP_TOO_SMALL
             break
         h = min(h, max_step, t_end - t)
-        # --- one DOP853 step
-        K[0] = f
+        # --- one DOP853 step, without allocations
+        K[0, :] = f
         for s in range(1, N_STAGES):
-            dy = np.zeros(n)
-            for i in range(s):
-                dy += _A[s, i] * K[i]
-            K[s] = fun(t + _C[s] * h, y + h * dy, p)
-        dy = np.zeros(n)
-        for i in range(N_STAGES):
-            dy += _B[i] * K[i]
-        y_new = y + h * dy
-        f_new = fun(t + h, y_new, p)
-        K[N_STAGES] = f_new
+            for m in range(n):
+                acc = 0.0
+                for i in range(s):
+                    acc += _A[s, i] * K[i, m]
+                ytmp[m] = y[m] + h * acc
+            fun(t + _C[s] * h, ytmp, p, K[s])
+        finite = True
+        for m in range(n):
+            acc = 0.0
+            for i in range(N_STAGES):
+                acc += _B[i] * K[i, m]
+            y_new[m] = y[m] + h * acc
+            finite = finite and np.isfinite(y_new[m])
+        fun(t + h, y_new, p, f_new)
+        K[N_STAGES, :] = f_new
         n_fev += N_STAGES
-        scale = atol + np.maximum(np.abs(y), np.abs(y_new)) * rtol
-        err5 = np.zeros(n)
-        err3 = np.zeros(n)
-        for i in range(N_STAGES + 1):
-            err5 += _E5[i] * K[i]
-            err3 += _E3[i] * K[i]
-        err5 /= scale
-        err3 /= scale
-        e5 = np.sum(err5 * err5)
-        e3 = np.sum(err3 * err3)
+        e5 = 0.0
+        e3 = 0.0
+        for m in range(n):
+            sc = atol + max(abs(y[m]), abs(y_new[m])) * rtol
+            a5 = 0.0
+            a3 = 0.0
+            for i in range(N_STAGES + 1):
+                a5 += _E5[i] * K[i, m]
+                a3 += _E3[i] * K[i, m]
+            e5 += (a5 / sc) ** 2
+            e3 += (a3 / sc) ** 2
         if e5 == 0.0 and e3 == 0.0:
             err = 0.0
         else:
             err = h * e5 / np.sqrt((e5 + 0.01 * e3) * n)
-        if not np.all(np.isfinite(y_new)):
+        if not finite or not np.isfinite(err):
             err = np.inf
         if err >= 1.0:
             if not np.isfinite(err) and h < 1e-12:
@@ -220,7 +236,7 @@ def _integrate(fun, events, y0, t0, t_end, t_first, dt_out, p, rtol, atol, max_s
         for k in range(n_ev):
             if np.isnan(ev_t[k]) and g_old[k] > 0.0 and g_new[k] <= 0.0:
                 if not dense_ready:
-                    _dense_coefficients(fun, p, t, h, y, y_new, f_new, K, F)
+                    _dense_coefficients(fun, p, t, h, y, y_new, f_new, K, F, ytmp)
                     n_fev += K.shape[0] - N_STAGES - 1
                     dense_ready = True
                 tk = _locate(events, p, F, y, t, h, k, g_old[k], g_new[k])
@@ -234,7 +250,7 @@ def _integrate(fun, events, y0, t0, t_end, t_first, dt_out, p, rtol, atol, max_s
                 break
             if t_k > t:
                 if not dense_ready:
-                    _dense_coefficients(fun, p, t, h, y, y_new, f_new, K, F)
+                    _dense_coefficients(fun, p, t, h, y, y_new, f_new, K, F, ytmp)
                     n_fev += K.shape[0] - N_STAGES - 1
                     dense_ready = True
                 t_out[k_out] = t_k
@@ -248,7 +264,10 @@ def _integrate(fun, events, y0, t0, t_end, t_first, dt_out, p, rtol, atol, max_s
                 k_out += 1
             status = STATUS_OK
             break
-        t, y, f, g_old = t_new, y_new, f_new, g_new
+        t = t_new
+        y[:] = y_new
+        f[:] = f_new
+        g_old = g_new
         h *= factor
     if status == STATUS_MAX_TIME and (k_out == 0 or t_out[k_out - 1] < t):
         t_out[k_out] = t

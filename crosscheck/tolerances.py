@@ -21,6 +21,8 @@ VERIFICATION = MappingProxyType({
                  "descent_tension": 1e-6, "free_fall_position": 1e-6, "free_fall_energy": 1e-8},
     "newton": {"steady_speed": 1e-6, "steady_tension": 1e-6, "descent_speed": 1e-6,
                "descent_tension": 1e-6, "free_fall_position": 1e-6, "free_fall_energy": 1e-8},
+    "symbolic": {"steady_speed": 1e-6, "steady_tension": 1e-6, "descent_speed": 1e-6,
+                 "descent_tension": 1e-6, "free_fall_position": 1e-6, "free_fall_energy": 1e-8},
     "point-mass": {"steady_speed": 1e-6, "descent_speed": 1e-6, "free_fall_position": 1e-6},
 })
 
@@ -30,6 +32,7 @@ VERIFICATION = MappingProxyType({
 AGREEMENT = MappingProxyType({
     "lagrange": {"position_m": 1e-4, "tension_rel_peak": 1e-4},
     "newton": {"position_m": 1e-4, "tension_rel_peak": 1e-4},
+    "symbolic": {"position_m": 1e-4, "tension_rel_peak": 1e-4},
     "point-mass": {"position_m": 2.0},
 })
 

@@ -11,8 +11,9 @@ from crosscheck.integrate import STATUS_MAX_TIME, STATUS_OK, integrate
 
 
 @njit
-def oscillator(t, y, p):
-    return np.array([y[1], -p[0] ** 2 * y[0]])
+def oscillator(t, y, p, out):
+    out[0] = y[1]
+    out[1] = -p[0] ** 2 * y[0]
 
 
 @njit
@@ -36,8 +37,8 @@ def test_exact_solution_output_grid_and_events():
 
 
 @njit
-def decay(t, y, p):
-    return -p[0] * y * (1.0 + 0.5 * np.sin(t))
+def decay(t, y, p, out):
+    out[:] = -p[0] * y * (1.0 + 0.5 * np.sin(t))
 
 
 @njit
@@ -50,6 +51,11 @@ def test_matches_scipy_dop853_and_reaches_t_end():
     sol = integrate(decay, never, np.array([1.0, 2.0]), 0.0, 5.0, 0.1, p, rtol=1e-10,
                     atol=1e-12)
     assert sol.status == STATUS_MAX_TIME and sol.t[-1] == pytest.approx(5.0)
-    ref = solve_ivp(lambda t, y: decay(t, y, p), (0, 5), [1.0, 2.0], method="DOP853",
+    def f(t, y):
+        out = np.empty(2)
+        decay(t, y, p, out)
+        return out
+
+    ref = solve_ivp(f, (0, 5), [1.0, 2.0], method="DOP853",
                     rtol=1e-12, atol=1e-14, t_eval=sol.t)
     assert np.max(np.abs(sol.y - ref.y.T)) < 1e-9

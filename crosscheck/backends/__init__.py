@@ -10,9 +10,11 @@ from .base import Backend, BackendError, Capability, RawSolution
 from .lagrange import LagrangeBackend
 from .newton import NewtonBackend
 from .point_mass import PointMassBackend
+from .symbolic import SymbolicBackend
 
 REGISTRY: dict[str, type[Backend]] = {
     LagrangeBackend.name: LagrangeBackend,
+    SymbolicBackend.name: SymbolicBackend,
     NewtonBackend.name: NewtonBackend,
     PointMassBackend.name: PointMassBackend,
 }

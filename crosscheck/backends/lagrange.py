@@ -24,24 +24,52 @@ from .base import Backend, BackendError, Capability, RawSolution
 
 
 @njit(cache=True)
-def accelerations(y, p):
-    """q̈ (5,) and the total non-riser force on B (Fx, Fy) for state y = (q, q̇)."""
-    q, dq = y[:5], y[5:10]
+def _solve_spd(A, b):
+    """Solve A x = b in place (b ← x) for a small symmetric positive-definite A (Cholesky)."""
+    n = b.shape[0]
+    for j in range(n):
+        d = A[j, j]
+        for k in range(j):
+            d -= A[j, k] * A[j, k]
+        d = math.sqrt(d)
+        A[j, j] = d
+        for i in range(j + 1, n):
+            v = A[i, j]
+            for k in range(j):
+                v -= A[i, k] * A[j, k]
+            A[i, j] = v / d
+    for i in range(n):
+        v = b[i]
+        for k in range(i):
+            v -= A[i, k] * b[k]
+        b[i] = v / A[i, i]
+    for i in range(n - 1, -1, -1):
+        v = b[i]
+        for k in range(i + 1, n):
+            v -= A[k, i] * b[k]
+        b[i] = v / A[i, i]
+
+
+@njit(cache=True)
+def accelerations_into(y, p, A, rhs):
+    """q̈ into ``rhs`` (5,) for state y = (q, q̇), using ``A`` (5, 5) as work space.
+
+    Returns the non-riser force on B, (Fx, Fy), for the tension recovery.
+    """
     mp, mb, g = p[P.MP], p[P.MB], p[P.G]
-    lp, lc, lb = p[P.LP], p[P.LC], p[P.LB]
-    phi = q[2:5]
-    dphi = dq[2:5]
-    ell = np.array([lp, lc, lb])
-    sin, cos = np.sin(phi), np.cos(phi)
-    vx, vy = dq[0], dq[1]
+    ell = (p[P.LP], p[P.LC], p[P.LB])
+    phi = (y[2], y[3], y[4])
+    dphi = (y[7], y[8], y[9])
+    sin = (math.sin(phi[0]), math.sin(phi[1]), math.sin(phi[2]))
+    cos = (math.cos(phi[0]), math.cos(phi[1]), math.cos(phi[2]))
+    vx, vy = y[5], y[6]
     # loads (shared physics)
-    fpx, fpy, mzp, a11, a22, a66 = parachute_nongravity(vx, vy, phi[0], q[1], p)
+    fpx, fpy, mzp, a11, a22, a66 = parachute_nongravity(vx, vy, phi[0], y[1], p)
     fpy -= mp * g
-    xb, yb, vxb, vyb = projectile_state(q, dq, p)
+    _, yb, vxb, vyb = projectile_state(y[:5], y[5:10], p)
     fbx, fby, mzb = projectile_nongravity(vxb, vyb, phi[2], yb, p)
     fby -= mb * g
-    # mass matrix A (eq. 12, as printed: correct)
-    A = np.empty((5, 5))
+    # mass matrix A (eq. 12 as printed: correct)
     cp, sp = cos[0], sin[0]
     A[0, 0] = mp + mb + a11 * cp * cp + a22 * sp * sp
     A[0, 1] = A[1, 0] = (a22 - a11) * cp * sp
@@ -50,41 +78,50 @@ def accelerations(y, p):
         A[0, 2 + k] = A[2 + k, 0] = -mb * ell[k] * sin[k]
         A[1, 2 + k] = A[2 + k, 1] = -mb * ell[k] * cos[k]
         for j in range(3):
-            A[2 + j, 2 + k] = mb * ell[j] * ell[k] * math.cos(phi[j] - phi[k])
+            # cos(φj − φk) = cos φj cos φk + sin φj sin φk
+            A[2 + j, 2 + k] = mb * ell[j] * ell[k] * (cos[j] * cos[k] + sin[j] * sin[k])
     A[2, 2] += p[P.JP] + a66
     A[4, 4] += p[P.JB]
     # B q̇² + C (derived)
-    rhs = np.zeros(5)
-    w2 = dphi * dphi
+    for i in range(5):
+        rhs[i] = 0.0
     for k in range(3):
-        rhs[0] += mb * ell[k] * w2[k] * cos[k]
-        rhs[1] -= mb * ell[k] * w2[k] * sin[k]
+        w2 = dphi[k] * dphi[k]
+        rhs[0] += mb * ell[k] * w2 * cos[k]
+        rhs[1] -= mb * ell[k] * w2 * sin[k]
         for j in range(3):
-            rhs[2 + j] -= mb * ell[j] * ell[k] * w2[k] * math.sin(phi[j] - phi[k])
+            # sin(φj − φk) = sin φj cos φk − cos φj sin φk
+            rhs[2 + j] -= mb * ell[j] * ell[k] * w2 * (sin[j] * cos[k] - cos[j] * sin[k])
     s2, c2 = 2.0 * sp * cp, cp * cp - sp * sp
     dam = a22 - a11
     rhs[0] -= dam * dphi[0] * (vx * s2 + vy * c2)
     rhs[1] -= dam * dphi[0] * (vx * c2 - vy * s2)
-    ve, vn = vx * cp - vy * sp, vx * sp + vy * cp
-    rhs[2] += dam * ve * vn
+    rhs[2] += dam * (vx * cp - vy * sp) * (vx * sp + vy * cp)
     # generalized forces Q = Jpᵀ Fp + Jbᵀ Fb − Mzp ∂φp/∂q − Mzb ∂φb/∂q (eq. 24 generalized)
     rhs[0] += fpx + fbx
     rhs[1] += fpy + fby
     for k in range(3):
-        # ∂rb/∂φk = −lk n(φk)
-        rhs[2 + k] -= ell[k] * (fbx * sin[k] + fby * cos[k])
+        rhs[2 + k] -= ell[k] * (fbx * sin[k] + fby * cos[k])  # ∂rb/∂φk = −lk n(φk)
     rhs[2] -= mzp
     rhs[4] -= mzb
-    return np.linalg.solve(A, rhs), fbx, fby
+    _solve_spd(A, rhs)
+    return fbx, fby
 
 
 @njit(cache=True)
-def rhs(t, y, p):
-    """(q̇, q̈) for the integrator."""
-    out = np.empty(10)
-    out[:5] = y[5:10]
-    out[5:], _, _ = accelerations(y, p)
-    return out
+def accelerations(y, p):
+    """q̈ (5,) and the total non-riser force on B (Fx, Fy) for state y = (q, q̇)."""
+    ddq = np.empty(5)
+    fbx, fby = accelerations_into(y, p, np.empty((5, 5)), ddq)
+    return ddq, fbx, fby
+
+
+@njit(cache=True)
+def rhs(t, y, p, out):
+    """(q̇, q̈) into ``out`` for the integrator."""
+    for i in range(5):
+        out[i] = y[5 + i]
+    accelerations_into(y, p, np.empty((5, 5)), out[5:])
 
 
 @njit(cache=True)

@@ -100,13 +100,12 @@ def solve_tension(y, p):
 
 
 @njit(cache=True)
-def rhs(t, y, p):
-    out = np.empty(12)
-    out[:6] = y[6:]
+def rhs(t, y, p, out):
+    for i in range(6):
+        out[i] = y[6 + i]
     _, acc = solve_tension(y, p)
     for i in range(6):
         out[6 + i] = acc[i]
-    return out
 
 
 @njit(cache=True)

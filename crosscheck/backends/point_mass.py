@@ -23,12 +23,12 @@ from .lagrange import solution_to_raw, warm_up
 
 
 @njit(cache=True)
-def rhs(t, y, p):
+def rhs(t, y, p, out):
     vx, vy = y[2], y[3]
     v = math.hypot(vx, vy)
     m = p[P.MP] + p[P.MB]
     k = 0.5 * density(y[1], p) * (p[P.CTP] * p[P.SP] + p[P.CDB] * p[P.SB]) * v / m
-    return np.array([vx, vy, -k * vx, -k * vy - p[P.G]])
+    out[0], out[1], out[2], out[3] = vx, vy, -k * vx, -k * vy - p[P.G]
 
 
 @njit(cache=True)
