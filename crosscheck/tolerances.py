@@ -24,6 +24,9 @@ VERIFICATION = MappingProxyType({
     "symbolic": {"steady_speed": 1e-6, "steady_tension": 1e-6, "descent_speed": 1e-6,
                  "descent_tension": 1e-6, "free_fall_position": 1e-6, "free_fall_energy": 1e-8},
     "point-mass": {"steady_speed": 1e-6, "descent_speed": 1e-6, "free_fall_position": 1e-6},
+    # first-order fixed step (1 ms): the free-fall parabola is off by ½ g·dt·t
+    "pymunk": {"steady_speed": 1e-9, "steady_tension": 1e-8, "descent_speed": 2e-4,
+               "descent_tension": 1e-3, "free_fall_position": 0.15, "free_fall_energy": 3e-4},
 })
 
 # metric -> meaning
@@ -34,6 +37,7 @@ AGREEMENT = MappingProxyType({
     "newton": {"position_m": 1e-4, "tension_rel_peak": 1e-4},
     "symbolic": {"position_m": 1e-4, "tension_rel_peak": 1e-4},
     "point-mass": {"position_m": 2.0},
+    "pymunk": {"position_m": 0.15, "tension_rel_peak": 2e-3},
 })
 
 

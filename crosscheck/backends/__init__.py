@@ -10,10 +10,12 @@ from .base import Backend, BackendError, Capability, RawSolution
 from .lagrange import LagrangeBackend
 from .newton import NewtonBackend
 from .point_mass import PointMassBackend
+from .pymunk_backend import PymunkBackend
 from .symbolic import SymbolicBackend
 
 REGISTRY: dict[str, type[Backend]] = {
     LagrangeBackend.name: LagrangeBackend,
+    PymunkBackend.name: PymunkBackend,
     SymbolicBackend.name: SymbolicBackend,
     NewtonBackend.name: NewtonBackend,
     PointMassBackend.name: PointMassBackend,
