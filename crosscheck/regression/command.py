@@ -1,0 +1,204 @@
+"""``crosscheck regress SCENARIO... --reference DIR [--backends ...] [--update] [--set k=v]``.
+
+Exit status: 0 every check passed (or the references were updated); 1 a check failed or a
+backend failed; 2 a user mistake: a bad scenario, an unknown backend, or a reference or
+tolerance file that cannot be used (missing, corrupt, missing columns, too short an overlap).
+Every reference is read before any backend runs, so a bad one fails fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from ..scenario import Scenario
+    from .references import Reference
+    from .tolerance_file import ToleranceTable
+
+EXIT_OK, EXIT_FAILED = 0, 1
+
+
+def add_parser(subparsers) -> None:
+    p = subparsers.add_parser(
+        "regress", help="check runs against stored reference curves (or --update them)",
+        description="Run the backends on each scenario and compare every channel with the "
+        "reference curves in DIR/<scenario name>/<backend>.csv, with the tolerances declared "
+        "in DIR/tolerances.toml. On failure print the table (channel, metric, value, "
+        "tolerance, time of the worst deviation) and exit 1. --update rewrites the "
+        "references and prints what changed.")
+    p.add_argument("scenario", nargs="+", help="scenario TOML file(s) (see models/)")
+    p.add_argument("--reference", required=True, metavar="DIR",
+                   help="reference directory (holds tolerances.toml)")
+    p.add_argument("--backends", nargs="+", metavar="NAME",
+                   help="backends to check (default: every backend with a reference)")
+    p.add_argument("--update", action="store_true",
+                   help="rewrite the references from fresh runs and report the changes")
+    p.add_argument("--set", dest="overrides", action="append", default=[],
+                   metavar="SECTION.KEY=VALUE", help="override a scenario key (repeatable)")
+    p.add_argument("-v", "--verbose", action="store_true",
+                   help="print the table for passing runs too")
+    p.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..cli import UsageError
+    from ..compare import ComparisonError
+    from .references import ReferenceStoreError
+    from .tolerance_file import read_tolerances
+
+    root = Path(args.reference)
+    try:
+        table = read_tolerances(root)
+        jobs = [_plan(path, root, args) for path in args.scenario]
+        if args.update:
+            return _update(jobs, root, table, args.overrides)
+        return _regress(jobs, table, args)
+    except (ReferenceStoreError, ComparisonError) as exc:
+        raise UsageError(str(exc)) from None
+
+
+def _plan(path: str, root: Path, args):
+    """(scenario path, scenario name, [(backend, reference or problem)]) for one scenario."""
+    from ..backends import UnknownBackendError, get_backend
+    from ..cli import UsageError
+    from ..scenario import load_scenario
+    from .references import ReferenceStoreError, read_reference, stored_backends
+
+    name = load_scenario(path, args.overrides).meta.name
+    names = _backend_names(args.backends) or stored_backends(root, name)
+    if not names:
+        hint = "give --backends" if args.update else "create them with --update --backends"
+        raise UsageError(f"no references for scenario {name!r} in {root / name} ({hint})")
+    stored, backends = stored_backends(root, name), []
+    for b in names:
+        try:
+            backend = get_backend(b)
+        except UnknownBackendError as exc:
+            raise UsageError(f"--backends: {exc}") from None
+        if args.update:
+            try:  # the old reference, to report the changes; a bad one is replaced
+                old: Reference | str | None = read_reference(root, name, b)
+            except ReferenceStoreError as exc:
+                old = str(exc) if b in stored else None
+        else:
+            old = read_reference(root, name, b)  # a bad reference stops here, before any run
+        backends.append((backend, old))
+    return path, name, backends
+
+
+def _backend_names(given: list[str] | None) -> list[str]:
+    return [n for item in given or [] for n in item.split(",") if n]
+
+
+def _scenario(path: str, output_step: float | None, overrides: list[str]) -> Scenario:
+    from ..scenario import load_scenario
+
+    step = [f"simulation.output_step={output_step!r}"] if output_step else []
+    return load_scenario(path, [*step, *overrides])
+
+
+def _execute(backend, scenario: Scenario):
+    from ..backends import BackendError
+
+    try:
+        return backend.run(scenario)
+    except BackendError as exc:
+        print(f"{scenario.meta.name} / {backend.name}: FAIL, the run failed: {exc}")
+        return None
+
+
+def _regress(jobs, table: ToleranceTable, args) -> int:
+    from .check import check_reference
+
+    failed = total = 0
+    for path, name, backends in jobs:
+        for backend, reference in backends:
+            total += 1
+            trajectory = _execute(backend, _scenario(path, reference.output_step,
+                                                     args.overrides))
+            if trajectory is None:
+                failed += 1
+                continue
+            verdict = check_reference(trajectory, reference, table, name)
+            if verdict.passed and not args.verbose:
+                print(verdict.summary())
+                for note in verdict.notes:
+                    print(f"  note: {note}")
+            else:
+                print(verdict.table())
+            failed += not verdict.passed
+    print(f"regress: {total - failed} passed, {failed} failed")
+    return EXIT_FAILED if failed else EXIT_OK
+
+
+def _update(jobs, root: Path, table: ToleranceTable, overrides: list[str]) -> int:
+    from .references import write_reference
+
+    failed = 0
+    for path, name, backends in jobs:
+        for backend, old in backends:
+            scenario = _scenario(path, table.output_step, overrides)
+            trajectory = _execute(backend, scenario)
+            if trajectory is None:
+                failed += 1
+                continue
+            declared = table.resolve(name, backend.name)
+            channels = list(dict.fromkeys(
+                c for d in declared for c in (("x_b", "y_b") if d == "position" else (d,))))
+            new = write_reference(root, scenario, trajectory, channels)
+            print(f"{name} / {backend.name}: wrote {new.path} ({len(new.frame)} rows, "
+                  f"{len(new.channels)} channels, output step {new.output_step:g} s)")
+            for line in _changes(old, new, declared):
+                print(f"  {line}")
+    print(f"regress --update: {sum(len(b) for *_, b in jobs) - failed} written, "
+          f"{failed} failed")
+    return EXIT_FAILED if failed else EXIT_OK
+
+
+def _changes(old: Reference | str | None, new: Reference, declared) -> list[str]:
+    """What changed from ``old`` to ``new``: per channel max |Δ| and where, vs tolerance."""
+    from ..compare import ComparisonError, compare_frames
+
+    if old is None:
+        return ["new reference"]
+    if isinstance(old, str):
+        return [f"replaced an unusable reference: {old}"]
+    lines = []
+    for key, label in (("digest", "scenario digest"), ("engine", "engine")):
+        a = old.digest if key == "digest" else old.meta.get(key)
+        b = new.digest if key == "digest" else new.meta.get(key)
+        if a != b:
+            lines.append(f"{label}: {a} → {b}")
+    common = [c for c in new.channels if c in old.channels]
+    if {"x_b", "y_b"} <= set(common):
+        common.insert(0, "position")
+    gone = [c for c in old.channels if c not in new.channels]
+    added = [c for c in new.channels if c not in old.channels]
+    if gone or added:
+        lines.append(f"channels: removed {gone or 'none'}, added {added or 'none'}")
+    if not common:
+        return [*lines, "no channel in common with the old reference"]
+    try:
+        comparison = compare_frames(new.frame, old.frame, name="new", reference_name="old",
+                                    channels=common)
+    except ComparisonError as exc:
+        return [*lines, f"not comparable with the old reference: {exc}"]
+    if old.frame["t"].iloc[-1] != new.frame["t"].iloc[-1] or len(old.frame) != len(new.frame):
+        lines.append(f"span: {old.frame['t'].iloc[-1]:.6g} s ({len(old.frame)} rows) → "
+                     f"{new.frame['t'].iloc[-1]:.6g} s ({len(new.frame)} rows)")
+    moved = [(c, m) for c, m in comparison.channels.items() if m.max_abs > 0]
+    if not moved:
+        return [*lines, "curves unchanged (max |Δ| = 0 in every channel)"]
+    small = []
+    for c, m in moved:
+        tol = declared.get(c, {}).get("max_abs")
+        if tol and m.max_abs < 0.01 * tol:
+            small.append(c)
+            continue
+        share = f" ({m.max_abs / tol:.3g} × its max_abs tolerance)" if tol else ""
+        lines.append(f"{c}: max |Δ| = {m.max_abs:.4g} at t = {m.t_worst:.3f} s{share}")
+    if small:
+        lines.append(f"moved by less than 1% of their max_abs tolerance: {', '.join(small)}")
+    return lines

@@ -1,0 +1,181 @@
+"""The reference store: ``DIR/<scenario name>/<backend>.csv`` and ``<backend>.json``.
+
+The CSV holds ``t`` (s, the scenario's clock) and the reference channels in SI units
+(MODEL.md §7; angles in radians, clockwise φ).  The JSON holds the metadata; only
+``channels`` (the list of channels the CSV must hold) is required, so a curve digitised from
+a figure can be stored by hand with ``{"channels": ["v_b"]}``.  References written by
+``crosscheck regress --update`` also record the scenario's digest (``Scenario.digest()`` of
+the scenario as run), the backend, its engine version and settings, the crosscheck version,
+the date and the output step, which ``regress`` uses again.
+
+Every problem (missing or unreadable file, malformed JSON, missing columns, non-numeric or
+non-finite values) is a :class:`ReferenceStoreError` with one line naming the file.
+"""
+
+from __future__ import annotations
+
+import datetime
+import json
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from .. import __version__
+from ..scenario import Scenario
+from ..trajectory import Trajectory, atomic_write_text, to_jsonable
+
+FORMAT = 1
+FLOAT_FORMAT = "%.12g"  # channels: rounding ≈ 5e-8 m at 10 km, far below any tolerance
+
+
+class ReferenceStoreError(ValueError):
+    """A reference or tolerance file that cannot be used: one line naming the file."""
+
+
+@dataclass(frozen=True)
+class Reference:
+    """One stored reference curve set: ``frame`` has ``t`` and :attr:`channels`."""
+
+    backend: str
+    frame: pd.DataFrame
+    meta: dict[str, Any] = field(default_factory=dict)
+    path: Path | None = None
+
+    @property
+    def channels(self) -> list[str]:
+        return list(self.meta["channels"])
+
+    @property
+    def output_step(self) -> float | None:
+        """The output step the reference was written with, s (None if not recorded)."""
+        step = self.meta.get("output_step")
+        return float(step) if step is not None else None
+
+    @property
+    def digest(self) -> str | None:
+        return (self.meta.get("scenario") or {}).get("digest")
+
+
+def scenario_directory(root: str | Path, scenario_name: str) -> Path:
+    return Path(root) / scenario_name
+
+
+def stored_backends(root: str | Path, scenario_name: str) -> list[str]:
+    """The backends that have a reference (a ``.json`` or ``.csv``) for the scenario."""
+    folder = scenario_directory(root, scenario_name)
+    if not folder.is_dir():
+        return []
+    return sorted({p.stem for p in folder.iterdir() if p.suffix in (".csv", ".json")})
+
+
+def read_reference(root: str | Path, scenario_name: str, backend: str) -> Reference:
+    """Read and validate one reference; :class:`ReferenceStoreError` on any problem."""
+    folder = scenario_directory(root, scenario_name)
+    csv, side = folder / f"{backend}.csv", folder / f"{backend}.json"
+    meta = _read_meta(side, backend)
+    frame = _read_frame(csv, meta["channels"])
+    return Reference(backend=backend, frame=frame, meta=meta, path=csv)
+
+
+def _read_meta(path: Path, backend: str) -> dict[str, Any]:
+    try:
+        meta = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ReferenceStoreError(f"{path}: reference metadata not found") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ReferenceStoreError(f"{path}: cannot be read ({exc})") from None
+    except json.JSONDecodeError as exc:
+        raise ReferenceStoreError(f"{path}: corrupt JSON ({exc})") from None
+    if not isinstance(meta, dict):
+        raise ReferenceStoreError(f"{path}: expected a JSON object")
+    channels = meta.get("channels")
+    if (not isinstance(channels, list) or not channels
+            or not all(isinstance(c, str) and c and c != "t" for c in channels)):
+        raise ReferenceStoreError(f"{path}: 'channels' must be a non-empty list of column "
+                                  "names other than 't'")
+    if meta.get("backend", backend) != backend:
+        raise ReferenceStoreError(f"{path}: written for backend {meta['backend']!r}, stored "
+                                  f"as {backend!r}")
+    step = meta.get("output_step")
+    if step is not None and (isinstance(step, bool) or not isinstance(step, int | float)
+                             or not step > 0):
+        raise ReferenceStoreError(f"{path}: output_step = {step!r}: expected a positive number")
+    return meta
+
+
+def _read_frame(path: Path, channels: Iterable[str]) -> pd.DataFrame:
+    try:
+        frame = pd.read_csv(path)
+    except FileNotFoundError:
+        raise ReferenceStoreError(f"{path}: reference curve not found") from None
+    except (OSError, UnicodeDecodeError, pd.errors.ParserError, pd.errors.EmptyDataError) \
+            as exc:
+        raise ReferenceStoreError(f"{path}: corrupt CSV ({str(exc).strip()})") from None
+    wanted = ["t", *channels]
+    missing = [c for c in wanted if c not in frame.columns]
+    if missing:
+        raise ReferenceStoreError(f"{path}: missing columns: {', '.join(missing)} (the "
+                                  "metadata lists them)")
+    frame = frame[wanted]
+    try:
+        values = frame.to_numpy(dtype=float)
+    except ValueError:
+        raise ReferenceStoreError(f"{path}: corrupt CSV (non-numeric values)") from None
+    if values.shape[0] < 2:
+        raise ReferenceStoreError(f"{path}: fewer than two rows")
+    bad = ~np.isfinite(values)
+    if bad.any():
+        row, col = np.argwhere(bad)[0]
+        raise ReferenceStoreError(f"{path}: corrupt CSV (non-finite {wanted[col]} in data row "
+                                  f"{row + 1})")
+    if not np.all(np.diff(values[:, 0]) > 0):
+        raise ReferenceStoreError(f"{path}: corrupt CSV ('t' does not increase strictly)")
+    return pd.DataFrame(values, columns=wanted)
+
+
+def write_reference(root: str | Path, scenario: Scenario, trajectory: Trajectory,
+                    channels: Iterable[str]) -> Reference:
+    """Write ``trajectory``'s ``channels`` as the reference of its backend on ``scenario``.
+
+    ``scenario`` is the scenario as run (its output step and digest are recorded).  Channels
+    that are all NaN in the run (a quantity the backend does not model) are left out; a
+    channel that is not a column of the run is an error.
+    """
+    data = trajectory.data
+    absent = [c for c in channels if c not in data.columns]
+    if absent:
+        raise ReferenceStoreError(f"{trajectory.backend}: run has no columns "
+                                  f"{', '.join(absent)}")
+    kept = [c for c in channels if np.isfinite(data[c].to_numpy(dtype=float)).all()]
+    if not kept:
+        raise ReferenceStoreError(f"{trajectory.backend}: no finite channel to store")
+    folder = scenario_directory(root, scenario.meta.name)
+    csv, side = folder / f"{trajectory.backend}.csv", folder / f"{trajectory.backend}.json"
+    frame = data[["t", *kept]]
+    written = frame.copy()
+    # t in full (shortest round-trip) precision, so that the exact stop row stays on the grid
+    written["t"] = [repr(float(t)) for t in frame["t"]]
+    meta = {
+        "format": FORMAT,
+        "backend": trajectory.backend,
+        "scenario": {"name": scenario.meta.name, "source": scenario.source,
+                     "digest": scenario.digest()},
+        "engine": trajectory.meta.get("engine"),
+        "crosscheck_version": __version__,
+        "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
+        "output_step": scenario.simulation.output_step,
+        "channels": kept,
+        "rows": len(frame),
+        "t_start": float(frame["t"].iloc[0]),
+        "t_end": float(frame["t"].iloc[-1]),
+        "settings": trajectory.meta.get("settings", {}),
+        "reached_stop": bool(trajectory.meta.get("events", {}).get("stop", {})
+                             .get("reached_stop_altitude", True)),
+    }
+    atomic_write_text(csv, written.to_csv(index=False, float_format=FLOAT_FORMAT))
+    atomic_write_text(side, json.dumps(to_jsonable(meta), indent=2) + "\n")
+    return read_reference(root, scenario.meta.name, trajectory.backend)

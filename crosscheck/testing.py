@@ -1,0 +1,102 @@
+"""Assertions for users' own test suites (pytest or plain ``assert``-style code).
+
+::
+
+    from crosscheck.testing import assert_trajectory_matches, assert_matches_reference
+
+    def test_my_change_keeps_the_descent(tmp_path):
+        tr = get_backend("lagrange").run(load_scenario("models/zhu_liu_2009.toml"))
+        assert_matches_reference(tr, "reports/reference")          # the project's store
+        assert_trajectory_matches(tr, "figure7_digitised.csv",       # any curve, any sampling
+                                  {"v_b": 0.5, "tension": {"max_abs": 20, "nrms": 0.02}})
+
+Both raise :class:`AssertionError` with the readable table (channel, metric, value,
+tolerance, time of the worst deviation) when a check fails, and with a one-line reason when
+the reference cannot be used (missing or corrupt file, missing columns, too short an
+overlap): never a pass.  pytest shows the message as the failure.
+
+Why not pytest-regressions' ``dataframe_regression``: it compares row by row on identical
+shapes, with one rtol/atol per column; a reference curve here may be sampled at other times
+or over part of the span and is checked per metric on the overlap, which is what
+:func:`crosscheck.compare.compare_frames` does.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+
+import pandas as pd
+
+from .compare import ComparisonError
+from .regression.check import Verdict, check_frame, check_reference
+from .regression.references import ReferenceStoreError, read_reference
+from .regression.tolerance_file import DEFAULT_MIN_OVERLAP, normalise, read_tolerances
+from .trajectory import Trajectory, TrajectoryError
+
+__all__ = ["assert_trajectory_matches", "assert_matches_reference"]
+
+
+def assert_trajectory_matches(
+    trajectory: Trajectory | pd.DataFrame,
+    reference: Trajectory | pd.DataFrame | str | Path,
+    tolerances: Mapping[str, float | Mapping[str, float]],
+    *,
+    min_overlap: float = DEFAULT_MIN_OVERLAP,
+) -> Verdict:
+    """Assert that ``trajectory`` matches ``reference`` within ``tolerances``.
+
+    ``reference`` is a trajectory, a table with a ``t`` column (s) or a CSV file of one;
+    it may be sampled at other times than the run, or over part of its span.
+    ``tolerances`` maps a channel (a MODEL.md §7 column in SI units, or ``position`` for
+    |r_b − r_b,ref| in m) to ``{metric: tolerance}`` with metrics ``max_abs``, ``rms``
+    (channel's unit), ``nrms``, ``theil``; a bare number is a ``max_abs`` tolerance.  Every
+    named channel must be in both.  Returns the :class:`Verdict` when every check passes.
+    """
+    try:
+        wanted = normalise(tolerances)
+        ref_frame, ref_name = _frame(reference, "reference")
+        run_frame, run_name = _frame(trajectory, "trajectory")
+        verdict = check_frame(run_frame, ref_frame, wanted, min_overlap=min_overlap,
+                              label=run_name, reference_name=ref_name)
+    except (ComparisonError, ReferenceStoreError, TrajectoryError) as exc:
+        raise AssertionError(f"cannot compare: {exc}") from None
+    if not verdict.passed:
+        raise AssertionError(verdict.table())
+    return verdict
+
+
+def assert_matches_reference(trajectory: Trajectory, directory: str | Path) -> Verdict:
+    """Assert that a run matches its reference in a store (``crosscheck regress``'s layout).
+
+    The reference is ``directory/<scenario name>/<backend>.csv`` for the run's scenario and
+    backend (from ``trajectory.meta``), checked with ``directory/tolerances.toml``.  The run
+    need not use the reference's output step: it is interpolated onto the reference's times.
+    """
+    scenario = (trajectory.meta.get("scenario") or {}).get("name")
+    if not scenario:
+        raise AssertionError("cannot compare: the trajectory's metadata names no scenario")
+    try:
+        table = read_tolerances(directory)
+        reference = read_reference(directory, scenario, trajectory.backend)
+        verdict = check_reference(trajectory, reference, table, scenario)
+    except (ComparisonError, ReferenceStoreError) as exc:
+        raise AssertionError(f"cannot compare: {exc}") from None
+    if not verdict.passed:
+        raise AssertionError(verdict.table())
+    return verdict
+
+
+def _frame(value: Trajectory | pd.DataFrame | str | Path, role: str) -> tuple[pd.DataFrame, str]:
+    if isinstance(value, Trajectory):
+        return value.data, value.backend
+    if isinstance(value, pd.DataFrame):
+        return value, role
+    path = Path(value)
+    try:
+        return pd.read_csv(path), str(path)
+    except FileNotFoundError:
+        raise ReferenceStoreError(f"{path}: not found") from None
+    except (OSError, UnicodeDecodeError, pd.errors.ParserError, pd.errors.EmptyDataError) \
+            as exc:
+        raise ReferenceStoreError(f"{path}: corrupt CSV ({str(exc).strip()})") from None
