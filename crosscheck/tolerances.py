@@ -23,6 +23,11 @@ VERIFICATION = MappingProxyType({
                "descent_tension": 1e-6, "free_fall_position": 1e-6, "free_fall_energy": 1e-8},
     "symbolic": {"steady_speed": 1e-6, "steady_tension": 1e-6, "descent_speed": 1e-6,
                  "descent_tension": 1e-6, "free_fall_position": 1e-6, "free_fall_energy": 1e-8},
+    "exudyn": {"steady_speed": 1e-6, "steady_tension": 1e-6, "descent_speed": 1e-6,
+               "descent_tension": 1e-6, "free_fall_position": 1e-6, "free_fall_energy": 1e-8},
+    "exudyn-tree": {"steady_speed": 1e-6, "steady_tension": 1e-6, "descent_speed": 1e-6,
+                    "descent_tension": 1e-6, "free_fall_position": 1e-6,
+                    "free_fall_energy": 1e-8},
     "point-mass": {"steady_speed": 1e-6, "descent_speed": 1e-6, "free_fall_position": 1e-6},
     # first-order fixed step (1 ms): the free-fall parabola is off by ½ g·dt·t
     "pymunk": {"steady_speed": 1e-9, "steady_tension": 1e-8, "descent_speed": 2e-4,
@@ -36,6 +41,8 @@ AGREEMENT = MappingProxyType({
     "lagrange": {"position_m": 1e-4, "tension_rel_peak": 1e-4},
     "newton": {"position_m": 1e-4, "tension_rel_peak": 1e-4},
     "symbolic": {"position_m": 1e-4, "tension_rel_peak": 1e-4},
+    "exudyn": {"position_m": 1e-3, "tension_rel_peak": 1e-3},
+    "exudyn-tree": {"position_m": 1e-3, "tension_rel_peak": 1e-3},
     "point-mass": {"position_m": 2.0},
     "pymunk": {"position_m": 0.15, "tension_rel_peak": 2e-3},
 })

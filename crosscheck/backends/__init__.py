@@ -7,6 +7,8 @@ module imports without them.
 from __future__ import annotations
 
 from .base import Backend, BackendError, Capability, RawSolution
+from .exudyn_backend import ExudynBackend
+from .exudyn_tree import ExudynTreeBackend
 from .lagrange import LagrangeBackend
 from .newton import NewtonBackend
 from .point_mass import PointMassBackend
@@ -15,6 +17,8 @@ from .symbolic import SymbolicBackend
 
 REGISTRY: dict[str, type[Backend]] = {
     LagrangeBackend.name: LagrangeBackend,
+    ExudynBackend.name: ExudynBackend,
+    ExudynTreeBackend.name: ExudynTreeBackend,
     PymunkBackend.name: PymunkBackend,
     SymbolicBackend.name: SymbolicBackend,
     NewtonBackend.name: NewtonBackend,
