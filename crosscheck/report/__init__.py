@@ -1,0 +1,27 @@
+"""The validation report: every backend on one scenario, compared, plotted and judged.
+
+The pipeline, one module per stage:
+
+- :mod:`.runner`: run the backends (and, optionally, their convergence sweeps) in parallel
+  worker processes with a progress bar; a backend that raises is recorded as failed;
+- :mod:`.convergence`: the tolerance / step levels of a backend and the observed orders;
+- :mod:`.metrics`: comparisons against the reference backend, events, invariants, run
+  times, verdicts against :data:`crosscheck.tolerances.AGREEMENT`, external curves;
+- :mod:`.figures`: the PNG figures (one colour and line style per backend throughout);
+- :mod:`.html`: header facts (date, git revision, versions), tables and the jinja2 page;
+- :mod:`.build`: the whole report written atomically into one directory;
+- :mod:`.command`: the ``crosscheck report`` subcommand.
+"""
+
+from __future__ import annotations
+
+__all__ = ["ReportOptions", "build_report"]
+
+
+def __getattr__(name: str):
+    # lazy: the CLI imports .command to build its parser; matplotlib etc. load only on use
+    if name in __all__:
+        from . import build
+
+        return getattr(build, name)
+    raise AttributeError(name)

@@ -1,0 +1,354 @@
+"""Numbers of the report: comparisons, verdicts, events, invariants, run times, curves.
+
+Everything here consumes :class:`~.runner.BackendResult` (trajectories and errors) and
+produces plain records; nothing draws or writes.  The verdicts apply the tolerances of
+:data:`crosscheck.tolerances.AGREEMENT` (possibly overridden on the command line), with the
+metric names defined there:
+
+- ``position_m``: max |r_b − r_b,ref| over the descent, m (the ``position`` channel of
+  :func:`crosscheck.compare.compare`);
+- ``tension_rel_peak``: max |T − T_ref| / max T_ref.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from ..compare import METRICS, Comparison, ComparisonError, compare, compare_frames
+from ..physics import params as P
+from ..trajectory import COLUMNS, Trajectory
+from .convergence import ConvergencePoint, observed_order, position_difference
+from .runner import BackendResult
+
+
+# ----------------------------------------------------------------------------- comparisons
+def reference_comparisons(results: Mapping[str, BackendResult],
+                          reference: str) -> dict[str, Comparison | str]:
+    """Each successful backend (the reference included) against the reference backend.
+
+    A value is the :class:`Comparison`, or the error text when it cannot be compared.
+    """
+    ref = results.get(reference)
+    out: dict[str, Comparison | str] = {}
+    for name, res in results.items():
+        if not res.ok:
+            continue
+        if ref is None or not ref.ok:
+            out[name] = f"the reference backend {reference!r} did not run"
+            continue
+        try:
+            out[name] = compare(res.trajectory, ref.trajectory)
+        except ComparisonError as exc:
+            out[name] = str(exc)
+    return out
+
+
+# ----------------------------------------------------------------------------- verdicts
+def _position_m(cmp: Comparison, ref: Trajectory) -> float:
+    return cmp.metric("position", "max_abs")
+
+
+def _tension_rel_peak(cmp: Comparison, ref: Trajectory) -> float:
+    return cmp.metric("tension", "max_abs") / float(np.nanmax(ref["tension"]))
+
+
+#: metric name of AGREEMENT -> (meaning, unit, evaluation on a Comparison)
+VERDICT_METRICS: dict[str, tuple[str, str, Callable[[Comparison, Trajectory], float]]] = {
+    "position_m": ("max |r_b − r_b,ref| over the descent", "m", _position_m),
+    "tension_rel_peak": ("max |T − T_ref| / max T_ref", "–", _tension_rel_peak),
+}
+
+
+@dataclass(frozen=True)
+class Check:
+    metric: str
+    tolerance: float
+    value: float | None
+    passed: bool
+    note: str = ""
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """A backend's verdict: "pass", "fail", "failed to run" or "no declared tolerance"."""
+
+    backend: str
+    status: str
+    checks: tuple[Check, ...] = ()
+    note: str = ""
+
+    @property
+    def passed(self) -> bool:
+        return self.status in ("pass", "no declared tolerance")
+
+
+def effective_tolerances(table: Mapping[str, Mapping[str, float]],
+                         overrides: Mapping[tuple[str, str], float]) -> dict[str, dict]:
+    """A copy of ``table`` with ``(backend, metric) -> value`` overrides applied."""
+    out = {b: dict(m) for b, m in table.items()}
+    for (backend, metric), value in overrides.items():
+        out.setdefault(backend, {})[metric] = value
+    return out
+
+
+def verdicts(results: Mapping[str, BackendResult], comparisons: Mapping[str, Comparison | str],
+             reference: str, tolerances: Mapping[str, Mapping[str, float]]) -> dict[str, Verdict]:
+    """Every backend's verdict against ``tolerances`` (backend -> metric -> tolerance)."""
+    ref = results.get(reference)
+    out = {}
+    for name, res in results.items():
+        if not res.ok:
+            out[name] = Verdict(name, "failed to run", note=res.error or "")
+            continue
+        declared = tolerances.get(name, {})
+        if not declared:
+            out[name] = Verdict(name, "no declared tolerance",
+                                note="no entry in crosscheck.tolerances.AGREEMENT")
+            continue
+        cmp = comparisons.get(name)
+        checks = []
+        for metric, tol in declared.items():
+            if metric not in VERDICT_METRICS:
+                checks.append(Check(metric, tol, None, False, "unknown metric"))
+            elif not isinstance(cmp, Comparison):
+                checks.append(Check(metric, tol, None, False, str(cmp)))
+            else:
+                try:
+                    value = VERDICT_METRICS[metric][2](cmp, ref.trajectory)
+                except KeyError as exc:
+                    checks.append(Check(metric, tol, None, False, f"channel {exc} not compared"))
+                    continue
+                checks.append(Check(metric, tol, value, bool(value <= tol)))
+        status = "pass" if all(c.passed for c in checks) else "fail"
+        out[name] = Verdict(name, status, tuple(checks))
+    return out
+
+
+# ----------------------------------------------------------------------------- events
+#: event quantity -> (label, unit)
+EVENT_FIELDS: dict[str, tuple[str, str]] = {
+    "v_design": (f"speed at {P.DESIGN_POINT_ALTITUDE:g} m", "m/s"),
+    "dv_design": (f"speed at {P.DESIGN_POINT_ALTITUDE:g} m − {P.DESIGN_POINT_SPEED:g} m/s",
+                  "m/s"),
+    "t_design": (f"time of the {P.DESIGN_POINT_ALTITUDE:g} m crossing", "s"),
+    "peak_tension": ("peak riser tension", "N"),
+    "t_peak_tension": ("time of the peak tension", "s"),
+    "t_stop": ("landing (stop) time", "s"),
+    "x_stop": ("landing (stop) range x_b", "m"),
+    "v_stop": ("landing (stop) speed", "m/s"),
+}
+
+
+def events_table(results: Mapping[str, BackendResult]) -> tuple[dict[str, dict], dict]:
+    """Per backend the :data:`EVENT_FIELDS` (None where absent), and their spread.
+
+    The spread of a quantity: min, max and max − min over the backends that have it.
+    """
+    rows: dict[str, dict[str, float | None]] = {}
+    for name, res in results.items():
+        if not res.ok:
+            continue
+        ev = res.trajectory.meta["events"]
+        d, pk, st = ev.get("design_altitude"), ev.get("peak_tension"), ev["stop"]
+        rows[name] = {
+            "v_design": d["v_b"] if d else None,
+            "dv_design": d["v_b"] - P.DESIGN_POINT_SPEED if d else None,
+            "t_design": d["t"] if d else None,
+            "peak_tension": pk["tension"] if pk else None,
+            "t_peak_tension": pk["t"] if pk else None,
+            "t_stop": st["t"], "x_stop": st["x_b"], "v_stop": st["v_b"],
+        }
+    spread = {}
+    for key in EVENT_FIELDS:
+        values = [float(r[key]) for r in rows.values() if r[key] is not None]
+        if values:
+            spread[key] = {"min": min(values), "max": max(values),
+                           "spread": max(values) - min(values), "n": len(values)}
+    return rows, spread
+
+
+# ----------------------------------------------------------------------------- invariants
+INVARIANT_FIELDS: dict[str, tuple[str, str]] = {
+    "energy_residual_relative": ("energy-balance residual, relative", "–"),
+    "riser_drift_max_m": ("riser-length drift, max", "m"),
+    "transverse_force_relative": ("transverse riser force / peak tension", "–"),
+    "slack_samples": ("slack-riser samples", "–"),
+}
+
+
+def invariants_table(results: Mapping[str, BackendResult]) -> dict[str, dict[str, Any]]:
+    """Per successful backend: the :data:`INVARIANT_FIELDS` (None where not reported)."""
+    out = {}
+    for name, res in results.items():
+        if res.ok:
+            inv = res.trajectory.meta.get("invariants", {})
+            out[name] = {k: inv.get(k) for k in INVARIANT_FIELDS}
+            out[name]["warnings"] = list(res.trajectory.meta.get("warnings", []))
+    return out
+
+
+# ----------------------------------------------------------------------------- run times
+def run_times(results: Mapping[str, BackendResult]) -> dict[str, dict[str, float]]:
+    """Integration wall time (s), its ratio to the fastest, preparation and process time."""
+    ok = {n: r for n, r in results.items() if r.ok}
+    fastest = min((r.trajectory.meta["wall_time"] for r in ok.values()), default=math.nan)
+    out = {}
+    for name, res in results.items():
+        if res.ok:
+            wall = float(res.trajectory.meta["wall_time"])
+            out[name] = {"wall_time": wall, "ratio": wall / fastest if fastest > 0 else math.nan,
+                         "prepare_time": float(res.trajectory.meta.get("prepare_time", 0.0)),
+                         "elapsed": res.elapsed}
+        else:
+            out[name] = {"wall_time": None, "ratio": None, "prepare_time": None,
+                         "elapsed": res.elapsed}
+    return out
+
+
+# ----------------------------------------------------------------------------- curves
+@dataclass
+class CurveScore:
+    """An external curve and its scores against each successful backend."""
+
+    path: str
+    label: str
+    data: pd.DataFrame | None = None
+    error: str | None = None
+    scores: dict[str, Comparison | str] = field(default_factory=dict)
+
+    @property
+    def channels(self) -> list[str]:
+        """The curve's channels (its columns besides ``t``)."""
+        return [] if self.data is None else [c for c in self.data.columns if c != "t"]
+
+    @property
+    def failed(self) -> bool:
+        """True when the curve could not be scored against any backend."""
+        return self.error is not None or not any(isinstance(s, Comparison)
+                                                 for s in self.scores.values())
+
+
+def read_curve(path: str | Path) -> pd.DataFrame:
+    """An external curve: a ``t`` column (s) and MODEL.md §7 channels, SI units.
+
+    Lines starting with ``#`` are comments.  Raises :class:`ComparisonError` when the file
+    cannot be read, lacks ``t``, has a column that is not a channel name, or holds text.
+    """
+    try:
+        frame = pd.read_csv(path, comment="#")
+    except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) \
+            as exc:
+        raise ComparisonError(f"{path}: cannot be read as CSV ({exc})") from None
+    frame.columns = [str(c).strip() for c in frame.columns]
+    if "t" not in frame:
+        raise ComparisonError(f"{path}: no 't' column")
+    unknown = [c for c in frame.columns if c not in COLUMNS]
+    if unknown:
+        raise ComparisonError(f"{path}: not MODEL.md §7 channels: {', '.join(unknown)}")
+    if len(frame.columns) < 2:
+        raise ComparisonError(f"{path}: no channel besides 't'")
+    try:
+        frame = frame.apply(pd.to_numeric)
+    except (ValueError, TypeError) as exc:
+        raise ComparisonError(f"{path}: non-numeric value ({exc})") from None
+    return frame
+
+
+def score_curve(path: str | Path, results: Mapping[str, BackendResult]) -> CurveScore:
+    """Read ``path`` and compare every successful backend with it (the curve is the
+    reference: its sample times inside the overlap are the grid)."""
+    score = CurveScore(path=str(path), label=Path(path).stem)
+    try:
+        score.data = read_curve(path)
+    except ComparisonError as exc:
+        score.error = str(exc)
+        return score
+    curve = score.data
+    given = [c for c in curve.columns if c != "t" and np.isfinite(curve[c]).any()]
+    for name, res in results.items():
+        if not res.ok:
+            continue
+        data = res.trajectory.data
+        if data["t"].iloc[-1] <= data["t"].iloc[-2]:
+            data = data.iloc[:-1]
+        channels = [c for c in given if np.isfinite(data[c]).any()]
+        if {"x_b", "y_b"} <= set(channels):
+            channels.append("position")
+        if not channels:
+            score.scores[name] = "no channel in common"
+            continue
+        try:
+            score.scores[name] = compare_frames(data, curve, name=name,
+                                                reference_name=score.label, channels=channels)
+        except ComparisonError as exc:
+            score.scores[name] = str(exc)
+    if not score.scores:
+        score.error = "no backend ran"
+    return score
+
+
+# ----------------------------------------------------------------------------- convergence
+@dataclass(frozen=True)
+class ConvergenceRow:
+    backend: str
+    parameter: str | None
+    points: tuple[dict[str, Any], ...]
+    order: float | None
+    error: str | None = None
+
+
+def convergence_table(results: Mapping[str, BackendResult],
+                      reference: str) -> dict[str, ConvergenceRow]:
+    """Per backend: each level's setting, wall time (s), error against the reference (m)."""
+    ref = results.get(reference)
+    out = {}
+    for name, res in results.items():
+        if not res.ok:
+            continue
+        points: list[ConvergencePoint] = res.convergence
+        rows = []
+        for p in points:
+            err, note = None, p.error
+            if p.samples is not None and ref is not None and ref.ok:
+                try:
+                    err = position_difference(p.samples, ref.trajectory.data)
+                except ComparisonError as exc:
+                    note = str(exc)
+            rows.append({"value": p.value, "wall_time": None if p.error else p.wall_time,
+                         "error_m": err, "failure": note})
+        out[name] = ConvergenceRow(name, points[0].parameter if points else None, tuple(rows),
+                                   observed_order(points),
+                                   res.convergence_error or (None if points else
+                                                             "no step or tolerance setting"))
+    return out
+
+
+# ----------------------------------------------------------------------------- export
+def comparison_dict(cmp: Comparison | str | None) -> dict | None:
+    if isinstance(cmp, Comparison):
+        return {c: m.as_dict() for c, m in cmp.channels.items()}
+    return None
+
+
+def metrics_rows(comparisons: Mapping[str, Comparison | str], reference: str,
+                 curves: list[CurveScore]) -> pd.DataFrame:
+    """One row per (kind, backend, reference, channel) with the metrics, for metrics.csv."""
+    rows = []
+    for name, cmp in comparisons.items():
+        if name != reference and isinstance(cmp, Comparison):
+            rows += [{"kind": "backend", "backend": name, "reference": reference,
+                      "channel": c, **m.as_dict()} for c, m in cmp.channels.items()]
+    for curve in curves:
+        for name, cmp in curve.scores.items():
+            if isinstance(cmp, Comparison):
+                rows += [{"kind": "curve", "backend": name, "reference": curve.label,
+                          "channel": c, **m.as_dict()} for c, m in cmp.channels.items()]
+    columns = ["kind", "backend", "reference", "channel", *METRICS, "t_worst", "n"]
+    return pd.DataFrame(rows, columns=columns)

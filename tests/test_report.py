@@ -1,0 +1,335 @@
+"""``crosscheck report``: the content of the report, not only that the files exist.
+
+One real report (module fixture, ≈ 30 s on two idle cores) on the paper's case stopped at
+1300 m with the fast backends; pymunk is made to fail (a riser-drift bound of 1e-15 m that
+its fixed-step solution breaks in the first steps), point-mass gets an impossible
+tolerance, and two external curves are given, one without time overlap.
+The other tests rebuild reports from that run's trajectory files with the backend runs
+stubbed out, so they take a second each.
+"""
+
+from __future__ import annotations
+
+import json
+from html.parser import HTMLParser
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from crosscheck.cli import main
+from crosscheck.compare import DEFAULT_CHANNELS
+from crosscheck.report import build, html
+from crosscheck.report.runner import BackendResult
+from crosscheck.trajectory import Trajectory
+
+from .conftest import PAPER
+
+SHORT = ["--set", "simulation.stop_altitude=1300"]
+VOID = {"area", "base", "br", "col", "embed", "hr", "img", "input", "link", "meta", "source",
+        "track", "wbr"}
+
+
+class _Page(HTMLParser):
+    """Collects references and checks that every non-void element is closed in order."""
+
+    def __init__(self):
+        super().__init__()
+        self.stack, self.images, self.links, self.errors = [], [], [], []
+        self.text = []
+
+    def handle_starttag(self, tag, attrs):
+        a = dict(attrs)
+        if tag == "img":
+            self.images.append(a.get("src"))
+        if tag == "a" and "href" in a:
+            self.links.append(a["href"])
+        if tag in ("link", "script", "iframe"):
+            self.errors.append(f"external resource element <{tag}>")
+        if tag not in VOID:
+            self.stack.append(tag)
+
+    def handle_endtag(self, tag):
+        if not self.stack or self.stack[-1] != tag:
+            self.errors.append(f"</{tag}> closes <{self.stack[-1] if self.stack else None}>")
+        else:
+            self.stack.pop()
+
+    def handle_data(self, data):
+        self.text.append(data)
+
+
+def _text(path: Path) -> str:
+    """The page's text, whitespace collapsed."""
+    return " ".join("".join(_parse(path).text).split())
+
+
+def _parse(path: Path) -> _Page:
+    page = _Page()
+    page.feed(path.read_text(encoding="utf-8"))
+    page.close()
+    return page
+
+
+@pytest.fixture(scope="module")
+def curves(tmp_path_factory):
+    d = tmp_path_factory.mktemp("curves")
+    t = np.linspace(61.0, 62.0, 11)
+    pd.DataFrame({"t": t, "v_b": 300.0 - 100.0 * (t - 61.0)}).to_csv(d / "digitised.csv",
+                                                                     index=False)
+    pd.DataFrame({"t": np.linspace(0.0, 10.0, 11), "v_b": np.full(11, 85.0)}).to_csv(
+        d / "elsewhere.csv", index=False)
+    return d / "digitised.csv", d / "elsewhere.csv"
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory, curves):
+    out = tmp_path_factory.mktemp("report") / "zhu"
+    code = main(["report", str(PAPER), *SHORT, "--set", "solver.pymunk.max_riser_drift=1e-15",
+                 "--backends", "lagrange,newton,point-mass,pymunk", "--out", str(out),
+                 "--tolerance", "point-mass.position_m=1e-9", "--check", "--no-progress",
+                 "--reference-curve", str(curves[0]), "--reference-curve", str(curves[1])])
+    return out, code, json.loads((out / "metrics.json").read_text())
+
+
+# ----------------------------------------------------------------------------- recomputation
+def _metrics(a: np.ndarray, r: np.ndarray) -> dict[str, float]:
+    d = a - r
+    rms = np.sqrt(np.mean(d**2))
+    span = np.ptp(r) if np.ptp(r) > 0 else np.max(np.abs(r))
+    return {"max_abs": np.max(np.abs(d)), "rms": rms, "nrms": rms / span,
+            "theil": rms / (np.sqrt(np.mean(a**2)) + np.sqrt(np.mean(r**2)))}
+
+
+def _recompute(other: pd.DataFrame, ref: pd.DataFrame, channels) -> dict[str, dict]:
+    """Metrics of ``other`` against ``ref`` on ref's times inside the overlap."""
+    lo, hi = max(other.t.iloc[0], ref.t.iloc[0]), min(other.t.iloc[-1], ref.t.iloc[-1])
+    r = ref[(ref.t >= lo) & (ref.t <= hi)]
+    at = {c: np.interp(r.t, other.t, other[c]) for c in other.columns}
+    out = {}
+    for c in channels:
+        if c == "position":
+            dx, dy = at["x_b"] - r.x_b.to_numpy(), at["y_b"] - r.y_b.to_numpy()
+            dist = np.hypot(dx, dy)
+            rms = np.sqrt(np.mean(dist**2))
+            xr, yr = r.x_b.to_numpy(), r.y_b.to_numpy()
+            out[c] = {"max_abs": dist.max(), "rms": rms,
+                      "nrms": rms / np.hypot(np.ptp(xr), np.ptp(yr)),
+                      "theil": rms / (np.sqrt(np.mean(xr**2 + yr**2))
+                                      + np.sqrt(np.mean((xr + dx) ** 2 + (yr + dy) ** 2)))}
+        else:
+            out[c] = _metrics(at[c], r[c].to_numpy())
+    return out
+
+
+@pytest.mark.parametrize("name", ["newton", "point-mass"])
+def test_metrics_json_equals_a_recomputation_from_the_trajectory_csvs(report, name):
+    out, _, doc = report
+    ref = pd.read_csv(out / "lagrange.csv")
+    other = pd.read_csv(out / f"{name}.csv")
+    got = doc["backends"][name]["metrics"]
+    # every default channel that both have is compared, and nothing else
+    both = [c for c in DEFAULT_CHANNELS
+            if c == "position" or (other[c].notna().any() and ref[c].notna().any())]
+    assert sorted(got) == sorted(both)
+    expected = _recompute(other.iloc[:-1], ref.iloc[:-1], both)  # stop rows excluded
+    for channel, metrics in expected.items():
+        for metric, value in metrics.items():
+            assert got[channel][metric] == pytest.approx(value, rel=1e-9, abs=1e-15), \
+                (channel, metric)
+    # metrics.csv holds the same numbers
+    table = pd.read_csv(out / "metrics.csv")
+    rows = table[(table.kind == "backend") & (table.backend == name)].set_index("channel")
+    for channel in both:
+        assert rows.loc[channel, "max_abs"] == pytest.approx(got[channel]["max_abs"],
+                                                             rel=1e-12, abs=1e-300)
+
+
+def test_the_comparisons_are_not_vacuous(report):
+    _, _, doc = report
+    newton, pm = doc["backends"]["newton"]["metrics"], doc["backends"]["point-mass"]["metrics"]
+    # newton has attitude and tension and agrees to ~1e-8; point-mass has neither and
+    # differs from the 5-DOF model by centimetres
+    assert {"tension", "phi_p", "phi_c", "phi_b", "alpha_b"} <= set(newton)
+    assert 0 < newton["position"]["max_abs"] < 1e-4 and 0 < newton["tension"]["max_abs"] < 1.0
+    assert "tension" not in pm and "phi_b" not in pm
+    assert 1e-3 < pm["position"]["max_abs"] < 2.0
+
+
+def test_every_referenced_file_exists_and_the_page_is_self_contained(report):
+    out, _, _ = report
+    page = _parse(out / "index.html")
+    assert not page.errors and not page.stack
+    assert len(page.images) >= 10
+    for ref in page.images + [h for h in page.links if not h.startswith("#")]:
+        assert "://" not in ref and not ref.startswith("//"), ref
+        assert (out / ref).is_file(), ref
+    for png in page.images:
+        assert (out / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    for name in ("lagrange", "newton", "point-mass"):
+        assert f"{name}.csv" in page.links
+    assert not list(out.parent.glob(".zhu.*")), "temporary directory left behind"
+
+
+def test_a_failed_backend_is_shown_with_its_error_and_the_others_are_reported(report):
+    out, code, doc = report
+    failed = doc["backends"]["pymunk"]
+    assert failed["status"] == "failed" and "max_riser_drift" in failed["error"]
+    assert failed["verdict"]["status"] == "failed to run"
+    assert not (out / "pymunk.csv").exists()
+    assert json.loads((out / "pymunk.json").read_text())["status"] == "failed"
+    for name in ("lagrange", "newton", "point-mass"):
+        assert doc["backends"][name]["status"] == "ok"
+        assert (out / f"{name}.csv").is_file()
+        assert doc["backends"][name]["run_time"]["ratio"] >= 1.0
+    text = _text(out / "index.html")
+    assert "pymunk failed:" in text and failed["error"][:40] in text
+
+
+def test_check_fails_on_the_broken_tolerance_and_the_failed_backend(report):
+    _, code, doc = report
+    assert code == 1 and doc["check"]["passed"] is False
+    checks = {c["metric"]: c for c in doc["backends"]["point-mass"]["verdict"]["checks"]}
+    assert checks["position_m"]["tolerance"] == 1e-9 and not checks["position_m"]["passed"]
+    assert checks["position_m"]["value"] == doc["backends"]["point-mass"]["metrics"][
+        "position"]["max_abs"]
+    assert doc["backends"]["lagrange"]["verdict"]["status"] == "pass"
+    failures = " ".join(doc["check"]["failures"])
+    assert "point-mass: position_m" in failures and "pymunk: failed to run" in failures
+
+
+def test_reference_curves_are_scored_and_one_without_overlap_is_an_error(report, curves):
+    out, _, doc = report
+    good, far = doc["reference_curves"]
+    assert not good["failed"] and far["failed"]
+    assert all("overlap" in s["error"] for s in far["scores"].values())
+    ref = pd.read_csv(out / "lagrange.csv")
+    curve = pd.read_csv(curves[0])
+    expected = _metrics(np.interp(curve.t, ref.t, ref.v_b), curve.v_b.to_numpy())
+    for name, value in expected.items():
+        assert good["scores"]["lagrange"]["v_b"][name] == pytest.approx(value, rel=1e-9)
+    assert "overlap" in _text(out / "index.html")
+
+
+def test_header_errata_and_tables(report):
+    out, _, doc = report
+    text = _text(out / "index.html")
+    assert doc["git_revision"] in text and doc["versions"]["numpy"] in text
+    assert doc["errata"]["status"] == "ok" and len(doc["errata"]["disagreements"]) > 0
+    assert f"{len(doc['errata']['disagreements'])} of {doc['errata']['checked']}" in text
+    # the parameter table carries the scenario's provenance marks
+    assert "paper" in text and "assumed" in text and "calibrated" in text
+    # the tolerance table is AGREEMENT's, with the override marked
+    assert doc["tolerances"]["point-mass"]["position_m"] == 1e-9
+    assert doc["tolerances"]["lagrange"] == {"position_m": 1e-4, "tension_rel_peak": 1e-4}
+    assert "override" in text
+
+
+# ----------------------------------------------------------------------------- stubbed runs
+@pytest.fixture()
+def stubbed(report, monkeypatch):
+    """build_report with the backend runs replaced by the report's trajectory files."""
+    out, _, _ = report
+    results = {n: BackendResult(n, "ok", Trajectory.from_csv(out / f"{n}.csv"), elapsed=1.0)
+               for n in ("lagrange", "point-mass")}
+    monkeypatch.setattr(build, "run_all", lambda *a, **k: (results, None))
+    monkeypatch.setattr(build, "draw_all", lambda *a, **k: [])
+    return ["report", str(PAPER), *SHORT, "--backends", "lagrange,point-mass", "--no-errata"]
+
+
+def test_check_exit_status_follows_the_declared_tolerances(stubbed, tmp_path):
+    assert main([*stubbed, "--out", str(tmp_path / "a"), "--check"]) == 0
+    broken = [*stubbed, "--out", str(tmp_path / "b"), "--tolerance", "point-mass.position_m=1e-6"]
+    assert main([*broken, "--check"]) == 1
+    assert main(broken) == 0  # without --check the report is written, status 0
+    doc = json.loads((tmp_path / "b" / "metrics.json").read_text())
+    assert doc["check"]["failures"] == [f"point-mass: position_m = "
+                                        f"{doc['backends']['point-mass']['metrics']['position']['max_abs']:.4g}"
+                                        f" > tolerance 1e-06"]
+
+
+def test_the_report_is_replaced_atomically(stubbed, tmp_path, monkeypatch):
+    out = tmp_path / "r"
+    assert main([*stubbed, "--out", str(out)]) == 0
+    before = (out / "index.html").read_text()
+
+    def broken(context):
+        raise RuntimeError("disk full")
+
+    monkeypatch.setattr(html, "render", broken)
+    with pytest.raises(RuntimeError):
+        main([*stubbed, "--out", str(out)])
+    assert (out / "index.html").read_text() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r"]
+
+
+def test_a_failed_reference_or_no_backend_at_all_still_gives_a_report(report, tmp_path,
+                                                                      monkeypatch):
+    out, _, _ = report
+    pm = BackendResult("point-mass", "ok", Trajectory.from_csv(out / "point-mass.csv"))
+    cases = {
+        "ref": {"lagrange": BackendResult("lagrange", "failed", error="boom"), "point-mass": pm},
+        "none": {"lagrange": BackendResult("lagrange", "failed", error="boom"),
+                 "point-mass": BackendResult("point-mass", "failed", error="bang")},
+    }
+    for label, results in cases.items():
+        monkeypatch.setattr(build, "run_all", lambda *a, r=results, **k: (r, None))
+        target = tmp_path / label
+        code = main(["report", str(PAPER), *SHORT, "--backends", "lagrange,point-mass",
+                     "--no-errata", "--out", str(target), "--check"])
+        assert code == 1
+        doc = json.loads((target / "metrics.json").read_text())
+        assert "reference backend lagrange: failed to run" in doc["check"]["failures"]
+        page = _parse(target / "index.html")
+        assert not page.errors
+        for png in page.images:
+            assert (target / png).is_file()
+    # with the reference gone the point-mass run is still drawn, but cannot be judged
+    doc = json.loads((tmp_path / "ref" / "metrics.json").read_text())
+    assert doc["backends"]["point-mass"]["verdict"]["status"] == "fail"
+    assert (tmp_path / "ref" / "fig4_speed.png").is_file()
+    assert not (tmp_path / "none" / "fig4_speed.png").exists()
+
+
+@pytest.mark.parametrize("bad", [["--tolerance", "newton.speed=1"],
+                                 ["--tolerance", "nosuch.position_m=1"],
+                                 ["--tolerance", "newton.position_m=x"],
+                                 ["--backends", "lagrange,nosuch"],
+                                 ["--reference-backend", "nosuch"]])
+def test_usage_mistakes_exit_2_before_anything_runs(bad, tmp_path, capsys):
+    assert main(["report", str(PAPER), "--out", str(tmp_path / "x"), *bad]) == 2
+    assert "error:" in capsys.readouterr().err and not (tmp_path / "x").exists()
+
+
+# ----------------------------------------------------------------------------- convergence
+def test_sweep_levels_come_from_the_settings_fields():
+    from crosscheck.backends import get_backend
+    from crosscheck.report.convergence import RTOL_LEVELS, sweep_levels
+    from crosscheck.scenario import load_scenario
+
+    scenario = load_scenario(PAPER)
+    lag = sweep_levels(get_backend("lagrange"), scenario)
+    assert [p.value for p in lag] == list(RTOL_LEVELS)
+    assert all(p.settings["atol"] == pytest.approx(p.settings["rtol"]) for p in lag)
+    steps = [p.value for p in sweep_levels(get_backend("pymunk"), scenario)]
+    out = scenario.simulation.output_step
+    assert steps == sorted(steps, reverse=True) and len(steps) == 4
+    for h in steps:  # every level ends a step on each output sample
+        assert out / h == pytest.approx(round(out / h), abs=1e-9)
+
+
+def test_observed_order_ignores_an_error_that_does_not_depend_on_the_step():
+    from crosscheck.report.convergence import ConvergencePoint, observed_order
+
+    t = np.linspace(61.0, 62.0, 50)
+    points = []
+    for h in (2e-3, 1e-3, 5e-4, 2.5e-4):
+        # a second-order error plus a fixed 0.3 m modelling difference
+        frame = pd.DataFrame({"t": t, "x_b": t + 0.3 + 40.0 * h**2, "y_b": 0.0 * t})
+        points.append(ConvergencePoint("step", h, {"step": h}).done(1.0, frame))
+    assert observed_order(points) == pytest.approx(2.0, abs=1e-6)
+    # a failed level: one ratio of 4 among those left, biased by (1 − 4⁻²)/(1 − 2⁻²) only
+    assert observed_order([points[0], points[1].failed("diverged"), *points[2:]]) \
+        == pytest.approx(2.0, abs=0.2)
+    assert observed_order([points[0], points[1], points[2].failed("diverged")]) is None
