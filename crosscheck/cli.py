@@ -22,7 +22,8 @@ EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
 #: modules that add a subcommand: each has ``add_parser(subparsers)``, which registers its
 #: parser with ``set_defaults(handler=run)``; ``run(args) -> int`` may raise ScenarioError or
 #: UsageError for user mistakes.
-EXTENSIONS: list[str] = ["crosscheck.report.command", "crosscheck.regression.command"]
+EXTENSIONS: list[str] = ["crosscheck.report.command", "crosscheck.regression.command",
+                         "crosscheck.sweep.command"]
 
 
 class UsageError(Exception):

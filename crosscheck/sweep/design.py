@@ -1,0 +1,174 @@
+"""Sweep designs: which parameter values each case runs.
+
+Every design's case 0 is the nominal point (the scenario's own values, role ``nominal``);
+the cases that follow have role ``sample``:
+
+``grid``
+    The full Cartesian product of every parameter's levels (a list, a range or a band's
+    levels), the first parameter varying slowest.
+``oat``
+    One at a time around the nominal point: each parameter over its levels with all others
+    nominal (a level equal to the nominal value is not repeated: case 0 covers it).  The
+    ``varied`` column names the parameter a case moves.
+``morris``
+    Morris elementary effects, SALib's trajectory sampler: ``samples`` trajectories of
+    D + 1 cases each over the parameters' bounds, 4 levels.
+``sobol``
+    Saltelli's extension of the Sobol' sequence (SALib, scrambled, first and total order
+    only): ``samples`` · (D + 2) cases; ``samples`` should be a power of 2.
+
+Morris and Sobol need numeric bounds on every parameter; grid and one-at-a-time take any
+values.  The design is deterministic for a given seed, which is what ``--resume`` relies on.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from ..scenario import ScenarioError
+from .spec import SOURCE, Parameter
+
+__all__ = ["METHODS", "DEFAULT_SAMPLES", "MORRIS_LEVELS", "Design", "build_design"]
+
+METHODS = ("grid", "oat", "morris", "sobol")
+DEFAULT_SAMPLES = {"morris": 10, "sobol": 64}
+MORRIS_LEVELS = 4
+MAX_CASES = 1_000_000
+
+
+@dataclass(frozen=True)
+class Design:
+    """The cases of a sweep.
+
+    ``cases`` is indexed by case id (0 = nominal) and holds ``role``, ``varied`` and one
+    column per parameter key.  ``problem`` is SALib's problem dict (Morris and Sobol only).
+    """
+
+    method: str
+    parameters: tuple[Parameter, ...]
+    cases: pd.DataFrame
+    samples: int | None
+    seed: int
+    problem: dict[str, Any] | None = None
+
+    @property
+    def keys(self) -> list[str]:
+        return [p.key for p in self.parameters]
+
+    def overrides(self, case: int) -> dict[str, Any]:
+        """``{key: value}`` of one case, ready for :meth:`Scenario.replace`."""
+        row = self.cases.loc[case]
+        return {k: _python(row[k]) for k in self.keys}
+
+    def samples_frame(self) -> pd.DataFrame:
+        """The non-nominal cases in design order (the order SALib expects)."""
+        return self.cases[self.cases["role"] == "sample"]
+
+    def identity(self) -> dict[str, Any]:
+        """What makes two designs the same (checked by ``--resume``)."""
+        return {
+            "method": self.method, "samples": self.samples, "seed": self.seed,
+            "parameters": [{"key": p.key, "nominal": p.nominal} for p in self.parameters],
+            "cases_digest": self.digest(),
+        }
+
+    def digest(self) -> str:
+        text = json.dumps({k: [_python(v) for v in self.cases[k]] for k in self.cases.columns},
+                          sort_keys=True, default=str)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _python(value: Any) -> Any:
+    return value.item() if isinstance(value, np.generic) else value
+
+
+def _frame(parameters: Sequence[Parameter], rows: list[tuple[Any, ...]],
+           roles: list[str], varied: list[str]) -> pd.DataFrame:
+    data: dict[str, Any] = {"role": roles, "varied": varied}
+    for i, p in enumerate(parameters):
+        column = [r[i] for r in rows]
+        data[p.key] = column if not all(isinstance(v, float) for v in column) \
+            else np.asarray(column, dtype=float)
+    frame = pd.DataFrame(data)
+    frame.index.name = "case"
+    return frame
+
+
+def _problem(parameters: Sequence[Parameter], method: str) -> dict[str, Any]:
+    for p in parameters:
+        if p.bounds is None:
+            raise ScenarioError(SOURCE, p.key, p.spec.text,
+                                f"{method} needs numeric bounds: a range, a ±N% band or a list "
+                                "of at least two numbers")
+    return {"num_vars": len(parameters), "names": [p.key for p in parameters],
+            "bounds": [list(p.bounds) for p in parameters]}
+
+
+def build_design(method: str, parameters: Sequence[Parameter], samples: int | None = None,
+                 seed: int = 1) -> Design:
+    """The cases of ``method`` over ``parameters`` (see the module docstring)."""
+    if method not in METHODS:
+        raise ScenarioError("--method", "method", method, f"must be one of {', '.join(METHODS)}")
+    parameters = tuple(parameters)
+    nominal = tuple(p.nominal for p in parameters)
+    rows, roles, varied = [nominal], ["nominal"], [""]
+    problem = None
+    if method in ("grid", "oat"):
+        if samples is not None:
+            raise ScenarioError("--samples", "samples", samples,
+                                "only morris and sobol take a sample count (a grid's or a "
+                                "one-at-a-time sweep's levels come from the specs)")
+        if method == "grid":
+            n = int(np.prod([len(p.levels) for p in parameters]))
+            if n > MAX_CASES:
+                raise ScenarioError(SOURCE, "grid", n, f"more than {MAX_CASES} cases")
+            for combo in itertools.product(*(p.levels for p in parameters)):
+                rows.append(combo)
+                roles.append("sample")
+                varied.append("")
+        else:
+            for i, p in enumerate(parameters):
+                for level in p.levels:
+                    if repr(level) == repr(p.nominal):
+                        continue
+                    rows.append(nominal[:i] + (level,) + nominal[i + 1:])
+                    roles.append("sample")
+                    varied.append(p.key)
+    else:
+        samples = DEFAULT_SAMPLES[method] if samples is None else int(samples)
+        if samples < 2:
+            raise ScenarioError("--samples", "samples", samples, "must be at least 2")
+        problem = _problem(parameters, method)
+        x = _salib_sample(method, problem, samples, seed)
+        for r in x:
+            rows.append(tuple(float(v) for v in r))
+            roles.append("sample")
+            varied.append("")
+    return Design(method, parameters, _frame(parameters, rows, roles, varied), samples, seed,
+                  problem)
+
+
+def _salib_sample(method: str, problem: dict[str, Any], samples: int, seed: int) -> np.ndarray:
+    if method == "morris":
+        from SALib.sample import morris
+
+        return morris.sample(problem, samples, num_levels=MORRIS_LEVELS, seed=seed)
+    from SALib.sample import sobol
+
+    if samples & (samples - 1):
+        raise ScenarioError("--samples", "samples", samples,
+                            "sobol needs a power of 2 (the Sobol' sequence's balance "
+                            "properties hold only then), e.g. 32, 64, 128")
+    with warnings.catch_warnings():
+        # SALib warns when N exceeds skip_values; the scrambled sequence needs no skip
+        warnings.simplefilter("ignore", UserWarning)
+        return sobol.sample(problem, samples, calc_second_order=False, scramble=True, seed=seed)

@@ -1,0 +1,109 @@
+"""Executors: where the chunks run.  Both kinds are a :class:`concurrent.futures.Executor`,
+so the sweep submits and collects through one code path (:mod:`.runner`).
+
+``processes``
+    A local :class:`~concurrent.futures.ProcessPoolExecutor` with ``workers`` processes
+    (default: the cores this process may use).  Workers ignore SIGINT, so Ctrl-C reaches
+    only the sweep, which keeps what has finished.
+``dask``
+    Dask distributed: with no ``scheduler`` a :class:`~dask.distributed.LocalCluster` of
+    ``workers`` single-threaded worker processes (numba holds the GIL), otherwise a
+    :class:`~dask.distributed.Client` connected to ``scheduler`` (``tcp://host:8786``).  The
+    executor is the client's own ``get_executor()``: Dask does the scheduling.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import multiprocessing
+import os
+import signal
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+
+__all__ = ["EXECUTORS", "ExecutorError", "Pool", "default_workers", "open_executor"]
+
+EXECUTORS = ("processes", "dask")
+
+
+class ExecutorError(ValueError):
+    """An executor that cannot be started (a user's mistake: bad address, bad count)."""
+
+
+@dataclass
+class Pool:
+    """An open executor and how many tasks it runs at once."""
+
+    executor: cf.Executor
+    workers: int
+    kind: str
+    description: str
+
+
+def default_workers() -> int:
+    """The cores available to this process."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover  (not Linux)
+        return max(1, os.cpu_count() or 1)
+
+
+def _ignore_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+@contextmanager
+def open_executor(kind: str = "processes", workers: int | None = None,
+                  scheduler: str | None = None) -> Iterator[Pool]:
+    """Start (and on exit stop) an executor of ``kind``; see the module docstring."""
+    if kind not in EXECUTORS:
+        raise ExecutorError(f"--executor {kind!r}: must be one of {', '.join(EXECUTORS)}")
+    if workers is not None and workers < 1:
+        raise ExecutorError(f"--workers {workers}: must be at least 1")
+    if kind == "processes":
+        if scheduler:
+            raise ExecutorError("--scheduler needs --executor dask")
+        n = workers or default_workers()
+        # spawn: a clean interpreter per worker (no threads or locks inherited by fork)
+        executor = cf.ProcessPoolExecutor(max_workers=n, initializer=_ignore_sigint,
+                                          mp_context=multiprocessing.get_context("spawn"))
+        try:
+            yield Pool(executor, n, kind, f"{n} local processes")
+        finally:
+            executor.shutdown(wait=True, cancel_futures=True)
+        return
+    with _dask_client(workers, scheduler) as (client, description):
+        n = max(1, sum(client.nthreads().values()))
+        executor = client.get_executor(pure=False)
+        try:
+            yield Pool(executor, n, kind, description)
+        finally:
+            executor.shutdown(wait=False)
+
+
+@contextmanager
+def _dask_client(workers: int | None, scheduler: str | None):
+    import logging
+
+    from dask.distributed import Client, LocalCluster
+
+    if scheduler:
+        try:
+            client = Client(scheduler, timeout="10s")
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise ExecutorError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
+        try:
+            yield client, f"Dask cluster at {scheduler}"
+        finally:
+            client.close()
+        return
+    n = workers or default_workers()
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                           dashboard_address=None, silence_logs=logging.ERROR)
+    client = Client(cluster)
+    try:
+        yield client, f"Dask LocalCluster of {n} workers"
+    finally:
+        client.close()
+        cluster.close()

@@ -1,0 +1,117 @@
+"""``DIR/summary.html``: the sweep on one page (design, counts, throughput, indices,
+figures, failures), plus ``DIR/indices.csv``.  Reads only the sweep's own tables."""
+
+from __future__ import annotations
+
+import html
+import math
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from ..trajectory import atomic_write_text
+from .design import Design
+from .indices import indices_table
+from .outputs import METRICS, STEADY_FRACTION
+from .plots import all_plots
+from .worker import FAILED
+
+__all__ = ["failure_counts", "write_report"]
+
+MAX_FAILURES_SHOWN = 50
+_INDEX_TITLES = {
+    "oat": "one at a time (metric at each parameter's lowest and highest level)",
+    "morris": "Morris elementary effects (μ* per full parameter range, 95 % interval)",
+    "sobol": "Sobol first-order S1 and total-order ST (95 % intervals)",
+}
+
+
+def failure_counts(results: pd.DataFrame) -> dict[str, tuple[int, int]]:
+    """backend → (runs, failed runs)."""
+    out = {}
+    for backend, rows in results.groupby("backend", sort=True):
+        out[str(backend)] = (len(rows), int((rows["status"] == FAILED).sum()))
+    return out
+
+
+def _fmt(value: Any) -> str:
+    if isinstance(value, float):
+        return "–" if math.isnan(value) else f"{value:.6g}"
+    return html.escape(str(value))
+
+
+def _table(frame: pd.DataFrame) -> str:
+    if frame.empty:
+        return "<p><em>none</em></p>"
+    head = "".join(f"<th>{html.escape(str(c))}</th>" for c in frame.columns)
+    body = "".join("<tr>" + "".join(f"<td>{_fmt(v)}</td>" for v in row) + "</tr>"
+                   for row in frame.itertuples(index=False))
+    return f"<table><tr>{head}</tr>{body}</table>"
+
+
+_STYLE = """
+body { font-family: sans-serif; margin: 2em; max-width: 1300px; }
+table { border-collapse: collapse; font-size: 0.85em; margin: 0.5em 0 1.5em; }
+td, th { border: 1px solid #ccc; padding: 2px 6px; text-align: right; }
+th { background: #eee; } img { max-width: 100%; border: 1px solid #ddd; margin: 0.5em 0; }
+.bad { color: #a00; }
+"""
+
+
+def write_report(directory: Path, design: Design, results: pd.DataFrame,
+                 backends: list[str], metrics: list[str], scenario_name: str,
+                 sessions: list[dict[str, Any]], plots: bool = True) -> Path:
+    """Compute the indices, draw the figures and write ``summary.html``; returns its path."""
+    directory = Path(directory)
+    indices = indices_table(design, results, backends, metrics)
+    if not indices.empty:
+        indices.to_csv(directory / "indices.csv", index=False)
+    figures = all_plots(design, results, indices, backends, metrics, directory / "plots") \
+        if plots else []
+    counts = failure_counts(results)
+    parts = [f"<h1>Sweep of {html.escape(scenario_name)}: {design.method}</h1>",
+             f"<p>{len(design.cases)} cases (case 0 is the nominal point) × {len(backends)} "
+             f"backend(s): {html.escape(', '.join(backends))}; "
+             + (f"{design.samples} base samples, seed {design.seed}. " if design.samples
+                else "") + "</p>", "<h2>Parameters</h2>",
+             _table(pd.DataFrame([{"key": p.key, "spec": p.spec.text, "nominal": p.nominal,
+                                   "levels": len(p.levels),
+                                   "bounds": "" if p.bounds is None else
+                                   f"{p.bounds[0]:.6g} … {p.bounds[1]:.6g}"}
+                                  for p in design.parameters])),
+             "<h2>Runs</h2>",
+             _table(pd.DataFrame([{"backend": b, "runs": n, "failed": f, "ok": n - f}
+                                  for b, (n, f) in counts.items()]))]
+    if sessions:
+        parts.append(_table(pd.DataFrame([{
+            "session": i + 1, "executor": s.get("executor"), "workers": s.get("workers"),
+            "runs computed": s.get("runs_computed"), "failed": s.get("failed"),
+            "elapsed (s)": s.get("elapsed"), "start-up (s)": s.get("startup"),
+            "runs/s": s.get("runs_per_second"),
+            "runs/s after start-up": s.get("steady_runs_per_second"),
+            "mean run wall time (s)": (s["run_time"] / s["runs_computed"])
+            if s.get("runs_computed") else float("nan")} for i, s in enumerate(sessions)])))
+    parts.append("<h2>Metrics</h2>")
+    parts.append(_table(pd.DataFrame([{"metric": m, "meaning": METRICS[m].label,
+                                       "unit": METRICS[m].unit} for m in metrics])))
+    parts.append(f"<p>t_steady: first time after deployment from which |dv_b/dt| stays below "
+                 f"{STEADY_FRACTION:g}·g; landing_range: x_b at the stop minus x_b at "
+                 "deployment; peak_alpha_deg: max |α_b|.  NaN (–) where a run cannot give "
+                 "the value.</p>")
+    if not indices.empty:
+        parts += [f"<h2>Sensitivity indices: {_INDEX_TITLES[design.method]}</h2>",
+                  _table(indices)]
+    for fig in figures:
+        rel = fig.relative_to(directory).as_posix()
+        parts.append(f'<h3>{html.escape(fig.stem)}</h3><img src="{html.escape(rel)}">')
+    failed = results[results["status"] == FAILED]
+    parts.append(f'<h2 class="{"bad" if len(failed) else ""}">Failures: {len(failed)}</h2>')
+    if len(failed):
+        parts.append(_table(failed[["case", "backend", *design.keys, "error"]]
+                            .head(MAX_FAILURES_SHOWN)))
+    page = (f"<!doctype html><html><head><meta charset='utf-8'><title>sweep "
+            f"{html.escape(scenario_name)}</title><style>{_STYLE}</style></head><body>{''.join(parts)}</body></html>\n")
+    path = directory / "summary.html"
+    atomic_write_text(path, page)
+    return path

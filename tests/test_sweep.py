@@ -1,0 +1,357 @@
+"""Parameter sweeps: specs, designs, executors (processes and a real Dask LocalCluster),
+append-only storage and resume, failure isolation, and indices with known answers.
+
+Every sweep here runs the paper's case stopped at 1300 m (≈ 2.5 s of descent) or the
+vertical verification case, so one lagrange run takes a few hundredths of a second; the
+process pool is shared by the module, so its two workers compile once.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from crosscheck.cli import main
+from crosscheck.scenario import ScenarioError, load_scenario
+from crosscheck.sweep import make_design, open_executor, run_study
+from crosscheck.sweep.design import build_design
+from crosscheck.sweep.outputs import DEFAULT_METRICS, STEADY_FRACTION, time_to_steady
+from crosscheck.sweep.plots import spread
+from crosscheck.sweep.spec import parse_spec, parse_specs, resolve
+from crosscheck.sweep.store import SweepStore
+
+from .conftest import PAPER, VERIFICATION
+
+SHORT = ["simulation.stop_altitude=1300"]
+GRID = ["parachute.reference_area=±10%", "riser.length=0.8,1.2"]
+GRID_KEYS = ["parachute.reference_area", "riser.length"]
+
+
+@pytest.fixture(scope="module")
+def pool():
+    # one worker: each process compiles the integrator (~5–15 s), and these sweeps are tiny
+    with open_executor("processes", workers=1) as p:
+        yield p
+
+
+@pytest.fixture(scope="module")
+def short():
+    return load_scenario(PAPER, SHORT)
+
+
+@pytest.fixture(scope="module")
+def grid_study(pool, short, tmp_path_factory):
+    design = make_design(short, GRID, "grid")
+    return run_study(short, design, tmp_path_factory.mktemp("grid"), pool, progress=False)
+
+
+# ----------------------------------------------------------------------------- specs
+@pytest.mark.parametrize("text, kind, values", [
+    ("parachute.reference_area=0.05,0.06,0.07", "list", (0.05, 0.06, 0.07)),
+    ("parachute.reference_area=0.05:0.08:7", "range",
+     (0.05, 0.055, 0.06, 0.065, 0.07, 0.075, 0.08)),
+    ("riser.length = 2:1:3", "range", (2.0, 1.5, 1.0)),
+    ("environment.atmosphere=isa,constant", "list", ("isa", "constant")),
+])
+def test_list_and_range_specs(text, kind, values):
+    spec = parse_spec(text)
+    assert spec.kind == kind and spec.values == values
+
+
+@pytest.mark.parametrize("text", ["parachute.reference_area=±10%",
+                                  "parachute.reference_area=+-10%",
+                                  "parachute.reference_area=± 10 %"])
+def test_band_spec_is_relative_to_the_scenario_value(text, short):
+    p = resolve(parse_spec(text), short)
+    assert p.nominal == 0.062
+    assert p.levels == (0.0558, 0.062, 0.0682)
+    assert p.bounds == (0.0558, 0.0682)
+
+
+def test_band_levels_and_bounds_of_lists(short):
+    p = resolve(parse_spec("riser.length=±50%:5"), short)
+    assert p.levels == (0.5, 0.75, 1.0, 1.25, 1.5)
+    assert resolve(parse_spec("riser.length=1.5,0.5,1"), short).bounds == (0.5, 1.5)
+    assert resolve(parse_spec("riser.length=2"), short).bounds is None
+    # a solver key without a scenario value takes the backend's documented default
+    assert resolve(parse_spec("solver.lagrange.rtol=±50%"), short).nominal == 1e-11
+
+
+@pytest.mark.parametrize("text, words", [
+    ("parachute.reference_area", "KEY=SPEC"),
+    ("reference_area=1,2", "section.key"),
+    ("parachute.reference_area=", "empty"),
+    ("parachute.reference_area=0.05:0.08", "start:stop:count"),
+    ("parachute.reference_area=0.05:0.08:1", "≥ 2"),
+    ("parachute.reference_area=0.05:0.08:2.5", "integer"),
+    ("parachute.reference_area=a:0.08:3", "not a finite number"),
+    ("parachute.reference_area=0.05:0.05:3", "differ"),
+    ("parachute.reference_area=±ten%", "relative band"),
+    ("parachute.reference_area=±10", "relative band"),
+    ("parachute.reference_area=±0%", "positive"),
+    ("parachute.reference_area=±10%:1", "≥ 2"),
+    ("parachute.reference_area=0.05,,0.07", "empty item"),
+    ("parachute.reference_area=0.05,0.05", "repeated"),
+])
+def test_bad_specs_are_one_line_errors_naming_the_key(text, words):
+    with pytest.raises(ScenarioError) as err:
+        parse_spec(text)
+    message = str(err.value)
+    assert words in message and "\n" not in message and message.startswith("--vary:")
+
+
+@pytest.mark.parametrize("text, words", [
+    ("parachute.no_such_key=1,2", "no such key"),
+    ("flight.deploy_time=±10%", "no such key"),  # the verification case has [deployment]
+    ("environment.atmosphere=±10%", "numeric"),
+    ("projectile.lift_slope_per_rad=±10%", "nonzero"),
+    ("solver.nope.rtol=1,2", "unknown backend"),
+    ("solver.lagrange.nope=1,2", "unknown setting"),
+])
+def test_specs_that_do_not_fit_the_scenario(text, words):
+    scenario = load_scenario(VERIFICATION / "no_apparent_mass.toml")
+    with pytest.raises(ScenarioError, match=words):
+        resolve(parse_spec(text), scenario)
+
+
+def test_a_key_varied_twice_is_an_error():
+    with pytest.raises(ScenarioError, match="twice"):
+        parse_specs(["riser.length=1,2", "riser.length=±5%"])
+
+
+# ----------------------------------------------------------------------------- designs
+def test_grid_is_the_full_product_after_the_nominal_case(short):
+    design = make_design(short, GRID + ["parachute.mass=0.1,0.2"], "grid")
+    cases = design.cases
+    assert len(cases) == 1 + 3 * 2 * 2
+    assert cases.loc[0, "role"] == "nominal"
+    assert design.overrides(0) == {"parachute.reference_area": 0.062, "riser.length": 1.0,
+                                   "parachute.mass": 0.15}
+    combos = {tuple(r) for r in cases.iloc[1:][design.keys].itertuples(index=False)}
+    assert len(combos) == 12 and (0.0682, 0.8, 0.2) in combos
+
+
+def test_oat_moves_one_parameter_at_a_time(short):
+    design = make_design(short, ["parachute.reference_area=±10%", "riser.length=0.5,1.0,2.0"],
+                         "oat")
+    cases = design.cases
+    assert len(cases) == 1 + 2 + 2  # the nominal levels are not repeated
+    for _, row in cases.iloc[1:].iterrows():
+        others = [k for k in design.keys if k != row["varied"]]
+        for k in others:
+            assert row[k] == cases.loc[0, k]
+
+
+def test_morris_and_sobol_sample_sizes_and_bounds(short):
+    vary = GRID + ["parachute.apparent_mass.k11=1.0:1.2:3"]
+    morris = make_design(short, vary, "morris", samples=6, seed=3)
+    assert len(morris.cases) == 1 + 6 * (3 + 1)
+    sobol = make_design(short, vary, "sobol", samples=16, seed=3)
+    assert len(sobol.cases) == 1 + 16 * (3 + 2)
+    x = sobol.cases.iloc[1:]
+    assert x["riser.length"].between(0.8, 1.2).all()
+    assert x["parachute.reference_area"].between(0.0558, 0.0682).all()
+    assert sobol.digest() == make_design(short, vary, "sobol", samples=16, seed=3).digest()
+    assert sobol.digest() != make_design(short, vary, "sobol", samples=16, seed=4).digest()
+
+
+@pytest.mark.parametrize("method, vary, samples, words", [
+    ("sobol", ["riser.length=1.0"], 16, "numeric bounds"),
+    ("sobol", ["riser.length=±10%"], 24, "power of 2"),
+    ("grid", ["riser.length=±10%"], 16, "only morris and sobol"),
+    ("morris", ["riser.length=±10%"], 1, "at least 2"),
+])
+def test_bad_designs(short, method, vary, samples, words):
+    with pytest.raises(ScenarioError, match=words):
+        make_design(short, vary, method, samples)
+
+
+# ----------------------------------------------------------------------------- outputs
+def test_time_to_steady_matches_an_exponential_approach():
+    # v = vt + (v0 − vt) e^(−t/τ): |dv/dt| falls through a at t* = τ ln((v0 − vt)/(τ a))
+    g, tau, vt, v0, t0 = 9.80665, 1.5, 60.0, 300.0, 61.0
+    t = t0 + np.arange(0.0, 20.0, 0.01)
+    v = vt + (v0 - vt) * np.exp(-(t - t0) / tau)
+    threshold = STEADY_FRACTION * g
+    expected = tau * math.log((v0 - vt) / (tau * threshold))
+    assert time_to_steady(t, v, t0, threshold) == pytest.approx(expected, abs=2e-3)
+    # still decelerating at the stop: no value
+    assert math.isnan(time_to_steady(t[:300], v[:300], t0, threshold))
+
+
+# ----------------------------------------------------------------------------- executors
+def test_nominal_case_equals_a_single_crosscheck_run(grid_study, pool, tmp_path):
+    # `crosscheck run`, executed in the (already compiled) pool worker
+    argv = ["run", str(PAPER), "--set", SHORT[0], "--out", str(tmp_path)]
+    assert pool.executor.submit(main, argv).result() == 0
+    ev = json.loads((tmp_path / "lagrange.json").read_text())["events"]
+    samples = pd.read_csv(tmp_path / "lagrange.csv")
+    nominal = grid_study.results.set_index("case").loc[0]
+    assert nominal["status"] == "ok"
+    assert nominal["peak_tension"] == ev["peak_tension"]["tension"]
+    assert nominal["landing_range"] == ev["stop"]["x_b"] - ev["deployment"]["x_b"]
+    assert nominal["peak_alpha_deg"] == math.degrees(samples["alpha_b"].abs().max())
+    # the short descent stops above 1000 m, still decelerating: no design-point values
+    assert "design_altitude" not in ev
+    assert math.isnan(nominal["v_design"]) and math.isnan(nominal["t_steady"])
+
+
+def test_grid_sweep_results_table(grid_study):
+    res = grid_study.results
+    assert len(res) == 7 and sorted(res["case"]) == list(range(7))
+    assert set(res["status"]) == {"ok"} and (res["wall_time"] > 0).all()
+    assert list(res.columns[:4]) == ["case", "backend", *GRID_KEYS]
+    assert set(DEFAULT_METRICS) <= set(res.columns)
+    # physics: a larger canopy pulls harder at deployment (tension rises with drag area)
+    grid = res[res["case"] > 0]
+    for _, group in grid.groupby("riser.length"):
+        ordered = group.sort_values("parachute.reference_area")["peak_tension"].to_numpy()
+        assert np.all(np.diff(ordered) > 0)
+    out = grid_study.summary.parent
+    assert (out / "plots" / "response_lagrange.png").stat().st_size > 0
+    assert (out / "plots" / "heatmap_lagrange.png").stat().st_size > 0
+    assert "response_lagrange.png" in grid_study.summary.read_text()
+
+
+def test_dask_local_cluster_gives_the_process_results(grid_study, tmp_path, capsys):
+    out = tmp_path / "dask"
+    code = main(["sweep", str(PAPER), "--set", SHORT[0], *sum([["--vary", v] for v in GRID], []),
+                 "--executor", "dask", "--workers", "1", "--out", str(out), "--no-plots"])
+    assert code == 0, capsys.readouterr().err
+    assert "Dask LocalCluster" in capsys.readouterr().out
+    dask = pd.read_parquet(out / "results.parquet")
+    columns = ["case", "backend", *GRID_KEYS, *DEFAULT_METRICS, "status"]
+    pd.testing.assert_frame_equal(dask[columns], grid_study.results[columns],
+                                  check_exact=True)
+    assert dask["worker"].nunique() == 1
+    assert not set(dask["worker"]) & set(grid_study.results["worker"])
+
+
+# ----------------------------------------------------------------------------- storage
+def test_interrupted_sweep_resumes_with_every_case_once(grid_study, pool, short, tmp_path):
+    design = make_design(short, GRID, "grid")
+    parts = []
+
+    def interrupt(path):
+        parts.append(path)
+        if len(parts) == 3:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_study(short, design, tmp_path, pool, chunk=1, progress=False, on_part=interrupt)
+    store = SweepStore(tmp_path)
+    finished = pd.read_parquet(tmp_path / "results.parquet")
+    assert len(finished) == 3 and len(store.done()) == 3  # kept, and consolidated
+    with pytest.raises(Exception, match="--resume"):
+        run_study(short, design, tmp_path, pool, chunk=1, progress=False)
+    study = run_study(short, design, tmp_path, pool, chunk=2, progress=False, resume=True)
+    assert study.run.runs_before == 3 and study.run.runs_computed == 4
+    res = study.results
+    assert sorted(res["case"]) == list(range(7))
+    assert not res.duplicated(["case", "backend"]).any()
+    pd.testing.assert_frame_equal(res[["case", *DEFAULT_METRICS]],
+                                  grid_study.results[["case", *DEFAULT_METRICS]])
+    # resuming a finished sweep runs nothing
+    again = run_study(short, design, tmp_path, pool, progress=False, resume=True)
+    assert again.run.runs_computed == 0 and len(again.results) == 7
+    # a different design is refused
+    other = make_design(short, ["riser.length=0.8,1.2"], "grid")
+    with pytest.raises(Exception, match="different sweep"):
+        run_study(short, other, tmp_path, pool, progress=False, resume=True)
+
+
+def test_a_failing_case_is_recorded_and_the_others_finish(pool, short, tmp_path):
+    design = make_design(short, ["riser.length=-1,1.5", "solver.lagrange.max_step=1e-16,0.25"],
+                         "oat")
+    study = run_study(short, design, tmp_path, pool, progress=False)
+    res = study.results.set_index("case")
+    assert len(res) == 5
+    bad_length = res.index[res["riser.length"] == -1][0]
+    bad_step = res.index[res["solver.lagrange.max_step"] == 1e-16][0]
+    assert res.loc[bad_length, "status"] == "failed"
+    assert "riser.length" in res.loc[bad_length, "error"] and "positive" in \
+        res.loc[bad_length, "error"]
+    assert res.loc[bad_step, "status"] == "failed" and "lagrange" in res.loc[bad_step, "error"]
+    assert "\n" not in res.loc[bad_step, "error"]
+    good = res.drop([bad_length, bad_step])
+    assert (good["status"] == "ok").all() and good["peak_tension"].notna().all()
+    assert study.run.failed == 2
+    page = study.summary.read_text()
+    assert "Failures: 2" in page and (tmp_path / "plots" / "tornado_lagrange.png").exists()
+
+
+# ----------------------------------------------------------------------------- indices
+@pytest.fixture(scope="module")
+def vertical():
+    # deployed at 1200 m so that the descent settles (t_steady ≈ 8 s) before the ground
+    return load_scenario(VERIFICATION / "no_apparent_mass.toml", ["deployment.y=1200"])
+
+
+# In the vertical case α = 0 throughout, so the projectile's lift slope cannot act, while
+# the canopy's drag area sets the whole deceleration.
+INDICES_VARY = ["parachute.reference_area=±20%", "projectile.lift_slope_per_rad=0:2:3"]
+INDICES_METRICS = ["peak_tension", "t_steady", "v_stop"]
+
+
+def test_sobol_indices_known_answers(pool, vertical, tmp_path):
+    design = make_design(vertical, INDICES_VARY, "sobol", samples=32)
+    study = run_study(vertical, design, tmp_path, pool, metrics=INDICES_METRICS,
+                      progress=False)
+    assert (study.results["status"] == "ok").all()
+    idx = pd.read_csv(tmp_path / "indices.csv").set_index(["metric", "parameter"])
+    for metric in INDICES_METRICS:
+        area = idx.loc[(metric, "parachute.reference_area")]
+        lift = idx.loc[(metric, "projectile.lift_slope_per_rad")]
+        # only the area acts: S1 = ST = 1 up to the estimators' sampling error
+        assert area["ST"] > 0.7 and area["S1"] > 0.7, metric
+        assert abs(area["S1"] - 1) < 2 * area["S1_conf"], metric
+        assert abs(lift["ST"]) < 1e-6 and abs(lift["S1"]) < 1e-6, metric
+        assert lift["ST_conf"] < 1e-6 and area["ST_conf"] > 0
+    assert (tmp_path / "plots" / "sobol_lagrange.png").exists()
+
+
+def test_morris_indices_known_answers(pool, vertical, tmp_path):
+    design = make_design(vertical, INDICES_VARY, "morris", samples=6)
+    study = run_study(vertical, design, tmp_path, pool, metrics=INDICES_METRICS,
+                      progress=False)
+    idx = pd.read_csv(tmp_path / "indices.csv").set_index(["metric", "parameter"])
+    for metric in INDICES_METRICS:
+        area = idx.loc[(metric, "parachute.reference_area")]
+        lift = idx.loc[(metric, "projectile.lift_slope_per_rad")]
+        assert area["trajectories"] == 6
+        assert lift["mu_star"] < 1e-9 * area["mu_star"], metric
+        assert 0 <= area["mu_star_conf"] < 0.2 * area["mu_star"]
+    # drag area up: higher deployment tension, lower landing speed
+    mu = idx["mu"]
+    assert mu[("peak_tension", "parachute.reference_area")] > 0
+    assert mu[("v_stop", "parachute.reference_area")] < 0
+    assert "Morris" in study.summary.read_text()
+
+
+# ----------------------------------------------------------------------------- plots, CLI
+def test_spread_plot_shows_every_backend(short, tmp_path):
+    design = build_design("grid", [resolve(parse_spec("riser.length=1,2"), short)])
+    rows = [{"case": c, "backend": b, "riser.length": design.cases.loc[c, "riser.length"],
+             "v_design": 80.0 + c + (0.5 if b == "newton" else 0.0), "status": "ok"}
+            for c in design.cases.index for b in ("lagrange", "newton")]
+    paths = spread(design, pd.DataFrame(rows), ["lagrange", "newton"], ["v_design"], tmp_path)
+    assert [p.name for p in paths] == ["spread.png"] and paths[0].stat().st_size > 0
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["--vary", "riser.length=1:2"], "start:stop:count"),
+    (["--vary", "riser.nope=1,2"], "no such key"),
+    (["--vary", "riser.length=1,2", "--backends", "nope"], "unknown backend"),
+    (["--vary", "riser.length=1,2", "--metrics", "nope"], "unknown metric"),
+    (["--vary", "riser.length=±5%", "--method", "sobol", "--samples", "10"], "power of 2"),
+    (["--vary", "riser.length=1,2", "--scheduler", "tcp://x:1", "--executor", "processes"],
+     "--scheduler needs"),
+])
+def test_cli_mistakes_are_one_line_and_exit_2(argv, words, tmp_path, capsys):
+    code = main(["sweep", str(PAPER), "--out", str(tmp_path), *argv])
+    err = capsys.readouterr().err
+    assert code == 2 and words in err and len(err.strip().splitlines()) == 1
