@@ -283,6 +283,14 @@ class Backend(ABC):
         return inv
 
 
+def nonpositive_setting(settings: Any, keys: tuple[str, ...]) -> tuple[str, str] | None:
+    """For ``Settings.validate``: the first of ``keys`` that is not positive, or None."""
+    for key in keys:
+        if not getattr(settings, key) > 0:
+            return key, "must be positive"
+    return None
+
+
 def crossing(t: np.ndarray, y: np.ndarray, v: np.ndarray, level: float) -> dict[str, float]:
     """First downward crossing of ``level`` by y, linearly interpolated; {} when none."""
     above = y > level

@@ -35,7 +35,7 @@ from ..invariants import energy_balance, relative_energy_residual
 from ..physics import params as P
 from ..physics.geometry import minimal_from_maximal
 from ..physics.loads import parachute_nongravity, projectile_nongravity
-from .base import Backend, BackendError, Capability, RawSolution
+from .base import Backend, BackendError, Capability, RawSolution, nonpositive_setting
 
 RISERS = ("distance", "revolute")
 STOP_TOLERANCE = 1e-9  # m: the last row's B altitude against stop_altitude
@@ -528,10 +528,11 @@ class ExudynSettings:
     max_energy_residual: float = 1e-4  # relative energy-balance residual beyond which it fails
 
     def validate(self):
-        for key in ("step_size", "newton_relative_tolerance", "newton_absolute_tolerance",
-                    "max_drift", "max_energy_residual"):
-            if getattr(self, key) <= 0:
-                return key, "must be positive"
+        problem = nonpositive_setting(self, (
+            "step_size", "newton_relative_tolerance", "newton_absolute_tolerance",
+            "max_drift", "max_energy_residual"))
+        if problem:
+            return problem
         if not 0.0 <= self.spectral_radius < 1.0:
             return "spectral_radius", "must lie in [0, 1) for the index-3 riser constraint"
         if self.riser not in RISERS:

@@ -31,7 +31,7 @@ from numba import njit
 
 from ..physics import params as P
 from ..physics.loads import projectile_nongravity
-from .base import Backend, Capability, RawSolution
+from .base import Backend, Capability, RawSolution, nonpositive_setting
 from .exudyn_backend import (
     Limits,
     check_energy_balance,
@@ -166,10 +166,7 @@ class ExudynTreeSettings:
     def validate(self):
         if self.integrator not in INTEGRATORS:
             return "integrator", f"must be one of {', '.join(INTEGRATORS)}"
-        for key in ("step_size", "rtol", "atol", "max_energy_residual"):
-            if getattr(self, key) <= 0:
-                return key, "must be positive"
-        return None
+        return nonpositive_setting(self, ("step_size", "rtol", "atol", "max_energy_residual"))
 
 
 class _TreeModel:

@@ -20,7 +20,7 @@ from ..integrate import STATUS_MAX_TIME, STATUS_OK, STATUS_TEXT, integrate
 from ..physics import params as P
 from ..physics.geometry import projectile_state
 from ..physics.loads import parachute_nongravity, projectile_nongravity
-from .base import Backend, BackendError, Capability, RawSolution
+from .base import Backend, BackendError, Capability, RawSolution, nonpositive_setting
 
 
 @njit(cache=True)
@@ -167,10 +167,7 @@ class LagrangeSettings:
     max_step: float = 0.5  # s; keeps the step from skipping a short transient
 
     def validate(self):
-        for key in ("rtol", "atol", "max_step"):
-            if getattr(self, key) <= 0:
-                return key, "must be positive"
-        return None
+        return nonpositive_setting(self, ("rtol", "atol", "max_step"))
 
 
 def warm_up(fun, event_fun, y0, t0, p):

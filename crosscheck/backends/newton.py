@@ -21,7 +21,7 @@ from ..integrate import integrate
 from ..physics import params as P
 from ..physics.geometry import minimal_from_maximal
 from ..physics.loads import parachute_nongravity, projectile_nongravity
-from .base import Backend, Capability
+from .base import Backend, Capability, nonpositive_setting
 from .lagrange import solution_to_raw, warm_up
 
 
@@ -132,9 +132,9 @@ class NewtonSettings:
     baumgarte_zeta: float = 1.0  # critically damped
 
     def validate(self):
-        for key in ("rtol", "atol", "max_step"):
-            if getattr(self, key) <= 0:
-                return key, "must be positive"
+        problem = nonpositive_setting(self, ("rtol", "atol", "max_step"))
+        if problem:
+            return problem
         if self.baumgarte_omega < 0 or self.baumgarte_zeta < 0:
             return "baumgarte_omega", "stabilization gains must not be negative"
         return None

@@ -18,7 +18,7 @@ from numba import njit
 from ..integrate import integrate
 from ..physics import params as P
 from ..physics.atmosphere import density
-from .base import Backend, Capability
+from .base import Backend, Capability, nonpositive_setting
 from .lagrange import solution_to_raw, warm_up
 
 
@@ -55,10 +55,7 @@ class PointMassSettings:
     atol: float = 1e-11
 
     def validate(self):
-        for key in ("rtol", "atol"):
-            if getattr(self, key) <= 0:
-                return key, "must be positive"
-        return None
+        return nonpositive_setting(self, ("rtol", "atol"))
 
 
 class PointMassBackend(Backend):

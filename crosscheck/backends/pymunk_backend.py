@@ -250,10 +250,6 @@ def _interp_extrapolated(x: np.ndarray, xp: np.ndarray, fp: np.ndarray) -> np.nd
     return out
 
 
-def _wrap(a: np.ndarray) -> np.ndarray:
-    return np.pi - np.mod(np.pi - a, 2.0 * np.pi)
-
-
 class PymunkBackend(Backend):
     name = "pymunk"
     description = ("Chipmunk2D (pymunk) rigid bodies and a PinJoint at a fixed step; "
@@ -368,14 +364,11 @@ class PymunkBackend(Backend):
         # not after the stop; for the deployment row the first
         step_idx = np.minimum(row_step, np.searchsorted(t_mid, t, side="right")) - 1
         step_idx = np.maximum(step_idx, 0)
-        vx_b, vy_b = S[:, 9], S[:, 10]
-        v_b = np.hypot(vx_b, vy_b)
-        theta_b = np.arctan2(vy_b, vx_b)
         channels = {
             "t": t, "q": q, "dq": dq,
-            # B's own CM state (the q-derived one would assume the riser length is exact)
-            "x_b": S[:, 6], "y_b": S[:, 7], "vx_b": vx_b, "vy_b": vy_b, "v_b": v_b,
-            "theta_b": theta_b, "alpha_b": _wrap(-q[:, 4] - theta_b) * (v_b > 0),
+            # B's own CM state (the q-derived one would assume the riser length is exact);
+            # the base derives v_b, θb and αb from it
+            "x_b": S[:, 6], "y_b": S[:, 7], "vx_b": S[:, 9], "vy_b": S[:, 10],
             "tension": _interp_extrapolated(t, t_mid, tension),
             "tension_step": tension[step_idx], "tension_step_t": t_mid[step_idx],
             "riser_drift": drift,

@@ -31,7 +31,7 @@ from scipy.integrate import solve_ivp
 
 from ..physics import params as P
 from ..physics.loads import parachute_nongravity, projectile_nongravity
-from .base import Backend, BackendError, Capability, RawSolution
+from .base import Backend, BackendError, Capability, RawSolution, nonpositive_setting
 
 N_DOF = 5
 
@@ -195,10 +195,7 @@ class SymbolicSettings:
     max_step: float = 0.5  # s; keeps a step from skipping a short transient
 
     def validate(self):
-        for key in ("rtol", "atol", "max_step"):
-            if getattr(self, key) <= 0:
-                return key, "must be positive"
-        return None
+        return nonpositive_setting(self, ("rtol", "atol", "max_step"))
 
 
 class SymbolicBackend(Backend):
