@@ -53,7 +53,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=None,
                    help="local processes or LocalCluster workers (default: the cores present)")
     p.add_argument("--chunk", type=int, default=None, metavar="CASES",
-                   help="cases per task (default: about 8 tasks per worker, at most 10)")
+                   help="cases per task (default 1: each case is stored as soon as it "
+                   "finishes; larger chunks lose their unfinished part on a kill)")
     p.add_argument("--out", default="sweep", help="output directory (default: sweep)")
     p.add_argument("--resume", action="store_true",
                    help="continue the sweep in --out, skipping finished (case, backend) runs")

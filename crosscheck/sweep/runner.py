@@ -66,8 +66,12 @@ class SweepRun:
                 "steady_runs_per_second": self.steady_runs_per_second}
 
 
-def chunk_size(pending: int, workers: int, cap: int = 10) -> int:
-    """Cases per task: about ``TASKS_PER_WORKER`` tasks per worker, at most ``cap``."""
+def chunk_size(pending: int, workers: int, cap: int = 1) -> int:
+    """Cases per task: about ``TASKS_PER_WORKER`` tasks per worker, at most ``cap``.
+
+    The default cap of 1 stores every case as soon as it finishes, so an interrupt loses no
+    finished case; ``--chunk N`` trades that for less per-task overhead.
+    """
     return max(1, min(cap, math.ceil(pending / (workers * TASKS_PER_WORKER))))
 
 
