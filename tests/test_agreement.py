@@ -31,6 +31,14 @@ def test_newton_agrees_with_lagrange_over_the_whole_descent(newton_paper, lagran
     assert newton_paper.t[-1] == pytest.approx(lagrange_paper.t[-1], abs=1e-6)
 
 
+def test_symbolic_agrees_with_lagrange_over_the_whole_descent(paper, lagrange_paper):
+    symbolic = get_backend("symbolic").run(paper, rtol=1e-12, atol=1e-12)
+    pos, ten = _differences(symbolic, lagrange_paper)
+    tol = AGREEMENT["symbolic"]
+    assert pos < tol["position_m"] and ten < tol["tension_rel_peak"]
+    assert symbolic.t[-1] == pytest.approx(lagrange_paper.t[-1], abs=1e-6)
+
+
 def test_point_mass_tracks_the_trajectory_only(paper, lagrange_paper):
     pm = get_backend("point-mass").run(paper)
     n = min(len(pm), len(lagrange_paper)) - 1
@@ -50,9 +58,11 @@ def test_lagrange_transverse_riser_force_vanishes(lagrange_paper):
 def test_newton_riser_drift_stays_below_1e_6_m(newton_paper, paper):
     assert newton_paper.meta["invariants"]["riser_drift_max_m"] < 1e-6
     # without stabilization and with a loose tolerance the drift grows: the check can fail
-    loose = get_backend("newton").run(paper, rtol=1e-5, atol=1e-5, baumgarte_omega=0.0)
-    assert loose.meta["invariants"]["riser_drift_max_m"] > \
-        newton_paper.meta["invariants"]["riser_drift_max_m"]
+    loose = get_backend("newton").run(paper, rtol=1e-3, atol=1e-3, baumgarte_omega=0.0)
+    assert loose.meta["invariants"]["riser_drift_max_m"] > 1e-6
+    # a drift past 1e-6 m is reported as a warning, a small one is not
+    assert any("drift" in w for w in loose.meta["warnings"])
+    assert not any("drift" in w for w in newton_paper.meta["warnings"])
 
 
 @pytest.mark.parametrize("which", ["lagrange", "newton"])

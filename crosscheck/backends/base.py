@@ -56,6 +56,7 @@ class Capability(enum.Flag):
 
 
 SLACK_TOLERANCE = 1e-6  # a tension below −1e-6 of the system's weight is a slack riser
+DRIFT_WARNING = 1e-6  # m; a riser-length drift beyond this is reported as a warning
 
 
 def scenario_weight(scenario: Scenario) -> float:
@@ -262,6 +263,12 @@ class Backend(ABC):
                 out.append(f"slack riser (tension < 0) in {int(slack.sum())} samples, first at "
                            f"t = {columns['t'][np.argmax(slack)]:.6g} s, min "
                            f"{columns['tension'].min():.4g} N")
+        if "riser_drift" in columns:
+            drift = np.abs(columns["riser_drift"])
+            if drift.max() > DRIFT_WARNING:
+                out.append(f"riser-length drift up to {drift.max():.3g} m (above "
+                           f"{DRIFT_WARNING:g} m), largest at t = "
+                           f"{columns['t'][np.argmax(drift)]:.6g} s")
         if scenario.environment.atmosphere == "isa":
             y = np.concatenate((columns["y_p"], columns["y_b"]))
             y = y[np.isfinite(y)]
