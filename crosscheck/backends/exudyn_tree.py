@@ -32,15 +32,14 @@ from numba import njit
 from ..physics import params as P
 from ..physics.loads import projectile_nongravity
 from .base import Backend, Capability, RawSolution, nonpositive_setting
-from .exudyn_backend import (
+from .exudyn_backend import parachute_apparent_mass, parachute_generalized_force
+from .exudyn_driver import (
     Limits,
     check_energy_balance,
     descend,
     engine_version,
     import_exudyn,
     kinetic_energy_ceiling,
-    parachute_apparent_mass,
-    parachute_generalized_force,
     simulation_settings,
 )
 
