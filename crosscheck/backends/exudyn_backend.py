@@ -130,12 +130,21 @@ def body_apparent_mass(q, p):
 
 
 @njit(cache=True)
-def body_apparent_mass_of(yp: float, thp: float, p):
-    """:func:`body_apparent_mass` from P's altitude and pitch."""
-    m = np.zeros((6, 6))
+def apparent_mass_matrix(n: int, yp: float, thp: float, p):
+    """(n, n) matrix with M_a(ϑp) on the first two coordinates and a66 on the third.
+
+    Both Exudyn paths order their coordinates (xp, yp, ϑp, ...), so one builder serves both.
+    """
+    m = np.zeros((n, n))
     m[0, 0], m[0, 1], m[1, 1], m[2, 2] = parachute_apparent_mass(thp, yp, p)
     m[1, 0] = m[0, 1]
     return m
+
+
+@njit(cache=True)
+def body_apparent_mass_of(yp: float, thp: float, p):
+    """:func:`body_apparent_mass` from P's altitude and pitch."""
+    return apparent_mass_matrix(6, yp, thp, p)
 
 
 @njit(cache=True)

@@ -32,7 +32,7 @@ from numba import njit
 from ..physics import params as P
 from ..physics.loads import projectile_nongravity
 from .base import Backend, Capability, RawSolution, nonpositive_setting
-from .exudyn_backend import parachute_apparent_mass, parachute_generalized_force
+from .exudyn_backend import apparent_mass_matrix, parachute_generalized_force
 from .exudyn_driver import (
     Limits,
     check_energy_balance,
@@ -98,10 +98,7 @@ def tree_apparent_mass(q, p):
 @njit(cache=True)
 def tree_apparent_mass_of(yp: float, thp: float, p):
     """:func:`tree_apparent_mass` from P's altitude and pitch."""
-    m = np.zeros((5, 5))
-    m[0, 0], m[0, 1], m[1, 1], m[2, 2] = parachute_apparent_mass(thp, yp, p)
-    m[1, 0] = m[0, 1]
-    return m
+    return apparent_mass_matrix(5, yp, thp, p)
 
 
 @njit(cache=True)
