@@ -66,17 +66,23 @@ def _rms_norm(x):
     return np.sqrt(np.mean(x * x))
 
 
+@njit(cache=True, inline="always")
+def _combine(y, h, coefficients, K, count, out):
+    """out = y + h · Σ_{i < count} coefficients[i] K[i], the input of a Runge–Kutta stage."""
+    for m in range(y.shape[0]):
+        acc = 0.0
+        for i in range(count):
+            acc += coefficients[i] * K[i, m]
+        out[m] = y[m] + h * acc
+
+
 @njit  # not cached: numba cannot cache a function taking another jitted function
 def _dense_coefficients(fun, p, t_old, h, y_old, y_new, f_new, K, F, ytmp):
     n = y_old.shape[0]
     n_extra = _A_EXTRA.shape[0]
     for j in range(n_extra):
         s = N_STAGES + 1 + j
-        for m in range(n):
-            acc = 0.0
-            for i in range(s):
-                acc += _A_EXTRA[j, i] * K[i, m]
-            ytmp[m] = y_old[m] + h * acc
+        _combine(y_old, h, _A_EXTRA[j], K, s, ytmp)
         fun(t_old + _C_EXTRA[j] * h, ytmp, p, K[s])
     for m in range(n):
         delta = y_new[m] - y_old[m]
@@ -181,19 +187,10 @@ def _integrate(fun, events, y0, t0, t_end, t_first, dt_out, p, rtol, atol, max_s
         # --- one DOP853 step, without allocations
         K[0, :] = f
         for s in range(1, N_STAGES):
-            for m in range(n):
-                acc = 0.0
-                for i in range(s):
-                    acc += _A[s, i] * K[i, m]
-                ytmp[m] = y[m] + h * acc
+            _combine(y, h, _A[s], K, s, ytmp)
             fun(t + _C[s] * h, ytmp, p, K[s])
-        finite = True
-        for m in range(n):
-            acc = 0.0
-            for i in range(N_STAGES):
-                acc += _B[i] * K[i, m]
-            y_new[m] = y[m] + h * acc
-            finite = finite and np.isfinite(y_new[m])
+        _combine(y, h, _B, K, N_STAGES, y_new)
+        finite = np.all(np.isfinite(y_new))
         fun(t + h, y_new, p, f_new)
         K[N_STAGES, :] = f_new
         n_fev += N_STAGES
