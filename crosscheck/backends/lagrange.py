@@ -66,7 +66,10 @@ def accelerations_into(y, p, A, rhs):
     # loads (shared physics)
     fpx, fpy, mzp, a11, a22, a66 = parachute_nongravity(vx, vy, phi[0], y[1], p)
     fpy -= mp * g
-    _, yb, vxb, vyb = projectile_state(y[:5], y[5:10], p)
+    # B's CM (eqs. 15, 20), reusing the sines and cosines
+    yb = y[1] - ell[0] * sin[0] - ell[1] * sin[1] - ell[2] * sin[2]
+    vxb = vx - dphi[0] * ell[0] * sin[0] - dphi[1] * ell[1] * sin[1] - dphi[2] * ell[2] * sin[2]
+    vyb = vy - dphi[0] * ell[0] * cos[0] - dphi[1] * ell[1] * cos[1] - dphi[2] * ell[2] * cos[2]
     fbx, fby, mzb = projectile_nongravity(vxb, vyb, phi[2], yb, p)
     fby -= mb * g
     # mass matrix A (eq. 12 as printed: correct)
