@@ -164,6 +164,8 @@ def test_morris_and_sobol_sample_sizes_and_bounds(short):
     ("sobol", ["riser.length=±10%"], 24, "power of 2"),
     ("grid", ["riser.length=±10%"], 16, "only morris and sobol"),
     ("morris", ["riser.length=±10%"], 1, "at least 2"),
+    ("grid", ["riser.length=abc"], None, "not a number"),
+    ("oat", ["environment.atmosphere=isa,1"], None, "not a string"),
 ])
 def test_bad_designs(short, method, vary, samples, words):
     with pytest.raises(ScenarioError, match=words):

@@ -181,6 +181,12 @@ def nominal_value(scenario: Scenario, key: str, text: str = "") -> Any:
     return node
 
 
+def _kind(value: Any) -> str:
+    if isinstance(value, bool):
+        return "boolean"
+    return "number" if _is_number(value) else "string"
+
+
 def resolve(spec: ParameterSpec, scenario: Scenario) -> Parameter:
     """Attach the nominal value and derive the grid levels and the sampling bounds."""
     nominal = nominal_value(scenario, spec.key, spec.text)
@@ -196,6 +202,11 @@ def resolve(spec: ParameterSpec, scenario: Scenario) -> Parameter:
         lo, hi = sorted((_tidy(nominal * (1 - f)), _tidy(nominal * (1 + f))))
         return Parameter(spec.key, spec, nominal, levels, (lo, hi))
     values = spec.values
+    for v in values:
+        # one column per parameter: every level must be of the nominal value's kind
+        if _kind(v) != _kind(nominal):
+            raise _fail(spec.key, spec.text, f"{v!r} is not a {_kind(nominal)} like the "
+                        f"scenario's value {nominal!r}")
     if _is_number(nominal) and not isinstance(nominal, int):
         values = tuple(float(v) if _is_number(v) else v for v in values)
     numeric = [float(v) for v in values if _is_number(v)]
