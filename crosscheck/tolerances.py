@@ -28,7 +28,8 @@ VERIFICATION = MappingProxyType({
     "exudyn-tree": {"steady_speed": 1e-6, "steady_tension": 1e-6, "descent_speed": 1e-6,
                     "descent_tension": 1e-6, "free_fall_position": 1e-6,
                     "free_fall_energy": 1e-8},
-    "point-mass": {"steady_speed": 1e-6, "descent_speed": 1e-6, "free_fall_position": 1e-6},
+    "point-mass": {"steady_speed": 1e-6, "descent_speed": 1e-6, "free_fall_position": 1e-6,
+                   "free_fall_energy": 1e-8},
     # first-order fixed step (1 ms): the free-fall parabola is off by ½ g·dt·t
     "pymunk": {"steady_speed": 1e-9, "steady_tension": 1e-8, "descent_speed": 2e-4,
                "descent_tension": 1e-3, "free_fall_position": 0.15, "free_fall_energy": 3e-4},

@@ -46,6 +46,9 @@ def test_point_mass_tracks_the_trajectory_only(paper, lagrange_paper):
                    pm["y_b"][:n] - lagrange_paper["y_b"][:n]).max()
     assert pos < AGREEMENT["point-mass"]["position_m"]
     assert np.isnan(pm["tension"]).all() and np.isnan(pm["phi_b"]).all()
+    # its own energy balance (½ m v² + m g y against the drag's work, integrated exactly)
+    assert pm.meta["invariants"]["energy_residual_relative"] < 1e-10
+    assert pm["work"][-1] < 0
 
 
 def test_lagrange_transverse_riser_force_vanishes(lagrange_paper):

@@ -24,11 +24,13 @@ from .lagrange import solution_to_raw, warm_up
 
 @njit(cache=True)
 def rhs(t, y, p, out):
+    """State (x, y, vx, vy, W): the combined CM and the work W of the drag, J."""
     vx, vy = y[2], y[3]
     v = math.hypot(vx, vy)
     m = p[P.MP] + p[P.MB]
     k = 0.5 * density(y[1], p) * (p[P.CTP] * p[P.SP] + p[P.CDB] * p[P.SB]) * v / m
     out[0], out[1], out[2], out[3] = vx, vy, -k * vx, -k * vy - p[P.G]
+    out[4] = -m * k * v * v  # drag power
 
 
 @njit(cache=True)
@@ -74,7 +76,7 @@ class PointMassBackend(Backend):
         mp, mb = p[P.MP], p[P.MB]
         xc = (mp * start.q[0] + mb * start.x_b) / (mp + mb)
         yc = (mp * start.q[1] + mb * start.y_b) / (mp + mb)
-        return np.array([xc, yc, start.vx, start.vy])
+        return np.array([xc, yc, start.vx, start.vy, 0.0])
 
     def prepare(self, scenario, start, p, settings):
         warm_up(rhs, events, self._initial(start, p), start.time, p)
@@ -92,7 +94,11 @@ class PointMassBackend(Backend):
         ahead = mp / m * (p[P.LP] + p[P.LC] + p[P.LB])
         behind = mb / m * (p[P.LP] + p[P.LC] + p[P.LB])
         theta = np.arctan2(ys[:, 3], ys[:, 2])
-        raw = solution_to_raw(self.name, sol, {
+        # energy balance of the point mass: E = ½ m v² + m g y, W = ∫ drag · v dt
+        energy = 0.5 * m * v * v + m * p[P.G] * ys[:, 1]
+        balance = {"energy": energy, "work": ys[:, 4],
+                   "energy_residual": energy - energy[0] - ys[:, 4]}
+        raw = solution_to_raw(self.name, sol, {**balance,
             "t": sol.t, "x_b": ys[:, 0] + ahead * ux, "y_b": ys[:, 1] + ahead * uy,
             "x_p": ys[:, 0] - behind * ux, "y_p": ys[:, 1] - behind * uy,
             "dx_p": ys[:, 2], "dy_p": ys[:, 3], "vx_b": ys[:, 2], "vy_b": ys[:, 3],
