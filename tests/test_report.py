@@ -292,11 +292,30 @@ def test_a_failed_reference_or_no_backend_at_all_still_gives_a_report(report, tm
     assert not (tmp_path / "none" / "fig4_speed.png").exists()
 
 
+def test_a_run_past_the_timeout_is_failed_and_stopped(tmp_path):
+    """symbolic with a 1 µs step cannot finish: it is recorded as timed out, the report is
+    written with the other backend, and no worker process is left behind."""
+    import multiprocessing
+
+    out = tmp_path / "to"
+    code = main(["report", str(PAPER), *SHORT, "--backends", "point-mass,symbolic",
+                 "--reference-backend", "point-mass", "--no-errata", "--no-progress",
+                 "--set", "solver.symbolic.max_step=1e-6", "--timeout", "20",
+                 "--out", str(out), "--check"])
+    assert code == 1
+    doc = json.loads((out / "metrics.json").read_text())
+    assert doc["backends"]["point-mass"]["status"] == "ok"
+    assert doc["backends"]["symbolic"]["status"] == "failed"
+    assert "did not finish within 20 s" in doc["backends"]["symbolic"]["error"]
+    assert not multiprocessing.active_children()
+
+
 @pytest.mark.parametrize("bad", [["--tolerance", "newton.speed=1"],
                                  ["--tolerance", "nosuch.position_m=1"],
                                  ["--tolerance", "newton.position_m=x"],
                                  ["--backends", "lagrange,nosuch"],
-                                 ["--reference-backend", "nosuch"]])
+                                 ["--reference-backend", "nosuch"],
+                                 ["--timeout", "0"]])
 def test_usage_mistakes_exit_2_before_anything_runs(bad, tmp_path, capsys):
     assert main(["report", str(PAPER), "--out", str(tmp_path / "x"), *bad]) == 2
     assert "error:" in capsys.readouterr().err and not (tmp_path / "x").exists()

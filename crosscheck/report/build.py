@@ -46,6 +46,7 @@ class ReportOptions:
     jobs: int = 2
     errata: bool = True
     progress: bool | None = None
+    timeout: float | None = None  # s for all the runs together; None: no limit
 
 
 @dataclass(frozen=True)
@@ -72,7 +73,8 @@ def build_report(options: ReportOptions) -> ReportOutcome:
         names.insert(0, options.reference)
     results, errata = run_all(options.scenario, options.overrides, names,
                               convergence=options.convergence, errata=options.errata,
-                              jobs=options.jobs, progress=options.progress)
+                              jobs=options.jobs, progress=options.progress,
+                              timeout=options.timeout)
     ref = options.reference
     comparisons = metrics.reference_comparisons(results, ref)
     tolerances = metrics.effective_tolerances(AGREEMENT, options.tolerances)

@@ -42,6 +42,9 @@ def add_parser(subparsers) -> None:
     p.add_argument("--check", action="store_true",
                    help="exit with status 1 if any backend fails or breaks a tolerance")
     p.add_argument("--jobs", type=int, default=2, help="worker processes (default: 2)")
+    p.add_argument("--timeout", type=float, default=None, metavar="SECONDS",
+                   help="record the runs not finished after SECONDS as failed and stop them "
+                   "(default: no limit)")
     p.add_argument("--no-errata", dest="errata", action="store_false",
                    help="skip the symbolic errata check")
     p.add_argument("--no-progress", dest="progress", action="store_const", const=False,
@@ -90,12 +93,15 @@ def run(args: argparse.Namespace) -> int:
             raise UsageError(f"unknown backend {name!r} (known: {', '.join(REGISTRY)})")
     if args.jobs < 1:
         raise UsageError(f"--jobs = {args.jobs}: must be at least 1")
+    if args.timeout is not None and not args.timeout > 0:
+        raise UsageError(f"--timeout = {args.timeout:g}: must be positive")
     tolerances = dict(parse_tolerance(t, list(REGISTRY)) for t in args.tolerances)
     options = ReportOptions(
         scenario=args.scenario, backends=tuple(dict.fromkeys(names)),
         overrides=tuple(args.overrides), reference=args.reference_backend,
         curves=tuple(args.curves), convergence=args.convergence, out=args.out,
-        tolerances=tolerances, jobs=args.jobs, errata=args.errata, progress=args.progress)
+        tolerances=tolerances, jobs=args.jobs, errata=args.errata, progress=args.progress,
+        timeout=args.timeout)
     outcome = build_report(options)
     print(f"report: {outcome.out / 'index.html'} ({outcome.wall_time:.1f} s)")
     for failure in outcome.failures:

@@ -8,6 +8,10 @@ crash inside an engine) is retried alone, and recorded as failed if it dies agai
 
 Workers are started with ``spawn``: no state (threads, numba or exudyn handles) is
 inherited from the parent.
+
+With a ``timeout``, the tasks not finished by then are recorded as failed ("did not finish
+within N s") and their worker processes are terminated, so a hanging engine cannot hold up
+the report.
 """
 
 from __future__ import annotations
@@ -18,6 +22,7 @@ import time
 import traceback
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import TimeoutError as FuturesTimeout
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from typing import Any
@@ -128,12 +133,14 @@ def _label(result: BackendResult | ErrataResult, name: str) -> str:
 
 def run_all(scenario_path: str, overrides: Sequence[str], names: Sequence[str], *,
             convergence: bool = False, errata: bool = True, jobs: int = 2,
-            progress: bool | None = None) -> tuple[dict[str, BackendResult], ErrataResult | None]:
+            progress: bool | None = None, timeout: float | None = None,
+            ) -> tuple[dict[str, BackendResult], ErrataResult | None]:
     """Run every backend of ``names`` (and the errata check) in ``jobs`` processes.
 
     ``progress``: True shows a tqdm bar on stderr, None shows it when stderr is a terminal;
-    a line per finished task is printed in either case.  Returns the results by backend
-    name (in the order of ``names``) and the errata result (None when not asked).
+    a line per finished task is printed in either case.  ``timeout`` (s, from the start)
+    bounds the whole run.  Returns the results by backend name (in the order of ``names``)
+    and the errata result (None when not asked).
     """
     from tqdm import tqdm
 
@@ -144,10 +151,11 @@ def run_all(scenario_path: str, overrides: Sequence[str], names: Sequence[str], 
     done: dict[str, Any] = {}
     bar = tqdm(total=len(tasks), desc="crosscheck report", unit="task", file=sys.stderr,
                disable=None if progress is None else not progress, dynamic_ncols=True)
+    deadline = None if timeout is None else time.monotonic() + timeout
     try:
-        broken = _execute(tasks, jobs, done, bar)
+        broken = _execute(tasks, jobs, done, bar, deadline, timeout)
         for name, call in broken:  # alone, so that the crashing one is identified
-            if _execute([(name, call)], 1, done, bar):
+            if _execute([(name, call)], 1, done, bar, deadline, timeout):
                 done[name] = _crashed(name, call)
                 bar.update(1)
                 tqdm.write(f"{name}: FAILED (worker process died)", file=sys.stderr)
@@ -164,9 +172,20 @@ def _crashed(name: str, call: tuple) -> BackendResult | ErrataResult:
     return BackendResult(name, "failed", error=msg)
 
 
-def _execute(tasks: list[tuple[str, tuple]], jobs: int, done: dict[str, Any],
-             bar) -> list[tuple[str, tuple]]:
-    """Run ``tasks`` in a pool; returns those lost to a broken pool (a dead worker)."""
+def _timed_out(name: str, call: tuple, timeout: float) -> BackendResult | ErrataResult:
+    msg = f"did not finish within {timeout:g} s (--timeout)"
+    if call[0] is _run_errata:
+        return ErrataResult(None, msg, timeout)
+    return BackendResult(name, "failed", error=msg, elapsed=timeout)
+
+
+def _execute(tasks: list[tuple[str, tuple]], jobs: int, done: dict[str, Any], bar,
+             deadline: float | None = None, timeout: float | None = None,
+             ) -> list[tuple[str, tuple]]:
+    """Run ``tasks`` in a pool; returns those lost to a broken pool (a dead worker).
+
+    Tasks still running at ``deadline`` (time.monotonic) are recorded as timed out.
+    """
     from tqdm import tqdm
 
     broken = []
@@ -174,8 +193,9 @@ def _execute(tasks: list[tuple[str, tuple]], jobs: int, done: dict[str, Any],
     with ProcessPoolExecutor(max_workers=max(1, min(jobs, len(tasks))),
                              mp_context=context) as pool:
         futures = {pool.submit(*call): (name, call) for name, call in tasks}
+        wait = None if deadline is None else max(0.0, deadline - time.monotonic())
         try:
-            for future in as_completed(futures):
+            for future in as_completed(futures, timeout=wait):
                 name, call = futures[future]
                 try:
                     result = future.result()
@@ -186,6 +206,17 @@ def _execute(tasks: list[tuple[str, tuple]], jobs: int, done: dict[str, Any],
                 bar.update(1)
                 bar.set_postfix_str(name)
                 tqdm.write(_label(result, name), file=sys.stderr)
+        except FuturesTimeout:
+            for future, (name, call) in futures.items():
+                if not future.done():
+                    future.cancel()
+                    done[name] = _timed_out(name, call, timeout)
+                    bar.update(1)
+                    tqdm.write(f"{name}: FAILED (timed out)", file=sys.stderr)
+            # a hanging worker never returns: end it, or leaving the pool would wait forever
+            for process in list(getattr(pool, "_processes", {}).values()):
+                process.terminate()
+            pool.shutdown(wait=False, cancel_futures=True)
         except BaseException:
             for future in futures:
                 future.cancel()
