@@ -117,11 +117,18 @@ def cmd_run(args) -> int:
     from .backends import BackendError
     from .trajectory import atomic_write_text, to_jsonable
 
-    scenario = _load(args)
     backend = _backend(args.backend)
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UsageError(f"--out = {args.out!r}: {exc.strerror or exc}") from None
     csv, meta_path = out / f"{backend.name}.csv", out / f"{backend.name}.json"
+    # an earlier run's files must not survive a run that fails, whatever the reason
+    csv.unlink(missing_ok=True)
+    meta_path.unlink(missing_ok=True)
+    scenario = _load(args)
+    backend.settings_for(scenario)  # a bad setting is a usage error before anything runs
     try:
         trajectory = backend.run(scenario)
     except BackendError as exc:

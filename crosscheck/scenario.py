@@ -113,7 +113,7 @@ class Parachute:
     normal_force_slope_per_deg: float
     cp_offset: float  # Lp: centre of pressure behind the CM, m
     apparent_mass: ApparentMass
-    apparent_mass_weight: bool = False
+    apparent_mass_weight: bool  # the eq. 24 weight term of the apparent mass
 
 
 @dataclass(frozen=True)
@@ -241,7 +241,6 @@ _OPTIONAL = {
     "meta.description",
     "meta.source",
     "environment.density",
-    "parachute.apparent_mass_weight",
     "simulation.stop_altitude",
 }
 _TOP = {"meta", "environment", "flight", "deployment", "projectile", "parachute", "riser",

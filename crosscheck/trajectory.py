@@ -121,6 +121,7 @@ def _atomic_write(path: Path, text: str) -> None:
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as fh:
             fh.write(text)
+        os.chmod(tmp, 0o644)  # mkstemp makes 0600; results are for people and servers to read
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):

@@ -41,6 +41,28 @@ def test_failed_run_writes_no_table(tmp_path, capsys):
     assert meta["status"] == "failed" and meta["error"]
 
 
+def test_a_rejected_run_leaves_no_earlier_table_behind(tmp_path, capsys):
+    for name in ("lagrange.csv", "lagrange.json"):
+        (tmp_path / name).write_text("from an earlier run")
+    code = main(["run", str(PAPER), "--out", str(tmp_path), "--set", "solver.lagrange.rtol=-1"])
+    assert code == 2 and "solver.lagrange.rtol" in capsys.readouterr().err
+    assert not (tmp_path / "lagrange.csv").exists()
+    assert not (tmp_path / "lagrange.json").exists()
+
+
+def test_an_unusable_out_directory_is_a_usage_error(tmp_path, capsys):
+    (tmp_path / "file").write_text("")
+    code = main(["run", str(PAPER), "--out", str(tmp_path / "file" / "sub")])
+    err = capsys.readouterr().err
+    assert code == 2 and "--out" in err and "Traceback" not in err
+
+
+def test_written_files_are_readable_by_others(tmp_path):
+    assert main(["run", str(VERIFICATION / "steady_descent.toml"), "--out", str(tmp_path)]) == 0
+    for name in ("lagrange.csv", "lagrange.json"):
+        assert (tmp_path / name).stat().st_mode & 0o777 == 0o644
+
+
 def test_unknown_backend_is_a_usage_error(tmp_path, capsys):
     code = main(["run", str(PAPER), "--backend", "nope", "--out", str(tmp_path)])
     err = capsys.readouterr().err

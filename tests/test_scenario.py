@@ -17,6 +17,8 @@ BAD_CASES = {
     "unknown key": (("mass = 12.0", "mass = 12.0\ncolour = \"red\""), "projectile.colour", "red"),
     "unknown table": (("[riser]", "[wind]\nspeed = 3.0\n\n[riser]"), "wind", "speed"),
     "missing key": (("length = 1.0", ""), "riser.length", "<missing>"),
+    "missing apparent-mass weight choice": (("apparent_mass_weight = true", ""),
+                                            "parachute.apparent_mass_weight", "<missing>"),
     "wrong type": (("mass = 12.0", "mass = \"twelve\""), "projectile.mass", "twelve"),
     "non-positive mass": (("mass = 0.15", "mass = -0.15"), "parachute.mass", "-0.15"),
     "non-positive length": (("length = 1.0", "length = 0.0"), "riser.length", "0.0"),
@@ -64,6 +66,14 @@ def test_override_changes_value_and_revalidates():
         load_scenario(PAPER, ["parachute.colour=1"])
     with pytest.raises(ScenarioError, match="riser.length = -1"):
         load_scenario(PAPER, ["riser.length=-1"])
+
+
+def test_a_solver_table_for_an_unknown_backend_is_an_error(tmp_path, capsys):
+    code = main(["run", str(PAPER), "--set", "solver.pymunck.step=0.001",
+                 "--out", str(tmp_path)])
+    err = capsys.readouterr().err
+    assert code == 2 and "solver.pymunck" in err and "unknown backend" in err
+    assert len(err.strip().splitlines()) == 1
 
 
 def test_solver_table_overrides_backend_settings(paper):

@@ -115,7 +115,17 @@ class Backend(ABC):
 
     # ------------------------------------------------------------------ shared work
     def settings_for(self, scenario: Scenario, **overrides: Any) -> Any:
-        """The backend's settings: documented defaults < ``[solver.<name>]`` < ``overrides``."""
+        """The backend's settings: documented defaults < ``[solver.<name>]`` < ``overrides``.
+
+        A ``[solver.<name>]`` table for a backend that does not exist is an error, so that a
+        misspelt table is never silently ignored.
+        """
+        from . import REGISTRY
+
+        for name, table in scenario.solver.items():
+            if name not in REGISTRY:
+                raise ScenarioError(scenario.source, f"solver.{name}", dict(table),
+                                    f"unknown backend (known: {', '.join(REGISTRY)})")
         merged = dict(scenario.solver.get(self.name, {}))
         merged.update(overrides)
         known = {f.name: f for f in dataclasses.fields(self.Settings)}
