@@ -25,21 +25,11 @@ from crosscheck.physics import params as P
 from crosscheck.physics.deployment import DeploymentState
 from crosscheck.physics.geometry import projectile_state
 from crosscheck.scenario import ScenarioError, load_scenario
+from crosscheck.tolerances import BACKEND_CHECKS
 
 from .conftest import PAPER
 
-# Declared tolerances of this file.
-TOL = {
-    "position_m": 1e-3,  # issue 3: B's position against lagrange over the whole run
-    "tension_rel_peak": 1e-3,  # issue 3: tension against lagrange, relative to its peak
-    "drift_m": 1e-6,  # issue 3: |A − C| − lc of the maximal-coordinate riser
-    "equations_relative": 1e-9,  # accelerations and tension, state by state, vs lagrange
-    "sample_time_s": 1e-12,  # a sample's time against t_d + k output_step
-    "stop_altitude_m": 1e-9,  # the last row's y_b against stop_altitude
-    "stop_time_s": 1e-6,  # the stop time against lagrange's
-    "design_time_s": 1e-4,  # the 1000 m crossing against lagrange's
-    "design_speed": 1e-3,  # its speed, m/s
-}
+TOL = BACKEND_CHECKS["exudyn"]  # crosscheck/tolerances.py
 VARIANTS = [("exudyn", ()), ("exudyn", (("riser", "revolute"),)), ("exudyn-tree", ()),
             ("exudyn-tree", (("integrator", "DOPRI5"),))]
 IDS = ["distance", "revolute", "tree-RK44", "tree-DOPRI5"]

@@ -7,8 +7,6 @@ deployment transient) except one full descent at the default step.
 
 from __future__ import annotations
 
-from types import MappingProxyType
-
 import numpy as np
 import pandas as pd
 import pytest
@@ -16,25 +14,11 @@ import pytest
 from crosscheck.backends import BackendError, Capability, get_backend
 from crosscheck.physics.deployment import deployment_state
 from crosscheck.scenario import ScenarioError, load_scenario
+from crosscheck.tolerances import BACKEND_CHECKS
 
 from .conftest import PAPER, VERIFICATION
 
-# pymunk's declared tolerances (first-order method: they hold at the default step, 1 ms,
-# with a margin of about two over the measured errors, which are noted)
-TOL = MappingProxyType({
-    "short_position_m": 0.06,  # max |r_b − r_b,lagrange|, short descent (0.031 m)
-    "short_tension_rel_peak": 2e-3,  # step averages at step midpoints (7.6e-4)
-    "short_tension_column_rel_peak": 2e-3,  # the `tension` column at the samples (7.6e-4)
-    "stop_time_s": 5e-4,  # time of the stop (1.6e-4 s)
-    "full_position_m": 0.5,  # whole descent (issue 4's target; 0.068 m)
-    "full_tension_rel_peak": 0.02,  # whole descent, at step midpoints (target; 7.6e-4)
-    "order": (0.9, 1.1),  # observed order from 2 ms to 1 ms to 0.5 ms (1.00)
-    "apparent_mass_effect_rel": 0.01,  # (on − off) against lagrange's (on − off) (1.4e-3)
-    "slack_tension_N": 1e-3,  # pushing riser, against lagrange (4.7e-5 N)
-    "oblique_angle_rad": 1.5e-4,  # φp, φc in an oblique descent at 0.5 ms (5.8e-5 rad)
-    "impulse_check_rel": 1e-9,  # | |T| − impulse/h | relative to the peak (1.4e-14)
-    "riser_drift_m": 1e-6,  # max | |A − C| − lc | (8e-10 m)
-})
+TOL = BACKEND_CHECKS["pymunk"]  # crosscheck/tolerances.py
 
 SHORT = ["simulation.stop_altitude=1300"]
 FINE = ["simulation.output_step=0.00025"]  # holds every step midpoint of 2, 1 and 0.5 ms

@@ -18,6 +18,7 @@ from crosscheck.backends.lagrange import riser_force as lagrange_riser_force
 from crosscheck.physics import params as P
 from crosscheck.physics.deployment import deployment_state
 from crosscheck.scenario import ScenarioError, load_scenario
+from crosscheck.tolerances import BACKEND_CHECKS
 
 PAPER = Path(__file__).resolve().parents[1] / "models" / "zhu_liu_2009.toml"
 SHORT = ["simulation.stop_altitude=1300"]  # about 1.4 s of descent, through the opening shock
@@ -25,18 +26,8 @@ PAST_DESIGN = ["simulation.stop_altitude=990"]  # just past the 1000 m design po
 # the paper's blunt body has no lift or moment: this variant exercises Fb ⊥ v and Mb too
 LIFTING = ["projectile.lift_slope_per_rad=1.5", "projectile.moment_slope_per_rad=-0.4"]
 
-# Declared tolerances of this file.
 TIGHT = {"rtol": 1e-12, "atol": 1e-12}  # both backends, for trajectory agreement
-TOL = {
-    "qdd_relative": 1e-9,  # q̈, symbolic vs hand-derived, relative to max(1, |q̈|)
-    "forcing_relative": 1e-9,  # f − M q̈_lagrange, relative to max(1, |f|)
-    "position_m": 1e-4,  # projectile position over the whole run
-    "tension_relative": 1e-4,  # tension, relative to the peak tension
-    "stop_altitude_m": 1e-9,  # last row's y_b against stop_altitude
-    "event_time_s": 1e-6,  # design-point crossing time, symbolic vs lagrange
-    "event_speed": 1e-6,  # design-point speed, m/s
-    "transverse_relative": 1e-9,  # massless-link residual relative to the peak tension
-}
+TOL = BACKEND_CHECKS["symbolic"]  # crosscheck/tolerances.py
 
 
 @pytest.fixture(scope="module")
