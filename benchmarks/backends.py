@@ -52,8 +52,9 @@ def main() -> None:
             variants.append((f"rtol={args.rtol:g}", {"rtol": args.rtol, "atol": args.rtol}))
         for label, settings in variants:
             try:
-                repeat = 1 if name == "symbolic" else args.repeat
-                wall, tr = timed(backend, scenario, repeat, **settings)
+                wall, tr = timed(backend, scenario, 1, **settings)
+                if wall < 1.0:  # repeat the fast ones: the best of several is steadier
+                    wall, tr = timed(backend, scenario, args.repeat, **settings)
             except Exception as exc:  # noqa: BLE001 - a benchmark reports, it does not stop
                 rows.append((name, label, np.nan, np.nan, np.nan, np.nan, str(exc)[:60]))
                 continue

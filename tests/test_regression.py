@@ -3,8 +3,9 @@
 - unchanged runs pass on every backend that has references;
 - a 1% change of the drag area or of the riser length fails and names the channels moved;
 - ``--update`` round-trips, and records the metadata;
-- a bad reference (corrupt, missing, missing columns, no or too short an overlap) is a clear
-  one-line error with exit status 2, never a pass;
+- a bad reference (corrupt, missing, missing columns, truncated to fewer rows or a shorter
+  span than its metadata records, no or too short an overlap) is a clear one-line error with
+  exit status 2, never a pass; a hand-made reference without the recorded extent still works;
 - the pytest-facing API fails with the same readable table.
 """
 
@@ -195,17 +196,41 @@ def _drop_column(folder):
 
 
 def _shift(seconds):
+    """A whole, consistent reference at other times (its metadata moved with it)."""
     def mutate(folder):
         df = pd.read_csv(folder / "lagrange.csv")
         df["t"] += seconds
         df.to_csv(folder / "lagrange.csv", index=False)
+        meta = json.loads((folder / "lagrange.json").read_text())
+        meta["t_start"], meta["t_end"] = float(df["t"].iloc[0]), float(df["t"].iloc[-1])
+        (folder / "lagrange.json").write_text(json.dumps(meta))
     return mutate
+
+
+def _keep_rows(rows: slice):
+    """Whole rows cut off: a well-formed CSV, but not the one the metadata describes."""
+    def mutate(folder):
+        lines = (folder / "lagrange.csv").read_text().splitlines()
+        (folder / "lagrange.csv").write_text("\n".join([lines[0], *lines[1:][rows]]) + "\n")
+    return mutate
+
+
+def _shift_last_row(folder):
+    """Same rows, but the last time moved by 1e-6 s (above the 1e-9 relative tolerance)."""
+    df = pd.read_csv(folder / "lagrange.csv")
+    df.loc[df.index[-1], "t"] += 1e-6
+    df.to_csv(folder / "lagrange.csv", index=False)
 
 
 BAD = {
     "corrupt csv": (_corrupt_csv, "lagrange.csv: corrupt"),
     "non-numeric value": (_non_numeric, "lagrange.csv: corrupt CSV (non-numeric"),
     "truncated csv": (_truncated, "lagrange.csv: corrupt"),
+    "first 8 rows only": (_keep_rows(slice(None, 8)), "lagrange.csv: corrupt CSV (truncated "
+                          "or altered: 8 rows, t = 0 … 0.35 s; the metadata records 139 rows"),
+    "last 8 rows only": (_keep_rows(slice(-8, None)), "lagrange.csv: corrupt CSV (truncated "
+                         "or altered: 8 rows, t = 6.55 … 6.88283 s; the metadata records 139"),
+    "last row altered": (_shift_last_row, "the metadata records 139 rows, t = 0 … 6.88283 s"),
     "corrupt json": (_corrupt_json, "lagrange.json: corrupt JSON"),
     "missing csv": (_drop_csv, "lagrange.csv: reference curve not found"),
     "missing json": (_drop_json, "lagrange.json: reference metadata not found"),
@@ -330,4 +355,32 @@ def test_read_reference_rejects_a_mislabelled_backend(tmp_path):
     root = _store(tmp_path, "steady_descent")
     shutil.copy(root / "steady_descent" / "newton.json", root / "steady_descent" / "lagrange.json")
     with pytest.raises(ReferenceStoreError, match="written for backend 'newton'"):
+        read_reference(root, "steady_descent", "lagrange")
+
+
+def test_the_recorded_extent_is_checked_only_when_recorded(tmp_path, capsys):
+    """An intact reference passes; without rows/t_start/t_end (made by hand) nothing is checked."""
+    root = _store(tmp_path, "steady_descent")
+    args = ["regress", str(VERIFICATION / "steady_descent.toml"), "--reference", str(root),
+            "--backends", "lagrange"]
+    assert main(args) == 0
+    assert "steady_descent / lagrange: pass" in capsys.readouterr().out
+    folder = root / "steady_descent"
+    reference = read_reference(root, "steady_descent", "lagrange")
+    # rounding of t far below 1e-9 of the span is accepted
+    df = pd.read_csv(folder / "lagrange.csv")
+    df.loc[df.index[-1], "t"] *= 1 + 1e-12
+    df.to_csv(folder / "lagrange.csv", index=False)
+    assert len(read_reference(root, "steady_descent", "lagrange").frame) == 139
+    # a hand-made reference: only the channels, and a CSV of part of the descent
+    (folder / "lagrange.json").write_text(json.dumps({"channels": ["v_b", "y_b"]}))
+    reference.frame[["t", "v_b", "y_b"]].iloc[:100].to_csv(folder / "lagrange.csv",
+                                                           index=False)
+    hand_made = read_reference(root, "steady_descent", "lagrange")
+    assert len(hand_made.frame) == 100 and hand_made.channels == ["v_b", "y_b"]
+    assert main(args) == 0
+    assert "steady_descent / lagrange: pass" in capsys.readouterr().out
+    # keys of the wrong type are an error of the metadata file
+    (folder / "lagrange.json").write_text(json.dumps({"channels": ["v_b"], "rows": "139"}))
+    with pytest.raises(ReferenceStoreError, match=r"lagrange\.json: rows = '139'"):
         read_reference(root, "steady_descent", "lagrange")

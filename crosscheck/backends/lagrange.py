@@ -66,7 +66,8 @@ def accelerations_into(y, p, A, rhs):
     # loads (shared physics)
     fpx, fpy, mzp, a11, a22, a66 = parachute_nongravity(vx, vy, phi[0], y[1], p)
     fpy -= mp * g
-    # B's CM (eqs. 15, 20), reusing the sines and cosines
+    # B's CM (eqs. 15, 20) as in geometry.projectile_state, but reusing the sines and cosines
+    # of this hot path
     yb = y[1] - ell[0] * sin[0] - ell[1] * sin[1] - ell[2] * sin[2]
     vxb = vx - dphi[0] * ell[0] * sin[0] - dphi[1] * ell[1] * sin[1] - dphi[2] * ell[2] * sin[2]
     vyb = vy - dphi[0] * ell[0] * cos[0] - dphi[1] * ell[1] * cos[1] - dphi[2] * ell[2] * cos[2]

@@ -43,18 +43,22 @@ def projectile_state(q, dq, p):
     return xb, yb, vxb, vyb
 
 
+@njit(cache=True)
+def projectile_states(q, dq, p):
+    """:func:`projectile_state` for every row of (n, 5) arrays: (n, 4) of xb, yb, vxb, vyb."""
+    out = np.empty((q.shape[0], 4))
+    for i in range(q.shape[0]):
+        out[i, 0], out[i, 1], out[i, 2], out[i, 3] = projectile_state(q[i], dq[i], p)
+    return out
+
+
 def derived_channels(q: np.ndarray, dq: np.ndarray, p: np.ndarray) -> dict[str, np.ndarray]:
     """The MODEL.md §7 channels that follow from (q, q̇) samples of shape (n, 5)."""
-    lp, lc, lb = p[P.LP], p[P.LC], p[P.LB]
-    phi_p, phi_c, phi_b = q[:, 2], q[:, 3], q[:, 4]
-    x_b = q[:, 0] + lp * np.cos(phi_p) + lc * np.cos(phi_c) + lb * np.cos(phi_b)
-    y_b = q[:, 1] - lp * np.sin(phi_p) - lc * np.sin(phi_c) - lb * np.sin(phi_b)
-    vx_b = (dq[:, 0] - dq[:, 2] * lp * np.sin(phi_p) - dq[:, 3] * lc * np.sin(phi_c)
-            - dq[:, 4] * lb * np.sin(phi_b))
-    vy_b = (dq[:, 1] - dq[:, 2] * lp * np.cos(phi_p) - dq[:, 3] * lc * np.cos(phi_c)
-            - dq[:, 4] * lb * np.cos(phi_b))
-    v_b, theta_b, alpha_b = flight_angles(phi_b, vx_b, vy_b)
-    v_p, theta_p, alpha_p = flight_angles(phi_p, dq[:, 0], dq[:, 1])
+    b = projectile_states(np.ascontiguousarray(q, dtype=float),
+                          np.ascontiguousarray(dq, dtype=float), p)
+    x_b, y_b, vx_b, vy_b = b[:, 0], b[:, 1], b[:, 2], b[:, 3]
+    v_b, theta_b, alpha_b = flight_angles(q[:, 4], vx_b, vy_b)
+    v_p, theta_p, alpha_p = flight_angles(q[:, 2], dq[:, 0], dq[:, 1])
     return {
         "x_b": x_b, "y_b": y_b, "vx_b": vx_b, "vy_b": vy_b, "v_b": v_b, "v_p": v_p,
         "theta_b": theta_b, "theta_p": theta_p, "alpha_b": alpha_b, "alpha_p": alpha_p,

@@ -6,10 +6,14 @@ The CSV holds ``t`` (s, the scenario's clock) and the reference channels in SI u
 a figure can be stored by hand with ``{"channels": ["v_b"]}``.  References written by
 ``crosscheck regress --update`` also record the scenario's digest (``Scenario.digest()`` of
 the scenario as run), the backend, its engine version and settings, the crosscheck version,
-the date and the output step, which ``regress`` uses again.
+the date and the output step, which ``regress`` uses again, and the CSV's extent (``rows``,
+``t_start``, ``t_end``): a CSV whose row count or first or last time differs from the recorded
+one (times to a relative 1e-9) has been truncated or altered and is rejected.  A reference
+without those keys (made by hand) is not checked for them.
 
 Every problem (missing or unreadable file, malformed JSON, missing columns, non-numeric or
-non-finite values) is a :class:`ReferenceStoreError` with one line naming the file.
+non-finite values, a CSV that does not match its recorded extent) is a
+:class:`ReferenceStoreError` with one line naming the file.
 """
 
 from __future__ import annotations
@@ -30,6 +34,8 @@ from ..trajectory import Trajectory, atomic_write_text, to_jsonable
 
 FORMAT = 1
 FLOAT_FORMAT = "%.12g"  # channels: rounding ≈ 5e-8 m at 10 km, far below any tolerance
+EXTENT_TIMES = ("t_start", "t_end")  # with "rows": the CSV's extent, checked when recorded
+EXTENT_RTOL = 1e-9  # relative to the recorded span (t is written in full precision)
 
 
 class ReferenceStoreError(ValueError):
@@ -78,6 +84,7 @@ def read_reference(root: str | Path, scenario_name: str, backend: str) -> Refere
     csv, side = folder / f"{backend}.csv", folder / f"{backend}.json"
     meta = _read_meta(side, backend)
     frame = _read_frame(csv, meta["channels"])
+    _check_extent(csv, frame, meta)
     return Reference(backend=backend, frame=frame, meta=meta, path=csv)
 
 
@@ -104,7 +111,49 @@ def _read_meta(path: Path, backend: str) -> dict[str, Any]:
     if step is not None and (isinstance(step, bool) or not isinstance(step, int | float)
                              or not step > 0):
         raise ReferenceStoreError(f"{path}: output_step = {step!r}: expected a positive number")
+    rows = meta.get("rows")
+    if rows is not None and (isinstance(rows, bool) or not isinstance(rows, int) or rows < 2):
+        raise ReferenceStoreError(f"{path}: rows = {rows!r}: expected an integer of at least 2")
+    for key in EXTENT_TIMES:
+        t = meta.get(key)
+        if t is not None and (isinstance(t, bool) or not isinstance(t, int | float)
+                              or not np.isfinite(t)):
+            raise ReferenceStoreError(f"{path}: {key} = {t!r}: expected a finite number")
     return meta
+
+
+def _check_extent(path: Path, frame: pd.DataFrame, meta: dict[str, Any]) -> None:
+    """Reject a CSV whose row count or time span is not the one its metadata records.
+
+    ``min_overlap`` only measures how much of the reference a run covers; this catches a
+    reference that has itself lost rows at either end (or gained some).  Only the keys the
+    metadata holds are checked, so a hand-made reference without them is accepted.
+    """
+    t = frame["t"].to_numpy()
+    found = {"rows": len(t), "t_start": float(t[0]), "t_end": float(t[-1])}
+    recorded = {k: meta[k] for k in ("rows", *EXTENT_TIMES) if meta.get(k) is not None}
+    if not recorded:
+        return
+    times = [float(recorded.get(k, found[k])) for k in EXTENT_TIMES]
+    scale = max(abs(times[1] - times[0]), *map(abs, times))
+    tolerance = EXTENT_RTOL * scale
+    wrong = [k for k, v in recorded.items()
+             if (v != found[k] if k == "rows" else abs(float(v) - found[k]) > tolerance)]
+    if not wrong:
+        return
+
+    def extent(values: dict[str, Any]) -> str:
+        parts = []
+        if "rows" in values:
+            parts.append(f"{values['rows']} rows")
+        if any(k in values for k in EXTENT_TIMES):
+            a, b = (f"{float(values[k]):.6g}" if k in values else "?" for k in EXTENT_TIMES)
+            parts.append(f"t = {a} … {b} s")
+        return ", ".join(parts)
+
+    raise ReferenceStoreError(
+        f"{path}: corrupt CSV (truncated or altered: {extent(found)}; the metadata records "
+        f"{extent(recorded)})")
 
 
 def _read_frame(path: Path, channels: Iterable[str]) -> pd.DataFrame:
