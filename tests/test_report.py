@@ -11,6 +11,8 @@ stubbed out, so they take a second each.
 from __future__ import annotations
 
 import json
+import math
+import tomllib
 from html.parser import HTMLParser
 from pathlib import Path
 
@@ -262,6 +264,109 @@ def test_the_report_is_replaced_atomically(stubbed, tmp_path, monkeypatch):
         main([*stubbed, "--out", str(out)])
     assert (out / "index.html").read_text() == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["r"]
+
+
+def test_an_out_directory_that_is_not_a_report_is_refused_before_anything_runs(
+        stubbed, tmp_path, monkeypatch, capsys):
+    (tmp_path / "d").mkdir()
+    (tmp_path / "d" / "important.txt").write_text("keep\n")
+    (tmp_path / "f").write_text("keep\n")
+    (tmp_path / "fake").mkdir()  # a metrics.json and index.html that are not ours
+    (tmp_path / "fake" / "metrics.json").write_text("{}")
+    (tmp_path / "fake" / "index.html").write_text("<html></html>")
+    before = sorted(p.name for p in tmp_path.rglob("*"))
+    good_run_all = build.run_all
+
+    def no_run(*a, **k):
+        raise AssertionError("ran although --out is refused")
+
+    monkeypatch.setattr(build, "run_all", no_run)
+    for target in ("d", "f", "fake"):
+        assert main([*stubbed, "--out", str(tmp_path / target)]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and err.startswith("error: --out ")
+        assert str(tmp_path / target) in err and "refusing" in err
+    assert sorted(p.name for p in tmp_path.rglob("*")) == before
+    assert (tmp_path / "d" / "important.txt").read_text() == "keep\n"
+
+    # an empty directory and an earlier report are (re)placed
+    monkeypatch.setattr(build, "run_all", good_run_all)
+    (tmp_path / "e").mkdir()
+    assert main([*stubbed, "--out", str(tmp_path / "e")]) == 0
+    assert main([*stubbed, "--out", str(tmp_path / "e")]) == 0
+    assert (tmp_path / "e" / "index.html").is_file()
+
+    # a file put into the report directory while the backends ran is not deleted either
+    def run_and_write(*a, **k):
+        (tmp_path / "e" / "notes.txt").write_text("keep\n")
+        (tmp_path / "e" / "metrics.json").unlink()
+        return good_run_all(*a, **k)
+
+    monkeypatch.setattr(build, "run_all", run_and_write)
+    assert main([*stubbed, "--out", str(tmp_path / "e")]) == 2
+    assert capsys.readouterr().err.count("\n") == 1
+    assert (tmp_path / "e" / "notes.txt").read_text() == "keep\n"
+    assert not list(tmp_path.glob(".e.*")), "temporary directory left behind"
+
+
+def test_a_stop_altitude_above_the_deployment_is_a_usage_error(tmp_path, monkeypatch, capsys):
+    def no_run(*a, **k):
+        raise AssertionError("ran although the scenario is wrong")
+
+    monkeypatch.setattr(build, "run_all", no_run)
+    code = main(["report", str(PAPER), "--set", "simulation.stop_altitude=5000",
+                 "--backends", "lagrange,point-mass", "--no-errata", "--no-progress",
+                 "--out", str(tmp_path / "x")])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert err.count("\n") == 1 and err.startswith("error: ")
+    assert "simulation.stop_altitude" in err and "deployment altitude" in err
+    assert list(tmp_path.iterdir()) == []
+
+
+def _isa_density(h: float) -> float:
+    """ISA 1976 troposphere, written out independently of crosscheck.physics.atmosphere."""
+    t = 288.15 - 0.0065 * h
+    pressure = 101325.0 * (t / 288.15) ** (9.80665 / (287.05287 * 0.0065))
+    return pressure / (287.05287 * t)
+
+
+def test_the_design_point_is_set_against_the_terminal_speed_at_1000_m(report):
+    out, _, doc = report
+    s = tomllib.loads(PAPER.read_text())
+    pr, ch = s["parachute"], s["projectile"]
+    rho = _isa_density(1000.0)
+    assert rho == pytest.approx(1.1117, abs=1e-4)  # the ISA table
+    weight = (pr["mass"] + ch["mass"]) * s["environment"]["g"]
+    parachute = pr["tangential_coefficient"] * pr["reference_area"]
+    both = math.sqrt(weight / (0.5 * rho * (parachute + ch["drag_coefficient"]
+                                            * ch["reference_area"])))
+    alone = math.sqrt(weight / (0.5 * rho * parachute))
+    dp = doc["design_point"]
+    assert dp["terminal_speed_1000m"] == pytest.approx(both, rel=1e-12)
+    assert dp["terminal_speed_1000m_parachute_only"] == pytest.approx(alone, rel=1e-12)
+    assert 60.0 < dp["terminal_speed_1000m"] < 62.0  # MODEL.md §8: about 61 m/s
+    assert 68.0 < dp["terminal_speed_1000m_parachute_only"] < 70.0  # about 69 m/s
+    assert dp["speed"] == 85.0 and dp["altitude"] == 1000.0
+    assert dp["conclusion"].startswith("85 m/s exceeds the terminal speed")
+    assert "still decelerating" in dp["conclusion"]
+    # stopped at 1300 m: no backend reaches the design altitude
+    assert dp["backend_speeds"] == {n: None for n in ("lagrange", "newton", "point-mass")}
+    text = _text(out / "index.html")
+    assert dp["conclusion"] in text
+    assert f"{both:.4g}" in text and f"{alone:.4g}" in text
+    assert "not reached (stopped at 1300 m)" in text
+
+
+def test_the_conclusion_follows_the_numbers():
+    from crosscheck.report.metrics import DesignPoint
+
+    reached = DesignPoint(1000.0, 85.0, 1.11, 61.0, 69.8, {"a": 85.02, "b": 84.99, "c": None})
+    assert "met only while still decelerating" in reached.conclusion
+    assert "cross 1000 m at 84.99–85.02 m/s, above the terminal speed" in reached.conclusion
+    assert "unless the projectile's drag" in DesignPoint(1000.0, 65.0, 1.11, 61.0, 69.8).conclusion
+    slow = DesignPoint(1000.0, 55.0, 1.11, 61.0, 69.8, {"a": 55.0})
+    assert "does not exceed" in slow.conclusion and "not above" in slow.conclusion
 
 
 def test_a_failed_reference_or_no_backend_at_all_still_gives_a_report(report, tmp_path,

@@ -1,9 +1,10 @@
-"""Numbers of the report: comparisons, verdicts, events, invariants, run times, curves.
+"""Numbers of the report: comparisons, verdicts, events, design point, invariants, run times,
+curves.
 
-Everything here consumes :class:`~.runner.BackendResult` (trajectories and errors) and
-produces plain records; nothing draws or writes.  The verdicts apply the tolerances of
-:data:`crosscheck.tolerances.AGREEMENT` (possibly overridden on the command line), with the
-metric names defined there:
+Everything here consumes :class:`~.runner.BackendResult` (trajectories and errors) or the
+packed scenario and produces plain records; nothing draws or writes.  The verdicts apply
+the tolerances of :data:`crosscheck.tolerances.AGREEMENT` (possibly overridden on the
+command line), with the metric names defined there:
 
 - ``position_m``: max |r_b − r_b,ref| over the descent, m (the ``position`` channel of
   :func:`crosscheck.compare.compare`);
@@ -23,6 +24,7 @@ import pandas as pd
 
 from ..compare import METRICS, Comparison, ComparisonError, compare, compare_frames
 from ..physics import params as P
+from ..physics.atmosphere import density
 from ..trajectory import COLUMNS, Trajectory
 from .convergence import ConvergencePoint, observed_order, position_difference
 from .runner import BackendResult
@@ -172,6 +174,84 @@ def events_table(results: Mapping[str, BackendResult]) -> tuple[dict[str, dict],
             spread[key] = {"min": min(values), "max": max(values),
                            "spread": max(values) - min(values), "n": len(values)}
     return rows, spread
+
+
+# ----------------------------------------------------------------------------- design point
+def terminal_speed(p: np.ndarray, altitude: float, parachute_only: bool = False) -> float:
+    """Steady vertical descent speed at ``altitude``, m/s, for the scenario packed in ``p``.
+
+    The weight (mp + mb) g balances the drag ½ρv²(CTp·Sp + CDb·Sb), or with
+    ``parachute_only`` the parachute's alone, ½ρv²·CTp·Sp; ρ = ρ(altitude).
+    """
+    area = p[P.CTP] * p[P.SP] + (0.0 if parachute_only else p[P.CDB] * p[P.SB])
+    weight = (p[P.MP] + p[P.MB]) * p[P.G]
+    return math.sqrt(weight / (0.5 * density(altitude, p) * area))
+
+
+@dataclass(frozen=True)
+class DesignPoint:
+    """The paper's design point next to the analytic terminal speeds there (MODEL.md §8).
+
+    ``backend_speeds``: each successful backend's speed at the design altitude (None when
+    its run stopped above it).
+    """
+
+    altitude: float
+    speed: float
+    density: float
+    terminal_speed: float
+    terminal_speed_parachute_only: float
+    backend_speeds: dict[str, float | None] = field(default_factory=dict)
+
+    @property
+    def conclusion(self) -> str:
+        """One sentence: is the design speed above the terminal speed, i.e. still slowing?"""
+        v, h = self.speed, self.altitude
+        vt, vp = self.terminal_speed, self.terminal_speed_parachute_only
+        terminal = f"{vt:.1f} m/s; {vp:.1f} m/s from the parachute alone"
+        if v > vp:
+            text = (f"{v:g} m/s exceeds the terminal speed at {h:g} m ({terminal}): the "
+                    f"design point is met only while still decelerating")
+        elif v > vt:
+            text = (f"{v:g} m/s exceeds the terminal speed at {h:g} m ({terminal}) but not "
+                    f"the parachute-only one: the design point is met while still "
+                    f"decelerating, unless the projectile's drag is smaller than assumed")
+        else:
+            text = (f"{v:g} m/s does not exceed the terminal speed at {h:g} m ({terminal}): "
+                    f"the design point does not require the descent to be still "
+                    f"decelerating")
+        reached = [s for s in self.backend_speeds.values() if s is not None]
+        if reached:
+            lo, hi = min(reached), max(reached)
+            span = f"{lo:.2f} m/s" if f"{lo:.2f}" == f"{hi:.2f}" else \
+                f"{lo:.2f}–{hi:.2f} m/s"
+            state = ("above the terminal speed, still decelerating" if lo > vt else
+                     "not above the terminal speed" if hi <= vt else
+                     "partly above the terminal speed")
+            text += f"; the backends cross {h:g} m at {span}, {state}"
+        return text + "."
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"altitude": self.altitude, "speed": self.speed, "density": self.density,
+                "terminal_speed_1000m": self.terminal_speed,
+                "terminal_speed_1000m_parachute_only": self.terminal_speed_parachute_only,
+                "backend_speeds": dict(self.backend_speeds), "conclusion": self.conclusion}
+
+
+def design_point(p: np.ndarray, events: Mapping[str, Mapping[str, Any]] | None = None,
+                 altitude: float = P.DESIGN_POINT_ALTITUDE,
+                 speed: float = P.DESIGN_POINT_SPEED) -> DesignPoint:
+    """The design point (``speed`` at ``altitude``) against the terminal speeds there.
+
+    ``p``: the packed scenario (:func:`crosscheck.physics.params.pack`); ``events``: the
+    rows of :func:`events_table`, for the backends' speeds at the design altitude.
+    """
+    return DesignPoint(
+        altitude=float(altitude), speed=float(speed), density=float(density(altitude, p)),
+        terminal_speed=terminal_speed(p, altitude),
+        terminal_speed_parachute_only=terminal_speed(p, altitude, parachute_only=True),
+        backend_speeds={n: (None if r.get("v_design") is None else float(r["v_design"]))
+                        for n, r in (events or {}).items()})
 
 
 # ----------------------------------------------------------------------------- invariants
