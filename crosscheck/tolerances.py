@@ -16,23 +16,32 @@ from types import MappingProxyType
 #                                     deceleration with and without apparent mass
 #   free_fall_position                absolute error of B's CM against the parabola, m
 #   free_fall_energy                  relative change of the total energy
+#   tumbling_energy, tumbling_momentum  relative change of the energy and of the horizontal
+#                                     momentum (including the apparent mass's) in the
+#                                     tumbling_apparent_mass case
 VERIFICATION = MappingProxyType({
     "lagrange": {"steady_speed": 1e-6, "steady_tension": 1e-6, "descent_speed": 1e-6,
-                 "descent_tension": 1e-6, "free_fall_position": 1e-6, "free_fall_energy": 1e-8},
+                 "descent_tension": 1e-6, "free_fall_position": 1e-6, "free_fall_energy": 1e-8,
+                 "tumbling_energy": 1e-10, "tumbling_momentum": 1e-10},
     "newton": {"steady_speed": 1e-6, "steady_tension": 1e-6, "descent_speed": 1e-6,
-               "descent_tension": 1e-6, "free_fall_position": 1e-6, "free_fall_energy": 1e-8},
+               "descent_tension": 1e-6, "free_fall_position": 1e-6, "free_fall_energy": 1e-8,
+               "tumbling_energy": 1e-10, "tumbling_momentum": 1e-10},
     "symbolic": {"steady_speed": 1e-6, "steady_tension": 1e-6, "descent_speed": 1e-6,
-                 "descent_tension": 1e-6, "free_fall_position": 1e-6, "free_fall_energy": 1e-8},
+                 "descent_tension": 1e-6, "free_fall_position": 1e-6, "free_fall_energy": 1e-8,
+                 "tumbling_energy": 1e-10, "tumbling_momentum": 1e-10},
     "exudyn": {"steady_speed": 1e-6, "steady_tension": 1e-6, "descent_speed": 1e-6,
-               "descent_tension": 1e-6, "free_fall_position": 1e-6, "free_fall_energy": 1e-8},
+               "descent_tension": 1e-6, "free_fall_position": 1e-6, "free_fall_energy": 1e-8,
+               "tumbling_energy": 1e-8, "tumbling_momentum": 1e-6},
     "exudyn-tree": {"steady_speed": 1e-6, "steady_tension": 1e-6, "descent_speed": 1e-6,
                     "descent_tension": 1e-6, "free_fall_position": 1e-6,
-                    "free_fall_energy": 1e-8},
+                    "free_fall_energy": 1e-8, "tumbling_energy": 1e-9,
+                    "tumbling_momentum": 1e-7},
     "point-mass": {"steady_speed": 1e-6, "descent_speed": 1e-6, "free_fall_position": 1e-6,
                    "free_fall_energy": 1e-8},
     # first-order fixed step (1 ms): the free-fall parabola is off by ½ g·dt·t
     "pymunk": {"steady_speed": 1e-9, "steady_tension": 1e-8, "descent_speed": 2e-4,
-               "descent_tension": 1e-3, "free_fall_position": 0.15, "free_fall_energy": 3e-4},
+               "descent_tension": 1e-3, "free_fall_position": 0.15, "free_fall_energy": 3e-4,
+               "tumbling_energy": 3e-4, "tumbling_momentum": 1e-5},
 })
 
 # metric -> meaning

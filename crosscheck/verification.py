@@ -7,6 +7,10 @@
   s = vs for s0 = vs.  The riser tension follows from B: T = mb g − ½ρ s² CDb Sb − mb ṡ.
 - Free fall without aerodynamic loads: every point follows the same parabola and the total
   energy is conserved.
+- Free fall without aerodynamic loads but with the apparent mass: the parachute's inertia
+  exceeds its weight's mass, it lags and swings, and the apparent-mass terms (the Munk
+  moment and −φ̇ M_a' v) do work on the motion.  They derive from the kinetic energy, so the
+  total energy and the horizontal momentum :func:`momentum_x` are conserved.
 """
 
 from __future__ import annotations
@@ -92,3 +96,16 @@ def free_fall(scenario, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     tt = np.asarray(t, dtype=float) - start.time
     g = scenario.environment.g
     return start.x_b + start.vx * tt, start.y_b + start.vy * tt - 0.5 * g * tt * tt
+
+
+def momentum_x(columns, p: np.ndarray) -> np.ndarray:
+    """Horizontal momentum of the system including the apparent mass's, kg m/s.
+
+    p_x = mp v_px + (M_a v_p)_x + mb v_bx with M_a v = a11 (v·e) e + a22 (v·n) n, e_x = cos φp,
+    n_x = sin φp; constant without horizontal forces (constant density).
+    """
+    a11, a22, _ = apparent_mass(p[P.DENSITY] if p[P.ATMOSPHERE] else np.nan, p)
+    c, s = np.cos(columns["phi_p"]), np.sin(columns["phi_p"])
+    vx, vy = columns["dx_p"], columns["dy_p"]
+    ve, vn = vx * c - vy * s, vx * s + vy * c
+    return p[P.MP] * vx + a11 * ve * c + a22 * vn * s + p[P.MB] * columns["vx_b"]

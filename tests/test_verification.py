@@ -90,3 +90,23 @@ def test_free_fall_in_vacuum(backend):
     # the whole descent is there: stop at the ground at the parabola's time
     t_ground = tr.t[0] + (30.0 + np.sqrt(30.0**2 + 2 * 9.80665 * 400.0)) / 9.80665
     assert tr.t[-1] == pytest.approx(t_ground, abs=1e-3)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_tumbling_with_apparent_mass_conserves_energy_and_momentum(backend):
+    """No aerodynamic loads, apparent mass on: the parachute swings through more than a
+    radian, and only the conservative apparent-mass terms act.  A wrong sign of the Munk
+    moment breaks the energy balance (≈3e-4), one of −φ̇ M_a' v the momentum (≈3e-4)."""
+    from crosscheck.physics import params as P
+    from crosscheck.verification import momentum_x
+
+    if Capability.ATTITUDE not in REGISTRY[backend].capabilities:
+        pytest.skip(f"{backend} has no attitude")
+    scenario = load_scenario(CASES / "tumbling_apparent_mass.toml")
+    tr = run_case(backend, "tumbling_apparent_mass")
+    assert np.ptp(tr["phi_p"]) > 1.0  # the case is not trivial
+    energy = tr["energy"]
+    err_e = np.max(np.abs(energy - energy[0])) / abs(energy[0])
+    assert err_e < _tol(backend, "tumbling_energy")
+    px = momentum_x({c: tr[c] for c in tr.data.columns}, P.pack(scenario))
+    assert np.max(np.abs(px - px[0])) / abs(px[0]) < _tol(backend, "tumbling_momentum")
