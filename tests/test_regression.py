@@ -380,6 +380,16 @@ def test_the_recorded_extent_is_checked_only_when_recorded(tmp_path, capsys):
     assert len(hand_made.frame) == 100 and hand_made.channels == ["v_b", "y_b"]
     assert main(args) == 0
     assert "steady_descent / lagrange: pass" in capsys.readouterr().out
+    # --update does not overwrite it unless told to
+    assert main([*args, "--update"]) == 2
+    assert "not written by crosscheck" in capsys.readouterr().err
+    assert len(read_reference(root, "steady_descent", "lagrange").frame) == 100
+    assert main([*args, "--update", "--force"]) == 0
+    assert len(read_reference(root, "steady_descent", "lagrange").frame) == 139
+    capsys.readouterr()
+    (folder / "lagrange.json").write_text(json.dumps({"channels": ["v_b", "y_b"]}))
+    reference.frame[["t", "v_b", "y_b"]].iloc[:100].to_csv(folder / "lagrange.csv",
+                                                           index=False)
     # keys of the wrong type are an error of the metadata file
     (folder / "lagrange.json").write_text(json.dumps({"channels": ["v_b"], "rows": "139"}))
     with pytest.raises(ReferenceStoreError, match=r"lagrange\.json: rows = '139'"):

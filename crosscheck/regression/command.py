@@ -35,6 +35,9 @@ def add_parser(subparsers) -> None:
                    help="backends to check (default: every backend with a reference)")
     p.add_argument("--update", action="store_true",
                    help="rewrite the references from fresh runs and report the changes")
+    p.add_argument("--force", action="store_true",
+                   help="with --update, also overwrite references that were not written by "
+                   "crosscheck (e.g. a digitised curve stored under a backend's name)")
     p.add_argument("--set", dest="overrides", action="append", default=[],
                    metavar="SECTION.KEY=VALUE", help="override a scenario key (repeatable)")
     p.add_argument("-v", "--verbose", action="store_true",
@@ -64,7 +67,7 @@ def _plan(path: str, root: Path, args):
     from ..backends import UnknownBackendError, get_backend
     from ..cli import UsageError
     from ..scenario import load_scenario
-    from .references import ReferenceStoreError, read_reference, stored_backends
+    from .references import Reference, ReferenceStoreError, read_reference, stored_backends
 
     name = load_scenario(path, args.overrides).meta.name
     names = _backend_names(args.backends) or stored_backends(root, name)
@@ -82,6 +85,11 @@ def _plan(path: str, root: Path, args):
                 old: Reference | str | None = read_reference(root, name, b)
             except ReferenceStoreError as exc:
                 old = str(exc) if b in stored else None
+            if isinstance(old, Reference) and "crosscheck_version" not in old.meta \
+                    and not args.force:
+                raise UsageError(f"{old.path}: not written by crosscheck (a hand-made or "
+                                 "digitised reference?); --update would overwrite it: add "
+                                 "--force to do so")
         else:
             old = read_reference(root, name, b)  # a bad reference stops here, before any run
         backends.append((backend, old))
