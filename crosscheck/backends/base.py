@@ -176,6 +176,7 @@ class Backend(ABC):
         warnings = list(raw.warnings)
         if Capability.ATTITUDE in self.capabilities:
             columns.update(energy_balance(columns, p))
+            self._check_energy_balance(columns, settings)
         events = self._events(scenario, start, columns, raw)
         warnings += self._warnings(scenario, columns, raw)
         invariants = self._invariants(columns)
@@ -242,6 +243,23 @@ class Backend(ABC):
                 t_bad = columns["t"][np.argmax(bad)]
                 raise BackendError(f"{self.name}: {c} is not finite from t = {t_bad:.6g} s "
                                    "(the solution diverged)")
+
+    def _check_energy_balance(self, columns: dict[str, np.ndarray], settings: Any) -> None:
+        """Fail a run whose energy balance breaks its ``max_energy_residual`` setting.
+
+        A backend whose settings declare that limit (a fixed-step explicit scheme can blow up
+        in the light parachute's pitch and settle again, leaving a smooth-looking but wrong
+        table) gets a :class:`BackendError` instead of a table; about 1e-8 to 1e-6 is a sound
+        run, 1e-2 and more such a one.
+        """
+        limit = getattr(settings, "max_energy_residual", None)
+        if limit is None:
+            return
+        residual = relative_energy_residual(columns)
+        if not residual <= limit:
+            raise BackendError(f"{self.name}: the energy balance fails (relative residual "
+                               f"{residual:.2g} > max_energy_residual {limit:g}): the "
+                               "integration is unstable or too coarse; try a smaller step_size")
 
     def _events(self, scenario: Scenario, start: DeploymentState,
                 columns: dict[str, np.ndarray], raw: RawSolution) -> dict[str, Any]:

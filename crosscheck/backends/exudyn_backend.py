@@ -37,7 +37,6 @@ from ..physics.loads import parachute_nongravity, projectile_nongravity
 from .base import Backend, Capability, RawSolution, nonpositive_setting
 from .exudyn_driver import (
     Limits,
-    check_energy_balance,
     descend,
     engine_version,
     import_exudyn,
@@ -334,5 +333,4 @@ class ExudynBackend(Backend):
                     "vx_b": vb[:, 0], "vy_b": vb[:, 1]}
         raw = RawSolution(channels=channels, reached_stop=run.reached_stop, stats=run.stats,
                           events=run.events)
-        check_energy_balance(self, raw, p, settings.max_energy_residual)
         return raw

@@ -15,9 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..invariants import energy_balance, relative_energy_residual
 from ..physics import params as P
-from .base import Backend, BackendError, RawSolution
+from .base import BackendError
 
 STOP_TOLERANCE = 1e-9  # m: the last row's B altitude against stop_altitude
 
@@ -286,22 +285,6 @@ def descend(name: str, model, exu, ss, solver_class, t0: float, simulation, step
                  max_step_drift=st["drift"])
     events = {"design_altitude": st["design"]} if st["design"] else {}
     return Descent(rows=np.array(rows), reached_stop=reached, stats=stats, events=events)
-
-
-def check_energy_balance(backend: Backend, raw: RawSolution, p: np.ndarray, limit: float) -> None:
-    """Raise :class:`BackendError` when the samples break the energy balance (relative > limit).
-
-    An explicit step beyond its stability limit can blow up in the light parachute's pitch and
-    settle again, leaving a smooth-looking but wrong table; the balance E − E0 − W of the
-    shared invariants catches it (about 1e-8 to 1e-6 for a sound run, 1e-2 and more here).
-    """
-    columns = backend._columns(raw, p)
-    columns.update(energy_balance(columns, p))
-    residual = relative_energy_residual(columns)
-    if not residual <= limit:
-        raise BackendError(f"{backend.name}: the energy balance fails (relative residual "
-                           f"{residual:.2g} > max_energy_residual {limit:g}): the integration "
-                           "is unstable or too coarse; try a smaller step_size")
 
 
 def _failure_reason(solver, why: str, mbs=None) -> str:

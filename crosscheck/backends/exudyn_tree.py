@@ -35,7 +35,6 @@ from .base import Backend, Capability, RawSolution, nonpositive_setting
 from .exudyn_backend import apparent_mass_matrix, parachute_generalized_force
 from .exudyn_driver import (
     Limits,
-    check_energy_balance,
     descend,
     engine_version,
     import_exudyn,
@@ -284,5 +283,4 @@ class ExudynTreeBackend(Backend):
                     "transverse_force": rows[:, 12]}
         raw = RawSolution(channels=channels, reached_stop=run.reached_stop, stats=run.stats,
                           events=run.events)
-        check_energy_balance(self, raw, p, settings.max_energy_residual)
         return raw
