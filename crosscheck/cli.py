@@ -15,19 +15,13 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from .scenario import ScenarioError
-
-EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
+from .errors import EXIT_FAILED, EXIT_OK, EXIT_USAGE, ScenarioError, UsageError
 
 #: modules that add a subcommand: each has ``add_parser(subparsers)``, which registers its
 #: parser with ``set_defaults(handler=run)``; ``run(args) -> int`` may raise ScenarioError or
 #: UsageError for user mistakes.
 EXTENSIONS: list[str] = ["crosscheck.report.command", "crosscheck.regression.command",
                          "crosscheck.sweep.command"]
-
-
-class UsageError(Exception):
-    """A command-line mistake that is not in a scenario file."""
 
 
 def _add_scenario(p: argparse.ArgumentParser) -> None:

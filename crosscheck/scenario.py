@@ -23,6 +23,8 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
+from .errors import MISSING, ScenarioError
+
 __all__ = [
     "ScenarioError",
     "Scenario",
@@ -33,16 +35,7 @@ __all__ = [
 ]
 
 
-class ScenarioError(ValueError):
-    """A user's mistake in a scenario: one line naming the file, the key and the value."""
-
-    def __init__(self, source: str, key: str, value: Any, problem: str):
-        self.source, self.key, self.value, self.problem = source, key, value, problem
-        shown = "<missing>" if value is _MISSING else repr(value)
-        super().__init__(f"{source}: {key} = {shown}: {problem}")
-
-
-_MISSING = object()
+_MISSING = MISSING
 
 
 # ----------------------------------------------------------------------------- dataclasses

@@ -18,6 +18,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from .errors import TrajectoryError
+
 COLUMNS: tuple[str, ...] = (
     "t", "x_p", "y_p", "phi_p", "phi_c", "phi_b", "dx_p", "dy_p", "dphi_p", "dphi_c", "dphi_b",
     "x_b", "y_b", "vx_b", "vy_b", "v_b", "v_p", "theta_b", "theta_p", "alpha_b", "alpha_p",
@@ -33,10 +35,6 @@ UNITS = {
     "energy": "J", "work": "J", "energy_residual": "J", "riser_drift": "m",
     "transverse_force": "N",
 }
-
-
-class TrajectoryError(ValueError):
-    """A trajectory file that cannot be read or lacks required columns."""
 
 
 @dataclass(frozen=True)

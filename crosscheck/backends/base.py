@@ -1,10 +1,41 @@
 """The backend interface: one public ``run`` that does the shared work, one hook per backend.
 
-A backend subclasses :class:`Backend`, declares ``name``, ``capabilities``, ``integrator``
-and a frozen ``Settings`` dataclass (its documented numerical defaults), and implements
-:meth:`Backend._solve`, which integrates from the common deployment state and returns a
-:class:`RawSolution`.  Everything else (settings validation, derived channels, events,
-invariants, warnings, failure checks, timing) happens here, once, for every backend.
+How to add a backend (the contract; ``tests/test_architecture.py`` checks what it can):
+
+1. A module ``crosscheck/backends/<name>.py`` with a subclass of :class:`Backend` that sets
+
+   - ``name``: the registry key (lower case, ``-`` between words);
+   - ``description``: one line for ``crosscheck backends`` and the report;
+   - ``capabilities``: :class:`Capability` flags.  Declare only what the backend really does:
+     comparison, tests and the report read the flags and never branch on a backend's name.
+     A scenario that needs a flag the backend lacks (inflation, an elastic riser, wind) is
+     refused before anything runs, with a :class:`~crosscheck.errors.NotApplicableError`;
+   - ``integrator``: one line naming the time integration;
+   - ``Settings``: a frozen dataclass that subclasses :class:`BackendSettings`, every field
+     with a documented default.  ``validate()`` returns ``None`` or ``(field, problem)``;
+     ``step_field`` names the fixed step (``None`` for an adaptive method, whose ``rtol`` is
+     varied in convergence studies instead); ``max_energy_residual`` (and, for a backend with
+     ``CONSTRAINT_DRIFT``, ``max_drift``) default to the backend's limits in
+     :mod:`crosscheck.tolerances`, so that a wrong table never leaves with exit status 0.
+2. ``_solve(scenario, start, p, settings) -> RawSolution``: integrate from the common
+   deployment state ``start`` with the packed parameters ``p``
+   (:mod:`crosscheck.physics.params`) until ``stop_altitude`` or ``max_time``.  Every load,
+   the apparent mass and its Kirchhoff terms, the atmosphere, wind, inflation and the riser law
+   come from :mod:`crosscheck.physics`; a backend writes no formula of the physics itself.
+   Samples lie at ``t_d + k·output_step``, and the exact stop state is the last row.  A
+   numerical failure raises :class:`~crosscheck.errors.BackendError` with one line.
+3. Optionally ``prepare`` (compilation, derivation: excluded from ``wall_time``, reported as
+   ``prepare_time``) and ``engine_version``.  Heavy engines are imported inside the methods,
+   so that the registry imports without them.
+4. An entry in :data:`crosscheck.backends.REGISTRY`, and the backend's rows in
+   :data:`crosscheck.tolerances.VERIFICATION`, :data:`~crosscheck.tolerances.AGREEMENT` and
+   :data:`~crosscheck.tolerances.ENERGY_RESIDUAL_LIMIT` (a test checks that they cover the
+   registry exactly).  The shared tests (``tests/test_agreement.py``,
+   ``tests/test_verification.py``, ``tests/test_architecture.py``) are parametrized over the
+   registry and pick the new backend up by themselves.
+
+Everything else (settings validation, derived channels, events, invariants, the energy
+balance, warnings, failure checks, timing) happens here, once, for every backend.
 """
 
 from __future__ import annotations
@@ -27,7 +58,8 @@ from ..physics import params as P
 from ..physics.atmosphere import ISA_MAX_ALTITUDE, ISA_MIN_ALTITUDE
 from ..physics.deployment import DeploymentState, deployment_state
 from ..physics.geometry import derived_channels, flight_angles
-from ..scenario import Scenario, ScenarioError
+from ..errors import BackendError, NotApplicableError, ScenarioError
+from ..scenario import Scenario
 from ..trajectory import ATTITUDE_COLUMNS, COLUMNS, Trajectory
 
 
@@ -62,10 +94,6 @@ DRIFT_WARNING = 1e-6  # m; a riser-length drift beyond this is reported as a war
 def scenario_weight(scenario: Scenario) -> float:
     """(mp + mb) g, N: the scale of the riser tension."""
     return (scenario.parachute.mass + scenario.projectile.mass) * scenario.environment.g
-
-
-class BackendError(RuntimeError):
-    """A numerical failure of a backend (divergence, NaN, drift): one line, no traceback."""
 
 
 @dataclass

@@ -46,7 +46,7 @@ def add_parser(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..cli import UsageError
+    from ..errors import UsageError
     from ..compare import ComparisonError
     from .references import ReferenceStoreError
     from .tolerance_file import read_tolerances
@@ -65,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
 def _plan(path: str, root: Path, args):
     """(scenario path, scenario name, [(backend, reference or problem)]) for one scenario."""
     from ..backends import UnknownBackendError, get_backend
-    from ..cli import UsageError
+    from ..errors import UsageError
     from ..scenario import load_scenario
     from .references import Reference, ReferenceStoreError, read_reference, stored_backends
 

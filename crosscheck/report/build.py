@@ -166,7 +166,7 @@ def _check_out(out: Path) -> None:
                        "(metrics.json and index.html)")
     else:
         problem = "exists and is not a directory"
-    from ..cli import UsageError  # lazy: crosscheck.cli imports this package's command
+    from ..errors import UsageError
 
     raise UsageError(f"--out {out}: {problem}; refusing to replace it, choose another "
                      f"directory")

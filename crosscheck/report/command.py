@@ -54,7 +54,7 @@ def add_parser(subparsers) -> None:
 
 def parse_tolerance(text: str, known_backends) -> tuple[tuple[str, str], float]:
     """``BACKEND.METRIC=VALUE`` -> ((backend, metric), value); UsageError when malformed."""
-    from ..cli import UsageError
+    from ..errors import UsageError
     from .metrics import VERDICT_METRICS
 
     key, sep, raw = text.partition("=")
@@ -79,7 +79,7 @@ def parse_tolerance(text: str, known_backends) -> tuple[tuple[str, str], float]:
 def run(args: argparse.Namespace) -> int:
     """Handler of ``crosscheck report``."""
     from ..backends import REGISTRY
-    from ..cli import UsageError
+    from ..errors import UsageError
     from .build import ReportOptions, build_report
 
     if args.backends is None:

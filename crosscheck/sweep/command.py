@@ -69,7 +69,7 @@ def _names(text: str) -> list[str]:
 
 def run(args) -> int:
     """Handler of ``crosscheck sweep``; user mistakes raise ScenarioError / UsageError."""
-    from ..cli import EXIT_FAILED, EXIT_OK, UsageError
+    from ..errors import EXIT_FAILED, EXIT_OK, UsageError
     from .runner import SweepError
     from .store import StoreError, SweepStore
     from .study import check_names, identity, make_design, run_study

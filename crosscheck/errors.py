@@ -1,0 +1,63 @@
+"""The project's errors: one base, :class:`CrosscheckError`, that the command line catches.
+
+Every error here carries a one-line message meant for a user; the command line prints it
+without a traceback.  Subpackages raise these and never import the command line.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+__all__ = [
+    "CrosscheckError",
+    "ScenarioError",
+    "UsageError",
+    "BackendError",
+    "NotApplicableError",
+    "TrajectoryError",
+    "MISSING",
+    "EXIT_OK",
+    "EXIT_FAILED",
+    "EXIT_USAGE",
+]
+
+MISSING: Any = object()  # the "value" of a key that is absent
+
+EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2  # a run's exit status: done, a run failed, a mistake
+
+
+class CrosscheckError(Exception):
+    """Base of every error crosscheck raises on purpose: one line, no traceback."""
+
+
+class ScenarioError(CrosscheckError, ValueError):
+    """A user's mistake in a scenario: one line naming the file, the key and the value."""
+
+    def __init__(self, source: str, key: str, value: Any, problem: str):
+        self.source, self.key, self.value, self.problem = source, key, value, problem
+        if value is MISSING:
+            shown = "<missing>"
+        else:
+            shown = repr(value)
+            if len(shown) > 80:  # a 400-digit number or a long string stays one short line
+                shown = shown[:77] + "..."
+        super().__init__(f"{source}: {key} = {shown}: {problem}")
+
+
+class UsageError(CrosscheckError):
+    """A command-line mistake that is not in a scenario file."""
+
+
+class BackendError(CrosscheckError, RuntimeError):
+    """A numerical failure of a backend (divergence, NaN, drift): one line, no traceback."""
+
+
+class NotApplicableError(BackendError):
+    """The backend cannot represent something the scenario asks for (a missing capability).
+
+    Not a failure of the backend: the report shows the pair as "not applicable".
+    """
+
+
+class TrajectoryError(CrosscheckError, ValueError):
+    """A trajectory file that cannot be read or lacks required columns."""
