@@ -15,6 +15,7 @@ import dataclasses
 import hashlib
 import json
 import math
+import os
 import re
 import tomllib
 from collections.abc import Iterable, Mapping
@@ -41,7 +42,7 @@ _MISSING = MISSING
 # ----------------------------------------------------------------------------- dataclasses
 @dataclass(frozen=True)
 class Meta:
-    name: str
+    name: str  # a plain slug: it names files and directories (NAME_PATTERN)
     description: str = ""
     source: str = ""
 
@@ -111,7 +112,66 @@ class Parachute:
 
 @dataclass(frozen=True)
 class Riser:
-    length: float
+    """The riser: rigid (the paper's) or a tension-only Kelvin–Voigt link (MODEL.md §10.2).
+
+    Keys not given are None (so that a rigid riser's file, and its digest, are as before).
+    """
+
+    length: float  # lc; the unstretched length of an elastic riser, m
+    model: str | None = None  # "rigid" (also when None) | "elastic"
+    stiffness: float | None = None  # k, N/m
+    damping: float | None = None  # c, N s/m
+    stretch_speed: float | None = None  # Δv at line stretch, m/s (default 0)
+
+    @property
+    def elastic(self) -> bool:
+        return self.model == "elastic"
+
+    @property
+    def snatch_speed(self) -> float:
+        """Δv, m/s: how much slower than the projectile the canopy moves at line stretch."""
+        return self.stretch_speed or 0.0
+
+
+@dataclass(frozen=True)
+class Inflation:
+    """Canopy inflation after deployment (MODEL.md §10.1); exactly one of the fill keys."""
+
+    initial_area_fraction: float  # s0, 0 ≤ s0 < 1
+    area_exponent: float  # j ≥ 1
+    fill_time: float | None = None  # t_f, s
+    fill_constant: float | None = None  # n: t_f = n dp / v_d
+
+
+@dataclass(frozen=True)
+class Gust:
+    """A 1 − cos gust (MODEL.md §10.3), on the scenario's clock."""
+
+    start_time: float  # s
+    duration: float  # s
+    amplitude_x: float | None = None  # m/s (default 0)
+    amplitude_y: float | None = None  # m/s (default 0)
+
+
+@dataclass(frozen=True)
+class Wind:
+    """The horizontal wind profile w_x(y) and an optional gust (MODEL.md §10.3)."""
+
+    profile: str  # "constant" | "power" | "table"
+    speed: float | None = None  # m/s (constant, power)
+    reference_altitude: float | None = None  # m (power)
+    exponent: float | None = None  # (power)
+    altitudes: tuple[float, ...] | None = None  # m, strictly increasing (table)
+    speeds: tuple[float, ...] | None = None  # m/s (table)
+    gust: Gust | None = None
+
+
+@dataclass(frozen=True)
+class Design:
+    """The design requirement: a speed at an altitude (the paper's 85 m/s at 1000 m)."""
+
+    altitude: float  # m
+    speed: float  # m/s
 
 
 @dataclass(frozen=True)
@@ -133,6 +193,9 @@ class Scenario:
     simulation: Simulation
     flight: Flight | None = None
     deployment: Deployment | None = None
+    inflation: Inflation | None = None
+    wind: Wind | None = None
+    design: Design | None = None
     solver: Mapping[str, Mapping[str, Any]] = field(default_factory=lambda: MappingProxyType({}))
     source: str = "<dict>"
     provenance: Mapping[str, tuple[str, str]] = field(
@@ -156,8 +219,13 @@ class Scenario:
         return out
 
     def digest(self) -> str:
-        """A short stable hash of the physical and numerical content."""
-        text = json.dumps(self.to_dict(), sort_keys=True, default=str)
+        """A short stable hash of the physical and numerical content.
+
+        The [design] requirement is not part of it: it changes no trajectory.
+        """
+        data = self.to_dict()
+        data.pop("design", None)
+        text = json.dumps(data, sort_keys=True, default=str)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
     def replace(self, **overrides: Any) -> Scenario:
@@ -167,67 +235,138 @@ class Scenario:
         return scenario_from_dict(data, self.source, self.provenance)
 
 
-
 def _drop_none(d: dict[str, Any]) -> dict[str, Any]:
-    return {k: _drop_none(v) if isinstance(v, dict) else v for k, v in d.items() if v is not None}
+    out = {}
+    for k, v in d.items():
+        if v is None:
+            continue
+        if isinstance(v, dict):
+            v = _drop_none(v)
+        elif isinstance(v, tuple):
+            v = list(v)
+        out[k] = v
+    return out
 
 
 # ----------------------------------------------------------------------------- schema
-# Each table: key -> (kind, rule).  kind: "float" | "str" | "bool"; rule: "positive",
-# "nonnegative", "any", or a tuple of allowed strings.  Required unless listed in _OPTIONAL.
+@dataclass(frozen=True)
+class Num:
+    """A number in [lo, hi] (open at an end where ``*_open``); ``integer`` for counts.
+
+    Every number is finite and bounded, so that no value reaches a backend that cannot give a
+    sound run: the bounds are wide physical limits, not design advice.
+    """
+
+    lo: float
+    hi: float
+    lo_open: bool = False
+    hi_open: bool = False
+
+    def problem(self, x: float) -> str | None:
+        if (x < self.lo or (self.lo_open and x == self.lo)
+                or x > self.hi or (self.hi_open and x == self.hi)):
+            return f"must lie in {'(' if self.lo_open else '['}{self.lo:g}, {self.hi:g}" \
+                   f"{')' if self.hi_open else ']'}"
+        return None
+
+
+POSITIVE_MASS = Num(0.0, 1e6, lo_open=True)  # kg
+POSITIVE_INERTIA = Num(0.0, 1e6, lo_open=True)  # kg m²
+POSITIVE_LENGTH = Num(0.0, 1e3, lo_open=True)  # m
+POSITIVE_AREA = Num(0.0, 1e3, lo_open=True)  # m²
+COEFFICIENT = Num(0.0, 100.0)
+SLOPE = Num(-100.0, 100.0)
+OFFSET = Num(-1e3, 1e3)  # m
+SPEED = Num(-1e4, 1e4)  # m/s, a velocity component
+ALTITUDE = Num(-1e4, 1e5)  # m
+TIME = Num(0.0, 1e4)  # s on the scenario's clock
+DURATION = Num(0.0, 1e5, lo_open=True)  # s
+
+# Each table: key -> (kind, rule).  kind: "float" | "floats" | "str" | "bool"; rule: a
+# :class:`Num`, a tuple of allowed strings, or None.  Required unless in _OPTIONAL.
 _SCHEMA: dict[str, dict[str, tuple[str, Any]]] = {
-    "meta": {"name": ("str", "any"), "description": ("str", "any"), "source": ("str", "any")},
+    "meta": {"name": ("str", "name"), "description": ("str", None), "source": ("str", None)},
     "environment": {
-        "g": ("float", "nonnegative"),
+        "g": ("float", Num(0.0, 1e3)),
         "atmosphere": ("str", ("isa", "constant")),
-        "density": ("float", "positive"),
+        "density": ("float", Num(0.0, 1e3, lo_open=True)),
     },
     "flight": {
-        "mass": ("float", "positive"),
-        "reference_area": ("float", "positive"),
-        "drag_coefficient": ("float", "nonnegative"),
-        "launch_speed": ("float", "positive"),
-        "launch_angle_deg": ("float", "any"),
-        "launch_altitude": ("float", "any"),
-        "deploy_time": ("float", "positive"),
+        "mass": ("float", POSITIVE_MASS),
+        "reference_area": ("float", POSITIVE_AREA),
+        "drag_coefficient": ("float", COEFFICIENT),
+        "launch_speed": ("float", Num(0.0, 1e4, lo_open=True)),
+        "launch_angle_deg": ("float", Num(-90.0, 90.0)),
+        "launch_altitude": ("float", ALTITUDE),
+        "deploy_time": ("float", Num(0.0, 1e4, lo_open=True)),
     },
     "deployment": {
-        "time": ("float", "nonnegative"),
-        "x": ("float", "any"),
-        "y": ("float", "any"),
-        "vx": ("float", "any"),
-        "vy": ("float", "any"),
+        "time": ("float", TIME),
+        "x": ("float", Num(-1e7, 1e7)),
+        "y": ("float", ALTITUDE),
+        "vx": ("float", SPEED),
+        "vy": ("float", SPEED),
     },
     "projectile": {
-        "mass": ("float", "positive"),
-        "inertia": ("float", "positive"),
-        "attachment_offset": ("float", "positive"),
-        "reference_area": ("float", "positive"),
-        "reference_length": ("float", "positive"),
-        "drag_coefficient": ("float", "nonnegative"),
-        "lift_slope_per_rad": ("float", "any"),
-        "moment_slope_per_rad": ("float", "any"),
+        "mass": ("float", POSITIVE_MASS),
+        "inertia": ("float", POSITIVE_INERTIA),
+        "attachment_offset": ("float", POSITIVE_LENGTH),
+        "reference_area": ("float", POSITIVE_AREA),
+        "reference_length": ("float", POSITIVE_LENGTH),
+        "drag_coefficient": ("float", COEFFICIENT),
+        "lift_slope_per_rad": ("float", SLOPE),
+        "moment_slope_per_rad": ("float", SLOPE),
     },
     "parachute": {
-        "mass": ("float", "positive"),
-        "inertia": ("float", "positive"),
-        "attachment_offset": ("float", "positive"),
-        "reference_area": ("float", "positive"),
-        "tangential_coefficient": ("float", "nonnegative"),
-        "normal_force_slope_per_deg": ("float", "any"),
-        "cp_offset": ("float", "any"),
-        "apparent_mass_weight": ("bool", "any"),
+        "mass": ("float", POSITIVE_MASS),
+        "inertia": ("float", POSITIVE_INERTIA),
+        "attachment_offset": ("float", POSITIVE_LENGTH),
+        "reference_area": ("float", POSITIVE_AREA),
+        "tangential_coefficient": ("float", COEFFICIENT),
+        "normal_force_slope_per_deg": ("float", Num(-10.0, 10.0)),
+        "cp_offset": ("float", OFFSET),
+        "apparent_mass_weight": ("bool", None),
     },
     "parachute.apparent_mass": {
-        "k11": ("float", "nonnegative"),
-        "k22": ("float", "nonnegative"),
-        "k66": ("float", "nonnegative"),
+        "k11": ("float", COEFFICIENT),
+        "k22": ("float", COEFFICIENT),
+        "k66": ("float", COEFFICIENT),
     },
-    "riser": {"length": ("float", "positive")},
+    "riser": {
+        "length": ("float", POSITIVE_LENGTH),
+        "model": ("str", ("rigid", "elastic")),
+        "stiffness": ("float", Num(0.0, 1e9, lo_open=True)),
+        "damping": ("float", Num(0.0, 1e7)),
+        "stretch_speed": ("float", Num(0.0, 1e3)),
+    },
+    "inflation": {
+        "initial_area_fraction": ("float", Num(0.0, 1.0, hi_open=True)),
+        "area_exponent": ("float", Num(1.0, 100.0)),
+        "fill_time": ("float", DURATION),
+        "fill_constant": ("float", Num(0.0, 1e4, lo_open=True)),
+    },
+    "wind": {
+        "profile": ("str", ("constant", "power", "table")),
+        "speed": ("float", SPEED),
+        "reference_altitude": ("float", Num(0.0, 1e5, lo_open=True)),
+        "exponent": ("float", Num(0.0, 10.0)),
+        "altitudes": ("floats", ALTITUDE),
+        "speeds": ("floats", SPEED),
+    },
+    "wind.gust": {
+        "start_time": ("float", Num(0.0, 1e5)),
+        "duration": ("float", DURATION),
+        "amplitude_x": ("float", SPEED),
+        "amplitude_y": ("float", SPEED),
+    },
+    "design": {
+        "altitude": ("float", ALTITUDE),
+        "speed": ("float", Num(0.0, 1e4, lo_open=True)),
+    },
     "simulation": {
-        "stop_altitude": ("float", "any"),
-        "max_time": ("float", "positive"),
-        "output_step": ("float", "positive"),
+        "stop_altitude": ("float", ALTITUDE),
+        "max_time": ("float", DURATION),
+        "output_step": ("float", Num(0.0, 1e3, lo_open=True)),
     },
 }
 _OPTIONAL = {
@@ -235,28 +374,79 @@ _OPTIONAL = {
     "meta.source",
     "environment.density",
     "simulation.stop_altitude",
+    "riser.model",
+    "riser.stiffness",
+    "riser.damping",
+    "riser.stretch_speed",
+    "inflation.fill_time",
+    "inflation.fill_constant",
+    "wind.speed",
+    "wind.reference_altitude",
+    "wind.exponent",
+    "wind.altitudes",
+    "wind.speeds",
+    "wind.gust.amplitude_x",
+    "wind.gust.amplitude_y",
 }
 _TOP = {"meta", "environment", "flight", "deployment", "projectile", "parachute", "riser",
-        "simulation", "solver"}
+        "simulation", "inflation", "wind", "design", "solver"}
+_WIND_KEYS = {"constant": ("speed",), "power": ("speed", "reference_altitude", "exponent"),
+              "table": ("altitudes", "speeds")}
+
+NAME_PATTERN = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]{0,99}")
+MAX_TABLE_POINTS = 256  # a wind table's length (the packed parameters hold it)
+MAX_SAMPLES = 1_000_000  # output rows one run may produce (max_time / output_step)
+SAMPLES_VARIABLE = "CROSSCHECK_MAX_SAMPLES"
+
+
+def max_samples() -> int:
+    """The cap on max_time / output_step: :data:`MAX_SAMPLES`, or the environment's
+    ``CROSSCHECK_MAX_SAMPLES`` where a user raises it on purpose."""
+    raw = os.environ.get(SAMPLES_VARIABLE)
+    if raw is None:
+        return MAX_SAMPLES
+    try:
+        return max(1, int(raw))
+    except ValueError:
+        return MAX_SAMPLES
+
+
+def _number(source: str, key: str, value: Any, rule: Num | None) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ScenarioError(source, key, value, "expected a number")
+    try:
+        x = float(value)
+    except OverflowError:
+        raise ScenarioError(source, key, value, "is too large") from None
+    if not math.isfinite(x):
+        raise ScenarioError(source, key, value, "must be finite")
+    problem = rule.problem(x) if rule is not None else None
+    if problem:
+        raise ScenarioError(source, key, value, problem)
+    return x
 
 
 def _check_value(source: str, key: str, value: Any, kind: str, rule: Any) -> Any:
     if kind == "float":
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise ScenarioError(source, key, value, "expected a number")
-        value = float(value)
-        if not math.isfinite(value):
-            raise ScenarioError(source, key, value, "must be finite")
-        if rule == "positive" and value <= 0:
-            raise ScenarioError(source, key, value, "must be positive")
-        if rule == "nonnegative" and value < 0:
-            raise ScenarioError(source, key, value, "must not be negative")
-    elif kind == "str":
+        return _number(source, key, value, rule)
+    if kind == "floats":
+        if not isinstance(value, list) or not value:
+            raise ScenarioError(source, key, value, "expected a non-empty array of numbers")
+        if len(value) > MAX_TABLE_POINTS:
+            raise ScenarioError(source, key, f"<{len(value)} values>",
+                                f"at most {MAX_TABLE_POINTS} values")
+        return tuple(_number(source, f"{key}[{i}]", v, rule) for i, v in enumerate(value))
+    if kind == "str":
         if not isinstance(value, str):
             raise ScenarioError(source, key, value, "expected a string")
+        if rule == "name" and not NAME_PATTERN.fullmatch(value):
+            raise ScenarioError(source, key, value,
+                                "must be a plain name: letters, digits, _, - and ., not "
+                                "starting with a dot, at most 100 characters (it names files)")
         if isinstance(rule, tuple) and value not in rule:
             raise ScenarioError(source, key, value, f"must be one of {', '.join(rule)}")
-    elif kind == "bool" and not isinstance(value, bool):
+        return value
+    if kind == "bool" and not isinstance(value, bool):
         raise ScenarioError(source, key, value, "expected true or false")
     return value
 
@@ -287,12 +477,72 @@ def _table(data: Mapping[str, Any], section: str, source: str) -> dict[str, Any]
     return out
 
 
+def _forbid(source: str, table: Mapping[str, Any], section: str, keys: Iterable[str],
+            why: str) -> None:
+    for key in keys:
+        if key in table:
+            raise ScenarioError(source, f"{section}.{key}", table[key], why)
+
+
+def _riser(data: Mapping[str, Any], source: str) -> Riser:
+    t = _table(data, "riser", source)
+    if t.get("model", "rigid") == "elastic":
+        for key in ("stiffness", "damping"):
+            if key not in t:
+                raise ScenarioError(source, f"riser.{key}", _MISSING,
+                                    "required when riser.model = \"elastic\"")
+    else:
+        _forbid(source, t, "riser", ("stiffness", "damping", "stretch_speed"),
+                "only for riser.model = \"elastic\" (the rigid riser has no such property)")
+    return Riser(**t)
+
+
+def _inflation(data: Mapping[str, Any], source: str) -> Inflation | None:
+    if "inflation" not in data:
+        return None
+    t = _table(data, "inflation", source)
+    given = [k for k in ("fill_time", "fill_constant") if k in t]
+    if len(given) != 1:
+        raise ScenarioError(source, "inflation.fill_time",
+                            t.get("fill_time", _MISSING) if given else _MISSING,
+                            "give exactly one of inflation.fill_time or inflation.fill_constant")
+    return Inflation(**t)
+
+
+def _wind(data: Mapping[str, Any], source: str) -> Wind | None:
+    if "wind" not in data:
+        return None
+    t = _table(data, "wind", source)
+    wanted = _WIND_KEYS[t["profile"]]
+    for key in wanted:
+        if key not in t:
+            raise ScenarioError(source, f"wind.{key}", _MISSING,
+                                f"required for profile = \"{t['profile']}\"")
+    others = {k for v in _WIND_KEYS.values() for k in v} - set(wanted)
+    _forbid(source, t, "wind", sorted(others), f"not used by profile = \"{t['profile']}\"")
+    if t["profile"] == "table":
+        alt, spd = t["altitudes"], t["speeds"]
+        if len(alt) != len(spd):
+            raise ScenarioError(source, "wind.speeds", list(spd),
+                                f"has {len(spd)} values for {len(alt)} wind.altitudes")
+        for i in range(1, len(alt)):
+            if not alt[i] > alt[i - 1]:
+                raise ScenarioError(source, "wind.altitudes", list(alt),
+                                    f"must be strictly increasing (value {i} is {alt[i]:g})")
+    gust = None
+    if "gust" in data["wind"]:
+        gust = Gust(**_table(data, "wind.gust", source))
+    return Wind(gust=gust, **t)
+
+
 def scenario_from_dict(
     data: Mapping[str, Any],
     source: str = "<dict>",
     provenance: Mapping[str, tuple[str, str]] | None = None,
 ) -> Scenario:
     """Validate a nested dict (as parsed from TOML) into a :class:`Scenario`."""
+    if not isinstance(data, Mapping):
+        raise ScenarioError(source, "<toml>", type(data).__name__, "expected tables")
     for key, value in data.items():
         if key not in _TOP:
             raise ScenarioError(source, key, value, "unknown table")
@@ -314,16 +564,29 @@ def scenario_from_dict(
     projectile = Projectile(**_table(data, "projectile", source))
     am = ApparentMass(**_table(data, "parachute.apparent_mass", source))
     parachute = Parachute(apparent_mass=am, **_table(data, "parachute", source))
-    riser = Riser(**_table(data, "riser", source))
+    riser = _riser(data, source)
+    inflation = _inflation(data, source)
+    wind = _wind(data, source)
+    design = Design(**_table(data, "design", source)) if "design" in data else None
     simulation = Simulation(**_table(data, "simulation", source))
     if simulation.output_step > simulation.max_time:
         raise ScenarioError(source, "simulation.output_step", simulation.output_step,
                             "must not exceed simulation.max_time")
+    limit = max_samples()
+    if simulation.max_time / simulation.output_step > limit:
+        raise ScenarioError(source, "simulation.output_step", simulation.output_step,
+                            f"gives {simulation.max_time / simulation.output_step:.3g} samples "
+                            f"over simulation.max_time = {simulation.max_time:g} s, more than "
+                            f"the limit {limit}; raise it on purpose with {SAMPLES_VARIABLE}")
     if deployment is not None and simulation.stop_altitude >= deployment.y:
         raise ScenarioError(source, "simulation.stop_altitude", simulation.stop_altitude,
                             f"must be below the deployment altitude {deployment.y:g} m")
-    # With [flight], the deployment altitude is known only after the ballistic phase:
-    # physics.deployment.deployment_state checks it there, with the same error.
+    if deployment is not None and deployment.vx == 0.0 and deployment.vy == 0.0 \
+            and wind is None:
+        raise ScenarioError(source, "deployment.vx", deployment.vx,
+                            "zero airspeed at deployment leaves the deployment angles undefined")
+    # With [flight], the deployment altitude and airspeed are known only after the ballistic
+    # phase: physics.deployment.deployment_state checks them there, with the same errors.
     solver = data.get("solver", {})
     if not isinstance(solver, Mapping) or any(not isinstance(v, Mapping) for v in solver.values()):
         raise ScenarioError(source, "solver", solver, "expected [solver.<backend>] tables")
@@ -331,6 +594,7 @@ def scenario_from_dict(
     return Scenario(
         meta=meta, environment=environment, projectile=projectile, parachute=parachute,
         riser=riser, simulation=simulation, flight=flight, deployment=deployment,
+        inflation=inflation, wind=wind, design=design,
         solver=frozen_solver, source=source,
         provenance=MappingProxyType(dict(provenance or {})),
     )
@@ -338,16 +602,21 @@ def scenario_from_dict(
 
 # ----------------------------------------------------------------------------- overrides
 def parse_override(text: str, source: str = "--set") -> tuple[str, Any]:
-    """Parse ``section.key=value``; the value is read as TOML (number, bool, string)."""
+    """Parse ``section.key=value``; the value is read as TOML (number, bool, string, array)."""
     if "=" not in text:
         raise ScenarioError(source, text, _MISSING, "expected section.key=value")
     key, raw = (s.strip() for s in text.split("=", 1))
     if not key or "." not in key:
         raise ScenarioError(source, key or text, raw, "expected section.key=value")
+    if any(ord(c) < 32 for c in raw):
+        raise ScenarioError(source, key, raw, "a value must be one line, without control "
+                                              "characters")
     try:
         value = tomllib.loads(f"v = {raw}")["v"]
     except tomllib.TOMLDecodeError:
         value = raw  # a bare word, e.g. atmosphere=constant
+    except RecursionError:
+        raise ScenarioError(source, key, raw[:20] + "...", "nested too deeply") from None
     return key, value
 
 
@@ -357,20 +626,23 @@ def apply_overrides(data: dict[str, Any], overrides: Iterable[tuple[str, Any]],
     for key, value in overrides:
         parts = key.split(".")
         section = ".".join(parts[:-1])
-        node = data
+        node: Any = data
         if parts[0] == "solver":
-            for part in parts[:-1]:
-                node = node.setdefault(part, {})
-        else:
-            if section not in _SCHEMA or parts[-1] not in _SCHEMA[section]:
-                raise ScenarioError(source, key, value, "unknown key")
-            for part in parts[:-1]:
-                if part not in node:
-                    if section in ("flight", "deployment"):
-                        raise ScenarioError(source, key, value,
-                                            f"this scenario has no [{section}] table")
-                    node[part] = {}
-                node = node[part]
+            if len(parts) != 3:
+                raise ScenarioError(source, key, value, "expected solver.BACKEND.SETTING")
+        elif section not in _SCHEMA or parts[-1] not in _SCHEMA[section]:
+            raise ScenarioError(source, key, value, "unknown key")
+        for i, part in enumerate(parts[:-1]):
+            if part not in node:
+                if section in ("flight", "deployment"):
+                    raise ScenarioError(source, key, value,
+                                        f"this scenario has no [{section}] table")
+                node[part] = {}
+            node = node[part]
+            if not isinstance(node, dict):
+                where = ".".join(parts[:i + 1])
+                raise ScenarioError(source, key, value,
+                                    f"{where} is not a table in the scenario")
         node[parts[-1]] = value
 
 
@@ -395,21 +667,37 @@ def _read_provenance(text: str) -> dict[str, tuple[str, str]]:
 
 
 def load_scenario(path: str | Path, overrides: Iterable[str | tuple[str, Any]] = ()) -> Scenario:
-    """Read, override (``section.key=value`` strings or pairs) and validate a scenario file."""
+    """Read, override (``section.key=value`` strings or pairs) and validate a scenario file.
+
+    A value given by an override that is wrong is reported as ``--set``'s, not the file's.
+    """
     path = Path(path)
     source = str(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        raw = path.read_bytes()
     except OSError as exc:
         raise ScenarioError(source, "<file>", source, exc.strerror or "cannot be read") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(source, "<file>", source,
+                            f"is not UTF-8 text (byte {exc.start}); save it as UTF-8") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(source, "<toml>", str(exc).split(" (")[0], f"malformed TOML: {exc}") \
+            from None
+    except RecursionError:
+        raise ScenarioError(source, "<toml>", source, "arrays or tables nested too deeply") \
             from None
     pairs = [parse_override(o) if isinstance(o, str) else o for o in overrides]
     apply_overrides(data, pairs, "--set")
     provenance = _read_provenance(text)
     for key, _ in pairs:
         provenance[key] = ("override", "set on the command line")
-    return scenario_from_dict(data, source, provenance)
+    try:
+        return scenario_from_dict(data, source, provenance)
+    except ScenarioError as exc:
+        if any(exc.key == k or exc.key.startswith(k + "[") for k, _ in pairs):
+            raise ScenarioError("--set", exc.key, exc.value, exc.problem) from None
+        raise

@@ -15,7 +15,7 @@ from .conftest import PAPER, VERIFICATION
 BAD_CASES = {
     # name: (text edit of the paper file, key named in the message, value named)
     "unknown key": (("mass = 12.0", "mass = 12.0\ncolour = \"red\""), "projectile.colour", "red"),
-    "unknown table": (("[riser]", "[wind]\nspeed = 3.0\n\n[riser]"), "wind", "speed"),
+    "unknown table": (("[riser]", "[weather]\nspeed = 3.0\n\n[riser]"), "weather", "speed"),
     "missing key": (("length = 1.0", ""), "riser.length", "<missing>"),
     "missing apparent-mass weight choice": (("apparent_mass_weight = true", ""),
                                             "parachute.apparent_mass_weight", "<missing>"),
