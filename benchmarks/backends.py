@@ -37,8 +37,12 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--backends", default=",".join(REGISTRY))
     ap.add_argument("--repeat", type=int, default=3)
-    ap.add_argument("--rtol", type=float, default=1e-10,
-                    help="common tolerance for the adaptive backends (rtol = atol)")
+    ap.add_argument(
+        "--rtol",
+        type=float,
+        default=1e-10,
+        help="common tolerance for the adaptive backends (rtol = atol)",
+    )
     ap.add_argument("--scenario", default=str(PAPER))
     args = ap.parse_args()
     scenario = load_scenario(args.scenario)
@@ -63,19 +67,24 @@ def main() -> None:
             ten = c.channels["tension"].max_abs / peak if "tension" in c.channels else np.nan
             rows.append((name, label, wall, tr.meta["prepare_time"], pos, ten, ""))
     base = {lab: w for n, lab, w, *_ in rows if n == "lagrange"}
-    print(f"paper case, full descent ({ref.t[-1] - ref.t[0]:.2f} s of flight); "
-          f"reference: lagrange rtol=1e-13; best of {args.repeat}")
-    print(f"{'backend':<12} {'settings':<14} {'wall s':>9} {'÷ lagrange':>11} {'prepare s':>10} "
-          f"{'pos err m':>10} {'T err/peak':>11}")
+    print(
+        f"paper case, full descent ({ref.t[-1] - ref.t[0]:.2f} s of flight); "
+        f"reference: lagrange rtol=1e-13; best of {args.repeat}"
+    )
+    print(
+        f"{'backend':<12} {'settings':<14} {'wall s':>9} {'÷ lagrange':>11} {'prepare s':>10} "
+        f"{'pos err m':>10} {'T err/peak':>11}"
+    )
     for name, label, wall, prep, pos, ten, err in rows:
         ratio = wall / base.get(label, base["default"])
-        print(f"{name:<12} {label:<14} {wall:9.4f} {ratio:11.1f} {prep:10.2f} {pos:10.2e} "
-              f"{ten:11.2e} {err}")
+        print(
+            f"{name:<12} {label:<14} {wall:9.4f} {ratio:11.1f} {prep:10.2f} {pos:10.2e} "
+            f"{ten:11.2e} {err}"
+        )
     if "symbolic" in args.backends.split(","):
         lab = f"rtol={args.rtol:g}"
         sym = next((w for n, lb, w, *_ in rows if n == "symbolic" and lb == lab), np.nan)
-        print(f"\nlagrange speed-up over symbolic at rtol={args.rtol:g}: "
-              f"{sym / base[lab]:.0f}x")
+        print(f"\nlagrange speed-up over symbolic at rtol={args.rtol:g}: {sym / base[lab]:.0f}x")
 
 
 if __name__ == "__main__":

@@ -26,14 +26,19 @@ from crosscheck.scenario import load_scenario
 PAPER = Path(__file__).resolve().parents[1] / "models" / "zhu_liu_2009.toml"
 STUDY = {  # path -> (backend, settings, step sizes in s); output_step / k, so samples are steps
     "exudyn (generalized-α)": ("exudyn", {}, [1e-2 / 3, 2.5e-3, 1e-3, 5e-4, 2.5e-4]),
-    "exudyn-tree (RK44)": ("exudyn-tree", {"integrator": "RK44"},
-                           [1e-2 / 3, 2.5e-3, 1e-3, 5e-4, 2.5e-4]),
+    "exudyn-tree (RK44)": (
+        "exudyn-tree",
+        {"integrator": "RK44"},
+        [1e-2 / 3, 2.5e-3, 1e-3, 5e-4, 2.5e-4],
+    ),
 }
-TIMED = [("lagrange", "default", {}), ("exudyn", "default (distance)", {}),
-         ("exudyn", "riser=revolute", {"riser": "revolute"}),
-         ("exudyn-tree", "default (RK44)", {}),
-         ("exudyn-tree", "DOPRI5, rtol 1e-6, step ≤ 10 ms",
-          {"integrator": "DOPRI5", "step_size": 1e-2})]
+TIMED = [
+    ("lagrange", "default", {}),
+    ("exudyn", "default (distance)", {}),
+    ("exudyn", "riser=revolute", {"riser": "revolute"}),
+    ("exudyn-tree", "default (RK44)", {}),
+    ("exudyn-tree", "DOPRI5, rtol 1e-6, step ≤ 10 ms", {"integrator": "DOPRI5", "step_size": 1e-2}),
+]
 
 
 def errors(tr, ref) -> tuple[float, float, float]:
@@ -53,8 +58,10 @@ def order(e0: float, e1: float, h0: float, h1: float) -> str:
 
 def convergence(scenario, ref) -> None:
     print("\n## Convergence against lagrange (paper case, full descent)\n")
-    print("| path | step (ms) | position error (m) | order | tension error / peak | order "
-          "| stop time error (s) | wall (s) |")
+    print(
+        "| path | step (ms) | position error (m) | order | tension error / peak | order "
+        "| stop time error (s) | wall (s) |"
+    )
     print("|---|---:|---:|---:|---:|---:|---:|---:|")
     for label, (name, settings, steps) in STUDY.items():
         backend = get_backend(name)
@@ -69,8 +76,11 @@ def convergence(scenario, ref) -> None:
             e = errors(tr, ref)
             po = order(prev[1][0], e[0], prev[0], h) if prev else ""
             to = order(prev[1][1], e[1], prev[0], h) if prev else ""
-            print(f"| {label} | {h * 1e3:.3g} | {e[0]:.2e} | {po} | {e[1]:.2e} | {to} | "
-                  f"{e[2]:.1e} | {tr.meta['wall_time']:.2f} |", flush=True)
+            print(
+                f"| {label} | {h * 1e3:.3g} | {e[0]:.2e} | {po} | {e[1]:.2e} | {to} | "
+                f"{e[2]:.1e} | {tr.meta['wall_time']:.2f} |",
+                flush=True,
+            )
             prev = (h, e)
 
 
@@ -90,8 +100,10 @@ def timing(scenario, ref, repeat: int) -> None:
             last[key] = tr
     wall_ref, cpu_ref = best[("lagrange", "default")]
     print(f"\n## Wall time, full paper descent, best of {repeat} interleaved runs\n")
-    print("| backend | settings | wall (s) | × lagrange | CPU (s) | × lagrange | position "
-          "error (m) | tension error / peak | drift (m) | solver steps | Newton it./step |")
+    print(
+        "| backend | settings | wall (s) | × lagrange | CPU (s) | × lagrange | position "
+        "error (m) | tension error / peak | drift (m) | solver steps | Newton it./step |"
+    )
     print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for key, (wall, cpu) in best.items():
         tr = last[key]
@@ -101,9 +113,11 @@ def timing(scenario, ref, repeat: int) -> None:
         newton = st.get("newton_iterations")
         per_step = f"{newton / steps:.2f}" if newton and steps else ""
         drift = tr.meta["invariants"].get("riser_drift_max_m")
-        print(f"| {key[0]} | {key[1]} | {wall:.3f} | {wall / wall_ref:.1f} | {cpu:.3f} | "
-              f"{cpu / cpu_ref:.1f} | {pos:.1e} | {ten:.1e} | "
-              f"{'' if drift is None else f'{drift:.1e}'} | {steps} | {per_step} |")
+        print(
+            f"| {key[0]} | {key[1]} | {wall:.3f} | {wall / wall_ref:.1f} | {cpu:.3f} | "
+            f"{cpu / cpu_ref:.1f} | {pos:.1e} | {ten:.1e} | "
+            f"{'' if drift is None else f'{drift:.1e}'} | {steps} | {per_step} |"
+        )
 
 
 def main() -> None:
@@ -113,8 +127,10 @@ def main() -> None:
     args = ap.parse_args()
     scenario = load_scenario(PAPER)
     ref = get_backend("lagrange").run(scenario, rtol=1e-13, atol=1e-13, max_step=0.01)
-    print(f"reference: lagrange rtol = atol = 1e-13, {len(ref.data)} rows, stop at "
-          f"t = {ref.t[-1]:.6f} s, peak tension {np.max(ref['tension']):.2f} N")
+    print(
+        f"reference: lagrange rtol = atol = 1e-13, {len(ref.data)} rows, stop at "
+        f"t = {ref.t[-1]:.6f} s, peak tension {np.max(ref['tension']):.2f} N"
+    )
     if not args.skip_convergence:
         convergence(scenario, ref)
     timing(scenario, ref, args.repeat)

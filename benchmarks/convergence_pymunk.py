@@ -33,8 +33,11 @@ PAPER = Path(__file__).resolve().parents[1] / "models" / "zhu_liu_2009.toml"
 STEPS = (4e-3, 2e-3, 1e-3, 5e-4)  # s
 COARSE = ["simulation.output_step=0.02"]  # a multiple of every step in STEPS
 FINE = ["simulation.output_step=0.00025"]  # holds every sample and step midpoint of STEPS
-NO_APPARENT_MASS = ["parachute.apparent_mass.k11=0", "parachute.apparent_mass.k22=0",
-                    "parachute.apparent_mass.k66=0"]
+NO_APPARENT_MASS = [
+    "parachute.apparent_mass.k11=0",
+    "parachute.apparent_mass.k22=0",
+    "parachute.apparent_mass.k66=0",
+]
 TARGET_POSITION_M, TARGET_TENSION = 0.5, 0.02
 
 
@@ -53,15 +56,20 @@ def errors(tr, ref, shift: float = 0.0) -> dict[str, float]:
     ``shift`` moves the time the step averages are compared at from the step midpoint.
     """
     t = tr.t
-    pos = np.hypot(tr["x_b"] - np.interp(t, ref.t, ref["x_b"]),
-                   tr["y_b"] - np.interp(t, ref.t, ref["y_b"]))
+    pos = np.hypot(
+        tr["x_b"] - np.interp(t, ref.t, ref["x_b"]), tr["y_b"] - np.interp(t, ref.t, ref["y_b"])
+    )
     peak = float(np.max(ref["tension"]))
     t_mid = tr["tension_step_t"] + shift
     mid = np.abs(tr["tension_step"] - np.interp(t_mid, ref.t, ref["tension"])) / peak
     col = np.abs(tr["tension"] - np.interp(t, ref.t, ref["tension"])) / peak
-    return {"position": float(pos.max()), "tension_mid": float(mid.max()),
-            "tension_col": float(col.max()), "stop": abs(t[-1] - ref.t[-1]),
-            "wall": tr.meta["wall_time"]}
+    return {
+        "position": float(pos.max()),
+        "tension_mid": float(mid.max()),
+        "tension_col": float(col.max()),
+        "stop": abs(t[-1] - ref.t[-1]),
+        "wall": tr.meta["wall_time"],
+    }
 
 
 def order(e0: float, e1: float, h0: float, h1: float) -> str:
@@ -85,8 +93,10 @@ def convergence(label: str, extra: list[str]) -> None:
             continue
         o_pos = order(prev[1]["position"], e["position"], prev[0], h) if prev else "—"
         o_ten = order(prev[1]["tension_mid"], e["tension_mid"], prev[0], h) if prev else "—"
-        print(f"| {h * 1e3:g} | {e['position']:.4g} | {o_pos} | {e['tension_mid']:.3e} | "
-              f"{o_ten} | {e['stop']:.2e} | {e['wall']:.2f} |")
+        print(
+            f"| {h * 1e3:g} | {e['position']:.4g} | {o_pos} | {e['tension_mid']:.3e} | "
+            f"{o_ten} | {e['stop']:.2e} | {e['wall']:.2f} |"
+        )
         prev = (h, e)
 
 
@@ -99,10 +109,14 @@ def default_step() -> None:
     print(f"\n### default step {h * 1e3:g} ms, whole descent, apparent mass on")
     print("| quantity | pymunk error | target | verdict |")
     print("|---|---:|---:|---|")
-    print(f"| B's position (m) | {e['position']:.4g} | {TARGET_POSITION_M} | "
-          f"{'pass' if e['position'] < TARGET_POSITION_M else 'FAIL'} |")
-    print(f"| tension at step midpoints / peak | {e['tension_mid']:.3e} | {TARGET_TENSION} | "
-          f"{'pass' if e['tension_mid'] < TARGET_TENSION else 'FAIL'} |")
+    print(
+        f"| B's position (m) | {e['position']:.4g} | {TARGET_POSITION_M} | "
+        f"{'pass' if e['position'] < TARGET_POSITION_M else 'FAIL'} |"
+    )
+    print(
+        f"| tension at step midpoints / peak | {e['tension_mid']:.3e} | {TARGET_TENSION} | "
+        f"{'pass' if e['tension_mid'] < TARGET_TENSION else 'FAIL'} |"
+    )
     print(f"| `tension` column at the samples / peak | {e['tension_col']:.3e} | | |")
     print(f"| stop time (s) | {e['stop']:.2e} | | |")
     ev, ev_ref = on.meta["events"]["design_altitude"], ref_on.meta["events"]["design_altitude"]
@@ -119,11 +133,12 @@ def default_step() -> None:
     print("| quantity | lagrange effect (max) | pymunk's effect − lagrange's (max) |")
     print("|---|---:|---:|")
     for column, unit in (("x_b", "m"), ("y_b", "m"), ("tension", "N")):
-        effect = (np.interp(t, ref_on.t, ref_on[column])
-                  - np.interp(t, ref_off.t, ref_off[column]))
+        effect = np.interp(t, ref_on.t, ref_on[column]) - np.interp(t, ref_off.t, ref_off[column])
         seen = on[column][:n] - off[column][:n]
-        print(f"| {column} ({unit}) | {np.abs(effect).max():.4g} | "
-              f"{np.abs(seen - effect).max():.3g} |")
+        print(
+            f"| {column} ({unit}) | {np.abs(effect).max():.4g} | "
+            f"{np.abs(seen - effect).max():.3g} |"
+        )
 
     print("\n### where in the step the step-average tension fits lagrange best (default step)")
     print("| compared at | tension error / peak |")
@@ -134,15 +149,19 @@ def default_step() -> None:
 
 def timing(repeat: int) -> None:
     scenario = load_scenario(PAPER)
-    runs = {"lagrange (default)": ("lagrange", {}), "pymunk (default)": ("pymunk", {}),
-            "pymunk, apparent_mass_passes=1": ("pymunk", {"apparent_mass_passes": 1})}
+    runs = {
+        "lagrange (default)": ("lagrange", {}),
+        "pymunk (default)": ("pymunk", {}),
+        "pymunk, apparent_mass_passes=1": ("pymunk", {"apparent_mass_passes": 1}),
+    }
     best = dict.fromkeys(runs, math.inf)
     for backend, settings in runs.values():  # warm-up: compilation, caches
         get_backend(backend).run(scenario, **settings)
     for _ in range(repeat):
         for name, (backend, settings) in runs.items():
-            best[name] = min(best[name], get_backend(backend).run(scenario, **settings)
-                             .meta["wall_time"])
+            best[name] = min(
+                best[name], get_backend(backend).run(scenario, **settings).meta["wall_time"]
+            )
     base = best["lagrange (default)"]
     print(f"\n### wall time, whole descent, best of {repeat} (interleaved)")
     print("| run | wall (s) | ratio to lagrange |")

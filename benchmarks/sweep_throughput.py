@@ -25,11 +25,21 @@ ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "models" / "zhu_liu_2009.toml"
 
 DESIGNS = {
-    "sobol": (["parachute.reference_area=±10%", "parachute.apparent_mass.k11=±20%",
-               "parachute.apparent_mass.k22=±20%", "riser.length=±20%",
-               "projectile.mass=±5%", "flight.deploy_time=±1%"], 128),
-    "grid": (["parachute.reference_area=±10%:10", "riser.length=0.8:1.2:10",
-              "projectile.mass=±5%:10"], None),
+    "sobol": (
+        [
+            "parachute.reference_area=±10%",
+            "parachute.apparent_mass.k11=±20%",
+            "parachute.apparent_mass.k22=±20%",
+            "riser.length=±20%",
+            "projectile.mass=±5%",
+            "flight.deploy_time=±1%",
+        ],
+        128,
+    ),
+    "grid": (
+        ["parachute.reference_area=±10%:10", "riser.length=0.8:1.2:10", "projectile.mass=±5%:10"],
+        None,
+    ),
 }
 
 
@@ -52,10 +62,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--method", choices=sorted(DESIGNS), default="sobol")
     parser.add_argument("--workers", type=int, default=None)
     parser.add_argument("--executor", choices=("processes", "dask"), default="processes")
-    parser.add_argument("--out", default=None,
-                        help="sweep directory (default: a new one under the temporary directory)")
-    parser.add_argument("--no-serial", action="store_true",
-                        help="skip the serial reference (saves one compilation)")
+    parser.add_argument(
+        "--out",
+        default=None,
+        help="sweep directory (default: a new one under the temporary directory)",
+    )
+    parser.add_argument(
+        "--no-serial", action="store_true", help="skip the serial reference (saves one compilation)"
+    )
     args = parser.parse_args(argv)
 
     from crosscheck.scenario import load_scenario
@@ -72,18 +86,26 @@ def main(argv: list[str] | None = None) -> int:
     total = time.perf_counter() - t0
     r, res = study.run, study.results
     failed = int((res["status"] == "failed").sum())
-    print(f"{args.method}: {len(design.cases)} cases of lagrange on the full paper case, "
-          f"{pool.description}")
-    print(f"  wall {total:.1f} s in all (pool start to summary written); sweep loop "
-          f"{r.elapsed:.1f} s, of which start-up {r.startup:.1f} s (workers, compilation)")
-    print(f"  {r.runs_per_second:.2f} cases/s overall, {r.steady_runs_per_second:.2f} cases/s "
-          f"after start-up; mean run wall time in the workers {r.run_time / r.runs_computed:.3f} s"
-          f"; {failed} failed")
+    print(
+        f"{args.method}: {len(design.cases)} cases of lagrange on the full paper case, "
+        f"{pool.description}"
+    )
+    print(
+        f"  wall {total:.1f} s in all (pool start to summary written); sweep loop "
+        f"{r.elapsed:.1f} s, of which start-up {r.startup:.1f} s (workers, compilation)"
+    )
+    print(
+        f"  {r.runs_per_second:.2f} cases/s overall, {r.steady_runs_per_second:.2f} cases/s "
+        f"after start-up; mean run wall time in the workers {r.run_time / r.runs_computed:.3f} s"
+        f"; {failed} failed"
+    )
     if serial:
         ideal = r.workers / serial
-        print(f"  serial reference: {serial:.3f} s per run in one warmed-up process "
-              f"({1 / serial:.2f} cases/s); steady sweep / ({r.workers} × serial) = "
-              f"{r.steady_runs_per_second / ideal:.2f}")
+        print(
+            f"  serial reference: {serial:.3f} s per run in one warmed-up process "
+            f"({1 / serial:.2f} cases/s); steady sweep / ({r.workers} × serial) = "
+            f"{r.steady_runs_per_second / ideal:.2f}"
+        )
     print(f"  → {out / 'results.parquet'}, {study.summary}")
     return 0
 

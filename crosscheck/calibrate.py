@@ -43,9 +43,13 @@ def design_point_speed(scenario, backend) -> tuple[float, float, float]:
     return d["v_b"], d["t"], ev["deployment"]["y_b"]
 
 
-def calibrate_launch_angle(scenario, backend, speed: float = P.DESIGN_POINT_SPEED,
-                           bounds: tuple[float, float] = (35.0, 45.0),
-                           xtol: float = 1e-9) -> Calibration:
+def calibrate_launch_angle(
+    scenario,
+    backend,
+    speed: float = P.DESIGN_POINT_SPEED,
+    bounds: tuple[float, float] = (35.0, 45.0),
+    xtol: float = 1e-9,
+) -> Calibration:
     """The launch elevation (deg) in ``bounds`` for which v(1000 m) = ``speed``."""
     count = 0
 
@@ -68,14 +72,22 @@ def calibrate_launch_angle(scenario, backend, speed: float = P.DESIGN_POINT_SPEE
             break
     if bracket is None:
         shown = ", ".join(f"{a:.1f}°: {v + speed:.2f}" for a, v in zip(grid, values, strict=True))
-        raise CalibrationError(f"no elevation in {bounds[0]:g}…{bounds[1]:g}° gives "
-                               f"{speed:g} m/s at 1000 m (speeds: {shown})")
+        raise CalibrationError(
+            f"no elevation in {bounds[0]:g}…{bounds[1]:g}° gives "
+            f"{speed:g} m/s at 1000 m (speeds: {shown})"
+        )
     angle = brentq(residual, *bracket, xtol=xtol, rtol=1e-14)
     final = scenario.replace(**{"flight.launch_angle_deg": float(angle)})
     v, t, alt = design_point_speed(final, backend)
-    return Calibration(angle_deg=float(angle), speed=v, residual=v - speed, crossing_time=t,
-                       deploy_time=final.flight.deploy_time, deploy_altitude=alt,
-                       evaluations=count + 1)
+    return Calibration(
+        angle_deg=float(angle),
+        speed=v,
+        residual=v - speed,
+        crossing_time=t,
+        deploy_time=final.flight.deploy_time,
+        deploy_altitude=alt,
+        evaluations=count + 1,
+    )
 
 
 _LINE = re.compile(r"^(\s*launch_angle_deg\s*=\s*)([^#\s]+)(\s*)(#.*)?$")
@@ -92,8 +104,9 @@ def record_launch_angle(path: Path, angle_deg: float) -> None:
             continue
         m = _LINE.match(line.rstrip("\n"))
         if section == "flight" and m:
-            comment = ("# calibrated: `crosscheck calibrate` to 85 m/s at 1000 m "
-                       "(not given in the paper)")
+            comment = (
+                "# calibrated: `crosscheck calibrate` to 85 m/s at 1000 m (not given in the paper)"
+            )
             lines[i] = f"{m.group(1)}{angle_deg:.9f}   {comment}\n"
             path.write_text("".join(lines), encoding="utf-8")
             return

@@ -20,48 +20,71 @@ from .errors import EXIT_FAILED, EXIT_OK, EXIT_USAGE, ScenarioError, UsageError
 #: modules that add a subcommand: each has ``add_parser(subparsers)``, which registers its
 #: parser with ``set_defaults(handler=run)``; ``run(args) -> int`` may raise ScenarioError or
 #: UsageError for user mistakes.
-EXTENSIONS: list[str] = ["crosscheck.report.command", "crosscheck.regression.command",
-                         "crosscheck.sweep.command"]
+EXTENSIONS: list[str] = [
+    "crosscheck.report.command",
+    "crosscheck.regression.command",
+    "crosscheck.sweep.command",
+]
 
 
 def _add_scenario(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", help="scenario TOML file (see models/)")
-    p.add_argument("--set", dest="overrides", action="append", default=[],
-                   metavar="SECTION.KEY=VALUE", help="override a scenario key (repeatable)")
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="SECTION.KEY=VALUE",
+        help="override a scenario key (repeatable)",
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="crosscheck",
-        description="Multibody cross-check of a planar parachute-projectile system.")
+        description="Multibody cross-check of a planar parachute-projectile system.",
+    )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    p = sub.add_parser("run", help="run one backend on a scenario, write NAME.csv and NAME.json",
-                       description="Run one backend on a scenario; write DIR/NAME.csv (MODEL.md "
-                       "§7 columns, then extras) and DIR/NAME.json (settings, events, warnings).")
+    p = sub.add_parser(
+        "run",
+        help="run one backend on a scenario, write NAME.csv and NAME.json",
+        description="Run one backend on a scenario; write DIR/NAME.csv (MODEL.md "
+        "§7 columns, then extras) and DIR/NAME.json (settings, events, warnings).",
+    )
     _add_scenario(p)
     p.add_argument("--backend", default="lagrange", help="backend name (see `crosscheck backends`)")
     p.add_argument("--out", default="out", help="output directory (default: out)")
     p.add_argument("--parquet", action="store_true", help="also write NAME.parquet")
 
-    sub.add_parser("backends", help="list the backends and their capabilities",
-                   description="List the registered backends with their capabilities.")
+    sub.add_parser(
+        "backends",
+        help="list the backends and their capabilities",
+        description="List the registered backends with their capabilities.",
+    )
 
-    p = sub.add_parser("errata", help="check the paper's printed T, A, B, C against the derivation",
-                       description="Derive eq. 12 from the kinetic energy with sympy and compare "
-                       "entry by entry with the printed eqs. 5, 11 and 12 (as transcribed).")
+    p = sub.add_parser(
+        "errata",
+        help="check the paper's printed T, A, B, C against the derivation",
+        description="Derive eq. 12 from the kinetic energy with sympy and compare "
+        "entry by entry with the printed eqs. 5, 11 and 12 (as transcribed).",
+    )
     p.add_argument("--format", choices=("table", "json"), default="table")
 
-    p = sub.add_parser("calibrate", help="find the launch elevation that meets the design point",
-                       description="Find the launch elevation for which the full simulation "
-                       "(ballistic, deployment, descent) passes 1000 m at 85 m/s.")
+    p = sub.add_parser(
+        "calibrate",
+        help="find the launch elevation that meets the design point",
+        description="Find the launch elevation for which the full simulation "
+        "(ballistic, deployment, descent) passes 1000 m at 85 m/s.",
+    )
     _add_scenario(p)
     p.add_argument("--backend", default="lagrange")
     p.add_argument("--speed", type=float, default=85.0, help="design speed, m/s (default 85)")
     p.add_argument("--low", type=float, default=35.0, help="lowest elevation tried, deg")
     p.add_argument("--high", type=float, default=45.0, help="highest elevation tried, deg")
-    p.add_argument("--write", action="store_true",
-                   help="record the calibrated value in the scenario file")
+    p.add_argument(
+        "--write", action="store_true", help="record the calibrated value in the scenario file"
+    )
     for module in EXTENSIONS:
         importlib.import_module(module).add_parser(sub)
     return parser
@@ -128,8 +151,12 @@ def cmd_run(args) -> int:
     except BackendError as exc:
         # never leave a plausible-looking table behind
         csv.unlink(missing_ok=True)
-        record = {"backend": backend.name, "status": "failed", "error": str(exc),
-                  "scenario": {"name": scenario.meta.name, "source": scenario.source}}
+        record = {
+            "backend": backend.name,
+            "status": "failed",
+            "error": str(exc),
+            "scenario": {"name": scenario.meta.name, "source": scenario.source},
+        }
         atomic_write_text(meta_path, json.dumps(to_jsonable(record), indent=2) + "\n")
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_FAILED
@@ -138,8 +165,10 @@ def cmd_run(args) -> int:
     if args.parquet:
         trajectory.to_parquet(out / f"{backend.name}.parquet")
     ev = trajectory.meta["events"]
-    print(f"{backend.name}: {len(trajectory)} samples, t = {ev['deployment']['t']:.3f} … "
-          f"{ev['stop']['t']:.3f} s, wall {trajectory.meta['wall_time']:.3f} s → {csv}")
+    print(
+        f"{backend.name}: {len(trajectory)} samples, t = {ev['deployment']['t']:.3f} … "
+        f"{ev['stop']['t']:.3f} s, wall {trajectory.meta['wall_time']:.3f} s → {csv}"
+    )
     if "design_altitude" in ev:
         d = ev["design_altitude"]
         print(f"  1000 m crossing at t = {d['t']:.3f} s, v_b = {d['v_b']:.3f} m/s")
@@ -159,8 +188,10 @@ def cmd_backends(args) -> int:
     for name, cls in REGISTRY.items():
         caps = cls.capabilities.names() or ["trajectory only"]
         print(f"{name:<{width}}  {cls.description}")
-        print(f"{'':<{width}}  capabilities: {', '.join(caps)}; apparent mass: "
-              f"{cls.capabilities.apparent_mass}; integrator: {cls.integrator}")
+        print(
+            f"{'':<{width}}  capabilities: {', '.join(caps)}; apparent mass: "
+            f"{cls.capabilities.apparent_mass}; integrator: {cls.integrator}"
+        )
     return EXIT_OK
 
 
@@ -180,27 +211,37 @@ def cmd_calibrate(args) -> int:
 
     scenario = _load(args)
     if scenario.flight is None:
-        raise ScenarioError(scenario.source, "flight", "<missing>",
-                            "calibration needs a [flight] table")
+        raise ScenarioError(
+            scenario.source, "flight", "<missing>", "calibration needs a [flight] table"
+        )
     try:
-        result = calibrate_launch_angle(scenario, _backend(args.backend), speed=args.speed,
-                                        bounds=(args.low, args.high))
+        result = calibrate_launch_angle(
+            scenario, _backend(args.backend), speed=args.speed, bounds=(args.low, args.high)
+        )
     except CalibrationError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_FAILED
     print(f"launch_angle_deg = {result.angle_deg:.6f}")
-    print(f"speed at 1000 m = {result.speed:.6f} m/s (target {args.speed:g}, residual "
-          f"{result.residual:+.3e} m/s), crossing at t = {result.crossing_time:.3f} s")
-    print(f"deployment at t = {result.deploy_time:g} s, altitude {result.deploy_altitude:.1f} m; "
-          f"{result.evaluations} simulations")
+    print(
+        f"speed at 1000 m = {result.speed:.6f} m/s (target {args.speed:g}, residual "
+        f"{result.residual:+.3e} m/s), crossing at t = {result.crossing_time:.3f} s"
+    )
+    print(
+        f"deployment at t = {result.deploy_time:g} s, altitude {result.deploy_altitude:.1f} m; "
+        f"{result.evaluations} simulations"
+    )
     if args.write:
         record_launch_angle(Path(args.scenario), result.angle_deg)
         print(f"recorded in {args.scenario}")
     return EXIT_OK
 
 
-COMMANDS = {"run": cmd_run, "backends": cmd_backends, "errata": cmd_errata,
-            "calibrate": cmd_calibrate}
+COMMANDS = {
+    "run": cmd_run,
+    "backends": cmd_backends,
+    "errata": cmd_errata,
+    "calibrate": cmd_calibrate,
+}
 
 if __name__ == "__main__":  # pragma: no cover
     sys.exit(main())

@@ -24,8 +24,18 @@ from .trajectory import Trajectory
 
 #: channels compared by default (``position`` is |Δr_b|)
 DEFAULT_CHANNELS: tuple[str, ...] = (
-    "position", "x_b", "y_b", "v_b", "v_p", "theta_b", "phi_p", "phi_c", "phi_b", "alpha_b",
-    "alpha_p", "tension",
+    "position",
+    "x_b",
+    "y_b",
+    "v_b",
+    "v_p",
+    "theta_b",
+    "phi_p",
+    "phi_c",
+    "phi_b",
+    "alpha_b",
+    "alpha_p",
+    "tension",
 )
 METRICS: tuple[str, ...] = ("max_abs", "rms", "nrms", "theil")
 MIN_OVERLAP_POINTS = 5
@@ -46,8 +56,14 @@ class ChannelMetrics:
     n: int
 
     def as_dict(self) -> dict[str, float]:
-        return {"max_abs": self.max_abs, "rms": self.rms, "nrms": self.nrms,
-                "theil": self.theil, "t_worst": self.t_worst, "n": self.n}
+        return {
+            "max_abs": self.max_abs,
+            "rms": self.rms,
+            "nrms": self.nrms,
+            "theil": self.theil,
+            "t_worst": self.t_worst,
+            "n": self.n,
+        }
 
 
 @dataclass(frozen=True)
@@ -64,13 +80,16 @@ class Comparison:
         return getattr(self.channels[channel], metric)
 
     def to_frame(self) -> pd.DataFrame:
-        rows = [{"backend": self.name, "reference": self.reference, "channel": c,
-                 **m.as_dict()} for c, m in self.channels.items()]
+        rows = [
+            {"backend": self.name, "reference": self.reference, "channel": c, **m.as_dict()}
+            for c, m in self.channels.items()
+        ]
         return pd.DataFrame(rows)
 
 
-def channel_metrics(channel: str, t: np.ndarray, a: np.ndarray, r: np.ndarray,
-                    scale: float | None = None) -> ChannelMetrics:
+def channel_metrics(
+    channel: str, t: np.ndarray, a: np.ndarray, r: np.ndarray, scale: float | None = None
+) -> ChannelMetrics:
     """The four metrics of ``a`` against ``r`` sampled at the same times ``t``.
 
     ``scale`` replaces the reference's range in ``nrms`` (used for ``position``).
@@ -86,14 +105,18 @@ def channel_metrics(channel: str, t: np.ndarray, a: np.ndarray, r: np.ndarray,
         span = float(np.max(r) - np.min(r))
         scale = span if span > 0 else float(np.max(np.abs(r)))
     denom = float(np.sqrt(np.mean(a * a)) + np.sqrt(np.mean(r * r)))
-    return ChannelMetrics(channel=channel, max_abs=float(abs(d[i])), rms=rms,
-                          nrms=rms / scale if scale > 0 else (0.0 if rms == 0 else np.inf),
-                          theil=rms / denom if denom > 0 else 0.0, t_worst=float(t[i]),
-                          n=int(ok.sum()))
+    return ChannelMetrics(
+        channel=channel,
+        max_abs=float(abs(d[i])),
+        rms=rms,
+        nrms=rms / scale if scale > 0 else (0.0 if rms == 0 else np.inf),
+        theil=rms / denom if denom > 0 else 0.0,
+        t_worst=float(t[i]),
+        n=int(ok.sum()),
+    )
 
 
-def overlap_grid(t_ref: np.ndarray, t_other: np.ndarray,
-                 min_fraction: float = 0.0) -> np.ndarray:
+def overlap_grid(t_ref: np.ndarray, t_other: np.ndarray, min_fraction: float = 0.0) -> np.ndarray:
     """The reference's sample times inside the overlap of both spans.
 
     Raises :class:`ComparisonError` when the overlap has too few points, or covers less than
@@ -104,12 +127,14 @@ def overlap_grid(t_ref: np.ndarray, t_other: np.ndarray,
     if grid.size < MIN_OVERLAP_POINTS or hi <= lo:
         raise ComparisonError(
             f"time overlap too short: reference {t_ref[0]:.6g}…{t_ref[-1]:.6g} s, other "
-            f"{t_other[0]:.6g}…{t_other[-1]:.6g} s")
+            f"{t_other[0]:.6g}…{t_other[-1]:.6g} s"
+        )
     span = t_ref[-1] - t_ref[0]
     if span > 0 and (hi - lo) < min_fraction * span:
         raise ComparisonError(
             f"time overlap {lo:.6g}…{hi:.6g} s covers {100 * (hi - lo) / span:.1f}% of the "
-            f"reference span, less than the required {100 * min_fraction:.0f}%")
+            f"reference span, less than the required {100 * min_fraction:.0f}%"
+        )
     return grid
 
 
@@ -119,10 +144,15 @@ def _series(frame: pd.DataFrame, channel: str) -> np.ndarray | None:
     return None
 
 
-def compare_frames(other: pd.DataFrame, reference: pd.DataFrame, *, name: str = "other",
-                   reference_name: str = "reference",
-                   channels: Iterable[str] | None = None,
-                   min_fraction: float = 0.0) -> Comparison:
+def compare_frames(
+    other: pd.DataFrame,
+    reference: pd.DataFrame,
+    *,
+    name: str = "other",
+    reference_name: str = "reference",
+    channels: Iterable[str] | None = None,
+    min_fraction: float = 0.0,
+) -> Comparison:
     """Compare two tables with a ``t`` column; channels absent or all-NaN in either are skipped.
 
     ``position`` is computed when both have ``x_b`` and ``y_b``.
@@ -152,11 +182,19 @@ def compare_frames(other: pd.DataFrame, reference: pd.DataFrame, *, name: str = 
                 span = float(np.hypot(np.ptp(xr), np.ptp(yr)))
                 m = channel_metrics(channel, grid, dist, np.zeros_like(dist), scale=span)
                 # Theil's U of the two paths as 2-D curves
-                denom = float(np.sqrt(np.mean(xr**2 + yr**2))
-                              + np.sqrt(np.mean((xr + dx) ** 2 + (yr + dy) ** 2)))
-                out[channel] = ChannelMetrics(channel, m.max_abs, m.rms, m.nrms,
-                                              m.rms / denom if denom > 0 else 0.0,
-                                              m.t_worst, m.n)
+                denom = float(
+                    np.sqrt(np.mean(xr**2 + yr**2))
+                    + np.sqrt(np.mean((xr + dx) ** 2 + (yr + dy) ** 2))
+                )
+                out[channel] = ChannelMetrics(
+                    channel,
+                    m.max_abs,
+                    m.rms,
+                    m.nrms,
+                    m.rms / denom if denom > 0 else 0.0,
+                    m.t_worst,
+                    m.n,
+                )
             continue
         a, r = _series(other, channel), _series(reference, channel)
         if a is None or r is None or not np.isfinite(a).any() or not np.isfinite(r).any():
@@ -166,17 +204,27 @@ def compare_frames(other: pd.DataFrame, reference: pd.DataFrame, *, name: str = 
         missing = [c for c in wanted if c not in out]
         if missing:
             raise ComparisonError(f"{name}: channels not comparable: {', '.join(missing)}")
-    return Comparison(name=name, reference=reference_name, t_start=float(grid[0]),
-                      t_end=float(grid[-1]), channels=out)
+    return Comparison(
+        name=name,
+        reference=reference_name,
+        t_start=float(grid[0]),
+        t_end=float(grid[-1]),
+        channels=out,
+    )
 
 
-def compare(trajectory: Trajectory, reference: Trajectory,
-            channels: Iterable[str] | None = None) -> Comparison:
+def compare(
+    trajectory: Trajectory, reference: Trajectory, channels: Iterable[str] | None = None
+) -> Comparison:
     """Compare two trajectories (the reference's samples define the grid).
 
     The final rows (each backend's exact stop, at slightly different times) are excluded so
     that the common grid is the shared output grid.
     """
-    return compare_frames(trajectory.data.iloc[:-1], reference.data.iloc[:-1],
-                          name=trajectory.backend, reference_name=reference.backend,
-                          channels=channels)
+    return compare_frames(
+        trajectory.data.iloc[:-1],
+        reference.data.iloc[:-1],
+        name=trajectory.backend,
+        reference_name=reference.backend,
+        channels=channels,
+    )

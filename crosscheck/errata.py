@@ -101,17 +101,22 @@ def derive_equations() -> DerivedEquations:
         return sp.Matrix([sp.sin(phi), sp.cos(phi)])
 
     vp = sp.Matrix([xd, yd])
-    t_p = (p["m_p"] * vp.dot(vp) + p["a11"] * vp.dot(e(pp)) ** 2
-           + p["a22"] * vp.dot(n(pp)) ** 2 + (p["J_p"] + p["a66"]) * ppd**2) / 2
+    t_p = (
+        p["m_p"] * vp.dot(vp)
+        + p["a11"] * vp.dot(e(pp)) ** 2
+        + p["a22"] * vp.dot(n(pp)) ** 2
+        + (p["J_p"] + p["a66"]) * ppd**2
+    ) / 2
     rb = sp.Matrix(q[:2]) + p["l_p"] * e(pp) + p["l_c"] * e(pc) + p["l_b"] * e(pb)
     vb = rb.jacobian(q) * sp.Matrix(qd)
     T = sp.expand(t_p + (p["m_b"] * vb.dot(vb) + p["J_b"] * pbd**2) / 2)
 
     A = sp.hessian(T, qd)
     mom = [sp.diff(T, v) for v in qd]
-    rhs = [sp.expand(sp.diff(T, qi) - sum(sp.diff(pi, qj) * vj
-                                          for qj, vj in zip(q, qd, strict=True)))
-           for qi, pi in zip(q, mom, strict=True)]
+    rhs = [
+        sp.expand(sp.diff(T, qi) - sum(sp.diff(pi, qj) * vj for qj, vj in zip(q, qd, strict=True)))
+        for qi, pi in zip(q, mom, strict=True)
+    ]
     B = sp.Matrix(5, 5, lambda i, k: sp.diff(rhs[i], qd[k], 2) / 2)
     C = sp.Matrix([rhs[i] - sum(B[i, k] * qd[k] ** 2 for k in range(5)) for i in range(5)])
     tidy = [sp.ImmutableMatrix(M.applyfunc(_tidy)) for M in (A, B, C)]
@@ -123,49 +128,115 @@ def printed_equations() -> dict[str, sp.Expr | sp.Matrix]:
     (x, y, pp, pc, pb), (xd, yd, ppd, pcd, pbd), s = _symbols()
     mp, mb, a11, a22, a66, Jp, Jb, lp, lc, lb = (s[k] for k in PARAM_NAMES)
     sin, cos, half = sp.sin, sp.cos, sp.Rational(1, 2)
-    T5 = (half * mp * (xd**2 + yd**2)
-          + half * a11 * (xd**2 * cos(pp)**2 - 2 * xd * yd * cos(pp) * sin(pp) + yd**2 + sin(pp)**2)
-          + half * a22 * (xd**2 * sin(pp)**2 - 2 * xd * yd * cos(pp) * sin(pp) + yd**2 * cos(pp)**2)
-          + half * (Jp + a66) * ppd**2)
-    T11 = (half * (mp + mb) * (xd**2 + yd**2)
-           + half * a11 * (xd**2 * cos(pp)**2 - 2 * xd * yd * cos(pp) * sin(pp)
-                           + yd**2 * sin(pp)**2)
-           + half * a22 * (xd**2 * sin(pp)**2 - 2 * xd * yd * cos(pp) * sin(pp)
-                           + yd**2 * cos(pp)**2)
-           + half * ((Jp + a66) * ppd**2 + Jb * pbd**2)
-           + half * mb * (ppd**2 * lp**2 + pcd**2 * lc**2 + pbd**2 * lb**2)
-           + mb * (ppd * pcd * lp * lc * cos(pp - pc) + ppd * pbd * lp * lb * cos(pp - pb)
-                   + pcd * pbd * lc * lb * cos(pc - pb))
-           - mb * (ppd * lp * (xd * sin(pp) + yd * cos(pp))
-                   + pcd * lc * (xd * sin(pc) + yd * cos(pc))
-                   + pbd * lb * (xd * sin(pb) + yd * cos(pb))))
+    T5 = (
+        half * mp * (xd**2 + yd**2)
+        + half
+        * a11
+        * (xd**2 * cos(pp) ** 2 - 2 * xd * yd * cos(pp) * sin(pp) + yd**2 + sin(pp) ** 2)
+        + half
+        * a22
+        * (xd**2 * sin(pp) ** 2 - 2 * xd * yd * cos(pp) * sin(pp) + yd**2 * cos(pp) ** 2)
+        + half * (Jp + a66) * ppd**2
+    )
+    T11 = (
+        half * (mp + mb) * (xd**2 + yd**2)
+        + half
+        * a11
+        * (xd**2 * cos(pp) ** 2 - 2 * xd * yd * cos(pp) * sin(pp) + yd**2 * sin(pp) ** 2)
+        + half
+        * a22
+        * (xd**2 * sin(pp) ** 2 - 2 * xd * yd * cos(pp) * sin(pp) + yd**2 * cos(pp) ** 2)
+        + half * ((Jp + a66) * ppd**2 + Jb * pbd**2)
+        + half * mb * (ppd**2 * lp**2 + pcd**2 * lc**2 + pbd**2 * lb**2)
+        + mb
+        * (
+            ppd * pcd * lp * lc * cos(pp - pc)
+            + ppd * pbd * lp * lb * cos(pp - pb)
+            + pcd * pbd * lc * lb * cos(pc - pb)
+        )
+        - mb
+        * (
+            ppd * lp * (xd * sin(pp) + yd * cos(pp))
+            + pcd * lc * (xd * sin(pc) + yd * cos(pc))
+            + pbd * lb * (xd * sin(pb) + yd * cos(pb))
+        )
+    )
     A_cols = [
-        [mp + mb + a11 * cos(pp)**2 + a22 * sin(pp)**2, (a22 - a11) * cos(pp) * sin(pp),
-         -mb * lp * sin(pp), -mb * lc * sin(pc), -mb * lb * sin(pb)],
-        [(a22 - a11) * cos(pp) * sin(pp), mp + mb + a11 * sin(pp)**2 + a22 * cos(pp)**2,
-         -mb * lp * cos(pp), -mb * lc * cos(pc), -mb * lb * cos(pb)],
-        [-mb * lp * sin(pp), -mb * lp * cos(pp), Jp + a66 + mb * lp**2,
-         mb * lp * lc * cos(pp - pc), mb * lp * lb * cos(pp - pb)],
-        [-mb * lc * sin(pc), -mb * lc * cos(pc), mb * lp * lc * cos(pp - pc), mb * lc**2,
-         mb * lc * lb * cos(pc - pb)],
-        [-mb * lb * sin(pb), -mb * lb * cos(pb), mb * lp * lb * cos(pp - pb),
-         mb * lc * lb * cos(pc - pb), Jb + mb * lb**2],
+        [
+            mp + mb + a11 * cos(pp) ** 2 + a22 * sin(pp) ** 2,
+            (a22 - a11) * cos(pp) * sin(pp),
+            -mb * lp * sin(pp),
+            -mb * lc * sin(pc),
+            -mb * lb * sin(pb),
+        ],
+        [
+            (a22 - a11) * cos(pp) * sin(pp),
+            mp + mb + a11 * sin(pp) ** 2 + a22 * cos(pp) ** 2,
+            -mb * lp * cos(pp),
+            -mb * lc * cos(pc),
+            -mb * lb * cos(pb),
+        ],
+        [
+            -mb * lp * sin(pp),
+            -mb * lp * cos(pp),
+            Jp + a66 + mb * lp**2,
+            mb * lp * lc * cos(pp - pc),
+            mb * lp * lb * cos(pp - pb),
+        ],
+        [
+            -mb * lc * sin(pc),
+            -mb * lc * cos(pc),
+            mb * lp * lc * cos(pp - pc),
+            mb * lc**2,
+            mb * lc * lb * cos(pc - pb),
+        ],
+        [
+            -mb * lb * sin(pb),
+            -mb * lb * cos(pb),
+            mb * lp * lb * cos(pp - pb),
+            mb * lc * lb * cos(pc - pb),
+            Jb + mb * lb**2,
+        ],
     ]
     B_cols = [
         [0, 0, (a11 - a22) * sin(pp) * cos(pp), 0, 0],
         [0, 0, (a22 - a11) * sin(pp) * cos(pp), 0, 0],
-        [mb * lp * cos(pp), -mb * lp * sin(pp), 0, mb * lp * lc * sin(pp - pc),
-         mb * lp * lb * sin(pp - pb)],
-        [mb * lc * cos(pc), -mb * lc * sin(pc), -mb * lp * lc * sin(pp - pc), 0,
-         mb * lc * lb * sin(pc - pb)],
-        [mb * lb * cos(pb), -mb * lb * sin(pb), -mb * lc * lb * sin(pc - pb),
-         -mb * lp * lb * sin(pp - pb), 0],
+        [
+            mb * lp * cos(pp),
+            -mb * lp * sin(pp),
+            0,
+            mb * lp * lc * sin(pp - pc),
+            mb * lp * lb * sin(pp - pb),
+        ],
+        [
+            mb * lc * cos(pc),
+            -mb * lc * sin(pc),
+            -mb * lp * lc * sin(pp - pc),
+            0,
+            mb * lc * lb * sin(pc - pb),
+        ],
+        [
+            mb * lb * cos(pb),
+            -mb * lb * sin(pb),
+            -mb * lc * lb * sin(pc - pb),
+            -mb * lp * lb * sin(pp - pb),
+            0,
+        ],
     ]
-    C = [(a22 - a11) * ppd * (xd * sin(2 * pp) + yd * cos(2 * pp)),
-         (a22 - a11) * ppd * (xd * cos(2 * pp) - yd * sin(2 * pp)),
-         (a22 - a11) * xd * yd * cos(2 * pp), 0, 0]
-    return {"T5": T5, "T11": T11, "A": sp.Matrix(A_cols).T, "B": sp.Matrix(B_cols).T,
-            "C": sp.Matrix(C)}
+    C = [
+        (a22 - a11) * ppd * (xd * sin(2 * pp) + yd * cos(2 * pp)),
+        (a22 - a11) * ppd * (xd * cos(2 * pp) - yd * sin(2 * pp)),
+        (a22 - a11) * xd * yd * cos(2 * pp),
+        0,
+        0,
+    ]
+    return {
+        "T5": T5,
+        "T11": T11,
+        "A": sp.Matrix(A_cols).T,
+        "B": sp.Matrix(B_cols).T,
+        "C": sp.Matrix(C),
+    }
 
 
 def canonical(expr: sp.Expr) -> sp.Expr:
@@ -205,13 +276,16 @@ def _sign_flip(printed: sp.Expr, derived: sp.Expr) -> tuple[str, sp.Expr] | None
             for r in range(1, len(terms) + 1):
                 for idx in itertools.combinations(range(len(terms)), r):
                     if sp.expand(sum(canon[i] for i in idx) - target) == 0:
-                        return ("printed" if own is P else "derived",
-                                sp.Add(*(terms[i] for i in idx)))
+                        return (
+                            "printed" if own is P else "derived",
+                            sp.Add(*(terms[i] for i in idx)),
+                        )
     return None
 
 
-def classify_entry(printed: sp.Expr, derived: sp.Expr,
-                   others: Mapping[str, sp.Expr] | None = None) -> tuple[str | None, str]:
+def classify_entry(
+    printed: sp.Expr, derived: sp.Expr, others: Mapping[str, sp.Expr] | None = None
+) -> tuple[str | None, str]:
     """Classify a printed entry against its derived value: (kind, note).
 
     kind is None (agreement), "sign", "misplaced" (printed equals the derived value of another
@@ -220,8 +294,11 @@ def classify_entry(printed: sp.Expr, derived: sp.Expr,
     printed, derived = sp.sympify(printed), sp.sympify(derived)
     if _equal(printed, derived):
         return None, ""
-    matches = [lbl for lbl, d in (others or {}).items()
-               if canonical(d) != 0 and canonical(printed) != 0 and _same(printed, d)]
+    matches = [
+        lbl
+        for lbl, d in (others or {}).items()
+        if canonical(d) != 0 and canonical(printed) != 0 and _same(printed, d)
+    ]
     also = f"; equals derived {', '.join(matches)}" if matches else ""
     flipped = _sign_flip(printed, derived)
     if flipped is not None:
@@ -233,23 +310,46 @@ def classify_entry(printed: sp.Expr, derived: sp.Expr,
     return "typo", ""
 
 
-def _record(eq: str, mat: str, row: int | None, col: int | None, printed: sp.Expr,
-            derived: sp.Expr, others: Mapping[str, sp.Expr]) -> ErratumRecord:
+def _record(
+    eq: str,
+    mat: str,
+    row: int | None,
+    col: int | None,
+    printed: sp.Expr,
+    derived: sp.Expr,
+    others: Mapping[str, sp.Expr],
+) -> ErratumRecord:
     kind, note = classify_entry(printed, derived, others)
-    return ErratumRecord(eq, mat, row, col, sp.sstr(printed), sp.sstr(derived), kind,
-                         "verified" if kind is None else "disagrees", note)
+    return ErratumRecord(
+        eq,
+        mat,
+        row,
+        col,
+        sp.sstr(printed),
+        sp.sstr(derived),
+        kind,
+        "verified" if kind is None else "disagrees",
+        note,
+    )
 
 
 def _split_quadratic(T: sp.Expr, qd: Sequence[sp.Symbol]) -> tuple[sp.Expr, sp.Expr]:
     """(quadratic form in the velocities, remainder) of T."""
     poly = sp.Poly(sp.expand(T), *qd)
-    quad = sum((c * sp.Mul(*(v**k for v, k in zip(qd, m, strict=True))) for m, c in poly.terms()
-                if sum(m) == 2), sp.S.Zero)
+    quad = sum(
+        (
+            c * sp.Mul(*(v**k for v, k in zip(qd, m, strict=True)))
+            for m, c in poly.terms()
+            if sum(m) == 2
+        ),
+        sp.S.Zero,
+    )
     return quad, sp.expand(sp.expand(T) - quad)
 
 
-def _compare_T(eq: str, printed: sp.Expr, derived: sp.Expr,
-               qd: Sequence[sp.Symbol]) -> list[ErratumRecord]:
+def _compare_T(
+    eq: str, printed: sp.Expr, derived: sp.Expr, qd: Sequence[sp.Symbol]
+) -> list[ErratumRecord]:
     (pq, prest), (dq, drest) = _split_quadratic(printed, qd), _split_quadratic(derived, qd)
     present = [i for i, v in enumerate(qd) if v in printed.free_symbols | derived.free_symbols]
     pairs = [(i, j) for i in present for j in present if i <= j]
@@ -271,16 +371,28 @@ def _compare_matrix(name: str, printed: sp.Matrix, derived: sp.Matrix) -> list[E
         return f"C({i + 1})" if name == "C" else f"{name}({i + 1},{j + 1})"
 
     cells = [(i, j) for i in range(printed.rows) for j in range(printed.cols)]
-    return [_record("12", name, i + 1, j + 1, printed[i, j], derived[i, j],
-                    {label(a, b): derived[a, b] for a, b in cells if (a, b) != (i, j)})
-            for i, j in cells]
+    return [
+        _record(
+            "12",
+            name,
+            i + 1,
+            j + 1,
+            printed[i, j],
+            derived[i, j],
+            {label(a, b): derived[a, b] for a, b in cells if (a, b) != (i, j)},
+        )
+        for i, j in cells
+    ]
 
 
 @lru_cache(maxsize=1)
 def _check_errata() -> tuple[ErratumRecord, ...]:
     d, p = derive_equations(), printed_equations()
-    return tuple(_compare_T("5", p["T5"], d.T_p, d.qd) + _compare_T("11", p["T11"], d.T, d.qd)
-                 + [r for m in "ABC" for r in _compare_matrix(m, p[m], getattr(d, m))])
+    return tuple(
+        _compare_T("5", p["T5"], d.T_p, d.qd)
+        + _compare_T("11", p["T11"], d.T, d.qd)
+        + [r for m in "ABC" for r in _compare_matrix(m, p[m], getattr(d, m))]
+    )
 
 
 def check_errata() -> list[ErratumRecord]:
@@ -299,10 +411,14 @@ def format_table(records: Iterable[ErratumRecord]) -> str:
     """A text table of every disagreement, then the verified entries per equation."""
     records = list(records)
     bad = [r for r in records if r.status == "disagrees"]
-    lines = [f"Errata of eqs. 5, 11, 12 as transcribed, against the derivation from T "
-             f"(MODEL.md §2): {len(bad)} of {len(records)} printed entries disagree.",
-             "T(i,j) = d2T/dq'i dq'j; T(rest) = the part of T that is not quadratic in q'.", "",
-             f"{'eq.':<4} {'entry':<8} {'kind':<10} printed / derived", "-" * 78]
+    lines = [
+        f"Errata of eqs. 5, 11, 12 as transcribed, against the derivation from T "
+        f"(MODEL.md §2): {len(bad)} of {len(records)} printed entries disagree.",
+        "T(i,j) = d2T/dq'i dq'j; T(rest) = the part of T that is not quadratic in q'.",
+        "",
+        f"{'eq.':<4} {'entry':<8} {'kind':<10} printed / derived",
+        "-" * 78,
+    ]
     for r in bad:
         lines.append(f"{r.equation:<4} {r.label:<8} {r.kind:<10} printed: {r.printed}")
         lines.append(f"{'':<24} derived: {r.derived}")
@@ -311,8 +427,9 @@ def format_table(records: Iterable[ErratumRecord]) -> str:
     lines.append("")
     for eq in ("5", "11", "12"):
         ok = " ".join(r.label for r in records if r.equation == eq and r.status == "verified")
-        lines += textwrap.wrap(f"verified (eq. {eq}): {ok or '-'}", width=100,
-                               subsequent_indent="    ")
+        lines += textwrap.wrap(
+            f"verified (eq. {eq}): {ok or '-'}", width=100, subsequent_indent="    "
+        )
     return "\n".join(lines)
 
 

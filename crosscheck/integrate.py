@@ -26,8 +26,8 @@ _C = np.ascontiguousarray(_dc.C[:N_STAGES])
 _E3 = np.ascontiguousarray(_dc.E3)
 _E5 = np.ascontiguousarray(_dc.E5)
 _D = np.ascontiguousarray(_dc.D)
-_A_EXTRA = np.ascontiguousarray(_dc.A[N_STAGES + 1:])
-_C_EXTRA = np.ascontiguousarray(_dc.C[N_STAGES + 1:])
+_A_EXTRA = np.ascontiguousarray(_dc.A[N_STAGES + 1 :])
+_C_EXTRA = np.ascontiguousarray(_dc.C[N_STAGES + 1 :])
 
 STATUS_OK = 0  # reached the terminal event
 STATUS_MAX_TIME = 1  # reached t_end without the terminal event
@@ -137,8 +137,9 @@ def _locate(events, p, F, y_old, t_old, h, k, g_old, g_new):
 
 
 @njit  # not cached: numba cannot cache a function taking another jitted function
-def _integrate(fun, events, y0, t0, t_end, t_first, dt_out, p, rtol, atol, max_step,
-               h_first, max_steps):
+def _integrate(
+    fun, events, y0, t0, t_end, t_first, dt_out, p, rtol, atol, max_step, h_first, max_steps
+):
     n = y0.shape[0]
     n_out_max = int((t_end - t_first) / dt_out) + 3
     t_out = np.empty(n_out_max)
@@ -273,16 +274,47 @@ def _integrate(fun, events, y0, t0, t_end, t_first, dt_out, p, rtol, atol, max_s
     return t_out[:k_out], y_out[:k_out], ev_t, ev_y, status, n_steps, n_rej, n_fev
 
 
-def integrate(fun, events, y0, t0: float, t_end: float, dt_out: float, p: np.ndarray, *,
-              rtol: float = 1e-10, atol: float = 1e-10, max_step: float = np.inf,
-              first_step: float = 0.0, max_steps: int = 50_000_000) -> Solution:
+def integrate(
+    fun,
+    events,
+    y0,
+    t0: float,
+    t_end: float,
+    dt_out: float,
+    p: np.ndarray,
+    *,
+    rtol: float = 1e-10,
+    atol: float = 1e-10,
+    max_step: float = np.inf,
+    first_step: float = 0.0,
+    max_steps: int = 50_000_000,
+) -> Solution:
     """Integrate y' = fun(t, y, p) from t0 until event 0 or t_end, sampling every dt_out from t0.
 
     Returns a :class:`Solution`; its last row is the exact terminal (or final) state.
     """
     t, y, ev_t, ev_y, status, n_steps, n_rej, n_fev = _integrate(
-        fun, events, np.ascontiguousarray(y0, dtype=np.float64), float(t0), float(t_end),
-        float(t0), float(dt_out), np.ascontiguousarray(p, dtype=np.float64), float(rtol),
-        float(atol), float(max_step), float(first_step), int(max_steps))
-    return Solution(t=t, y=y, event_t=ev_t, event_y=ev_y, status=int(status),
-                    n_steps=int(n_steps), n_rejected=int(n_rej), n_fev=int(n_fev))
+        fun,
+        events,
+        np.ascontiguousarray(y0, dtype=np.float64),
+        float(t0),
+        float(t_end),
+        float(t0),
+        float(dt_out),
+        np.ascontiguousarray(p, dtype=np.float64),
+        float(rtol),
+        float(atol),
+        float(max_step),
+        float(first_step),
+        int(max_steps),
+    )
+    return Solution(
+        t=t,
+        y=y,
+        event_t=ev_t,
+        event_y=ev_y,
+        status=int(status),
+        n_steps=int(n_steps),
+        n_rejected=int(n_rej),
+        n_fev=int(n_fev),
+    )

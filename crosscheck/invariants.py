@@ -36,15 +36,21 @@ def energy_balance(columns: dict[str, np.ndarray], p: np.ndarray) -> dict[str, n
         c, s = np.cos(phip[i]), np.sin(phip[i])
         ve = vxp[i] * c - vyp[i] * s
         vn = vxp[i] * s + vyp[i] * c
-        kinetic[i] = 0.5 * (p[P.MP] * (vxp[i] ** 2 + vyp[i] ** 2) + a11 * ve**2 + a22 * vn**2
-                            + (p[P.JP] + a66) * dphip[i] ** 2
-                            + p[P.MB] * (vxb[i] ** 2 + vyb[i] ** 2) + p[P.JB] * dphib[i] ** 2)
+        kinetic[i] = 0.5 * (
+            p[P.MP] * (vxp[i] ** 2 + vyp[i] ** 2)
+            + a11 * ve**2
+            + a22 * vn**2
+            + (p[P.JP] + a66) * dphip[i] ** 2
+            + p[P.MB] * (vxb[i] ** 2 + vyb[i] ** 2)
+            + p[P.JB] * dphib[i] ** 2
+        )
         fx, fy, mp = parachute_aero(vxp[i], vyp[i], phip[i], rho_p, p)
         fy += apparent_mass_weight(phip[i], a11, a22, p)
         gx, gy, mb = projectile_aero(vxb[i], vyb[i], phib[i], density(yb[i], p), p)
         # moments are counter-clockwise, the angles clockwise: ϑ̇ = −φ̇
-        power[i] = fx * vxp[i] + fy * vyp[i] - mp * dphip[i] + gx * vxb[i] + gy * vyb[i] \
-            - mb * dphib[i]
+        power[i] = (
+            fx * vxp[i] + fy * vyp[i] - mp * dphip[i] + gx * vxb[i] + gy * vyb[i] - mb * dphib[i]
+        )
         if rho_p > 0.0:
             rate = density_gradient(yp[i], p) * vyp[i] / rho_p  # ȧ/a, all three ∝ ρ
             power[i] += 0.5 * rate * (a11 * ve**2 + a22 * vn**2 + a66 * dphip[i] ** 2)
@@ -59,8 +65,7 @@ def _cumulative(y: np.ndarray, t: np.ndarray) -> np.ndarray:
     out = np.zeros_like(y)
     if len(t) < 2:
         return out
-    uniform = len(t) - 1 if len(t) > 3 and not np.isclose(t[-1] - t[-2], t[1] - t[0]) \
-        else len(t)
+    uniform = len(t) - 1 if len(t) > 3 and not np.isclose(t[-1] - t[-2], t[1] - t[0]) else len(t)
     if uniform >= 3:
         out[1:uniform] = cumulative_simpson(y[:uniform], x=t[:uniform])
     else:

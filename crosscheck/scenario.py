@@ -263,10 +263,16 @@ class Num:
     hi_open: bool = False
 
     def problem(self, x: float) -> str | None:
-        if (x < self.lo or (self.lo_open and x == self.lo)
-                or x > self.hi or (self.hi_open and x == self.hi)):
-            return f"must lie in {'(' if self.lo_open else '['}{self.lo:g}, {self.hi:g}" \
-                   f"{')' if self.hi_open else ']'}"
+        if (
+            x < self.lo
+            or (self.lo_open and x == self.lo)
+            or x > self.hi
+            or (self.hi_open and x == self.hi)
+        ):
+            return (
+                f"must lie in {'(' if self.lo_open else '['}{self.lo:g}, {self.hi:g}"
+                f"{')' if self.hi_open else ']'}"
+            )
         return None
 
 
@@ -388,10 +394,25 @@ _OPTIONAL = {
     "wind.gust.amplitude_x",
     "wind.gust.amplitude_y",
 }
-_TOP = {"meta", "environment", "flight", "deployment", "projectile", "parachute", "riser",
-        "simulation", "inflation", "wind", "design", "solver"}
-_WIND_KEYS = {"constant": ("speed",), "power": ("speed", "reference_altitude", "exponent"),
-              "table": ("altitudes", "speeds")}
+_TOP = {
+    "meta",
+    "environment",
+    "flight",
+    "deployment",
+    "projectile",
+    "parachute",
+    "riser",
+    "simulation",
+    "inflation",
+    "wind",
+    "design",
+    "solver",
+}
+_WIND_KEYS = {
+    "constant": ("speed",),
+    "power": ("speed", "reference_altitude", "exponent"),
+    "table": ("altitudes", "speeds"),
+}
 
 NAME_PATTERN = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]{0,99}")
 MAX_TABLE_POINTS = 256  # a wind table's length (the packed parameters hold it)
@@ -433,16 +454,21 @@ def _check_value(source: str, key: str, value: Any, kind: str, rule: Any) -> Any
         if not isinstance(value, list) or not value:
             raise ScenarioError(source, key, value, "expected a non-empty array of numbers")
         if len(value) > MAX_TABLE_POINTS:
-            raise ScenarioError(source, key, f"<{len(value)} values>",
-                                f"at most {MAX_TABLE_POINTS} values")
+            raise ScenarioError(
+                source, key, f"<{len(value)} values>", f"at most {MAX_TABLE_POINTS} values"
+            )
         return tuple(_number(source, f"{key}[{i}]", v, rule) for i, v in enumerate(value))
     if kind == "str":
         if not isinstance(value, str):
             raise ScenarioError(source, key, value, "expected a string")
         if rule == "name" and not NAME_PATTERN.fullmatch(value):
-            raise ScenarioError(source, key, value,
-                                "must be a plain name: letters, digits, _, - and ., not "
-                                "starting with a dot, at most 100 characters (it names files)")
+            raise ScenarioError(
+                source,
+                key,
+                value,
+                "must be a plain name: letters, digits, _, - and ., not "
+                "starting with a dot, at most 100 characters (it names files)",
+            )
         if isinstance(rule, tuple) and value not in rule:
             raise ScenarioError(source, key, value, f"must be one of {', '.join(rule)}")
         return value
@@ -477,8 +503,9 @@ def _table(data: Mapping[str, Any], section: str, source: str) -> dict[str, Any]
     return out
 
 
-def _forbid(source: str, table: Mapping[str, Any], section: str, keys: Iterable[str],
-            why: str) -> None:
+def _forbid(
+    source: str, table: Mapping[str, Any], section: str, keys: Iterable[str], why: str
+) -> None:
     for key in keys:
         if key in table:
             raise ScenarioError(source, f"{section}.{key}", table[key], why)
@@ -489,11 +516,17 @@ def _riser(data: Mapping[str, Any], source: str) -> Riser:
     if t.get("model", "rigid") == "elastic":
         for key in ("stiffness", "damping"):
             if key not in t:
-                raise ScenarioError(source, f"riser.{key}", _MISSING,
-                                    "required when riser.model = \"elastic\"")
+                raise ScenarioError(
+                    source, f"riser.{key}", _MISSING, 'required when riser.model = "elastic"'
+                )
     else:
-        _forbid(source, t, "riser", ("stiffness", "damping", "stretch_speed"),
-                "only for riser.model = \"elastic\" (the rigid riser has no such property)")
+        _forbid(
+            source,
+            t,
+            "riser",
+            ("stiffness", "damping", "stretch_speed"),
+            'only for riser.model = "elastic" (the rigid riser has no such property)',
+        )
     return Riser(**t)
 
 
@@ -503,9 +536,12 @@ def _inflation(data: Mapping[str, Any], source: str) -> Inflation | None:
     t = _table(data, "inflation", source)
     given = [k for k in ("fill_time", "fill_constant") if k in t]
     if len(given) != 1:
-        raise ScenarioError(source, "inflation.fill_time",
-                            t.get("fill_time", _MISSING) if given else _MISSING,
-                            "give exactly one of inflation.fill_time or inflation.fill_constant")
+        raise ScenarioError(
+            source,
+            "inflation.fill_time",
+            t.get("fill_time", _MISSING) if given else _MISSING,
+            "give exactly one of inflation.fill_time or inflation.fill_constant",
+        )
     return Inflation(**t)
 
 
@@ -516,19 +552,28 @@ def _wind(data: Mapping[str, Any], source: str) -> Wind | None:
     wanted = _WIND_KEYS[t["profile"]]
     for key in wanted:
         if key not in t:
-            raise ScenarioError(source, f"wind.{key}", _MISSING,
-                                f"required for profile = \"{t['profile']}\"")
+            raise ScenarioError(
+                source, f"wind.{key}", _MISSING, f'required for profile = "{t["profile"]}"'
+            )
     others = {k for v in _WIND_KEYS.values() for k in v} - set(wanted)
-    _forbid(source, t, "wind", sorted(others), f"not used by profile = \"{t['profile']}\"")
+    _forbid(source, t, "wind", sorted(others), f'not used by profile = "{t["profile"]}"')
     if t["profile"] == "table":
         alt, spd = t["altitudes"], t["speeds"]
         if len(alt) != len(spd):
-            raise ScenarioError(source, "wind.speeds", list(spd),
-                                f"has {len(spd)} values for {len(alt)} wind.altitudes")
+            raise ScenarioError(
+                source,
+                "wind.speeds",
+                list(spd),
+                f"has {len(spd)} values for {len(alt)} wind.altitudes",
+            )
         for i in range(1, len(alt)):
             if not alt[i] > alt[i - 1]:
-                raise ScenarioError(source, "wind.altitudes", list(alt),
-                                    f"must be strictly increasing (value {i} is {alt[i]:g})")
+                raise ScenarioError(
+                    source,
+                    "wind.altitudes",
+                    list(alt),
+                    f"must be strictly increasing (value {i} is {alt[i]:g})",
+                )
     gust = None
     if "gust" in data["wind"]:
         gust = Gust(**_table(data, "wind.gust", source))
@@ -549,16 +594,25 @@ def scenario_from_dict(
     meta = Meta(**_table(data, "meta", source))
     env = _table(data, "environment", source)
     if env["atmosphere"] == "constant" and "density" not in env:
-        raise ScenarioError(source, "environment.density", _MISSING,
-                            "required when atmosphere = \"constant\"")
+        raise ScenarioError(
+            source, "environment.density", _MISSING, 'required when atmosphere = "constant"'
+        )
     if env["atmosphere"] == "isa" and "density" in env:
-        raise ScenarioError(source, "environment.density", env["density"],
-                            "only allowed when atmosphere = \"constant\"")
+        raise ScenarioError(
+            source,
+            "environment.density",
+            env["density"],
+            'only allowed when atmosphere = "constant"',
+        )
     environment = Environment(**env)
     has_flight, has_deploy = "flight" in data, "deployment" in data
     if has_flight == has_deploy:
-        raise ScenarioError(source, "flight", _MISSING if not has_flight else "<table>",
-                            "give exactly one of [flight] or [deployment]")
+        raise ScenarioError(
+            source,
+            "flight",
+            _MISSING if not has_flight else "<table>",
+            "give exactly one of [flight] or [deployment]",
+        )
     flight = Flight(**_table(data, "flight", source)) if has_flight else None
     deployment = Deployment(**_table(data, "deployment", source)) if has_deploy else None
     projectile = Projectile(**_table(data, "projectile", source))
@@ -570,21 +624,36 @@ def scenario_from_dict(
     design = Design(**_table(data, "design", source)) if "design" in data else None
     simulation = Simulation(**_table(data, "simulation", source))
     if simulation.output_step > simulation.max_time:
-        raise ScenarioError(source, "simulation.output_step", simulation.output_step,
-                            "must not exceed simulation.max_time")
+        raise ScenarioError(
+            source,
+            "simulation.output_step",
+            simulation.output_step,
+            "must not exceed simulation.max_time",
+        )
     limit = max_samples()
     if simulation.max_time / simulation.output_step > limit:
-        raise ScenarioError(source, "simulation.output_step", simulation.output_step,
-                            f"gives {simulation.max_time / simulation.output_step:.3g} samples "
-                            f"over simulation.max_time = {simulation.max_time:g} s, more than "
-                            f"the limit {limit}; raise it on purpose with {SAMPLES_VARIABLE}")
+        raise ScenarioError(
+            source,
+            "simulation.output_step",
+            simulation.output_step,
+            f"gives {simulation.max_time / simulation.output_step:.3g} samples "
+            f"over simulation.max_time = {simulation.max_time:g} s, more than "
+            f"the limit {limit}; raise it on purpose with {SAMPLES_VARIABLE}",
+        )
     if deployment is not None and simulation.stop_altitude >= deployment.y:
-        raise ScenarioError(source, "simulation.stop_altitude", simulation.stop_altitude,
-                            f"must be below the deployment altitude {deployment.y:g} m")
-    if deployment is not None and deployment.vx == 0.0 and deployment.vy == 0.0 \
-            and wind is None:
-        raise ScenarioError(source, "deployment.vx", deployment.vx,
-                            "zero airspeed at deployment leaves the deployment angles undefined")
+        raise ScenarioError(
+            source,
+            "simulation.stop_altitude",
+            simulation.stop_altitude,
+            f"must be below the deployment altitude {deployment.y:g} m",
+        )
+    if deployment is not None and deployment.vx == 0.0 and deployment.vy == 0.0 and wind is None:
+        raise ScenarioError(
+            source,
+            "deployment.vx",
+            deployment.vx,
+            "zero airspeed at deployment leaves the deployment angles undefined",
+        )
     # With [flight], the deployment altitude and airspeed are known only after the ballistic
     # phase: physics.deployment.deployment_state checks them there, with the same errors.
     solver = data.get("solver", {})
@@ -592,10 +661,19 @@ def scenario_from_dict(
         raise ScenarioError(source, "solver", solver, "expected [solver.<backend>] tables")
     frozen_solver = MappingProxyType({k: MappingProxyType(dict(v)) for k, v in solver.items()})
     return Scenario(
-        meta=meta, environment=environment, projectile=projectile, parachute=parachute,
-        riser=riser, simulation=simulation, flight=flight, deployment=deployment,
-        inflation=inflation, wind=wind, design=design,
-        solver=frozen_solver, source=source,
+        meta=meta,
+        environment=environment,
+        projectile=projectile,
+        parachute=parachute,
+        riser=riser,
+        simulation=simulation,
+        flight=flight,
+        deployment=deployment,
+        inflation=inflation,
+        wind=wind,
+        design=design,
+        solver=frozen_solver,
+        source=source,
         provenance=MappingProxyType(dict(provenance or {})),
     )
 
@@ -609,8 +687,9 @@ def parse_override(text: str, source: str = "--set") -> tuple[str, Any]:
     if not key or "." not in key:
         raise ScenarioError(source, key or text, raw, "expected section.key=value")
     if any(ord(c) < 32 for c in raw):
-        raise ScenarioError(source, key, raw, "a value must be one line, without control "
-                                              "characters")
+        raise ScenarioError(
+            source, key, raw, "a value must be one line, without control characters"
+        )
     try:
         value = tomllib.loads(f"v = {raw}")["v"]
     except tomllib.TOMLDecodeError:
@@ -620,8 +699,9 @@ def parse_override(text: str, source: str = "--set") -> tuple[str, Any]:
     return key, value
 
 
-def apply_overrides(data: dict[str, Any], overrides: Iterable[tuple[str, Any]],
-                    source: str) -> None:
+def apply_overrides(
+    data: dict[str, Any], overrides: Iterable[tuple[str, Any]], source: str
+) -> None:
     """Set ``section.key`` values in a nested dict; a key that does not exist is an error."""
     for key, value in overrides:
         parts = key.split(".")
@@ -635,20 +715,21 @@ def apply_overrides(data: dict[str, Any], overrides: Iterable[tuple[str, Any]],
         for i, part in enumerate(parts[:-1]):
             if part not in node:
                 if section in ("flight", "deployment"):
-                    raise ScenarioError(source, key, value,
-                                        f"this scenario has no [{section}] table")
+                    raise ScenarioError(
+                        source, key, value, f"this scenario has no [{section}] table"
+                    )
                 node[part] = {}
             node = node[part]
             if not isinstance(node, dict):
-                where = ".".join(parts[:i + 1])
-                raise ScenarioError(source, key, value,
-                                    f"{where} is not a table in the scenario")
+                where = ".".join(parts[: i + 1])
+                raise ScenarioError(source, key, value, f"{where} is not a table in the scenario")
         node[parts[-1]] = value
 
 
 # ----------------------------------------------------------------------------- loading
-_PROVENANCE = re.compile(r"^\s*([A-Za-z0-9_]+)\s*=.*#\s*(paper|assumed|calibrated)\s*:\s*(.*)$",
-                         re.IGNORECASE)
+_PROVENANCE = re.compile(
+    r"^\s*([A-Za-z0-9_]+)\s*=.*#\s*(paper|assumed|calibrated)\s*:\s*(.*)$", re.IGNORECASE
+)
 _HEADER = re.compile(r"^\s*\[([A-Za-z0-9_.]+)\]")
 
 
@@ -680,16 +761,19 @@ def load_scenario(path: str | Path, overrides: Iterable[str | tuple[str, Any]] =
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
-        raise ScenarioError(source, "<file>", source,
-                            f"is not UTF-8 text (byte {exc.start}); save it as UTF-8") from None
+        raise ScenarioError(
+            source, "<file>", source, f"is not UTF-8 text (byte {exc.start}); save it as UTF-8"
+        ) from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(source, "<toml>", str(exc).split(" (")[0], f"malformed TOML: {exc}") \
-            from None
+        raise ScenarioError(
+            source, "<toml>", str(exc).split(" (")[0], f"malformed TOML: {exc}"
+        ) from None
     except RecursionError:
-        raise ScenarioError(source, "<toml>", source, "arrays or tables nested too deeply") \
-            from None
+        raise ScenarioError(
+            source, "<toml>", source, "arrays or tables nested too deeply"
+        ) from None
     pairs = [parse_override(o) if isinstance(o, str) else o for o in overrides]
     apply_overrides(data, pairs, "--set")
     provenance = _read_provenance(text)

@@ -57,8 +57,14 @@ def assert_trajectory_matches(
         wanted = normalise(tolerances)
         ref_frame, ref_name = _frame(reference, "reference")
         run_frame, run_name = _frame(trajectory, "trajectory")
-        verdict = check_frame(run_frame, ref_frame, wanted, min_overlap=min_overlap,
-                              label=run_name, reference_name=ref_name)
+        verdict = check_frame(
+            run_frame,
+            ref_frame,
+            wanted,
+            min_overlap=min_overlap,
+            label=run_name,
+            reference_name=ref_name,
+        )
     except (ComparisonError, ReferenceStoreError, TrajectoryError) as exc:
         raise AssertionError(f"cannot compare: {exc}") from None
     if not verdict.passed:
@@ -97,6 +103,5 @@ def _frame(value: Trajectory | pd.DataFrame | str | Path, role: str) -> tuple[pd
         return pd.read_csv(path), str(path)
     except FileNotFoundError:
         raise ReferenceStoreError(f"{path}: not found") from None
-    except (OSError, UnicodeDecodeError, pd.errors.ParserError, pd.errors.EmptyDataError) \
-            as exc:
+    except (OSError, UnicodeDecodeError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
         raise ReferenceStoreError(f"{path}: corrupt CSV ({str(exc).strip()})") from None

@@ -19,84 +19,143 @@ from types import MappingProxyType
 #   tumbling_energy, tumbling_momentum  relative change of the energy and of the horizontal
 #                                     momentum (including the apparent mass's) in the
 #                                     tumbling_apparent_mass case
-VERIFICATION = MappingProxyType({
-    "lagrange": {"steady_speed": 1e-6, "steady_tension": 1e-6, "descent_speed": 1e-6,
-                 "descent_tension": 1e-6, "free_fall_position": 1e-6, "free_fall_energy": 1e-8,
-                 "tumbling_energy": 1e-10, "tumbling_momentum": 1e-10},
-    "newton": {"steady_speed": 1e-6, "steady_tension": 1e-6, "descent_speed": 1e-6,
-               "descent_tension": 1e-6, "free_fall_position": 1e-6, "free_fall_energy": 1e-8,
-               "tumbling_energy": 1e-10, "tumbling_momentum": 1e-10},
-    "symbolic": {"steady_speed": 1e-6, "steady_tension": 1e-6, "descent_speed": 1e-6,
-                 "descent_tension": 1e-6, "free_fall_position": 1e-6, "free_fall_energy": 1e-8,
-                 "tumbling_energy": 1e-10, "tumbling_momentum": 1e-10},
-    "exudyn": {"steady_speed": 1e-6, "steady_tension": 1e-6, "descent_speed": 1e-6,
-               "descent_tension": 1e-6, "free_fall_position": 1e-6, "free_fall_energy": 1e-8,
-               "tumbling_energy": 1e-8, "tumbling_momentum": 1e-6},
-    "exudyn-tree": {"steady_speed": 1e-6, "steady_tension": 1e-6, "descent_speed": 1e-6,
-                    "descent_tension": 1e-6, "free_fall_position": 1e-6,
-                    "free_fall_energy": 1e-8, "tumbling_energy": 1e-9,
-                    "tumbling_momentum": 1e-7},
-    "point-mass": {"steady_speed": 1e-6, "descent_speed": 1e-6, "free_fall_position": 1e-6,
-                   "free_fall_energy": 1e-8},
-    # first-order fixed step (1 ms): the free-fall parabola is off by ½ g·dt·t
-    "pymunk": {"steady_speed": 1e-9, "steady_tension": 1e-8, "descent_speed": 2e-4,
-               "descent_tension": 1e-3, "free_fall_position": 0.15, "free_fall_energy": 3e-4,
-               "tumbling_energy": 3e-4, "tumbling_momentum": 1e-5},
-})
+VERIFICATION = MappingProxyType(
+    {
+        "lagrange": {
+            "steady_speed": 1e-6,
+            "steady_tension": 1e-6,
+            "descent_speed": 1e-6,
+            "descent_tension": 1e-6,
+            "free_fall_position": 1e-6,
+            "free_fall_energy": 1e-8,
+            "tumbling_energy": 1e-10,
+            "tumbling_momentum": 1e-10,
+        },
+        "newton": {
+            "steady_speed": 1e-6,
+            "steady_tension": 1e-6,
+            "descent_speed": 1e-6,
+            "descent_tension": 1e-6,
+            "free_fall_position": 1e-6,
+            "free_fall_energy": 1e-8,
+            "tumbling_energy": 1e-10,
+            "tumbling_momentum": 1e-10,
+        },
+        "symbolic": {
+            "steady_speed": 1e-6,
+            "steady_tension": 1e-6,
+            "descent_speed": 1e-6,
+            "descent_tension": 1e-6,
+            "free_fall_position": 1e-6,
+            "free_fall_energy": 1e-8,
+            "tumbling_energy": 1e-10,
+            "tumbling_momentum": 1e-10,
+        },
+        "exudyn": {
+            "steady_speed": 1e-6,
+            "steady_tension": 1e-6,
+            "descent_speed": 1e-6,
+            "descent_tension": 1e-6,
+            "free_fall_position": 1e-6,
+            "free_fall_energy": 1e-8,
+            "tumbling_energy": 1e-8,
+            "tumbling_momentum": 1e-6,
+        },
+        "exudyn-tree": {
+            "steady_speed": 1e-6,
+            "steady_tension": 1e-6,
+            "descent_speed": 1e-6,
+            "descent_tension": 1e-6,
+            "free_fall_position": 1e-6,
+            "free_fall_energy": 1e-8,
+            "tumbling_energy": 1e-9,
+            "tumbling_momentum": 1e-7,
+        },
+        "point-mass": {
+            "steady_speed": 1e-6,
+            "descent_speed": 1e-6,
+            "free_fall_position": 1e-6,
+            "free_fall_energy": 1e-8,
+        },
+        # first-order fixed step (1 ms): the free-fall parabola is off by ½ g·dt·t
+        "pymunk": {
+            "steady_speed": 1e-9,
+            "steady_tension": 1e-8,
+            "descent_speed": 2e-4,
+            "descent_tension": 1e-3,
+            "free_fall_position": 0.15,
+            "free_fall_energy": 3e-4,
+            "tumbling_energy": 3e-4,
+            "tumbling_momentum": 1e-5,
+        },
+    }
+)
 
 # metric -> meaning
 #   position_m        max |r_b − r_b,ref| over the descent, m
 #   tension_rel_peak  max |T − T_ref| / max T_ref
-AGREEMENT = MappingProxyType({
-    "lagrange": {"position_m": 1e-4, "tension_rel_peak": 1e-4},
-    "newton": {"position_m": 1e-4, "tension_rel_peak": 1e-4},
-    "symbolic": {"position_m": 1e-4, "tension_rel_peak": 1e-4},
-    "exudyn": {"position_m": 1e-3, "tension_rel_peak": 1e-3},
-    "exudyn-tree": {"position_m": 1e-3, "tension_rel_peak": 1e-3},
-    "point-mass": {"position_m": 2.0},
-    "pymunk": {"position_m": 0.15, "tension_rel_peak": 2e-3},
-})
+AGREEMENT = MappingProxyType(
+    {
+        "lagrange": {"position_m": 1e-4, "tension_rel_peak": 1e-4},
+        "newton": {"position_m": 1e-4, "tension_rel_peak": 1e-4},
+        "symbolic": {"position_m": 1e-4, "tension_rel_peak": 1e-4},
+        "exudyn": {"position_m": 1e-3, "tension_rel_peak": 1e-3},
+        "exudyn-tree": {"position_m": 1e-3, "tension_rel_peak": 1e-3},
+        "point-mass": {"position_m": 2.0},
+        "pymunk": {"position_m": 0.15, "tension_rel_peak": 2e-3},
+    }
+)
 
 # The backends' own test files (tests/test_<backend>.py) check more than the shared tables:
 # their tolerances stand here too.  pymunk's are for a first-order method at its default step
 # (1 ms), about twice the measured errors noted beside them.
-BACKEND_CHECKS = MappingProxyType({
-    "pymunk": MappingProxyType({
-        "short_position_m": 0.06,  # max |r_b − r_b,lagrange|, short descent (0.031 m)
-        "short_tension_rel_peak": 2e-3,  # step averages at step midpoints (7.6e-4)
-        "short_tension_column_rel_peak": 2e-3,  # the `tension` column at the samples (7.6e-4)
-        "stop_time_s": 5e-4,  # time of the stop (1.6e-4 s)
-        "full_position_m": AGREEMENT["pymunk"]["position_m"],  # whole descent (0.068 m)
-        "full_tension_rel_peak": AGREEMENT["pymunk"]["tension_rel_peak"],  # at midpoints (7.6e-4)
-        "order": (0.9, 1.1),  # observed order from 2 ms to 1 ms to 0.5 ms (1.00)
-        "apparent_mass_effect_rel": 0.01,  # (on − off) against lagrange's (on − off) (1.4e-3)
-        "slack_tension_N": 1e-3,  # pushing riser, against lagrange (4.7e-5 N)
-        "oblique_angle_rad": 1.5e-4,  # φp, φc in an oblique descent at 0.5 ms (5.8e-5 rad)
-        "impulse_check_rel": 1e-9,  # | |T| − impulse/h | relative to the peak (1.4e-14)
-        "riser_drift_m": 1e-6,  # max | |A − C| − lc | (8e-10 m)
-    }),
-    "exudyn": MappingProxyType({
-        "position_m": AGREEMENT["exudyn"]["position_m"],  # issue 3: B against lagrange
-        "tension_rel_peak": AGREEMENT["exudyn"]["tension_rel_peak"],  # issue 3: of the peak
-        "drift_m": 1e-6,  # issue 3: |A − C| − lc of the maximal-coordinate riser
-        "equations_relative": 1e-9,  # accelerations and tension, state by state, vs lagrange
-        "sample_time_s": 1e-12,  # a sample's time against t_d + k output_step
-        "stop_altitude_m": 1e-9,  # the last row's y_b against stop_altitude
-        "stop_time_s": 1e-6,  # the stop time against lagrange's
-        "design_time_s": 1e-4,  # the 1000 m crossing against lagrange's
-        "design_speed": 1e-3,  # its speed, m/s
-    }),
-    "symbolic": MappingProxyType({
-        "qdd_relative": 1e-9,  # q̈, symbolic vs hand-derived, relative to max(1, |q̈|)
-        "forcing_relative": 1e-9,  # f − M q̈_lagrange, relative to max(1, |f|)
-        "position_m": AGREEMENT["symbolic"]["position_m"],  # B's position, whole run
-        "tension_relative": AGREEMENT["symbolic"]["tension_rel_peak"],  # of the peak
-        "stop_altitude_m": 1e-9,  # last row's y_b against stop_altitude
-        "event_time_s": 1e-6,  # design-point crossing time, symbolic vs lagrange
-        "event_speed": 1e-6,  # design-point speed, m/s
-        "transverse_relative": 1e-9,  # massless-link residual relative to the peak tension
-    }),
-})
+BACKEND_CHECKS = MappingProxyType(
+    {
+        "pymunk": MappingProxyType(
+            {
+                "short_position_m": 0.06,  # max |r_b − r_b,lagrange|, short descent (0.031 m)
+                "short_tension_rel_peak": 2e-3,  # step averages at step midpoints (7.6e-4)
+                "short_tension_column_rel_peak": 2e-3,  # `tension` column at the samples (7.6e-4)
+                "stop_time_s": 5e-4,  # time of the stop (1.6e-4 s)
+                "full_position_m": AGREEMENT["pymunk"]["position_m"],  # whole descent (0.068 m)
+                "full_tension_rel_peak": AGREEMENT["pymunk"][
+                    "tension_rel_peak"
+                ],  # at midpoints (7.6e-4)
+                "order": (0.9, 1.1),  # observed order from 2 ms to 1 ms to 0.5 ms (1.00)
+                "apparent_mass_effect_rel": 0.01,  # on − off, against lagrange (1.4e-3)
+                "slack_tension_N": 1e-3,  # pushing riser, against lagrange (4.7e-5 N)
+                "oblique_angle_rad": 1.5e-4,  # φp, φc in an oblique descent at 0.5 ms (5.8e-5 rad)
+                "impulse_check_rel": 1e-9,  # | |T| − impulse/h | relative to the peak (1.4e-14)
+                "riser_drift_m": 1e-6,  # max | |A − C| − lc | (8e-10 m)
+            }
+        ),
+        "exudyn": MappingProxyType(
+            {
+                "position_m": AGREEMENT["exudyn"]["position_m"],  # issue 3: B against lagrange
+                "tension_rel_peak": AGREEMENT["exudyn"]["tension_rel_peak"],  # issue 3: of the peak
+                "drift_m": 1e-6,  # issue 3: |A − C| − lc of the maximal-coordinate riser
+                "equations_relative": 1e-9,  # accelerations and tension vs lagrange
+                "sample_time_s": 1e-12,  # a sample's time against t_d + k output_step
+                "stop_altitude_m": 1e-9,  # the last row's y_b against stop_altitude
+                "stop_time_s": 1e-6,  # the stop time against lagrange's
+                "design_time_s": 1e-4,  # the 1000 m crossing against lagrange's
+                "design_speed": 1e-3,  # its speed, m/s
+            }
+        ),
+        "symbolic": MappingProxyType(
+            {
+                "qdd_relative": 1e-9,  # q̈, symbolic vs hand-derived, relative to max(1, |q̈|)
+                "forcing_relative": 1e-9,  # f − M q̈_lagrange, relative to max(1, |f|)
+                "position_m": AGREEMENT["symbolic"]["position_m"],  # B's position, whole run
+                "tension_relative": AGREEMENT["symbolic"]["tension_rel_peak"],  # of the peak
+                "stop_altitude_m": 1e-9,  # last row's y_b against stop_altitude
+                "event_time_s": 1e-6,  # design-point crossing time, symbolic vs lagrange
+                "event_speed": 1e-6,  # design-point speed, m/s
+                "transverse_relative": 1e-9,  # massless-link residual relative to the peak tension
+            }
+        ),
+    }
+)
 
 
 def verification_tolerance(backend: str, check: str) -> float | None:

@@ -21,18 +21,50 @@ import pandas as pd
 from .errors import TrajectoryError
 
 COLUMNS: tuple[str, ...] = (
-    "t", "x_p", "y_p", "phi_p", "phi_c", "phi_b", "dx_p", "dy_p", "dphi_p", "dphi_c", "dphi_b",
-    "x_b", "y_b", "vx_b", "vy_b", "v_b", "v_p", "theta_b", "theta_p", "alpha_b", "alpha_p",
+    "t",
+    "x_p",
+    "y_p",
+    "phi_p",
+    "phi_c",
+    "phi_b",
+    "dx_p",
+    "dy_p",
+    "dphi_p",
+    "dphi_c",
+    "dphi_b",
+    "x_b",
+    "y_b",
+    "vx_b",
+    "vy_b",
+    "v_b",
+    "v_p",
+    "theta_b",
+    "theta_p",
+    "alpha_b",
+    "alpha_p",
     "tension",
 )
 ATTITUDE_COLUMNS = ("phi_p", "phi_c", "phi_b", "dphi_p", "dphi_c", "dphi_b", "alpha_b", "alpha_p")
 
 UNITS = {
-    "t": "s", "x_p": "m", "y_p": "m", "x_b": "m", "y_b": "m", "dx_p": "m/s", "dy_p": "m/s",
-    "vx_b": "m/s", "vy_b": "m/s", "v_b": "m/s", "v_p": "m/s", "tension": "N",
+    "t": "s",
+    "x_p": "m",
+    "y_p": "m",
+    "x_b": "m",
+    "y_b": "m",
+    "dx_p": "m/s",
+    "dy_p": "m/s",
+    "vx_b": "m/s",
+    "vy_b": "m/s",
+    "v_b": "m/s",
+    "v_p": "m/s",
+    "tension": "N",
     **{c: "rad" for c in ("phi_p", "phi_c", "phi_b", "theta_b", "theta_p", "alpha_b", "alpha_p")},
     **{c: "rad/s" for c in ("dphi_p", "dphi_c", "dphi_b")},
-    "energy": "J", "work": "J", "energy_residual": "J", "riser_drift": "m",
+    "energy": "J",
+    "work": "J",
+    "energy_residual": "J",
+    "riser_drift": "m",
     "transverse_force": "N",
 }
 
@@ -104,8 +136,12 @@ class Trajectory:
         path = Path(path)
         try:
             data = pd.read_csv(path)
-        except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) \
-                as exc:
+        except (
+            OSError,
+            pd.errors.ParserError,
+            pd.errors.EmptyDataError,
+            UnicodeDecodeError,
+        ) as exc:
             raise TrajectoryError(f"{path}: cannot be read as CSV ({exc})") from None
         if meta is None:
             side = path.with_suffix(".json")

@@ -85,9 +85,16 @@ def vertical_descent(scenario, with_apparent_mass: bool = True) -> VerticalDesce
     m = p[P.MP] + p[P.MB]
     k = 0.5 * rho * (p[P.CTP] * p[P.SP] + p[P.CDB] * p[P.SB])
     vs = math.sqrt(m * p[P.G] / k)
-    return VerticalDescent(t0=start.time, y0=start.y_b, s0=-start.vy, terminal_speed=vs,
-                           tau=(m + a11) / (k * vs), mb=p[P.MB], g=p[P.G],
-                           kb=0.5 * rho * p[P.CDB] * p[P.SB])
+    return VerticalDescent(
+        t0=start.time,
+        y0=start.y_b,
+        s0=-start.vy,
+        terminal_speed=vs,
+        tau=(m + a11) / (k * vs),
+        mb=p[P.MB],
+        g=p[P.G],
+        kb=0.5 * rho * p[P.CDB] * p[P.SB],
+    )
 
 
 def free_fall(scenario, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

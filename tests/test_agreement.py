@@ -42,8 +42,9 @@ def test_symbolic_agrees_with_lagrange_over_the_whole_descent(paper, lagrange_pa
 def test_point_mass_tracks_the_trajectory_only(paper, lagrange_paper):
     pm = get_backend("point-mass").run(paper)
     n = min(len(pm), len(lagrange_paper)) - 1
-    pos = np.hypot(pm["x_b"][:n] - lagrange_paper["x_b"][:n],
-                   pm["y_b"][:n] - lagrange_paper["y_b"][:n]).max()
+    pos = np.hypot(
+        pm["x_b"][:n] - lagrange_paper["x_b"][:n], pm["y_b"][:n] - lagrange_paper["y_b"][:n]
+    ).max()
     assert pos < AGREEMENT["point-mass"]["position_m"]
     assert np.isnan(pm["tension"]).all() and np.isnan(pm["phi_b"]).all()
     # its own energy balance (½ m v² + m g y against the drag's work, integrated exactly)

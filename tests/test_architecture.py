@@ -12,8 +12,19 @@ import pytest
 from crosscheck.backends import REGISTRY, Backend, Capability
 
 PHYSICS = Path(__file__).resolve().parents[1] / "crosscheck" / "physics"
-FORBIDDEN_MODULES = {"matplotlib", "pandas", "pathlib", "os", "io", "json", "tomllib", "csv",
-                     "exudyn", "pymunk", "sympy"}
+FORBIDDEN_MODULES = {
+    "matplotlib",
+    "pandas",
+    "pathlib",
+    "os",
+    "io",
+    "json",
+    "tomllib",
+    "csv",
+    "exudyn",
+    "pymunk",
+    "sympy",
+}
 
 
 @pytest.mark.parametrize("path", sorted(PHYSICS.glob("*.py")), ids=lambda p: p.name)
@@ -43,8 +54,10 @@ def test_backend_declares_the_interface(name):
     with pytest.raises(dataclasses.FrozenInstanceError):
         setattr(settings, dataclasses.fields(settings)[0].name, 0)
     # exact and approximate apparent mass exclude each other
-    assert not (Capability.APPARENT_MASS_EXACT in cls.capabilities
-                and Capability.APPARENT_MASS_APPROXIMATE in cls.capabilities)
+    assert not (
+        Capability.APPARENT_MASS_EXACT in cls.capabilities
+        and Capability.APPARENT_MASS_APPROXIMATE in cls.capabilities
+    )
 
 
 @pytest.mark.parametrize("name", sorted(REGISTRY))
@@ -59,9 +72,12 @@ def test_importing_the_registry_loads_no_heavy_engine():
     import subprocess
     import sys
 
-    code = ("import sys, crosscheck.backends, crosscheck.cli; "
-            "print(','.join(m for m in ('exudyn', 'pymunk', 'sympy', 'matplotlib') "
-            "if m in sys.modules))")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True).stdout.strip()
+    code = (
+        "import sys, crosscheck.backends, crosscheck.cli; "
+        "print(','.join(m for m in ('exudyn', 'pymunk', 'sympy', 'matplotlib') "
+        "if m in sys.modules))"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True
+    ).stdout.strip()
     assert out == ""

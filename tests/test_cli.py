@@ -14,8 +14,18 @@ from .conftest import PAPER, VERIFICATION
 
 
 def test_run_writes_csv_with_the_model_columns_in_order_and_json(tmp_path, capsys):
-    code = main(["run", str(VERIFICATION / "steady_descent.toml"), "--backend", "lagrange",
-                 "--out", str(tmp_path), "--set", "simulation.output_step=0.05"])
+    code = main(
+        [
+            "run",
+            str(VERIFICATION / "steady_descent.toml"),
+            "--backend",
+            "lagrange",
+            "--out",
+            str(tmp_path),
+            "--set",
+            "simulation.output_step=0.05",
+        ]
+    )
     assert code == 0
     df = pd.read_csv(tmp_path / "lagrange.csv")
     assert list(df.columns[: len(COLUMNS)]) == list(COLUMNS)
@@ -32,8 +42,9 @@ def test_run_writes_csv_with_the_model_columns_in_order_and_json(tmp_path, capsy
 
 def test_failed_run_writes_no_table(tmp_path, capsys):
     (tmp_path / "lagrange.csv").write_text("stale")
-    code = main(["run", str(PAPER), "--out", str(tmp_path),
-                 "--set", "solver.lagrange.max_step=1e-16"])
+    code = main(
+        ["run", str(PAPER), "--out", str(tmp_path), "--set", "solver.lagrange.max_step=1e-16"]
+    )
     err = capsys.readouterr().err
     assert code == 1 and "lagrange" in err and len(err.strip().splitlines()) == 1
     assert not (tmp_path / "lagrange.csv").exists()
@@ -82,8 +93,10 @@ def test_backends_lists_registry_with_capabilities(capsys):
 def test_errata_json(capsys):
     assert main(["errata", "--format", "json"]) == 0
     records = json.loads(capsys.readouterr().out)
-    assert records and all(set(r) == {"equation", "matrix", "row", "column", "printed",
-                                      "derived", "kind"} for r in records)
+    assert records and all(
+        set(r) == {"equation", "matrix", "row", "column", "printed", "derived", "kind"}
+        for r in records
+    )
     assert {r["kind"] for r in records} == {"sign", "misplaced", "typo"}
     assert main(["errata"]) == 0
     assert "verified" in capsys.readouterr().out

@@ -38,8 +38,7 @@ def test_identical_curves_score_zero_and_position_is_a_distance():
 def test_other_sampling_is_interpolated_onto_the_overlap():
     t_ref = np.linspace(0, 10, 1001)
     t_dig = np.linspace(2, 8, 30)  # a digitised figure: 30 points over part of the span
-    c = compare_frames(_frame(t_dig, v_b=2 * t_dig), _frame(t_ref, v_b=2 * t_ref),
-                       channels=["v_b"])
+    c = compare_frames(_frame(t_dig, v_b=2 * t_dig), _frame(t_ref, v_b=2 * t_ref), channels=["v_b"])
     assert c.t_start == pytest.approx(2) and c.t_end == pytest.approx(8)
     assert c.channels["v_b"].max_abs < 1e-12
 

@@ -14,8 +14,9 @@ from crosscheck.physics.loads import parachute_nongravity, projectile_nongravity
 
 def _numeric_derived(paper):
     eq = derive_equations()
-    names = {str(s): s for s in set().union(eq.A.free_symbols, eq.B.free_symbols,
-                                             eq.C.free_symbols)}
+    names = {
+        str(s): s for s in set().union(eq.A.free_symbols, eq.B.free_symbols, eq.C.free_symbols)
+    }
     order = sorted(names)
     f = sp.lambdify([names[n] for n in order], (eq.A, eq.B, eq.C), "numpy")
     return order, f
@@ -34,11 +35,28 @@ def test_lagrange_accelerations_equal_the_derived_equations(paper):
         fbx, fby, mzb = projectile_nongravity(vxb, vyb, q[4], yb, p)
         fpy -= p[P.MP] * p[P.G]
         fby -= p[P.MB] * p[P.G]
-        values = {"m_p": p[P.MP], "m_b": p[P.MB], "J_p": p[P.JP], "J_b": p[P.JB],
-                  "l_p": p[P.LP], "l_c": p[P.LC], "l_b": p[P.LB], "a11": a11, "a22": a22,
-                  "a66": a66, "x_p": q[0], "y_p": q[1], "phi_p": q[2], "phi_c": q[3],
-                  "phi_b": q[4], "dx_p": dq[0], "dy_p": dq[1], "dphi_p": dq[2],
-                  "dphi_c": dq[3], "dphi_b": dq[4]}
+        values = {
+            "m_p": p[P.MP],
+            "m_b": p[P.MB],
+            "J_p": p[P.JP],
+            "J_b": p[P.JB],
+            "l_p": p[P.LP],
+            "l_c": p[P.LC],
+            "l_b": p[P.LB],
+            "a11": a11,
+            "a22": a22,
+            "a66": a66,
+            "x_p": q[0],
+            "y_p": q[1],
+            "phi_p": q[2],
+            "phi_c": q[3],
+            "phi_b": q[4],
+            "dx_p": dq[0],
+            "dy_p": dq[1],
+            "dphi_p": dq[2],
+            "dphi_c": dq[3],
+            "dphi_b": dq[4],
+        }
         A, B, C = (np.array(m, dtype=float) for m in f(*[values[n] for n in order]))
         # generalized forces by virtual work (MODEL.md §3)
         ell = p[[P.LP, P.LC, P.LB]]

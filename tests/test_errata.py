@@ -53,8 +53,14 @@ def _independent_lagrange_residual():
     rp = sp.Matrix([x, y])
     rb = rp + p["l_p"] * e(pp) + p["l_c"] * e(pc) + p["l_b"] * e(pb)
     vp, vb = rp.diff(dynamicsymbols._t), rb.diff(dynamicsymbols._t)
-    T = (p["m_p"] * vp.dot(vp) + p["a11"] * vp.dot(e(pp)) ** 2 + p["a22"] * vp.dot(n(pp)) ** 2
-         + (p["J_p"] + p["a66"]) * qd[2] ** 2 + p["m_b"] * vb.dot(vb) + p["J_b"] * qd[4] ** 2) / 2
+    T = (
+        p["m_p"] * vp.dot(vp)
+        + p["a11"] * vp.dot(e(pp)) ** 2
+        + p["a22"] * vp.dot(n(pp)) ** 2
+        + (p["J_p"] + p["a66"]) * qd[2] ** 2
+        + p["m_b"] * vb.dot(vb)
+        + p["J_b"] * qd[4] ** 2
+    ) / 2
     lm = LagrangesMethod(T, q)
     return lm.form_lagranges_equations(), q, qd, [s.diff(dynamicsymbols._t) for s in qd], p
 
@@ -69,12 +75,19 @@ def test_derived_equations_match_an_independent_lagrange_residual():
         vq = [rng.uniform(-3, 3) for _ in range(5)]
         vqd = [rng.uniform(-3, 3) for _ in range(5)]
         vqdd = [rng.uniform(-3, 3) for _ in range(5)]
-        sub_d = {**{d.params[k]: v for k, v in vals.items()},
-                 **dict(zip(d.q, vq, strict=True)), **dict(zip(d.qd, vqd, strict=True)),
-                 **dict(zip(qdd_sym, vqdd, strict=True))}
+        sub_d = {
+            **{d.params[k]: v for k, v in vals.items()},
+            **dict(zip(d.q, vq, strict=True)),
+            **dict(zip(d.qd, vqd, strict=True)),
+            **dict(zip(qdd_sym, vqdd, strict=True)),
+        }
         mine = (d.A * sp.Matrix(qdd_sym) - d.B * sp.Matrix([v**2 for v in d.qd]) - d.C).subs(sub_d)
-        sub_i = {**{p[k]: v for k, v in vals.items()}, **dict(zip(qdd, vqdd, strict=True)),
-                 **dict(zip(qd, vqd, strict=True)), **dict(zip(q, vq, strict=True))}
+        sub_i = {
+            **{p[k]: v for k, v in vals.items()},
+            **dict(zip(qdd, vqdd, strict=True)),
+            **dict(zip(qd, vqd, strict=True)),
+            **dict(zip(q, vq, strict=True)),
+        }
         ref = msubs(residual, sub_i)
         for i in range(5):
             assert abs(float(mine[i]) - float(ref[i])) < 1e-9 * (1 + abs(float(ref[i]))), i
@@ -87,7 +100,8 @@ def test_every_printed_B_and_C_entry_is_checked():
         assert len(recs) == count
         cols = 5 if name == "B" else 1
         assert {(r.row, r.column) for r in recs} == {
-            (i, j) for i in range(1, 6) for j in range(1, cols + 1)}
+            (i, j) for i in range(1, 6) for j in range(1, cols + 1)
+        }
         for r in recs:
             assert (r.status, r.kind is None) in {("verified", True), ("disagrees", False)}
             assert r.kind in {None, "sign", "misplaced", "typo"}
@@ -100,10 +114,14 @@ def test_every_printed_B_and_C_entry_is_checked():
 def test_expected_findings_and_kinds():
     rec = _by_position()
     expected = {
-        ("12", "B", 3, 1): "sign", ("12", "B", 3, 2): "sign",
-        ("12", "B", 3, 5): "misplaced", ("12", "B", 4, 5): "misplaced",
-        ("12", "C", 1, 1): "sign", ("12", "C", 2, 1): "sign",
-        ("11", "T", 1, 2): "sign", ("5", "T", 1, 2): "sign",
+        ("12", "B", 3, 1): "sign",
+        ("12", "B", 3, 2): "sign",
+        ("12", "B", 3, 5): "misplaced",
+        ("12", "B", 4, 5): "misplaced",
+        ("12", "C", 1, 1): "sign",
+        ("12", "C", 2, 1): "sign",
+        ("11", "T", 1, 2): "sign",
+        ("5", "T", 1, 2): "sign",
         ("5", "T", None, None): "typo",
     }
     for key, kind in expected.items():

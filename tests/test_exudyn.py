@@ -30,8 +30,12 @@ from crosscheck.tolerances import BACKEND_CHECKS
 from .conftest import PAPER
 
 TOL = BACKEND_CHECKS["exudyn"]  # crosscheck/tolerances.py
-VARIANTS = [("exudyn", ()), ("exudyn", (("riser", "revolute"),)), ("exudyn-tree", ()),
-            ("exudyn-tree", (("integrator", "DOPRI5"),))]
+VARIANTS = [
+    ("exudyn", ()),
+    ("exudyn", (("riser", "revolute"),)),
+    ("exudyn-tree", ()),
+    ("exudyn-tree", (("integrator", "DOPRI5"),)),
+]
 IDS = ["distance", "revolute", "tree-RK44", "tree-DOPRI5"]
 SHORT = ["simulation.stop_altitude=1300"]
 
@@ -50,15 +54,17 @@ def random_states(n: int, seed: int = 3):
     """(q, q̇) with arbitrary angles and rates at altitudes where the apparent mass matters."""
     rng = np.random.default_rng(seed)
     for _ in range(n):
-        q = np.concatenate(([rng.uniform(-1e3, 1e3), rng.uniform(0.0, 3e3)],
-                            rng.uniform(-np.pi, np.pi, 3)))
+        q = np.concatenate(
+            ([rng.uniform(-1e3, 1e3), rng.uniform(0.0, 3e3)], rng.uniform(-np.pi, np.pi, 3))
+        )
         dq = np.concatenate((rng.uniform(-250.0, 250.0, 2), rng.uniform(-20.0, 20.0, 3)))
         yield q, dq
 
 
 def _close(a, b, scale=1.0):
     return np.max(np.abs(np.asarray(a) - np.asarray(b))) <= TOL["equations_relative"] * max(
-        scale, float(np.max(np.abs(b))))
+        scale, float(np.max(np.abs(b)))
+    )
 
 
 # ------------------------------------------------------------------ the equations, state by state
@@ -74,8 +80,9 @@ def test_body_equations_reproduce_lagrange(params):
         vb = np.array([dq[0], dq[1], -dq[2], vxb, vyb, -dq[4]])
         mass = np.diag([p[P.MP], p[P.MP], p[P.JP], p[P.MB], p[P.MB], p[P.JB]])
         mass += E.body_apparent_mass(qb, p)
-        force = E.body_forces(qb, vb, p) + np.array([0, -p[P.MP] * p[P.G], 0,
-                                                     0, -p[P.MB] * p[P.G], 0])
+        force = E.body_forces(qb, vb, p) + np.array(
+            [0, -p[P.MP] * p[P.G], 0, 0, -p[P.MB] * p[P.G], 0]
+        )
         # the constraint ½(|d|² − lc²) = 0, d = A − C, at acceleration level
         e = lambda th: np.array([math.cos(th), math.sin(th)])  # noqa: E731
         n = lambda th: np.array([-math.sin(th), math.cos(th)])  # noqa: E731
@@ -133,8 +140,7 @@ def test_quintic_hermite_is_exact_for_quintics():
     ends = [f(x) for x in (t0, t0 + h) for f in (poly, d1, d2)]
     for tau in (0.0, 0.1, 0.25, h):
         y, v, a = D.quintic_hermite(tau, h, *ends[:3], *ends[3:])
-        assert (y, v, a) == pytest.approx((poly(t0 + tau), d1(t0 + tau), d2(t0 + tau)),
-                                          abs=1e-12)
+        assert (y, v, a) == pytest.approx((poly(t0 + tau), d1(t0 + tau), d2(t0 + tau)), abs=1e-12)
 
 
 # ------------------------------------------------------------------ whole runs, short descent
@@ -149,12 +155,12 @@ def test_short_descent_agrees_with_lagrange(name, settings, lagrange_paper_short
     # the opening shock is in there: the tension falls to a third of its peak
     assert ref["tension"][-1] < peak / 3 and np.all(tr["tension"] > 0)
     assert tr.meta["events"]["peak_tension"]["tension"] == pytest.approx(
-        peak, rel=TOL["tension_rel_peak"])
+        peak, rel=TOL["tension_rel_peak"]
+    )
 
 
 @pytest.mark.parametrize(("name", "settings"), VARIANTS, ids=IDS)
-def test_samples_at_exact_times_and_exact_stop(name, settings, paper_short,
-                                               lagrange_paper_short):
+def test_samples_at_exact_times_and_exact_stop(name, settings, paper_short, lagrange_paper_short):
     tr = run(name, settings)
     t, dt = tr.t, paper_short.simulation.output_step
     k = np.arange(len(t) - 1)
@@ -238,10 +244,16 @@ def test_runaway_drift_is_a_backend_error(paper_short):
     assert "drift" in _one_line(exc)
 
 
-@pytest.mark.parametrize(("name", "key", "value"), [
-    ("exudyn", "spectral_radius", 1.0), ("exudyn", "riser", "rope"),
-    ("exudyn", "step_size", 0.0), ("exudyn-tree", "integrator", "Euler"),
-    ("exudyn-tree", "step_size", -1e-3)])
+@pytest.mark.parametrize(
+    ("name", "key", "value"),
+    [
+        ("exudyn", "spectral_radius", 1.0),
+        ("exudyn", "riser", "rope"),
+        ("exudyn", "step_size", 0.0),
+        ("exudyn-tree", "integrator", "Euler"),
+        ("exudyn-tree", "step_size", -1e-3),
+    ],
+)
 def test_bad_settings_name_the_key(name, key, value, paper_short):
     with pytest.raises(ScenarioError, match=f"solver.{name}.{key}"):
         get_backend(name).settings_for(paper_short, **{key: value})

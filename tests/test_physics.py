@@ -16,8 +16,15 @@ from crosscheck.physics.loads import parachute_aero, projectile_aero
 
 # ICAO / U.S. Standard Atmosphere 1976 densities by geopotential altitude, kg/m³ (the flat-
 # Earth model with constant g takes the altitude as geopotential)
-ISA_TABLE = [(0.0, 1.2250), (1000.0, 1.1117), (5000.0, 0.73612), (11000.0, 0.36392),
-             (15000.0, 0.19367), (20000.0, 0.088035), (-1000.0, 1.3470)]
+ISA_TABLE = [
+    (0.0, 1.2250),
+    (1000.0, 1.1117),
+    (5000.0, 0.73612),
+    (11000.0, 0.36392),
+    (15000.0, 0.19367),
+    (20000.0, 0.088035),
+    (-1000.0, 1.3470),
+]
 
 
 @pytest.mark.parametrize(("h", "rho"), ISA_TABLE)

@@ -22,14 +22,16 @@ TOL = BACKEND_CHECKS["pymunk"]  # crosscheck/tolerances.py
 
 SHORT = ["simulation.stop_altitude=1300"]
 FINE = ["simulation.output_step=0.00025"]  # holds every step midpoint of 2, 1 and 0.5 ms
-NO_APPARENT_MASS = ["parachute.apparent_mass.k11=0", "parachute.apparent_mass.k22=0",
-                    "parachute.apparent_mass.k66=0"]
+NO_APPARENT_MASS = [
+    "parachute.apparent_mass.k11=0",
+    "parachute.apparent_mass.k22=0",
+    "parachute.apparent_mass.k66=0",
+]
 STEPS = (2e-3, 1e-3, 5e-4)
 
 
 def _lagrange(overrides):
-    return get_backend("lagrange").run(load_scenario(PAPER, overrides), rtol=1e-12,
-                                       atol=1e-12)
+    return get_backend("lagrange").run(load_scenario(PAPER, overrides), rtol=1e-12, atol=1e-12)
 
 
 def _pymunk(overrides, **settings):
@@ -50,8 +52,9 @@ def pymunk_short():
 def errors(tr, ref) -> tuple[float, float, float]:
     """(position m, step-average tension at step midpoints / peak, tension column / peak)."""
     t = tr.t
-    pos = np.hypot(tr["x_b"] - np.interp(t, ref.t, ref["x_b"]),
-                   tr["y_b"] - np.interp(t, ref.t, ref["y_b"]))
+    pos = np.hypot(
+        tr["x_b"] - np.interp(t, ref.t, ref["x_b"]), tr["y_b"] - np.interp(t, ref.t, ref["y_b"])
+    )
     peak = ref["tension"].max()
     mid = np.abs(tr["tension_step"] - np.interp(tr["tension_step_t"], ref.t, ref["tension"]))
     col = np.abs(tr["tension"] - np.interp(t, ref.t, ref["tension"]))
@@ -60,8 +63,12 @@ def errors(tr, ref) -> tuple[float, float, float]:
 
 def test_declares_attitude_tension_approximate_apparent_mass_and_drift():
     caps = get_backend("pymunk").capabilities
-    for flag in (Capability.ATTITUDE, Capability.RISER_TENSION,
-                 Capability.APPARENT_MASS_APPROXIMATE, Capability.CONSTRAINT_DRIFT):
+    for flag in (
+        Capability.ATTITUDE,
+        Capability.RISER_TENSION,
+        Capability.APPARENT_MASS_APPROXIMATE,
+        Capability.CONSTRAINT_DRIFT,
+    ):
         assert flag in caps
     assert caps.apparent_mass == "approximate"
 
@@ -73,15 +80,15 @@ def test_agrees_with_lagrange_on_the_short_descent(pymunk_short, reference_short
     assert col < TOL["short_tension_column_rel_peak"]
     # the check is not vacuous: the riser carries ≈ 2 kN at deployment
     assert pymunk_short["tension"][0] > 1000.0
-    assert pymunk_short.t[-1] == pytest.approx(reference_short["on"].t[-1],
-                                               abs=TOL["stop_time_s"])
+    assert pymunk_short.t[-1] == pytest.approx(reference_short["on"].t[-1], abs=TOL["stop_time_s"])
 
 
 @pytest.mark.parametrize("apparent_mass", ["off", "on"])
 def test_first_order_convergence_to_lagrange(apparent_mass, reference_short):
     extra = NO_APPARENT_MASS if apparent_mass == "off" else []
-    errs = np.array([errors(_pymunk(SHORT + extra, step=h), reference_short[apparent_mass])
-                     for h in STEPS])
+    errs = np.array(
+        [errors(_pymunk(SHORT + extra, step=h), reference_short[apparent_mass]) for h in STEPS]
+    )
     lo, hi = TOL["order"]
     for which in (0, 1):  # position, tension at step midpoints
         order = np.log2(errs[:-1, which] / errs[1:, which])
@@ -100,8 +107,9 @@ def test_apparent_mass_effect_matches_lagrange(reference_short):
         effect = np.interp(t, ref_on.t, ref_on[column]) - np.interp(t, ref_off.t, ref_off[column])
         seen = on[column][:n] - off[column][:n]
         assert np.abs(effect).max() > (1.0 if column == "tension" else 0.01)  # N, m
-        assert np.abs(seen - effect).max() < TOL["apparent_mass_effect_rel"] * \
-            np.abs(effect).max(), column
+        assert (
+            np.abs(seen - effect).max() < TOL["apparent_mass_effect_rel"] * np.abs(effect).max()
+        ), column
 
 
 def test_lateral_apparent_mass_and_munk_moment_in_an_oblique_descent():
@@ -125,7 +133,8 @@ def test_whole_descent_at_the_default_step_meets_the_targets():
     assert pos < TOL["full_position_m"] and mid < TOL["full_tension_rel_peak"]
     assert tr.meta["events"]["stop"]["reached_stop_altitude"]
     assert tr.meta["events"]["design_altitude"]["t"] == pytest.approx(
-        ref.meta["events"]["design_altitude"]["t"], abs=TOL["stop_time_s"])
+        ref.meta["events"]["design_altitude"]["t"], abs=TOL["stop_time_s"]
+    )
 
 
 def test_signed_tension_agrees_with_the_joint_impulse(pymunk_short):
@@ -176,24 +185,36 @@ def test_same_scenario_and_settings_give_the_same_numbers(pymunk_short):
     assert pymunk_short.meta["stats"] == again.meta["stats"]
 
 
-@pytest.mark.parametrize(("overrides", "step"), [
-    ([], 5e-3),  # beyond the stability limit at deployment: the riser stretches
-    ([], 4e-3),  # just beyond it: the tension oscillates from step to step
-    # ten times the paper's apparent mass stiffens the pitch mode past the default step
-    (["parachute.apparent_mass.k11=11", "parachute.apparent_mass.k22=3",
-      "parachute.apparent_mass.k66=3.4"], 1e-3),
-])
+@pytest.mark.parametrize(
+    ("overrides", "step"),
+    [
+        ([], 5e-3),  # beyond the stability limit at deployment: the riser stretches
+        ([], 4e-3),  # just beyond it: the tension oscillates from step to step
+        # ten times the paper's apparent mass stiffens the pitch mode past the default step
+        (
+            [
+                "parachute.apparent_mass.k11=11",
+                "parachute.apparent_mass.k22=3",
+                "parachute.apparent_mass.k66=3.4",
+            ],
+            1e-3,
+        ),
+    ],
+)
 def test_an_unstable_step_fails_loudly_and_names_the_step(overrides, step):
     with pytest.raises(BackendError, match=f"step = {step:g} s.*smaller solver.pymunk.step"):
         _pymunk(SHORT + overrides + ["simulation.output_step=0.02"], step=step)
 
 
-@pytest.mark.parametrize(("setting", "value", "problem"), [
-    ("step", 3e-3, "must divide simulation.output_step"),
-    ("step", -1e-3, "must be positive"),
-    ("error_bias", 1.0, r"must be in \[0, 1\)"),
-    ("apparent_mass_passes", 0, "at least 1"),
-])
+@pytest.mark.parametrize(
+    ("setting", "value", "problem"),
+    [
+        ("step", 3e-3, "must divide simulation.output_step"),
+        ("step", -1e-3, "must be positive"),
+        ("error_bias", 1.0, r"must be in \[0, 1\)"),
+        ("apparent_mass_passes", 0, "at least 1"),
+    ],
+)
 def test_bad_settings_are_errors_naming_the_key(setting, value, problem):
     with pytest.raises(ScenarioError, match=f"solver.pymunk.{setting}.*{problem}"):
         _pymunk(SHORT, **{setting: value})
@@ -206,5 +227,7 @@ def test_the_stop_is_interpolated_within_its_step_whatever_the_output_step(pymun
     every_step = _pymunk(SHORT + ["simulation.output_step=0.001"])
     t = every_step.t
     assert 0.0 < t[-1] - t[-2] <= h * (1 + 1e-9)
-    np.testing.assert_array_equal(every_step.data.iloc[-1][["t", "x_b", "y_b", "vx_b", "vy_b"]],
-                                  pymunk_short.data.iloc[-1][["t", "x_b", "y_b", "vx_b", "vy_b"]])
+    np.testing.assert_array_equal(
+        every_step.data.iloc[-1][["t", "x_b", "y_b", "vx_b", "vy_b"]],
+        pymunk_short.data.iloc[-1][["t", "x_b", "y_b", "vx_b", "vy_b"]],
+    )

@@ -34,8 +34,7 @@ from crosscheck.testing import assert_matches_reference, assert_trajectory_match
 from .conftest import PAPER, ROOT, VERIFICATION
 
 REFERENCE = ROOT / "reports" / "reference"
-SCENARIOS = {load_scenario(p).meta.name: p
-             for p in [PAPER, *sorted(VERIFICATION.glob("*.toml"))]}
+SCENARIOS = {load_scenario(p).meta.name: p for p in [PAPER, *sorted(VERIFICATION.glob("*.toml"))]}
 STORED = [(name, b) for name in SCENARIOS for b in stored_backends(REFERENCE, name)]
 FAST_BACKENDS = ("lagrange", "newton", "point-mass")
 AREA_1PCT = "parachute.reference_area=0.06262"  # 0.062 × 1.01
@@ -52,8 +51,9 @@ def _run(name: str, backend: str, *overrides: str):
 
 def _verdict(name: str, backend: str, *overrides: str):
     reference = read_reference(REFERENCE, name, backend)
-    return check_reference(_run(name, backend, *overrides), reference,
-                           read_tolerances(REFERENCE), name)
+    return check_reference(
+        _run(name, backend, *overrides), reference, read_tolerances(REFERENCE), name
+    )
 
 
 # ----------------------------------------------------------------------------- committed
@@ -62,8 +62,9 @@ def test_the_paper_case_and_every_verification_case_have_references_for_the_fast
         assert set(FAST_BACKENDS) <= set(stored_backends(REFERENCE, name)), name
     meta = read_reference(REFERENCE, "zhu_liu_2009", "lagrange").meta
     assert meta["output_step"] == read_tolerances(REFERENCE).output_step == 0.05
-    assert meta["scenario"]["digest"] == load_scenario(
-        PAPER, ["simulation.output_step=0.05"]).digest()
+    assert (
+        meta["scenario"]["digest"] == load_scenario(PAPER, ["simulation.output_step=0.05"]).digest()
+    )
     assert meta["engine"].startswith("numba") and meta["crosscheck_version"] and meta["date"]
 
 
@@ -76,8 +77,9 @@ def test_unchanged_run_passes(name, backend):
     assert {"position", "x_b", "y_b", "v_b"} <= checked
     if "tension" in read_reference(REFERENCE, name, backend).channels:
         assert {"tension", "phi_p", "phi_b"} <= checked
-    assert verdict.t_end - verdict.t_start > 0.9 * (_run(name, backend).t[-1]
-                                                    - _run(name, backend).t[0])
+    assert verdict.t_end - verdict.t_start > 0.9 * (
+        _run(name, backend).t[-1] - _run(name, backend).t[0]
+    )
 
 
 # ----------------------------------------------------------------------------- catches changes
@@ -107,8 +109,18 @@ def test_one_percent_riser_length_fails_and_names_the_channels(backend):
 
 
 def test_the_command_prints_the_table_and_exits_1_on_a_change(capsys):
-    code = main(["regress", str(PAPER), "--reference", str(REFERENCE), "--backends",
-                 "lagrange", "--set", AREA_1PCT])
+    code = main(
+        [
+            "regress",
+            str(PAPER),
+            "--reference",
+            str(REFERENCE),
+            "--backends",
+            "lagrange",
+            "--set",
+            AREA_1PCT,
+        ]
+    )
     out = capsys.readouterr().out
     assert code == 1
     assert "zhu_liu_2009 / lagrange: FAIL" in out
@@ -146,8 +158,10 @@ def test_update_round_trips(tmp_path, capsys):
     # ... and the unchanged model no longer does
     assert main(["regress", *args]) == 1
     meta = json.loads((root / "zhu_liu_2009" / "lagrange.json").read_text())
-    assert meta["scenario"]["digest"] == load_scenario(
-        PAPER, ["simulation.output_step=0.05", RISER_1PCT]).digest()
+    assert (
+        meta["scenario"]["digest"]
+        == load_scenario(PAPER, ["simulation.output_step=0.05", RISER_1PCT]).digest()
+    )
     assert meta["backend"] == "lagrange" and meta["output_step"] == 0.05
     assert {"engine", "crosscheck_version", "date", "channels"} <= set(meta)
 
@@ -192,11 +206,13 @@ def _drop_json(folder):
 
 def _drop_column(folder):
     pd.read_csv(folder / "lagrange.csv").drop(columns="tension").to_csv(
-        folder / "lagrange.csv", index=False)
+        folder / "lagrange.csv", index=False
+    )
 
 
 def _shift(seconds):
     """A whole, consistent reference at other times (its metadata moved with it)."""
+
     def mutate(folder):
         df = pd.read_csv(folder / "lagrange.csv")
         df["t"] += seconds
@@ -204,14 +220,17 @@ def _shift(seconds):
         meta = json.loads((folder / "lagrange.json").read_text())
         meta["t_start"], meta["t_end"] = float(df["t"].iloc[0]), float(df["t"].iloc[-1])
         (folder / "lagrange.json").write_text(json.dumps(meta))
+
     return mutate
 
 
 def _keep_rows(rows: slice):
     """Whole rows cut off: a well-formed CSV, but not the one the metadata describes."""
+
     def mutate(folder):
         lines = (folder / "lagrange.csv").read_text().splitlines()
         (folder / "lagrange.csv").write_text("\n".join([lines[0], *lines[1:][rows]]) + "\n")
+
     return mutate
 
 
@@ -226,10 +245,16 @@ BAD = {
     "corrupt csv": (_corrupt_csv, "lagrange.csv: corrupt"),
     "non-numeric value": (_non_numeric, "lagrange.csv: corrupt CSV (non-numeric"),
     "truncated csv": (_truncated, "lagrange.csv: corrupt"),
-    "first 8 rows only": (_keep_rows(slice(None, 8)), "lagrange.csv: corrupt CSV (truncated "
-                          "or altered: 8 rows, t = 0 … 0.35 s; the metadata records 139 rows"),
-    "last 8 rows only": (_keep_rows(slice(-8, None)), "lagrange.csv: corrupt CSV (truncated "
-                         "or altered: 8 rows, t = 6.55 … 6.88283 s; the metadata records 139"),
+    "first 8 rows only": (
+        _keep_rows(slice(None, 8)),
+        "lagrange.csv: corrupt CSV (truncated "
+        "or altered: 8 rows, t = 0 … 0.35 s; the metadata records 139 rows",
+    ),
+    "last 8 rows only": (
+        _keep_rows(slice(-8, None)),
+        "lagrange.csv: corrupt CSV (truncated "
+        "or altered: 8 rows, t = 6.55 … 6.88283 s; the metadata records 139",
+    ),
     "last row altered": (_shift_last_row, "the metadata records 139 rows, t = 0 … 6.88283 s"),
     "corrupt json": (_corrupt_json, "lagrange.json: corrupt JSON"),
     "missing csv": (_drop_csv, "lagrange.csv: reference curve not found"),
@@ -245,23 +270,34 @@ def test_a_bad_reference_is_a_one_line_error_never_a_pass(case, tmp_path, capsys
     mutate, message = BAD[case]
     root = _store(tmp_path, "steady_descent")
     mutate(root / "steady_descent")
-    code = main(["regress", str(VERIFICATION / "steady_descent.toml"), "--reference",
-                 str(root), "--backends", "lagrange"])
+    code = main(
+        [
+            "regress",
+            str(VERIFICATION / "steady_descent.toml"),
+            "--reference",
+            str(root),
+            "--backends",
+            "lagrange",
+        ]
+    )
     captured = capsys.readouterr()
     assert code == 2
     assert len(captured.err.strip().splitlines()) == 1 and message in captured.err
     assert "pass" not in captured.out
 
 
-@pytest.mark.parametrize(("text", "message"), [
-    (None, "tolerance file not found"),
-    ("[default]\nv_b = { max_abs = ", "malformed TOML"),
-    ("[default]\nv_bb = { max_abs = 1 }", "default.v_bb = <table>: unknown channel"),
-    ("[default]\nv_b = { maxabs = 1 }", "default.v_b.maxabs = 1: unknown metric"),
-    ("[default]\nv_b = { max_abs = -1 }", "must not be negative"),
-    ("[defaults]\nv_b = { max_abs = 1 }", "defaults = <table>: unknown key"),
-    ("[default]\nphi_p = { max_abs = 1 }", "none of its channels"),
-])
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        (None, "tolerance file not found"),
+        ("[default]\nv_b = { max_abs = ", "malformed TOML"),
+        ("[default]\nv_bb = { max_abs = 1 }", "default.v_bb = <table>: unknown channel"),
+        ("[default]\nv_b = { maxabs = 1 }", "default.v_b.maxabs = 1: unknown metric"),
+        ("[default]\nv_b = { max_abs = -1 }", "must not be negative"),
+        ("[defaults]\nv_b = { max_abs = 1 }", "defaults = <table>: unknown key"),
+        ("[default]\nphi_p = { max_abs = 1 }", "none of its channels"),
+    ],
+)
 def test_a_bad_tolerance_file_is_a_one_line_error(text, message, tmp_path, capsys):
     root = _store(tmp_path, "steady_descent")
     if text is None:
@@ -272,8 +308,16 @@ def test_a_bad_tolerance_file_is_a_one_line_error(text, message, tmp_path, capsy
             meta = json.loads((root / "steady_descent" / "lagrange.json").read_text())
             meta["channels"] = ["v_b"]
             (root / "steady_descent" / "lagrange.json").write_text(json.dumps(meta))
-    code = main(["regress", str(VERIFICATION / "steady_descent.toml"), "--reference",
-                 str(root), "--backends", "lagrange"])
+    code = main(
+        [
+            "regress",
+            str(VERIFICATION / "steady_descent.toml"),
+            "--reference",
+            str(root),
+            "--backends",
+            "lagrange",
+        ]
+    )
     err = capsys.readouterr().err
     assert code == 2 and len(err.strip().splitlines()) == 1 and message in err
 
@@ -282,25 +326,25 @@ def test_no_references_and_unknown_backend_are_usage_errors(tmp_path, capsys):
     root = _store(tmp_path)
     assert main(["regress", str(PAPER), "--reference", str(root)]) == 2
     assert "no references for scenario 'zhu_liu_2009'" in capsys.readouterr().err
-    assert main(["regress", str(PAPER), "--reference", str(REFERENCE), "--backends",
-                 "nope"]) == 2
+    assert main(["regress", str(PAPER), "--reference", str(REFERENCE), "--backends", "nope"]) == 2
     assert "unknown backend 'nope'" in capsys.readouterr().err
 
 
 # ----------------------------------------------------------------------------- tolerance file
 def test_tolerances_resolve_default_backend_scenario_and_drop():
-    table = parse_tolerances({
-        "default": {"v_b": {"max_abs": 1.0}, "tension": {"max_abs": 2.0}},
-        "backend": {"b": {"tension": {"max_abs": 3.0, "nrms": 0.1}}},
-        "scenario": {"s": {"v_b": {"rms": 0.5}, "backend": {"b": {"v_b": False}}}},
-    })
+    table = parse_tolerances(
+        {
+            "default": {"v_b": {"max_abs": 1.0}, "tension": {"max_abs": 2.0}},
+            "backend": {"b": {"tension": {"max_abs": 3.0, "nrms": 0.1}}},
+            "scenario": {"s": {"v_b": {"rms": 0.5}, "backend": {"b": {"v_b": False}}}},
+        }
+    )
     assert table.resolve("other", "a") == {"v_b": {"max_abs": 1.0}, "tension": {"max_abs": 2.0}}
     assert table.resolve("other", "b")["tension"] == {"max_abs": 3.0, "nrms": 0.1}
     assert table.resolve("s", "a")["v_b"] == {"max_abs": 1.0, "rms": 0.5}
     assert "v_b" not in table.resolve("s", "b")
     committed = read_tolerances(REFERENCE)
-    assert committed.resolve("zhu_liu_2009", "pymunk")["tension"] == {"max_abs": 3e-4,
-                                                                       "nrms": 3e-8}
+    assert committed.resolve("zhu_liu_2009", "pymunk")["tension"] == {"max_abs": 3e-4, "nrms": 3e-8}
     assert committed.resolve("steady_descent", "lagrange")["tension"] == {"max_abs": 1e-4}
 
 
@@ -311,8 +355,9 @@ def test_assert_trajectory_matches_fails_with_the_readable_table():
     verdict = assert_trajectory_matches(_run("zhu_liu_2009", "lagrange"), reference, tolerances)
     assert verdict.passed and len(verdict.checks) == 4
     with pytest.raises(AssertionError) as info:
-        assert_trajectory_matches(_run("zhu_liu_2009", "lagrange", AREA_1PCT), reference,
-                                  tolerances)
+        assert_trajectory_matches(
+            _run("zhu_liu_2009", "lagrange", AREA_1PCT), reference, tolerances
+        )
     text = str(info.value)
     assert "FAIL, 4 of 4 checks" in text and "moved: position, v_b, tension" in text
     header = text.splitlines()[1].split()
@@ -330,8 +375,7 @@ def test_a_digitised_curve_is_compared_on_its_own_points(tmp_path):
     verdict = assert_trajectory_matches(run, path, {"v_b": 0.1})
     assert verdict.checks[0].value < 0.05 and verdict.t_start == 64.0
     with pytest.raises(AssertionError, match="v_b"):  # a 1% larger canopy: 0.6 m/s slower
-        assert_trajectory_matches(_run("zhu_liu_2009", "lagrange", AREA_1PCT), path,
-                                  {"v_b": 0.1})
+        assert_trajectory_matches(_run("zhu_liu_2009", "lagrange", AREA_1PCT), path, {"v_b": 0.1})
     late = pd.DataFrame({"t": t + 16.0, "v_b": v})  # 80…92 s: the run ends at 81.5 s
     with pytest.raises(AssertionError, match="cannot compare: .*time overlap too short"):
         assert_trajectory_matches(run, late, {"v_b": 0.1})
@@ -361,8 +405,14 @@ def test_read_reference_rejects_a_mislabelled_backend(tmp_path):
 def test_the_recorded_extent_is_checked_only_when_recorded(tmp_path, capsys):
     """An intact reference passes; without rows/t_start/t_end (made by hand) nothing is checked."""
     root = _store(tmp_path, "steady_descent")
-    args = ["regress", str(VERIFICATION / "steady_descent.toml"), "--reference", str(root),
-            "--backends", "lagrange"]
+    args = [
+        "regress",
+        str(VERIFICATION / "steady_descent.toml"),
+        "--reference",
+        str(root),
+        "--backends",
+        "lagrange",
+    ]
     assert main(args) == 0
     assert "steady_descent / lagrange: pass" in capsys.readouterr().out
     folder = root / "steady_descent"
@@ -374,8 +424,7 @@ def test_the_recorded_extent_is_checked_only_when_recorded(tmp_path, capsys):
     assert len(read_reference(root, "steady_descent", "lagrange").frame) == 139
     # a hand-made reference: only the channels, and a CSV of part of the descent
     (folder / "lagrange.json").write_text(json.dumps({"channels": ["v_b", "y_b"]}))
-    reference.frame[["t", "v_b", "y_b"]].iloc[:100].to_csv(folder / "lagrange.csv",
-                                                           index=False)
+    reference.frame[["t", "v_b", "y_b"]].iloc[:100].to_csv(folder / "lagrange.csv", index=False)
     hand_made = read_reference(root, "steady_descent", "lagrange")
     assert len(hand_made.frame) == 100 and hand_made.channels == ["v_b", "y_b"]
     assert main(args) == 0
@@ -388,8 +437,7 @@ def test_the_recorded_extent_is_checked_only_when_recorded(tmp_path, capsys):
     assert len(read_reference(root, "steady_descent", "lagrange").frame) == 139
     capsys.readouterr()
     (folder / "lagrange.json").write_text(json.dumps({"channels": ["v_b", "y_b"]}))
-    reference.frame[["t", "v_b", "y_b"]].iloc[:100].to_csv(folder / "lagrange.csv",
-                                                           index=False)
+    reference.frame[["t", "v_b", "y_b"]].iloc[:100].to_csv(folder / "lagrange.csv", index=False)
     # keys of the wrong type are an error of the metadata file
     (folder / "lagrange.json").write_text(json.dumps({"channels": ["v_b"], "rows": "139"}))
     with pytest.raises(ReferenceStoreError, match=r"lagrange\.json: rows = '139'"):

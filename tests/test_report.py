@@ -29,8 +29,21 @@ from crosscheck.trajectory import Trajectory
 from .conftest import PAPER
 
 SHORT = ["--set", "simulation.stop_altitude=1300"]
-VOID = {"area", "base", "br", "col", "embed", "hr", "img", "input", "link", "meta", "source",
-        "track", "wbr"}
+VOID = {
+    "area",
+    "base",
+    "br",
+    "col",
+    "embed",
+    "hr",
+    "img",
+    "input",
+    "link",
+    "meta",
+    "source",
+    "track",
+    "wbr",
+}
 
 
 class _Page(HTMLParser):
@@ -78,20 +91,39 @@ def _parse(path: Path) -> _Page:
 def curves(tmp_path_factory):
     d = tmp_path_factory.mktemp("curves")
     t = np.linspace(61.0, 62.0, 11)
-    pd.DataFrame({"t": t, "v_b": 300.0 - 100.0 * (t - 61.0)}).to_csv(d / "digitised.csv",
-                                                                     index=False)
+    pd.DataFrame({"t": t, "v_b": 300.0 - 100.0 * (t - 61.0)}).to_csv(
+        d / "digitised.csv", index=False
+    )
     pd.DataFrame({"t": np.linspace(0.0, 10.0, 11), "v_b": np.full(11, 85.0)}).to_csv(
-        d / "elsewhere.csv", index=False)
+        d / "elsewhere.csv", index=False
+    )
     return d / "digitised.csv", d / "elsewhere.csv"
 
 
 @pytest.fixture(scope="module")
 def report(tmp_path_factory, curves):
     out = tmp_path_factory.mktemp("report") / "zhu"
-    code = main(["report", str(PAPER), *SHORT, "--set", "solver.pymunk.max_riser_drift=1e-15",
-                 "--backends", "lagrange,newton,point-mass,pymunk", "--out", str(out),
-                 "--tolerance", "point-mass.position_m=1e-9", "--check", "--no-progress",
-                 "--reference-curve", str(curves[0]), "--reference-curve", str(curves[1])])
+    code = main(
+        [
+            "report",
+            str(PAPER),
+            *SHORT,
+            "--set",
+            "solver.pymunk.max_riser_drift=1e-15",
+            "--backends",
+            "lagrange,newton,point-mass,pymunk",
+            "--out",
+            str(out),
+            "--tolerance",
+            "point-mass.position_m=1e-9",
+            "--check",
+            "--no-progress",
+            "--reference-curve",
+            str(curves[0]),
+            "--reference-curve",
+            str(curves[1]),
+        ]
+    )
     return out, code, json.loads((out / "metrics.json").read_text())
 
 
@@ -100,8 +132,12 @@ def _metrics(a: np.ndarray, r: np.ndarray) -> dict[str, float]:
     d = a - r
     rms = np.sqrt(np.mean(d**2))
     span = np.ptp(r) if np.ptp(r) > 0 else np.max(np.abs(r))
-    return {"max_abs": np.max(np.abs(d)), "rms": rms, "nrms": rms / span,
-            "theil": rms / (np.sqrt(np.mean(a**2)) + np.sqrt(np.mean(r**2)))}
+    return {
+        "max_abs": np.max(np.abs(d)),
+        "rms": rms,
+        "nrms": rms / span,
+        "theil": rms / (np.sqrt(np.mean(a**2)) + np.sqrt(np.mean(r**2))),
+    }
 
 
 def _recompute(other: pd.DataFrame, ref: pd.DataFrame, channels) -> dict[str, dict]:
@@ -116,10 +152,16 @@ def _recompute(other: pd.DataFrame, ref: pd.DataFrame, channels) -> dict[str, di
             dist = np.hypot(dx, dy)
             rms = np.sqrt(np.mean(dist**2))
             xr, yr = r.x_b.to_numpy(), r.y_b.to_numpy()
-            out[c] = {"max_abs": dist.max(), "rms": rms,
-                      "nrms": rms / np.hypot(np.ptp(xr), np.ptp(yr)),
-                      "theil": rms / (np.sqrt(np.mean(xr**2 + yr**2))
-                                      + np.sqrt(np.mean((xr + dx) ** 2 + (yr + dy) ** 2)))}
+            out[c] = {
+                "max_abs": dist.max(),
+                "rms": rms,
+                "nrms": rms / np.hypot(np.ptp(xr), np.ptp(yr)),
+                "theil": rms
+                / (
+                    np.sqrt(np.mean(xr**2 + yr**2))
+                    + np.sqrt(np.mean((xr + dx) ** 2 + (yr + dy) ** 2))
+                ),
+            }
         else:
             out[c] = _metrics(at[c], r[c].to_numpy())
     return out
@@ -132,20 +174,26 @@ def test_metrics_json_equals_a_recomputation_from_the_trajectory_csvs(report, na
     other = pd.read_csv(out / f"{name}.csv")
     got = doc["backends"][name]["metrics"]
     # every default channel that both have is compared, and nothing else
-    both = [c for c in DEFAULT_CHANNELS
-            if c == "position" or (other[c].notna().any() and ref[c].notna().any())]
+    both = [
+        c
+        for c in DEFAULT_CHANNELS
+        if c == "position" or (other[c].notna().any() and ref[c].notna().any())
+    ]
     assert sorted(got) == sorted(both)
     expected = _recompute(other.iloc[:-1], ref.iloc[:-1], both)  # stop rows excluded
     for channel, metrics in expected.items():
         for metric, value in metrics.items():
-            assert got[channel][metric] == pytest.approx(value, rel=1e-9, abs=1e-15), \
-                (channel, metric)
+            assert got[channel][metric] == pytest.approx(value, rel=1e-9, abs=1e-15), (
+                channel,
+                metric,
+            )
     # metrics.csv holds the same numbers
     table = pd.read_csv(out / "metrics.csv")
     rows = table[(table.kind == "backend") & (table.backend == name)].set_index("channel")
     for channel in both:
-        assert rows.loc[channel, "max_abs"] == pytest.approx(got[channel]["max_abs"],
-                                                             rel=1e-12, abs=1e-300)
+        assert rows.loc[channel, "max_abs"] == pytest.approx(
+            got[channel]["max_abs"], rel=1e-12, abs=1e-300
+        )
 
 
 def test_the_comparisons_are_not_vacuous(report):
@@ -194,8 +242,10 @@ def test_check_fails_on_the_broken_tolerance_and_the_failed_backend(report):
     assert code == 1 and doc["check"]["passed"] is False
     checks = {c["metric"]: c for c in doc["backends"]["point-mass"]["verdict"]["checks"]}
     assert checks["position_m"]["tolerance"] == 1e-9 and not checks["position_m"]["passed"]
-    assert checks["position_m"]["value"] == doc["backends"]["point-mass"]["metrics"][
-        "position"]["max_abs"]
+    assert (
+        checks["position_m"]["value"]
+        == doc["backends"]["point-mass"]["metrics"]["position"]["max_abs"]
+    )
     assert doc["backends"]["lagrange"]["verdict"]["status"] == "pass"
     failures = " ".join(doc["check"]["failures"])
     assert "point-mass: position_m" in failures and "pymunk: failed to run" in failures
@@ -233,8 +283,10 @@ def test_header_errata_and_tables(report):
 def stubbed(report, monkeypatch):
     """build_report with the backend runs replaced by the report's trajectory files."""
     out, _, _ = report
-    results = {n: BackendResult(n, "ok", Trajectory.from_csv(out / f"{n}.csv"), elapsed=1.0)
-               for n in ("lagrange", "point-mass")}
+    results = {
+        n: BackendResult(n, "ok", Trajectory.from_csv(out / f"{n}.csv"), elapsed=1.0)
+        for n in ("lagrange", "point-mass")
+    }
     monkeypatch.setattr(build, "run_all", lambda *a, **k: (results, None))
     monkeypatch.setattr(build, "draw_all", lambda *a, **k: [])
     return ["report", str(PAPER), *SHORT, "--backends", "lagrange,point-mass", "--no-errata"]
@@ -246,9 +298,11 @@ def test_check_exit_status_follows_the_declared_tolerances(stubbed, tmp_path):
     assert main([*broken, "--check"]) == 1
     assert main(broken) == 0  # without --check the report is written, status 0
     doc = json.loads((tmp_path / "b" / "metrics.json").read_text())
-    assert doc["check"]["failures"] == [f"point-mass: position_m = "
-                                        f"{doc['backends']['point-mass']['metrics']['position']['max_abs']:.4g}"
-                                        f" > tolerance 1e-06"]
+    assert doc["check"]["failures"] == [
+        f"point-mass: position_m = "
+        f"{doc['backends']['point-mass']['metrics']['position']['max_abs']:.4g}"
+        f" > tolerance 1e-06"
+    ]
 
 
 def test_the_report_is_replaced_atomically(stubbed, tmp_path, monkeypatch):
@@ -267,7 +321,8 @@ def test_the_report_is_replaced_atomically(stubbed, tmp_path, monkeypatch):
 
 
 def test_an_out_directory_that_is_not_a_report_is_refused_before_anything_runs(
-        stubbed, tmp_path, monkeypatch, capsys):
+    stubbed, tmp_path, monkeypatch, capsys
+):
     (tmp_path / "d").mkdir()
     (tmp_path / "d" / "important.txt").write_text("keep\n")
     (tmp_path / "f").write_text("keep\n")
@@ -314,9 +369,20 @@ def test_a_stop_altitude_above_the_deployment_is_a_usage_error(tmp_path, monkeyp
         raise AssertionError("ran although the scenario is wrong")
 
     monkeypatch.setattr(build, "run_all", no_run)
-    code = main(["report", str(PAPER), "--set", "simulation.stop_altitude=5000",
-                 "--backends", "lagrange,point-mass", "--no-errata", "--no-progress",
-                 "--out", str(tmp_path / "x")])
+    code = main(
+        [
+            "report",
+            str(PAPER),
+            "--set",
+            "simulation.stop_altitude=5000",
+            "--backends",
+            "lagrange,point-mass",
+            "--no-errata",
+            "--no-progress",
+            "--out",
+            str(tmp_path / "x"),
+        ]
+    )
     err = capsys.readouterr().err
     assert code == 2
     assert err.count("\n") == 1 and err.startswith("error: ")
@@ -339,8 +405,9 @@ def test_the_design_point_is_set_against_the_terminal_speed_at_1000_m(report):
     assert rho == pytest.approx(1.1117, abs=1e-4)  # the ISA table
     weight = (pr["mass"] + ch["mass"]) * s["environment"]["g"]
     parachute = pr["tangential_coefficient"] * pr["reference_area"]
-    both = math.sqrt(weight / (0.5 * rho * (parachute + ch["drag_coefficient"]
-                                            * ch["reference_area"])))
+    both = math.sqrt(
+        weight / (0.5 * rho * (parachute + ch["drag_coefficient"] * ch["reference_area"]))
+    )
     alone = math.sqrt(weight / (0.5 * rho * parachute))
     dp = doc["design_point"]
     assert dp["terminal_speed_1000m"] == pytest.approx(both, rel=1e-12)
@@ -369,20 +436,34 @@ def test_the_conclusion_follows_the_numbers():
     assert "does not exceed" in slow.conclusion and "not above" in slow.conclusion
 
 
-def test_a_failed_reference_or_no_backend_at_all_still_gives_a_report(report, tmp_path,
-                                                                      monkeypatch):
+def test_a_failed_reference_or_no_backend_at_all_still_gives_a_report(
+    report, tmp_path, monkeypatch
+):
     out, _, _ = report
     pm = BackendResult("point-mass", "ok", Trajectory.from_csv(out / "point-mass.csv"))
     cases = {
         "ref": {"lagrange": BackendResult("lagrange", "failed", error="boom"), "point-mass": pm},
-        "none": {"lagrange": BackendResult("lagrange", "failed", error="boom"),
-                 "point-mass": BackendResult("point-mass", "failed", error="bang")},
+        "none": {
+            "lagrange": BackendResult("lagrange", "failed", error="boom"),
+            "point-mass": BackendResult("point-mass", "failed", error="bang"),
+        },
     }
     for label, results in cases.items():
         monkeypatch.setattr(build, "run_all", lambda *a, r=results, **k: (r, None))
         target = tmp_path / label
-        code = main(["report", str(PAPER), *SHORT, "--backends", "lagrange,point-mass",
-                     "--no-errata", "--out", str(target), "--check"])
+        code = main(
+            [
+                "report",
+                str(PAPER),
+                *SHORT,
+                "--backends",
+                "lagrange,point-mass",
+                "--no-errata",
+                "--out",
+                str(target),
+                "--check",
+            ]
+        )
         assert code == 1
         doc = json.loads((target / "metrics.json").read_text())
         assert "reference backend lagrange: failed to run" in doc["check"]["failures"]
@@ -403,10 +484,26 @@ def test_a_run_past_the_timeout_is_failed_and_stopped(tmp_path):
     import multiprocessing
 
     out = tmp_path / "to"
-    code = main(["report", str(PAPER), *SHORT, "--backends", "point-mass,symbolic",
-                 "--reference-backend", "point-mass", "--no-errata", "--no-progress",
-                 "--set", "solver.symbolic.max_step=1e-6", "--timeout", "20",
-                 "--out", str(out), "--check"])
+    code = main(
+        [
+            "report",
+            str(PAPER),
+            *SHORT,
+            "--backends",
+            "point-mass,symbolic",
+            "--reference-backend",
+            "point-mass",
+            "--no-errata",
+            "--no-progress",
+            "--set",
+            "solver.symbolic.max_step=1e-6",
+            "--timeout",
+            "20",
+            "--out",
+            str(out),
+            "--check",
+        ]
+    )
     assert code == 1
     doc = json.loads((out / "metrics.json").read_text())
     assert doc["backends"]["point-mass"]["status"] == "ok"
@@ -415,12 +512,17 @@ def test_a_run_past_the_timeout_is_failed_and_stopped(tmp_path):
     assert not multiprocessing.active_children()
 
 
-@pytest.mark.parametrize("bad", [["--tolerance", "newton.speed=1"],
-                                 ["--tolerance", "nosuch.position_m=1"],
-                                 ["--tolerance", "newton.position_m=x"],
-                                 ["--backends", "lagrange,nosuch"],
-                                 ["--reference-backend", "nosuch"],
-                                 ["--timeout", "0"]])
+@pytest.mark.parametrize(
+    "bad",
+    [
+        ["--tolerance", "newton.speed=1"],
+        ["--tolerance", "nosuch.position_m=1"],
+        ["--tolerance", "newton.position_m=x"],
+        ["--backends", "lagrange,nosuch"],
+        ["--reference-backend", "nosuch"],
+        ["--timeout", "0"],
+    ],
+)
 def test_usage_mistakes_exit_2_before_anything_runs(bad, tmp_path, capsys):
     assert main(["report", str(PAPER), "--out", str(tmp_path / "x"), *bad]) == 2
     assert "error:" in capsys.readouterr().err and not (tmp_path / "x").exists()
@@ -454,6 +556,7 @@ def test_observed_order_ignores_an_error_that_does_not_depend_on_the_step():
         points.append(ConvergencePoint("step", h, {"step": h}).done(1.0, frame))
     assert observed_order(points) == pytest.approx(2.0, abs=1e-6)
     # a failed level: one ratio of 4 among those left, biased by (1 − 4⁻²)/(1 − 2⁻²) only
-    assert observed_order([points[0], points[1].failed("diverged"), *points[2:]]) \
-        == pytest.approx(2.0, abs=0.2)
+    assert observed_order([points[0], points[1].failed("diverged"), *points[2:]]) == pytest.approx(
+        2.0, abs=0.2
+    )
     assert observed_order([points[0], points[1], points[2].failed("diverged")]) is None

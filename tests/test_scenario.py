@@ -14,18 +14,27 @@ from .conftest import PAPER, VERIFICATION
 
 BAD_CASES = {
     # name: (text edit of the paper file, key named in the message, value named)
-    "unknown key": (("mass = 12.0", "mass = 12.0\ncolour = \"red\""), "projectile.colour", "red"),
+    "unknown key": (("mass = 12.0", 'mass = 12.0\ncolour = "red"'), "projectile.colour", "red"),
     "unknown table": (("[riser]", "[weather]\nspeed = 3.0\n\n[riser]"), "weather", "speed"),
     "missing key": (("length = 1.0", ""), "riser.length", "<missing>"),
-    "missing apparent-mass weight choice": (("apparent_mass_weight = true", ""),
-                                            "parachute.apparent_mass_weight", "<missing>"),
-    "wrong type": (("mass = 12.0", "mass = \"twelve\""), "projectile.mass", "twelve"),
+    "missing apparent-mass weight choice": (
+        ("apparent_mass_weight = true", ""),
+        "parachute.apparent_mass_weight",
+        "<missing>",
+    ),
+    "wrong type": (("mass = 12.0", 'mass = "twelve"'), "projectile.mass", "twelve"),
     "non-positive mass": (("mass = 0.15", "mass = -0.15"), "parachute.mass", "-0.15"),
     "non-positive length": (("length = 1.0", "length = 0.0"), "riser.length", "0.0"),
-    "non-positive area": (("reference_area = 0.062", "reference_area = 0"),
-                          "parachute.reference_area", "0"),
-    "stop above deployment": (("stop_altitude = 0.0", "stop_altitude = 5000.0"),
-                              "simulation.stop_altitude", "5000.0"),
+    "non-positive area": (
+        ("reference_area = 0.062", "reference_area = 0"),
+        "parachute.reference_area",
+        "0",
+    ),
+    "stop above deployment": (
+        ("stop_altitude = 0.0", "stop_altitude = 5000.0"),
+        "simulation.stop_altitude",
+        "5000.0",
+    ),
     "malformed TOML": (("[riser]", "[riser"), "<toml>", ""),
 }
 
@@ -69,8 +78,7 @@ def test_override_changes_value_and_revalidates():
 
 
 def test_a_solver_table_for_an_unknown_backend_is_an_error(tmp_path, capsys):
-    code = main(["run", str(PAPER), "--set", "solver.pymunck.step=0.001",
-                 "--out", str(tmp_path)])
+    code = main(["run", str(PAPER), "--set", "solver.pymunck.step=0.001", "--out", str(tmp_path)])
     err = capsys.readouterr().err
     assert code == 2 and "solver.pymunck" in err and "unknown backend" in err
     assert len(err.strip().splitlines()) == 1
@@ -109,8 +117,12 @@ def test_bad_override_on_command_line(tmp_path, capsys):
 
 def test_console_script_prints_no_traceback(tmp_path):
     path = _write_bad(tmp_path, BAD_CASES["non-positive mass"][0])
-    proc = subprocess.run([sys.executable, "-m", "crosscheck.cli", "run", str(path)],
-                          capture_output=True, text=True, cwd=tmp_path)
+    proc = subprocess.run(
+        [sys.executable, "-m", "crosscheck.cli", "run", str(path)],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+    )
     assert proc.returncode == 2
     assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
     assert "parachute.mass = -0.15" in proc.stderr

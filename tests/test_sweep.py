@@ -50,21 +50,32 @@ def grid_study(pool, short, tmp_path_factory):
 
 
 # ----------------------------------------------------------------------------- specs
-@pytest.mark.parametrize("text, kind, values", [
-    ("parachute.reference_area=0.05,0.06,0.07", "list", (0.05, 0.06, 0.07)),
-    ("parachute.reference_area=0.05:0.08:7", "range",
-     (0.05, 0.055, 0.06, 0.065, 0.07, 0.075, 0.08)),
-    ("riser.length = 2:1:3", "range", (2.0, 1.5, 1.0)),
-    ("environment.atmosphere=isa,constant", "list", ("isa", "constant")),
-])
+@pytest.mark.parametrize(
+    "text, kind, values",
+    [
+        ("parachute.reference_area=0.05,0.06,0.07", "list", (0.05, 0.06, 0.07)),
+        (
+            "parachute.reference_area=0.05:0.08:7",
+            "range",
+            (0.05, 0.055, 0.06, 0.065, 0.07, 0.075, 0.08),
+        ),
+        ("riser.length = 2:1:3", "range", (2.0, 1.5, 1.0)),
+        ("environment.atmosphere=isa,constant", "list", ("isa", "constant")),
+    ],
+)
 def test_list_and_range_specs(text, kind, values):
     spec = parse_spec(text)
     assert spec.kind == kind and spec.values == values
 
 
-@pytest.mark.parametrize("text", ["parachute.reference_area=±10%",
-                                  "parachute.reference_area=+-10%",
-                                  "parachute.reference_area=± 10 %"])
+@pytest.mark.parametrize(
+    "text",
+    [
+        "parachute.reference_area=±10%",
+        "parachute.reference_area=+-10%",
+        "parachute.reference_area=± 10 %",
+    ],
+)
 def test_band_spec_is_relative_to_the_scenario_value(text, short):
     p = resolve(parse_spec(text), short)
     assert p.nominal == 0.062
@@ -81,22 +92,25 @@ def test_band_levels_and_bounds_of_lists(short):
     assert resolve(parse_spec("solver.lagrange.rtol=±50%"), short).nominal == 1e-11
 
 
-@pytest.mark.parametrize("text, words", [
-    ("parachute.reference_area", "KEY=SPEC"),
-    ("reference_area=1,2", "section.key"),
-    ("parachute.reference_area=", "empty"),
-    ("parachute.reference_area=0.05:0.08", "start:stop:count"),
-    ("parachute.reference_area=0.05:0.08:1", "≥ 2"),
-    ("parachute.reference_area=0.05:0.08:2.5", "integer"),
-    ("parachute.reference_area=a:0.08:3", "not a finite number"),
-    ("parachute.reference_area=0.05:0.05:3", "differ"),
-    ("parachute.reference_area=±ten%", "relative band"),
-    ("parachute.reference_area=±10", "relative band"),
-    ("parachute.reference_area=±0%", "positive"),
-    ("parachute.reference_area=±10%:1", "≥ 2"),
-    ("parachute.reference_area=0.05,,0.07", "empty item"),
-    ("parachute.reference_area=0.05,0.05", "repeated"),
-])
+@pytest.mark.parametrize(
+    "text, words",
+    [
+        ("parachute.reference_area", "KEY=SPEC"),
+        ("reference_area=1,2", "section.key"),
+        ("parachute.reference_area=", "empty"),
+        ("parachute.reference_area=0.05:0.08", "start:stop:count"),
+        ("parachute.reference_area=0.05:0.08:1", "≥ 2"),
+        ("parachute.reference_area=0.05:0.08:2.5", "integer"),
+        ("parachute.reference_area=a:0.08:3", "not a finite number"),
+        ("parachute.reference_area=0.05:0.05:3", "differ"),
+        ("parachute.reference_area=±ten%", "relative band"),
+        ("parachute.reference_area=±10", "relative band"),
+        ("parachute.reference_area=±0%", "positive"),
+        ("parachute.reference_area=±10%:1", "≥ 2"),
+        ("parachute.reference_area=0.05,,0.07", "empty item"),
+        ("parachute.reference_area=0.05,0.05", "repeated"),
+    ],
+)
 def test_bad_specs_are_one_line_errors_naming_the_key(text, words):
     with pytest.raises(ScenarioError) as err:
         parse_spec(text)
@@ -104,14 +118,17 @@ def test_bad_specs_are_one_line_errors_naming_the_key(text, words):
     assert words in message and "\n" not in message and message.startswith("--vary:")
 
 
-@pytest.mark.parametrize("text, words", [
-    ("parachute.no_such_key=1,2", "no such key"),
-    ("flight.deploy_time=±10%", "no such key"),  # the verification case has [deployment]
-    ("environment.atmosphere=±10%", "numeric"),
-    ("projectile.lift_slope_per_rad=±10%", "nonzero"),
-    ("solver.nope.rtol=1,2", "unknown backend"),
-    ("solver.lagrange.nope=1,2", "unknown setting"),
-])
+@pytest.mark.parametrize(
+    "text, words",
+    [
+        ("parachute.no_such_key=1,2", "no such key"),
+        ("flight.deploy_time=±10%", "no such key"),  # the verification case has [deployment]
+        ("environment.atmosphere=±10%", "numeric"),
+        ("projectile.lift_slope_per_rad=±10%", "nonzero"),
+        ("solver.nope.rtol=1,2", "unknown backend"),
+        ("solver.lagrange.nope=1,2", "unknown setting"),
+    ],
+)
 def test_specs_that_do_not_fit_the_scenario(text, words):
     scenario = load_scenario(VERIFICATION / "no_apparent_mass.toml")
     with pytest.raises(ScenarioError, match=words):
@@ -129,15 +146,19 @@ def test_grid_is_the_full_product_after_the_nominal_case(short):
     cases = design.cases
     assert len(cases) == 1 + 3 * 2 * 2
     assert cases.loc[0, "role"] == "nominal"
-    assert design.overrides(0) == {"parachute.reference_area": 0.062, "riser.length": 1.0,
-                                   "parachute.mass": 0.15}
+    assert design.overrides(0) == {
+        "parachute.reference_area": 0.062,
+        "riser.length": 1.0,
+        "parachute.mass": 0.15,
+    }
     combos = {tuple(r) for r in cases.iloc[1:][design.keys].itertuples(index=False)}
     assert len(combos) == 12 and (0.0682, 0.8, 0.2) in combos
 
 
 def test_oat_moves_one_parameter_at_a_time(short):
-    design = make_design(short, ["parachute.reference_area=±10%", "riser.length=0.5,1.0,2.0"],
-                         "oat")
+    design = make_design(
+        short, ["parachute.reference_area=±10%", "riser.length=0.5,1.0,2.0"], "oat"
+    )
     cases = design.cases
     assert len(cases) == 1 + 2 + 2  # the nominal levels are not repeated
     for _, row in cases.iloc[1:].iterrows():
@@ -159,14 +180,17 @@ def test_morris_and_sobol_sample_sizes_and_bounds(short):
     assert sobol.digest() != make_design(short, vary, "sobol", samples=16, seed=4).digest()
 
 
-@pytest.mark.parametrize("method, vary, samples, words", [
-    ("sobol", ["riser.length=1.0"], 16, "numeric bounds"),
-    ("sobol", ["riser.length=±10%"], 24, "power of 2"),
-    ("grid", ["riser.length=±10%"], 16, "only morris and sobol"),
-    ("morris", ["riser.length=±10%"], 1, "at least 2"),
-    ("grid", ["riser.length=abc"], None, "not a number"),
-    ("oat", ["environment.atmosphere=isa,1"], None, "not a string"),
-])
+@pytest.mark.parametrize(
+    "method, vary, samples, words",
+    [
+        ("sobol", ["riser.length=1.0"], 16, "numeric bounds"),
+        ("sobol", ["riser.length=±10%"], 24, "power of 2"),
+        ("grid", ["riser.length=±10%"], 16, "only morris and sobol"),
+        ("morris", ["riser.length=±10%"], 1, "at least 2"),
+        ("grid", ["riser.length=abc"], None, "not a number"),
+        ("oat", ["environment.atmosphere=isa,1"], None, "not a string"),
+    ],
+)
 def test_bad_designs(short, method, vary, samples, words):
     with pytest.raises(ScenarioError, match=words):
         make_design(short, vary, method, samples)
@@ -221,14 +245,27 @@ def test_grid_sweep_results_table(grid_study):
 
 def test_dask_local_cluster_gives_the_process_results(grid_study, tmp_path, capsys):
     out = tmp_path / "dask"
-    code = main(["sweep", str(PAPER), "--set", SHORT[0], *sum([["--vary", v] for v in GRID], []),
-                 "--executor", "dask", "--workers", "1", "--out", str(out), "--no-plots"])
+    code = main(
+        [
+            "sweep",
+            str(PAPER),
+            "--set",
+            SHORT[0],
+            *sum([["--vary", v] for v in GRID], []),
+            "--executor",
+            "dask",
+            "--workers",
+            "1",
+            "--out",
+            str(out),
+            "--no-plots",
+        ]
+    )
     assert code == 0, capsys.readouterr().err
     assert "Dask LocalCluster" in capsys.readouterr().out
     dask = pd.read_parquet(out / "results.parquet")
     columns = ["case", "backend", *GRID_KEYS, *DEFAULT_METRICS, "status"]
-    pd.testing.assert_frame_equal(dask[columns], grid_study.results[columns],
-                                  check_exact=True)
+    pd.testing.assert_frame_equal(dask[columns], grid_study.results[columns], check_exact=True)
     assert dask["worker"].nunique() == 1
     assert not set(dask["worker"]) & set(grid_study.results["worker"])
 
@@ -255,8 +292,9 @@ def test_interrupted_sweep_resumes_with_every_case_once(grid_study, pool, short,
     res = study.results
     assert sorted(res["case"]) == list(range(7))
     assert not res.duplicated(["case", "backend"]).any()
-    pd.testing.assert_frame_equal(res[["case", *DEFAULT_METRICS]],
-                                  grid_study.results[["case", *DEFAULT_METRICS]])
+    pd.testing.assert_frame_equal(
+        res[["case", *DEFAULT_METRICS]], grid_study.results[["case", *DEFAULT_METRICS]]
+    )
     # resuming a finished sweep runs nothing
     again = run_study(short, design, tmp_path, pool, progress=False, resume=True)
     assert again.run.runs_computed == 0 and len(again.results) == 7
@@ -267,16 +305,19 @@ def test_interrupted_sweep_resumes_with_every_case_once(grid_study, pool, short,
 
 
 def test_a_failing_case_is_recorded_and_the_others_finish(pool, short, tmp_path):
-    design = make_design(short, ["riser.length=-1,1.5", "solver.lagrange.max_step=1e-16,0.25"],
-                         "oat")
+    design = make_design(
+        short, ["riser.length=-1,1.5", "solver.lagrange.max_step=1e-16,0.25"], "oat"
+    )
     study = run_study(short, design, tmp_path, pool, progress=False)
     res = study.results.set_index("case")
     assert len(res) == 5
     bad_length = res.index[res["riser.length"] == -1][0]
     bad_step = res.index[res["solver.lagrange.max_step"] == 1e-16][0]
     assert res.loc[bad_length, "status"] == "failed"
-    assert "riser.length" in res.loc[bad_length, "error"] and "positive" in \
-        res.loc[bad_length, "error"]
+    assert (
+        "riser.length" in res.loc[bad_length, "error"]
+        and "positive" in res.loc[bad_length, "error"]
+    )
     assert res.loc[bad_step, "status"] == "failed" and "lagrange" in res.loc[bad_step, "error"]
     assert "\n" not in res.loc[bad_step, "error"]
     good = res.drop([bad_length, bad_step])
@@ -301,8 +342,7 @@ INDICES_METRICS = ["peak_tension", "t_steady", "v_stop"]
 
 def test_sobol_indices_known_answers(pool, vertical, tmp_path):
     design = make_design(vertical, INDICES_VARY, "sobol", samples=32)
-    study = run_study(vertical, design, tmp_path, pool, metrics=INDICES_METRICS,
-                      progress=False)
+    study = run_study(vertical, design, tmp_path, pool, metrics=INDICES_METRICS, progress=False)
     assert (study.results["status"] == "ok").all()
     idx = pd.read_csv(tmp_path / "indices.csv").set_index(["metric", "parameter"])
     for metric in INDICES_METRICS:
@@ -318,8 +358,7 @@ def test_sobol_indices_known_answers(pool, vertical, tmp_path):
 
 def test_morris_indices_known_answers(pool, vertical, tmp_path):
     design = make_design(vertical, INDICES_VARY, "morris", samples=6)
-    study = run_study(vertical, design, tmp_path, pool, metrics=INDICES_METRICS,
-                      progress=False)
+    study = run_study(vertical, design, tmp_path, pool, metrics=INDICES_METRICS, progress=False)
     idx = pd.read_csv(tmp_path / "indices.csv").set_index(["metric", "parameter"])
     for metric in INDICES_METRICS:
         area = idx.loc[(metric, "parachute.reference_area")]
@@ -337,22 +376,35 @@ def test_morris_indices_known_answers(pool, vertical, tmp_path):
 # ----------------------------------------------------------------------------- plots, CLI
 def test_spread_plot_shows_every_backend(short, tmp_path):
     design = build_design("grid", [resolve(parse_spec("riser.length=1,2"), short)])
-    rows = [{"case": c, "backend": b, "riser.length": design.cases.loc[c, "riser.length"],
-             "v_design": 80.0 + c + (0.5 if b == "newton" else 0.0), "status": "ok"}
-            for c in design.cases.index for b in ("lagrange", "newton")]
+    rows = [
+        {
+            "case": c,
+            "backend": b,
+            "riser.length": design.cases.loc[c, "riser.length"],
+            "v_design": 80.0 + c + (0.5 if b == "newton" else 0.0),
+            "status": "ok",
+        }
+        for c in design.cases.index
+        for b in ("lagrange", "newton")
+    ]
     paths = spread(design, pd.DataFrame(rows), ["lagrange", "newton"], ["v_design"], tmp_path)
     assert [p.name for p in paths] == ["spread.png"] and paths[0].stat().st_size > 0
 
 
-@pytest.mark.parametrize("argv, words", [
-    (["--vary", "riser.length=1:2"], "start:stop:count"),
-    (["--vary", "riser.nope=1,2"], "no such key"),
-    (["--vary", "riser.length=1,2", "--backends", "nope"], "unknown backend"),
-    (["--vary", "riser.length=1,2", "--metrics", "nope"], "unknown metric"),
-    (["--vary", "riser.length=±5%", "--method", "sobol", "--samples", "10"], "power of 2"),
-    (["--vary", "riser.length=1,2", "--scheduler", "tcp://x:1", "--executor", "processes"],
-     "--scheduler needs"),
-])
+@pytest.mark.parametrize(
+    "argv, words",
+    [
+        (["--vary", "riser.length=1:2"], "start:stop:count"),
+        (["--vary", "riser.nope=1,2"], "no such key"),
+        (["--vary", "riser.length=1,2", "--backends", "nope"], "unknown backend"),
+        (["--vary", "riser.length=1,2", "--metrics", "nope"], "unknown metric"),
+        (["--vary", "riser.length=±5%", "--method", "sobol", "--samples", "10"], "power of 2"),
+        (
+            ["--vary", "riser.length=1,2", "--scheduler", "tcp://x:1", "--executor", "processes"],
+            "--scheduler needs",
+        ),
+    ],
+)
 def test_cli_mistakes_are_one_line_and_exit_2(argv, words, tmp_path, capsys):
     code = main(["sweep", str(PAPER), "--out", str(tmp_path), *argv])
     err = capsys.readouterr().err

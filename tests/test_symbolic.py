@@ -43,8 +43,10 @@ def params(short):
 @pytest.fixture(scope="module")
 def runs(short):
     """(symbolic, lagrange) on the short descent, both at tight tolerances."""
-    return (get_backend("symbolic").run(short, **TIGHT),
-            get_backend("lagrange").run(short, **TIGHT))
+    return (
+        get_backend("symbolic").run(short, **TIGHT),
+        get_backend("lagrange").run(short, **TIGHT),
+    )
 
 
 def random_states(n: int, seed: int = 20090701) -> list[np.ndarray]:
@@ -52,8 +54,9 @@ def random_states(n: int, seed: int = 20090701) -> list[np.ndarray]:
     rng = np.random.default_rng(seed)
     states = []
     for _ in range(n):
-        q = np.concatenate(([rng.uniform(-1e3, 1e3), rng.uniform(0.0, 3e3)],
-                            rng.uniform(-np.pi, np.pi, 3)))
+        q = np.concatenate(
+            ([rng.uniform(-1e3, 1e3), rng.uniform(0.0, 3e3)], rng.uniform(-np.pi, np.pi, 3))
+        )
         dq = np.concatenate((rng.uniform(-250.0, 250.0, 2), rng.uniform(-20.0, 20.0, 3)))
         states.append(np.concatenate((q, dq)))
     return states
@@ -89,8 +92,9 @@ def test_mass_matrix_contains_the_apparent_mass(params):
     assert a11 > 0.01 * params[P.MP] and a22 > 0.005 * params[P.MP]  # not negligible
     phi = y[2]
     e, n = np.array([np.cos(phi), -np.sin(phi)]), np.array([np.sin(phi), np.cos(phi)])
-    expected = ((params[P.MP] + params[P.MB]) * np.eye(2) + a11 * np.outer(e, e)
-                + a22 * np.outer(n, n))
+    expected = (
+        (params[P.MP] + params[P.MB]) * np.eye(2) + a11 * np.outer(e, e) + a22 * np.outer(n, n)
+    )
     np.testing.assert_allclose(m[:2, :2], expected, rtol=1e-13, atol=1e-13)
 
 
@@ -114,7 +118,8 @@ def test_short_descent_agrees_with_lagrange(runs):
     for col in ("x_b", "y_b"):
         assert np.abs(sym[col][rows] - lag[col][rows]).max() <= TOL["position_m"], col
     assert np.abs(sym["tension"][rows] - lag["tension"][rows]).max() <= (
-        TOL["tension_relative"] * peak)
+        TOL["tension_relative"] * peak
+    )
     assert sym.meta["invariants"]["transverse_force_relative"] <= TOL["transverse_relative"]
 
 
@@ -145,8 +150,12 @@ def test_design_point_event_is_exact():
 def test_declared_interface():
     backend = get_backend("symbolic")
     assert REGISTRY["symbolic"] is S.SymbolicBackend
-    for flag in (Capability.ATTITUDE, Capability.RISER_TENSION,
-                 Capability.APPARENT_MASS_EXACT, Capability.TRANSVERSE_FORCE):
+    for flag in (
+        Capability.ATTITUDE,
+        Capability.RISER_TENSION,
+        Capability.APPARENT_MASS_EXACT,
+        Capability.TRANSVERSE_FORCE,
+    ):
         assert flag in backend.capabilities
     assert backend.capabilities.apparent_mass == "exact"
     assert backend.engine_version().startswith("sympy ")

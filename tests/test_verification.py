@@ -79,14 +79,17 @@ def test_free_fall_in_vacuum(backend):
     x_cm = (mp * tr["x_p"] + mb * tr["x_b"]) / (mp + mb)
     y_cm = (mp * tr["y_p"] + mb * tr["y_b"]) / (mp + mb)
     xb0, yb0 = free_fall(scenario, tr.t)
-    start_cm = (mp * tr["x_p"][0] + mb * tr["x_b"][0]) / (mp + mb) - tr["x_b"][0], \
-        (mp * tr["y_p"][0] + mb * tr["y_b"][0]) / (mp + mb) - tr["y_b"][0]
+    start_cm = (
+        (mp * tr["x_p"][0] + mb * tr["x_b"][0]) / (mp + mb) - tr["x_b"][0],
+        (mp * tr["y_p"][0] + mb * tr["y_b"][0]) / (mp + mb) - tr["y_b"][0],
+    )
     err = np.hypot(x_cm - (xb0 + start_cm[0]), y_cm - (yb0 + start_cm[1]))
     assert np.max(err) < _tol(backend, "free_fall_position")
     if "energy" in tr.data:
         energy = tr["energy"]
-        assert np.max(np.abs(energy - energy[0])) / abs(energy[0]) < \
-            _tol(backend, "free_fall_energy")
+        assert np.max(np.abs(energy - energy[0])) / abs(energy[0]) < _tol(
+            backend, "free_fall_energy"
+        )
     # the whole descent is there: stop at the ground at the parabola's time
     t_ground = tr.t[0] + (30.0 + np.sqrt(30.0**2 + 2 * 9.80665 * 400.0)) / 9.80665
     assert tr.t[-1] == pytest.approx(t_ground, abs=1e-3)

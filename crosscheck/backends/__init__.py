@@ -37,8 +37,16 @@ def get_backend(name: str) -> Backend:
         return REGISTRY[name]()
     except KeyError:
         raise UnknownBackendError(
-            f"unknown backend {name!r} (known: {', '.join(REGISTRY)})") from None
+            f"unknown backend {name!r} (known: {', '.join(REGISTRY)})"
+        ) from None
 
 
-__all__ = ["Backend", "BackendError", "Capability", "RawSolution", "REGISTRY", "get_backend",
-           "UnknownBackendError"]
+__all__ = [
+    "Backend",
+    "BackendError",
+    "Capability",
+    "RawSolution",
+    "REGISTRY",
+    "get_backend",
+    "UnknownBackendError",
+]

@@ -53,12 +53,12 @@ import numpy as np
 import pandas as pd
 
 from .. import __version__
+from ..errors import BackendError, ScenarioError
 from ..invariants import energy_balance, relative_energy_residual
 from ..physics import params as P
 from ..physics.atmosphere import ISA_MAX_ALTITUDE, ISA_MIN_ALTITUDE
 from ..physics.deployment import DeploymentState, deployment_state
 from ..physics.geometry import derived_channels, flight_angles
-from ..errors import BackendError, NotApplicableError, ScenarioError
 from ..scenario import Scenario
 from ..trajectory import ATTITUDE_COLUMNS, COLUMNS, Trajectory
 
@@ -76,7 +76,7 @@ class Capability(enum.Flag):
 
     @property
     def apparent_mass(self) -> str:
-        """"exact", "approximate" or "none"."""
+        """ "exact", "approximate" or "none"."""
         if Capability.APPARENT_MASS_EXACT in self:
             return "exact"
         if Capability.APPARENT_MASS_APPROXIMATE in self:
@@ -125,12 +125,14 @@ class Backend(ABC):
 
     # ------------------------------------------------------------------ hooks
     @abstractmethod
-    def _solve(self, scenario: Scenario, start: DeploymentState, p: np.ndarray,
-               settings: Any) -> RawSolution:
+    def _solve(
+        self, scenario: Scenario, start: DeploymentState, p: np.ndarray, settings: Any
+    ) -> RawSolution:
         """Integrate the descent from ``start`` until ``stop_altitude`` or ``max_time``."""
 
-    def prepare(self, scenario: Scenario, start: DeploymentState, p: np.ndarray,
-                settings: Any) -> None:
+    def prepare(
+        self, scenario: Scenario, start: DeploymentState, p: np.ndarray, settings: Any
+    ) -> None:
         """One-off work excluded from the run's wall time (compilation, derivation).
 
         The default does nothing; its time is reported as ``prepare_time``.
@@ -152,16 +154,24 @@ class Backend(ABC):
 
         for name, table in scenario.solver.items():
             if name not in REGISTRY:
-                raise ScenarioError(scenario.source, f"solver.{name}", dict(table),
-                                    f"unknown backend (known: {', '.join(REGISTRY)})")
+                raise ScenarioError(
+                    scenario.source,
+                    f"solver.{name}",
+                    dict(table),
+                    f"unknown backend (known: {', '.join(REGISTRY)})",
+                )
         merged = dict(scenario.solver.get(self.name, {}))
         merged.update(overrides)
         known = {f.name: f for f in dataclasses.fields(self.Settings)}
         values = {}
         for key, value in merged.items():
             if key not in known:
-                raise ScenarioError(scenario.source, f"solver.{self.name}.{key}", value,
-                                    f"unknown setting (known: {', '.join(known)})")
+                raise ScenarioError(
+                    scenario.source,
+                    f"solver.{self.name}.{key}",
+                    value,
+                    f"unknown setting (known: {', '.join(known)})",
+                )
             default = getattr(self.Settings(), key)
             if isinstance(default, bool):
                 ok = isinstance(value, bool)
@@ -172,8 +182,12 @@ class Backend(ABC):
             else:
                 ok = isinstance(value, type(default))
             if not ok:
-                raise ScenarioError(scenario.source, f"solver.{self.name}.{key}", value,
-                                    f"expected {type(default).__name__}")
+                raise ScenarioError(
+                    scenario.source,
+                    f"solver.{self.name}.{key}",
+                    value,
+                    f"expected {type(default).__name__}",
+                )
             values[key] = value
         settings = self.Settings(**values)
         check = getattr(settings, "validate", None)
@@ -181,8 +195,9 @@ class Backend(ABC):
             problem = check()
             if problem:
                 key, msg = problem
-                raise ScenarioError(scenario.source, f"solver.{self.name}.{key}",
-                                    getattr(settings, key), msg)
+                raise ScenarioError(
+                    scenario.source, f"solver.{self.name}.{key}", getattr(settings, key), msg
+                )
         return settings
 
     def run(self, scenario: Scenario, **settings_overrides: Any) -> Trajectory:
@@ -209,8 +224,9 @@ class Backend(ABC):
         warnings += self._warnings(scenario, columns, raw)
         invariants = self._invariants(columns)
         if Capability.RISER_TENSION in self.capabilities:
-            invariants["slack_samples"] = int(np.sum(
-                columns["tension"] < -SLACK_TOLERANCE * scenario_weight(scenario)))
+            invariants["slack_samples"] = int(
+                np.sum(columns["tension"] < -SLACK_TOLERANCE * scenario_weight(scenario))
+            )
         data = pd.DataFrame({c: columns[c] for c in COLUMNS})
         for extra, values in columns.items():
             if extra not in COLUMNS:
@@ -230,10 +246,16 @@ class Backend(ABC):
             "events": events,
             "invariants": invariants,
             "warnings": warnings,
-            "scenario": {"name": scenario.meta.name, "source": scenario.source,
-                         "digest": scenario.digest()},
-            "versions": {"python": platform.python_version(), "numpy": np.__version__,
-                         "crosscheck": __version__},
+            "scenario": {
+                "name": scenario.meta.name,
+                "source": scenario.source,
+                "digest": scenario.digest(),
+            },
+            "versions": {
+                "python": platform.python_version(),
+                "numpy": np.__version__,
+                "crosscheck": __version__,
+            },
         }
         return Trajectory(data=data, meta=meta)
 
@@ -253,7 +275,8 @@ class Backend(ABC):
         if "q" in raw.channels and "vx_b" in ch:
             # B's own CM velocity (maximal coordinates) rather than the chain's
             out["v_b"], out["theta_b"], out["alpha_b"] = flight_angles(
-                out["phi_b"], out["vx_b"], out["vy_b"])
+                out["phi_b"], out["vx_b"], out["vy_b"]
+            )
         for c in COLUMNS:
             if c not in out:
                 out[c] = np.full(len(t), np.nan)
@@ -269,8 +292,9 @@ class Backend(ABC):
             bad = ~np.isfinite(columns[c])
             if bad.any():
                 t_bad = columns["t"][np.argmax(bad)]
-                raise BackendError(f"{self.name}: {c} is not finite from t = {t_bad:.6g} s "
-                                   "(the solution diverged)")
+                raise BackendError(
+                    f"{self.name}: {c} is not finite from t = {t_bad:.6g} s (the solution diverged)"
+                )
 
     def _check_energy_balance(self, columns: dict[str, np.ndarray], settings: Any) -> None:
         """Fail a run whose energy balance breaks its ``max_energy_residual`` setting.
@@ -285,19 +309,35 @@ class Backend(ABC):
             return
         residual = relative_energy_residual(columns)
         if not residual <= limit:
-            raise BackendError(f"{self.name}: the energy balance fails (relative residual "
-                               f"{residual:.2g} > max_energy_residual {limit:g}): the "
-                               "integration is unstable or too coarse; try a smaller step_size")
+            raise BackendError(
+                f"{self.name}: the energy balance fails (relative residual "
+                f"{residual:.2g} > max_energy_residual {limit:g}): the "
+                "integration is unstable or too coarse; try a smaller step_size"
+            )
 
-    def _events(self, scenario: Scenario, start: DeploymentState,
-                columns: dict[str, np.ndarray], raw: RawSolution) -> dict[str, Any]:
+    def _events(
+        self,
+        scenario: Scenario,
+        start: DeploymentState,
+        columns: dict[str, np.ndarray],
+        raw: RawSolution,
+    ) -> dict[str, Any]:
         t, y, v = columns["t"], columns["y_b"], columns["v_b"]
         events: dict[str, Any] = {
-            "deployment": {"t": start.time, "x_b": start.x_b, "y_b": start.y_b,
-                           "v_b": math.hypot(start.vx, start.vy),
-                           "flight_path_angle_deg": math.degrees(start.flight_path_angle)},
-            "stop": {"t": float(t[-1]), "x_b": float(columns["x_b"][-1]), "y_b": float(y[-1]),
-                     "v_b": float(v[-1]), "reached_stop_altitude": bool(raw.reached_stop)},
+            "deployment": {
+                "t": start.time,
+                "x_b": start.x_b,
+                "y_b": start.y_b,
+                "v_b": math.hypot(start.vx, start.vy),
+                "flight_path_angle_deg": math.degrees(start.flight_path_angle),
+            },
+            "stop": {
+                "t": float(t[-1]),
+                "x_b": float(columns["x_b"][-1]),
+                "y_b": float(y[-1]),
+                "v_b": float(v[-1]),
+                "reached_stop_altitude": bool(raw.reached_stop),
+            },
         }
         design = raw.events.get("design_altitude") or crossing(t, y, v, P.DESIGN_POINT_ALTITUDE)
         if design:
@@ -307,24 +347,31 @@ class Backend(ABC):
             events["peak_tension"] = {"t": float(t[i]), "tension": float(columns["tension"][i])}
         return events
 
-    def _warnings(self, scenario: Scenario, columns: dict[str, np.ndarray],
-                  raw: RawSolution) -> list[str]:
+    def _warnings(
+        self, scenario: Scenario, columns: dict[str, np.ndarray], raw: RawSolution
+    ) -> list[str]:
         out = []
         if not raw.reached_stop:
-            out.append(f"max_time reached at t = {columns['t'][-1]:.6g} s before the stop "
-                       f"altitude {scenario.simulation.stop_altitude:g} m")
+            out.append(
+                f"max_time reached at t = {columns['t'][-1]:.6g} s before the stop "
+                f"altitude {scenario.simulation.stop_altitude:g} m"
+            )
         if Capability.RISER_TENSION in self.capabilities:
             slack = columns["tension"] < -SLACK_TOLERANCE * scenario_weight(scenario)
             if slack.any():
-                out.append(f"slack riser (tension < 0) in {int(slack.sum())} samples, first at "
-                           f"t = {columns['t'][np.argmax(slack)]:.6g} s, min "
-                           f"{columns['tension'].min():.4g} N")
+                out.append(
+                    f"slack riser (tension < 0) in {int(slack.sum())} samples, first at "
+                    f"t = {columns['t'][np.argmax(slack)]:.6g} s, min "
+                    f"{columns['tension'].min():.4g} N"
+                )
         if "riser_drift" in columns:
             drift = np.abs(columns["riser_drift"])
             if drift.max() > DRIFT_WARNING:
-                out.append(f"riser-length drift up to {drift.max():.3g} m (above "
-                           f"{DRIFT_WARNING:g} m), largest at t = "
-                           f"{columns['t'][np.argmax(drift)]:.6g} s")
+                out.append(
+                    f"riser-length drift up to {drift.max():.3g} m (above "
+                    f"{DRIFT_WARNING:g} m), largest at t = "
+                    f"{columns['t'][np.argmax(drift)]:.6g} s"
+                )
         if scenario.environment.atmosphere == "isa":
             y = np.concatenate((columns["y_p"], columns["y_b"]))
             y = y[np.isfinite(y)]

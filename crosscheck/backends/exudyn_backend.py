@@ -60,8 +60,9 @@ def parachute_apparent_mass(theta: float, y: float, p):
 
 
 @njit(cache=True)
-def parachute_generalized_force(x_dot: float, y_dot: float, theta: float, omega: float,
-                                y: float, p):
+def parachute_generalized_force(
+    x_dot: float, y_dot: float, theta: float, omega: float, y: float, p
+):
     """(Fx, Fy, Mz_ccw) on P's CM coordinates: loads without weight plus the apparent-mass terms.
 
     Fx, Fy, N: aero + apparent-mass weight − ϑ̇ (dM_a/dϑ) v;  Mz, N m, counter-clockwise:
@@ -94,8 +95,7 @@ def body_forces_of(xp, yp, thp, xb, yb, thb, vxp, vyp, wp, vxb, vyb, wb, p):
 @njit(cache=True)
 def body_forces(q, v, p):
     """:func:`body_forces_of` on arrays q, v (6,)."""
-    return body_forces_of(q[0], q[1], q[2], q[3], q[4], q[5], v[0], v[1], v[2], v[3], v[4],
-                          v[5], p)
+    return body_forces_of(q[0], q[1], q[2], q[3], q[4], q[5], v[0], v[1], v[2], v[3], v[4], v[5], p)
 
 
 @njit(cache=True)
@@ -155,10 +155,20 @@ def body_probe(q, v, p):
     cy = q[1] + lp * math.sin(q[2])
     ax = q[3] - lb * math.cos(q[5])
     ay = q[4] - lb * math.sin(q[5])
-    kinetic = 0.5 * (p[P.MP] * (v[0] ** 2 + v[1] ** 2) + p[P.JP] * v[2] ** 2
-                     + p[P.MB] * (v[3] ** 2 + v[4] ** 2) + p[P.JB] * v[5] ** 2)
-    return (q[4], v[4], math.hypot(v[3], v[4]), kinetic,
-            math.hypot(ax - cx, ay - cy) - p[P.LC], np.isfinite(q).all() and np.isfinite(v).all())
+    kinetic = 0.5 * (
+        p[P.MP] * (v[0] ** 2 + v[1] ** 2)
+        + p[P.JP] * v[2] ** 2
+        + p[P.MB] * (v[3] ** 2 + v[4] ** 2)
+        + p[P.JB] * v[5] ** 2
+    )
+    return (
+        q[4],
+        v[4],
+        math.hypot(v[3], v[4]),
+        kinetic,
+        math.hypot(ax - cx, ay - cy) - p[P.LC],
+        np.isfinite(q).all() and np.isfinite(v).all(),
+    )
 
 
 # ------------------------------------------------------------------ settings and backend
@@ -186,9 +196,16 @@ class ExudynSettings:
     max_energy_residual: float = 1e-4  # relative energy-balance residual beyond which it fails
 
     def validate(self):
-        problem = nonpositive_setting(self, (
-            "step_size", "newton_relative_tolerance", "newton_absolute_tolerance",
-            "max_drift", "max_energy_residual"))
+        problem = nonpositive_setting(
+            self,
+            (
+                "step_size",
+                "newton_relative_tolerance",
+                "newton_absolute_tolerance",
+                "max_drift",
+                "max_energy_residual",
+            ),
+        )
         if problem:
             return problem
         if not 0.0 <= self.spectral_radius < 1.0:
@@ -225,9 +242,13 @@ class _BodyModel:
 
         def node(x, y, phi, vx, vy, dphi):
             # reference 0: the node's coordinates are absolute (ϑ = −φ)
-            return mbs.AddNode(NodeRigidBody2D(referenceCoordinates=[0.0, 0.0, 0.0],
-                                               initialCoordinates=[x, y, -phi],
-                                               initialVelocities=[vx, vy, -dphi]))
+            return mbs.AddNode(
+                NodeRigidBody2D(
+                    referenceCoordinates=[0.0, 0.0, 0.0],
+                    initialCoordinates=[x, y, -phi],
+                    initialVelocities=[vx, vy, -dphi],
+                )
+            )
 
         n_p = node(q[0], q[1], q[2], dq[0], dq[1], dq[2])
         n_b = node(start.x_b, start.y_b, q[4], start.vx, start.vy, dq[4])
@@ -235,14 +256,23 @@ class _BodyModel:
         o_b = mbs.AddObject(ObjectRigidBody2D(mass=p[P.MB], inertia=p[P.JB], nodeNumber=n_b))
         gravity = [0.0, -p[P.G], 0.0]
         for body in (o_p, o_b):
-            mbs.AddLoad(LoadMassProportional(
-                markerNumber=mbs.AddMarker(MarkerBodyMass(bodyNumber=body)), loadVector=gravity))
+            mbs.AddLoad(
+                LoadMassProportional(
+                    markerNumber=mbs.AddMarker(MarkerBodyMass(bodyNumber=body)), loadVector=gravity
+                )
+            )
         m_c = mbs.AddMarker(MarkerBodyPosition(bodyNumber=o_p, localPosition=[lp, 0.0, 0.0]))
         m_a = mbs.AddMarker(MarkerBodyPosition(bodyNumber=o_b, localPosition=[-lb, 0.0, 0.0]))
         if self.revolute:
             xc, yc = q[0] + lp * math.cos(q[2]), q[1] - lp * math.sin(q[2])
-            n_l = node(xc, yc, q[3], dq[0] - lp * dq[2] * math.sin(q[2]),
-                       dq[1] - lp * dq[2] * math.cos(q[2]), dq[3])
+            n_l = node(
+                xc,
+                yc,
+                q[3],
+                dq[0] - lp * dq[2] * math.sin(q[2]),
+                dq[1] - lp * dq[2] * math.cos(q[2]),
+                dq[3],
+            )
             # a massless link: the KKT matrix stays regular because both ends are pinned
             o_l = mbs.AddObject(ObjectRigidBody2D(mass=0.0, inertia=0.0, nodeNumber=n_l))
             m_l0 = mbs.AddMarker(MarkerBodyPosition(bodyNumber=o_l, localPosition=[0, 0, 0]))
@@ -250,8 +280,9 @@ class _BodyModel:
             mbs.AddObject(ObjectJointRevolute2D(markerNumbers=[m_c, m_l0]))
             self.riser = mbs.AddObject(ObjectJointRevolute2D(markerNumbers=[m_l1, m_a]))
         else:
-            self.riser = mbs.AddObject(ObjectConnectorDistance(markerNumbers=[m_c, m_a],
-                                                               distance=lc))
+            self.riser = mbs.AddObject(
+                ObjectConnectorDistance(markerNumbers=[m_c, m_a], distance=lc)
+            )
 
         def forces(mbs, t, item, qq, vv):
             return body_forces_of(*qq, *vv, p)
@@ -262,14 +293,25 @@ class _BodyModel:
         def jacobian(mbs, t, item, qq, vv, f_q, f_v):
             return body_jacobian(np.asarray(qq), np.asarray(vv), p, f_q, f_v)
 
-        mbs.AddObject(ObjectGenericODE2(nodeNumbers=[n_p, n_b], massMatrix=np.zeros((6, 6)),
-                                        forceUserFunction=forces, massMatrixUserFunction=mass,
-                                        jacobianUserFunction=jacobian))
+        mbs.AddObject(
+            ObjectGenericODE2(
+                nodeNumbers=[n_p, n_b],
+                massMatrix=np.zeros((6, 6)),
+                forceUserFunction=forces,
+                massMatrixUserFunction=mass,
+                jacobianUserFunction=jacobian,
+            )
+        )
         # the riser's force sensor, read at each sample's own step end (not at Exudyn's
         # sensor write times, which are the first step at or after each period)
-        self.sensor = mbs.AddSensor(SensorObject(
-            objectNumber=self.riser, outputVariableType=exu.OutputVariableType.Force,
-            storeInternal=False, writeToFile=False))
+        self.sensor = mbs.AddSensor(
+            SensorObject(
+                objectNumber=self.riser,
+                outputVariableType=exu.OutputVariableType.Force,
+                storeInternal=False,
+                writeToFile=False,
+            )
+        )
         mbs.Assemble()
 
     def probe(self, q, v):
@@ -289,12 +331,20 @@ class _BodyModel:
 
 class ExudynBackend(Backend):
     name = "exudyn"
-    description = ("Exudyn rigid bodies in maximal coordinates, riser as a distance constraint "
-                   "(or a massless link with two revolute joints), generalized-α")
-    capabilities = (Capability.ATTITUDE | Capability.RISER_TENSION
-                    | Capability.APPARENT_MASS_EXACT | Capability.CONSTRAINT_DRIFT)
-    integrator = ("Exudyn generalized-α (implicit, index 3, fixed step; Newton with the "
-                  "Jacobian renewed every step)")
+    description = (
+        "Exudyn rigid bodies in maximal coordinates, riser as a distance constraint "
+        "(or a massless link with two revolute joints), generalized-α"
+    )
+    capabilities = (
+        Capability.ATTITUDE
+        | Capability.RISER_TENSION
+        | Capability.APPARENT_MASS_EXACT
+        | Capability.CONSTRAINT_DRIFT
+    )
+    integrator = (
+        "Exudyn generalized-α (implicit, index 3, fixed step; Newton with the "
+        "Jacobian renewed every step)"
+    )
     Settings = ExudynSettings
 
     def engine_version(self) -> str:
@@ -320,17 +370,45 @@ class ExudynBackend(Backend):
         newton.modifiedNewtonJacUpdatePerStep = settings.jacobian_every_step
         ss.timeIntegration.generalizedAlpha.spectralRadius = settings.spectral_radius
         ss.timeIntegration.generalizedAlpha.computeInitialAccelerations = True
-        limits = Limits(max_drift=settings.max_drift,
-                        max_kinetic=kinetic_energy_ceiling(start, p, scenario))
-        run = descend(self.name, model, exu, ss, exu.MainSolverImplicitSecondOrder,
-                      start.time, scenario.simulation, settings.step_size, limits)
+        limits = Limits(
+            max_drift=settings.max_drift, max_kinetic=kinetic_energy_ceiling(start, p, scenario)
+        )
+        run = descend(
+            self.name,
+            model,
+            exu,
+            ss,
+            exu.MainSolverImplicitSecondOrder,
+            start.time,
+            scenario.simulation,
+            settings.step_size,
+            limits,
+        )
         rows = run.rows
         vp, vb = rows[:, 7:9], rows[:, 10:12]
-        q, dq, drift = minimal_from_maximal(rows[:, 1:3], -rows[:, 3], rows[:, 4:6], -rows[:, 6],
-                                            vp, -rows[:, 9], vb, -rows[:, 12], p)
-        channels = {"t": rows[:, 0], "q": q, "dq": dq, "tension": rows[:, 13],
-                    "riser_drift": drift, "x_b": rows[:, 4], "y_b": rows[:, 5],
-                    "vx_b": vb[:, 0], "vy_b": vb[:, 1]}
-        raw = RawSolution(channels=channels, reached_stop=run.reached_stop, stats=run.stats,
-                          events=run.events)
+        q, dq, drift = minimal_from_maximal(
+            rows[:, 1:3],
+            -rows[:, 3],
+            rows[:, 4:6],
+            -rows[:, 6],
+            vp,
+            -rows[:, 9],
+            vb,
+            -rows[:, 12],
+            p,
+        )
+        channels = {
+            "t": rows[:, 0],
+            "q": q,
+            "dq": dq,
+            "tension": rows[:, 13],
+            "riser_drift": drift,
+            "x_b": rows[:, 4],
+            "y_b": rows[:, 5],
+            "vx_b": vb[:, 0],
+            "vy_b": vb[:, 1],
+        }
+        raw = RawSolution(
+            channels=channels, reached_stop=run.reached_stop, stats=run.stats, events=run.events
+        )
         return raw

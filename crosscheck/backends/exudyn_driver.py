@@ -100,10 +100,18 @@ def _hermite_root(y0, v0, y1, v1, h, level):
     tau = h * (y0 - level) / (y0 - y1) if y0 != y1 else 0.5 * h
     for _ in range(20):
         s = tau / h
-        y = ((2 * s**3 - 3 * s**2 + 1) * y0 + (s**3 - 2 * s**2 + s) * h * v0
-             + (3 * s**2 - 2 * s**3) * y1 + (s**3 - s**2) * h * v1)
-        dy = ((6 * s**2 - 6 * s) * y0 + (3 * s**2 - 4 * s + 1) * h * v0
-              + (6 * s - 6 * s**2) * y1 + (3 * s**2 - 2 * s) * h * v1) / h
+        y = (
+            (2 * s**3 - 3 * s**2 + 1) * y0
+            + (s**3 - 2 * s**2 + s) * h * v0
+            + (3 * s**2 - 2 * s**3) * y1
+            + (s**3 - s**2) * h * v1
+        )
+        dy = (
+            (6 * s**2 - 6 * s) * y0
+            + (3 * s**2 - 4 * s + 1) * h * v0
+            + (6 * s - 6 * s**2) * y1
+            + (3 * s**2 - 2 * s) * h * v1
+        ) / h
         if dy == 0.0:
             break
         step = (y - level) / dy
@@ -120,15 +128,30 @@ def quintic_hermite(tau: float, h: float, y0, v0, a0, y1, v1, a1):
     """
     s = tau / h
     s2, s3, s4, s5 = s * s, s**3, s**4, s**5
-    b = (1 - 10 * s3 + 15 * s4 - 6 * s5, s - 6 * s3 + 8 * s4 - 3 * s5,
-         0.5 * s2 - 1.5 * s3 + 1.5 * s4 - 0.5 * s5, 10 * s3 - 15 * s4 + 6 * s5,
-         -4 * s3 + 7 * s4 - 3 * s5, 0.5 * s3 - s4 + 0.5 * s5)
-    d1 = (-30 * s2 + 60 * s3 - 30 * s4, 1 - 18 * s2 + 32 * s3 - 15 * s4,
-          s - 4.5 * s2 + 6 * s3 - 2.5 * s4, 30 * s2 - 60 * s3 + 30 * s4,
-          -12 * s2 + 28 * s3 - 15 * s4, 1.5 * s2 - 4 * s3 + 2.5 * s4)
-    d2 = (-60 * s + 180 * s2 - 120 * s3, -36 * s + 96 * s2 - 60 * s3,
-          1 - 9 * s + 18 * s2 - 10 * s3, 60 * s - 180 * s2 + 120 * s3,
-          -24 * s + 84 * s2 - 60 * s3, 3 * s - 12 * s2 + 10 * s3)
+    b = (
+        1 - 10 * s3 + 15 * s4 - 6 * s5,
+        s - 6 * s3 + 8 * s4 - 3 * s5,
+        0.5 * s2 - 1.5 * s3 + 1.5 * s4 - 0.5 * s5,
+        10 * s3 - 15 * s4 + 6 * s5,
+        -4 * s3 + 7 * s4 - 3 * s5,
+        0.5 * s3 - s4 + 0.5 * s5,
+    )
+    d1 = (
+        -30 * s2 + 60 * s3 - 30 * s4,
+        1 - 18 * s2 + 32 * s3 - 15 * s4,
+        s - 4.5 * s2 + 6 * s3 - 2.5 * s4,
+        30 * s2 - 60 * s3 + 30 * s4,
+        -12 * s2 + 28 * s3 - 15 * s4,
+        1.5 * s2 - 4 * s3 + 2.5 * s4,
+    )
+    d2 = (
+        -60 * s + 180 * s2 - 120 * s3,
+        -36 * s + 96 * s2 - 60 * s3,
+        1 - 9 * s + 18 * s2 - 10 * s3,
+        60 * s - 180 * s2 + 120 * s3,
+        -24 * s + 84 * s2 - 60 * s3,
+        3 * s - 12 * s2 + 10 * s3,
+    )
     terms = (y0, h * v0, h * h * a0, y1, h * v1, h * h * a1)
     y = sum(c * x for c, x in zip(b, terms, strict=True))
     v = sum(c * x for c, x in zip(d1, terms, strict=True)) / h
@@ -149,8 +172,18 @@ class _Step:
     speed: float  # B's CM speed, m/s
 
 
-def descend(name: str, model, exu, ss, solver_class, t0: float, simulation, step_size: float,
-            limits: Limits, adaptive: bool = False) -> Descent:
+def descend(
+    name: str,
+    model,
+    exu,
+    ss,
+    solver_class,
+    t0: float,
+    simulation,
+    step_size: float,
+    limits: Limits,
+    adaptive: bool = False,
+) -> Descent:
     """Run ``model`` from ``t0`` to the stop altitude or ``max_time``, sampling every output step.
 
     ``model`` has ``mbs``, ``probe(q, v) -> (y_b, ẏ_b, v_b, kinetic energy, drift, finite)``,
@@ -177,8 +210,16 @@ def descend(name: str, model, exu, ss, solver_class, t0: float, simulation, step
     # step's end counts as a sample only where it lands on it, else the sample is interpolated
     tol_t = 1e-10 * max(1.0, abs(t0)) if adaptive else 1e-3 * h
     rows: list[np.ndarray] = []
-    st = {"next": 0, "prev": None, "fail": None, "cross": None, "design": None, "steps": 0,
-          "offset": 0.0, "drift": 0.0}
+    st = {
+        "next": 0,
+        "prev": None,
+        "fail": None,
+        "cross": None,
+        "design": None,
+        "steps": 0,
+        "offset": 0.0,
+        "drift": 0.0,
+    }
 
     def emit_between(a: _Step, b: _Step, t_until: float) -> None:
         """Interpolated samples strictly inside (a.t, t_until)."""
@@ -198,11 +239,13 @@ def descend(name: str, model, exu, ss, solver_class, t0: float, simulation, step
         if not finite:
             st["fail"] = (t, "NaN: the state is not finite (the solution diverged)")
         elif kinetic > limits.max_kinetic:
-            st["fail"] = (t, f"runaway solution: kinetic energy {kinetic:.3g} J exceeds "
-                             f"{limits.max_kinetic:.3g} J (step too large?)")
+            st["fail"] = (
+                t,
+                f"runaway solution: kinetic energy {kinetic:.3g} J exceeds "
+                f"{limits.max_kinetic:.3g} J (step too large?)",
+            )
         elif abs(drift) > limits.max_drift:
-            st["fail"] = (t, f"riser drift {drift:.3g} m exceeds max_drift "
-                             f"{limits.max_drift:g} m")
+            st["fail"] = (t, f"riser drift {drift:.3g} m exceeds max_drift {limits.max_drift:g} m")
         if st["fail"]:
             return False
         if abs(drift) > st["drift"]:
@@ -248,15 +291,18 @@ def descend(name: str, model, exu, ss, solver_class, t0: float, simulation, step
         if not ok and st["cross"] is None:
             reason = _failure_reason(solver, why, mbs)
             hint = " (try a smaller step_size)" if reason.startswith("Newton") else ""
-            raise BackendError(f"{name}: {reason} at t = {solver.it.currentTime:.6g} s with "
-                               f"step {h:.3g} s{hint}")
+            raise BackendError(
+                f"{name}: {reason} at t = {solver.it.currentTime:.6g} s with step {h:.3g} s{hint}"
+            )
         if st["prev"] is None or not rows or rows[0][0] != t0:
             raise BackendError(f"{name}: no sample at the deployment time {t0:.6g} s")
         last = st["prev"]
         expected = math.floor((last.t - t0) / dt + 1e-6) + 1
         if len(rows) != expected:
-            raise BackendError(f"{name}: {len(rows)} samples up to t = {last.t:.6g} s, expected "
-                               f"{expected}: a step end missed its sample time")
+            raise BackendError(
+                f"{name}: {len(rows)} samples up to t = {last.t:.6g} s, expected "
+                f"{expected}: a step end missed its sample time"
+            )
         t_max = t0 + simulation.max_time
         if st["cross"] is None and last.t < t_max - tol_t:
             # the remainder of max_time, shorter than a step
@@ -269,8 +315,9 @@ def descend(name: str, model, exu, ss, solver_class, t0: float, simulation, step
                 last = extra
         reached = st["cross"] is not None
         if reached:
-            final, iterations = _stop_step(model, exu, ss, solver_class, last, st["cross"],
-                                           stop, name)
+            final, iterations = _stop_step(
+                model, exu, ss, solver_class, last, st["cross"], stop, name
+            )
             stats["stop_iterations"] = iterations
             if adaptive:
                 emit_between(last, final, final.t)
@@ -279,10 +326,12 @@ def descend(name: str, model, exu, ss, solver_class, t0: float, simulation, step
         k = round((final.t - t0) / dt)
         on_sample = k == st["next"] and abs(final.t - t0 - k * dt) <= tol_t
         if on_sample or abs(rows[-1][0] - final.t) > tol_t:
-            rows.append(np.concatenate(([t0 + k * dt if on_sample else final.t],
-                                        model.sample(final.q, final.v))))
-    stats.update(steps=st["steps"], max_sample_time_offset=st["offset"],
-                 max_step_drift=st["drift"])
+            rows.append(
+                np.concatenate(
+                    ([t0 + k * dt if on_sample else final.t], model.sample(final.q, final.v))
+                )
+            )
+    stats.update(steps=st["steps"], max_sample_time_offset=st["offset"], max_step_drift=st["drift"])
     events = {"design_altitude": st["design"]} if st["design"] else {}
     return Descent(rows=np.array(rows), reached_stop=reached, stats=stats, events=events)
 
@@ -293,8 +342,14 @@ def _failure_reason(solver, why: str, mbs=None) -> str:
     state_finite = True
     if mbs is not None:
         sd = mbs.systemData
-        state_finite = all(np.isfinite(np.asarray(x)).all() for x in (
-            sd.GetODE2Coordinates(), sd.GetODE2Coordinates_t(), sd.GetODE2Coordinates_tt()))
+        state_finite = all(
+            np.isfinite(np.asarray(x)).all()
+            for x in (
+                sd.GetODE2Coordinates(),
+                sd.GetODE2Coordinates_t(),
+                sd.GetODE2Coordinates_tt(),
+            )
+        )
     if not state_finite or not math.isfinite(getattr(conv, "residual", 0.0)):
         return "NaN: the state or the residual is not finite (the loads or the solution)"
     if getattr(conv, "linearSolverFailed", False):
@@ -310,8 +365,7 @@ def _solver_stats(solver) -> dict:
     it = solver.it
     out = {"solver_steps": int(it.currentStepIndex)}
     if it.newtonStepsCount:
-        out.update(newton_iterations=int(it.newtonStepsCount),
-                   jacobians=int(it.newtonJacobiCount))
+        out.update(newton_iterations=int(it.newtonStepsCount), jacobians=int(it.newtonJacobiCount))
     if it.rejectedAutomaticStepSizeSteps:
         out["rejected_steps"] = int(it.rejectedAutomaticStepSizeSteps)
     return out
@@ -333,14 +387,17 @@ def _step_from(model, exu, ss, solver_class, prev: _Step, tau: float, name: str)
     q = np.asarray(sd.GetODE2Coordinates())
     v = np.asarray(sd.GetODE2Coordinates_t())
     if not ok or not (np.isfinite(q).all() and np.isfinite(v).all()):
-        raise BackendError(f"{name}: {_failure_reason(solver, '', model.mbs)} in the step of "
-                           f"{tau:.3g} s from t = {prev.t:.6g} s")
+        raise BackendError(
+            f"{name}: {_failure_reason(solver, '', model.mbs)} in the step of "
+            f"{tau:.3g} s from t = {prev.t:.6g} s"
+        )
     y, vy, speed = model.probe(q, v)[:3]
     return _Step(prev.t + tau, q, v, np.asarray(sd.GetODE2Coordinates_tt()), y, vy, speed)
 
 
-def _stop_step(model, exu, ss, solver_class, prev: _Step, cross: _Step, stop: float,
-               name: str) -> tuple[_Step, int]:
+def _stop_step(
+    model, exu, ss, solver_class, prev: _Step, cross: _Step, stop: float, name: str
+) -> tuple[_Step, int]:
     """The stop state: the crossing step repeated from its start with length τ, y_b(τ) = stop.
 
     τ starts at the root of the step's cubic Hermite interpolant and follows Newton's method
@@ -357,5 +414,7 @@ def _stop_step(model, exu, ss, solver_class, prev: _Step, cross: _Step, stop: fl
         if end.vy >= 0.0 or not math.isfinite(end.y):
             break
         tau -= (end.y - stop) / end.vy
-    raise BackendError(f"{name}: could not place the last step on the stop altitude "
-                       f"{stop:g} m (B's CM at {end.y:.9g} m)")
+    raise BackendError(
+        f"{name}: could not place the last step on the stop altitude "
+        f"{stop:g} m (B's CM at {end.y:.9g} m)"
+    )

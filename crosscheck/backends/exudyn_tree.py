@@ -104,8 +104,12 @@ def tree_apparent_mass_of(yp: float, thp: float, p):
 def tree_probe(q, v, p):
     """(y_b, ẏ_b, v_b, kinetic energy without apparent mass (J), 0: no drift, finite?)."""
     th, w, xb, yb, vxb, vyb = _chain(q, v, p)
-    kinetic = 0.5 * (p[P.MP] * (v[0] ** 2 + v[1] ** 2) + p[P.JP] * w[0] ** 2
-                     + p[P.MB] * (vxb**2 + vyb**2) + p[P.JB] * w[2] ** 2)
+    kinetic = 0.5 * (
+        p[P.MP] * (v[0] ** 2 + v[1] ** 2)
+        + p[P.JP] * w[0] ** 2
+        + p[P.MB] * (vxb**2 + vyb**2)
+        + p[P.JB] * w[2] ** 2
+    )
     finite = np.isfinite(q).all() and np.isfinite(v).all()
     return yb, vyb, math.hypot(vxb, vyb), kinetic, 0.0, finite
 
@@ -176,8 +180,14 @@ class _TreeModel:
         q, dq = start.q, start.dq
         q0 = [q[0], q[1], -q[2], q[2] - q[3], q[3] - q[4]]
         v0 = [dq[0], dq[1], -dq[2], dq[2] - dq[3], dq[3] - dq[4]]
-        node = mbs.AddNode(NodeGenericODE2(referenceCoordinates=[0.0] * 5, initialCoordinates=q0,
-                                           initialCoordinates_t=v0, numberOfODE2Coordinates=5))
+        node = mbs.AddNode(
+            NodeGenericODE2(
+                referenceCoordinates=[0.0] * 5,
+                initialCoordinates=q0,
+                initialCoordinates_t=v0,
+                numberOfODE2Coordinates=5,
+            )
+        )
 
         def inertia(jz: float) -> np.ndarray:
             out = np.zeros((3, 3))
@@ -186,18 +196,23 @@ class _TreeModel:
 
         joint = exu.JointType
         lp, lc, lb = p[P.LP], p[P.LC], p[P.LB]
-        mbs.AddObject(ObjectKinematicTree(
-            nodeNumber=node,
-            jointTypes=[joint.PrismaticX, joint.PrismaticY] + [joint.RevoluteZ] * 3,
-            linkParents=[-1, 0, 1, 2, 3],
-            jointTransformations=exu.Matrix3DList([np.eye(3)] * 5),
-            jointOffsets=exu.Vector3DList([[0, 0, 0], [0, 0, 0], [0, 0, 0], [lp, 0, 0],
-                                           [lc, 0, 0]]),
-            linkInertiasCOM=exu.Matrix3DList([inertia(0.0), inertia(0.0), inertia(p[P.JP]),
-                                              inertia(0.0), inertia(p[P.JB])]),
-            linkCOMs=exu.Vector3DList([[0, 0, 0]] * 4 + [[lb, 0, 0]]),
-            linkMasses=[0.0, 0.0, p[P.MP], 0.0, p[P.MB]],
-            gravity=[0.0, -p[P.G], 0.0]))
+        mbs.AddObject(
+            ObjectKinematicTree(
+                nodeNumber=node,
+                jointTypes=[joint.PrismaticX, joint.PrismaticY] + [joint.RevoluteZ] * 3,
+                linkParents=[-1, 0, 1, 2, 3],
+                jointTransformations=exu.Matrix3DList([np.eye(3)] * 5),
+                jointOffsets=exu.Vector3DList(
+                    [[0, 0, 0], [0, 0, 0], [0, 0, 0], [lp, 0, 0], [lc, 0, 0]]
+                ),
+                linkInertiasCOM=exu.Matrix3DList(
+                    [inertia(0.0), inertia(0.0), inertia(p[P.JP]), inertia(0.0), inertia(p[P.JB])]
+                ),
+                linkCOMs=exu.Vector3DList([[0, 0, 0]] * 4 + [[lb, 0, 0]]),
+                linkMasses=[0.0, 0.0, p[P.MP], 0.0, p[P.MB]],
+                gravity=[0.0, -p[P.G], 0.0],
+            )
+        )
 
         def forces(mbs, t, item, qq, vv):
             return tree_forces_of(*qq, *vv, p)
@@ -205,8 +220,14 @@ class _TreeModel:
         def mass(mbs, t, item, qq, vv):
             return tree_apparent_mass_of(qq[1], qq[2], p)
 
-        mbs.AddObject(ObjectGenericODE2(nodeNumbers=[node], massMatrix=np.zeros((5, 5)),
-                                        forceUserFunction=forces, massMatrixUserFunction=mass))
+        mbs.AddObject(
+            ObjectGenericODE2(
+                nodeNumbers=[node],
+                massMatrix=np.zeros((5, 5)),
+                forceUserFunction=forces,
+                massMatrixUserFunction=mass,
+            )
+        )
         mbs.Assemble()
         self._sd = mbs.systemData
 
@@ -237,16 +258,23 @@ class _TreeModel:
         ev = self._evaluator
         ev.ComputeMassMatrix(self.mbs)
         ev.ComputeODE2RHS(self.mbs)
-        return np.linalg.solve(np.asarray(ev.GetSystemMassMatrix()),
-                               np.asarray(ev.GetSystemResidual()))
+        return np.linalg.solve(
+            np.asarray(ev.GetSystemMassMatrix()), np.asarray(ev.GetSystemResidual())
+        )
 
 
 class ExudynTreeBackend(Backend):
     name = "exudyn-tree"
-    description = ("Exudyn ObjectKinematicTree in minimal coordinates (the massless riser a "
-                   "link), explicit Runge-Kutta")
-    capabilities = (Capability.ATTITUDE | Capability.RISER_TENSION
-                    | Capability.APPARENT_MASS_EXACT | Capability.TRANSVERSE_FORCE)
+    description = (
+        "Exudyn ObjectKinematicTree in minimal coordinates (the massless riser a "
+        "link), explicit Runge-Kutta"
+    )
+    capabilities = (
+        Capability.ATTITUDE
+        | Capability.RISER_TENSION
+        | Capability.APPARENT_MASS_EXACT
+        | Capability.TRANSVERSE_FORCE
+    )
     integrator = "Exudyn explicit Runge-Kutta (RK44 fixed step by default; RK67; DOPRI5)"
     Settings = ExudynTreeSettings
 
@@ -274,13 +302,28 @@ class ExudynTreeBackend(Backend):
         ti.startTime, ti.endTime, ti.numberOfSteps = start.time, start.time + 1.0, 1
         model.start_evaluator(exu, ss)
         limits = Limits(max_kinetic=kinetic_energy_ceiling(start, p, scenario))
-        run = descend(self.name, model, exu, ss, exu.MainSolverExplicit, start.time,
-                      scenario.simulation, settings.step_size, limits,
-                      adaptive=adaptive)
+        run = descend(
+            self.name,
+            model,
+            exu,
+            ss,
+            exu.MainSolverExplicit,
+            start.time,
+            scenario.simulation,
+            settings.step_size,
+            limits,
+            adaptive=adaptive,
+        )
         rows = run.rows
         q, dq = to_model_coordinates(rows[:, 1:6], rows[:, 6:11])
-        channels = {"t": rows[:, 0], "q": q, "dq": dq, "tension": rows[:, 11],
-                    "transverse_force": rows[:, 12]}
-        raw = RawSolution(channels=channels, reached_stop=run.reached_stop, stats=run.stats,
-                          events=run.events)
+        channels = {
+            "t": rows[:, 0],
+            "q": q,
+            "dq": dq,
+            "tension": rows[:, 11],
+            "transverse_force": rows[:, 12],
+        }
+        raw = RawSolution(
+            channels=channels, reached_stop=run.reached_stop, stats=run.stats, events=run.events
+        )
         return raw

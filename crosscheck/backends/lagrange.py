@@ -183,22 +183,32 @@ def solution_to_raw(name, sol, channels, stats_extra=None):
     """Common conversion of an :class:`~crosscheck.integrate.Solution`; loud on failure."""
     if sol.status not in (STATUS_OK, STATUS_MAX_TIME):
         t_fail = sol.t[-1] if len(sol.t) else float("nan")
-        raise BackendError(f"{name}: integration failed near t = {t_fail:.6g} s: "
-                           f"{STATUS_TEXT[sol.status]}")
-    stats = {"steps": sol.n_steps, "rejected_steps": sol.n_rejected,
-             "function_evaluations": sol.n_fev, **(stats_extra or {})}
+        raise BackendError(
+            f"{name}: integration failed near t = {t_fail:.6g} s: {STATUS_TEXT[sol.status]}"
+        )
+    stats = {
+        "steps": sol.n_steps,
+        "rejected_steps": sol.n_rejected,
+        "function_evaluations": sol.n_fev,
+        **(stats_extra or {}),
+    }
     events = {}
     if np.isfinite(sol.event_t[1]):
         events["design_altitude"] = {"t": float(sol.event_t[1])}
-    return RawSolution(channels=channels, reached_stop=sol.status == STATUS_OK, stats=stats,
-                       events=events)
+    return RawSolution(
+        channels=channels, reached_stop=sol.status == STATUS_OK, stats=stats, events=events
+    )
 
 
 class LagrangeBackend(Backend):
     name = "lagrange"
     description = "5-DOF Lagrange equations (eq. 12 as derived), numba-compiled RHS and DOP853"
-    capabilities = (Capability.ATTITUDE | Capability.RISER_TENSION
-                    | Capability.APPARENT_MASS_EXACT | Capability.TRANSVERSE_FORCE)
+    capabilities = (
+        Capability.ATTITUDE
+        | Capability.RISER_TENSION
+        | Capability.APPARENT_MASS_EXACT
+        | Capability.TRANSVERSE_FORCE
+    )
     integrator = "DOP853 (compiled, adaptive, 7th-order dense output)"
     Settings = LagrangeSettings
 
@@ -211,13 +221,30 @@ class LagrangeBackend(Backend):
 
     def _solve(self, scenario, start, p, settings):
         sim = scenario.simulation
-        sol = integrate(rhs, events, start.state, start.time, start.time + sim.max_time,
-                        sim.output_step, p, rtol=settings.rtol, atol=settings.atol,
-                        max_step=settings.max_step)
+        sol = integrate(
+            rhs,
+            events,
+            start.state,
+            start.time,
+            start.time + sim.max_time,
+            sim.output_step,
+            p,
+            rtol=settings.rtol,
+            atol=settings.atol,
+            max_step=settings.max_step,
+        )
         forces = riser_forces(sol.y, p)
-        raw = solution_to_raw(self.name, sol, {
-            "t": sol.t, "q": sol.y[:, :5], "dq": sol.y[:, 5:10],
-            "tension": forces[:, 0], "transverse_force": forces[:, 1]})
+        raw = solution_to_raw(
+            self.name,
+            sol,
+            {
+                "t": sol.t,
+                "q": sol.y[:, :5],
+                "dq": sol.y[:, 5:10],
+                "tension": forces[:, 0],
+                "transverse_force": forces[:, 1],
+            },
+        )
         if "design_altitude" in raw.events:
             i = 1
             _, _, vx, vy = projectile_state(sol.event_y[i, :5], sol.event_y[i, 5:], p)

@@ -143,8 +143,12 @@ class NewtonSettings:
 class NewtonBackend(Backend):
     name = "newton"
     description = "Newton-Euler in maximal coordinates, riser tension solved explicitly"
-    capabilities = (Capability.ATTITUDE | Capability.RISER_TENSION
-                    | Capability.APPARENT_MASS_EXACT | Capability.CONSTRAINT_DRIFT)
+    capabilities = (
+        Capability.ATTITUDE
+        | Capability.RISER_TENSION
+        | Capability.APPARENT_MASS_EXACT
+        | Capability.CONSTRAINT_DRIFT
+    )
     integrator = "DOP853 (compiled) with Baumgarte-stabilized acceleration constraint"
     Settings = NewtonSettings
 
@@ -154,11 +158,32 @@ class NewtonBackend(Backend):
     @staticmethod
     def _setup(start, p, settings):
         """The maximal-coordinate initial state and the parameters with the Baumgarte gains."""
-        pp = np.concatenate((p, [2.0 * settings.baumgarte_zeta * settings.baumgarte_omega,
-                                 settings.baumgarte_omega**2]))
+        pp = np.concatenate(
+            (
+                p,
+                [
+                    2.0 * settings.baumgarte_zeta * settings.baumgarte_omega,
+                    settings.baumgarte_omega**2,
+                ],
+            )
+        )
         q, dq = start.q, start.dq
-        y0 = np.array([q[0], q[1], q[2], start.x_b, start.y_b, q[4],
-                       dq[0], dq[1], dq[2], start.vx, start.vy, dq[4]])
+        y0 = np.array(
+            [
+                q[0],
+                q[1],
+                q[2],
+                start.x_b,
+                start.y_b,
+                q[4],
+                dq[0],
+                dq[1],
+                dq[2],
+                start.vx,
+                start.vy,
+                dq[4],
+            ]
+        )
         return y0, pp
 
     def prepare(self, scenario, start, p, settings):
@@ -169,15 +194,45 @@ class NewtonBackend(Backend):
     def _solve(self, scenario, start, p, settings):
         y0, pp = self._setup(start, p, settings)
         sim = scenario.simulation
-        sol = integrate(rhs, events, y0, start.time, start.time + sim.max_time,
-                        sim.output_step, pp, rtol=settings.rtol, atol=settings.atol,
-                        max_step=settings.max_step)
+        sol = integrate(
+            rhs,
+            events,
+            y0,
+            start.time,
+            start.time + sim.max_time,
+            sim.output_step,
+            pp,
+            rtol=settings.rtol,
+            atol=settings.atol,
+            max_step=settings.max_step,
+        )
         ys = sol.y
-        qq, dqq, drift = minimal_from_maximal(ys[:, 0:2], ys[:, 2], ys[:, 3:5], ys[:, 5],
-                                              ys[:, 6:8], ys[:, 8], ys[:, 9:11], ys[:, 11], p)
-        raw = solution_to_raw(self.name, sol, {
-            "t": sol.t, "q": qq, "dq": dqq, "tension": tensions(ys, pp), "riser_drift": drift,
-            "x_b": ys[:, 3], "y_b": ys[:, 4], "vx_b": ys[:, 9], "vy_b": ys[:, 10]})
+        qq, dqq, drift = minimal_from_maximal(
+            ys[:, 0:2],
+            ys[:, 2],
+            ys[:, 3:5],
+            ys[:, 5],
+            ys[:, 6:8],
+            ys[:, 8],
+            ys[:, 9:11],
+            ys[:, 11],
+            p,
+        )
+        raw = solution_to_raw(
+            self.name,
+            sol,
+            {
+                "t": sol.t,
+                "q": qq,
+                "dq": dqq,
+                "tension": tensions(ys, pp),
+                "riser_drift": drift,
+                "x_b": ys[:, 3],
+                "y_b": ys[:, 4],
+                "vx_b": ys[:, 9],
+                "vy_b": ys[:, 10],
+            },
+        )
         if "design_altitude" in raw.events:
             e = sol.event_y[1]
             raw.events["design_altitude"]["v_b"] = math.hypot(e[9], e[10])

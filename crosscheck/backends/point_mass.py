@@ -86,8 +86,17 @@ class PointMassBackend(Backend):
         m = mp + mb
         y0 = self._initial(start, p)
         sim = scenario.simulation
-        sol = integrate(rhs, events, y0, start.time, start.time + sim.max_time,
-                        sim.output_step, p, rtol=settings.rtol, atol=settings.atol)
+        sol = integrate(
+            rhs,
+            events,
+            y0,
+            start.time,
+            start.time + sim.max_time,
+            sim.output_step,
+            p,
+            rtol=settings.rtol,
+            atol=settings.atol,
+        )
         ys = sol.y
         v = np.hypot(ys[:, 2], ys[:, 3])
         ux, uy = ys[:, 2] / v, ys[:, 3] / v
@@ -96,13 +105,31 @@ class PointMassBackend(Backend):
         theta = np.arctan2(ys[:, 3], ys[:, 2])
         # energy balance of the point mass: E = ½ m v² + m g y, W = ∫ drag · v dt
         energy = 0.5 * m * v * v + m * p[P.G] * ys[:, 1]
-        balance = {"energy": energy, "work": ys[:, 4],
-                   "energy_residual": energy - energy[0] - ys[:, 4]}
-        raw = solution_to_raw(self.name, sol, {**balance,
-            "t": sol.t, "x_b": ys[:, 0] + ahead * ux, "y_b": ys[:, 1] + ahead * uy,
-            "x_p": ys[:, 0] - behind * ux, "y_p": ys[:, 1] - behind * uy,
-            "dx_p": ys[:, 2], "dy_p": ys[:, 3], "vx_b": ys[:, 2], "vy_b": ys[:, 3],
-            "v_b": v, "v_p": v, "theta_b": theta, "theta_p": theta})
+        balance = {
+            "energy": energy,
+            "work": ys[:, 4],
+            "energy_residual": energy - energy[0] - ys[:, 4],
+        }
+        raw = solution_to_raw(
+            self.name,
+            sol,
+            {
+                **balance,
+                "t": sol.t,
+                "x_b": ys[:, 0] + ahead * ux,
+                "y_b": ys[:, 1] + ahead * uy,
+                "x_p": ys[:, 0] - behind * ux,
+                "y_p": ys[:, 1] - behind * uy,
+                "dx_p": ys[:, 2],
+                "dy_p": ys[:, 3],
+                "vx_b": ys[:, 2],
+                "vy_b": ys[:, 3],
+                "v_b": v,
+                "v_p": v,
+                "theta_b": theta,
+                "theta_p": theta,
+            },
+        )
         if "design_altitude" in raw.events:
             e = sol.event_y[1]
             raw.events["design_altitude"]["v_b"] = math.hypot(e[2], e[3])

@@ -136,8 +136,11 @@ class _ParachuteLoads:
         body.mass = self.mp + a11
         body.moment = self.p[P.JP] + a66
         vx, vy = body.velocity
-        self.v_end = (vx, vy) if self.v_before is None else \
-            (2.0 * vx - self.v_before[0], 2.0 * vy - self.v_before[1])
+        self.v_end = (
+            (vx, vy)
+            if self.v_before is None
+            else (2.0 * vx - self.v_before[0], 2.0 * vy - self.v_before[1])
+        )
         self.v_before, self.start = (vx, vy), (body.angle, vx, vy)
 
     def _remainder_momentum(self, theta, vx, vy, a11, a22):
@@ -223,8 +226,20 @@ def _read(par, pro) -> tuple[float, ...]:
     """(xp, yp, ϑp, vxp, vyp, ωp, xb, yb, ϑb, vxb, vyb, ωb), angles counter-clockwise."""
     (xp, yp), (vxp, vyp) = par.position, par.velocity
     (xb, yb), (vxb, vyb) = pro.position, pro.velocity
-    return (xp, yp, par.angle, vxp, vyp, par.angular_velocity,
-            xb, yb, pro.angle, vxb, vyb, pro.angular_velocity)
+    return (
+        xp,
+        yp,
+        par.angle,
+        vxp,
+        vyp,
+        par.angular_velocity,
+        xb,
+        yb,
+        pro.angle,
+        vxb,
+        vyb,
+        pro.angular_velocity,
+    )
 
 
 def _riser(s, lp: float, lb: float):
@@ -252,18 +267,26 @@ def _interp_extrapolated(x: np.ndarray, xp: np.ndarray, fp: np.ndarray) -> np.nd
 
 class PymunkBackend(Backend):
     name = "pymunk"
-    description = ("Chipmunk2D (pymunk) rigid bodies and a PinJoint at a fixed step; "
-                   "apparent mass split into pymunk's mass and a corrected force (approximate)")
-    capabilities = (Capability.ATTITUDE | Capability.RISER_TENSION
-                    | Capability.APPARENT_MASS_APPROXIMATE | Capability.CONSTRAINT_DRIFT)
+    description = (
+        "Chipmunk2D (pymunk) rigid bodies and a PinJoint at a fixed step; "
+        "apparent mass split into pymunk's mass and a corrected force (approximate)"
+    )
+    capabilities = (
+        Capability.ATTITUDE
+        | Capability.RISER_TENSION
+        | Capability.APPARENT_MASS_APPROXIMATE
+        | Capability.CONSTRAINT_DRIFT
+    )
     integrator = "Chipmunk2D semi-implicit Euler with sequential impulses (fixed step, 1st order)"
     Settings = PymunkSettings
 
     def engine_version(self) -> str:
         import pymunk
 
-        return (f"pymunk {pymunk.version} (Munk2D, its Chipmunk2D fork, "
-                f"{pymunk.chipmunk_version.split('-')[0]})")
+        return (
+            f"pymunk {pymunk.version} (Munk2D, its Chipmunk2D fork, "
+            f"{pymunk.chipmunk_version.split('-')[0]})"
+        )
 
     def prepare(self, scenario, start, p, settings) -> None:
         """Import pymunk and load the compiled shared loads (outside the run's wall time)."""
@@ -279,8 +302,12 @@ class PymunkBackend(Backend):
         sim, h = scenario.simulation, settings.step
         per_output = steps_per_output(h, sim.output_step)
         if not per_output:
-            raise ScenarioError(scenario.source, f"solver.{self.name}.step", h,
-                                f"must divide simulation.output_step = {sim.output_step:g} s")
+            raise ScenarioError(
+                scenario.source,
+                f"solver.{self.name}.step",
+                h,
+                f"must divide simulation.output_step = {sim.output_step:g} s",
+            )
         space, par, pro, joint, loads = _build(pymunk, start, p, settings)
         lp, lb, lc, g = p[P.LP], p[P.LB], p[P.LC], p[P.G]
         weight = (p[P.MP] + p[P.MB]) * g
@@ -303,20 +330,25 @@ class PymunkBackend(Backend):
             tk = (jx * ex + jy * ey) / h
             tension.append(tk)
             peak = max(peak, abs(tk))
-            if k > 2 and abs(tk - 2.0 * tension[-2] + tension[-3]) > \
-                    MAX_TENSION_JITTER * max(peak, weight):
+            if k > 2 and abs(tk - 2.0 * tension[-2] + tension[-3]) > MAX_TENSION_JITTER * max(
+                peak, weight
+            ):
                 self._diverged(t, h, "the riser tension oscillates from step to step")
             gap = max(gap, abs(abs(tk) - joint.impulse / h))
             transverse = max(transverse, abs(jy * ex - jx * ey) / h)
             if max(gap, transverse) > IMPULSE_CHECK_RTOL * max(peak, 1.0):
-                raise BackendError(f"{self.name}: the riser force from P's velocity change "
-                                   f"disagrees with the joint impulse by {gap:.3g} N "
-                                   f"(transverse {transverse:.3g} N) at t = {t:.6g} s "
-                                   "(load bookkeeping error)")
+                raise BackendError(
+                    f"{self.name}: the riser force from P's velocity change "
+                    f"disagrees with the joint impulse by {gap:.3g} N "
+                    f"(transverse {transverse:.3g} N) at t = {t:.6g} s "
+                    "(load bookkeeping error)"
+                )
             if "design_altitude" not in events and prev[7] > design >= s[7]:
                 w = (prev[7] - design) / (prev[7] - s[7])
                 events["design_altitude"] = {
-                    "t": t - h + w * h, "v_b": math.hypot(*_lerp(prev[9:11], s[9:11], w))}
+                    "t": t - h + w * h,
+                    "v_b": math.hypot(*_lerp(prev[9:11], s[9:11], w)),
+                }
             if s[7] <= stop:  # B's CM moves linearly within the step: interpolate exactly
                 w = (prev[7] - stop) / (prev[7] - s[7])
                 rows.append(_lerp(prev, s, w))
@@ -326,51 +358,79 @@ class PymunkBackend(Backend):
                 break
             if k % per_output == 0 or k == n_max:
                 rows.append(s)
-                row_t.append(t0 + (k // per_output) * sim.output_step
-                             if k % per_output == 0 else t)
+                row_t.append(t0 + (k // per_output) * sim.output_step if k % per_output == 0 else t)
                 row_step.append(k)
             prev = s
-        stats = {"steps": len(tension), "step": h, "riser_drift_max_m": float(drift_max),
-                 "impulse_check_max_N": float(gap),
-                 "transverse_impulse_max_N": float(transverse),
-                 "apparent_mass_passes": settings.apparent_mass_passes if loads.anisotropic
-                 else 1}
-        return self._raw(np.array(rows), np.array(row_t), np.array(row_step),
-                         np.array(tension), t0, h, p, reached, events, stats)
+        stats = {
+            "steps": len(tension),
+            "step": h,
+            "riser_drift_max_m": float(drift_max),
+            "impulse_check_max_N": float(gap),
+            "transverse_impulse_max_N": float(transverse),
+            "apparent_mass_passes": settings.apparent_mass_passes if loads.anisotropic else 1,
+        }
+        return self._raw(
+            np.array(rows),
+            np.array(row_t),
+            np.array(row_step),
+            np.array(tension),
+            t0,
+            h,
+            p,
+            reached,
+            events,
+            stats,
+        )
 
     def _check_step(self, s, t: float, h: float, drift: float, settings) -> None:
         """Loud failure: NaN, overflow or riser drift after a step."""
         if not all(map(math.isfinite, s)) or not math.isfinite(drift):
             self._diverged(t, h, "the state is not finite")
-        if max(math.hypot(s[3], s[4]), math.hypot(s[9], s[10])) > MAX_SPEED or \
-                max(abs(s[5]), abs(s[11])) > MAX_RATE:
-            self._diverged(t, h, f"speed above {MAX_SPEED:g} m/s or angular rate above "
-                                 f"{MAX_RATE:g} rad/s")
+        if (
+            max(math.hypot(s[3], s[4]), math.hypot(s[9], s[10])) > MAX_SPEED
+            or max(abs(s[5]), abs(s[11])) > MAX_RATE
+        ):
+            self._diverged(
+                t, h, f"speed above {MAX_SPEED:g} m/s or angular rate above {MAX_RATE:g} rad/s"
+            )
         if abs(drift) > settings.max_riser_drift:
-            self._diverged(t, h, f"riser drift {drift:.3g} m beyond max_riser_drift = "
-                                 f"{settings.max_riser_drift:g} m")
+            self._diverged(
+                t,
+                h,
+                f"riser drift {drift:.3g} m beyond max_riser_drift = "
+                f"{settings.max_riser_drift:g} m",
+            )
 
     def _diverged(self, t: float, h: float, what: str):
         smaller = PymunkSettings.step if h > PymunkSettings.step else h / 2
-        raise BackendError(f"{self.name}: diverged at t = {t:.6g} s with step = {h:g} s "
-                           f"({what}); use a smaller solver.{self.name}.step, e.g. "
-                           f"{smaller:g} s")
+        raise BackendError(
+            f"{self.name}: diverged at t = {t:.6g} s with step = {h:g} s "
+            f"({what}); use a smaller solver.{self.name}.step, e.g. "
+            f"{smaller:g} s"
+        )
 
     def _raw(self, S, t, row_step, tension, t0, h, p, reached, events, stats) -> RawSolution:
-        q, dq, drift = minimal_from_maximal(S[:, 0:2], -S[:, 2], S[:, 6:8], -S[:, 8],
-                                            S[:, 3:5], -S[:, 5], S[:, 9:11], -S[:, 11], p)
+        q, dq, drift = minimal_from_maximal(
+            S[:, 0:2], -S[:, 2], S[:, 6:8], -S[:, 8], S[:, 3:5], -S[:, 5], S[:, 9:11], -S[:, 11], p
+        )
         t_mid = t0 + (np.arange(len(tension)) + 0.5) * h
         # the step that ends at the row; for the stop row the last one whose midpoint is
         # not after the stop; for the deployment row the first
         step_idx = np.minimum(row_step, np.searchsorted(t_mid, t, side="right")) - 1
         step_idx = np.maximum(step_idx, 0)
         channels = {
-            "t": t, "q": q, "dq": dq,
+            "t": t,
+            "q": q,
+            "dq": dq,
             # B's own CM state (the q-derived one would assume the riser length is exact);
             # the base derives v_b, θb and αb from it
-            "x_b": S[:, 6], "y_b": S[:, 7], "vx_b": S[:, 9], "vy_b": S[:, 10],
+            "x_b": S[:, 6],
+            "y_b": S[:, 7],
+            "vx_b": S[:, 9],
+            "vy_b": S[:, 10],
             "tension": _interp_extrapolated(t, t_mid, tension),
-            "tension_step": tension[step_idx], "tension_step_t": t_mid[step_idx],
+            "tension_step": tension[step_idx],
+            "tension_step_t": t_mid[step_idx],
             "riser_drift": drift,
         }
         return RawSolution(channels=channels, reached_stop=reached, stats=stats, events=events)

@@ -18,9 +18,22 @@ from .loads import (
 )
 
 __all__ = [
-    "params", "apparent_mass", "parachute_diameter", "density", "isa_density",
-    "DeploymentState", "ballistic_path", "chain_state", "deployment_state",
-    "angle_of_attack", "derived_channels", "minimal_from_maximal", "wrap_angle",
-    "apparent_mass_weight", "parachute_aero", "parachute_nongravity", "projectile_aero",
+    "params",
+    "apparent_mass",
+    "parachute_diameter",
+    "density",
+    "isa_density",
+    "DeploymentState",
+    "ballistic_path",
+    "chain_state",
+    "deployment_state",
+    "angle_of_attack",
+    "derived_channels",
+    "minimal_from_maximal",
+    "wrap_angle",
+    "apparent_mass_weight",
+    "parachute_aero",
+    "parachute_nongravity",
+    "projectile_aero",
     "projectile_nongravity",
 ]

@@ -48,8 +48,13 @@ class DeploymentState:
         return np.concatenate((self.q, self.dq))
 
 
-def ballistic_path(flight, environment_params: np.ndarray, t_end: float | None = None,
-                   rtol: float = 1e-12, atol: float = 1e-9) -> BallisticPath:
+def ballistic_path(
+    flight,
+    environment_params: np.ndarray,
+    t_end: float | None = None,
+    rtol: float = 1e-12,
+    atol: float = 1e-9,
+) -> BallisticPath:
     """Integrate the point-mass ballistic phase: m0 v̇ = −½ρv² CD0 S0 u − m0 g ŷ."""
     p = environment_params
     k = 0.5 * flight.drag_coefficient * flight.reference_area / flight.mass
@@ -61,19 +66,23 @@ def ballistic_path(flight, environment_params: np.ndarray, t_end: float | None =
         return (s[2], s[3], -c * s[2], -c * s[3] - g)
 
     th = math.radians(flight.launch_angle_deg)
-    s0 = (0.0, flight.launch_altitude, flight.launch_speed * math.cos(th),
-          flight.launch_speed * math.sin(th))
+    s0 = (
+        0.0,
+        flight.launch_altitude,
+        flight.launch_speed * math.cos(th),
+        flight.launch_speed * math.sin(th),
+    )
     t_end = flight.deploy_time if t_end is None else t_end
-    sol = solve_ivp(rhs, (0.0, t_end), s0, method="DOP853", rtol=rtol, atol=atol,
-                    dense_output=True)
+    sol = solve_ivp(rhs, (0.0, t_end), s0, method="DOP853", rtol=rtol, atol=atol, dense_output=True)
     t = np.linspace(0.0, t_end, max(2, int(t_end / 0.05) + 1))
     x, y, vx, vy = sol.sol(t)
     x[-1], y[-1], vx[-1], vy[-1] = sol.y[:, -1]
     return BallisticPath(t=t, x=x, y=y, vx=vx, vy=vy)
 
 
-def chain_state(t: float, x_b: float, y_b: float, vx: float, vy: float,
-                p: np.ndarray) -> DeploymentState:
+def chain_state(
+    t: float, x_b: float, y_b: float, vx: float, vy: float, p: np.ndarray
+) -> DeploymentState:
     """The system just after deployment: straight along the path, all points at B's velocity.
 
     All three angles equal −θ (θ the flight-path angle), angular rates are zero, and P's CM
@@ -106,6 +115,10 @@ def deployment_state(scenario) -> DeploymentState:
         state = chain_state(path.t[-1], path.x[-1], path.y[-1], path.vx[-1], path.vy[-1], p)
     stop = scenario.simulation.stop_altitude
     if stop >= state.y_b:
-        raise ScenarioError(scenario.source, "simulation.stop_altitude", stop,
-                            f"must be below the deployment altitude {state.y_b:.6g} m")
+        raise ScenarioError(
+            scenario.source,
+            "simulation.stop_altitude",
+            stop,
+            f"must be below the deployment altitude {state.y_b:.6g} m",
+        )
     return state

@@ -36,10 +36,18 @@ def projectile_state(q, dq, p):
     lp, lc, lb = p[P.LP], p[P.LC], p[P.LB]
     xb = q[0] + lp * math.cos(q[2]) + lc * math.cos(q[3]) + lb * math.cos(q[4])
     yb = q[1] - lp * math.sin(q[2]) - lc * math.sin(q[3]) - lb * math.sin(q[4])
-    vxb = (dq[0] - dq[2] * lp * math.sin(q[2]) - dq[3] * lc * math.sin(q[3])
-           - dq[4] * lb * math.sin(q[4]))
-    vyb = (dq[1] - dq[2] * lp * math.cos(q[2]) - dq[3] * lc * math.cos(q[3])
-           - dq[4] * lb * math.cos(q[4]))
+    vxb = (
+        dq[0]
+        - dq[2] * lp * math.sin(q[2])
+        - dq[3] * lc * math.sin(q[3])
+        - dq[4] * lb * math.sin(q[4])
+    )
+    vyb = (
+        dq[1]
+        - dq[2] * lp * math.cos(q[2])
+        - dq[3] * lc * math.cos(q[3])
+        - dq[4] * lb * math.cos(q[4])
+    )
     return xb, yb, vxb, vyb
 
 
@@ -54,14 +62,23 @@ def projectile_states(q, dq, p):
 
 def derived_channels(q: np.ndarray, dq: np.ndarray, p: np.ndarray) -> dict[str, np.ndarray]:
     """The MODEL.md §7 channels that follow from (q, q̇) samples of shape (n, 5)."""
-    b = projectile_states(np.ascontiguousarray(q, dtype=float),
-                          np.ascontiguousarray(dq, dtype=float), p)
+    b = projectile_states(
+        np.ascontiguousarray(q, dtype=float), np.ascontiguousarray(dq, dtype=float), p
+    )
     x_b, y_b, vx_b, vy_b = b[:, 0], b[:, 1], b[:, 2], b[:, 3]
     v_b, theta_b, alpha_b = flight_angles(q[:, 4], vx_b, vy_b)
     v_p, theta_p, alpha_p = flight_angles(q[:, 2], dq[:, 0], dq[:, 1])
     return {
-        "x_b": x_b, "y_b": y_b, "vx_b": vx_b, "vy_b": vy_b, "v_b": v_b, "v_p": v_p,
-        "theta_b": theta_b, "theta_p": theta_p, "alpha_b": alpha_b, "alpha_p": alpha_p,
+        "x_b": x_b,
+        "y_b": y_b,
+        "vx_b": vx_b,
+        "vy_b": vy_b,
+        "v_b": v_b,
+        "v_p": v_p,
+        "theta_b": theta_b,
+        "theta_p": theta_p,
+        "alpha_b": alpha_b,
+        "alpha_p": alpha_p,
     }
 
 

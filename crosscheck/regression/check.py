@@ -76,27 +76,58 @@ class Verdict:
         span = f"t = {self.t_start:.3f} … {self.t_end:.3f} s"
         if self.passed:
             worst = max(self.checks, key=lambda c: c.ratio)
-            return (f"{self.label}: pass, {len(self.checks)} checks over {span} (closest: "
-                    f"{worst.channel} {worst.metric} at {100 * worst.ratio:.2g}% of tolerance)")
-        return (f"{self.label}: FAIL, {len(self.failures)} of {len(self.checks)} checks over "
-                f"{span}; moved: {', '.join(self.failed_channels)}")
+            return (
+                f"{self.label}: pass, {len(self.checks)} checks over {span} (closest: "
+                f"{worst.channel} {worst.metric} at {100 * worst.ratio:.2g}% of tolerance)"
+            )
+        return (
+            f"{self.label}: FAIL, {len(self.failures)} of {len(self.checks)} checks over "
+            f"{span}; moved: {', '.join(self.failed_channels)}"
+        )
 
     def table(self) -> str:
         """The readable table: channel, metric, value, tolerance, t of the worst |Δ|, result."""
-        head = ("channel", "metric", "value", "tolerance", "unit", "value/tol", "t_worst [s]",
-                "result")
-        rows = [(c.channel, c.metric, f"{c.value:.4g}", f"{c.tolerance:.4g}", c.unit,
-                 f"{c.ratio:.3g}", f"{c.t_worst:.3f}", "pass" if c.passed else "FAIL")
-                for c in self.checks]
+        head = (
+            "channel",
+            "metric",
+            "value",
+            "tolerance",
+            "unit",
+            "value/tol",
+            "t_worst [s]",
+            "result",
+        )
+        rows = [
+            (
+                c.channel,
+                c.metric,
+                f"{c.value:.4g}",
+                f"{c.tolerance:.4g}",
+                c.unit,
+                f"{c.ratio:.3g}",
+                f"{c.t_worst:.3f}",
+                "pass" if c.passed else "FAIL",
+            )
+            for c in self.checks
+        ]
         widths = [max(len(r[i]) for r in (head, *rows)) for i in range(len(head))]
-        lines = [("  " + "  ".join(v.ljust(w) for v, w in zip(r, widths, strict=True))).rstrip()
-                 for r in (head, *rows)]
+        lines = [
+            ("  " + "  ".join(v.ljust(w) for v, w in zip(r, widths, strict=True))).rstrip()
+            for r in (head, *rows)
+        ]
         return "\n".join([self.summary(), *lines, *(f"  note: {n}" for n in self.notes)])
 
 
-def check_frame(run: pd.DataFrame, reference: pd.DataFrame, tolerances: Tolerances, *,
-                min_overlap: float, label: str = "run",
-                reference_name: str = "reference", notes: tuple[str, ...] = ()) -> Verdict:
+def check_frame(
+    run: pd.DataFrame,
+    reference: pd.DataFrame,
+    tolerances: Tolerances,
+    *,
+    min_overlap: float,
+    label: str = "run",
+    reference_name: str = "reference",
+    notes: tuple[str, ...] = (),
+) -> Verdict:
     """Check ``run`` against ``reference`` (tables with ``t``) for every declared tolerance.
 
     Every channel named in ``tolerances`` must be in both tables (``position`` needs
@@ -108,20 +139,35 @@ def check_frame(run: pd.DataFrame, reference: pd.DataFrame, tolerances: Toleranc
     run = _numeric(run, tolerances, label)
     reference = _numeric(reference, tolerances, reference_name)
     try:
-        comparison = compare_frames(run, reference, name=label, reference_name=reference_name,
-                                    channels=list(tolerances), min_fraction=min_overlap)
+        comparison = compare_frames(
+            run,
+            reference,
+            name=label,
+            reference_name=reference_name,
+            channels=list(tolerances),
+            min_fraction=min_overlap,
+        )
     except ComparisonError as exc:
         raise ComparisonError(f"{label} against {reference_name}: {exc}") from None
     checks = tuple(
-        Check(channel=c, metric=metric, value=comparison.metric(c, metric), tolerance=tol,
-              t_worst=comparison.channels[c].t_worst)
-        for c, metrics in tolerances.items() for metric, tol in metrics.items())
-    return Verdict(label=label, checks=checks, t_start=comparison.t_start,
-                   t_end=comparison.t_end, notes=notes)
+        Check(
+            channel=c,
+            metric=metric,
+            value=comparison.metric(c, metric),
+            tolerance=tol,
+            t_worst=comparison.channels[c].t_worst,
+        )
+        for c, metrics in tolerances.items()
+        for metric, tol in metrics.items()
+    )
+    return Verdict(
+        label=label, checks=checks, t_start=comparison.t_start, t_end=comparison.t_end, notes=notes
+    )
 
 
-def check_reference(trajectory: Trajectory, reference: Reference, table: ToleranceTable,
-                    scenario_name: str) -> Verdict:
+def check_reference(
+    trajectory: Trajectory, reference: Reference, table: ToleranceTable, scenario_name: str
+) -> Verdict:
     """Check a run against a stored reference with the tolerances the store declares.
 
     The reference's channels are checked (and ``position`` when it has ``x_b`` and
@@ -134,12 +180,20 @@ def check_reference(trajectory: Trajectory, reference: Reference, table: Toleran
     tolerances = {c: declared[c] for c in channels if c in declared}
     label = f"{scenario_name} / {reference.backend}"
     if not tolerances:
-        raise ComparisonError(f"{reference.path}: none of its channels ({', '.join(channels)}) "
-                              f"has a tolerance in {table.source}")
+        raise ComparisonError(
+            f"{reference.path}: none of its channels ({', '.join(channels)}) "
+            f"has a tolerance in {table.source}"
+        )
     notes = _notes(trajectory, reference, [c for c in channels if c not in declared])
-    return check_frame(trajectory.data, reference.frame, tolerances,
-                       min_overlap=table.min_overlap, label=label,
-                       reference_name=str(reference.path), notes=notes)
+    return check_frame(
+        trajectory.data,
+        reference.frame,
+        tolerances,
+        min_overlap=table.min_overlap,
+        label=label,
+        reference_name=str(reference.path),
+        notes=notes,
+    )
 
 
 def _numeric(frame: pd.DataFrame, tolerances: Mapping[str, object], side: str) -> pd.DataFrame:
@@ -165,8 +219,9 @@ def _notes(trajectory: Trajectory, reference: Reference, unchecked: list[str]) -
     notes = []
     digest = (trajectory.meta.get("scenario") or {}).get("digest")
     if reference.digest and digest and digest != reference.digest:
-        notes.append(f"the scenario differs from the reference's (digest {reference.digest} → "
-                     f"{digest})")
+        notes.append(
+            f"the scenario differs from the reference's (digest {reference.digest} → {digest})"
+        )
     engine, ref_engine = trajectory.meta.get("engine"), reference.meta.get("engine")
     if ref_engine and engine and engine != ref_engine:
         notes.append(f"engine {ref_engine} → {engine}")

@@ -22,32 +22,55 @@ EXIT_OK, EXIT_FAILED = 0, 1
 
 def add_parser(subparsers) -> None:
     p = subparsers.add_parser(
-        "regress", help="check runs against stored reference curves (or --update them)",
+        "regress",
+        help="check runs against stored reference curves (or --update them)",
         description="Run the backends on each scenario and compare every channel with the "
         "reference curves in DIR/<scenario name>/<backend>.csv, with the tolerances declared "
         "in DIR/tolerances.toml. On failure print the table (channel, metric, value, "
         "tolerance, time of the worst deviation) and exit 1. --update rewrites the "
-        "references and prints what changed.")
+        "references and prints what changed.",
+    )
     p.add_argument("scenario", nargs="+", help="scenario TOML file(s) (see models/)")
-    p.add_argument("--reference", required=True, metavar="DIR",
-                   help="reference directory (holds tolerances.toml)")
-    p.add_argument("--backends", nargs="+", metavar="NAME",
-                   help="backends to check (default: every backend with a reference)")
-    p.add_argument("--update", action="store_true",
-                   help="rewrite the references from fresh runs and report the changes")
-    p.add_argument("--force", action="store_true",
-                   help="with --update, also overwrite references that were not written by "
-                   "crosscheck (e.g. a digitised curve stored under a backend's name)")
-    p.add_argument("--set", dest="overrides", action="append", default=[],
-                   metavar="SECTION.KEY=VALUE", help="override a scenario key (repeatable)")
-    p.add_argument("-v", "--verbose", action="store_true",
-                   help="print the table for passing runs too")
+    p.add_argument(
+        "--reference",
+        required=True,
+        metavar="DIR",
+        help="reference directory (holds tolerances.toml)",
+    )
+    p.add_argument(
+        "--backends",
+        nargs="+",
+        metavar="NAME",
+        help="backends to check (default: every backend with a reference)",
+    )
+    p.add_argument(
+        "--update",
+        action="store_true",
+        help="rewrite the references from fresh runs and report the changes",
+    )
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="with --update, also overwrite references that were not written by "
+        "crosscheck (e.g. a digitised curve stored under a backend's name)",
+    )
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="SECTION.KEY=VALUE",
+        help="override a scenario key (repeatable)",
+    )
+    p.add_argument(
+        "-v", "--verbose", action="store_true", help="print the table for passing runs too"
+    )
     p.set_defaults(handler=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..errors import UsageError
     from ..compare import ComparisonError
+    from ..errors import UsageError
     from .references import ReferenceStoreError
     from .tolerance_file import read_tolerances
 
@@ -85,11 +108,16 @@ def _plan(path: str, root: Path, args):
                 old: Reference | str | None = read_reference(root, name, b)
             except ReferenceStoreError as exc:
                 old = str(exc) if b in stored else None
-            if isinstance(old, Reference) and "crosscheck_version" not in old.meta \
-                    and not args.force:
-                raise UsageError(f"{old.path}: not written by crosscheck (a hand-made or "
-                                 "digitised reference?); --update would overwrite it: add "
-                                 "--force to do so")
+            if (
+                isinstance(old, Reference)
+                and "crosscheck_version" not in old.meta
+                and not args.force
+            ):
+                raise UsageError(
+                    f"{old.path}: not written by crosscheck (a hand-made or "
+                    "digitised reference?); --update would overwrite it: add "
+                    "--force to do so"
+                )
         else:
             old = read_reference(root, name, b)  # a bad reference stops here, before any run
         backends.append((backend, old))
@@ -124,8 +152,7 @@ def _regress(jobs, table: ToleranceTable, args) -> int:
     for path, name, backends in jobs:
         for backend, reference in backends:
             total += 1
-            trajectory = _execute(backend, _scenario(path, reference.output_step,
-                                                     args.overrides))
+            trajectory = _execute(backend, _scenario(path, reference.output_step, args.overrides))
             if trajectory is None:
                 failed += 1
                 continue
@@ -153,15 +180,19 @@ def _update(jobs, root: Path, table: ToleranceTable, overrides: list[str]) -> in
                 failed += 1
                 continue
             declared = table.resolve(name, backend.name)
-            channels = list(dict.fromkeys(
-                c for d in declared for c in (("x_b", "y_b") if d == "position" else (d,))))
+            channels = list(
+                dict.fromkeys(
+                    c for d in declared for c in (("x_b", "y_b") if d == "position" else (d,))
+                )
+            )
             new = write_reference(root, scenario, trajectory, channels)
-            print(f"{name} / {backend.name}: wrote {new.path} ({len(new.frame)} rows, "
-                  f"{len(new.channels)} channels, output step {new.output_step:g} s)")
+            print(
+                f"{name} / {backend.name}: wrote {new.path} ({len(new.frame)} rows, "
+                f"{len(new.channels)} channels, output step {new.output_step:g} s)"
+            )
             for line in _changes(old, new, declared):
                 print(f"  {line}")
-    print(f"regress --update: {sum(len(b) for *_, b in jobs) - failed} written, "
-          f"{failed} failed")
+    print(f"regress --update: {sum(len(b) for *_, b in jobs) - failed} written, {failed} failed")
     return EXIT_FAILED if failed else EXIT_OK
 
 
@@ -189,13 +220,16 @@ def _changes(old: Reference | str | None, new: Reference, declared) -> list[str]
     if not common:
         return [*lines, "no channel in common with the old reference"]
     try:
-        comparison = compare_frames(new.frame, old.frame, name="new", reference_name="old",
-                                    channels=common)
+        comparison = compare_frames(
+            new.frame, old.frame, name="new", reference_name="old", channels=common
+        )
     except ComparisonError as exc:
         return [*lines, f"not comparable with the old reference: {exc}"]
     if old.frame["t"].iloc[-1] != new.frame["t"].iloc[-1] or len(old.frame) != len(new.frame):
-        lines.append(f"span: {old.frame['t'].iloc[-1]:.6g} s ({len(old.frame)} rows) → "
-                     f"{new.frame['t'].iloc[-1]:.6g} s ({len(new.frame)} rows)")
+        lines.append(
+            f"span: {old.frame['t'].iloc[-1]:.6g} s ({len(old.frame)} rows) → "
+            f"{new.frame['t'].iloc[-1]:.6g} s ({len(new.frame)} rows)"
+        )
     moved = [(c, m) for c, m in comparison.channels.items() if m.max_abs > 0]
     if not moved:
         return [*lines, "curves unchanged (max |Δ| = 0 in every channel)"]

@@ -100,24 +100,31 @@ def _read_meta(path: Path, backend: str) -> dict[str, Any]:
     if not isinstance(meta, dict):
         raise ReferenceStoreError(f"{path}: expected a JSON object")
     channels = meta.get("channels")
-    if (not isinstance(channels, list) or not channels
-            or not all(isinstance(c, str) and c and c != "t" for c in channels)):
-        raise ReferenceStoreError(f"{path}: 'channels' must be a non-empty list of column "
-                                  "names other than 't'")
+    if (
+        not isinstance(channels, list)
+        or not channels
+        or not all(isinstance(c, str) and c and c != "t" for c in channels)
+    ):
+        raise ReferenceStoreError(
+            f"{path}: 'channels' must be a non-empty list of column names other than 't'"
+        )
     if meta.get("backend", backend) != backend:
-        raise ReferenceStoreError(f"{path}: written for backend {meta['backend']!r}, stored "
-                                  f"as {backend!r}")
+        raise ReferenceStoreError(
+            f"{path}: written for backend {meta['backend']!r}, stored as {backend!r}"
+        )
     step = meta.get("output_step")
-    if step is not None and (isinstance(step, bool) or not isinstance(step, int | float)
-                             or not step > 0):
+    if step is not None and (
+        isinstance(step, bool) or not isinstance(step, int | float) or not step > 0
+    ):
         raise ReferenceStoreError(f"{path}: output_step = {step!r}: expected a positive number")
     rows = meta.get("rows")
     if rows is not None and (isinstance(rows, bool) or not isinstance(rows, int) or rows < 2):
         raise ReferenceStoreError(f"{path}: rows = {rows!r}: expected an integer of at least 2")
     for key in EXTENT_TIMES:
         t = meta.get(key)
-        if t is not None and (isinstance(t, bool) or not isinstance(t, int | float)
-                              or not np.isfinite(t)):
+        if t is not None and (
+            isinstance(t, bool) or not isinstance(t, int | float) or not np.isfinite(t)
+        ):
             raise ReferenceStoreError(f"{path}: {key} = {t!r}: expected a finite number")
     return meta
 
@@ -137,8 +144,11 @@ def _check_extent(path: Path, frame: pd.DataFrame, meta: dict[str, Any]) -> None
     times = [float(recorded.get(k, found[k])) for k in EXTENT_TIMES]
     scale = max(abs(times[1] - times[0]), *map(abs, times))
     tolerance = EXTENT_RTOL * scale
-    wrong = [k for k, v in recorded.items()
-             if (v != found[k] if k == "rows" else abs(float(v) - found[k]) > tolerance)]
+    wrong = [
+        k
+        for k, v in recorded.items()
+        if (v != found[k] if k == "rows" else abs(float(v) - found[k]) > tolerance)
+    ]
     if not wrong:
         return
 
@@ -153,7 +163,8 @@ def _check_extent(path: Path, frame: pd.DataFrame, meta: dict[str, Any]) -> None
 
     raise ReferenceStoreError(
         f"{path}: corrupt CSV (truncated or altered: {extent(found)}; the metadata records "
-        f"{extent(recorded)})")
+        f"{extent(recorded)})"
+    )
 
 
 def _read_frame(path: Path, channels: Iterable[str]) -> pd.DataFrame:
@@ -161,14 +172,14 @@ def _read_frame(path: Path, channels: Iterable[str]) -> pd.DataFrame:
         frame = pd.read_csv(path)
     except FileNotFoundError:
         raise ReferenceStoreError(f"{path}: reference curve not found") from None
-    except (OSError, UnicodeDecodeError, pd.errors.ParserError, pd.errors.EmptyDataError) \
-            as exc:
+    except (OSError, UnicodeDecodeError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
         raise ReferenceStoreError(f"{path}: corrupt CSV ({str(exc).strip()})") from None
     wanted = ["t", *channels]
     missing = [c for c in wanted if c not in frame.columns]
     if missing:
-        raise ReferenceStoreError(f"{path}: missing columns: {', '.join(missing)} (the "
-                                  "metadata lists them)")
+        raise ReferenceStoreError(
+            f"{path}: missing columns: {', '.join(missing)} (the metadata lists them)"
+        )
     frame = frame[wanted]
     try:
         values = frame.to_numpy(dtype=float)
@@ -179,15 +190,17 @@ def _read_frame(path: Path, channels: Iterable[str]) -> pd.DataFrame:
     bad = ~np.isfinite(values)
     if bad.any():
         row, col = np.argwhere(bad)[0]
-        raise ReferenceStoreError(f"{path}: corrupt CSV (non-finite {wanted[col]} in data row "
-                                  f"{row + 1})")
+        raise ReferenceStoreError(
+            f"{path}: corrupt CSV (non-finite {wanted[col]} in data row {row + 1})"
+        )
     if not np.all(np.diff(values[:, 0]) > 0):
         raise ReferenceStoreError(f"{path}: corrupt CSV ('t' does not increase strictly)")
     return pd.DataFrame(values, columns=wanted)
 
 
-def write_reference(root: str | Path, scenario: Scenario, trajectory: Trajectory,
-                    channels: Iterable[str]) -> Reference:
+def write_reference(
+    root: str | Path, scenario: Scenario, trajectory: Trajectory, channels: Iterable[str]
+) -> Reference:
     """Write ``trajectory``'s ``channels`` as the reference of its backend on ``scenario``.
 
     ``scenario`` is the scenario as run (its output step and digest are recorded).  Channels
@@ -197,8 +210,7 @@ def write_reference(root: str | Path, scenario: Scenario, trajectory: Trajectory
     data = trajectory.data
     absent = [c for c in channels if c not in data.columns]
     if absent:
-        raise ReferenceStoreError(f"{trajectory.backend}: run has no columns "
-                                  f"{', '.join(absent)}")
+        raise ReferenceStoreError(f"{trajectory.backend}: run has no columns {', '.join(absent)}")
     kept = [c for c in channels if np.isfinite(data[c].to_numpy(dtype=float)).all()]
     if not kept:
         raise ReferenceStoreError(f"{trajectory.backend}: no finite channel to store")
@@ -211,8 +223,11 @@ def write_reference(root: str | Path, scenario: Scenario, trajectory: Trajectory
     meta = {
         "format": FORMAT,
         "backend": trajectory.backend,
-        "scenario": {"name": scenario.meta.name, "source": scenario.source,
-                     "digest": scenario.digest()},
+        "scenario": {
+            "name": scenario.meta.name,
+            "source": scenario.source,
+            "digest": scenario.digest(),
+        },
         "engine": trajectory.meta.get("engine"),
         "crosscheck_version": __version__,
         "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
@@ -222,8 +237,9 @@ def write_reference(root: str | Path, scenario: Scenario, trajectory: Trajectory
         "t_start": float(frame["t"].iloc[0]),
         "t_end": float(frame["t"].iloc[-1]),
         "settings": trajectory.meta.get("settings", {}),
-        "reached_stop": bool(trajectory.meta.get("events", {}).get("stop", {})
-                             .get("reached_stop_altitude", True)),
+        "reached_stop": bool(
+            trajectory.meta.get("events", {}).get("stop", {}).get("reached_stop_altitude", True)
+        ),
     }
     atomic_write_text(csv, written.to_csv(index=False, float_format=FLOAT_FORMAT))
     atomic_write_text(side, json.dumps(to_jsonable(meta), indent=2) + "\n")

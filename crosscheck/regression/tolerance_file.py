@@ -59,8 +59,12 @@ class ToleranceTable:
         """channel → metric → tolerance for ``backend`` on the scenario named ``scenario``."""
         merged: dict[str, dict[str, float]] = {}
         scen = self.scenario.get(scenario, {})
-        layers = (self.default, self.backend.get(backend, {}), scen.get("channels", {}),
-                  scen.get("backend", {}).get(backend, {}))
+        layers = (
+            self.default,
+            self.backend.get(backend, {}),
+            scen.get("channels", {}),
+            scen.get("backend", {}).get(backend, {}),
+        )
         for layer in layers:
             for channel, metrics in layer.items():
                 if metrics is False:
@@ -76,8 +80,9 @@ def read_tolerances(directory: str | Path) -> ToleranceTable:
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
-        raise ReferenceStoreError(f"{path}: tolerance file not found (every reference "
-                                  "directory needs one)") from None
+        raise ReferenceStoreError(
+            f"{path}: tolerance file not found (every reference directory needs one)"
+        ) from None
     except (OSError, UnicodeDecodeError) as exc:
         raise ReferenceStoreError(f"{path}: cannot be read ({exc})") from None
     except tomllib.TOMLDecodeError as exc:
@@ -93,12 +98,15 @@ def parse_tolerances(data: Mapping[str, Any], source: str = "<dict>") -> Toleran
     output_step = settings.get("output_step")
     if output_step is not None:
         output_step = _number(output_step, source, "settings.output_step", positive=True)
-    min_overlap = _number(settings.get("min_overlap", DEFAULT_MIN_OVERLAP), source,
-                          "settings.min_overlap")
+    min_overlap = _number(
+        settings.get("min_overlap", DEFAULT_MIN_OVERLAP), source, "settings.min_overlap"
+    )
     if not 0 < min_overlap <= 1:
         _fail(source, "settings.min_overlap", min_overlap, "must be in (0, 1]")
-    backends = {name: _channels(t, source, f"backend.{name}")
-                for name, t in _table(data.get("backend", {}), source, "backend").items()}
+    backends = {
+        name: _channels(t, source, f"backend.{name}")
+        for name, t in _table(data.get("backend", {}), source, "backend").items()
+    }
     scenarios = {}
     for name, table in _table(data.get("scenario", {}), source, "scenario").items():
         table = _table(table, source, f"scenario.{name}")
@@ -106,21 +114,32 @@ def parse_tolerances(data: Mapping[str, Any], source: str = "<dict>") -> Toleran
         channels = {k: v for k, v in table.items() if k != "backend"}
         scenarios[name] = {
             "channels": _channels(channels, source, f"scenario.{name}"),
-            "backend": {b: _channels(t, source, f"scenario.{name}.backend.{b}")
-                        for b, t in per_backend.items()},
+            "backend": {
+                b: _channels(t, source, f"scenario.{name}.backend.{b}")
+                for b, t in per_backend.items()
+            },
         }
-    return ToleranceTable(source=source, output_step=output_step, min_overlap=min_overlap,
-                          default=_channels(data.get("default", {}), source, "default"),
-                          backend=backends, scenario=scenarios)
+    return ToleranceTable(
+        source=source,
+        output_step=output_step,
+        min_overlap=min_overlap,
+        default=_channels(data.get("default", {}), source, "default"),
+        backend=backends,
+        scenario=scenarios,
+    )
 
 
-def normalise(tolerances: Mapping[str, float | Mapping[str, float]],
-              source: str = "tolerances") -> Tolerances:
+def normalise(
+    tolerances: Mapping[str, float | Mapping[str, float]], source: str = "tolerances"
+) -> Tolerances:
     """Validate a tolerance mapping given in code; a bare number means ``max_abs``."""
-    spelled = {c: ({"max_abs": m} if isinstance(m, int | float) and not isinstance(m, bool)
-                   else m) for c, m in tolerances.items()}
-    return MappingProxyType({c: MappingProxyType(m)
-                             for c, m in _channels(spelled, source, "").items() if m})
+    spelled = {
+        c: ({"max_abs": m} if isinstance(m, int | float) and not isinstance(m, bool) else m)
+        for c, m in tolerances.items()
+    }
+    return MappingProxyType(
+        {c: MappingProxyType(m) for c, m in _channels(spelled, source, "").items() if m}
+    )
 
 
 # ----------------------------------------------------------------------------- validation
@@ -139,8 +158,12 @@ def _channels(table: Any, source: str, where: str) -> dict[str, Any]:
         checked = {}
         for metric, value in metrics.items():
             if metric not in METRICS:
-                _fail(source, f"{key}.{metric}", value,
-                      f"unknown metric (known: {', '.join(METRICS)})")
+                _fail(
+                    source,
+                    f"{key}.{metric}",
+                    value,
+                    f"unknown metric (known: {', '.join(METRICS)})",
+                )
             checked[metric] = _number(value, source, f"{key}.{metric}")
         out[channel] = checked
     return out

@@ -77,10 +77,16 @@ def build_report(options: ReportOptions) -> ReportOutcome:
     names = list(options.backends)
     if options.reference not in names:
         names.insert(0, options.reference)
-    results, errata = run_all(options.scenario, options.overrides, names,
-                              convergence=options.convergence, errata=options.errata,
-                              jobs=options.jobs, progress=options.progress,
-                              timeout=options.timeout)
+    results, errata = run_all(
+        options.scenario,
+        options.overrides,
+        names,
+        convergence=options.convergence,
+        errata=options.errata,
+        jobs=options.jobs,
+        progress=options.progress,
+        timeout=options.timeout,
+    )
     ref = options.reference
     comparisons = metrics.reference_comparisons(results, ref)
     tolerances = metrics.effective_tolerances(AGREEMENT, options.tolerances)
@@ -99,30 +105,63 @@ def build_report(options: ReportOptions) -> ReportOutcome:
         run_times = metrics.run_times(results)
         wall = time.perf_counter() - t0
         doc = {
-            "scenario": {"name": scenario.meta.name, "source": scenario.source,
-                         "digest": scenario.digest(), "overrides": list(options.overrides)},
+            "scenario": {
+                "name": scenario.meta.name,
+                "source": scenario.source,
+                "digest": scenario.digest(),
+                "overrides": list(options.overrides),
+            },
             "generated": datetime.now().astimezone().isoformat(timespec="seconds"),
-            "git_revision": html.git_revision(), "versions": html.versions(),
-            "wall_time_total": wall, "reference_backend": ref,
+            "git_revision": html.git_revision(),
+            "versions": html.versions(),
+            "wall_time_total": wall,
+            "reference_backend": ref,
             "backends": _backend_docs(results, comparisons, verdicts, events, run_times, ref),
             "tolerances": tolerances,
-            "tolerance_overrides": [{"backend": b, "metric": m, "value": v}
-                                    for (b, m), v in options.tolerances.items()],
-            "events_spread": spread, "design_point": design.as_dict(),
+            "tolerance_overrides": [
+                {"backend": b, "metric": m, "value": v} for (b, m), v in options.tolerances.items()
+            ],
+            "events_spread": spread,
+            "design_point": design.as_dict(),
             "reference_curves": [_curve_doc(c) for c in curves],
-            "convergence": None if conv is None else {
-                n: {"parameter": r.parameter, "order": r.order, "points": list(r.points),
-                    "error": r.error} for n, r in conv.items()},
+            "convergence": None
+            if conv is None
+            else {
+                n: {
+                    "parameter": r.parameter,
+                    "order": r.order,
+                    "points": list(r.points),
+                    "error": r.error,
+                }
+                for n, r in conv.items()
+            },
             "errata": _errata_doc(errata),
             "check": {"passed": not failures, "failures": failures},
         }
-        atomic_write_text(tmp / "metrics.json",
-                          json.dumps(to_jsonable(doc), indent=2, ensure_ascii=False) + "\n")
+        atomic_write_text(
+            tmp / "metrics.json", json.dumps(to_jsonable(doc), indent=2, ensure_ascii=False) + "\n"
+        )
         metrics.metrics_rows(comparisons, ref, curves).to_csv(
-            tmp / "metrics.csv", index=False, float_format="%.17g")
-        context = _context(options, scenario, results, comparisons, verdicts, events, spread,
-                           curves, conv, errata, figures, tolerances, run_times, doc, names,
-                           design)
+            tmp / "metrics.csv", index=False, float_format="%.17g"
+        )
+        context = _context(
+            options,
+            scenario,
+            results,
+            comparisons,
+            verdicts,
+            events,
+            spread,
+            curves,
+            conv,
+            errata,
+            figures,
+            tolerances,
+            run_times,
+            doc,
+            names,
+            design,
+        )
         atomic_write_text(tmp / "index.html", html.render(context))
         os.chmod(tmp, 0o755)
         _replace_dir(tmp, out)
@@ -162,14 +201,14 @@ def _check_out(out: Path) -> None:
         else:
             if empty or _is_report(out):
                 return
-            problem = ("is not empty and holds no earlier crosscheck report "
-                       "(metrics.json and index.html)")
+            problem = (
+                "is not empty and holds no earlier crosscheck report (metrics.json and index.html)"
+            )
     else:
         problem = "exists and is not a directory"
     from ..errors import UsageError
 
-    raise UsageError(f"--out {out}: {problem}; refusing to replace it, choose another "
-                     f"directory")
+    raise UsageError(f"--out {out}: {problem}; refusing to replace it, choose another directory")
 
 
 def _replace_dir(new: Path, out: Path) -> None:
@@ -203,8 +242,7 @@ def _failures(verdicts, curves, errata: ErrataResult | None, results, ref: str) 
             if c.value is None:
                 out.append(f"{v.backend}: {c.metric} not evaluated ({c.note})")
             else:
-                out.append(f"{v.backend}: {c.metric} = {c.value:.4g} > tolerance "
-                           f"{c.tolerance:g}")
+                out.append(f"{v.backend}: {c.metric} = {c.value:.4g} > tolerance {c.tolerance:g}")
     for c in curves:
         if c.failed:
             reason = c.error or next(iter(c.scores.values()))
@@ -220,9 +258,13 @@ def _write_trajectories(results: Mapping[str, BackendResult], scenario, outdir: 
             res.trajectory.to_csv(outdir / f"{name}.csv")
             res.trajectory.to_json(outdir / f"{name}.json")
         else:
-            record = {"backend": name, "status": "failed", "error": res.error,
-                      "traceback": res.traceback,
-                      "scenario": {"name": scenario.meta.name, "source": scenario.source}}
+            record = {
+                "backend": name,
+                "status": "failed",
+                "error": res.error,
+                "traceback": res.traceback,
+                "scenario": {"name": scenario.meta.name, "source": scenario.source},
+            }
             atomic_write_text(outdir / f"{name}.json", json.dumps(record, indent=2) + "\n")
 
 
@@ -233,26 +275,47 @@ def _backend_docs(results, comparisons, verdicts, events, run_times, ref) -> dic
         v = verdicts[name]
         meta = res.trajectory.meta if res.ok else {}
         out[name] = {
-            "status": res.status, "error": res.error,
+            "status": res.status,
+            "error": res.error,
             "csv": f"{name}.csv" if res.ok else None,
             "metrics": metrics.comparison_dict(cmp) if name != ref else None,
             "comparison_error": cmp if isinstance(cmp, str) else None,
-            "verdict": {"status": v.status, "note": v.note,
-                        "checks": [{"metric": c.metric, "tolerance": c.tolerance,
-                                    "value": c.value, "passed": c.passed, "note": c.note}
-                                   for c in v.checks]},
-            "events": events.get(name), "invariants": meta.get("invariants"),
-            "warnings": meta.get("warnings"), "settings": meta.get("settings"),
-            "engine": meta.get("engine"), "run_time": run_times[name],
+            "verdict": {
+                "status": v.status,
+                "note": v.note,
+                "checks": [
+                    {
+                        "metric": c.metric,
+                        "tolerance": c.tolerance,
+                        "value": c.value,
+                        "passed": c.passed,
+                        "note": c.note,
+                    }
+                    for c in v.checks
+                ],
+            },
+            "events": events.get(name),
+            "invariants": meta.get("invariants"),
+            "warnings": meta.get("warnings"),
+            "settings": meta.get("settings"),
+            "engine": meta.get("engine"),
+            "run_time": run_times[name],
         }
     return out
 
 
 def _curve_doc(c: metrics.CurveScore) -> dict[str, Any]:
-    return {"file": c.path, "label": c.label, "error": c.error, "failed": c.failed,
-            "channels": c.channels,
-            "scores": {n: (metrics.comparison_dict(s) if isinstance(s, Comparison)
-                           else {"error": s}) for n, s in c.scores.items()}}
+    return {
+        "file": c.path,
+        "label": c.label,
+        "error": c.error,
+        "failed": c.failed,
+        "channels": c.channels,
+        "scores": {
+            n: (metrics.comparison_dict(s) if isinstance(s, Comparison) else {"error": s})
+            for n, s in c.scores.items()
+        },
+    }
 
 
 def _errata_doc(errata: ErrataResult | None) -> dict[str, Any] | None:
@@ -262,12 +325,31 @@ def _errata_doc(errata: ErrataResult | None) -> dict[str, Any] | None:
         return {"status": "failed", "error": errata.error}
     from ..errata import disagreements_as_json
 
-    return {"status": "ok", "checked": len(errata.records),
-            "disagreements": disagreements_as_json(errata.records)}
+    return {
+        "status": "ok",
+        "checked": len(errata.records),
+        "disagreements": disagreements_as_json(errata.records),
+    }
 
 
-def _context(options, scenario, results, comparisons, verdicts, events, spread, curves, conv,
-             errata, figures, tolerances, run_times, doc, names, design) -> dict[str, Any]:
+def _context(
+    options,
+    scenario,
+    results,
+    comparisons,
+    verdicts,
+    events,
+    spread,
+    curves,
+    conv,
+    errata,
+    figures,
+    tolerances,
+    run_times,
+    doc,
+    names,
+    design,
+) -> dict[str, Any]:
     cap_columns, cap_rows = html.capability_rows(names, results, scenario)
     styles = backend_styles(names)
     errata_rows, verified = [], 0
@@ -279,26 +361,50 @@ def _context(options, scenario, results, comparisons, verdicts, events, spread, 
         if name == options.reference:
             continue
         if isinstance(cmp, Comparison):
-            rows = [{"channel": c, "unit": UNITS.get(c if c != "position" else "x_b", ""),
-                     **m.as_dict()} for c, m in cmp.channels.items()]
-            metric_tables.append({"backend": name, "rows": rows, "error": None,
-                                  "span": (cmp.t_start, cmp.t_end)})
+            rows = [
+                {
+                    "channel": c,
+                    "unit": UNITS.get(c if c != "position" else "x_b", ""),
+                    **m.as_dict(),
+                }
+                for c, m in cmp.channels.items()
+            ]
+            metric_tables.append(
+                {"backend": name, "rows": rows, "error": None, "span": (cmp.t_start, cmp.t_end)}
+            )
         else:
             metric_tables.append({"backend": name, "rows": [], "error": cmp, "span": None})
     return {
-        "doc": doc, "scenario": scenario, "options": options, "names": names,
-        "results": results, "styles": styles, "reference": options.reference,
+        "doc": doc,
+        "scenario": scenario,
+        "options": options,
+        "names": names,
+        "results": results,
+        "styles": styles,
+        "reference": options.reference,
         "parameters": html.parameter_rows(scenario),
-        "cap_columns": cap_columns, "cap_rows": cap_rows,
-        "figures": figures, "metric_tables": metric_tables, "metric_names": METRICS,
-        "events": events, "spread": spread, "event_fields": metrics.EVENT_FIELDS,
-        "design_speed": P.DESIGN_POINT_SPEED, "design_altitude": P.DESIGN_POINT_ALTITUDE,
+        "cap_columns": cap_columns,
+        "cap_rows": cap_rows,
+        "figures": figures,
+        "metric_tables": metric_tables,
+        "metric_names": METRICS,
+        "events": events,
+        "spread": spread,
+        "event_fields": metrics.EVENT_FIELDS,
+        "design_speed": P.DESIGN_POINT_SPEED,
+        "design_altitude": P.DESIGN_POINT_ALTITUDE,
         "design_point": design,
         "invariants": metrics.invariants_table(results),
         "invariant_fields": metrics.INVARIANT_FIELDS,
-        "errata": errata, "errata_rows": errata_rows, "errata_verified": verified,
-        "verdicts": verdicts, "tolerances": tolerances,
+        "errata": errata,
+        "errata_rows": errata_rows,
+        "errata_verified": verified,
+        "verdicts": verdicts,
+        "tolerances": tolerances,
         "verdict_metrics": {k: v[:2] for k, v in metrics.VERDICT_METRICS.items()},
-        "overridden": set(options.tolerances), "convergence": conv, "curves": curves,
-        "run_times": run_times, "failures": doc["check"]["failures"],
+        "overridden": set(options.tolerances),
+        "convergence": conv,
+        "curves": curves,
+        "run_times": run_times,
+        "failures": doc["check"]["failures"],
     }

@@ -18,37 +18,86 @@ EXIT_OK, EXIT_FAILED = 0, 1
 def add_parser(subparsers) -> None:
     """Register the ``report`` subcommand."""
     p = subparsers.add_parser(
-        "report", help="run every backend, compare them and write an HTML validation report",
+        "report",
+        help="run every backend, compare them and write an HTML validation report",
         description="Run the backends on a scenario (in parallel processes), compare them "
         "with the reference backend and write DIR/index.html with its figures, plus "
-        "metrics.json, metrics.csv and each backend's trajectory CSV.")
+        "metrics.json, metrics.csv and each backend's trajectory CSV.",
+    )
     p.add_argument("scenario", help="scenario TOML file (see models/)")
-    p.add_argument("--set", dest="overrides", action="append", default=[],
-                   metavar="SECTION.KEY=VALUE", help="override a scenario key (repeatable)")
-    p.add_argument("--backends", default=None, metavar="A,B,...",
-                   help="backends to run, comma-separated (default: all registered)")
-    p.add_argument("--reference-backend", default="lagrange", metavar="NAME",
-                   help="the backend the others are compared with (default: lagrange)")
-    p.add_argument("--reference-curve", dest="curves", action="append", default=[],
-                   metavar="FILE.csv", help="external curve to overlay and score: a 't' "
-                   "column and MODEL.md §7 channel names, SI units (repeatable)")
-    p.add_argument("--convergence", action="store_true",
-                   help="add the work-precision study (several tolerances or steps each)")
-    p.add_argument("--tolerance", dest="tolerances", action="append", default=[],
-                   metavar="BACKEND.METRIC=VALUE",
-                   help="override one tolerance of crosscheck.tolerances.AGREEMENT")
-    p.add_argument("--out", default=None, metavar="DIR",
-                   help="output directory (default: reports/<scenario name>)")
-    p.add_argument("--check", action="store_true",
-                   help="exit with status 1 if any backend fails or breaks a tolerance")
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="SECTION.KEY=VALUE",
+        help="override a scenario key (repeatable)",
+    )
+    p.add_argument(
+        "--backends",
+        default=None,
+        metavar="A,B,...",
+        help="backends to run, comma-separated (default: all registered)",
+    )
+    p.add_argument(
+        "--reference-backend",
+        default="lagrange",
+        metavar="NAME",
+        help="the backend the others are compared with (default: lagrange)",
+    )
+    p.add_argument(
+        "--reference-curve",
+        dest="curves",
+        action="append",
+        default=[],
+        metavar="FILE.csv",
+        help="external curve to overlay and score: a 't' "
+        "column and MODEL.md §7 channel names, SI units (repeatable)",
+    )
+    p.add_argument(
+        "--convergence",
+        action="store_true",
+        help="add the work-precision study (several tolerances or steps each)",
+    )
+    p.add_argument(
+        "--tolerance",
+        dest="tolerances",
+        action="append",
+        default=[],
+        metavar="BACKEND.METRIC=VALUE",
+        help="override one tolerance of crosscheck.tolerances.AGREEMENT",
+    )
+    p.add_argument(
+        "--out",
+        default=None,
+        metavar="DIR",
+        help="output directory (default: reports/<scenario name>)",
+    )
+    p.add_argument(
+        "--check",
+        action="store_true",
+        help="exit with status 1 if any backend fails or breaks a tolerance",
+    )
     p.add_argument("--jobs", type=int, default=2, help="worker processes (default: 2)")
-    p.add_argument("--timeout", type=float, default=None, metavar="SECONDS",
-                   help="record the runs not finished after SECONDS as failed and stop them "
-                   "(default: no limit)")
-    p.add_argument("--no-errata", dest="errata", action="store_false",
-                   help="skip the symbolic errata check")
-    p.add_argument("--no-progress", dest="progress", action="store_const", const=False,
-                   default=None, help="no progress bar")
+    p.add_argument(
+        "--timeout",
+        type=float,
+        default=None,
+        metavar="SECONDS",
+        help="record the runs not finished after SECONDS as failed and stop them "
+        "(default: no limit)",
+    )
+    p.add_argument(
+        "--no-errata", dest="errata", action="store_false", help="skip the symbolic errata check"
+    )
+    p.add_argument(
+        "--no-progress",
+        dest="progress",
+        action="store_const",
+        const=False,
+        default=None,
+        help="no progress bar",
+    )
     p.set_defaults(handler=run)
 
 
@@ -62,11 +111,14 @@ def parse_tolerance(text: str, known_backends) -> tuple[tuple[str, str], float]:
     if not sep or not dot:
         raise UsageError(f"--tolerance {text!r}: expected BACKEND.METRIC=VALUE")
     if backend not in known_backends:
-        raise UsageError(f"--tolerance {text!r}: unknown backend {backend!r} "
-                         f"(known: {', '.join(known_backends)})")
+        raise UsageError(
+            f"--tolerance {text!r}: unknown backend {backend!r} "
+            f"(known: {', '.join(known_backends)})"
+        )
     if metric not in VERDICT_METRICS:
-        raise UsageError(f"--tolerance {text!r}: unknown metric {metric!r} "
-                         f"(known: {', '.join(VERDICT_METRICS)})")
+        raise UsageError(
+            f"--tolerance {text!r}: unknown metric {metric!r} (known: {', '.join(VERDICT_METRICS)})"
+        )
     try:
         value = float(raw)
     except ValueError:
@@ -97,11 +149,19 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--timeout = {args.timeout:g}: must be positive")
     tolerances = dict(parse_tolerance(t, list(REGISTRY)) for t in args.tolerances)
     options = ReportOptions(
-        scenario=args.scenario, backends=tuple(dict.fromkeys(names)),
-        overrides=tuple(args.overrides), reference=args.reference_backend,
-        curves=tuple(args.curves), convergence=args.convergence, out=args.out,
-        tolerances=tolerances, jobs=args.jobs, errata=args.errata, progress=args.progress,
-        timeout=args.timeout)
+        scenario=args.scenario,
+        backends=tuple(dict.fromkeys(names)),
+        overrides=tuple(args.overrides),
+        reference=args.reference_backend,
+        curves=tuple(args.curves),
+        convergence=args.convergence,
+        out=args.out,
+        tolerances=tolerances,
+        jobs=args.jobs,
+        errata=args.errata,
+        progress=args.progress,
+        timeout=args.timeout,
+    )
     outcome = build_report(options)
     print(f"report: {outcome.out / 'index.html'} ({outcome.wall_time:.1f} s)")
     for failure in outcome.failures:

@@ -64,8 +64,12 @@ def sweep_levels(backend, scenario) -> list[ConvergencePoint]:
         return levels
     if "rtol" in names:
         ratio = settings.atol / settings.rtol if "atol" in names else None
-        return [ConvergencePoint("rtol", r, {"rtol": r} if ratio is None
-                                 else {"rtol": r, "atol": r * ratio}) for r in RTOL_LEVELS]
+        return [
+            ConvergencePoint(
+                "rtol", r, {"rtol": r} if ratio is None else {"rtol": r, "atol": r * ratio}
+            )
+            for r in RTOL_LEVELS
+        ]
     return []
 
 

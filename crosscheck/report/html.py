@@ -30,11 +30,22 @@ def git_revision(where: Path | None = None) -> str:
     """
     where = where or Path(__file__).resolve().parent
     try:
-        rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=where, check=True,
-                             capture_output=True, text=True, timeout=10).stdout.strip()
+        rev = subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"],
+            cwd=where,
+            check=True,
+            capture_output=True,
+            text=True,
+            timeout=10,
+        ).stdout.strip()
         # --no-optional-locks: a report must not write to the repository's index
-        dirty = subprocess.run(["git", "--no-optional-locks", "status", "--porcelain", "-uno"],
-                               cwd=where, capture_output=True, text=True, timeout=10).stdout
+        dirty = subprocess.run(
+            ["git", "--no-optional-locks", "status", "--porcelain", "-uno"],
+            cwd=where,
+            capture_output=True,
+            text=True,
+            timeout=10,
+        ).stdout
     except (OSError, subprocess.SubprocessError):
         return "unknown"
     if not rev:
@@ -72,16 +83,21 @@ def parameter_rows(scenario) -> list[dict[str, Any]]:
     return rows
 
 
-def capability_rows(names: Sequence[str], results: Mapping[str, BackendResult],
-                    scenario) -> tuple[list[str], list[dict[str, Any]]]:
+def capability_rows(
+    names: Sequence[str], results: Mapping[str, BackendResult], scenario
+) -> tuple[list[str], list[dict[str, Any]]]:
     """The capability matrix: flag columns (from the Capability enum) and one row a backend.
 
     Settings are those of the run; for a backend that failed, its settings for the scenario.
     """
     from ..backends import REGISTRY, Capability
 
-    flags = [c for c in Capability if c.value and c not in (Capability.APPARENT_MASS_EXACT,
-                                                            Capability.APPARENT_MASS_APPROXIMATE)]
+    flags = [
+        c
+        for c in Capability
+        if c.value
+        and c not in (Capability.APPARENT_MASS_EXACT, Capability.APPARENT_MASS_APPROXIMATE)
+    ]
     columns = [c.name.lower().replace("_", " ") for c in flags]
     rows = []
     for name in names:
@@ -96,11 +112,18 @@ def capability_rows(names: Sequence[str], results: Mapping[str, BackendResult],
             except Exception as exc:  # the settings themselves may be what failed
                 settings = {"error": str(exc)}
             engine = ""
-        rows.append({"name": name, "description": cls.description,
-                     "flags": [f in cls.capabilities for f in flags],
-                     "apparent_mass": cls.capabilities.apparent_mass,
-                     "integrator": cls.integrator, "settings": settings, "engine": engine,
-                     "status": res.status})
+        rows.append(
+            {
+                "name": name,
+                "description": cls.description,
+                "flags": [f in cls.capabilities for f in flags],
+                "apparent_mass": cls.capabilities.apparent_mass,
+                "integrator": cls.integrator,
+                "settings": settings,
+                "engine": engine,
+                "status": res.status,
+            }
+        )
     return columns, rows
 
 
@@ -128,9 +151,13 @@ def ratio(value: Any) -> str:
 
 def render(context: Mapping[str, Any]) -> str:
     """The HTML page from ``templates/report.html.j2``."""
-    env = Environment(loader=FileSystemLoader(TEMPLATES), undefined=StrictUndefined,
-                      autoescape=select_autoescape(("html", "j2")), trim_blocks=True,
-                      lstrip_blocks=True)
+    env = Environment(
+        loader=FileSystemLoader(TEMPLATES),
+        undefined=StrictUndefined,
+        autoescape=select_autoescape(("html", "j2")),
+        trim_blocks=True,
+        lstrip_blocks=True,
+    )
     env.filters["num"] = num
     env.filters["ratio"] = ratio
     return env.get_template("report.html.j2").render(**context)

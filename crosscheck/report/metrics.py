@@ -31,8 +31,9 @@ from .runner import BackendResult
 
 
 # ----------------------------------------------------------------------------- comparisons
-def reference_comparisons(results: Mapping[str, BackendResult],
-                          reference: str) -> dict[str, Comparison | str]:
+def reference_comparisons(
+    results: Mapping[str, BackendResult], reference: str
+) -> dict[str, Comparison | str]:
     """Each successful backend (the reference included) against the reference backend.
 
     A value is the :class:`Comparison`, or the error text when it cannot be compared.
@@ -91,8 +92,9 @@ class Verdict:
         return self.status in ("pass", "no declared tolerance")
 
 
-def effective_tolerances(table: Mapping[str, Mapping[str, float]],
-                         overrides: Mapping[tuple[str, str], float]) -> dict[str, dict]:
+def effective_tolerances(
+    table: Mapping[str, Mapping[str, float]], overrides: Mapping[tuple[str, str], float]
+) -> dict[str, dict]:
     """A copy of ``table`` with ``(backend, metric) -> value`` overrides applied."""
     out = {b: dict(m) for b, m in table.items()}
     for (backend, metric), value in overrides.items():
@@ -100,8 +102,12 @@ def effective_tolerances(table: Mapping[str, Mapping[str, float]],
     return out
 
 
-def verdicts(results: Mapping[str, BackendResult], comparisons: Mapping[str, Comparison | str],
-             reference: str, tolerances: Mapping[str, Mapping[str, float]]) -> dict[str, Verdict]:
+def verdicts(
+    results: Mapping[str, BackendResult],
+    comparisons: Mapping[str, Comparison | str],
+    reference: str,
+    tolerances: Mapping[str, Mapping[str, float]],
+) -> dict[str, Verdict]:
     """Every backend's verdict against ``tolerances`` (backend -> metric -> tolerance)."""
     ref = results.get(reference)
     out = {}
@@ -111,8 +117,9 @@ def verdicts(results: Mapping[str, BackendResult], comparisons: Mapping[str, Com
             continue
         declared = tolerances.get(name, {})
         if not declared:
-            out[name] = Verdict(name, "no declared tolerance",
-                                note="no entry in crosscheck.tolerances.AGREEMENT")
+            out[name] = Verdict(
+                name, "no declared tolerance", note="no entry in crosscheck.tolerances.AGREEMENT"
+            )
             continue
         cmp = comparisons.get(name)
         checks = []
@@ -137,8 +144,7 @@ def verdicts(results: Mapping[str, BackendResult], comparisons: Mapping[str, Com
 #: event quantity -> (label, unit)
 EVENT_FIELDS: dict[str, tuple[str, str]] = {
     "v_design": (f"speed at {P.DESIGN_POINT_ALTITUDE:g} m", "m/s"),
-    "dv_design": (f"speed at {P.DESIGN_POINT_ALTITUDE:g} m − {P.DESIGN_POINT_SPEED:g} m/s",
-                  "m/s"),
+    "dv_design": (f"speed at {P.DESIGN_POINT_ALTITUDE:g} m − {P.DESIGN_POINT_SPEED:g} m/s", "m/s"),
     "t_design": (f"time of the {P.DESIGN_POINT_ALTITUDE:g} m crossing", "s"),
     "peak_tension": ("peak riser tension", "N"),
     "t_peak_tension": ("time of the peak tension", "s"),
@@ -165,14 +171,20 @@ def events_table(results: Mapping[str, BackendResult]) -> tuple[dict[str, dict],
             "t_design": d["t"] if d else None,
             "peak_tension": pk["tension"] if pk else None,
             "t_peak_tension": pk["t"] if pk else None,
-            "t_stop": st["t"], "x_stop": st["x_b"], "v_stop": st["v_b"],
+            "t_stop": st["t"],
+            "x_stop": st["x_b"],
+            "v_stop": st["v_b"],
         }
     spread = {}
     for key in EVENT_FIELDS:
         values = [float(r[key]) for r in rows.values() if r[key] is not None]
         if values:
-            spread[key] = {"min": min(values), "max": max(values),
-                           "spread": max(values) - min(values), "n": len(values)}
+            spread[key] = {
+                "min": min(values),
+                "max": max(values),
+                "spread": max(values) - min(values),
+                "n": len(values),
+            }
     return rows, spread
 
 
@@ -210,48 +222,70 @@ class DesignPoint:
         vt, vp = self.terminal_speed, self.terminal_speed_parachute_only
         terminal = f"{vt:.1f} m/s; {vp:.1f} m/s from the parachute alone"
         if v > vp:
-            text = (f"{v:g} m/s exceeds the terminal speed at {h:g} m ({terminal}): the "
-                    f"design point is met only while still decelerating")
+            text = (
+                f"{v:g} m/s exceeds the terminal speed at {h:g} m ({terminal}): the "
+                f"design point is met only while still decelerating"
+            )
         elif v > vt:
-            text = (f"{v:g} m/s exceeds the terminal speed at {h:g} m ({terminal}) but not "
-                    f"the parachute-only one: the design point is met while still "
-                    f"decelerating, unless the projectile's drag is smaller than assumed")
+            text = (
+                f"{v:g} m/s exceeds the terminal speed at {h:g} m ({terminal}) but not "
+                f"the parachute-only one: the design point is met while still "
+                f"decelerating, unless the projectile's drag is smaller than assumed"
+            )
         else:
-            text = (f"{v:g} m/s does not exceed the terminal speed at {h:g} m ({terminal}): "
-                    f"the design point does not require the descent to be still "
-                    f"decelerating")
+            text = (
+                f"{v:g} m/s does not exceed the terminal speed at {h:g} m ({terminal}): "
+                f"the design point does not require the descent to be still "
+                f"decelerating"
+            )
         reached = [s for s in self.backend_speeds.values() if s is not None]
         if reached:
             lo, hi = min(reached), max(reached)
-            span = f"{lo:.2f} m/s" if f"{lo:.2f}" == f"{hi:.2f}" else \
-                f"{lo:.2f}–{hi:.2f} m/s"
-            state = ("above the terminal speed, still decelerating" if lo > vt else
-                     "not above the terminal speed" if hi <= vt else
-                     "partly above the terminal speed")
+            span = f"{lo:.2f} m/s" if f"{lo:.2f}" == f"{hi:.2f}" else f"{lo:.2f}–{hi:.2f} m/s"
+            state = (
+                "above the terminal speed, still decelerating"
+                if lo > vt
+                else "not above the terminal speed"
+                if hi <= vt
+                else "partly above the terminal speed"
+            )
             text += f"; the backends cross {h:g} m at {span}, {state}"
         return text + "."
 
     def as_dict(self) -> dict[str, Any]:
-        return {"altitude": self.altitude, "speed": self.speed, "density": self.density,
-                "terminal_speed_1000m": self.terminal_speed,
-                "terminal_speed_1000m_parachute_only": self.terminal_speed_parachute_only,
-                "backend_speeds": dict(self.backend_speeds), "conclusion": self.conclusion}
+        return {
+            "altitude": self.altitude,
+            "speed": self.speed,
+            "density": self.density,
+            "terminal_speed_1000m": self.terminal_speed,
+            "terminal_speed_1000m_parachute_only": self.terminal_speed_parachute_only,
+            "backend_speeds": dict(self.backend_speeds),
+            "conclusion": self.conclusion,
+        }
 
 
-def design_point(p: np.ndarray, events: Mapping[str, Mapping[str, Any]] | None = None,
-                 altitude: float = P.DESIGN_POINT_ALTITUDE,
-                 speed: float = P.DESIGN_POINT_SPEED) -> DesignPoint:
+def design_point(
+    p: np.ndarray,
+    events: Mapping[str, Mapping[str, Any]] | None = None,
+    altitude: float = P.DESIGN_POINT_ALTITUDE,
+    speed: float = P.DESIGN_POINT_SPEED,
+) -> DesignPoint:
     """The design point (``speed`` at ``altitude``) against the terminal speeds there.
 
     ``p``: the packed scenario (:func:`crosscheck.physics.params.pack`); ``events``: the
     rows of :func:`events_table`, for the backends' speeds at the design altitude.
     """
     return DesignPoint(
-        altitude=float(altitude), speed=float(speed), density=float(density(altitude, p)),
+        altitude=float(altitude),
+        speed=float(speed),
+        density=float(density(altitude, p)),
         terminal_speed=terminal_speed(p, altitude),
         terminal_speed_parachute_only=terminal_speed(p, altitude, parachute_only=True),
-        backend_speeds={n: (None if r.get("v_design") is None else float(r["v_design"]))
-                        for n, r in (events or {}).items()})
+        backend_speeds={
+            n: (None if r.get("v_design") is None else float(r["v_design"]))
+            for n, r in (events or {}).items()
+        },
+    )
 
 
 # ----------------------------------------------------------------------------- invariants
@@ -283,12 +317,19 @@ def run_times(results: Mapping[str, BackendResult]) -> dict[str, dict[str, float
     for name, res in results.items():
         if res.ok:
             wall = float(res.trajectory.meta["wall_time"])
-            out[name] = {"wall_time": wall, "ratio": wall / fastest if fastest > 0 else math.nan,
-                         "prepare_time": float(res.trajectory.meta.get("prepare_time", 0.0)),
-                         "elapsed": res.elapsed}
+            out[name] = {
+                "wall_time": wall,
+                "ratio": wall / fastest if fastest > 0 else math.nan,
+                "prepare_time": float(res.trajectory.meta.get("prepare_time", 0.0)),
+                "elapsed": res.elapsed,
+            }
         else:
-            out[name] = {"wall_time": None, "ratio": None, "prepare_time": None,
-                         "elapsed": res.elapsed}
+            out[name] = {
+                "wall_time": None,
+                "ratio": None,
+                "prepare_time": None,
+                "elapsed": res.elapsed,
+            }
     return out
 
 
@@ -311,8 +352,9 @@ class CurveScore:
     @property
     def failed(self) -> bool:
         """True when the curve could not be scored against any backend."""
-        return self.error is not None or not any(isinstance(s, Comparison)
-                                                 for s in self.scores.values())
+        return self.error is not None or not any(
+            isinstance(s, Comparison) for s in self.scores.values()
+        )
 
 
 def read_curve(path: str | Path) -> pd.DataFrame:
@@ -323,8 +365,7 @@ def read_curve(path: str | Path) -> pd.DataFrame:
     """
     try:
         frame = pd.read_csv(path, comment="#")
-    except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) \
-            as exc:
+    except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
         raise ComparisonError(f"{path}: cannot be read as CSV ({exc})") from None
     frame.columns = [str(c).strip() for c in frame.columns]
     if "t" not in frame:
@@ -365,8 +406,9 @@ def score_curve(path: str | Path, results: Mapping[str, BackendResult]) -> Curve
             score.scores[name] = "no channel in common"
             continue
         try:
-            score.scores[name] = compare_frames(data, curve, name=name,
-                                                reference_name=score.label, channels=channels)
+            score.scores[name] = compare_frames(
+                data, curve, name=name, reference_name=score.label, channels=channels
+            )
         except ComparisonError as exc:
             score.scores[name] = str(exc)
     if not score.scores:
@@ -384,8 +426,9 @@ class ConvergenceRow:
     error: str | None = None
 
 
-def convergence_table(results: Mapping[str, BackendResult],
-                      reference: str) -> dict[str, ConvergenceRow]:
+def convergence_table(
+    results: Mapping[str, BackendResult], reference: str
+) -> dict[str, ConvergenceRow]:
     """Per backend: each level's setting, wall time (s), error against the reference (m)."""
     ref = results.get(reference)
     out = {}
@@ -401,12 +444,21 @@ def convergence_table(results: Mapping[str, BackendResult],
                     err = position_difference(p.samples, ref.trajectory.data)
                 except ComparisonError as exc:
                     note = str(exc)
-            rows.append({"value": p.value, "wall_time": None if p.error else p.wall_time,
-                         "error_m": err, "failure": note})
-        out[name] = ConvergenceRow(name, points[0].parameter if points else None, tuple(rows),
-                                   observed_order(points),
-                                   res.convergence_error or (None if points else
-                                                             "no step or tolerance setting"))
+            rows.append(
+                {
+                    "value": p.value,
+                    "wall_time": None if p.error else p.wall_time,
+                    "error_m": err,
+                    "failure": note,
+                }
+            )
+        out[name] = ConvergenceRow(
+            name,
+            points[0].parameter if points else None,
+            tuple(rows),
+            observed_order(points),
+            res.convergence_error or (None if points else "no step or tolerance setting"),
+        )
     return out
 
 
@@ -417,18 +469,35 @@ def comparison_dict(cmp: Comparison | str | None) -> dict | None:
     return None
 
 
-def metrics_rows(comparisons: Mapping[str, Comparison | str], reference: str,
-                 curves: list[CurveScore]) -> pd.DataFrame:
+def metrics_rows(
+    comparisons: Mapping[str, Comparison | str], reference: str, curves: list[CurveScore]
+) -> pd.DataFrame:
     """One row per (kind, backend, reference, channel) with the metrics, for metrics.csv."""
     rows = []
     for name, cmp in comparisons.items():
         if name != reference and isinstance(cmp, Comparison):
-            rows += [{"kind": "backend", "backend": name, "reference": reference,
-                      "channel": c, **m.as_dict()} for c, m in cmp.channels.items()]
+            rows += [
+                {
+                    "kind": "backend",
+                    "backend": name,
+                    "reference": reference,
+                    "channel": c,
+                    **m.as_dict(),
+                }
+                for c, m in cmp.channels.items()
+            ]
     for curve in curves:
         for name, cmp in curve.scores.items():
             if isinstance(cmp, Comparison):
-                rows += [{"kind": "curve", "backend": name, "reference": curve.label,
-                          "channel": c, **m.as_dict()} for c, m in cmp.channels.items()]
+                rows += [
+                    {
+                        "kind": "curve",
+                        "backend": name,
+                        "reference": curve.label,
+                        "channel": c,
+                        **m.as_dict(),
+                    }
+                    for c, m in cmp.channels.items()
+                ]
     columns = ["kind", "backend", "reference", "channel", *METRICS, "t_worst", "n"]
     return pd.DataFrame(rows, columns=columns)

@@ -72,14 +72,15 @@ def _describe(exc: BaseException) -> str:
 
     text = " ".join(str(exc).split())
     if len(text) > MAX_ERROR:
-        text = text[:MAX_ERROR - 1] + "…"
+        text = text[: MAX_ERROR - 1] + "…"
     if isinstance(exc, BackendError):
         return text
     return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
 
 
-def _run_backend(scenario_path: str, overrides: Sequence[str], name: str,
-                 convergence: bool) -> BackendResult:
+def _run_backend(
+    scenario_path: str, overrides: Sequence[str], name: str, convergence: bool
+) -> BackendResult:
     """Worker: one backend's default run, then its convergence sweep (if asked)."""
     from ..backends import get_backend
     from ..scenario import load_scenario
@@ -90,9 +91,13 @@ def _run_backend(scenario_path: str, overrides: Sequence[str], name: str,
         backend = get_backend(name)
         trajectory = backend.run(scenario)
     except Exception as exc:  # any failure of a backend is reported, never raised
-        return BackendResult(name, "failed", error=_describe(exc),
-                             elapsed=time.perf_counter() - t0,
-                             traceback=traceback.format_exc(limit=-8))
+        return BackendResult(
+            name,
+            "failed",
+            error=_describe(exc),
+            elapsed=time.perf_counter() - t0,
+            traceback=traceback.format_exc(limit=-8),
+        )
     result = BackendResult(name, "ok", trajectory=trajectory, elapsed=time.perf_counter() - t0)
     if convergence:
         try:
@@ -103,8 +108,11 @@ def _run_backend(scenario_path: str, overrides: Sequence[str], name: str,
         for level in levels:
             try:
                 tr = backend.run(scenario, **level.settings)
-                result.convergence.append(level.done(
-                    tr.meta["wall_time"], tr.data.loc[:, list(CONVERGENCE_COLUMNS)].copy()))
+                result.convergence.append(
+                    level.done(
+                        tr.meta["wall_time"], tr.data.loc[:, list(CONVERGENCE_COLUMNS)].copy()
+                    )
+                )
             except Exception as exc:
                 result.convergence.append(level.failed(_describe(exc)))
     return result
@@ -131,10 +139,17 @@ def _label(result: BackendResult | ErrataResult, name: str) -> str:
     return f"{name}: {state} ({result.elapsed:.1f} s)"
 
 
-def run_all(scenario_path: str, overrides: Sequence[str], names: Sequence[str], *,
-            convergence: bool = False, errata: bool = True, jobs: int = 2,
-            progress: bool | None = None, timeout: float | None = None,
-            ) -> tuple[dict[str, BackendResult], ErrataResult | None]:
+def run_all(
+    scenario_path: str,
+    overrides: Sequence[str],
+    names: Sequence[str],
+    *,
+    convergence: bool = False,
+    errata: bool = True,
+    jobs: int = 2,
+    progress: bool | None = None,
+    timeout: float | None = None,
+) -> tuple[dict[str, BackendResult], ErrataResult | None]:
     """Run every backend of ``names`` (and the errata check) in ``jobs`` processes.
 
     ``progress``: True shows a tqdm bar on stderr, None shows it when stderr is a terminal;
@@ -144,13 +159,20 @@ def run_all(scenario_path: str, overrides: Sequence[str], names: Sequence[str], 
     """
     from tqdm import tqdm
 
-    tasks: list[tuple[str, tuple]] = [(n, (_run_backend, scenario_path, list(overrides), n,
-                                           convergence)) for n in names]
+    tasks: list[tuple[str, tuple]] = [
+        (n, (_run_backend, scenario_path, list(overrides), n, convergence)) for n in names
+    ]
     if errata:
         tasks.append((ERRATA_TASK, (_run_errata,)))
     done: dict[str, Any] = {}
-    bar = tqdm(total=len(tasks), desc="crosscheck report", unit="task", file=sys.stderr,
-               disable=None if progress is None else not progress, dynamic_ncols=True)
+    bar = tqdm(
+        total=len(tasks),
+        desc="crosscheck report",
+        unit="task",
+        file=sys.stderr,
+        disable=None if progress is None else not progress,
+        dynamic_ncols=True,
+    )
     deadline = None if timeout is None else time.monotonic() + timeout
     try:
         broken = _execute(tasks, jobs, done, bar, deadline, timeout)
@@ -179,9 +201,14 @@ def _timed_out(name: str, call: tuple, timeout: float) -> BackendResult | Errata
     return BackendResult(name, "failed", error=msg, elapsed=timeout)
 
 
-def _execute(tasks: list[tuple[str, tuple]], jobs: int, done: dict[str, Any], bar,
-             deadline: float | None = None, timeout: float | None = None,
-             ) -> list[tuple[str, tuple]]:
+def _execute(
+    tasks: list[tuple[str, tuple]],
+    jobs: int,
+    done: dict[str, Any],
+    bar,
+    deadline: float | None = None,
+    timeout: float | None = None,
+) -> list[tuple[str, tuple]]:
     """Run ``tasks`` in a pool; returns those lost to a broken pool (a dead worker).
 
     Tasks still running at ``deadline`` (time.monotonic) are recorded as timed out.
@@ -190,8 +217,7 @@ def _execute(tasks: list[tuple[str, tuple]], jobs: int, done: dict[str, Any], ba
 
     broken = []
     context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=max(1, min(jobs, len(tasks))),
-                             mp_context=context) as pool:
+    with ProcessPoolExecutor(max_workers=max(1, min(jobs, len(tasks))), mp_context=context) as pool:
         futures = {pool.submit(*call): (name, call) for name, call in tasks}
         wait = None if deadline is None else max(0.0, deadline - time.monotonic())
         try:
@@ -222,4 +248,3 @@ def _execute(tasks: list[tuple[str, tuple]], jobs: int, done: dict[str, Any], ba
                 future.cancel()
             raise
     return broken
-

@@ -11,10 +11,18 @@ import importlib
 from typing import Any
 
 _EXPORTS = {
-    "Design": "design", "build_design": "design", "open_executor": "executor",
-    "DEFAULT_METRICS": "outputs", "METRICS": "outputs", "design_outputs": "outputs",
-    "parse_spec": "spec", "parse_specs": "spec", "resolve": "spec",
-    "Study": "study", "make_design": "study", "run_study": "study",
+    "Design": "design",
+    "build_design": "design",
+    "open_executor": "executor",
+    "DEFAULT_METRICS": "outputs",
+    "METRICS": "outputs",
+    "design_outputs": "outputs",
+    "parse_spec": "spec",
+    "parse_specs": "spec",
+    "resolve": "spec",
+    "Study": "study",
+    "make_design": "study",
+    "run_study": "study",
 }
 __all__ = sorted(_EXPORTS)
 

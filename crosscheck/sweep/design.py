@@ -76,14 +76,19 @@ class Design:
     def identity(self) -> dict[str, Any]:
         """What makes two designs the same (checked by ``--resume``)."""
         return {
-            "method": self.method, "samples": self.samples, "seed": self.seed,
+            "method": self.method,
+            "samples": self.samples,
+            "seed": self.seed,
             "parameters": [{"key": p.key, "nominal": p.nominal} for p in self.parameters],
             "cases_digest": self.digest(),
         }
 
     def digest(self) -> str:
-        text = json.dumps({k: [_python(v) for v in self.cases[k]] for k in self.cases.columns},
-                          sort_keys=True, default=str)
+        text = json.dumps(
+            {k: [_python(v) for v in self.cases[k]] for k in self.cases.columns},
+            sort_keys=True,
+            default=str,
+        )
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
@@ -91,13 +96,20 @@ def _python(value: Any) -> Any:
     return value.item() if isinstance(value, np.generic) else value
 
 
-def _frame(parameters: Sequence[Parameter], rows: list[tuple[Any, ...]],
-           roles: list[str], varied: list[str]) -> pd.DataFrame:
+def _frame(
+    parameters: Sequence[Parameter],
+    rows: list[tuple[Any, ...]],
+    roles: list[str],
+    varied: list[str],
+) -> pd.DataFrame:
     data: dict[str, Any] = {"role": roles, "varied": varied}
     for i, p in enumerate(parameters):
         column = [r[i] for r in rows]
-        data[p.key] = column if not all(isinstance(v, float) for v in column) \
+        data[p.key] = (
+            column
+            if not all(isinstance(v, float) for v in column)
             else np.asarray(column, dtype=float)
+        )
     frame = pd.DataFrame(data)
     frame.index.name = "case"
     return frame
@@ -106,15 +118,23 @@ def _frame(parameters: Sequence[Parameter], rows: list[tuple[Any, ...]],
 def _problem(parameters: Sequence[Parameter], method: str) -> dict[str, Any]:
     for p in parameters:
         if p.bounds is None:
-            raise ScenarioError(SOURCE, p.key, p.spec.text,
-                                f"{method} needs numeric bounds: a range, a ±N% band or a list "
-                                "of at least two numbers")
-    return {"num_vars": len(parameters), "names": [p.key for p in parameters],
-            "bounds": [list(p.bounds) for p in parameters]}
+            raise ScenarioError(
+                SOURCE,
+                p.key,
+                p.spec.text,
+                f"{method} needs numeric bounds: a range, a ±N% band or a list "
+                "of at least two numbers",
+            )
+    return {
+        "num_vars": len(parameters),
+        "names": [p.key for p in parameters],
+        "bounds": [list(p.bounds) for p in parameters],
+    }
 
 
-def build_design(method: str, parameters: Sequence[Parameter], samples: int | None = None,
-                 seed: int = 1) -> Design:
+def build_design(
+    method: str, parameters: Sequence[Parameter], samples: int | None = None, seed: int = 1
+) -> Design:
     """The cases of ``method`` over ``parameters`` (see the module docstring)."""
     if method not in METHODS:
         raise ScenarioError("--method", "method", method, f"must be one of {', '.join(METHODS)}")
@@ -124,9 +144,13 @@ def build_design(method: str, parameters: Sequence[Parameter], samples: int | No
     problem = None
     if method in ("grid", "oat"):
         if samples is not None:
-            raise ScenarioError("--samples", "samples", samples,
-                                "only morris and sobol take a sample count (a grid's or a "
-                                "one-at-a-time sweep's levels come from the specs)")
+            raise ScenarioError(
+                "--samples",
+                "samples",
+                samples,
+                "only morris and sobol take a sample count (a grid's or a "
+                "one-at-a-time sweep's levels come from the specs)",
+            )
         if method == "grid":
             n = int(np.prod([len(p.levels) for p in parameters]))
             if n > MAX_CASES:
@@ -140,7 +164,7 @@ def build_design(method: str, parameters: Sequence[Parameter], samples: int | No
                 for level in p.levels:
                     if repr(level) == repr(p.nominal):
                         continue
-                    rows.append(nominal[:i] + (level,) + nominal[i + 1:])
+                    rows.append(nominal[:i] + (level,) + nominal[i + 1 :])
                     roles.append("sample")
                     varied.append(p.key)
     else:
@@ -153,8 +177,9 @@ def build_design(method: str, parameters: Sequence[Parameter], samples: int | No
             rows.append(tuple(float(v) for v in r))
             roles.append("sample")
             varied.append("")
-    return Design(method, parameters, _frame(parameters, rows, roles, varied), samples, seed,
-                  problem)
+    return Design(
+        method, parameters, _frame(parameters, rows, roles, varied), samples, seed, problem
+    )
 
 
 def _salib_sample(method: str, problem: dict[str, Any], samples: int, seed: int) -> np.ndarray:
@@ -165,9 +190,13 @@ def _salib_sample(method: str, problem: dict[str, Any], samples: int, seed: int)
     from SALib.sample import sobol
 
     if samples & (samples - 1):
-        raise ScenarioError("--samples", "samples", samples,
-                            "sobol needs a power of 2 (the Sobol' sequence's balance "
-                            "properties hold only then), e.g. 32, 64, 128")
+        raise ScenarioError(
+            "--samples",
+            "samples",
+            samples,
+            "sobol needs a power of 2 (the Sobol' sequence's balance "
+            "properties hold only then), e.g. 32, 64, 128",
+        )
     with warnings.catch_warnings():
         # SALib warns when N exceeds skip_values; the scrambled sequence needs no skip
         warnings.simplefilter("ignore", UserWarning)

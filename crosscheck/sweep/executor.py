@@ -54,8 +54,9 @@ def _ignore_sigint() -> None:
 
 
 @contextmanager
-def open_executor(kind: str = "processes", workers: int | None = None,
-                  scheduler: str | None = None) -> Iterator[Pool]:
+def open_executor(
+    kind: str = "processes", workers: int | None = None, scheduler: str | None = None
+) -> Iterator[Pool]:
     """Start (and on exit stop) an executor of ``kind``; see the module docstring."""
     if kind not in EXECUTORS:
         raise ExecutorError(f"--executor {kind!r}: must be one of {', '.join(EXECUTORS)}")
@@ -66,8 +67,11 @@ def open_executor(kind: str = "processes", workers: int | None = None,
             raise ExecutorError("--scheduler needs --executor dask")
         n = workers or default_workers()
         # spawn: a clean interpreter per worker (no threads or locks inherited by fork)
-        executor = cf.ProcessPoolExecutor(max_workers=n, initializer=_ignore_sigint,
-                                          mp_context=multiprocessing.get_context("spawn"))
+        executor = cf.ProcessPoolExecutor(
+            max_workers=n,
+            initializer=_ignore_sigint,
+            mp_context=multiprocessing.get_context("spawn"),
+        )
         try:
             yield Pool(executor, n, kind, f"{n} local processes")
         finally:
@@ -99,8 +103,13 @@ def _dask_client(workers: int | None, scheduler: str | None):
             client.close()
         return
     n = workers or default_workers()
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=logging.ERROR)
+    cluster = LocalCluster(
+        n_workers=n,
+        threads_per_worker=1,
+        processes=True,
+        dashboard_address=None,
+        silence_logs=logging.ERROR,
+    )
     client = Client(cluster)
     try:
         yield client, f"Dask LocalCluster of {n} workers"

@@ -21,25 +21,33 @@ import pandas as pd
 from .design import MORRIS_LEVELS, Design
 from .worker import OK
 
-__all__ = ["metric_matrix", "oat_table", "morris_table", "sobol_table", "indices_table",
-           "CONF_LEVEL", "RESAMPLES"]
+__all__ = [
+    "metric_matrix",
+    "oat_table",
+    "morris_table",
+    "sobol_table",
+    "indices_table",
+    "CONF_LEVEL",
+    "RESAMPLES",
+]
 
 CONF_LEVEL = 0.95
 RESAMPLES = 200
 
 
-def metric_matrix(design: Design, results: pd.DataFrame, backend: str,
-                  metric: str) -> pd.Series:
+def metric_matrix(design: Design, results: pd.DataFrame, backend: str, metric: str) -> pd.Series:
     """The metric per case id (NaN for a failed or missing run), over all design cases."""
     rows = results[(results["backend"] == backend)]
-    values = rows[metric].where(rows["status"] == OK).to_numpy(dtype=float) \
-        if len(rows) else np.array([])
+    values = (
+        rows[metric].where(rows["status"] == OK).to_numpy(dtype=float)
+        if len(rows)
+        else np.array([])
+    )
     series = pd.Series(values, index=rows["case"].to_numpy(dtype=int), dtype=float)
     return series.reindex(design.cases.index)
 
 
-def oat_table(design: Design, results: pd.DataFrame, backend: str,
-              metric: str) -> pd.DataFrame:
+def oat_table(design: Design, results: pd.DataFrame, backend: str, metric: str) -> pd.DataFrame:
     """One-at-a-time: per parameter, the metric at the lowest and highest level."""
     y = metric_matrix(design, results, backend, metric)
     nominal = float(y.loc[0])
@@ -53,15 +61,24 @@ def oat_table(design: Design, results: pd.DataFrame, backend: str,
         order = numeric.sort_values().index if numeric.notna().all() else cases
         lo_case, hi_case = order[0], order[-1]
         lo, hi = float(y.loc[lo_case]), float(y.loc[hi_case])
-        out.append({"backend": backend, "metric": metric, "parameter": p.key,
-                    "low_value": values.loc[lo_case], "high_value": values.loc[hi_case],
-                    "nominal_value": p.nominal, "at_low": lo, "at_high": hi,
-                    "at_nominal": nominal, "swing": hi - lo})
+        out.append(
+            {
+                "backend": backend,
+                "metric": metric,
+                "parameter": p.key,
+                "low_value": values.loc[lo_case],
+                "high_value": values.loc[hi_case],
+                "nominal_value": p.nominal,
+                "at_low": lo,
+                "at_high": hi,
+                "at_nominal": nominal,
+                "swing": hi - lo,
+            }
+        )
     return pd.DataFrame(out)
 
 
-def morris_table(design: Design, results: pd.DataFrame, backend: str,
-                 metric: str) -> pd.DataFrame:
+def morris_table(design: Design, results: pd.DataFrame, backend: str, metric: str) -> pd.DataFrame:
     """Morris μ, μ*, σ and the confidence interval of μ* (SALib)."""
     from SALib.analyze import morris
 
@@ -70,24 +87,50 @@ def morris_table(design: Design, results: pd.DataFrame, backend: str,
     x = sample[design.keys].to_numpy(dtype=float)
     y = metric_matrix(design, results, backend, metric).loc[sample.index].to_numpy()
     traj = len(y) // (d + 1)
-    good = [k for k in range(traj) if np.isfinite(y[k * (d + 1):(k + 1) * (d + 1)]).all()]
+    good = [k for k in range(traj) if np.isfinite(y[k * (d + 1) : (k + 1) * (d + 1)]).all()]
     rows = {"backend": backend, "metric": metric, "trajectories": len(good)}
     if len(good) < 2:
-        return pd.DataFrame([{**rows, "parameter": k, "mu": np.nan, "mu_star": np.nan,
-                              "sigma": np.nan, "mu_star_conf": np.nan} for k in design.keys])
+        return pd.DataFrame(
+            [
+                {
+                    **rows,
+                    "parameter": k,
+                    "mu": np.nan,
+                    "mu_star": np.nan,
+                    "sigma": np.nan,
+                    "mu_star_conf": np.nan,
+                }
+                for k in design.keys
+            ]
+        )
     idx = np.concatenate([np.arange(k * (d + 1), (k + 1) * (d + 1)) for k in good])
     with warnings.catch_warnings(), np.errstate(all="ignore"):
         warnings.simplefilter("ignore")
-        si = morris.analyze(design.problem, x[idx], y[idx], num_resamples=RESAMPLES,
-                            conf_level=CONF_LEVEL, num_levels=MORRIS_LEVELS, seed=design.seed)
-    return pd.DataFrame([{**rows, "parameter": k, "mu": float(si["mu"][i]),
-                          "mu_star": float(si["mu_star"][i]), "sigma": float(si["sigma"][i]),
-                          "mu_star_conf": float(si["mu_star_conf"][i])}
-                         for i, k in enumerate(design.keys)])
+        si = morris.analyze(
+            design.problem,
+            x[idx],
+            y[idx],
+            num_resamples=RESAMPLES,
+            conf_level=CONF_LEVEL,
+            num_levels=MORRIS_LEVELS,
+            seed=design.seed,
+        )
+    return pd.DataFrame(
+        [
+            {
+                **rows,
+                "parameter": k,
+                "mu": float(si["mu"][i]),
+                "mu_star": float(si["mu_star"][i]),
+                "sigma": float(si["sigma"][i]),
+                "mu_star_conf": float(si["mu_star_conf"][i]),
+            }
+            for i, k in enumerate(design.keys)
+        ]
+    )
 
 
-def sobol_table(design: Design, results: pd.DataFrame, backend: str,
-                metric: str) -> pd.DataFrame:
+def sobol_table(design: Design, results: pd.DataFrame, backend: str, metric: str) -> pd.DataFrame:
     """Sobol S1 and ST with their confidence intervals (SALib); NaN when runs are missing."""
     from SALib.analyze import sobol
 
@@ -99,17 +142,28 @@ def sobol_table(design: Design, results: pd.DataFrame, backend: str,
         return pd.DataFrame([{**base, "parameter": k, **nan} for k in design.keys])
     with warnings.catch_warnings(), np.errstate(all="ignore"):
         warnings.simplefilter("ignore")
-        si = sobol.analyze(design.problem, y, calc_second_order=False,
-                           num_resamples=RESAMPLES, conf_level=CONF_LEVEL, seed=design.seed)
-    return pd.DataFrame([{**base, "parameter": k, **{n: float(si[n][i]) for n in nan}}
-                         for i, k in enumerate(design.keys)])
+        si = sobol.analyze(
+            design.problem,
+            y,
+            calc_second_order=False,
+            num_resamples=RESAMPLES,
+            conf_level=CONF_LEVEL,
+            seed=design.seed,
+        )
+    return pd.DataFrame(
+        [
+            {**base, "parameter": k, **{n: float(si[n][i]) for n in nan}}
+            for i, k in enumerate(design.keys)
+        ]
+    )
 
 
 _TABLES = {"oat": oat_table, "morris": morris_table, "sobol": sobol_table}
 
 
-def indices_table(design: Design, results: pd.DataFrame, backends: list[str],
-                  metrics: list[str]) -> pd.DataFrame:
+def indices_table(
+    design: Design, results: pd.DataFrame, backends: list[str], metrics: list[str]
+) -> pd.DataFrame:
     """Every backend's and metric's table for the design's method (empty for a grid)."""
     table = _TABLES.get(design.method)
     if table is None:

@@ -38,8 +38,14 @@ import numpy as np
 
 from ..trajectory import Trajectory
 
-__all__ = ["Metric", "METRICS", "DEFAULT_METRICS", "STEADY_FRACTION", "design_outputs",
-           "time_to_steady"]
+__all__ = [
+    "Metric",
+    "METRICS",
+    "DEFAULT_METRICS",
+    "STEADY_FRACTION",
+    "design_outputs",
+    "time_to_steady",
+]
 
 STEADY_FRACTION = 0.05  # near-steady descent: |dv_b/dt| < 5 % of g from then on
 NAN = float("nan")
@@ -90,25 +96,51 @@ def _peak_abs_deg(values: np.ndarray) -> float:
     return math.degrees(float(values.max())) if values.size else NAN
 
 
-METRICS: dict[str, Metric] = {m.name: m for m in (
-    Metric("v_design", "speed at 1000 m", "m/s",
-           lambda tr, g: _event(tr, "design_altitude", "v_b")),
-    Metric("peak_tension", "peak riser tension", "N",
-           lambda tr, g: _event(tr, "peak_tension", "tension")),
-    Metric("t_steady", "time to near-steady descent", "s", _t_steady),
-    Metric("landing_range", "range under the parachute", "m",
-           lambda tr, g: _event(tr, "stop", "x_b") - _event(tr, "deployment", "x_b")),
-    Metric("peak_alpha_deg", "peak |α_b| of the projectile", "deg",
-           lambda tr, g: _peak_abs_deg(tr["alpha_b"])),
-    Metric("v_stop", "speed at the stop", "m/s", lambda tr, g: _event(tr, "stop", "v_b")),
-    Metric("peak_alpha_p_deg", "peak |α_p| of the parachute", "deg",
-           lambda tr, g: _peak_abs_deg(tr["alpha_p"])),
-)}
-DEFAULT_METRICS: tuple[str, ...] = ("v_design", "peak_tension", "t_steady", "landing_range",
-                                    "peak_alpha_deg")
+METRICS: dict[str, Metric] = {
+    m.name: m
+    for m in (
+        Metric(
+            "v_design", "speed at 1000 m", "m/s", lambda tr, g: _event(tr, "design_altitude", "v_b")
+        ),
+        Metric(
+            "peak_tension",
+            "peak riser tension",
+            "N",
+            lambda tr, g: _event(tr, "peak_tension", "tension"),
+        ),
+        Metric("t_steady", "time to near-steady descent", "s", _t_steady),
+        Metric(
+            "landing_range",
+            "range under the parachute",
+            "m",
+            lambda tr, g: _event(tr, "stop", "x_b") - _event(tr, "deployment", "x_b"),
+        ),
+        Metric(
+            "peak_alpha_deg",
+            "peak |α_b| of the projectile",
+            "deg",
+            lambda tr, g: _peak_abs_deg(tr["alpha_b"]),
+        ),
+        Metric("v_stop", "speed at the stop", "m/s", lambda tr, g: _event(tr, "stop", "v_b")),
+        Metric(
+            "peak_alpha_p_deg",
+            "peak |α_p| of the parachute",
+            "deg",
+            lambda tr, g: _peak_abs_deg(tr["alpha_p"]),
+        ),
+    )
+}
+DEFAULT_METRICS: tuple[str, ...] = (
+    "v_design",
+    "peak_tension",
+    "t_steady",
+    "landing_range",
+    "peak_alpha_deg",
+)
 
 
-def design_outputs(tr: Trajectory, g: float,
-                   names: Sequence[str] = DEFAULT_METRICS) -> dict[str, float]:
+def design_outputs(
+    tr: Trajectory, g: float, names: Sequence[str] = DEFAULT_METRICS
+) -> dict[str, float]:
     """The named metrics of one run; ``g`` (m/s²) is the scenario's gravity."""
     return {name: METRICS[name].compute(tr, g) for name in names}

@@ -25,8 +25,15 @@ from .indices import metric_matrix
 from .outputs import METRICS
 from .worker import OK
 
-__all__ = ["tornado", "response_curves", "heatmap", "morris_bars", "sobol_bars", "spread",
-           "all_plots"]
+__all__ = [
+    "tornado",
+    "response_curves",
+    "heatmap",
+    "morris_bars",
+    "sobol_bars",
+    "spread",
+    "all_plots",
+]
 
 
 def _plt():
@@ -61,15 +68,17 @@ def _grid(n: int, ncols: int, w: float = 4.6, h: float = 3.2):
     plt = _plt()
     ncols = max(1, min(ncols, n))
     nrows = int(np.ceil(n / ncols))
-    fig, axes = plt.subplots(nrows, ncols, figsize=(w * ncols, h * nrows), squeeze=False,
-                             layout="constrained")
+    fig, axes = plt.subplots(
+        nrows, ncols, figsize=(w * ncols, h * nrows), squeeze=False, layout="constrained"
+    )
     for ax in axes.flat[n:]:
         ax.set_visible(False)
     return fig, list(axes.flat)
 
 
-def tornado(design: Design, indices: pd.DataFrame, backend: str, metrics: list[str],
-            out: Path) -> list[Path]:
+def tornado(
+    design: Design, indices: pd.DataFrame, backend: str, metrics: list[str], out: Path
+) -> list[Path]:
     if indices.empty:
         return []
     fig, axes = _grid(len(metrics), 2, w=6.0, h=1.2 + 0.5 * len(design.parameters))
@@ -83,17 +92,27 @@ def tornado(design: Design, indices: pd.DataFrame, backend: str, metrics: list[s
                 if np.isfinite(value) and np.isfinite(nominal):
                     ax.barh(y, value - nominal, left=nominal, color=color, alpha=0.8)
         ax.axvline(nominal, color="k", lw=0.8)
-        ax.set_yticks(ypos, [f"{r.parameter}\n[{_short(r.low_value)} … {_short(r.high_value)}]"
-                             for r in t.itertuples()], fontsize=7)
+        ax.set_yticks(
+            ypos,
+            [
+                f"{r.parameter}\n[{_short(r.low_value)} … {_short(r.high_value)}]"
+                for r in t.itertuples()
+            ],
+            fontsize=7,
+        )
         ax.set_xlabel(_label(metric))
         ax.set_title(f"{metric}: nominal {nominal:.4g}", fontsize=9)
         if not np.isfinite(nominal):
-            ax.text(0.5, 0.5, "no value at the nominal point", transform=ax.transAxes,
-                    ha="center")
+            ax.text(0.5, 0.5, "no value at the nominal point", transform=ax.transAxes, ha="center")
     from matplotlib.patches import Patch
 
-    fig.legend([Patch(color=LOW), Patch(color=HIGH)], ["lowest level", "highest level"],
-               fontsize=7, loc="outside lower center", ncols=2)
+    fig.legend(
+        [Patch(color=LOW), Patch(color=HIGH)],
+        ["lowest level", "highest level"],
+        fontsize=7,
+        loc="outside lower center",
+        ncols=2,
+    )
     fig.suptitle(f"one-at-a-time sensitivity ({backend})")
     return [_save(fig, out / f"tornado_{backend}.png")]
 
@@ -103,8 +122,7 @@ def _legend(fig, axes) -> None:
     for ax in axes:
         handles, labels = ax.get_legend_handles_labels()
         if handles:
-            fig.legend(handles, labels, fontsize=7, loc="outside lower center",
-                       ncols=len(handles))
+            fig.legend(handles, labels, fontsize=7, loc="outside lower center", ncols=len(handles))
             return
 
 
@@ -116,8 +134,9 @@ def _axis(values: pd.Series) -> tuple[np.ndarray, list[str] | None]:
     return np.array([labels.index(str(v)) for v in values], dtype=float), labels
 
 
-def response_curves(design: Design, results: pd.DataFrame, backend: str,
-                    metrics: list[str], out: Path) -> list[Path]:
+def response_curves(
+    design: Design, results: pd.DataFrame, backend: str, metrics: list[str], out: Path
+) -> list[Path]:
     cases = design.samples_frame()
     keys = design.keys
     fig, axes = _grid(len(metrics) * len(keys), len(keys))
@@ -130,8 +149,9 @@ def response_curves(design: Design, results: pd.DataFrame, backend: str,
             mean, lo, hi = frame.mean(), frame.min(), frame.max()
             ax.plot(mean.index, mean.to_numpy(), "o-", ms=3, label="mean over the others")
             if len(keys) > 1:
-                ax.fill_between(mean.index, lo.to_numpy(), hi.to_numpy(), alpha=0.25,
-                                label="min–max")
+                ax.fill_between(
+                    mean.index, lo.to_numpy(), hi.to_numpy(), alpha=0.25, label="min–max"
+                )
             if labels:
                 ax.set_xticks(range(len(labels)), labels)
             ax.set_xlabel(key, fontsize=8)
@@ -141,8 +161,9 @@ def response_curves(design: Design, results: pd.DataFrame, backend: str,
     return [_save(fig, out / f"response_{backend}.png")]
 
 
-def heatmap(design: Design, results: pd.DataFrame, backend: str, metrics: list[str],
-            out: Path) -> list[Path]:
+def heatmap(
+    design: Design, results: pd.DataFrame, backend: str, metrics: list[str], out: Path
+) -> list[Path]:
     if len(design.parameters) < 2:
         return []
     cases = design.samples_frame()
@@ -153,23 +174,38 @@ def heatmap(design: Design, results: pd.DataFrame, backend: str, metrics: list[s
         x1, lab1 = _axis(cases[kx])
         x2, lab2 = _axis(cases[ky])
         table = pd.DataFrame({"a": x1, "b": x2, "y": y.to_numpy()}).pivot_table(
-            index="b", columns="a", values="y", aggfunc="mean", dropna=False)
-        im = ax.pcolormesh(np.arange(table.shape[1] + 1), np.arange(table.shape[0] + 1),
-                           table.to_numpy(), shading="flat", cmap="viridis")
-        ax.set_xticks(np.arange(table.shape[1]) + 0.5,
-                      lab1 or [f"{v:.4g}" for v in table.columns], fontsize=6, rotation=45)
-        ax.set_yticks(np.arange(table.shape[0]) + 0.5,
-                      lab2 or [f"{v:.4g}" for v in table.index], fontsize=6)
+            index="b", columns="a", values="y", aggfunc="mean", dropna=False
+        )
+        im = ax.pcolormesh(
+            np.arange(table.shape[1] + 1),
+            np.arange(table.shape[0] + 1),
+            table.to_numpy(),
+            shading="flat",
+            cmap="viridis",
+        )
+        ax.set_xticks(
+            np.arange(table.shape[1]) + 0.5,
+            lab1 or [f"{v:.4g}" for v in table.columns],
+            fontsize=6,
+            rotation=45,
+        )
+        ax.set_yticks(
+            np.arange(table.shape[0]) + 0.5, lab2 or [f"{v:.4g}" for v in table.index], fontsize=6
+        )
         ax.set_xlabel(kx, fontsize=8)
         ax.set_ylabel(ky, fontsize=8)
         fig.colorbar(im, ax=ax, label=_label(metric))
-    fig.suptitle(f"grid: {kx} × {ky}" + (" (mean over the others)" if len(design.keys) > 2
-                                          else "") + f" ({backend})")
+    fig.suptitle(
+        f"grid: {kx} × {ky}"
+        + (" (mean over the others)" if len(design.keys) > 2 else "")
+        + f" ({backend})"
+    )
     return [_save(fig, out / f"heatmap_{backend}.png")]
 
 
-def _bars(indices: pd.DataFrame, backend: str, metrics: list[str], pairs, title: str,
-          path: Path) -> list[Path]:
+def _bars(
+    indices: pd.DataFrame, backend: str, metrics: list[str], pairs, title: str, path: Path
+) -> list[Path]:
     if indices.empty:
         return []
     fig, axes = _grid(len(metrics), 2, w=5.0, h=3.4)
@@ -179,42 +215,67 @@ def _bars(indices: pd.DataFrame, backend: str, metrics: list[str], pairs, title:
         width = 0.8 / len(pairs)
         for k, (column, conf, name) in enumerate(pairs):
             err = t[conf].to_numpy(dtype=float) if conf else None
-            ax.bar(x + (k - (len(pairs) - 1) / 2) * width, t[column].to_numpy(dtype=float),
-                   width, yerr=err, capsize=3, label=name)
+            ax.bar(
+                x + (k - (len(pairs) - 1) / 2) * width,
+                t[column].to_numpy(dtype=float),
+                width,
+                yerr=err,
+                capsize=3,
+                label=name,
+            )
         ax.set_xticks(x, t["parameter"], rotation=30, ha="right", fontsize=7)
         ax.set_title(_label(metric), fontsize=9)
         if t[pairs[0][0]].isna().all():
-            ax.text(0.5, 0.5, "no indices (failed or missing runs)", transform=ax.transAxes,
-                    ha="center", fontsize=8)
+            ax.text(
+                0.5,
+                0.5,
+                "no indices (failed or missing runs)",
+                transform=ax.transAxes,
+                ha="center",
+                fontsize=8,
+            )
     _legend(fig, axes)
     fig.suptitle(f"{title} ({backend}), 95 % confidence intervals")
     return [_save(fig, path)]
 
 
-def morris_bars(indices: pd.DataFrame, backend: str, metrics: list[str],
-                out: Path) -> list[Path]:
-    return _bars(indices, backend, metrics,
-                 [("mu_star", "mu_star_conf", "μ* (per full range)"), ("sigma", None, "σ")],
-                 "Morris elementary effects", out / f"morris_{backend}.png")
+def morris_bars(indices: pd.DataFrame, backend: str, metrics: list[str], out: Path) -> list[Path]:
+    return _bars(
+        indices,
+        backend,
+        metrics,
+        [("mu_star", "mu_star_conf", "μ* (per full range)"), ("sigma", None, "σ")],
+        "Morris elementary effects",
+        out / f"morris_{backend}.png",
+    )
 
 
-def sobol_bars(indices: pd.DataFrame, backend: str, metrics: list[str],
-               out: Path) -> list[Path]:
-    return _bars(indices, backend, metrics,
-                 [("S1", "S1_conf", "S1 first order"), ("ST", "ST_conf", "ST total order")],
-                 "Sobol indices", out / f"sobol_{backend}.png")
+def sobol_bars(indices: pd.DataFrame, backend: str, metrics: list[str], out: Path) -> list[Path]:
+    return _bars(
+        indices,
+        backend,
+        metrics,
+        [("S1", "S1_conf", "S1 first order"), ("ST", "ST_conf", "ST total order")],
+        "Sobol indices",
+        out / f"sobol_{backend}.png",
+    )
 
 
-def spread(design: Design, results: pd.DataFrame, backends: list[str], metrics: list[str],
-           out: Path) -> list[Path]:
+def spread(
+    design: Design, results: pd.DataFrame, backends: list[str], metrics: list[str], out: Path
+) -> list[Path]:
     if len(backends) < 2:
         return []
     plt = _plt()
     keys = design.keys
     ok = results[results["status"] == OK]
-    fig, axes = plt.subplots(len(metrics), 1 + len(keys),
-                             figsize=(4.4 * (1 + len(keys)), 3.0 * len(metrics)),
-                             squeeze=False, layout="constrained")
+    fig, axes = plt.subplots(
+        len(metrics),
+        1 + len(keys),
+        figsize=(4.4 * (1 + len(keys)), 3.0 * len(metrics)),
+        squeeze=False,
+        layout="constrained",
+    )
     for i, metric in enumerate(metrics):
         wide = ok.pivot_table(index="case", columns="backend", values=metric, aggfunc="first")
         wide = wide.reindex(columns=backends)
@@ -226,14 +287,19 @@ def spread(design: Design, results: pd.DataFrame, backends: list[str], metrics: 
         # a spread needs two values: NaN where only one backend gives this metric
         gap = (wide.max(axis=1) - wide.min(axis=1)).where(wide.notna().sum(axis=1) >= 2)
         if gap.isna().all():
-            axes[i, 1].text(0.5, 0.5, f"fewer than two backends give {metric}",
-                            transform=axes[i, 1].transAxes, ha="center", fontsize=8)
+            axes[i, 1].text(
+                0.5,
+                0.5,
+                f"fewer than two backends give {metric}",
+                transform=axes[i, 1].transAxes,
+                ha="center",
+                fontsize=8,
+            )
         for j, key in enumerate(keys):
             x, labels = _axis(design.cases.loc[gap.index, key])
             axes[i, 1 + j].plot(x, gap.to_numpy(), ".", ms=4, color="tab:purple")
             axes[i, 1 + j].set_xlabel(key, fontsize=8)
-            axes[i, 1 + j].set_ylabel(f"spread of {metric} ({METRICS[metric].unit})",
-                                      fontsize=8)
+            axes[i, 1 + j].set_ylabel(f"spread of {metric} ({METRICS[metric].unit})", fontsize=8)
             if labels:
                 axes[i, 1 + j].set_xticks(range(len(labels)), labels)
     axes[0, 0].legend(fontsize=7)
@@ -241,8 +307,14 @@ def spread(design: Design, results: pd.DataFrame, backends: list[str], metrics: 
     return [_save(fig, out / "spread.png")]
 
 
-def all_plots(design: Design, results: pd.DataFrame, indices: pd.DataFrame,
-              backends: list[str], metrics: list[str], out: Path) -> list[Path]:
+def all_plots(
+    design: Design,
+    results: pd.DataFrame,
+    indices: pd.DataFrame,
+    backends: list[str],
+    metrics: list[str],
+    out: Path,
+) -> list[Path]:
     """Every figure that fits the design; PNG files under ``out``."""
     paths: list[Path] = []
     for b in backends:

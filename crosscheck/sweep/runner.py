@@ -62,8 +62,11 @@ class SweepRun:
         return n / span if span > 0 and n > 0 else math.nan
 
     def as_dict(self) -> dict[str, Any]:
-        return {**self.__dict__, "runs_per_second": self.runs_per_second,
-                "steady_runs_per_second": self.steady_runs_per_second}
+        return {
+            **self.__dict__,
+            "runs_per_second": self.runs_per_second,
+            "steady_runs_per_second": self.steady_runs_per_second,
+        }
 
 
 def chunk_size(pending: int, workers: int, cap: int = 1) -> int:
@@ -75,10 +78,18 @@ def chunk_size(pending: int, workers: int, cap: int = 1) -> int:
     return max(1, min(cap, math.ceil(pending / (workers * TASKS_PER_WORKER))))
 
 
-def run_sweep(design: Design, scenario: Scenario, backends: Sequence[str],
-              metrics: Sequence[str], store: SweepStore, pool: Pool, *,
-              chunk: int | None = None, progress: bool | None = None,
-              on_part: Callable[[Path], None] | None = None) -> SweepRun:
+def run_sweep(
+    design: Design,
+    scenario: Scenario,
+    backends: Sequence[str],
+    metrics: Sequence[str],
+    store: SweepStore,
+    pool: Pool,
+    *,
+    chunk: int | None = None,
+    progress: bool | None = None,
+    on_part: Callable[[Path], None] | None = None,
+) -> SweepRun:
     """Run every pending (case, backend) of ``design`` on ``pool``; rows go to ``store``.
 
     ``progress`` None shows the bar only on a terminal.  ``on_part`` is called with each
@@ -95,14 +106,23 @@ def run_sweep(design: Design, scenario: Scenario, backends: Sequence[str],
             pending.append((int(case), design.overrides(case), todo))
     size = chunk or chunk_size(len(pending), pool.workers)
     base, metrics = scenario.to_dict(), tuple(metrics)
-    tasks = [Chunk(base, scenario.source, metrics, tuple(pending[i:i + size]))
-             for i in range(0, len(pending), size)]
+    tasks = [
+        Chunk(base, scenario.source, metrics, tuple(pending[i : i + size]))
+        for i in range(0, len(pending), size)
+    ]
     before = total - sum(len(b) for _, _, b in pending)
     computed = failed = first_rows = 0
     run_time, startup = 0.0, math.nan
-    bar = tqdm(total=total, initial=before, unit="run", desc="sweep", file=sys.stderr,
-               disable=(not sys.stderr.isatty()) if progress is None else not progress,
-               smoothing=0.1, dynamic_ncols=True)
+    bar = tqdm(
+        total=total,
+        initial=before,
+        unit="run",
+        desc="sweep",
+        file=sys.stderr,
+        disable=(not sys.stderr.isatty()) if progress is None else not progress,
+        smoothing=0.1,
+        dynamic_ncols=True,
+    )
     t0 = last = time.perf_counter()
     futures = [pool.executor.submit(run_chunk, task) for task in tasks]
     try:
@@ -110,9 +130,11 @@ def run_sweep(design: Design, scenario: Scenario, backends: Sequence[str],
             try:
                 rows = future.result()
             except Exception as exc:
-                raise SweepError(f"a task failed as a whole ({type(exc).__name__}: "
-                                 f"{str(exc).strip().splitlines()[0] if str(exc).strip() else ''}"
-                                 "); finished cases are kept, continue with --resume") from exc
+                raise SweepError(
+                    f"a task failed as a whole ({type(exc).__name__}: "
+                    f"{str(exc).strip().splitlines()[0] if str(exc).strip() else ''}"
+                    "); finished cases are kept, continue with --resume"
+                ) from exc
             path = store.write_part(rows)
             if not computed:
                 startup, first_rows = time.perf_counter() - t0, len(rows)
@@ -133,7 +155,17 @@ def run_sweep(design: Design, scenario: Scenario, backends: Sequence[str],
     finally:
         bar.close()
         store.consolidate(design.keys, list(metrics))
-    run = SweepRun(total, before, computed, failed, time.perf_counter() - t0, run_time,
-                   pool.workers, pool.description, startup, first_rows)
+    run = SweepRun(
+        total,
+        before,
+        computed,
+        failed,
+        time.perf_counter() - t0,
+        run_time,
+        pool.workers,
+        pool.description,
+        startup,
+        first_rows,
+    )
     store.record_session(run.as_dict())
     return run

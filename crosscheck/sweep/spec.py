@@ -28,8 +28,10 @@ __all__ = ["ParameterSpec", "Parameter", "parse_spec", "parse_specs", "resolve",
 
 SOURCE = "--vary"
 DEFAULT_BAND_LEVELS = 3
-_BAND = re.compile(r"^(?:±|\+-|\+/-)\s*([0-9]*\.?[0-9]+(?:[eE][-+]?[0-9]+)?)\s*%"
-                   r"(?:\s*:\s*(\S+))?$")
+_BAND = re.compile(
+    r"^(?:±|\+-|\+/-)\s*([0-9]*\.?[0-9]+(?:[eE][-+]?[0-9]+)?)\s*%"
+    r"(?:\s*:\s*(\S+))?$"
+)
 
 
 @dataclass(frozen=True)
@@ -103,8 +105,11 @@ def parse_spec(text: str) -> ParameterSpec:
     if spec[0] in "±+":
         m = _BAND.match(spec)
         if not m:
-            raise _fail(key, spec, "expected a relative band like ±10% or +-10% (optionally "
-                        "±10%:5 for 5 levels)")
+            raise _fail(
+                key,
+                spec,
+                "expected a relative band like ±10% or +-10% (optionally ±10%:5 for 5 levels)",
+            )
         percent = float(m.group(1))
         if not 0 < percent < 1e6:
             raise _fail(key, spec, "the band must be a positive percentage")
@@ -192,11 +197,17 @@ def resolve(spec: ParameterSpec, scenario: Scenario) -> Parameter:
     nominal = nominal_value(scenario, spec.key, spec.text)
     if spec.kind == "band":
         if not _is_number(nominal):
-            raise _fail(spec.key, spec.text, f"a relative band needs a numeric value, the "
-                        f"scenario has {nominal!r}")
+            raise _fail(
+                spec.key,
+                spec.text,
+                f"a relative band needs a numeric value, the scenario has {nominal!r}",
+            )
         if nominal == 0:
-            raise _fail(spec.key, spec.text, "a relative band needs a nonzero nominal value; "
-                        "give a list or a range")
+            raise _fail(
+                spec.key,
+                spec.text,
+                "a relative band needs a nonzero nominal value; give a list or a range",
+            )
         f, n = spec.fraction, spec.levels
         levels = tuple(_tidy(nominal * (1 + f * (2 * i / (n - 1) - 1))) for i in range(n))
         lo, hi = sorted((_tidy(nominal * (1 - f)), _tidy(nominal * (1 + f))))
@@ -205,8 +216,11 @@ def resolve(spec: ParameterSpec, scenario: Scenario) -> Parameter:
     for v in values:
         # one column per parameter: every level must be of the nominal value's kind
         if _kind(v) != _kind(nominal):
-            raise _fail(spec.key, spec.text, f"{v!r} is not a {_kind(nominal)} like the "
-                        f"scenario's value {nominal!r}")
+            raise _fail(
+                spec.key,
+                spec.text,
+                f"{v!r} is not a {_kind(nominal)} like the scenario's value {nominal!r}",
+            )
     if _is_number(nominal) and not isinstance(nominal, int):
         values = tuple(float(v) if _is_number(v) else v for v in values)
     numeric = [float(v) for v in values if _is_number(v)]

@@ -67,31 +67,40 @@ class SweepStore:
         old = self.manifest()
         has_parts = self.parts.exists() and any(self.parts.glob("part-*.parquet"))
         if old is not None and not resume and has_parts:
-            raise StoreError(f"{self.dir} holds a sweep already: pass --resume to continue "
-                             "it, or choose another --out")
+            raise StoreError(
+                f"{self.dir} holds a sweep already: pass --resume to continue "
+                "it, or choose another --out"
+            )
         if old is not None and resume:
             wanted = to_jsonable(identity)
             for key, value in wanted.items():
                 if old.get("identity", {}).get(key) != value:
                     if key == "cases_digest":
-                        raise StoreError(f"--resume: {self.dir} holds a different sweep (its "
-                                         "cases differ: check --vary, --samples and --seed)")
-                    raise StoreError(f"--resume: {self.dir} holds a different sweep ({key} "
-                                     f"differs: {old.get('identity', {}).get(key)!r} there, "
-                                     f"{value!r} now)")
+                        raise StoreError(
+                            f"--resume: {self.dir} holds a different sweep (its "
+                            "cases differ: check --vary, --samples and --seed)"
+                        )
+                    raise StoreError(
+                        f"--resume: {self.dir} holds a different sweep ({key} "
+                        f"differs: {old.get('identity', {}).get(key)!r} there, "
+                        f"{value!r} now)"
+                    )
         return old
 
-    def open(self, identity: dict[str, Any], design: pd.DataFrame, backends: list[str],
-             resume: bool) -> None:
+    def open(
+        self, identity: dict[str, Any], design: pd.DataFrame, backends: list[str], resume: bool
+    ) -> None:
         """Prepare the directory for a sweep of ``identity`` (checked as by :meth:`check`)."""
         old = self.check(identity, resume)
         self.parts.mkdir(parents=True, exist_ok=True)
         sessions = old.get("sessions", []) if (old and resume) else []
         known = old.get("backends", []) if (old and resume) else []
-        manifest = {"identity": identity, "backends": sorted(set(known) | set(backends)),
-                    "sessions": sessions}
-        atomic_write_text(self.manifest_path,
-                          json.dumps(to_jsonable(manifest), indent=2) + "\n")
+        manifest = {
+            "identity": identity,
+            "backends": sorted(set(known) | set(backends)),
+            "sessions": sessions,
+        }
+        atomic_write_text(self.manifest_path, json.dumps(to_jsonable(manifest), indent=2) + "\n")
         _atomic_parquet(design.reset_index(), self.design_path)
         self._seq = len(list(self.parts.glob("part-*.parquet")))
 
@@ -99,8 +108,7 @@ class SweepStore:
         """Append one session's counts and timing to ``sweep.json``."""
         manifest = self.manifest() or {}
         manifest.setdefault("sessions", []).append(session)
-        atomic_write_text(self.manifest_path,
-                          json.dumps(to_jsonable(manifest), indent=2) + "\n")
+        atomic_write_text(self.manifest_path, json.dumps(to_jsonable(manifest), indent=2) + "\n")
 
     # ------------------------------------------------------------------ results
     def write_part(self, rows: list[dict[str, Any]]) -> Path:

@@ -38,19 +38,27 @@ def check_names(backends: Sequence[str], metrics: Sequence[str]) -> None:
     """Unknown backend or metric names are one-line errors."""
     for b in backends:
         if b not in REGISTRY:
-            raise ScenarioError("--backends", "backend", b,
-                                f"unknown backend (known: {', '.join(REGISTRY)})")
+            raise ScenarioError(
+                "--backends", "backend", b, f"unknown backend (known: {', '.join(REGISTRY)})"
+            )
     for m in metrics:
         if m not in METRICS:
-            raise ScenarioError("--metrics", "metric", m,
-                                f"unknown metric (known: {', '.join(METRICS)})")
+            raise ScenarioError(
+                "--metrics", "metric", m, f"unknown metric (known: {', '.join(METRICS)})"
+            )
     if not backends or not metrics:
-        raise ScenarioError("--backends", "backends", ",".join(backends),
-                            "give at least one backend and one metric")
+        raise ScenarioError(
+            "--backends", "backends", ",".join(backends), "give at least one backend and one metric"
+        )
 
 
-def make_design(scenario: Scenario, vary: Sequence[str], method: str = "grid",
-                samples: int | None = None, seed: int = 1) -> Design:
+def make_design(
+    scenario: Scenario,
+    vary: Sequence[str],
+    method: str = "grid",
+    samples: int | None = None,
+    seed: int = 1,
+) -> Design:
     """Parse the ``--vary`` texts against ``scenario`` and build the design."""
     parameters = [resolve(spec, scenario) for spec in parse_specs(vary)]
     return build_design(method, parameters, samples, seed)
@@ -61,21 +69,47 @@ def identity(scenario: Scenario, design: Design, metrics: Sequence[str]) -> dict
     return {"scenario": scenario.digest(), "metrics": list(metrics), **design.identity()}
 
 
-def run_study(scenario: Scenario, design: Design, out: str | Path, pool: Pool, *,
-              backends: Sequence[str] = ("lagrange",),
-              metrics: Sequence[str] = DEFAULT_METRICS, resume: bool = False,
-              chunk: int | None = None, progress: bool | None = None, plots: bool = True,
-              on_part: Callable[[Path], None] | None = None) -> Study:
+def run_study(
+    scenario: Scenario,
+    design: Design,
+    out: str | Path,
+    pool: Pool,
+    *,
+    backends: Sequence[str] = ("lagrange",),
+    metrics: Sequence[str] = DEFAULT_METRICS,
+    resume: bool = False,
+    chunk: int | None = None,
+    progress: bool | None = None,
+    plots: bool = True,
+    on_part: Callable[[Path], None] | None = None,
+) -> Study:
     """Run ``design`` on ``pool`` into directory ``out`` and write its summary."""
     backends, metrics = list(backends), list(metrics)
     check_names(backends, metrics)
     store = SweepStore(out)
     store.open(identity(scenario, design, metrics), design.cases, backends, resume)
-    run = run_sweep(design, scenario, backends, metrics, store, pool, chunk=chunk,
-                    progress=progress, on_part=on_part)
+    run = run_sweep(
+        design,
+        scenario,
+        backends,
+        metrics,
+        store,
+        pool,
+        chunk=chunk,
+        progress=progress,
+        on_part=on_part,
+    )
     results = store.consolidate(design.keys, metrics)
     manifest = store.manifest() or {}
     all_backends = [b for b in manifest.get("backends", backends) if b in set(results["backend"])]
-    summary = write_report(store.dir, design, results, all_backends or backends, metrics,
-                           scenario.meta.name, manifest.get("sessions", []), plots=plots)
+    summary = write_report(
+        store.dir,
+        design,
+        results,
+        all_backends or backends,
+        metrics,
+        scenario.meta.name,
+        manifest.get("sessions", []),
+        plots=plots,
+    )
     return Study(design, run, results, summary)

@@ -45,8 +45,10 @@ def _table(frame: pd.DataFrame) -> str:
     if frame.empty:
         return "<p><em>none</em></p>"
     head = "".join(f"<th>{html.escape(str(c))}</th>" for c in frame.columns)
-    body = "".join("<tr>" + "".join(f"<td>{_fmt(v)}</td>" for v in row) + "</tr>"
-                   for row in frame.itertuples(index=False))
+    body = "".join(
+        "<tr>" + "".join(f"<td>{_fmt(v)}</td>" for v in row) + "</tr>"
+        for row in frame.itertuples(index=False)
+    )
     return f"<table><tr>{head}</tr>{body}</table>"
 
 
@@ -59,59 +61,114 @@ th { background: #eee; } img { max-width: 100%; border: 1px solid #ddd; margin: 
 """
 
 
-def write_report(directory: Path, design: Design, results: pd.DataFrame,
-                 backends: list[str], metrics: list[str], scenario_name: str,
-                 sessions: list[dict[str, Any]], plots: bool = True) -> Path:
+def write_report(
+    directory: Path,
+    design: Design,
+    results: pd.DataFrame,
+    backends: list[str],
+    metrics: list[str],
+    scenario_name: str,
+    sessions: list[dict[str, Any]],
+    plots: bool = True,
+) -> Path:
     """Compute the indices, draw the figures and write ``summary.html``; returns its path."""
     directory = Path(directory)
     indices = indices_table(design, results, backends, metrics)
     if not indices.empty:
         indices.to_csv(directory / "indices.csv", index=False)
-    figures = all_plots(design, results, indices, backends, metrics, directory / "plots") \
-        if plots else []
+    figures = (
+        all_plots(design, results, indices, backends, metrics, directory / "plots") if plots else []
+    )
     counts = failure_counts(results)
-    parts = [f"<h1>Sweep of {html.escape(scenario_name)}: {design.method}</h1>",
-             f"<p>{len(design.cases)} cases (case 0 is the nominal point) × {len(backends)} "
-             f"backend(s): {html.escape(', '.join(backends))}; "
-             + (f"{design.samples} base samples, seed {design.seed}. " if design.samples
-                else "") + "</p>", "<h2>Parameters</h2>",
-             _table(pd.DataFrame([{"key": p.key, "spec": p.spec.text, "nominal": p.nominal,
-                                   "levels": len(p.levels),
-                                   "bounds": "" if p.bounds is None else
-                                   f"{p.bounds[0]:.6g} … {p.bounds[1]:.6g}"}
-                                  for p in design.parameters])),
-             "<h2>Runs</h2>",
-             _table(pd.DataFrame([{"backend": b, "runs": n, "failed": f, "ok": n - f}
-                                  for b, (n, f) in counts.items()]))]
+    parts = [
+        f"<h1>Sweep of {html.escape(scenario_name)}: {design.method}</h1>",
+        f"<p>{len(design.cases)} cases (case 0 is the nominal point) × {len(backends)} "
+        f"backend(s): {html.escape(', '.join(backends))}; "
+        + (f"{design.samples} base samples, seed {design.seed}. " if design.samples else "")
+        + "</p>",
+        "<h2>Parameters</h2>",
+        _table(
+            pd.DataFrame(
+                [
+                    {
+                        "key": p.key,
+                        "spec": p.spec.text,
+                        "nominal": p.nominal,
+                        "levels": len(p.levels),
+                        "bounds": ""
+                        if p.bounds is None
+                        else f"{p.bounds[0]:.6g} … {p.bounds[1]:.6g}",
+                    }
+                    for p in design.parameters
+                ]
+            )
+        ),
+        "<h2>Runs</h2>",
+        _table(
+            pd.DataFrame(
+                [
+                    {"backend": b, "runs": n, "failed": f, "ok": n - f}
+                    for b, (n, f) in counts.items()
+                ]
+            )
+        ),
+    ]
     if sessions:
-        parts.append(_table(pd.DataFrame([{
-            "session": i + 1, "executor": s.get("executor"), "workers": s.get("workers"),
-            "runs computed": s.get("runs_computed"), "failed": s.get("failed"),
-            "elapsed (s)": s.get("elapsed"), "start-up (s)": s.get("startup"),
-            "runs/s": s.get("runs_per_second"),
-            "runs/s after start-up": s.get("steady_runs_per_second"),
-            "mean run wall time (s)": (s["run_time"] / s["runs_computed"])
-            if s.get("runs_computed") else float("nan")} for i, s in enumerate(sessions)])))
+        parts.append(
+            _table(
+                pd.DataFrame(
+                    [
+                        {
+                            "session": i + 1,
+                            "executor": s.get("executor"),
+                            "workers": s.get("workers"),
+                            "runs computed": s.get("runs_computed"),
+                            "failed": s.get("failed"),
+                            "elapsed (s)": s.get("elapsed"),
+                            "start-up (s)": s.get("startup"),
+                            "runs/s": s.get("runs_per_second"),
+                            "runs/s after start-up": s.get("steady_runs_per_second"),
+                            "mean run wall time (s)": (s["run_time"] / s["runs_computed"])
+                            if s.get("runs_computed")
+                            else float("nan"),
+                        }
+                        for i, s in enumerate(sessions)
+                    ]
+                )
+            )
+        )
     parts.append("<h2>Metrics</h2>")
-    parts.append(_table(pd.DataFrame([{"metric": m, "meaning": METRICS[m].label,
-                                       "unit": METRICS[m].unit} for m in metrics])))
-    parts.append(f"<p>t_steady: first time after deployment from which |dv_b/dt| stays below "
-                 f"{STEADY_FRACTION:g}·g; landing_range: x_b at the stop minus x_b at "
-                 "deployment; peak_alpha_deg: max |α_b|.  NaN (–) where a run cannot give "
-                 "the value.</p>")
+    parts.append(
+        _table(
+            pd.DataFrame(
+                [
+                    {"metric": m, "meaning": METRICS[m].label, "unit": METRICS[m].unit}
+                    for m in metrics
+                ]
+            )
+        )
+    )
+    parts.append(
+        f"<p>t_steady: first time after deployment from which |dv_b/dt| stays below "
+        f"{STEADY_FRACTION:g}·g; landing_range: x_b at the stop minus x_b at "
+        "deployment; peak_alpha_deg: max |α_b|.  NaN (–) where a run cannot give "
+        "the value.</p>"
+    )
     if not indices.empty:
-        parts += [f"<h2>Sensitivity indices: {_INDEX_TITLES[design.method]}</h2>",
-                  _table(indices)]
+        parts += [f"<h2>Sensitivity indices: {_INDEX_TITLES[design.method]}</h2>", _table(indices)]
     for fig in figures:
         rel = fig.relative_to(directory).as_posix()
         parts.append(f'<h3>{html.escape(fig.stem)}</h3><img src="{html.escape(rel)}">')
     failed = results[results["status"] == FAILED]
     parts.append(f'<h2 class="{"bad" if len(failed) else ""}">Failures: {len(failed)}</h2>')
     if len(failed):
-        parts.append(_table(failed[["case", "backend", *design.keys, "error"]]
-                            .head(MAX_FAILURES_SHOWN)))
-    page = (f"<!doctype html><html><head><meta charset='utf-8'><title>sweep "
-            f"{html.escape(scenario_name)}</title><style>{_STYLE}</style></head><body>{''.join(parts)}</body></html>\n")
+        parts.append(
+            _table(failed[["case", "backend", *design.keys, "error"]].head(MAX_FAILURES_SHOWN))
+        )
+    page = (
+        f"<!doctype html><html><head><meta charset='utf-8'><title>sweep "
+        f"{html.escape(scenario_name)}</title><style>{_STYLE}</style></head><body>{''.join(parts)}</body></html>\n"
+    )
     path = directory / "summary.html"
     atomic_write_text(path, page)
     return path

@@ -78,8 +78,13 @@ def _context(chunk: Chunk, backends: tuple[str, ...]) -> _Context:
     return ctx
 
 
-def case_rows(scenario: Scenario, backends: dict[str, Any], case: int,
-              overrides: dict[str, Any], metric_names: tuple[str, ...]) -> list[dict[str, Any]]:
+def case_rows(
+    scenario: Scenario,
+    backends: dict[str, Any],
+    case: int,
+    overrides: dict[str, Any],
+    metric_names: tuple[str, ...],
+) -> list[dict[str, Any]]:
     """Run one case with each backend; a failure becomes a row with status ``failed``."""
     worker = f"{socket.gethostname()}:{os.getpid()}"
     base = {"case": case, **overrides}
@@ -89,20 +94,42 @@ def case_rows(scenario: Scenario, backends: dict[str, Any], case: int,
         varied = scenario.replace(**overrides)
     except Exception as exc:  # noqa: BLE001  (a bad value fails this case, not the sweep)
         wall = time.perf_counter() - t0
-        return [{**base, "backend": name, **nan, "status": FAILED, "error": _one_line(exc),
-                 "warnings": "", "wall_time": wall, "worker": worker} for name in backends]
+        return [
+            {
+                **base,
+                "backend": name,
+                **nan,
+                "status": FAILED,
+                "error": _one_line(exc),
+                "warnings": "",
+                "wall_time": wall,
+                "worker": worker,
+            }
+            for name in backends
+        ]
     rows = []
     for name, backend in backends.items():
         t0 = time.perf_counter()
         try:
             tr = backend.run(varied)
             values = design_outputs(tr, varied.environment.g, metric_names)
-            row = {**values, "status": OK, "error": "",
-                   "warnings": "; ".join(tr.meta.get("warnings", []))}
+            row = {
+                **values,
+                "status": OK,
+                "error": "",
+                "warnings": "; ".join(tr.meta.get("warnings", [])),
+            }
         except Exception as exc:  # noqa: BLE001  (BackendError or anything: record, go on)
             row = {**nan, "status": FAILED, "error": _one_line(exc), "warnings": ""}
-        rows.append({**base, "backend": name, **row, "wall_time": time.perf_counter() - t0,
-                     "worker": worker})
+        rows.append(
+            {
+                **base,
+                "backend": name,
+                **row,
+                "wall_time": time.perf_counter() - t0,
+                "worker": worker,
+            }
+        )
     return rows
 
 
@@ -112,6 +139,7 @@ def run_chunk(chunk: Chunk) -> list[dict[str, Any]]:
     ctx = _context(chunk, names)
     out: list[dict[str, Any]] = []
     for case, overrides, backends in chunk.cases:
-        out += case_rows(ctx.scenario, {b: ctx.backends[b] for b in backends}, case, overrides,
-                         chunk.metrics)
+        out += case_rows(
+            ctx.scenario, {b: ctx.backends[b] for b in backends}, case, overrides, chunk.metrics
+        )
     return out
