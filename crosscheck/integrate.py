@@ -1,23 +1,44 @@
-"""A compiled Dormand–Prince 8(5,3) integrator with dense output and event location.
+"""A compiled Dormand–Prince 8(5,3) integrator with dense output, events and restarts.
 
 The stepping, error control and dense output follow scipy's ``DOP853`` (same Butcher tables,
 read from scipy at import) but the loop runs inside numba, so no Python is executed per
 step.  Output is sampled on a fixed grid from the 7th-order interpolant, and events are
 located on the same interpolant to ~1e-13 s.
 
-``fun(t, y, p, out)`` writes dy/dt into ``out`` (no allocation per call) and
-``events(t, y, p) -> g`` returns the event values; both are numba-jitted functions.  Event 0 is
-terminal; every event is a downward crossing (g goes from > 0 to ≤ 0) and only its first
-occurrence is recorded.
+A backend's right-hand side ``fun(t, y, p, out)`` writes dy/dt into ``out`` (no allocation
+per call) and ``events(t, y, p) -> g`` returns the event values; both are numba-jitted
+functions.  :func:`specialize` compiles one kernel for that pair, with both as globals of the
+kernel rather than arguments, so that numba caches it: a process after the first loads it
+from the cache instead of compiling it (the cache's place is set in
+:mod:`crosscheck._numba_cache`).
+
+Events are downward crossings of g, of three kinds (``kinds``):
+
+- ``TERMINAL``: the first crossing ends the run, with the exact state there as the last row;
+- ``RECORD``: the first crossing is recorded (time and state), once over the whole run;
+- ``SWITCH``: g going from ≥ 0 to < 0 ends the current segment at the crossing: the caller
+  changes the switch it stands for (a riser going slack) and restarts there.  The backend
+  writes g so that it is positive inside the segment.
+
+:func:`solve` runs the segments: it restarts at time breakpoints (where the right-hand side
+jumps, such as the end of the canopy's filling) and at switches, lets ``configure`` set the
+parameters of each segment, returns to Python every ``CHUNK_STEPS`` steps so that Ctrl-C and
+a deadline (:mod:`crosscheck.deadline`) can stop it, and joins the samples.
 """
 
 from __future__ import annotations
 
+import hashlib
+import inspect
+import types
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
 from scipy.integrate._ivp import dop853_coefficients as _dc
+
+from . import deadline
 
 N_STAGES = 12
 _A = np.ascontiguousarray(_dc.A[:N_STAGES, :N_STAGES])
@@ -29,38 +50,62 @@ _D = np.ascontiguousarray(_dc.D)
 _A_EXTRA = np.ascontiguousarray(_dc.A[N_STAGES + 1 :])
 _C_EXTRA = np.ascontiguousarray(_dc.C[N_STAGES + 1 :])
 
+TERMINAL, RECORD, SWITCH = 0, 1, 2
+
 STATUS_OK = 0  # reached the terminal event
 STATUS_MAX_TIME = 1  # reached t_end without the terminal event
+STATUS_SWITCH = 2  # a SWITCH event ended the segment (internal to :func:`solve`)
+STATUS_PAUSED = 3  # CHUNK_STEPS steps taken (internal to :func:`solve`)
 STATUS_STEP_TOO_SMALL = -1
 STATUS_NOT_FINITE = -2
 STATUS_MAX_STEPS = -3
+STATUS_TOO_MANY_SWITCHES = -4
 STATUS_TEXT = {
     STATUS_OK: "stopped at the terminal event",
     STATUS_MAX_TIME: "reached max_time",
+    STATUS_SWITCH: "a switching event",
+    STATUS_PAUSED: "paused",
     STATUS_STEP_TOO_SMALL: "step size became too small (stiff or singular dynamics)",
-    STATUS_NOT_FINITE: "the state became NaN or infinite",
-    STATUS_MAX_STEPS: "exceeded the maximum number of steps",
+    STATUS_NOT_FINITE: "the state or its error estimate became NaN or infinite",
+    STATUS_MAX_STEPS: "exceeded the maximum number of steps (accepted and rejected)",
+    STATUS_TOO_MANY_SWITCHES: "too many switching events (chattering)",
 }
+START, BREAKPOINT, PAUSED = -1, -2, -3  # the causes of a restart, besides a switch event
+SAMPLE_BUFFER = 100_000  # output rows one kernel call holds
+SAMPLES_PER_STEP = 1000  # a step spans at most this many output steps
+CHUNK_STEPS = 20_000  # steps between two returns to Python (interrupt and deadline checks)
+MAX_SWITCHES = 100_000
 
 
 @dataclass(frozen=True)
 class Solution:
-    """Samples on the output grid, the exact terminal state last, and the event records."""
+    """Samples on the output grid, the exact terminal state last, and the event records.
+
+    ``switch_t`` lists the times of the switching events; ``status`` is STATUS_OK,
+    STATUS_MAX_TIME or a failure (negative).
+    """
 
     t: np.ndarray
     y: np.ndarray  # (n, n_state)
-    event_t: np.ndarray  # (n_events,), NaN when it did not occur
+    event_t: np.ndarray  # (n_events,), NaN when it did not occur (or not a RECORD/TERMINAL)
     event_y: np.ndarray  # (n_events, n_state)
     status: int
     n_steps: int
     n_rejected: int
     n_fev: int
+    switch_t: np.ndarray
+    switch_event: np.ndarray
 
     @property
     def message(self) -> str:
         return STATUS_TEXT[self.status]
 
+    @property
+    def failed(self) -> bool:
+        return self.status < 0
 
+
+# ---------------------------------------------------------------------------------- helpers
 @njit(cache=True)
 def _rms_norm(x):
     return np.sqrt(np.mean(x * x))
@@ -74,27 +119,6 @@ def _combine(y, h, coefficients, K, count, out):
         for i in range(count):
             acc += coefficients[i] * K[i, m]
         out[m] = y[m] + h * acc
-
-
-@njit  # not cached: numba cannot cache a function taking another jitted function
-def _dense_coefficients(fun, p, t_old, h, y_old, y_new, f_new, K, F, ytmp):
-    n = y_old.shape[0]
-    n_extra = _A_EXTRA.shape[0]
-    for j in range(n_extra):
-        s = N_STAGES + 1 + j
-        _combine(y_old, h, _A_EXTRA[j], K, s, ytmp)
-        fun(t_old + _C_EXTRA[j] * h, ytmp, p, K[s])
-    for m in range(n):
-        delta = y_new[m] - y_old[m]
-        F[0, m] = delta
-        F[1, m] = h * K[0, m] - delta
-        F[2, m] = 2.0 * delta - h * (f_new[m] + K[0, m])
-    for r in range(_D.shape[0]):
-        for m in range(n):
-            acc = 0.0
-            for i in range(K.shape[0]):
-                acc += _D[r, i] * K[i, m]
-            F[3 + r, m] = h * acc
 
 
 @njit(cache=True)
@@ -111,19 +135,43 @@ def _interpolate(F, y_old, t_old, h, t):
     return y + y_old
 
 
-@njit  # not cached: numba cannot cache a function taking another jitted function
-def _locate(events, p, F, y_old, t_old, h, k, g_old, g_new):
-    """First root of event k in (t_old, t_old + h] by the Illinois method on the interpolant."""
+# ------------------------------------------------------------------------------- templates
+# The three functions below call the globals ``fun`` and ``events``.  They are never compiled
+# as they stand: :func:`specialize` compiles copies whose globals name a backend's pair.
+def _dense_coefficients(p, t_old, h, y_old, y_new, f_new, K, F, ytmp):
+    n = y_old.shape[0]
+    n_extra = _A_EXTRA.shape[0]
+    for j in range(n_extra):
+        s = N_STAGES + 1 + j
+        _combine(y_old, h, _A_EXTRA[j], K, s, ytmp)
+        fun(t_old + _C_EXTRA[j] * h, ytmp, p, K[s])  # noqa: F821 - a global of the copy
+    for m in range(n):
+        delta = y_new[m] - y_old[m]
+        F[0, m] = delta
+        F[1, m] = h * K[0, m] - delta
+        F[2, m] = 2.0 * delta - h * (f_new[m] + K[0, m])
+    for r in range(_D.shape[0]):
+        for m in range(n):
+            acc = 0.0
+            for i in range(K.shape[0]):
+                acc += _D[r, i] * K[i, m]
+            F[3 + r, m] = h * acc
+
+
+def _locate(p, F, y_old, t_old, h, k, g_old, g_new, strict):
+    """The first crossing of event k in (t_old, t_old + h] by the Illinois method on the
+    interpolant: g > 0 → g ≤ 0, or with ``strict`` g ≥ 0 → g < 0."""
     a, b, fa, fb = t_old, t_old + h, g_old, g_new
     side = 0
     for _ in range(200):
         if b - a <= 1e-14 * max(1.0, abs(b)):
             break
-        c = (a * fb - b * fa) / (fb - fa)
+        c = (a * fb - b * fa) / (fb - fa) if fb != fa else 0.5 * (a + b)
         if not (a < c < b):
             c = 0.5 * (a + b)
-        fc = events(c, _interpolate(F, y_old, t_old, h, c), p)[k]
-        if fc > 0.0:
+        fc = events(c, _interpolate(F, y_old, t_old, h, c), p)[k]  # noqa: F821
+        before = fc >= 0.0 if strict else fc > 0.0
+        if before:
             a, fa = c, fc
             if side == -1:
                 fb *= 0.5
@@ -136,12 +184,33 @@ def _locate(events, p, F, y_old, t_old, h, k, g_old, g_new):
     return b
 
 
-@njit  # not cached: numba cannot cache a function taking another jitted function
 def _integrate(
-    fun, events, y0, t0, t_end, t_first, dt_out, p, rtol, atol, max_step, h_first, max_steps
+    y0,
+    t0,
+    t_end,
+    grid0,
+    i_next,
+    dt_out,
+    p,
+    rtol,
+    atol,
+    max_step,
+    h_first,
+    max_steps,
+    chunk,
+    kinds,
+    ev_t,
+    ev_y,
 ):
+    """One segment from (t0, y0) to t_end, a terminal event, a switch or ``chunk`` steps.
+
+    Samples at grid0 + i·dt_out for i ≥ i_next with times in [t0, end of segment) (and t0
+    itself when it is on the grid); a terminal event adds the exact stop state.  ``ev_t`` and
+    ``ev_y`` (RECORD and TERMINAL events) are updated in place.
+    """
     n = y0.shape[0]
-    n_out_max = int((t_end - t_first) / dt_out) + 3
+    # the samples of a call are buffered; the call pauses before the buffer can overflow
+    n_out_max = min(int((t_end - t0) / dt_out) + 3, SAMPLE_BUFFER)
     t_out = np.empty(n_out_max)
     y_out = np.empty((n_out_max, n))
     K = np.empty((N_STAGES + 1 + _A_EXTRA.shape[0], n))
@@ -152,47 +221,58 @@ def _integrate(
     scale = np.empty(n)
     t, y = t0, y0.copy()
     f = np.empty(n)
-    fun(t, y, p, f)
+    fun(t, y, p, f)  # noqa: F821
     n_fev = 1
-    g_old = events(t, y, p)
+    g_old = events(t, y, p)  # noqa: F821
     n_ev = g_old.shape[0]
-    ev_t = np.full(n_ev, np.nan)
-    ev_y = np.full((n_ev, n), np.nan)
     k_out = 0
-    i_out = 0
-    # sample at t_first if the integration starts there
-    if abs(t_first - t0) <= 1e-12 * max(1.0, abs(t0)):
+    if i_next < 0:
+        i_next = 0
+    # a sample at the segment's start when it lies on the grid
+    t_k = grid0 + i_next * dt_out
+    while t_k < t0 - 1e-12 * max(1.0, abs(t0)):
+        i_next += 1
+        t_k = grid0 + i_next * dt_out
+    if abs(t_k - t0) <= 1e-12 * max(1.0, abs(t0)):
         t_out[0] = t0
         y_out[0] = y
         k_out = 1
-        i_out = 1
+        i_next += 1
     h = h_first
-    if h <= 0.0:
+    if not np.isfinite(h) or h <= 0.0:
         scale[:] = atol + np.abs(y) * rtol
         d0 = _rms_norm(y / scale)
         d1 = _rms_norm(f / scale)
-        h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
+        h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5 or not np.isfinite(d0 / d1)) else 0.01 * d0 / d1
         h = min(h0, max_step)
     step_rejected = False
     n_steps = 0
     n_rej = 0
     status = STATUS_MAX_TIME
+    switch_k = -1
+    tried = 0
     while t < t_end:
-        if n_steps >= max_steps:
+        if n_steps + n_rej >= max_steps:
             status = STATUS_MAX_STEPS
             break
-        if h < 1e-14 * max(1.0, abs(t)):
-            status = STATUS_STEP_TOO_SMALL
+        if tried >= chunk or (
+            n_out_max == SAMPLE_BUFFER and k_out + SAMPLES_PER_STEP + 2 > n_out_max
+        ):
+            status = STATUS_PAUSED
             break
-        h = min(h, max_step, t_end - t)
+        if not (h >= 1e-14 * max(1.0, abs(t))):  # also catches a NaN step
+            status = STATUS_STEP_TOO_SMALL if np.isfinite(h) else STATUS_NOT_FINITE
+            break
+        tried += 1
+        h = min(h, max_step, t_end - t, SAMPLES_PER_STEP * dt_out)
         # --- one DOP853 step, without allocations
         K[0, :] = f
         for s in range(1, N_STAGES):
             _combine(y, h, _A[s], K, s, ytmp)
-            fun(t + _C[s] * h, ytmp, p, K[s])
+            fun(t + _C[s] * h, ytmp, p, K[s])  # noqa: F821
         _combine(y, h, _B, K, N_STAGES, y_new)
         finite = np.all(np.isfinite(y_new))
-        fun(t + h, y_new, p, f_new)
+        fun(t + h, y_new, p, f_new)  # noqa: F821
         K[N_STAGES, :] = f_new
         n_fev += N_STAGES
         e5 = 0.0
@@ -210,10 +290,10 @@ def _integrate(
             err = 0.0
         else:
             err = h * e5 / np.sqrt((e5 + 0.01 * e3) * n)
-        if not finite or not np.isfinite(err):
+        if not finite or not np.all(np.isfinite(f_new)) or not np.isfinite(err):
             err = np.inf
-        if err >= 1.0:
-            if not np.isfinite(err) and h < 1e-12:
+        if not (err < 1.0):
+            if not np.isfinite(err) and h < 1e-12 * max(1.0, abs(t)):
                 status = STATUS_NOT_FINITE
                 break
             factor = 0.2 if not np.isfinite(err) else max(0.2, 0.9 * err ** (-1.0 / 8.0))
@@ -227,94 +307,205 @@ def _integrate(
         step_rejected = False
         n_steps += 1
         t_new = t + h
-        g_new = events(t_new, y_new, p)
-        # --- events and output in (t, t_new]
+        g_new = events(t_new, y_new, p)  # noqa: F821
+        # --- events in (t, t_new]: the earliest terminal or switching one ends the segment
         dense_ready = False
         t_stop = np.inf
         for k in range(n_ev):
-            if np.isnan(ev_t[k]) and g_old[k] > 0.0 and g_new[k] <= 0.0:
-                if not dense_ready:
-                    _dense_coefficients(fun, p, t, h, y, y_new, f_new, K, F, ytmp)
-                    n_fev += K.shape[0] - N_STAGES - 1
-                    dense_ready = True
-                tk = _locate(events, p, F, y, t, h, k, g_old[k], g_new[k])
+            kind = kinds[k]
+            if kind == 2:
+                crossed = g_old[k] >= 0.0 and g_new[k] < 0.0
+            else:
+                crossed = np.isnan(ev_t[k]) and g_old[k] > 0.0 and g_new[k] <= 0.0
+            if not crossed:
+                continue
+            if not dense_ready:
+                _dense_coefficients(p, t, h, y, y_new, f_new, K, F, ytmp)
+                n_fev += K.shape[0] - N_STAGES - 1
+                dense_ready = True
+            tk = _locate(p, F, y, t, h, k, g_old[k], g_new[k], kind == 2)
+            if kind == 1:
                 ev_t[k] = tk
                 ev_y[k] = _interpolate(F, y, t, h, tk)
-                if k == 0:
-                    t_stop = tk
+            elif tk < t_stop:
+                t_stop = tk
+                switch_k = k
+        # --- samples in (t, min(t_new, t_stop)); at t_new only when the segment goes on
         while k_out < n_out_max - 1:
-            t_k = t_first + i_out * dt_out
-            if t_k > t_new or t_k >= t_stop:
+            t_k = grid0 + i_next * dt_out
+            if t_k > t_new or t_k >= t_stop or (t_k >= t_end and t_new >= t_end):
                 break
             if t_k > t:
-                if not dense_ready:
-                    _dense_coefficients(fun, p, t, h, y, y_new, f_new, K, F, ytmp)
-                    n_fev += K.shape[0] - N_STAGES - 1
-                    dense_ready = True
+                if t_k == t_new:
+                    y_out[k_out] = y_new
+                else:
+                    if not dense_ready:
+                        _dense_coefficients(p, t, h, y, y_new, f_new, K, F, ytmp)
+                        n_fev += K.shape[0] - N_STAGES - 1
+                        dense_ready = True
+                    y_out[k_out] = _interpolate(F, y, t, h, t_k)
                 t_out[k_out] = t_k
-                y_out[k_out] = y_new if t_k == t_new else _interpolate(F, y, t, h, t_k)
                 k_out += 1
-            i_out += 1
+            i_next += 1
         if t_stop < np.inf:
-            if k_out == 0 or t_out[k_out - 1] < t_stop:
+            y_stop = _interpolate(F, y, t, h, t_stop)
+            if kinds[switch_k] == 0:
+                ev_t[switch_k] = t_stop
+                ev_y[switch_k] = y_stop
                 t_out[k_out] = t_stop
-                y_out[k_out] = ev_y[0]
+                y_out[k_out] = y_stop
                 k_out += 1
-            status = STATUS_OK
+                status = STATUS_OK
+            else:
+                status = STATUS_SWITCH
+            t = t_stop
+            y[:] = y_stop
             break
         t = t_new
         y[:] = y_new
         f[:] = f_new
         g_old = g_new
         h *= factor
-    if status == STATUS_MAX_TIME and (k_out == 0 or t_out[k_out - 1] < t):
-        t_out[k_out] = t
-        y_out[k_out] = y
-        k_out += 1
-    return t_out[:k_out], y_out[:k_out], ev_t, ev_y, status, n_steps, n_rej, n_fev
+    return (t_out[:k_out], y_out[:k_out], status, t, y, h, n_steps, n_rej, n_fev, switch_k, i_next)
 
 
-def integrate(
-    fun,
-    events,
+_TEMPLATES = ("_dense_coefficients", "_locate", "_integrate")
+
+
+@dataclass(frozen=True)
+class Kernel:
+    """A compiled integrator for one right-hand side and its events (see :func:`specialize`)."""
+
+    name: str
+    fun: Callable
+    events: Callable
+    run: Callable  # the compiled ``_integrate`` copy
+
+
+def specialize(fun, events, *, cache: bool = True) -> Kernel:
+    """A kernel for ``fun`` and ``events`` whose compiled code numba caches.
+
+    Numba cannot cache a function that takes a jitted function as an argument.  So the
+    templates above are copied with ``fun`` and ``events`` as globals of the copies; each
+    copy's name carries a digest of the two functions' source, so that two different
+    right-hand sides never share a cache entry.
+    """
+    source = "".join(inspect.getsource(f.py_func) for f in (fun, events))
+    key = f"{fun.py_func.__module__}.{fun.py_func.__qualname__}:{source}"
+    tag = hashlib.sha256(key.encode()).hexdigest()[:12]
+    g = dict(globals())
+    g["fun"], g["events"] = fun, events
+    made = {}
+    for name in _TEMPLATES:
+        orig = globals()[name]
+        copy = types.FunctionType(orig.__code__, g, name, orig.__defaults__)
+        copy.__qualname__ = f"{name}__{tag}"
+        copy.__module__ = __name__
+        made[name] = g[name] = njit(cache=cache)(copy)
+    return Kernel(
+        name=f"{fun.py_func.__qualname__}/{tag}", fun=fun, events=events, run=made["_integrate"]
+    )
+
+
+def solve(
+    kernel: Kernel,
     y0,
     t0: float,
     t_end: float,
     dt_out: float,
     p: np.ndarray,
     *,
+    kinds: Sequence[int],
     rtol: float = 1e-10,
     atol: float = 1e-10,
     max_step: float = np.inf,
     first_step: float = 0.0,
     max_steps: int = 50_000_000,
+    breakpoints: Sequence[float] = (),
+    configure: Callable[[np.ndarray, float, np.ndarray, int], np.ndarray] | None = None,
 ) -> Solution:
-    """Integrate y' = fun(t, y, p) from t0 until event 0 or t_end, sampling every dt_out from t0.
+    """Integrate y' = fun(t, y, p) from t0 to a terminal event or t_end, sampling every dt_out
+    from t0; the last row is the exact terminal (or final) state.
 
-    Returns a :class:`Solution`; its last row is the exact terminal (or final) state.
+    ``breakpoints`` are times in (t0, t_end) where the right-hand side jumps: a segment ends
+    there and the next one starts afresh.  ``configure(p, t, y, cause)`` returns the
+    parameters for the segment that starts at (t, y): ``cause`` is −1 at the start, −2 at a
+    breakpoint, or the index of the SWITCH event that ended the previous segment.
     """
-    t, y, ev_t, ev_y, status, n_steps, n_rej, n_fev = _integrate(
-        fun,
-        events,
-        np.ascontiguousarray(y0, dtype=np.float64),
-        float(t0),
-        float(t_end),
-        float(t0),
-        float(dt_out),
-        np.ascontiguousarray(p, dtype=np.float64),
-        float(rtol),
-        float(atol),
-        float(max_step),
-        float(first_step),
-        int(max_steps),
-    )
+    kinds_a = np.asarray(kinds, dtype=np.int64)
+    y = np.ascontiguousarray(y0, dtype=np.float64)
+    n_ev = len(kinds_a)
+    ev_t = np.full(n_ev, np.nan)
+    ev_y = np.full((n_ev, y.shape[0]), np.nan)
+    stops = [b for b in sorted(breakpoints) if t0 < b < t_end] + [float(t_end)]
+    pieces_t, pieces_y, switch_t, switch_k = [], [], [], []
+    n_steps = n_rej = n_fev = 0
+    t, h, i_next, cause = float(t0), float(first_step), 0, START
+    params = np.ascontiguousarray(p, dtype=np.float64)
+    status = STATUS_MAX_TIME
+    for seg_end in stops:
+        while t < seg_end:
+            if cause != PAUSED and configure is not None:
+                params = np.ascontiguousarray(configure(params, t, y, cause), dtype=np.float64)
+            deadline.check()
+            ts, ys, status, t, y, h, ns, nr, nf, k, i_next = kernel.run(
+                y,
+                t,
+                float(seg_end),
+                float(t0),
+                i_next,
+                float(dt_out),
+                params,
+                float(rtol),
+                float(atol),
+                float(max_step),
+                h,
+                max_steps - n_steps - n_rej,
+                CHUNK_STEPS,
+                kinds_a,
+                ev_t,
+                ev_y,
+            )
+            n_steps, n_rej, n_fev = n_steps + ns, n_rej + nr, n_fev + nf
+            pieces_t.append(ts)
+            pieces_y.append(ys)
+            if status == STATUS_SWITCH:
+                switch_t.append(t)
+                switch_k.append(k)
+                cause = int(k)
+                if len(switch_t) > MAX_SWITCHES:
+                    status = STATUS_TOO_MANY_SWITCHES
+                    break
+                continue
+            if status == STATUS_PAUSED:
+                cause = PAUSED
+                continue
+            break
+        if status != STATUS_MAX_TIME:
+            break
+        cause = BREAKPOINT
+    t_all = np.concatenate(pieces_t) if pieces_t else np.empty(0)
+    y_all = np.concatenate(pieces_y) if pieces_y else np.empty((0, y.shape[0]))
+    if status == STATUS_MAX_TIME and (len(t_all) == 0 or t_all[-1] < t):
+        t_all = np.append(t_all, t)
+        y_all = np.vstack((y_all, y[None, :]))
+    elif status < 0 and (len(t_all) == 0 or t_all[-1] < t):
+        t_all = np.append(t_all, t)  # where it failed, for the message
+        y_all = np.vstack((y_all, y[None, :]))
     return Solution(
-        t=t,
-        y=y,
+        t=t_all,
+        y=y_all,
         event_t=ev_t,
         event_y=ev_y,
         status=int(status),
         n_steps=int(n_steps),
         n_rejected=int(n_rej),
         n_fev=int(n_fev),
+        switch_t=np.asarray(switch_t),
+        switch_event=np.asarray(switch_k, dtype=int),
     )
+
+
+def precompile(kernel: Kernel, y0, t0: float, p: np.ndarray, kinds: Sequence[int]) -> None:
+    """Load (or compile) ``kernel`` with a very short run, so that wall times exclude it."""
+    solve(kernel, y0, t0, t0 + 1e-9, 1.0, p, kinds=kinds)

@@ -1,66 +1,126 @@
-"""Invariants computed from a trajectory's samples, the same way for every backend.
+"""Invariants computed from a trajectory, the same way for every backend: the energy balance.
 
-Energy balance: E = kinetic energy (including the apparent mass's) + potential energy, and
-W = work of the non-conservative loads (aerodynamics, apparent-mass weight) plus the work of
-the frozen-density assumption (∂T/∂a · ȧ: the equations treat a11, a22, a66 as constants
-while the density changes with altitude).  The residual E(t) − E(t_d) − W(t) is zero for the
+The energy is the Jacobi function h of :mod:`crosscheck.physics.energy` (kinetic energy with
+the apparent mass's, gravity, the elastic riser's strain; T + V in still air), and the work
+W = ∫ (P_nc − ∂T/∂t + frozen-density term) dt.  A backend that integrates W as a state
+(``work`` channel) gives it at its own accuracy; otherwise W is integrated here from the
+samples of the same rate (Simpson's rule).  The residual h(t) − h(t_d) − W(t) is zero for the
 exact solution of the model; what remains is integration and sampling error, or the effect
-of an approximation (pymunk's apparent mass).
+of an approximation (pymunk's apparent mass).  A backend without attitude (``point-mass``)
+gives its own ``energy`` and ``work``.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 from scipy.integrate import cumulative_simpson, cumulative_trapezoid
 
 from .physics import params as P
-from .physics.apparent_mass import apparent_mass
-from .physics.atmosphere import density, density_gradient
-from .physics.loads import apparent_mass_weight, parachute_aero, projectile_aero
+from .physics.energy import jacobi, power
+from .physics.loads import parachute_loads, projectile_loads
+from .physics.switching import auto
 
 
-def energy_balance(columns: dict[str, np.ndarray], p: np.ndarray) -> dict[str, np.ndarray]:
-    """Energy E, work W and residual E − E0 − W (J) at every sample.
+@njit(cache=True)
+def _energy_and_power(
+    t, xp, yp, vxp, vyp, php, dphp, xb, yb, vxb, vyb, phb, dphb, d, d_dot, tension, p
+):
+    n = t.shape[0]
+    h, rate = np.empty(n), np.empty(n)
+    for i in range(n):
+        h[i] = jacobi(
+            t[i],
+            xp[i],
+            yp[i],
+            vxp[i],
+            vyp[i],
+            php[i],
+            dphp[i],
+            xb[i],
+            yb[i],
+            vxb[i],
+            vyb[i],
+            phb[i],
+            dphb[i],
+            d[i],
+            p,
+        )
+        fpx, fpy, mzp = parachute_loads(t[i], yp[i], vxp[i], vyp[i], php[i], p)
+        fbx, fby, mzb = projectile_loads(t[i], yb[i], vxb[i], vyb[i], phb[i], p)
+        rate[i] = power(
+            t[i],
+            yp[i],
+            vxp[i],
+            vyp[i],
+            php[i],
+            dphp[i],
+            fpx,
+            fpy,
+            mzp,
+            vxb[i],
+            vyb[i],
+            dphb[i],
+            fbx,
+            fby,
+            mzb,
+            tension[i],
+            d[i],
+            d_dot[i],
+            p,
+        )
+    return h, rate
 
-    ``columns`` holds the MODEL.md §7 channels of a backend with attitude.
+
+def energy_balance(
+    columns: dict[str, np.ndarray], p: np.ndarray, scenario=None
+) -> dict[str, np.ndarray]:
+    """Energy h, work W and residual h − h0 − W (J) at every sample; {} without attitude
+    unless the backend gave its own ``energy`` and ``work``.
+
+    ``columns`` holds the MODEL.md §7 channels (and ``riser_length``, ``riser_rate`` for an
+    elastic riser).
     """
     t = columns["t"]
-    vxp, vyp, phip, dphip = columns["dx_p"], columns["dy_p"], columns["phi_p"], columns["dphi_p"]
-    vxb, vyb, phib, dphib = columns["vx_b"], columns["vy_b"], columns["phi_b"], columns["dphi_b"]
-    yp, yb = columns["y_p"], columns["y_b"]
-    n = len(t)
-    kinetic, power = np.empty(n), np.empty(n)
-    for i in range(n):
-        rho_p = density(yp[i], p)
-        a11, a22, a66 = apparent_mass(rho_p, p)
-        c, s = np.cos(phip[i]), np.sin(phip[i])
-        ve = vxp[i] * c - vyp[i] * s
-        vn = vxp[i] * s + vyp[i] * c
-        kinetic[i] = 0.5 * (
-            p[P.MP] * (vxp[i] ** 2 + vyp[i] ** 2)
-            + a11 * ve**2
-            + a22 * vn**2
-            + (p[P.JP] + a66) * dphip[i] ** 2
-            + p[P.MB] * (vxb[i] ** 2 + vyb[i] ** 2)
-            + p[P.JB] * dphib[i] ** 2
+    energy, work = columns.get("energy"), columns.get("work")
+    if energy is None or work is None:
+        if np.all(np.isnan(columns["phi_p"])):
+            return {}  # no attitude, and the backend gave no balance of its own
+        n = len(t)
+        d = columns.get("riser_length", np.full(n, p[P.LC]))
+        d_dot = columns.get("riser_rate", np.zeros(n))
+        tension = columns["tension"]
+        args = [
+            np.ascontiguousarray(columns[c], dtype=float)
+            for c in (
+                "t",
+                "x_p",
+                "y_p",
+                "dx_p",
+                "dy_p",
+                "phi_p",
+                "dphi_p",
+                "x_b",
+                "y_b",
+                "vx_b",
+                "vy_b",
+                "phi_b",
+                "dphi_b",
+            )
+        ]
+        h, rate = _energy_and_power(
+            *args,
+            np.ascontiguousarray(d, dtype=float),
+            np.ascontiguousarray(d_dot, dtype=float),
+            np.ascontiguousarray(np.nan_to_num(tension), dtype=float),
+            auto(p),
         )
-        fx, fy, mp = parachute_aero(vxp[i], vyp[i], phip[i], rho_p, p)
-        fy += apparent_mass_weight(phip[i], a11, a22, p)
-        gx, gy, mb = projectile_aero(vxb[i], vyb[i], phib[i], density(yb[i], p), p)
-        # moments are counter-clockwise, the angles clockwise: ϑ̇ = −φ̇
-        power[i] = (
-            fx * vxp[i] + fy * vyp[i] - mp * dphip[i] + gx * vxb[i] + gy * vyb[i] - mb * dphib[i]
-        )
-        if rho_p > 0.0:
-            rate = density_gradient(yp[i], p) * vyp[i] / rho_p  # ȧ/a, all three ∝ ρ
-            power[i] += 0.5 * rate * (a11 * ve**2 + a22 * vn**2 + a66 * dphip[i] ** 2)
-    potential = p[P.G] * (p[P.MP] * yp + p[P.MB] * yb)
-    energy = kinetic + potential
-    work = _cumulative(power, t)
+        energy = h if energy is None else energy
+        work = cumulative(rate, t) if work is None else work
     return {"energy": energy, "work": work, "energy_residual": energy - energy[0] - work}
 
 
-def _cumulative(y: np.ndarray, t: np.ndarray) -> np.ndarray:
+def cumulative(y: np.ndarray, t: np.ndarray) -> np.ndarray:
     """∫ y dt from t[0]; Simpson on the uniform part, trapezoid for the short last interval."""
     out = np.zeros_like(y)
     if len(t) < 2:
@@ -76,6 +136,8 @@ def _cumulative(y: np.ndarray, t: np.ndarray) -> np.ndarray:
 
 
 def relative_energy_residual(columns: dict[str, np.ndarray]) -> float:
-    """max |residual| / max(|E0|, max |W|): the energy balance as one number."""
+    """max |residual| / max(|E0|, max |W|): the energy balance as one number (0 without one)."""
+    if "energy_residual" not in columns:
+        return 0.0
     ref = max(abs(columns["energy"][0]), float(np.max(np.abs(columns["work"]))), 1e-300)
     return float(np.max(np.abs(columns["energy_residual"])) / ref)

@@ -263,17 +263,16 @@ class Num:
     hi_open: bool = False
 
     def problem(self, x: float) -> str | None:
-        if (
-            x < self.lo
-            or (self.lo_open and x == self.lo)
-            or x > self.hi
-            or (self.hi_open and x == self.hi)
-        ):
-            return (
-                f"must lie in {'(' if self.lo_open else '['}{self.lo:g}, {self.hi:g}"
-                f"{')' if self.hi_open else ']'}"
-            )
-        return None
+        below = x < self.lo or (self.lo_open and x == self.lo)
+        above = x > self.hi or (self.hi_open and x == self.hi)
+        if not (below or above):
+            return None
+        if below and self.lo == 0.0:
+            return "must be positive" if self.lo_open else "must not be negative"
+        if above and self.lo == 0.0 and not self.hi_open:
+            return f"must not exceed {self.hi:g}"
+        lo, hi = "(" if self.lo_open else "[", ")" if self.hi_open else "]"
+        return f"must lie in {lo}{self.lo:g}, {self.hi:g}{hi}"
 
 
 POSITIVE_MASS = Num(0.0, 1e6, lo_open=True)  # kg
@@ -416,7 +415,7 @@ _WIND_KEYS = {
 
 NAME_PATTERN = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]{0,99}")
 MAX_TABLE_POINTS = 256  # a wind table's length (the packed parameters hold it)
-MAX_SAMPLES = 1_000_000  # output rows one run may produce (max_time / output_step)
+MAX_SAMPLES = 10_000_000  # output rows one run may produce (max_time / output_step)
 SAMPLES_VARIABLE = "CROSSCHECK_MAX_SAMPLES"
 
 

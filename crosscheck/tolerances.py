@@ -161,3 +161,30 @@ BACKEND_CHECKS = MappingProxyType(
 def verification_tolerance(backend: str, check: str) -> float | None:
     """The declared tolerance, or None when the backend makes no claim for that check."""
     return VERIFICATION.get(backend, {}).get(check)
+
+
+# The relative energy-balance residual beyond which a run fails (BackendError), per backend:
+# the default of each backend's ``max_energy_residual`` setting.  A sound run stays far below
+# (backends that integrate the work as a state: ~1e-11; from 100 Hz samples: 1e-8 to 1e-5),
+# a run whose tolerance or step is too coarse lands far above (1e-2 and more).
+ENERGY_RESIDUAL_LIMIT = MappingProxyType(
+    {
+        "lagrange": 1e-5,
+        "newton": 1e-5,
+        "symbolic": 1e-5,
+        "point-mass": 1e-5,
+        "exudyn": 1e-4,
+        "exudyn-tree": 1e-4,
+        "pymunk": 1e-3,
+    }
+)
+
+# The largest riser-length drift (m) of a backend with CONSTRAINT_DRIFT before a run fails:
+# the default of its ``max_drift`` setting (sound runs: 1e-11 to 1e-8 m).
+DRIFT_LIMIT = MappingProxyType(
+    {
+        "newton": 1e-4,
+        "exudyn": 1e-6,
+        "pymunk": 1e-4,
+    }
+)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from crosscheck.backends import get_backend
+from crosscheck.backends import BackendError, get_backend
 from crosscheck.tolerances import AGREEMENT
 
 
@@ -62,7 +62,10 @@ def test_lagrange_transverse_riser_force_vanishes(lagrange_paper):
 def test_newton_riser_drift_stays_below_1e_6_m(newton_paper, paper):
     assert newton_paper.meta["invariants"]["riser_drift_max_m"] < 1e-6
     # without stabilization and with a loose tolerance the drift grows: the check can fail
-    loose = get_backend("newton").run(paper, rtol=1e-3, atol=1e-3, baumgarte_omega=0.0)
+    settings = {"rtol": 1e-3, "atol": 1e-3, "baumgarte_omega": 0.0}
+    with pytest.raises(BackendError, match="drifts"):  # by default a failure
+        get_backend("newton").run(paper, **settings)
+    loose = get_backend("newton").run(paper, **settings, max_drift=1.0, max_energy_residual=1.0)
     assert loose.meta["invariants"]["riser_drift_max_m"] > 1e-6
     # a drift past 1e-6 m is reported as a warning, a small one is not
     assert any("drift" in w for w in loose.meta["warnings"])
@@ -83,7 +86,9 @@ def test_energy_balance_detects_a_missing_apparent_mass_energy(lagrange_paper, p
     from crosscheck.invariants import energy_balance, relative_energy_residual
     from crosscheck.physics import params as P
 
-    columns = {c: lagrange_paper[c] for c in lagrange_paper.data.columns}
+    # from the samples, as for a backend that does not integrate the work itself
+    balance = ("energy", "work", "energy_residual")
+    columns = {c: lagrange_paper[c] for c in lagrange_paper.data.columns if c not in balance}
     p = P.pack(paper)
     good = relative_energy_residual(energy_balance(columns, p))
     p[[P.K11, P.K22, P.K66]] = 0.0

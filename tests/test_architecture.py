@@ -34,7 +34,7 @@ def test_physics_core_imports_no_outer_layer_and_does_no_io(path):
         if isinstance(node, ast.ImportFrom):
             mod = node.module or ""
             if node.level >= 2:  # ..something: outside crosscheck.physics
-                assert mod == "scenario", f"{path.name} imports crosscheck.{mod}"
+                assert mod in ("scenario", "errors", "integrate"), f"{path.name}: crosscheck.{mod}"
             assert mod.split(".")[0] not in FORBIDDEN_MODULES, f"{path.name}: {mod}"
         elif isinstance(node, ast.Import):
             for alias in node.names:

@@ -8,8 +8,9 @@ import sympy as sp
 from crosscheck.backends.lagrange import accelerations
 from crosscheck.errata import derive_equations
 from crosscheck.physics import params as P
+from crosscheck.physics.apparent_mass import current_apparent_mass
 from crosscheck.physics.geometry import projectile_state
-from crosscheck.physics.loads import parachute_nongravity, projectile_nongravity
+from crosscheck.physics.loads import parachute_loads, projectile_loads
 
 
 def _numeric_derived(paper):
@@ -30,9 +31,10 @@ def test_lagrange_accelerations_equal_the_derived_equations(paper):
         q = np.array([10.0, 1500.0, *rng.uniform(0.5, 1.2, 3)])
         dq = np.array([150.0, -200.0, *rng.uniform(-3, 3, 3)])
         y = np.concatenate((q, dq))
-        fpx, fpy, mzp, a11, a22, a66 = parachute_nongravity(dq[0], dq[1], q[2], q[1], p)
+        fpx, fpy, mzp = parachute_loads(0.0, q[1], dq[0], dq[1], q[2], p)
+        a11, a22, a66 = current_apparent_mass(0.0, q[1], p)[:3]
         xb, yb, vxb, vyb = projectile_state(q, dq, p)
-        fbx, fby, mzb = projectile_nongravity(vxb, vyb, q[4], yb, p)
+        fbx, fby, mzb = projectile_loads(0.0, yb, vxb, vyb, q[4], p)
         fpy -= p[P.MP] * p[P.G]
         fby -= p[P.MB] * p[P.G]
         values = {
@@ -66,5 +68,5 @@ def test_lagrange_accelerations_equal_the_derived_equations(paper):
         Q[2] -= mzp
         Q[4] -= mzb
         expected = np.linalg.solve(A, B @ (dq**2) + C.ravel() + Q)
-        got, _, _ = accelerations(y, p)
+        got, _, _ = accelerations(0.0, y, p)
         assert np.allclose(got, expected, rtol=1e-10, atol=1e-9)

@@ -18,6 +18,7 @@ import pytest
 from crosscheck.backends import REGISTRY, BackendError, Capability, get_backend
 from crosscheck.backends import exudyn_backend as E
 from crosscheck.backends import exudyn_driver as D
+from crosscheck.backends import exudyn_kernels as K
 from crosscheck.backends import exudyn_tree as X
 from crosscheck.backends.lagrange import accelerations as lagrange_accelerations
 from crosscheck.backends.lagrange import riser_force as lagrange_riser_force
@@ -79,8 +80,8 @@ def test_body_equations_reproduce_lagrange(params):
         qb = np.array([q[0], q[1], -q[2], xb, yb, -q[4]])  # node coordinates, ϑ ccw
         vb = np.array([dq[0], dq[1], -dq[2], vxb, vyb, -dq[4]])
         mass = np.diag([p[P.MP], p[P.MP], p[P.JP], p[P.MB], p[P.MB], p[P.JB]])
-        mass += E.body_apparent_mass(qb, p)
-        force = E.body_forces(qb, vb, p) + np.array(
+        mass += K.body_apparent_mass(0.0, qb[1], qb[2], p)
+        force = K.body_forces(0.0, qb, vb, p) + np.array(
             [0, -p[P.MP] * p[P.G], 0, 0, -p[P.MB] * p[P.G], 0]
         )
         # the constraint ½(|d|² − lc²) = 0, d = A − C, at acceleration level
@@ -98,12 +99,12 @@ def test_body_equations_reproduce_lagrange(params):
         # M a + ∇g μ = F: the riser's force on B is −μ d = −T e_c, so T = μ |d| = μ lc
         sol = np.linalg.solve(kkt, np.concatenate((force, [gamma])))
         acc, mu = sol[:6], sol[6]
-        ddq, _, _ = lagrange_accelerations(y, p)
+        ddq, _, _ = lagrange_accelerations(0.0, y, p)
         assert np.abs(ddq).max() > 1.0  # a state with real dynamics
         assert _close(acc[:2], ddq[:2], 1.0)
         assert _close(acc[2], -ddq[2], 1.0)
         assert _close(-acc[5], ddq[4], 1.0)
-        tension, _ = lagrange_riser_force(y, p)
+        tension, _ = lagrange_riser_force(0.0, y, p)
         assert _close(mu * lc, tension, 1.0)
 
 
@@ -114,7 +115,18 @@ def test_tree_equations_reproduce_lagrange(params):
     p = params
     for q, dq in random_states(8, seed=5):
         y = np.concatenate((q, dq))
-        start = DeploymentState(time=0.0, q=q, dq=dq, x_b=0.0, y_b=0.0, vx=0.0, vy=0.0)
+        start = DeploymentState(
+            time=0.0,
+            q=q,
+            dq=dq,
+            x_b=0.0,
+            y_b=0.0,
+            vx=0.0,
+            vy=0.0,
+            d=p[P.LC],
+            d_dot=0.0,
+            airspeed=1.0,
+        )
         model = X._TreeModel(exu, start, p)
         ss = E.simulation_settings(exu, exu.DynamicSolverType.RK44)
         ss.timeIntegration.endTime, ss.timeIntegration.numberOfSteps = 1.0, 1
@@ -123,11 +135,11 @@ def test_tree_equations_reproduce_lagrange(params):
         qt = np.asarray(model.mbs.systemData.GetODE2Coordinates())
         vt = np.asarray(model.mbs.systemData.GetODE2Coordinates_t())
         _, ddq_model = X.to_model_coordinates(qt[None], acc[None])
-        ddq, _, _ = lagrange_accelerations(y, p)
+        ddq, _, _ = lagrange_accelerations(0.0, y, p)
         assert np.abs(ddq).max() > 1.0
         assert _close(ddq_model[0], ddq)
-        tension, transverse = X.tree_riser_force(qt, vt, acc, p)
-        t_ref, _ = lagrange_riser_force(y, p)
+        tension, transverse = K.tree_riser_force(0.0, qt, vt, acc, p)
+        t_ref, _ = lagrange_riser_force(0.0, y, p)
         assert _close(tension, t_ref)
         assert abs(transverse) <= TOL["equations_relative"] * max(1.0, abs(t_ref))
 
@@ -230,7 +242,7 @@ def test_nan_in_the_loads_is_a_backend_error(paper_short, monkeypatch):
 
     def poisoned(*args):
         f = real(*args)
-        return f * np.nan if args[4] < 1400.0 else f  # B below 1400 m
+        return f * np.nan if args[5] < 1400.0 else f  # B below 1400 m
 
     monkeypatch.setattr(E, "body_forces_of", poisoned)
     with pytest.raises(BackendError) as exc:

@@ -61,11 +61,11 @@ def test_wrap_and_angle_of_attack():
 def test_parachute_loads_drag_along_axis_and_restoring_moment(paper):
     p = P.pack(paper)
     v = 50.0
-    fx, fy, m = parachute_aero(v, 0.0, 0.0, 1.0, p)
+    fx, fy, m = parachute_aero(v, 0.0, 0.0, 1.0, 0.062, p)
     assert fx == pytest.approx(-0.5 * v * v * 0.062 * 0.71) and fy == pytest.approx(0.0)
     assert m == pytest.approx(0.0)
     # pitched up by 5°: the normal force is 0.013·5 q S along n, the moment restores (cw < 0)
-    fx, fy, m = parachute_aero(v, 0.0, -math.radians(5.0), 1.0, p)
+    fx, fy, m = parachute_aero(v, 0.0, -math.radians(5.0), 1.0, 0.062, p)
     yn = 0.5 * v * v * 0.062 * 0.013 * 5.0
     n = (math.sin(-math.radians(5.0)), math.cos(-math.radians(5.0)))
     e = (math.cos(-math.radians(5.0)), -math.sin(-math.radians(5.0)))

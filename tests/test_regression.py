@@ -170,6 +170,8 @@ def test_update_of_an_unchanged_model_reports_no_change(tmp_path, capsys):
     root = _store(tmp_path, "steady_descent")
     args = [str(VERIFICATION / "steady_descent.toml"), "--reference", str(root)]
     assert main(["regress", *args, "--update", "--backends", "lagrange"]) == 0
+    capsys.readouterr()  # the stored reference may come from an older revision
+    assert main(["regress", *args, "--update", "--backends", "lagrange"]) == 0
     assert "curves unchanged" in capsys.readouterr().out
     assert main(["regress", *args]) == 0  # every stored backend
 

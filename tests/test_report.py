@@ -109,7 +109,7 @@ def report(tmp_path_factory, curves):
             str(PAPER),
             *SHORT,
             "--set",
-            "solver.pymunk.max_riser_drift=1e-15",
+            "solver.pymunk.max_drift=1e-15",
             "--backends",
             "lagrange,newton,point-mass,pymunk",
             "--out",
@@ -225,7 +225,7 @@ def test_every_referenced_file_exists_and_the_page_is_self_contained(report):
 def test_a_failed_backend_is_shown_with_its_error_and_the_others_are_reported(report):
     out, code, doc = report
     failed = doc["backends"]["pymunk"]
-    assert failed["status"] == "failed" and "max_riser_drift" in failed["error"]
+    assert failed["status"] == "failed" and "max_drift" in failed["error"]
     assert failed["verdict"]["status"] == "failed to run"
     assert not (out / "pymunk.csv").exists()
     assert json.loads((out / "pymunk.json").read_text())["status"] == "failed"

@@ -67,8 +67,8 @@ def test_mass_matrix_and_forcing_agree_with_hand_derivation(overrides):
     params = P.pack(load_scenario(PAPER, overrides))
     eq = S.equations()
     for y in random_states(20):
-        m, f, force_b = S.mass_matrix_forcing(y, params, eq)
-        qdd_ref, fbx, fby = lagrange_accelerations(y, params)
+        m, f, force_b = S.mass_matrix_forcing(0.0, y, params, eq)
+        qdd_ref, fbx, fby = lagrange_accelerations(0.0, y, params)
         assert np.abs(qdd_ref).max() > 1.0  # a state with real dynamics, not a trivial one
         # the kinetic energy is a positive definite quadratic form in q̇
         np.testing.assert_allclose(m, m.T, rtol=0, atol=1e-12 * np.abs(m).max())
@@ -87,7 +87,7 @@ def test_mass_matrix_contains_the_apparent_mass(params):
     from crosscheck.physics.atmosphere import density
 
     y = random_states(1, seed=7)[0]
-    m, _, _ = S.mass_matrix_forcing(y, params, S.equations())
+    m, _, _ = S.mass_matrix_forcing(0.0, y, params, S.equations())
     a11, a22, _ = apparent_mass(density(y[1], params), params)
     assert a11 > 0.01 * params[P.MP] and a22 > 0.005 * params[P.MP]  # not negligible
     phi = y[2]
@@ -100,8 +100,8 @@ def test_mass_matrix_contains_the_apparent_mass(params):
 
 def test_riser_force_agrees_and_the_link_carries_no_transverse_force(params):
     for y in random_states(10, seed=3):
-        tension, transverse = S.riser_force(y, params)
-        ref_tension, _ = lagrange_riser_force(y, params)
+        tension, transverse = S.riser_force(0.0, y, params)
+        ref_tension, _ = lagrange_riser_force(0.0, y, params)
         assert tension == pytest.approx(ref_tension, rel=1e-9, abs=1e-9 * abs(ref_tension))
         assert abs(transverse) <= 1e-9 * max(1.0, abs(tension))
 
@@ -171,10 +171,10 @@ def test_bad_settings_are_scenario_errors(short):
 
 
 def test_nan_loads_are_a_backend_error(short, monkeypatch):
-    def nan_loads(vx, vy, phi, y, p):
+    def nan_loads(t, y, vx, vy, phi, p):
         return (float("nan"),) * 3
 
-    monkeypatch.setattr(S, "projectile_nongravity", nan_loads)
+    monkeypatch.setattr(S, "projectile_loads", nan_loads)
     with pytest.raises(BackendError) as info:
         get_backend("symbolic").run(short)
     assert "\n" not in str(info.value) and "symbolic" in str(info.value)

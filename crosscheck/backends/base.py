@@ -52,13 +52,14 @@ from typing import Any, ClassVar
 import numpy as np
 import pandas as pd
 
-from .. import __version__
-from ..errors import BackendError, ScenarioError
+from .. import __version__, deadline
+from ..errors import BackendError, NotApplicableError, ScenarioError
+from ..events import load_events
 from ..invariants import energy_balance, relative_energy_residual
 from ..physics import params as P
 from ..physics.atmosphere import ISA_MAX_ALTITUDE, ISA_MIN_ALTITUDE
-from ..physics.deployment import DeploymentState, deployment_state
-from ..physics.geometry import derived_channels, flight_angles
+from ..physics.deployment import DeploymentState, prepare
+from ..physics.geometry import derived_channels, flight_channels, wind_channels
 from ..scenario import Scenario
 from ..trajectory import ATTITUDE_COLUMNS, COLUMNS, Trajectory
 
@@ -73,6 +74,9 @@ class Capability(enum.Flag):
     APPARENT_MASS_APPROXIMATE = enum.auto()  # an approximation of it
     CONSTRAINT_DRIFT = enum.auto()  # the riser length is not exact and its drift is reported
     TRANSVERSE_FORCE = enum.auto()  # reports the transverse force residual of the massless link
+    INFLATION = enum.auto()  # canopy inflation, [inflation] (MODEL.md §10.1)
+    ELASTIC_RISER = enum.auto()  # the tension-only elastic riser, riser.model = "elastic"
+    WIND = enum.auto()  # wind profiles and gusts, [wind] (MODEL.md §10.3)
 
     @property
     def apparent_mass(self) -> str:
@@ -87,13 +91,66 @@ class Capability(enum.Flag):
         return [c.name.lower() for c in Capability if c.value and c in self]
 
 
+def required_capabilities(scenario: Scenario) -> Capability:
+    """The flags a backend needs to run ``scenario``: one per MODEL.md §10 table it has."""
+    need = Capability.NONE
+    if scenario.inflation is not None:
+        need |= Capability.INFLATION
+    if scenario.riser.elastic:
+        need |= Capability.ELASTIC_RISER
+    if scenario.wind is not None:
+        need |= Capability.WIND
+    return need
+
+
+_FEATURE_TEXT = {
+    Capability.INFLATION: "canopy inflation ([inflation])",
+    Capability.ELASTIC_RISER: 'an elastic riser (riser.model = "elastic")',
+    Capability.WIND: "wind ([wind])",
+}
+
 SLACK_TOLERANCE = 1e-6  # a tension below −1e-6 of the system's weight is a slack riser
 DRIFT_WARNING = 1e-6  # m; a riser-length drift beyond this is reported as a warning
+MAX_INTEGER_SETTING = 10**9
 
 
 def scenario_weight(scenario: Scenario) -> float:
     """(mp + mb) g, N: the scale of the riser tension."""
     return (scenario.parachute.mass + scenario.projectile.mass) * scenario.environment.g
+
+
+@dataclass(frozen=True)
+class BackendSettings:
+    """Base class of every backend's numerical settings: a frozen dataclass with defaults.
+
+    ``max_energy_residual`` is the relative energy-balance residual beyond which a run fails
+    (each backend's default is its row of :data:`crosscheck.tolerances.ENERGY_RESIDUAL_LIMIT`;
+    loosen it on purpose with a setting).  A backend with ``CONSTRAINT_DRIFT`` also declares
+    ``max_drift`` (m).  ``step_field`` names the fixed-step field that convergence studies vary
+    (None: an adaptive method, whose ``rtol`` is varied instead).  A number setting must be
+    finite, except a ``max_*`` limit, which may be ``inf``.
+    """
+
+    step_field: ClassVar[str | None] = None
+    max_energy_residual: float = 1e-6
+
+    def validate(self) -> tuple[str, str] | None:
+        """(field, problem) for the first bad value, or None."""
+        return self.check_positive("max_energy_residual")
+
+    def check_positive(self, *keys: str) -> tuple[str, str] | None:
+        """The first of ``keys`` that is not positive, as (field, problem)."""
+        for key in keys:
+            if not getattr(self, key) > 0:
+                return key, "must be positive"
+        return None
+
+    def check_tolerances(self, *keys: str) -> tuple[str, str] | None:
+        """rtol and atol (or ``keys``) in (0, 1), then ``max_energy_residual`` positive."""
+        for key in keys or ("rtol", "atol"):
+            if not 0.0 < getattr(self, key) < 1.0:
+                return key, "must lie in (0, 1)"
+        return BackendSettings.validate(self)
 
 
 @dataclass
@@ -102,9 +159,11 @@ class RawSolution:
 
     ``channels`` holds ``t`` and either ``q``/``dq`` arrays of shape (n, 5) (the rest is
     derived here) or any MODEL.md §7 columns directly; ``tension`` when the backend has it;
-    extras (``riser_drift``, ``transverse_force``, ...) are kept as extra columns.
-    ``events`` may hold exact event records the backend located itself:
-    ``{"design_altitude": {"t": ..., "v_b": ...}}``.
+    ``riser_length`` (d, m) and ``riser_rate`` (ḋ, m/s) for a backend with a riser; ``work``
+    (J), the integrated rate of :func:`crosscheck.physics.energy.power`, where the backend
+    integrates it (else it is integrated here from the samples); extras
+    (``transverse_force``, ...) are kept as extra columns.  ``events`` may hold exact event
+    records the backend located itself: ``{"design_altitude": {"t": ..., "v_b": ...}}``.
     """
 
     channels: dict[str, np.ndarray]
@@ -114,6 +173,35 @@ class RawSolution:
     warnings: list[str] = field(default_factory=list)
 
 
+def solution_to_raw(name: str, sol, closing_event: int | None = None) -> RawSolution:
+    """A :class:`RawSolution` with the statistics and events of an integrator ``Solution``;
+    loud on failure (and when the riser's bodies close on each other, ``closing_event``)."""
+    from ..integrate import STATUS_MAX_TIME, STATUS_OK, STATUS_TEXT
+
+    if sol.status not in (STATUS_OK, STATUS_MAX_TIME):
+        t_fail = sol.t[-1] if len(sol.t) else float("nan")
+        raise BackendError(
+            f"{name}: integration failed near t = {t_fail:.6g} s: {STATUS_TEXT[sol.status]}"
+        )
+    if closing_event is not None and np.isfinite(sol.event_t[closing_event]):
+        raise BackendError(
+            f"{name}: the riser's length fell below 1e-3 of its unstretched length at t = "
+            f"{sol.event_t[closing_event]:.6g} s: the bodies close on each other"
+        )
+    stats = {
+        "steps": sol.n_steps,
+        "rejected_steps": sol.n_rejected,
+        "function_evaluations": sol.n_fev,
+        "switches": len(sol.switch_t),
+    }
+    events = {}
+    if np.isfinite(sol.event_t[1]):
+        events["design_altitude"] = {"t": float(sol.event_t[1])}
+    return RawSolution(
+        channels={}, reached_stop=sol.status == STATUS_OK, stats=stats, events=events
+    )
+
+
 class Backend(ABC):
     """Base class of every formulation."""
 
@@ -121,7 +209,7 @@ class Backend(ABC):
     description: ClassVar[str]
     capabilities: ClassVar[Capability]
     integrator: ClassVar[str]
-    Settings: ClassVar[type]
+    Settings: ClassVar[type[BackendSettings]]
 
     # ------------------------------------------------------------------ hooks
     @abstractmethod
@@ -144,83 +232,54 @@ class Backend(ABC):
         return f"crosscheck {__version__}"
 
     # ------------------------------------------------------------------ shared work
-    def settings_for(self, scenario: Scenario, **overrides: Any) -> Any:
+    def check_applicable(self, scenario: Scenario) -> None:
+        """:class:`NotApplicableError` when the scenario needs a capability the backend lacks."""
+        missing = required_capabilities(scenario) & ~self.capabilities
+        if missing:
+            what = ", ".join(_FEATURE_TEXT[c] for c in Capability if c.value and c in missing)
+            raise NotApplicableError(f"{self.name}: cannot represent {what} (not applicable)")
+
+    def settings_for(self, scenario: Scenario, **overrides: Any) -> BackendSettings:
         """The backend's settings: documented defaults < ``[solver.<name>]`` < ``overrides``.
 
-        A ``[solver.<name>]`` table for a backend that does not exist is an error, so that a
-        misspelt table is never silently ignored.
+        Every ``[solver.<name>]`` table is checked against its own backend, whichever backend
+        runs, so that a misspelt table or setting is never silently ignored.
         """
-        from . import REGISTRY
+        check_solver_tables(scenario)
+        return _settings(
+            self, scenario, {**scenario.solver.get(self.name, {}), **overrides}, set(overrides)
+        )
 
-        for name, table in scenario.solver.items():
-            if name not in REGISTRY:
-                raise ScenarioError(
-                    scenario.source,
-                    f"solver.{name}",
-                    dict(table),
-                    f"unknown backend (known: {', '.join(REGISTRY)})",
-                )
-        merged = dict(scenario.solver.get(self.name, {}))
-        merged.update(overrides)
-        known = {f.name: f for f in dataclasses.fields(self.Settings)}
-        values = {}
-        for key, value in merged.items():
-            if key not in known:
-                raise ScenarioError(
-                    scenario.source,
-                    f"solver.{self.name}.{key}",
-                    value,
-                    f"unknown setting (known: {', '.join(known)})",
-                )
-            default = getattr(self.Settings(), key)
-            if isinstance(default, bool):
-                ok = isinstance(value, bool)
-            elif isinstance(default, int | float):
-                ok = isinstance(value, int | float) and not isinstance(value, bool)
-                if ok:
-                    value = type(default)(value)
-            else:
-                ok = isinstance(value, type(default))
-            if not ok:
-                raise ScenarioError(
-                    scenario.source,
-                    f"solver.{self.name}.{key}",
-                    value,
-                    f"expected {type(default).__name__}",
-                )
-            values[key] = value
-        settings = self.Settings(**values)
-        check = getattr(settings, "validate", None)
-        if check is not None:
-            problem = check()
-            if problem:
-                key, msg = problem
-                raise ScenarioError(
-                    scenario.source, f"solver.{self.name}.{key}", getattr(settings, key), msg
-                )
-        return settings
-
-    def run(self, scenario: Scenario, **settings_overrides: Any) -> Trajectory:
+    def run(
+        self, scenario: Scenario, *, timeout: float | None = None, **settings_overrides: Any
+    ) -> Trajectory:
         """Run the descent of ``scenario`` and return its :class:`Trajectory`.
 
-        Raises :class:`BackendError` on a numerical failure; never returns a table that
-        contains NaN where the backend claims a quantity.
+        Raises :class:`NotApplicableError` for a scenario the backend cannot represent and
+        :class:`BackendError` on a numerical failure (including an energy balance or a
+        constraint drift beyond the settings' limits, and ``timeout`` seconds passing); never
+        returns a table that contains NaN where the backend claims a quantity.
         """
         settings = self.settings_for(scenario, **settings_overrides)
-        start = deployment_state(scenario)
-        p = P.pack(scenario)
-        t0 = time.perf_counter()
-        self.prepare(scenario, start, p, settings)
-        t1 = time.perf_counter()
-        raw = self._solve(scenario, start, p, settings)
-        wall = time.perf_counter() - t1
-        columns = self._columns(raw, p)
+        self.check_applicable(scenario)
+        start, p = prepare(scenario)
+        with deadline.limit(timeout):
+            t0 = time.perf_counter()
+            self.prepare(scenario, start, p, settings)
+            t1 = time.perf_counter()
+            try:
+                raw = self._solve(scenario, start, p, settings)
+            except BackendError as exc:
+                if str(exc).startswith(f"{self.name}:"):
+                    raise
+                raise BackendError(f"{self.name}: {exc}") from None
+            wall = time.perf_counter() - t1
+        columns = self._columns(raw, p, scenario)
         self._check_finite(columns)
         warnings = list(raw.warnings)
-        if Capability.ATTITUDE in self.capabilities:
-            columns.update(energy_balance(columns, p))
-            self._check_energy_balance(columns, settings)
-        events = self._events(scenario, start, columns, raw)
+        columns.update(energy_balance(columns, p, scenario))
+        self._check_limits(columns, settings, scenario)
+        events = self._events(scenario, start, columns, raw, p)
         warnings += self._warnings(scenario, columns, raw)
         invariants = self._invariants(columns)
         if Capability.RISER_TENSION in self.capabilities:
@@ -260,7 +319,9 @@ class Backend(ABC):
         return Trajectory(data=data, meta=meta)
 
     # ------------------------------------------------------------------ helpers
-    def _columns(self, raw: RawSolution, p: np.ndarray) -> dict[str, np.ndarray]:
+    def _columns(
+        self, raw: RawSolution, p: np.ndarray, scenario: Scenario
+    ) -> dict[str, np.ndarray]:
         ch = dict(raw.channels)
         t = np.asarray(ch.pop("t"), dtype=float)
         out: dict[str, np.ndarray] = {"t": t}
@@ -270,16 +331,34 @@ class Backend(ABC):
             for i, name in enumerate(names):
                 out[name] = q[:, i]
                 out["d" + name] = dq[:, i]
-            out.update(derived_channels(q, dq, p))
+            out.update(derived_channels(t, q, dq, p))
         out.update({k: np.asarray(v, dtype=float) for k, v in ch.items()})
         if "q" in raw.channels and "vx_b" in ch:
             # B's own CM velocity (maximal coordinates) rather than the chain's
-            out["v_b"], out["theta_b"], out["alpha_b"] = flight_angles(
-                out["phi_b"], out["vx_b"], out["vy_b"]
+            out.update(
+                flight_channels(
+                    t,
+                    out["y_p"],
+                    out["dx_p"],
+                    out["dy_p"],
+                    out["phi_p"],
+                    out["y_b"],
+                    out["vx_b"],
+                    out["vy_b"],
+                    out["phi_b"],
+                    p,
+                )
             )
         for c in COLUMNS:
             if c not in out:
                 out[c] = np.full(len(t), np.nan)
+        if Capability.RISER_TENSION in self.capabilities:
+            if "riser_length" not in out:
+                out["riser_length"] = np.full(len(t), p[P.LC])
+            if not scenario.riser.elastic and Capability.CONSTRAINT_DRIFT in self.capabilities:
+                out["riser_drift"] = out["riser_length"] - p[P.LC]
+        if scenario.wind is not None and not np.all(np.isnan(out["y_p"])):
+            out.update(wind_channels(t, out["y_p"], p))
         return out
 
     def _check_finite(self, columns: dict[str, np.ndarray]) -> None:
@@ -296,24 +375,32 @@ class Backend(ABC):
                     f"{self.name}: {c} is not finite from t = {t_bad:.6g} s (the solution diverged)"
                 )
 
-    def _check_energy_balance(self, columns: dict[str, np.ndarray], settings: Any) -> None:
-        """Fail a run whose energy balance breaks its ``max_energy_residual`` setting.
+    def _check_limits(
+        self, columns: dict[str, np.ndarray], settings: BackendSettings, scenario: Scenario
+    ) -> None:
+        """Fail a run whose energy balance or constraint drift breaks the settings' limits.
 
-        A backend whose settings declare that limit (a fixed-step explicit scheme can blow up
-        in the light parachute's pitch and settle again, leaving a smooth-looking but wrong
-        table) gets a :class:`BackendError` instead of a table; about 1e-8 to 1e-6 is a sound
-        run, 1e-2 and more such a one.
+        A wrong table must never leave with exit status 0: a coarse tolerance or an unstable
+        fixed step can give a smooth-looking but wrong descent, and its energy balance shows
+        it (a sound run has a relative residual of 1e-11 to 1e-6, such a one 1e-2 and more).
         """
-        limit = getattr(settings, "max_energy_residual", None)
-        if limit is None:
-            return
+        limit = settings.max_energy_residual
         residual = relative_energy_residual(columns)
         if not residual <= limit:
             raise BackendError(
-                f"{self.name}: the energy balance fails (relative residual "
-                f"{residual:.2g} > max_energy_residual {limit:g}): the "
-                "integration is unstable or too coarse; try a smaller step_size"
+                f"{self.name}: the energy balance fails (relative residual {residual:.2g} > "
+                f"max_energy_residual {limit:g}): the integration is unstable or too coarse; "
+                f"tighten solver.{self.name} (a smaller step or tolerance)"
             )
+        if "riser_drift" in columns and Capability.CONSTRAINT_DRIFT in self.capabilities:
+            drift = float(np.max(np.abs(columns["riser_drift"])))
+            if not drift <= settings.max_drift:
+                i = int(np.argmax(np.abs(columns["riser_drift"])))
+                raise BackendError(
+                    f"{self.name}: the riser's length drifts by {drift:.3g} m (at t = "
+                    f"{columns['t'][i]:.6g} s) > max_drift {settings.max_drift:g} m: tighten "
+                    f"solver.{self.name}"
+                )
 
     def _events(
         self,
@@ -321,6 +408,7 @@ class Backend(ABC):
         start: DeploymentState,
         columns: dict[str, np.ndarray],
         raw: RawSolution,
+        p: np.ndarray,
     ) -> dict[str, Any]:
         t, y, v = columns["t"], columns["y_b"], columns["v_b"]
         events: dict[str, Any] = {
@@ -329,6 +417,7 @@ class Backend(ABC):
                 "x_b": start.x_b,
                 "y_b": start.y_b,
                 "v_b": math.hypot(start.vx, start.vy),
+                "airspeed": start.airspeed,
                 "flight_path_angle_deg": math.degrees(start.flight_path_angle),
             },
             "stop": {
@@ -339,12 +428,13 @@ class Backend(ABC):
                 "reached_stop_altitude": bool(raw.reached_stop),
             },
         }
-        design = raw.events.get("design_altitude") or crossing(t, y, v, P.DESIGN_POINT_ALTITUDE)
-        if design:
-            events["design_altitude"] = {"altitude": P.DESIGN_POINT_ALTITUDE, **design}
+        if scenario.design is not None:
+            altitude = scenario.design.altitude
+            design = raw.events.get("design_altitude") or crossing(t, y, v, altitude)
+            if design:
+                events["design_altitude"] = {"altitude": altitude, **design}
         if Capability.RISER_TENSION in self.capabilities:
-            i = int(np.argmax(columns["tension"]))
-            events["peak_tension"] = {"t": float(t[i]), "tension": float(columns["tension"][i])}
+            events.update(load_events(t, columns["tension"], scenario, start, p))
         return events
 
     def _warnings(
@@ -393,12 +483,76 @@ class Backend(ABC):
         return inv
 
 
-def nonpositive_setting(settings: Any, keys: tuple[str, ...]) -> tuple[str, str] | None:
-    """For ``Settings.validate``: the first of ``keys`` that is not positive, or None."""
-    for key in keys:
-        if not getattr(settings, key) > 0:
-            return key, "must be positive"
-    return None
+# ---------------------------------------------------------------------------------- settings
+def check_solver_tables(scenario: Scenario) -> None:
+    """Every ``[solver.NAME]`` table names a backend and only its settings, with good values."""
+    from . import REGISTRY
+
+    for name, table in scenario.solver.items():
+        if name not in REGISTRY:
+            raise ScenarioError(
+                _source(scenario, f"solver.{name}", table),
+                f"solver.{name}",
+                dict(table),
+                f"unknown backend (known: {', '.join(REGISTRY)})",
+            )
+        _settings(REGISTRY[name], scenario, dict(table), set())
+
+
+def _source(scenario: Scenario, key: str, table: Any = None) -> str:
+    """ "--set" for a key given on the command line, else the scenario's file."""
+    kinds = [v[0] for k, v in scenario.provenance.items() if k == key or k.startswith(key + ".")]
+    return "--set" if "override" in kinds else scenario.source
+
+
+def _settings(
+    backend, scenario: Scenario, values: dict[str, Any], from_call: set[str]
+) -> BackendSettings:
+    cls = backend.Settings
+    name = backend.name
+    known = {f.name: f for f in dataclasses.fields(cls)}
+    defaults = cls()
+    checked = {}
+    for key, value in values.items():
+        full = f"solver.{name}.{key}"
+        source = "run()" if key in from_call else _source(scenario, full)
+        if key not in known:
+            raise ScenarioError(source, full, value, f"unknown setting (known: {', '.join(known)})")
+        checked[key] = _setting_value(source, full, key, value, getattr(defaults, key))
+    settings = cls(**checked)
+    problem = settings.validate()
+    if problem:
+        key, msg = problem
+        full = f"solver.{name}.{key}"
+        source = "run()" if key in from_call else _source(scenario, full)
+        raise ScenarioError(source, full, getattr(settings, key), msg)
+    return settings
+
+
+def _setting_value(source: str, full: str, key: str, value: Any, default: Any) -> Any:
+    if isinstance(default, bool):
+        if not isinstance(value, bool):
+            raise ScenarioError(source, full, value, "expected true or false")
+        return value
+    if isinstance(default, int):
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ScenarioError(source, full, value, "expected a whole number")
+        if not -MAX_INTEGER_SETTING <= value <= MAX_INTEGER_SETTING:
+            raise ScenarioError(source, full, value, f"must lie within ±{MAX_INTEGER_SETTING:g}")
+        return value
+    if isinstance(default, float):
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ScenarioError(source, full, value, "expected a number")
+        try:
+            x = float(value)
+        except OverflowError:
+            raise ScenarioError(source, full, value, "is too large") from None
+        if math.isnan(x) or (math.isinf(x) and not (key.startswith("max_") and x > 0)):
+            raise ScenarioError(source, full, value, "must be finite")
+        return x
+    if not isinstance(value, type(default)):
+        raise ScenarioError(source, full, value, f"expected {type(default).__name__}")
+    return value
 
 
 def crossing(t: np.ndarray, y: np.ndarray, v: np.ndarray, level: float) -> dict[str, float]:

@@ -29,12 +29,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from ..physics import params as P
 from ..physics.geometry import minimal_from_maximal
-from ..physics.loads import parachute_nongravity, projectile_nongravity
-from .base import Backend, Capability, RawSolution, nonpositive_setting
+from ..tolerances import DRIFT_LIMIT, ENERGY_RESIDUAL_LIMIT
+from .base import Backend, BackendSettings, Capability, RawSolution
 from .exudyn_driver import (
     Limits,
     descend,
@@ -43,137 +42,20 @@ from .exudyn_driver import (
     kinetic_energy_ceiling,
     simulation_settings,
 )
+from .exudyn_kernels import (
+    body_apparent_mass,
+    body_forces,
+    body_forces_of,
+    body_jacobian,
+    body_probe,
+)
 
 RISERS = ("distance", "revolute")
 
 
-# ------------------------------------------------------------------ shared physics kernels
-@njit(cache=True)
-def parachute_apparent_mass(theta: float, y: float, p):
-    """(m_xx, m_xy, m_yy, a66): M_a(ϑ) in the inertial frame (kg) and a66 (kg m²).
-
-    ϑ is P's counter-clockwise pitch; the density is the one at P's altitude ``y``.
-    """
-    _, _, _, a11, a22, a66 = parachute_nongravity(0.0, 0.0, -theta, y, p)
-    c, s = math.cos(theta), math.sin(theta)
-    return a11 * c * c + a22 * s * s, (a11 - a22) * c * s, a11 * s * s + a22 * c * c, a66
-
-
-@njit(cache=True)
-def parachute_generalized_force(
-    x_dot: float, y_dot: float, theta: float, omega: float, y: float, p
-):
-    """(Fx, Fy, Mz_ccw) on P's CM coordinates: loads without weight plus the apparent-mass terms.
-
-    Fx, Fy, N: aero + apparent-mass weight − ϑ̇ (dM_a/dϑ) v;  Mz, N m, counter-clockwise:
-    aero moment + the Munk moment (a11 − a22)(v·e)(v·n).
-    """
-    fx, fy, mz, a11, a22, _ = parachute_nongravity(x_dot, y_dot, -theta, y, p)
-    c, s = math.cos(theta), math.sin(theta)
-    ve = x_dot * c + y_dot * s
-    vn = -x_dot * s + y_dot * c
-    d = a11 - a22
-    # (e nᵀ + n eᵀ) v = e (v·n) + n (v·e)
-    fx -= omega * d * (c * vn - s * ve)
-    fy -= omega * d * (s * vn + c * ve)
-    return fx, fy, mz + d * ve * vn
-
-
-@njit(cache=True)
-def body_forces_of(xp, yp, thp, xb, yb, thb, vxp, vyp, wp, vxb, vyb, wb, p):
-    """Generalized force (6,) on the node coordinates (xp, yp, ϑp, xb, yb, ϑb), weight excluded.
-
-    Scalar arguments: the user function's lists unpack faster than they convert to arrays,
-    and the Python boundary is where a run's time goes.
-    """
-    f = np.empty(6)
-    f[0], f[1], f[2] = parachute_generalized_force(vxp, vyp, thp, wp, yp, p)
-    f[3], f[4], f[5] = projectile_nongravity(vxb, vyb, -thb, yb, p)
-    return f
-
-
-@njit(cache=True)
-def body_forces(q, v, p):
-    """:func:`body_forces_of` on arrays q, v (6,)."""
-    return body_forces_of(q[0], q[1], q[2], q[3], q[4], q[5], v[0], v[1], v[2], v[3], v[4], v[5], p)
-
-
-@njit(cache=True)
-def body_jacobian(q, v, p, f_q: float, f_v: float):
-    """−f_q ∂F/∂q − f_v ∂F/∂v of :func:`body_forces`, by forward differences.
-
-    The form Exudyn's ``jacobianUserFunction`` asks for (the derivative of the left-hand side);
-    the differences run on the shared load code in compiled form, one Python call in all.
-    """
-    f0 = body_forces(q, v, p)
-    jac = np.zeros((6, 6))
-    qq, vv = q.copy(), v.copy()
-    for j in range(6):
-        if f_q != 0.0:
-            eps = 1e-7 * max(1.0, abs(q[j]))
-            qq[j] = q[j] + eps
-            jac[:, j] -= f_q * (body_forces(qq, v, p) - f0) / eps
-            qq[j] = q[j]
-        if f_v != 0.0:
-            eps = 1e-7 * max(1.0, abs(v[j]))
-            vv[j] = v[j] + eps
-            jac[:, j] -= f_v * (body_forces(q, vv, p) - f0) / eps
-            vv[j] = v[j]
-    return jac
-
-
-@njit(cache=True)
-def body_apparent_mass(q, p):
-    """The apparent-mass part (6, 6) of the mass matrix on (xp, yp, ϑp, xb, yb, ϑb)."""
-    return body_apparent_mass_of(q[1], q[2], p)
-
-
-@njit(cache=True)
-def apparent_mass_matrix(n: int, yp: float, thp: float, p):
-    """(n, n) matrix with M_a(ϑp) on the first two coordinates and a66 on the third.
-
-    Both Exudyn paths order their coordinates (xp, yp, ϑp, ...), so one builder serves both.
-    """
-    m = np.zeros((n, n))
-    m[0, 0], m[0, 1], m[1, 1], m[2, 2] = parachute_apparent_mass(thp, yp, p)
-    m[1, 0] = m[0, 1]
-    return m
-
-
-@njit(cache=True)
-def body_apparent_mass_of(yp: float, thp: float, p):
-    """:func:`body_apparent_mass` from P's altitude and pitch."""
-    return apparent_mass_matrix(6, yp, thp, p)
-
-
-@njit(cache=True)
-def body_probe(q, v, p):
-    """(y_b, ẏ_b, v_b, kinetic energy without apparent mass (J), drift |A − C| − lc (m),
-    whether the state is finite)."""
-    lp, lb = p[P.LP], p[P.LB]
-    cx = q[0] + lp * math.cos(q[2])
-    cy = q[1] + lp * math.sin(q[2])
-    ax = q[3] - lb * math.cos(q[5])
-    ay = q[4] - lb * math.sin(q[5])
-    kinetic = 0.5 * (
-        p[P.MP] * (v[0] ** 2 + v[1] ** 2)
-        + p[P.JP] * v[2] ** 2
-        + p[P.MB] * (v[3] ** 2 + v[4] ** 2)
-        + p[P.JB] * v[5] ** 2
-    )
-    return (
-        q[4],
-        v[4],
-        math.hypot(v[3], v[4]),
-        kinetic,
-        math.hypot(ax - cx, ay - cy) - p[P.LC],
-        np.isfinite(q).all() and np.isfinite(v).all(),
-    )
-
-
 # ------------------------------------------------------------------ settings and backend
 @dataclass(frozen=True)
-class ExudynSettings:
+class ExudynSettings(BackendSettings):
     """Numerical settings of ``exudyn`` (generalized-α, Newton).
 
     ``step_size`` is the largest step (s); the step used is output_step / k with k the
@@ -192,19 +74,17 @@ class ExudynSettings:
     newton_absolute_tolerance: float = 1e-10
     newton_max_iterations: int = 25
     jacobian_every_step: bool = True  # False: Exudyn's modified Newton keeps a Jacobian longer
-    max_drift: float = 1e-6  # m; a riser drift beyond this is a failure
-    max_energy_residual: float = 1e-4  # relative energy-balance residual beyond which it fails
+    max_drift: float = DRIFT_LIMIT["exudyn"]  # m; a riser drift beyond this is a failure
+    max_energy_residual: float = ENERGY_RESIDUAL_LIMIT["exudyn"]
+    step_field = "step_size"
 
     def validate(self):
-        problem = nonpositive_setting(
-            self,
-            (
-                "step_size",
-                "newton_relative_tolerance",
-                "newton_absolute_tolerance",
-                "max_drift",
-                "max_energy_residual",
-            ),
+        problem = self.check_positive(
+            "step_size",
+            "newton_relative_tolerance",
+            "newton_absolute_tolerance",
+            "max_drift",
+            "max_energy_residual",
         )
         if problem:
             return problem
@@ -285,13 +165,13 @@ class _BodyModel:
             )
 
         def forces(mbs, t, item, qq, vv):
-            return body_forces_of(*qq, *vv, p)
+            return body_forces_of(t, *qq, *vv, p)
 
         def mass(mbs, t, item, qq, vv):
-            return body_apparent_mass_of(qq[1], qq[2], p)
+            return body_apparent_mass(t, qq[1], qq[2], p)
 
         def jacobian(mbs, t, item, qq, vv, f_q, f_v):
-            return body_jacobian(np.asarray(qq), np.asarray(vv), p, f_q, f_v)
+            return body_jacobian(t, np.asarray(qq), np.asarray(vv), p, f_q, f_v)
 
         mbs.AddObject(
             ObjectGenericODE2(
@@ -317,7 +197,7 @@ class _BodyModel:
     def probe(self, q, v):
         return body_probe(q, v, self.p)
 
-    def sample(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    def sample(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """One raw row: node coordinates, velocities and the riser tension (N)."""
         force = self.mbs.GetSensorValues(self.sensor)
         if self.revolute:
@@ -354,9 +234,9 @@ class ExudynBackend(Backend):
         import_exudyn()
         q = np.concatenate((start.q[:2], [-start.q[2]], [start.x_b, start.y_b, -start.q[4]]))
         v = np.concatenate((start.dq[:2], [-start.dq[2]], [start.vx, start.vy, -start.dq[4]]))
-        body_forces(q, v, p)
-        body_apparent_mass(q, p)
-        body_jacobian(q, v, p, 1.0, 1.0)
+        body_forces(start.time, q, v, p)
+        body_apparent_mass(start.time, q[1], q[2], p)
+        body_jacobian(start.time, q, v, p, 1.0, 1.0)
         body_probe(q, v, p)
 
     def _solve(self, scenario, start, p, settings) -> RawSolution:
@@ -386,7 +266,7 @@ class ExudynBackend(Backend):
         )
         rows = run.rows
         vp, vb = rows[:, 7:9], rows[:, 10:12]
-        q, dq, drift = minimal_from_maximal(
+        q, dq, length, rate = minimal_from_maximal(
             rows[:, 1:3],
             -rows[:, 3],
             rows[:, 4:6],
@@ -402,7 +282,8 @@ class ExudynBackend(Backend):
             "q": q,
             "dq": dq,
             "tension": rows[:, 13],
-            "riser_drift": drift,
+            "riser_length": length,
+            "riser_rate": rate,
             "x_b": rows[:, 4],
             "y_b": rows[:, 5],
             "vx_b": vb[:, 0],

@@ -188,7 +188,7 @@ def descend(
 
     ``model`` has ``mbs``, ``probe(q, v) -> (y_b, ẏ_b, v_b, kinetic energy, drift, finite)``,
     ``sample(q, v) -> row`` (reads what else it needs from the current state) and, for
-    ``adaptive`` step sizes, ``sample_state(q, v, a) -> row``.
+    ``adaptive`` step sizes, ``sample_state(t, q, v, a) -> row``.
 
     Fixed steps: the step is output_step / k, so every sample is a step end; a step end that
     misses its sample time (by more than 10⁻³ of a step) is an error.  Adaptive steps (DOPRI5):
@@ -229,7 +229,7 @@ def descend(
                 return
             tau, span = tk - a.t, b.t - a.t
             q, v, acc = quintic_hermite(tau, span, a.q, a.v, a.a, b.q, b.v, b.a)
-            rows.append(np.concatenate(([tk], model.sample_state(q, v, acc))))
+            rows.append(np.concatenate(([tk], model.sample_state(tk, q, v, acc))))
             st["next"] += 1
 
     def post(mbs_, t):
@@ -268,7 +268,7 @@ def descend(
         t_next = t0 + st["next"] * dt
         if abs(t - t_next) <= tol_t:
             st["offset"] = max(st["offset"], abs(t - t_next))
-            rows.append(np.concatenate(((t_next,), model.sample(q, v))))
+            rows.append(np.concatenate(((t_next,), model.sample(t_next, q, v))))
             st["next"] += 1
         st["prev"] = here
         return True
@@ -328,7 +328,10 @@ def descend(
         if on_sample or abs(rows[-1][0] - final.t) > tol_t:
             rows.append(
                 np.concatenate(
-                    ([t0 + k * dt if on_sample else final.t], model.sample(final.q, final.v))
+                    (
+                        [t0 + k * dt if on_sample else final.t],
+                        model.sample(final.t, final.q, final.v),
+                    )
                 )
             )
     stats.update(steps=st["steps"], max_sample_time_offset=st["offset"], max_step_drift=st["drift"])

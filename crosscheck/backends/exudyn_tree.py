@@ -23,16 +23,13 @@ n(φc), which vanishes for a massless link, is reported as ``transverse_force``.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from ..physics import params as P
-from ..physics.loads import projectile_nongravity
-from .base import Backend, Capability, RawSolution, nonpositive_setting
-from .exudyn_backend import apparent_mass_matrix, parachute_generalized_force
+from ..tolerances import ENERGY_RESIDUAL_LIMIT
+from .base import Backend, BackendSettings, Capability, RawSolution
 from .exudyn_driver import (
     Limits,
     descend,
@@ -41,95 +38,14 @@ from .exudyn_driver import (
     kinetic_energy_ceiling,
     simulation_settings,
 )
+from .exudyn_kernels import (
+    tree_apparent_mass,
+    tree_forces_of,
+    tree_probe,
+    tree_riser_force,
+)
 
 INTEGRATORS = ("RK44", "RK67", "DOPRI5")
-
-
-@njit(cache=True)
-def _chain(q, v, p):
-    """Absolute angles ϑ, rates ϑ̇ of (P, riser, B), and B's CM (x, y, ẋ, ẏ)."""
-    lp, lc, lb = p[P.LP], p[P.LC], p[P.LB]
-    th = (q[2], q[2] + q[3], q[2] + q[3] + q[4])
-    w = (v[2], v[2] + v[3], v[2] + v[3] + v[4])
-    ell = (lp, lc, lb)
-    xb, yb, vxb, vyb = q[0], q[1], v[0], v[1]
-    for k in range(3):
-        c, s = math.cos(th[k]), math.sin(th[k])
-        xb += ell[k] * c
-        yb += ell[k] * s
-        vxb -= ell[k] * w[k] * s
-        vyb += ell[k] * w[k] * c
-    return th, w, xb, yb, vxb, vyb
-
-
-@njit(cache=True)
-def tree_forces(q, v, p):
-    """Generalized force (5,) on the joint coordinates, weight excluded (the tree applies it).
-
-    Q = J_pᵀ F_p + J_bᵀ F_b + moments, with ∂r_b/∂ϑk = lk n(ϑk), n = (−sin ϑ, cos ϑ), then
-    mapped to relative angles (ϑp = q2, ϑc = q2 + q3, ϑb = q2 + q3 + q4).
-    """
-    lp, lc, lb = p[P.LP], p[P.LC], p[P.LB]
-    th, w, xb, yb, vxb, vyb = _chain(q, v, p)
-    f = np.empty(5)
-    fx, fy, mp = parachute_generalized_force(v[0], v[1], th[0], w[0], q[1], p)
-    gx, gy, mb = projectile_nongravity(vxb, vyb, -th[2], yb, p)
-    f[0], f[1] = fx + gx, fy + gy
-    q_p = mp + lp * (-math.sin(th[0]) * gx + math.cos(th[0]) * gy)
-    q_c = lc * (-math.sin(th[1]) * gx + math.cos(th[1]) * gy)
-    q_b = lb * (-math.sin(th[2]) * gx + math.cos(th[2]) * gy) + mb
-    f[2], f[3], f[4] = q_p + q_c + q_b, q_c + q_b, q_b
-    return f
-
-
-@njit(cache=True)
-def tree_forces_of(x0, x1, x2, x3, x4, v0, v1, v2, v3, v4, p):
-    """:func:`tree_forces` from scalars (the user function's lists unpack faster)."""
-    return tree_forces(np.array((x0, x1, x2, x3, x4)), np.array((v0, v1, v2, v3, v4)), p)
-
-
-@njit(cache=True)
-def tree_apparent_mass(q, p):
-    """The apparent-mass part (5, 5) of the mass matrix: M_a on (xp, yp), a66 on ϑp."""
-    return tree_apparent_mass_of(q[1], q[2], p)
-
-
-@njit(cache=True)
-def tree_apparent_mass_of(yp: float, thp: float, p):
-    """:func:`tree_apparent_mass` from P's altitude and pitch."""
-    return apparent_mass_matrix(5, yp, thp, p)
-
-
-@njit(cache=True)
-def tree_probe(q, v, p):
-    """(y_b, ẏ_b, v_b, kinetic energy without apparent mass (J), 0: no drift, finite?)."""
-    th, w, xb, yb, vxb, vyb = _chain(q, v, p)
-    kinetic = 0.5 * (
-        p[P.MP] * (v[0] ** 2 + v[1] ** 2)
-        + p[P.JP] * w[0] ** 2
-        + p[P.MB] * (vxb**2 + vyb**2)
-        + p[P.JB] * w[2] ** 2
-    )
-    finite = np.isfinite(q).all() and np.isfinite(v).all()
-    return yb, vyb, math.hypot(vxb, vyb), kinetic, 0.0, finite
-
-
-@njit(cache=True)
-def tree_riser_force(q, v, a, p):
-    """(tension, transverse), N: mb a_b − F_b = −T e(φc) + (transverse) n(φc) (MODEL.md §4)."""
-    lp, lc, lb, mb = p[P.LP], p[P.LC], p[P.LB], p[P.MB]
-    th, w, xb, yb, vxb, vyb = _chain(q, v, p)
-    al = (a[2], a[2] + a[3], a[2] + a[3] + a[4])
-    ell = (lp, lc, lb)
-    ax, ay = a[0], a[1]
-    for k in range(3):
-        c, s = math.cos(th[k]), math.sin(th[k])
-        ax += ell[k] * (-al[k] * s - w[k] ** 2 * c)
-        ay += ell[k] * (al[k] * c - w[k] ** 2 * s)
-    gx, gy, _ = projectile_nongravity(vxb, vyb, -th[2], yb, p)
-    rx, ry = mb * ax - gx, mb * ay - (gy - mb * p[P.G])
-    c, s = math.cos(th[1]), math.sin(th[1])
-    return -(rx * c + ry * s), -rx * s + ry * c
 
 
 def to_model_coordinates(q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -146,7 +62,7 @@ def to_model_coordinates(q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.n
 
 
 @dataclass(frozen=True)
-class ExudynTreeSettings:
+class ExudynTreeSettings(BackendSettings):
     """Numerical settings of ``exudyn-tree`` (Exudyn's explicit Runge–Kutta solvers).
 
     RK44 and RK67 run at fixed steps of output_step / k ≤ ``step_size``; DOPRI5 controls its
@@ -160,12 +76,13 @@ class ExudynTreeSettings:
     step_size: float = 2.5e-3  # s
     rtol: float = 1e-6  # DOPRI5 only
     atol: float = 1e-6  # DOPRI5 only
-    max_energy_residual: float = 1e-4  # relative energy-balance residual beyond which it fails
+    max_energy_residual: float = ENERGY_RESIDUAL_LIMIT["exudyn-tree"]
+    step_field = "step_size"
 
     def validate(self):
         if self.integrator not in INTEGRATORS:
             return "integrator", f"must be one of {', '.join(INTEGRATORS)}"
-        return nonpositive_setting(self, ("step_size", "rtol", "atol", "max_energy_residual"))
+        return self.check_positive("step_size", "rtol", "atol", "max_energy_residual")
 
 
 class _TreeModel:
@@ -215,10 +132,10 @@ class _TreeModel:
         )
 
         def forces(mbs, t, item, qq, vv):
-            return tree_forces_of(*qq, *vv, p)
+            return tree_forces_of(t, *qq, *vv, p)
 
         def mass(mbs, t, item, qq, vv):
-            return tree_apparent_mass_of(qq[1], qq[2], p)
+            return tree_apparent_mass(t, qq[1], qq[2], p)
 
         mbs.AddObject(
             ObjectGenericODE2(
@@ -234,14 +151,14 @@ class _TreeModel:
     def probe(self, q, v):
         return tree_probe(q, v, self.p)
 
-    def sample_state(self, q, v, a) -> np.ndarray:
+    def sample_state(self, t, q, v, a) -> np.ndarray:
         """One raw row: joint coordinates, rates, tension and transverse force (N)."""
-        tension, transverse = tree_riser_force(q, v, a, self.p)
+        tension, transverse = tree_riser_force(t, q, v, a, self.p)
         return np.concatenate((q, v, [tension, transverse]))
 
-    def sample(self, q, v) -> np.ndarray:
+    def sample(self, t, q, v) -> np.ndarray:
         """The row of the current state (q, v), with q̈ from :meth:`accelerations`."""
-        return self.sample_state(q, v, self.accelerations())
+        return self.sample_state(t, q, v, self.accelerations())
 
     def start_evaluator(self, exu, ss) -> None:
         """A second explicit solver on the same system, used only to evaluate q̈ at samples.
@@ -285,10 +202,10 @@ class ExudynTreeBackend(Backend):
         import_exudyn()
         q = np.array([*start.q[:2], -start.q[2], 0.0, 0.0])
         v = np.array([*start.dq[:2], 0.0, 0.0, 0.0])
-        tree_forces_of(*q, *v, p)
-        tree_apparent_mass(q, p)
+        tree_forces_of(start.time, *q, *v, p)
+        tree_apparent_mass(start.time, q[1], q[2], p)
         tree_probe(q, v, p)
-        tree_riser_force(q, v, v, p)
+        tree_riser_force(start.time, q, v, v, p)
 
     def _solve(self, scenario, start, p, settings) -> RawSolution:
         exu = import_exudyn()

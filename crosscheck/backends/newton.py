@@ -1,11 +1,18 @@
-"""``newton``: Newton–Euler on the two bodies in maximal coordinates (MODEL.md §6).
+"""``newton``: Newton–Euler on the two bodies in maximal coordinates (MODEL.md §6, §10).
 
-State: P's CM (xp, yp), its clockwise angle φp, B's CM (xb, yb), φb, and their rates.  The
-riser is a distance constraint |A − C| = lc whose tension T is an explicit unknown, solved at
-every evaluation from the acceleration-level constraint with Baumgarte stabilization
-g̈ + 2ζω ġ + ω² g = 0, g = ½(|A − C|² − lc²).  Both bodies' accelerations are affine in T,
-so T follows from one scalar equation.  The apparent mass enters through Kirchhoff's form:
-(mp I + M_a(φp)) v̇p = F − φ̇p M_a'(φp) vp, and the Munk moment in the φp equation.
+State: P's CM (xp, yp), its clockwise angle φp, B's CM (xb, yb), φb, their rates, and the
+work W of the non-conservative loads (the energy balance's).  The loads, the apparent mass
+and its Kirchhoff terms come from the shared physics
+(:func:`~crosscheck.physics.loads.parachute_loads`,
+:func:`~crosscheck.physics.apparent_mass.kirchhoff_terms`):
+(mp I + M_a) v̇p = F + T ê + (Kirchhoff force), (Jp + a66) φ̈p = −(moments, counter-clockwise).
+
+- Rigid riser: a distance constraint |A − C| = lc whose tension T is an explicit unknown,
+  solved at every evaluation from the acceleration-level constraint with Baumgarte
+  stabilization g̈ + 2ζω ġ + ω² g = 0, g = ½(|A − C|² − lc²).  Both bodies' accelerations
+  are affine in T, so T follows from one scalar equation.
+- Elastic riser: no constraint; T is the riser law of the current length d = |A − C| and
+  its rate (MODEL.md §10.2), and the switching events (taut/slack) restart the integration.
 """
 
 from __future__ import annotations
@@ -17,51 +24,76 @@ import numba
 import numpy as np
 from numba import njit
 
-from ..integrate import integrate
+from ..integrate import RECORD, SWITCH, TERMINAL, precompile, solve, specialize
 from ..physics import params as P
+from ..physics.energy import power_from
 from ..physics.geometry import minimal_from_maximal
-from ..physics.loads import parachute_nongravity, projectile_nongravity
-from .base import Backend, Capability, nonpositive_setting
-from .lagrange import solution_to_raw, warm_up
+from ..physics.loads import parachute_dynamics, projectile_loads
+from ..physics.riser import closing_on_each_other, elastic_tension, switch_value
+from ..physics.switching import configurator
+from ..tolerances import DRIFT_LIMIT, ENERGY_RESIDUAL_LIMIT
+from .base import Backend, BackendSettings, Capability, solution_to_raw
+
+ZETA_OMEGA, OMEGA2 = P.N_PARAMS, P.N_PARAMS + 1  # Baumgarte gains, after the packed physics
+EVENT_KINDS = (TERMINAL, RECORD, SWITCH, TERMINAL)  # stop, design altitude, riser, closing
+RISER_EVENT, CLOSING_EVENT = 2, 3
 
 
 @njit(cache=True)
-def _body_accelerations(y, p, tension):
-    """Accelerations (ẍp, ÿp, φ̈p, ẍb, ÿb, φ̈b) of both bodies for a given riser tension."""
-    xp, yp, fp, xb, yb, fb = y[0], y[1], y[2], y[3], y[4], y[5]
-    vxp, vyp, wp, vxb, vyb = y[6], y[7], y[8], y[9], y[10]
+def riser_geometry(y, p):
+    """(d, ḋ, ex, ey): the riser's length |A − C|, its rate and the unit vector C → A."""
+    lp, lb = p[P.LP], p[P.LB]
+    cp, sp = math.cos(y[2]), math.sin(y[2])
+    cb, sb = math.cos(y[5]), math.sin(y[5])
+    dx = (y[3] - lb * cb) - (y[0] + lp * cp)
+    dy = (y[4] + lb * sb) - (y[1] - lp * sp)
+    # Ȧ = vb + lb φ̇b n_b, Ċ = vp − lp φ̇p n_p, n = (sin, cos), e = (cos, −sin)
+    ddx = (y[9] + lb * y[11] * sb) - (y[6] - lp * y[8] * sp)
+    ddy = (y[10] + lb * y[11] * cb) - (y[7] - lp * y[8] * cp)
+    d = math.hypot(dx, dy)
+    ex, ey = dx / d, dy / d
+    return d, ex * ddx + ey * ddy, ex, ey
+
+
+@njit(cache=True)
+def _body_accelerations(t, y, p, tension, loads):
+    """Accelerations (ẍp, ÿp, φ̈p, ẍb, ÿb, φ̈b) of both bodies for a given riser tension.
+
+    ``loads`` is :func:`_loads`: P's loads, apparent mass, Kirchhoff and energy terms, and
+    B's loads.
+    """
+    fp, fb = y[2], y[5]
     mp, mb, g = p[P.MP], p[P.MB], p[P.G]
     lp, lb = p[P.LP], p[P.LB]
-    cp, sp = math.cos(fp), math.sin(fp)
-    cb, sb = math.cos(fb), math.sin(fb)
-    # riser direction from C to A
-    dx = (xb - lb * cb) - (xp + lp * cp)
-    dy = (yb + lb * sb) - (yp - lp * sp)
-    dl = math.hypot(dx, dy)
-    ex, ey = dx / dl, dy / dl
-    fpx, fpy, mzp, a11, a22, a66 = parachute_nongravity(vxp, vyp, fp, yp, p)
-    fbx, fby, mzb = projectile_nongravity(vxb, vyb, fb, yb, p)
-    dam = a22 - a11
-    # parachute translation: (mp I + Ma) a = F + T e − φ̇ Ma' v
-    s2, c2 = 2.0 * sp * cp, cp * cp - sp * sp
-    rx = fpx + tension * ex - wp * dam * (vxp * s2 + vyp * c2)
-    ry = fpy - mp * g + tension * ey - wp * dam * (vxp * c2 - vyp * s2)
-    m11 = mp + a11 * cp * cp + a22 * sp * sp
-    m12 = dam * cp * sp
-    m22 = mp + a11 * sp * sp + a22 * cp * cp
+    fpx, fpy, mzp, mxx, mxy, myy, a66, kx, ky, kz, _, _, fbx, fby, mzb = loads
+    _, _, ex, ey = riser_geometry(y, p)
+    # parachute translation: (mp I + Ma) a = F + T ê + Kirchhoff terms
+    rx = fpx + kx + tension * ex
+    ry = fpy + ky - mp * g + tension * ey
+    m11, m12, m22 = mp + mxx, mxy, mp + myy
     det = m11 * m22 - m12 * m12
     axp = (m22 * rx - m12 * ry) / det
     ayp = (m11 * ry - m12 * rx) / det
-    # parachute rotation (clockwise φ): moments are counter-clockwise
-    ve, vn = vxp * cp - vyp * sp, vxp * sp + vyp * cp
+    # rotations (clockwise φ): the moments are counter-clockwise
+    cp, sp = math.cos(fp), math.sin(fp)
+    cb, sb = math.cos(fb), math.sin(fb)
     m_riser_p = tension * lp * (cp * ey + sp * ex)  # (lp e_p) × (T ê)
-    alp = (-mzp - m_riser_p + dam * ve * vn) / (p[P.JP] + a66)
-    # projectile
+    alp = (-(mzp + kz) - m_riser_p) / (p[P.JP] + a66)
     axb = (fbx - tension * ex) / mb
     ayb = (fby - mb * g - tension * ey) / mb
     m_riser_b = tension * lb * (cb * ey + sb * ex)  # (−lb e_b) × (−T ê)
     alb = (-mzb - m_riser_b) / p[P.JB]
     return axp, ayp, alp, axb, ayb, alb
+
+
+@njit(cache=True)
+def _loads(t, y, p):
+    """P's loads, apparent mass, Kirchhoff and energy terms (12), then B's loads (3)."""
+    fpx, fpy, mzp, mxx, mxy, myy, a66, kx, ky, kz, dT_dt, frozen = parachute_dynamics(
+        t, y[1], y[6], y[7], y[2], y[8], p
+    )
+    fbx, fby, mzb = projectile_loads(t, y[4], y[9], y[10], y[5], p)
+    return fpx, fpy, mzp, mxx, mxy, myy, a66, kx, ky, kz, dT_dt, frozen, fbx, fby, mzb
 
 
 @njit(cache=True)
@@ -74,7 +106,6 @@ def _constraint_residual(y, acc, p, zeta_omega2, omega2):
     cb, sb = math.cos(fb), math.sin(fb)
     dx = (xb - lb * cb) - (xp + lp * cp)
     dy = (yb + lb * sb) - (yp - lp * sp)
-    # Ȧ = vb + lb φ̇b n_b, Ċ = vp − lp φ̇p n_p, n = (sin, cos), e = (cos, −sin)
     ddx = (vxb + lb * wb * sb) - (vxp - lp * wp * sp)
     ddy = (vyb + lb * wb * cb) - (vyp - lp * wp * cp)
     axp, ayp, alp, axb, ayb, alb = acc
@@ -88,41 +119,84 @@ def _constraint_residual(y, acc, p, zeta_omega2, omega2):
 
 
 @njit(cache=True)
-def solve_tension(y, p):
-    """The riser tension that satisfies the stabilized acceleration constraint, and the accels."""
-    zo, o2 = p[P.N_PARAMS], p[P.N_PARAMS + 1]
-    acc0 = _body_accelerations(y, p, 0.0)
-    acc1 = _body_accelerations(y, p, 1.0)
-    r0 = _constraint_residual(y, acc0, p, zo, o2)
-    r1 = _constraint_residual(y, acc1, p, zo, o2)
-    tension = -r0 / (r1 - r0)  # the residual is affine in T
-    return tension, _body_accelerations(y, p, tension)
+def solve_tension(t, y, p):
+    """(tension, accelerations, power): the riser tension (the stabilized constraint's, or the
+    elastic law's), the bodies' accelerations and the energy balance's dh/dt."""
+    loads = _loads(t, y, p)
+    d, d_dot, _, _ = riser_geometry(y, p)
+    if p[P.ELASTIC] != 0.0:
+        tension = elastic_tension(d, d_dot, p)
+    else:
+        zo, o2 = p[ZETA_OMEGA], p[OMEGA2]
+        r0 = _constraint_residual(y, _body_accelerations(t, y, p, 0.0, loads), p, zo, o2)
+        r1 = _constraint_residual(y, _body_accelerations(t, y, p, 1.0, loads), p, zo, o2)
+        tension = -r0 / (r1 - r0)  # the residual is affine in T
+    fpx, fpy, mzp, dT_dt, frozen = loads[0], loads[1], loads[2], loads[10], loads[11]
+    fbx, fby, mzb = loads[12], loads[13], loads[14]
+    dh = power_from(
+        y[6],
+        y[7],
+        y[8],
+        fpx,
+        fpy,
+        mzp,
+        y[9],
+        y[10],
+        y[11],
+        fbx,
+        fby,
+        mzb,
+        tension,
+        d,
+        d_dot,
+        dT_dt,
+        frozen,
+        p,
+    )
+    return tension, _body_accelerations(t, y, p, tension, loads), dh
 
 
 @njit(cache=True)
 def rhs(t, y, p, out):
     for i in range(6):
         out[i] = y[6 + i]
-    _, acc = solve_tension(y, p)
+    _, acc, dh = solve_tension(t, y, p)
     for i in range(6):
         out[6 + i] = acc[i]
+    out[12] = dh
 
 
 @njit(cache=True)
 def events(t, y, p):
-    return np.array([y[4] - p[P.STOP_ALTITUDE], y[4] - p[P.DESIGN_ALTITUDE]])
+    g = np.ones(4)
+    g[0] = y[4] - p[P.STOP_ALTITUDE]
+    g[1] = y[4] - p[P.DESIGN_ALTITUDE]
+    if p[P.ELASTIC] != 0.0:
+        d, d_dot, _, _ = riser_geometry(y, p)
+        value = switch_value(d, d_dot, p)
+        g[2] = value if p[P.RISER_MODE] == P.TAUT else -value
+        g[3] = d - 1e-3 * p[P.LC] if not closing_on_each_other(d, p) else -1.0
+    return g
 
 
 @njit(cache=True)
-def tensions(ys, p):
+def tensions(ts, ys, p):
     out = np.empty(ys.shape[0])
     for i in range(ys.shape[0]):
-        out[i], _ = solve_tension(ys[i], p)
+        out[i], _, _ = solve_tension(ts[i], ys[i], p)
     return out
 
 
+KERNEL = specialize(rhs, events)
+
+
+def riser_of(y: np.ndarray, p: np.ndarray) -> tuple[float, float]:
+    d, d_dot, _, _ = riser_geometry(y, p)
+    return d, d_dot
+
+
 @dataclass(frozen=True)
-class NewtonSettings:
+class NewtonSettings(BackendSettings):
     """Numerical settings of ``newton``: compiled DOP853 plus Baumgarte stabilization."""
 
     rtol: float = 1e-11
@@ -130,24 +204,34 @@ class NewtonSettings:
     max_step: float = 0.5
     baumgarte_omega: float = 20.0  # rad/s, natural frequency of the drift correction
     baumgarte_zeta: float = 1.0  # critically damped
+    max_energy_residual: float = ENERGY_RESIDUAL_LIMIT["newton"]
+    max_drift: float = DRIFT_LIMIT["newton"]  # m, | |A − C| − lc | of the rigid riser
 
     def validate(self):
-        problem = nonpositive_setting(self, ("rtol", "atol", "max_step"))
+        problem = self.check_tolerances() or self.check_positive("max_step", "max_drift")
         if problem:
             return problem
         if self.baumgarte_omega < 0 or self.baumgarte_zeta < 0:
             return "baumgarte_omega", "stabilization gains must not be negative"
+        if self.baumgarte_omega > 1e4:
+            return "baumgarte_omega", "must not exceed 1e4 rad/s"
         return None
 
 
 class NewtonBackend(Backend):
     name = "newton"
-    description = "Newton-Euler in maximal coordinates, riser tension solved explicitly"
+    description = (
+        "Newton-Euler in maximal coordinates, riser tension solved explicitly (or "
+        "the elastic riser's law)"
+    )
     capabilities = (
         Capability.ATTITUDE
         | Capability.RISER_TENSION
         | Capability.APPARENT_MASS_EXACT
         | Capability.CONSTRAINT_DRIFT
+        | Capability.INFLATION
+        | Capability.ELASTIC_RISER
+        | Capability.WIND
     )
     integrator = "DOP853 (compiled) with Baumgarte-stabilized acceleration constraint"
     Settings = NewtonSettings
@@ -182,32 +266,36 @@ class NewtonBackend(Backend):
                 start.vx,
                 start.vy,
                 dq[4],
+                0.0,
             ]
         )
         return y0, pp
 
     def prepare(self, scenario, start, p, settings):
         y0, pp = self._setup(start, p, settings)
-        warm_up(rhs, events, y0, start.time, pp)
-        tensions(y0[None, :], pp)
+        precompile(KERNEL, y0, start.time, pp, EVENT_KINDS)
+        tensions(np.array([start.time]), y0[None, :], pp)
 
     def _solve(self, scenario, start, p, settings):
         y0, pp = self._setup(start, p, settings)
         sim = scenario.simulation
-        sol = integrate(
-            rhs,
-            events,
+        sol = solve(
+            KERNEL,
             y0,
             start.time,
             start.time + sim.max_time,
             sim.output_step,
             pp,
+            kinds=EVENT_KINDS,
             rtol=settings.rtol,
             atol=settings.atol,
             max_step=settings.max_step,
+            breakpoints=P.time_breakpoints(p),
+            configure=configurator(riser_of, RISER_EVENT),
         )
+        raw = solution_to_raw(self.name, sol, closing_event=CLOSING_EVENT)
         ys = sol.y
-        qq, dqq, drift = minimal_from_maximal(
+        qq, dqq, length, rate = minimal_from_maximal(
             ys[:, 0:2],
             ys[:, 2],
             ys[:, 3:5],
@@ -218,20 +306,20 @@ class NewtonBackend(Backend):
             ys[:, 11],
             p,
         )
-        raw = solution_to_raw(
-            self.name,
-            sol,
+        raw.channels.update(
             {
                 "t": sol.t,
                 "q": qq,
                 "dq": dqq,
-                "tension": tensions(ys, pp),
-                "riser_drift": drift,
+                "tension": tensions(sol.t, ys, pp),
+                "riser_length": length,
+                "riser_rate": rate,
+                "work": ys[:, 12],
                 "x_b": ys[:, 3],
                 "y_b": ys[:, 4],
                 "vx_b": ys[:, 9],
                 "vy_b": ys[:, 10],
-            },
+            }
         )
         if "design_altitude" in raw.events:
             e = sol.event_y[1]

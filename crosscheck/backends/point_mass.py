@@ -1,9 +1,12 @@
 """``point-mass``: the paper's simplified Newton model (its literature [2, 4]).
 
 The whole system is one point mass mp + mb at the combined CM, with the summed drag of both
-bodies, ½ρv²(CTp Sp + CDb Sb), ρ at the CM.  No attitude, no tension, no apparent mass.  For
-the output, B's CM is placed ahead of the combined CM along the velocity, at the distance the
-straight chain puts it (mp/(mp+mb)·(lp + lc + lb)), and P's CM behind it.
+bodies, ½ρ|u|²(CTp S(τ) + CDb Sb) along −û, ρ at the CM and u the CM's velocity relative to
+the air (:func:`~crosscheck.physics.loads.point_mass_acceleration`,
+:func:`~crosscheck.physics.loads.drag_area`).  No attitude, no tension, no apparent mass,
+and no riser: an elastic-riser scenario is not applicable.  For the output, B's CM is placed
+ahead of the combined CM along the velocity, at the distance the straight chain puts it
+(mp/(mp+mb)·(lp + lc + lb)), and P's CM behind it.
 """
 
 from __future__ import annotations
@@ -15,22 +18,22 @@ import numba
 import numpy as np
 from numba import njit
 
-from ..integrate import integrate
+from ..integrate import RECORD, TERMINAL, precompile, solve, specialize
 from ..physics import params as P
-from ..physics.atmosphere import density
-from .base import Backend, Capability, nonpositive_setting
-from .lagrange import solution_to_raw, warm_up
+from ..physics.loads import drag_area, point_mass_acceleration
+from ..physics.switching import configurator
+from ..tolerances import ENERGY_RESIDUAL_LIMIT
+from .base import Backend, BackendSettings, Capability, solution_to_raw
+
+EVENT_KINDS = (TERMINAL, RECORD)  # stop, design altitude (B's CM)
 
 
 @njit(cache=True)
 def rhs(t, y, p, out):
     """State (x, y, vx, vy, W): the combined CM and the work W of the drag, J."""
-    vx, vy = y[2], y[3]
-    v = math.hypot(vx, vy)
     m = p[P.MP] + p[P.MB]
-    k = 0.5 * density(y[1], p) * (p[P.CTP] * p[P.SP] + p[P.CDB] * p[P.SB]) * v / m
-    out[0], out[1], out[2], out[3] = vx, vy, -k * vx, -k * vy - p[P.G]
-    out[4] = -m * k * v * v  # drag power
+    ax, ay, dw = point_mass_acceleration(t, y[1], y[2], y[3], m, drag_area(t, p), p)
+    out[0], out[1], out[2], out[3], out[4] = y[2], y[3], ax, ay, dw
 
 
 @njit(cache=True)
@@ -49,21 +52,25 @@ def events(t, y, p):
     return np.array([yb - p[P.STOP_ALTITUDE], yb - p[P.DESIGN_ALTITUDE]])
 
 
+KERNEL = specialize(rhs, events)
+
+
 @dataclass(frozen=True)
-class PointMassSettings:
+class PointMassSettings(BackendSettings):
     """Numerical settings of ``point-mass`` (compiled DOP853)."""
 
     rtol: float = 1e-11
     atol: float = 1e-11
+    max_energy_residual: float = ENERGY_RESIDUAL_LIMIT["point-mass"]
 
     def validate(self):
-        return nonpositive_setting(self, ("rtol", "atol"))
+        return self.check_tolerances()
 
 
 class PointMassBackend(Backend):
     name = "point-mass"
     description = "the paper's simplified Newton model: one point mass, summed drag"
-    capabilities = Capability.NONE
+    capabilities = Capability.INFLATION | Capability.WIND
     integrator = "DOP853 (compiled)"
     Settings = PointMassSettings
 
@@ -79,42 +86,38 @@ class PointMassBackend(Backend):
         return np.array([xc, yc, start.vx, start.vy, 0.0])
 
     def prepare(self, scenario, start, p, settings):
-        warm_up(rhs, events, self._initial(start, p), start.time, p)
+        precompile(KERNEL, self._initial(start, p), start.time, p, EVENT_KINDS)
 
     def _solve(self, scenario, start, p, settings):
         mp, mb = p[P.MP], p[P.MB]
         m = mp + mb
         y0 = self._initial(start, p)
         sim = scenario.simulation
-        sol = integrate(
-            rhs,
-            events,
+        sol = solve(
+            KERNEL,
             y0,
             start.time,
             start.time + sim.max_time,
             sim.output_step,
             p,
+            kinds=EVENT_KINDS,
             rtol=settings.rtol,
             atol=settings.atol,
+            breakpoints=P.time_breakpoints(p),
+            configure=configurator(None, -1),
         )
+        raw = solution_to_raw(self.name, sol)
         ys = sol.y
         v = np.hypot(ys[:, 2], ys[:, 3])
         ux, uy = ys[:, 2] / v, ys[:, 3] / v
         ahead = mp / m * (p[P.LP] + p[P.LC] + p[P.LB])
         behind = mb / m * (p[P.LP] + p[P.LC] + p[P.LB])
         theta = np.arctan2(ys[:, 3], ys[:, 2])
-        # energy balance of the point mass: E = ½ m v² + m g y, W = ∫ drag · v dt
-        energy = 0.5 * m * v * v + m * p[P.G] * ys[:, 1]
-        balance = {
-            "energy": energy,
-            "work": ys[:, 4],
-            "energy_residual": energy - energy[0] - ys[:, 4],
-        }
-        raw = solution_to_raw(
-            self.name,
-            sol,
+        raw.channels.update(
             {
-                **balance,
+                # the point mass's own energy balance: E = ½ m v² + m g y, W = ∫ drag·v dt
+                "energy": 0.5 * m * v * v + m * p[P.G] * ys[:, 1],
+                "work": ys[:, 4],
                 "t": sol.t,
                 "x_b": ys[:, 0] + ahead * ux,
                 "y_b": ys[:, 1] + ahead * uy,
@@ -128,7 +131,7 @@ class PointMassBackend(Backend):
                 "v_p": v,
                 "theta_b": theta,
                 "theta_p": theta,
-            },
+            }
         )
         if "design_altitude" in raw.events:
             e = sol.event_y[1]

@@ -66,13 +66,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import deadline
+from ..errors import BackendError, ScenarioError
 from ..physics import params as P
-from ..physics.apparent_mass import apparent_mass
-from ..physics.atmosphere import density
+from ..physics.apparent_mass import current_apparent_mass, inertial_matrix, kirchhoff_terms
 from ..physics.geometry import minimal_from_maximal
-from ..physics.loads import parachute_nongravity, projectile_nongravity
-from ..scenario import ScenarioError
-from .base import Backend, BackendError, Capability, RawSolution
+from ..physics.loads import parachute_loads, projectile_loads
+from ..tolerances import DRIFT_LIMIT, ENERGY_RESIDUAL_LIMIT
+from .base import Backend, BackendSettings, Capability, RawSolution
 
 MAX_SPEED = 1.0e4  # m/s; beyond it the step has diverged (the descent starts near 300 m/s)
 MAX_RATE = 1.0e4  # rad/s; likewise for the bodies' angular rates
@@ -84,14 +85,17 @@ MAX_TENSION_JITTER = 0.02
 
 
 @dataclass(frozen=True)
-class PymunkSettings:
+class PymunkSettings(BackendSettings):
     """Numerical settings of ``pymunk`` (fixed-step Chipmunk2D)."""
+
+    step_field = "step"
 
     step: float = 1.0e-3  # s; fixed step, must divide simulation.output_step
     iterations: int = 10  # pymunk's impulse-solver iterations (one joint: the first is exact)
     error_bias: float = 0.0  # riser-length error left after 1 s (pymunk's); 0: all, each step
-    max_riser_drift: float = 0.01  # m; a larger | |A − C| − lc | is a divergence
+    max_drift: float = DRIFT_LIMIT["pymunk"]  # m; a larger | |A − C| − lc | is a divergence
     apparent_mass_passes: int = 2  # passes per step for the end-of-step velocity (see above)
+    max_energy_residual: float = ENERGY_RESIDUAL_LIMIT["pymunk"]
 
     def validate(self):
         if not self.step > 0.0:
@@ -100,11 +104,9 @@ class PymunkSettings:
             return "iterations", "must be at least 1"
         if not 0.0 <= self.error_bias < 1.0:
             return "error_bias", "must be in [0, 1)"
-        if not self.max_riser_drift > 0.0:
-            return "max_riser_drift", "must be positive"
         if self.apparent_mass_passes < 1:
             return "apparent_mass_passes", "must be at least 1"
-        return None
+        return self.check_positive("max_drift", "max_energy_residual")
 
 
 def steps_per_output(step: float, output_step: float) -> int:
@@ -126,12 +128,13 @@ class _ParachuteLoads:
         self.v_end = (0.0, 0.0)  # the end-of-step velocity used by the loads
         self.v_old = (0.0, 0.0)  # velocity at the callback (start of step)
         self.force = (0.0, 0.0)  # the force applied in the callback (without gravity)
+        self.t = 0.0  # the time at the end of the current step (the loads' time)
 
     def prepare(self, body) -> None:
         """Set P's mass and moment for the coming step at the density of its new position,
         and the first guess of its end-of-step velocity (extrapolated)."""
         y_new = body.position.y + self.h * body.velocity.y  # where the step will move P
-        a11, a22, a66 = apparent_mass(density(y_new, self.p), self.p)
+        a11, a22, a66, _, _, _ = current_apparent_mass(self.t, y_new, self.p)
         self.a_f, self.anisotropic = a11, a11 != a22
         body.mass = self.mp + a11
         body.moment = self.p[P.JP] + a66
@@ -145,19 +148,18 @@ class _ParachuteLoads:
 
     def _remainder_momentum(self, theta, vx, vy, a11, a22):
         """ΔM(ϑ) v with ΔM = (a11 − a_f) e eᵀ + (a22 − a_f) n nᵀ, e = (cos ϑ, sin ϑ)."""
-        c, s = math.cos(theta), math.sin(theta)
-        de = (a11 - self.a_f) * (vx * c + vy * s)
-        dn = (a22 - self.a_f) * (-vx * s + vy * c)
-        return de * c - dn * s, de * s + dn * c
+        mxx, mxy, myy = inertial_matrix(-theta, a11 - self.a_f, a22 - self.a_f)
+        return mxx * vx + mxy * vy, mxy * vx + myy * vy
 
     def __call__(self, body, gravity, damping, dt):
         theta = body.angle
         vx, vy = body.velocity
-        fx, fy, mz, a11, a22, _ = parachute_nongravity(vx, vy, -theta, body.position.y, self.p)
+        y = body.position.y
+        fx, fy, mz = parachute_loads(self.t, y, vx, vy, -theta, self.p)
+        a11, a22, _, _, _, _ = current_apparent_mass(self.t, y, self.p)
         fy += self.a_f * self.g  # the folded apparent mass has no weight
         wx, wy = self.v_end
-        c, s = math.cos(theta), math.sin(theta)
-        mz += (a11 - a22) * (wx * c + wy * s) * (-wx * s + wy * c)  # Munk, counter-clockwise
+        mz += kirchhoff_terms(self.t, y, wx, wy, -theta, 0.0, self.p)[6]  # the Munk moment
         mx, my = self._remainder_momentum(theta, wx, wy, a11, a22)
         px, py = self._remainder_momentum(*self.start, a11, a22)
         fx -= (mx - px) / dt
@@ -173,10 +175,11 @@ class _ProjectileLoads:
 
     def __init__(self, p: np.ndarray):
         self.p = p
+        self.t = 0.0  # the time at the end of the current step (the loads' time)
 
     def __call__(self, body, gravity, damping, dt):
         vx, vy = body.velocity
-        fx, fy, mz = projectile_nongravity(vx, vy, -body.angle, body.position.y, self.p)
+        fx, fy, mz = projectile_loads(self.t, body.position.y, vx, vy, -body.angle, self.p)
         body.force = (fx, fy)
         body.torque = mz
         type(body).update_velocity(body, gravity, damping, dt)
@@ -292,9 +295,10 @@ class PymunkBackend(Backend):
         """Import pymunk and load the compiled shared loads (outside the run's wall time)."""
         import pymunk  # noqa: F401
 
-        parachute_nongravity(1.0, -1.0, 0.5, start.y_b, p)
-        projectile_nongravity(1.0, -1.0, 0.5, start.y_b, p)
-        apparent_mass(density(start.y_b, p), p)
+        parachute_loads(start.time, start.y_b, 1.0, -1.0, 0.5, p)
+        projectile_loads(start.time, start.y_b, 1.0, -1.0, 0.5, p)
+        current_apparent_mass(start.time, start.y_b, p)
+        kirchhoff_terms(start.time, start.y_b, 1.0, -1.0, 0.5, 0.0, p)
 
     def _solve(self, scenario, start, p, settings):
         import pymunk
@@ -318,6 +322,9 @@ class PymunkBackend(Backend):
         tension, peak, gap, transverse, drift_max = [], 0.0, 0.0, 0.0, 0.0
         events, reached = {}, False
         for k in range(1, n_max + 1):
+            if k % 1000 == 0:
+                deadline.check()
+            loads.t = pro.velocity_func.t = t0 + k * h
             _advance(space, par, pro, loads, h, settings.apparent_mass_passes)
             s, t, m_par = _read(par, pro), t0 + k * h, par.mass
             ex, ey, length = _riser(s, lp, lb)
@@ -393,12 +400,11 @@ class PymunkBackend(Backend):
             self._diverged(
                 t, h, f"speed above {MAX_SPEED:g} m/s or angular rate above {MAX_RATE:g} rad/s"
             )
-        if abs(drift) > settings.max_riser_drift:
+        if abs(drift) > settings.max_drift:
             self._diverged(
                 t,
                 h,
-                f"riser drift {drift:.3g} m beyond max_riser_drift = "
-                f"{settings.max_riser_drift:g} m",
+                f"riser drift {drift:.3g} m beyond max_drift = {settings.max_drift:g} m",
             )
 
     def _diverged(self, t: float, h: float, what: str):
@@ -410,7 +416,7 @@ class PymunkBackend(Backend):
         )
 
     def _raw(self, S, t, row_step, tension, t0, h, p, reached, events, stats) -> RawSolution:
-        q, dq, drift = minimal_from_maximal(
+        q, dq, length, rate = minimal_from_maximal(
             S[:, 0:2], -S[:, 2], S[:, 6:8], -S[:, 8], S[:, 3:5], -S[:, 5], S[:, 9:11], -S[:, 11], p
         )
         t_mid = t0 + (np.arange(len(tension)) + 0.5) * h
@@ -431,6 +437,7 @@ class PymunkBackend(Backend):
             "tension": _interp_extrapolated(t, t_mid, tension),
             "tension_step": tension[step_idx],
             "tension_step_t": t_mid[step_idx],
-            "riser_drift": drift,
+            "riser_length": length,
+            "riser_rate": rate,
         }
         return RawSolution(channels=channels, reached_stop=reached, stats=stats, events=events)

@@ -29,9 +29,13 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from ..errors import BackendError
 from ..physics import params as P
-from ..physics.loads import parachute_nongravity, projectile_nongravity
-from .base import Backend, BackendError, Capability, RawSolution, nonpositive_setting
+from ..physics.apparent_mass import current_apparent_mass
+from ..physics.loads import parachute_loads, projectile_loads
+from ..physics.riser import tension_from_projectile
+from ..tolerances import ENERGY_RESIDUAL_LIMIT
+from .base import Backend, BackendSettings, Capability, RawSolution
 
 N_DOF = 5
 
@@ -145,12 +149,13 @@ def constants(p: np.ndarray) -> tuple[float, ...]:
 
 
 def mass_matrix_forcing(
+    t: float,
     y: np.ndarray,
     p: np.ndarray,
     eq: SymbolicEquations | None = None,
     c: tuple[float, ...] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, tuple[float, float]]:
-    """M (5, 5), f (5,) and the non-riser force on B (Fx, Fy, N, weight included) at y = (q, q̇).
+    """M (5, 5), f (5,) and the non-riser force on B (Fx, Fy, N, weight included) at (t, q, q̇).
 
     M·q̈ = f.  The loads come from the shared code, at P's CM state and at B's CM state from
     sympy's kinematics.  ``c`` is :func:`constants` of ``p``, passed to save its rebuilding.
@@ -160,48 +165,49 @@ def mass_matrix_forcing(
     # Python floats: the lambdified arithmetic is several times slower on numpy scalars
     state = np.asarray(y, dtype=float).tolist()
     q, dq = state[:N_DOF], state[N_DOF:]
-    fpx, fpy, mzp, a11, a22, a66 = parachute_nongravity(dq[0], dq[1], q[2], q[1], p)
+    fpx, fpy, mzp = parachute_loads(t, q[1], dq[0], dq[1], q[2], p)
+    a11, a22, a66, _, _, _ = current_apparent_mass(t, q[1], p)
     _, yb, vxb, vyb = eq.kinematics(q, dq, c)
-    fbx, fby, mzb = projectile_nongravity(vxb, vyb, q[4], yb, p)
+    fbx, fby, mzb = projectile_loads(t, yb, vxb, vyb, q[4], p)
     out = np.array(eq.mass_forcing(q, dq, (fpx, fpy, mzp, fbx, fby, mzb), (a11, a22, a66), c))
     return out[:25].reshape(5, 5), out[25:], (fbx, fby - c[2] * c[7])
 
 
 def accelerations(
+    t: float,
     y: np.ndarray,
     p: np.ndarray,
     eq: SymbolicEquations | None = None,
     c: tuple[float, ...] | None = None,
 ) -> tuple[np.ndarray, tuple[float, float]]:
-    """q̈ (5,) and the non-riser force on B (Fx, Fy, N) at y = (q, q̇)."""
-    m, f, force_b = mass_matrix_forcing(y, p, eq, c)
+    """q̈ (5,) and the non-riser force on B (Fx, Fy, N) at (t, q, q̇)."""
+    m, f, force_b = mass_matrix_forcing(t, y, p, eq, c)
     return np.linalg.solve(m, f), force_b
 
 
 def riser_force(
-    y: np.ndarray, p: np.ndarray, eq: SymbolicEquations | None = None
+    t: float, y: np.ndarray, p: np.ndarray, eq: SymbolicEquations | None = None
 ) -> tuple[float, float]:
     """(tension, transverse) in N from mb·a_b − F_b = −T·e(φc) + transverse·n(φc) (§4)."""
     eq = equations() if eq is None else eq
     c = constants(p)
-    ddq, (fbx, fby) = accelerations(y, p, eq, c)
+    ddq, (fbx, fby) = accelerations(t, y, p, eq, c)
     state = np.asarray(y, dtype=float).tolist()
     ax, ay = eq.acceleration_b(state[:N_DOF], state[N_DOF:], ddq.tolist(), c)
-    rx, ry = c[2] * ax - fbx, c[2] * ay - fby
-    s, co = math.sin(y[3]), math.cos(y[3])
-    return -(rx * co - ry * s), rx * s + ry * co
+    return tension_from_projectile(c[2], ax, ay, fbx, fby, y[3])
 
 
 @dataclass(frozen=True)
-class SymbolicSettings:
+class SymbolicSettings(BackendSettings):
     """Numerical settings of ``symbolic`` (scipy ``solve_ivp``, DOP853)."""
 
     rtol: float = 1e-10
     atol: float = 1e-10
     max_step: float = 0.5  # s; keeps a step from skipping a short transient
+    max_energy_residual: float = ENERGY_RESIDUAL_LIMIT["symbolic"]
 
     def validate(self):
-        return nonpositive_setting(self, ("rtol", "atol", "max_step"))
+        return self.check_tolerances() or self.check_positive("max_step")
 
 
 class SymbolicBackend(Backend):
@@ -226,7 +232,7 @@ class SymbolicBackend(Backend):
 
     def prepare(self, scenario, start, p, settings):
         """Derive and lambdify (once per process) and load the compiled loads, off the clock."""
-        riser_force(start.state, p, equations())
+        riser_force(start.time, start.state, p, equations())
 
     def _solve(self, scenario, start, p, settings):
         eq = equations()
@@ -234,7 +240,7 @@ class SymbolicBackend(Backend):
         stop, design = p[P.STOP_ALTITUDE], p[P.DESIGN_ALTITUDE]
 
         def rhs(t, y):
-            ddq, _ = accelerations(y, p, eq, c)
+            ddq, _ = accelerations(t, y, p, eq, c)
             if not math.isfinite(ddq.sum()):
                 raise _NotFinite(f"q̈ is not finite at t = {t:.6g} s")
             return np.concatenate((y[N_DOF:], ddq))
@@ -279,7 +285,7 @@ class SymbolicBackend(Backend):
         ys = np.vstack((sol.sol(t_grid).T, y_end))
         ys[0] = y0
         t_out = np.append(t_grid, t_end)
-        forces = np.array([riser_force(y, p, eq) for y in ys])
+        forces = np.array([riser_force(tt, y, p, eq) for tt, y in zip(t_out, ys, strict=True)])
         if not np.all(np.isfinite(forces)):
             raise BackendError(f"{self.name}: the riser force is not finite")
         events = {}

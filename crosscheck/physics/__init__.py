@@ -1,25 +1,45 @@
-"""The shared physics: atmosphere, apparent mass, loads, geometry and the deployment state.
+"""The shared physics: atmosphere, apparent mass, loads, wind, inflation, the riser law,
+geometry, energy and the deployment state.
 
-Free of I/O and plotting.  Every backend takes its loads and initial state from here, so a
-disagreement between backends is a difference in mechanics, never in physics.
+Free of I/O and plotting.  Every backend takes its loads, its apparent-mass terms and its
+initial state from here, so a disagreement between backends is a difference in mechanics,
+never in physics.  One home for each formula:
+
+- :mod:`.atmosphere`: ISA 1976 or a constant density;
+- :mod:`.inflation`: the area fraction s(τ) (§10.1);
+- :mod:`.wind`: w(y, t), ∂w/∂y, ∂w/∂t and the air-relative velocity (§10.3);
+- :mod:`.apparent_mass`: a11, a22, a66 of the current area, and the Kirchhoff terms;
+- :mod:`.loads`: the aerodynamic loads, the apparent-mass weight, the drag area and the
+  point-mass law;
+- :mod:`.riser`: the elastic law, its switching function, and the rigid riser's tension from
+  B's Newton equation (§4, §10.2);
+- :mod:`.energy`: the Jacobi function and its rate;
+- :mod:`.geometry`: the chain's geometry, attitude and the output channels;
+- :mod:`.deployment`: the ballistic phase and the state at line stretch;
+- :mod:`.switching`: segments between switching instants.
 """
 
 from . import params
-from .apparent_mass import apparent_mass, parachute_diameter
+from .apparent_mass import kirchhoff_terms, parachute_diameter
 from .atmosphere import density, isa_density
-from .deployment import DeploymentState, ballistic_path, chain_state, deployment_state
+from .deployment import DeploymentState, ballistic_path, chain_state, deployment_state, prepare
 from .geometry import angle_of_attack, derived_channels, minimal_from_maximal, wrap_angle
+from .inflation import area_fraction
 from .loads import (
     apparent_mass_weight,
+    drag_area,
     parachute_aero,
-    parachute_nongravity,
+    parachute_forces,
+    parachute_loads,
     projectile_aero,
-    projectile_nongravity,
+    projectile_loads,
 )
+from .riser import elastic_tension, tension_from_projectile
+from .wind import relative_velocity, wind
 
 __all__ = [
     "params",
-    "apparent_mass",
+    "kirchhoff_terms",
     "parachute_diameter",
     "density",
     "isa_density",
@@ -27,13 +47,21 @@ __all__ = [
     "ballistic_path",
     "chain_state",
     "deployment_state",
+    "prepare",
     "angle_of_attack",
     "derived_channels",
     "minimal_from_maximal",
     "wrap_angle",
+    "area_fraction",
     "apparent_mass_weight",
+    "drag_area",
     "parachute_aero",
-    "parachute_nongravity",
+    "parachute_forces",
+    "parachute_loads",
     "projectile_aero",
-    "projectile_nongravity",
+    "projectile_loads",
+    "elastic_tension",
+    "tension_from_projectile",
+    "relative_velocity",
+    "wind",
 ]

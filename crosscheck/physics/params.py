@@ -3,9 +3,18 @@
 The indices are module constants so that numba folds them at compile time.  Nothing here
 does I/O; :func:`pack` is the only place that reads the scenario's physical values for the
 kernels, so every backend sees exactly the same numbers.
+
+Layout: the fixed slots below (``N_PARAMS`` of them, the wind table's at the end), then any
+slots a backend appends for its own numerical settings (``newton``'s Baumgarte gains).
+Switches that an integrator sets per segment (``INFLATION_PHASE``, ``RISER_MODE``) are
+``AUTO`` (−1) in a packed array: then the physics decides by the time or the state, which is
+the right-continuous rule of MODEL.md §10 for samples; an integrator that restarts at a
+switching instant sets them, so that no right-hand side evaluation in a segment crosses it.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -31,17 +40,50 @@ DB = 18
 CDB = 19
 CLB_PER_RAD = 20
 CMB_PER_RAD = 21
-LC = 22  # riser length
+LC = 22  # riser length (the unstretched length of an elastic riser)
 STOP_ALTITUDE = 23
-DESIGN_ALTITUDE = 24  # the paper's design-point altitude (1000 m), recorded as an event
-N_PARAMS = 25
+DESIGN_ALTITUDE = 24  # the design requirement's altitude, recorded as an event (−inf: none)
+DEPLOY_TIME = 25  # t_d, s on the scenario's clock
+# inflation (MODEL.md §10.1)
+INFLATION = 26  # 1.0 with an [inflation] table
+S0 = 27  # initial area fraction
+AREA_EXPONENT = 28  # j
+FILL_TIME = 29  # t_f, s (from fill_time, or fill_constant·dp/v_d at deployment)
+INFLATION_PHASE = 30  # AUTO, FILLING or FULL
+# elastic riser (MODEL.md §10.2)
+ELASTIC = 31  # 1.0 for riser.model = "elastic"
+RISER_K = 32  # N/m
+RISER_C = 33  # N s/m
+STRETCH_SPEED = 34  # Δv, m/s
+RISER_MODE = 35  # AUTO, SLACK or TAUT
+# wind (MODEL.md §10.3)
+WIND_PROFILE = 36  # NO_WIND, CONSTANT, POWER or TABLE
+WIND_SPEED = 37
+WIND_REF_ALTITUDE = 38
+WIND_EXPONENT = 39
+GUST = 40  # 1.0 with a [wind.gust] table
+GUST_START = 41
+GUST_DURATION = 42
+GUST_AX = 43
+GUST_AY = 44
+WIND_TABLE_N = 45  # points in the table profile
+WIND_TABLE = 46  # altitudes, then speeds: 2 · WIND_TABLE_MAX slots
+WIND_TABLE_MAX = 256
+N_PARAMS = WIND_TABLE + 2 * WIND_TABLE_MAX
 
-DESIGN_POINT_ALTITUDE = 1000.0  # m, the paper's design requirement (§4)
-DESIGN_POINT_SPEED = 85.0  # m/s
+AUTO = -1.0
+FILLING, FULL = 0.0, 1.0
+SLACK, TAUT = 0.0, 1.0
+NO_WIND, CONSTANT, POWER, TABLE = 0.0, 1.0, 2.0, 3.0
+_PROFILES = {"constant": CONSTANT, "power": POWER, "table": TABLE}
 
 
 def pack(scenario) -> np.ndarray:
-    """The scenario's physical parameters as a float64 array indexed by this module's names."""
+    """The scenario's physical parameters as a float64 array indexed by this module's names.
+
+    The deployment time and the fill time need the deployment state:
+    :func:`with_deployment` completes them.
+    """
     s = scenario
     p = np.zeros(N_PARAMS)
     p[G] = s.environment.g
@@ -58,5 +100,77 @@ def pack(scenario) -> np.ndarray:
     p[CLB_PER_RAD], p[CMB_PER_RAD] = pr.lift_slope_per_rad, pr.moment_slope_per_rad
     p[LC] = s.riser.length
     p[STOP_ALTITUDE] = s.simulation.stop_altitude
-    p[DESIGN_ALTITUDE] = DESIGN_POINT_ALTITUDE
+    p[DESIGN_ALTITUDE] = s.design.altitude if s.design is not None else -math.inf
+    p[DEPLOY_TIME] = s.deployment.time if s.deployment is not None else s.flight.deploy_time
+    p[INFLATION_PHASE] = AUTO
+    if s.inflation is not None:
+        inf = s.inflation
+        p[INFLATION] = 1.0
+        p[S0], p[AREA_EXPONENT] = inf.initial_area_fraction, inf.area_exponent
+        p[FILL_TIME] = inf.fill_time if inf.fill_time is not None else math.nan
+    p[RISER_MODE] = AUTO
+    if s.riser.elastic:
+        p[ELASTIC] = 1.0
+        p[RISER_K], p[RISER_C] = s.riser.stiffness, s.riser.damping
+        p[STRETCH_SPEED] = s.riser.snatch_speed
+    if s.wind is not None:
+        w = s.wind
+        p[WIND_PROFILE] = _PROFILES[w.profile]
+        p[WIND_SPEED] = w.speed or 0.0
+        p[WIND_REF_ALTITUDE] = w.reference_altitude or 1.0
+        p[WIND_EXPONENT] = w.exponent or 0.0
+        if w.altitudes is not None:
+            n = len(w.altitudes)
+            p[WIND_TABLE_N] = n
+            p[WIND_TABLE : WIND_TABLE + n] = w.altitudes
+            p[WIND_TABLE + WIND_TABLE_MAX : WIND_TABLE + WIND_TABLE_MAX + n] = w.speeds
+        if w.gust is not None:
+            g = w.gust
+            p[GUST] = 1.0
+            p[GUST_START], p[GUST_DURATION] = g.start_time, g.duration
+            p[GUST_AX], p[GUST_AY] = g.amplitude_x or 0.0, g.amplitude_y or 0.0
     return p
+
+
+def with_deployment(p: np.ndarray, scenario, time: float, airspeed: float) -> np.ndarray:
+    """``p`` completed at deployment: the deployment time t_d and the fill time t_f.
+
+    ``airspeed`` is the projectile's airspeed at deployment, v_d (m/s), which sets
+    t_f = n·dp/v_d for a fill constant n.
+    """
+    out = p.copy()
+    out[DEPLOY_TIME] = time
+    if scenario.inflation is not None:
+        out[FILL_TIME] = fill_time(scenario, airspeed)
+    return out
+
+
+def fill_time(scenario, airspeed: float) -> float:
+    """The inflation's fill time t_f, s: ``fill_time``, or n·dp/v_d from ``fill_constant``."""
+    inf = scenario.inflation
+    if inf.fill_time is not None:
+        return inf.fill_time
+    dp = math.sqrt(4.0 * scenario.parachute.reference_area / math.pi)
+    return inf.fill_constant * dp / airspeed
+
+
+def design_speed(scenario) -> float | None:
+    """The design requirement's speed, m/s, or None without a [design] table."""
+    return scenario.design.speed if scenario.design is not None else None
+
+
+def time_breakpoints(p: np.ndarray) -> list[float]:
+    """Times after deployment at which the right-hand side switches or kinks: the end of
+    the filling (ds/dτ jumps) and a gust's start and end.  Sorted, on the scenario's clock."""
+    out = []
+    if p[INFLATION] != 0.0:
+        out.append(p[DEPLOY_TIME] + p[FILL_TIME])
+    if p[WIND_PROFILE] != NO_WIND and p[GUST] != 0.0:
+        out += [p[GUST_START], p[GUST_START] + p[GUST_DURATION]]
+    return sorted(t for t in out if t > p[DEPLOY_TIME])
+
+
+# The paper's design requirement (85 m/s at 1000 m).  Scenarios state theirs in [design];
+# these remain for the modules that have not moved to ``scenario.design`` yet.
+DESIGN_POINT_ALTITUDE = 1000.0  # m
+DESIGN_POINT_SPEED = 85.0  # m/s

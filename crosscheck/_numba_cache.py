@@ -1,0 +1,63 @@
+"""Where numba keeps the compiled kernels: one directory per version of crosscheck's source.
+
+Numba's own cache checks only the time stamp of the file a cached function is written in,
+not of the files it calls into, so an edit to the shared physics could leave a stale kernel
+in use.  The directory's name therefore carries a digest of every source file of the package:
+any change gives a fresh cache, which the first process compiles and every later one loads.
+
+The place, in order: ``$NUMBA_CACHE_DIR/crosscheck-<digest>`` when the user sets
+``NUMBA_CACHE_DIR``; else ``__pycache__/numba-<digest>`` inside the installed package when it
+can be written; else the user's cache directory (``$XDG_CACHE_HOME`` or ``~/.cache``)
+``/crosscheck/numba-<digest>``.  It must be set before any cached kernel is defined, which is
+why :mod:`crosscheck` calls :func:`configure` first.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from pathlib import Path
+
+PACKAGE = Path(__file__).resolve().parent
+
+
+def source_digest() -> str:
+    """A digest of the package's Python sources (names and contents), 16 hex digits."""
+    h = hashlib.sha256()
+    for path in sorted(PACKAGE.rglob("*.py")):
+        h.update(str(path.relative_to(PACKAGE)).encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def _writable(directory: Path) -> bool:
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+        probe = directory / f".probe-{os.getpid()}"
+        probe.write_bytes(b"")
+        probe.unlink()
+        return True
+    except OSError:
+        return False
+
+
+def cache_directory(digest: str | None = None) -> Path:
+    """The directory this installation's kernels are cached in (see the module docstring)."""
+    digest = digest or source_digest()
+    user = os.environ.get("NUMBA_CACHE_DIR")
+    if user:
+        return Path(user) / f"crosscheck-{digest}"
+    local = PACKAGE / "__pycache__" / f"numba-{digest}"
+    if _writable(local):
+        return local
+    base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    return base / "crosscheck" / f"numba-{digest}"
+
+
+def configure() -> Path:
+    """Point numba's cache at :func:`cache_directory` (before any kernel is defined)."""
+    from numba.core import config
+
+    directory = cache_directory()
+    config.CACHE_DIR = str(directory)
+    return directory

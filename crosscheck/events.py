@@ -1,0 +1,83 @@
+"""The riser's load events, the same for every backend: peak, opening and snatch loads.
+
+- ``peak_tension``: the largest tension of the descent and its time.  With the paper's
+  instant inflation it falls at the first sample, t_d: an artefact of that assumption, not
+  an opening load (``instant_inflation`` says so).
+- ``opening_load`` (with [inflation]): the largest tension once the snatch (if any) is over,
+  with the opening-load factor peak / (q_d·CTp·Sp), q_d = ½ρ v_d² the dynamic pressure of
+  the projectile's airspeed at deployment, and Pflanz's closed-form factor for the same
+  ballistic parameter (:mod:`crosscheck.physics.opening`).
+- ``snatch_load`` (elastic riser): the first peak of the tension after line stretch.
+
+Peaks are found on the samples; a caller that needs the peak between samples runs with a
+finer output step around it.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from .physics import params as P
+from .physics.atmosphere import density
+from .physics.opening import ballistic_parameter, dynamic_pressure, pflanz_factor
+
+
+def first_peak(tension: np.ndarray) -> int:
+    """Index of the first local maximum of a sampled tension (0 when it falls from the start)."""
+    rising = np.diff(tension) > 0.0
+    if not rising.any():
+        return 0
+    start = int(np.argmax(rising))  # the first rise
+    after = np.nonzero(np.diff(tension[start:]) < 0.0)[0]
+    return start + int(after[0]) if after.size else len(tension) - 1
+
+
+def load_events(
+    t: np.ndarray, tension: np.ndarray, scenario, start, p: np.ndarray
+) -> dict[str, Any]:
+    """The load events of one run's tension samples (see the module docstring)."""
+    out: dict[str, Any] = {}
+    i = int(np.argmax(tension))
+    out["peak_tension"] = {
+        "t": float(t[i]),
+        "tension": float(tension[i]),
+        "instant_inflation": scenario.inflation is None and i == 0,
+    }
+    opening_from = 0
+    if scenario.riser.elastic:
+        k = first_peak(tension)
+        out["snatch_load"] = {"t": float(t[k]), "tension": float(tension[k])}
+        # the opening load is the largest tension after the snatch's first trough
+        falls = np.nonzero(np.diff(tension[k:]) > 0.0)[0]
+        opening_from = k + int(falls[0]) if falls.size else k
+    if scenario.inflation is not None:
+        j = opening_from + int(np.argmax(tension[opening_from:]))
+        out["opening_load"] = {
+            "t": float(t[j]),
+            "tension": float(tension[j]),
+            **opening_factors(float(tension[j]), scenario, start, p),
+        }
+    return out
+
+
+def opening_factors(peak: float, scenario, start, p: np.ndarray) -> dict[str, float]:
+    """The opening-load factor of ``peak`` and Pflanz's estimate for the same opening."""
+    rho = density(start.y_b, p)
+    q_d = dynamic_pressure(rho, start.airspeed)
+    cd_area = p[P.CTP] * p[P.SP]
+    mass = p[P.MP] + p[P.MB]
+    a = ballistic_parameter(mass, rho, cd_area, start.airspeed, p[P.FILL_TIME])
+    x1, x_peak = pflanz_factor(a, p[P.AREA_EXPONENT], p[P.S0])
+    factor = peak / (q_d * cd_area) if q_d > 0 else math.nan
+    return {
+        "dynamic_pressure": q_d,
+        "factor": factor,
+        "fill_time": float(p[P.FILL_TIME]),
+        "ballistic_parameter": a,
+        "pflanz_factor": x1,
+        "pflanz_peak_time": float(start.time + x_peak * p[P.FILL_TIME]),
+        "factor_difference": factor - x1,
+    }

@@ -1,0 +1,117 @@
+"""The energy balance of the two-body system (MODEL.md §10: the Jacobi function).
+
+h = q̇·∂T/∂q̇ − T + V with T the bodies' and the entrained air's kinetic energy and V the
+weight's and the elastic riser's potential energy.  Along a solution
+
+    dh/dt = P_nc − ∂T/∂t + (ρ̇/ρ)·h_a,
+
+P_nc the power of the non-conservative loads (aerodynamics, the apparent-mass weight, the
+riser's damping), ∂T/∂t the explicit time dependence (inflation, gusts) and the last term the
+frozen-density assumption's.  In still air without inflation h = T + V.  Backends with a
+compiled right-hand side integrate :func:`power` as a state; the others' samples are
+integrated by :mod:`crosscheck.invariants` with the same function.
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+from . import params as P
+from .apparent_mass import apparent_energy
+from .riser import dissipated_power, strain_energy
+
+
+@njit(cache=True)
+def jacobi(t, xp, yp, vxp, vyp, phip, dphip, xb, yb, vxb, vyb, phib, dphib, d, p) -> float:
+    """h, J: the bodies' kinetic energy, the apparent mass's h_a, gravity and riser strain.
+
+    P's CM (xp, yp), velocity, clockwise angle and rate; the same for B; d the riser length.
+    """
+    h_a, _, _ = apparent_energy(t, yp, vxp, vyp, phip, dphip, p)
+    kinetic = 0.5 * (
+        p[P.MP] * (vxp * vxp + vyp * vyp)
+        + p[P.JP] * dphip * dphip
+        + p[P.MB] * (vxb * vxb + vyb * vyb)
+        + p[P.JB] * dphib * dphib
+    )
+    potential = p[P.G] * (p[P.MP] * yp + p[P.MB] * yb) + strain_energy(d, p)
+    return kinetic + h_a + potential
+
+
+@njit(cache=True)
+def power_from(
+    vxp,
+    vyp,
+    dphip,
+    fpx,
+    fpy,
+    mzp,
+    vxb,
+    vyb,
+    dphib,
+    fbx,
+    fby,
+    mzb,
+    tension,
+    d,
+    d_dot,
+    dT_dt,
+    frozen,
+    p,
+) -> float:
+    """dh/dt, W, from the loads and the apparent mass's ∂T/∂t and frozen-density rate (as
+    :func:`~crosscheck.physics.loads.parachute_dynamics` gives them); see :func:`power`."""
+    loads = fpx * vxp + fpy * vyp - mzp * dphip + fbx * vxb + fby * vyb - mzb * dphib
+    return loads + dissipated_power(tension, d, d_dot, p) - dT_dt + frozen
+
+
+@njit(cache=True)
+def power(
+    t,
+    yp,
+    vxp,
+    vyp,
+    phip,
+    dphip,
+    fpx,
+    fpy,
+    mzp,
+    vxb,
+    vyb,
+    dphib,
+    fbx,
+    fby,
+    mzb,
+    tension,
+    d,
+    d_dot,
+    p,
+) -> float:
+    """dh/dt, W: P_nc − ∂T/∂t + (ρ̇/ρ)·h_a.
+
+    (fpx, fpy, mzp) and (fbx, fby, mzb) are the external loads on P and B without weight
+    (:func:`~crosscheck.physics.loads.parachute_loads`, ``projectile_loads``); moments are
+    counter-clockwise, the angles clockwise (ϑ̇ = −φ̇).  ``tension``, ``d`` and ``d_dot`` give
+    the elastic riser's damping power (0 for the rigid riser).
+    """
+    _, dT_dt, frozen = apparent_energy(t, yp, vxp, vyp, phip, dphip, p)
+    return power_from(
+        vxp,
+        vyp,
+        dphip,
+        fpx,
+        fpy,
+        mzp,
+        vxb,
+        vyb,
+        dphib,
+        fbx,
+        fby,
+        mzb,
+        tension,
+        d,
+        d_dot,
+        dT_dt,
+        frozen,
+        p,
+    )
