@@ -1,7 +1,7 @@
 """A compiled Dormand–Prince 8(5,3) integrator with dense output, events and restarts.
 
 The stepping, error control and dense output follow scipy's ``DOP853`` (same Butcher tables,
-read from scipy at import) but the loop runs inside numba, so no Python is executed per
+:mod:`crosscheck._dop853_tables`) but the loop runs inside numba, so no Python is executed per
 step.  Output is sampled on a fixed grid from the 7th-order interpolant, and events are
 located on the same interpolant to ~1e-13 s.
 
@@ -36,8 +36,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
-from scipy.integrate._ivp import dop853_coefficients as _dc
 
+from . import _dop853_tables as _dc
 from . import deadline
 
 N_STAGES = 12

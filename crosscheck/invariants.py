@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
-from scipy.integrate import cumulative_simpson, cumulative_trapezoid
 
 from .physics import params as P
 from .physics.energy import jacobi, power
@@ -122,6 +121,8 @@ def energy_balance(
 
 def cumulative(y: np.ndarray, t: np.ndarray) -> np.ndarray:
     """∫ y dt from t[0]; Simpson on the uniform part, trapezoid for the short last interval."""
+    from scipy.integrate import cumulative_simpson, cumulative_trapezoid  # only when needed
+
     out = np.zeros_like(y)
     if len(t) < 2:
         return out

@@ -203,3 +203,13 @@ def test_rejected_steps_count_toward_the_step_limit():
         NONLINEAR, np.array([1.0]), 0.0, 2.0, 0.1, np.zeros(1), kinds=(RECORD,), max_steps=50
     )
     assert sol.failed and sol.n_steps + sol.n_rejected <= 50 + 1
+
+
+def test_the_tables_are_scipys():
+    from scipy.integrate._ivp import dop853_coefficients as dc
+
+    from crosscheck import _dop853_tables as ours
+
+    for name in ("C", "A", "B", "E3", "E5", "D"):
+        assert np.array_equal(getattr(ours, name), getattr(dc, name)), name
+    assert ours.N_STAGES == dc.N_STAGES

@@ -27,7 +27,6 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from ..errors import BackendError
 from ..physics import params as P
@@ -235,6 +234,8 @@ class SymbolicBackend(Backend):
         riser_force(start.time, start.state, p, equations())
 
     def _solve(self, scenario, start, p, settings):
+        from scipy.integrate import solve_ivp
+
         eq = equations()
         c = constants(p)
         stop, design = p[P.STOP_ALTITUDE], p[P.DESIGN_ALTITUDE]
