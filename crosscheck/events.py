@@ -9,8 +9,9 @@
   ballistic parameter (:mod:`crosscheck.physics.opening`).
 - ``snatch_load`` (elastic riser): the first peak of the tension after line stretch.
 
-Peaks are found on the samples; a caller that needs the peak between samples runs with a
-finer output step around it.
+Peaks are found on the samples, joined with the backend's finer series of the opening window
+where it gives one (:attr:`crosscheck.backends.base.RawSolution.fine`): an opening that lasts
+a few milliseconds falls between two samples of a 100 Hz output.
 """
 
 from __future__ import annotations
@@ -35,11 +36,35 @@ def first_peak(tension: np.ndarray) -> int:
     return start + int(after[0]) if after.size else len(tension) - 1
 
 
+def opening_window(p: np.ndarray) -> float:
+    """How long after deployment the opening's loads last, s: five fill times or snatch
+    half-periods (whichever is longer) and 20 ms more; where backends resolve them finely."""
+    fill = p[P.FILL_TIME] if p[P.INFLATION] != 0.0 else 0.0
+    snatch = 0.0
+    if p[P.ELASTIC] != 0.0:
+        mu = p[P.MP] * p[P.MB] / (p[P.MP] + p[P.MB])
+        snatch = math.pi * math.sqrt(mu / p[P.RISER_K])
+    return 5.0 * max(fill, snatch) + 0.02
+
+
+def merged(t: np.ndarray, tension: np.ndarray, fine: dict | None) -> tuple[np.ndarray, np.ndarray]:
+    """The samples joined with a finer series (times sorted, duplicates once)."""
+    if not fine:
+        return t, tension
+    tt = np.concatenate((t, fine["t"]))
+    vv = np.concatenate((tension, fine["tension"]))
+    order = np.argsort(tt, kind="stable")
+    tt, vv = tt[order], vv[order]
+    keep = np.concatenate(([True], np.diff(tt) > 0.0))
+    return tt[keep], vv[keep]
+
+
 def load_events(
-    t: np.ndarray, tension: np.ndarray, scenario, start, p: np.ndarray
+    t: np.ndarray, tension: np.ndarray, scenario, start, p: np.ndarray, fine: dict | None = None
 ) -> dict[str, Any]:
     """The load events of one run's tension samples (see the module docstring)."""
     out: dict[str, Any] = {}
+    t, tension = merged(t, tension, fine)
     i = int(np.argmax(tension))
     out["peak_tension"] = {
         "t": float(t[i]),

@@ -157,13 +157,15 @@ class BackendSettings:
 class RawSolution:
     """What a backend's ``_solve`` returns.
 
-    ``channels`` holds ``t`` and either ``q``/``dq`` arrays of shape (n, 5) (the rest is
-    derived here) or any MODEL.md §7 columns directly; ``tension`` when the backend has it;
-    ``riser_length`` (d, m) and ``riser_rate`` (ḋ, m/s) for a backend with a riser; ``work``
+    ``channels`` holds ``t`` and either ``q``/``dq`` arrays of shape (n, 5), or (n, 6) with
+    the elastic riser's length d last (the rest is derived here), or any MODEL.md §7 columns
+    directly; ``tension`` when the backend has it; ``riser_length`` (d, m) and ``riser_rate`` (ḋ, m/s) for a backend with a riser; ``work``
     (J), the integrated rate of :func:`crosscheck.physics.energy.power`, where the backend
     integrates it (else it is integrated here from the samples); extras
     (``transverse_force``, ...) are kept as extra columns.  ``events`` may hold exact event
-    records the backend located itself: ``{"design_altitude": {"t": ..., "v_b": ...}}``.
+    records the backend located itself: ``{"design_altitude": {"t": ..., "v_b": ...}}``,
+    ``{"riser_switches": [{"t": ..., "state": "slack"}, ...]}``.  ``fine`` (optional) holds the tension on a fine time grid over the opening
+    (:func:`crosscheck.events.opening_window`), from which the load events are located.
     """
 
     channels: dict[str, np.ndarray]
@@ -171,6 +173,7 @@ class RawSolution:
     stats: dict[str, Any] = field(default_factory=dict)
     events: dict[str, dict[str, float]] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
+    fine: dict[str, np.ndarray] | None = None  # {"t", "tension"}: the opening window, finely
 
 
 def solution_to_raw(name: str, sol, closing_event: int | None = None) -> RawSolution:
@@ -200,6 +203,47 @@ def solution_to_raw(name: str, sol, closing_event: int | None = None) -> RawSolu
     return RawSolution(
         channels={}, reached_stop=sol.status == STATUS_OK, stats=stats, events=events
     )
+
+
+FINE_SAMPLES = 2000  # samples of the opening window in RawSolution.fine
+
+
+def opening_series(
+    run, tension_of, t0: float, p: np.ndarray, max_time: float
+) -> dict[str, np.ndarray] | None:
+    """:attr:`RawSolution.fine` for an adaptive backend: its solver run again over the
+    opening window with :data:`FINE_SAMPLES` samples (None when there is no opening to resolve).
+
+    ``run(t_end, dt_out)`` integrates from deployment and returns an integrator
+    ``Solution``; ``tension_of(t, y)`` gives the tension at its samples.
+    """
+    from ..events import opening_window
+
+    if p[P.INFLATION] == 0.0 and p[P.ELASTIC] == 0.0:
+        return None
+    window = min(max_time, opening_window(p))
+    sol = run(t0 + window, window / FINE_SAMPLES)
+    if sol.failed:
+        return None
+    return {"t": sol.t, "tension": tension_of(sol.t, sol.y)}
+
+
+def switch_events(sol, p: np.ndarray, riser_event: int) -> list[dict[str, Any]]:
+    """The riser's taut/slack switches of an integrator ``Solution``, in order (at most 1000).
+
+    The first segment's mode follows the deployment state; each switch flips it.
+    """
+    from ..physics.riser import taut_at
+
+    if p[P.ELASTIC] == 0.0:
+        return []
+    taut = bool(taut_at(p[P.LC], p[P.STRETCH_SPEED], p))
+    out = []
+    for t, k in zip(sol.switch_t, sol.switch_event, strict=True):
+        if k == riser_event:
+            taut = not taut
+            out.append({"t": float(t), "state": "taut" if taut else "slack"})
+    return out[:1000]
 
 
 class Backend(ABC):
@@ -433,8 +477,10 @@ class Backend(ABC):
             design = raw.events.get("design_altitude") or crossing(t, y, v, altitude)
             if design:
                 events["design_altitude"] = {"altitude": altitude, **design}
+        for key, value in raw.events.items():  # what the backend located itself
+            events.setdefault(key, value)
         if Capability.RISER_TENSION in self.capabilities:
-            events.update(load_events(t, columns["tension"], scenario, start, p))
+            events.update(load_events(t, columns["tension"], scenario, start, p, raw.fine))
         return events
 
     def _warnings(

@@ -43,7 +43,14 @@ from ..physics.riser import (
 )
 from ..physics.switching import configurator
 from ..tolerances import ENERGY_RESIDUAL_LIMIT
-from .base import Backend, BackendSettings, Capability, solution_to_raw
+from .base import (
+    Backend,
+    BackendSettings,
+    Capability,
+    opening_series,
+    solution_to_raw,
+    switch_events,
+)
 
 EVENT_KINDS = (TERMINAL, RECORD, SWITCH, TERMINAL)  # stop, design altitude, riser, closing
 RISER_EVENT, CLOSING_EVENT = 2, 3
@@ -307,27 +314,36 @@ class LagrangeBackend(Backend):
     def _solve(self, scenario, start, p, settings):
         sim = scenario.simulation
         n = int(n_coordinates(p))
-        sol = solve(
-            KERNEL,
-            initial_state(start, p),
-            start.time,
-            start.time + sim.max_time,
-            sim.output_step,
-            p,
-            kinds=EVENT_KINDS,
-            rtol=settings.rtol,
-            atol=settings.atol,
-            max_step=settings.max_step,
-            breakpoints=P.time_breakpoints(p),
-            configure=configurator(riser_of if n == 6 else None, RISER_EVENT),
-        )
+
+        def run(t_end, dt_out):
+            return solve(
+                KERNEL,
+                initial_state(start, p),
+                start.time,
+                t_end,
+                dt_out,
+                p,
+                kinds=EVENT_KINDS,
+                rtol=settings.rtol,
+                atol=settings.atol,
+                max_step=settings.max_step,
+                breakpoints=P.time_breakpoints(p),
+                configure=configurator(riser_of if n == 6 else None, RISER_EVENT),
+            )
+
+        sol = run(start.time + sim.max_time, sim.output_step)
         raw = solution_to_raw(self.name, sol, closing_event=CLOSING_EVENT)
+        raw.fine = opening_series(
+            run, lambda tt, yy: riser_forces(tt, yy, p)[:, 0], start.time, p, sim.max_time
+        )
+        if p[P.ELASTIC] != 0.0:
+            raw.events["riser_switches"] = switch_events(sol, p, RISER_EVENT)
         forces = riser_forces(sol.t, sol.y, p)
         raw.channels.update(
             {
                 "t": sol.t,
-                "q": sol.y[:, :5],
-                "dq": sol.y[:, n : n + 5],
+                "q": sol.y[:, :n],
+                "dq": sol.y[:, n : 2 * n],
                 "work": sol.y[:, 2 * n],
                 "tension": forces[:, 0],
                 "transverse_force": forces[:, 1],

@@ -32,7 +32,14 @@ from ..physics.loads import parachute_dynamics, projectile_loads
 from ..physics.riser import closing_on_each_other, elastic_tension, switch_value
 from ..physics.switching import configurator
 from ..tolerances import DRIFT_LIMIT, ENERGY_RESIDUAL_LIMIT
-from .base import Backend, BackendSettings, Capability, solution_to_raw
+from .base import (
+    Backend,
+    BackendSettings,
+    Capability,
+    opening_series,
+    solution_to_raw,
+    switch_events,
+)
 
 ZETA_OMEGA, OMEGA2 = P.N_PARAMS, P.N_PARAMS + 1  # Baumgarte gains, after the packed physics
 EVENT_KINDS = (TERMINAL, RECORD, SWITCH, TERMINAL)  # stop, design altitude, riser, closing
@@ -279,21 +286,30 @@ class NewtonBackend(Backend):
     def _solve(self, scenario, start, p, settings):
         y0, pp = self._setup(start, p, settings)
         sim = scenario.simulation
-        sol = solve(
-            KERNEL,
-            y0,
-            start.time,
-            start.time + sim.max_time,
-            sim.output_step,
-            pp,
-            kinds=EVENT_KINDS,
-            rtol=settings.rtol,
-            atol=settings.atol,
-            max_step=settings.max_step,
-            breakpoints=P.time_breakpoints(p),
-            configure=configurator(riser_of, RISER_EVENT),
-        )
+
+        def run(t_end, dt_out):
+            return solve(
+                KERNEL,
+                y0,
+                start.time,
+                t_end,
+                dt_out,
+                pp,
+                kinds=EVENT_KINDS,
+                rtol=settings.rtol,
+                atol=settings.atol,
+                max_step=settings.max_step,
+                breakpoints=P.time_breakpoints(p),
+                configure=configurator(riser_of, RISER_EVENT),
+            )
+
+        sol = run(start.time + sim.max_time, sim.output_step)
         raw = solution_to_raw(self.name, sol, closing_event=CLOSING_EVENT)
+        raw.fine = opening_series(
+            run, lambda tt, yy: tensions(tt, yy, pp), start.time, p, sim.max_time
+        )
+        if p[P.ELASTIC] != 0.0:
+            raw.events["riser_switches"] = switch_events(sol, p, RISER_EVENT)
         ys = sol.y
         qq, dqq, length, rate = minimal_from_maximal(
             ys[:, 0:2],

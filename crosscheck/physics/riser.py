@@ -14,6 +14,15 @@ from numba import njit
 from . import params as P
 
 MIN_LENGTH_FRACTION = 1e-3  # d below this fraction of lc: the bodies close on each other
+LENGTH_ROUNDING = 1e-9  # |d − lc| below this fraction of lc is line stretch exactly
+
+
+@njit(cache=True)
+def stretch(d: float, p) -> float:
+    """d − lc, m, with a rounding-level difference taken as 0: a maximal-coordinate backend's
+    d = |A − C| at line stretch is lc only to the last digits."""
+    x = d - p[P.LC]
+    return 0.0 if abs(x) <= LENGTH_ROUNDING * p[P.LC] else x
 
 
 @njit(cache=True)
@@ -24,9 +33,7 @@ def switch_value(d: float, d_dot: float, p) -> float:
     condition written as one continuous function whose zero crossings are the switching
     events (taut → slack: the law's T reaches 0; slack → taut: d reaches lc with ḋ > 0).
     """
-    stretch = p[P.RISER_K] * (d - p[P.LC])
-    damp = p[P.RISER_C] * d_dot
-    return stretch + min(0.0, damp)
+    return p[P.RISER_K] * stretch(d, p) + min(0.0, p[P.RISER_C] * d_dot)
 
 
 @njit(cache=True)
@@ -38,13 +45,14 @@ def elastic_tension(d: float, d_dot: float, p) -> float:
     0: an integrator whose segment runs between two switching events sets the mode, so that
     the right-hand side is smooth inside the segment; AUTO applies the law as written.
     """
-    law = p[P.RISER_K] * (d - p[P.LC]) + p[P.RISER_C] * d_dot
+    x = stretch(d, p)
+    law = p[P.RISER_K] * x + p[P.RISER_C] * d_dot
     mode = p[P.RISER_MODE]
     if mode == P.TAUT:
         return law
     if mode == P.SLACK:
         return 0.0
-    if d >= p[P.LC] and law > 0.0:
+    if x >= 0.0 and law > 0.0:
         return law
     return 0.0
 
@@ -61,7 +69,7 @@ def strain_energy(d: float, p) -> float:
     """½k·max(d − lc, 0)², J (0 for the rigid riser)."""
     if p[P.ELASTIC] == 0.0:
         return 0.0
-    x = max(d - p[P.LC], 0.0)
+    x = max(stretch(d, p), 0.0)
     return 0.5 * p[P.RISER_K] * x * x
 
 
@@ -73,7 +81,7 @@ def dissipated_power(tension: float, d: float, d_dot: float, p) -> float:
     """
     if p[P.ELASTIC] == 0.0:
         return 0.0
-    return -(tension - p[P.RISER_K] * max(d - p[P.LC], 0.0)) * d_dot
+    return -(tension - p[P.RISER_K] * max(stretch(d, p), 0.0)) * d_dot
 
 
 @njit(cache=True)
