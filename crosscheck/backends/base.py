@@ -159,13 +159,15 @@ class RawSolution:
 
     ``channels`` holds ``t`` and either ``q``/``dq`` arrays of shape (n, 5), or (n, 6) with
     the elastic riser's length d last (the rest is derived here), or any MODEL.md §7 columns
-    directly; ``tension`` when the backend has it; ``riser_length`` (d, m) and ``riser_rate`` (ḋ, m/s) for a backend with a riser; ``work``
-    (J), the integrated rate of :func:`crosscheck.physics.energy.power`, where the backend
-    integrates it (else it is integrated here from the samples); extras
-    (``transverse_force``, ...) are kept as extra columns.  ``events`` may hold exact event
-    records the backend located itself: ``{"design_altitude": {"t": ..., "v_b": ...}}``,
-    ``{"riser_switches": [{"t": ..., "state": "slack"}, ...]}``.  ``fine`` (optional) holds the tension on a fine time grid over the opening
-    (:func:`crosscheck.events.opening_window`), from which the load events are located.
+    directly; ``tension`` when the backend has it; ``riser_length`` (d, m) and ``riser_rate``
+    (ḋ, m/s) for a backend with a riser; ``work`` (J), the integrated rate of
+    :func:`crosscheck.physics.energy.power`, where the backend integrates it (else it is
+    integrated here from the samples); extras (``transverse_force``, ...) are kept as extra
+    columns.  ``events`` may hold exact event records the backend located itself:
+    ``{"design_altitude": {"t": ..., "v_b": ...}}``, ``{"riser_switches": [{"t": ...,
+    "state": "slack"}, ...]}``.  ``fine`` (optional) holds the tension on a fine time grid
+    over the opening (:func:`crosscheck.events.opening_window`), from which the load events
+    are located.
     """
 
     channels: dict[str, np.ndarray]
