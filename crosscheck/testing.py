@@ -29,7 +29,7 @@ from pathlib import Path
 import pandas as pd
 
 from .compare import ComparisonError
-from .regression.check import Verdict, check_frame, check_reference
+from .regression.check import RegressionVerdict, check_frame, check_reference
 from .regression.references import ReferenceStoreError, read_reference
 from .regression.tolerance_file import DEFAULT_MIN_OVERLAP, normalise, read_tolerances
 from .trajectory import Trajectory, TrajectoryError
@@ -43,7 +43,7 @@ def assert_trajectory_matches(
     tolerances: Mapping[str, float | Mapping[str, float]],
     *,
     min_overlap: float = DEFAULT_MIN_OVERLAP,
-) -> Verdict:
+) -> RegressionVerdict:
     """Assert that ``trajectory`` matches ``reference`` within ``tolerances``.
 
     ``reference`` is a trajectory, a table with a ``t`` column (s) or a CSV file of one;
@@ -51,7 +51,7 @@ def assert_trajectory_matches(
     ``tolerances`` maps a channel (a MODEL.md §7 column in SI units, or ``position`` for
     |r_b − r_b,ref| in m) to ``{metric: tolerance}`` with metrics ``max_abs``, ``rms``
     (channel's unit), ``nrms``, ``theil``; a bare number is a ``max_abs`` tolerance.  Every
-    named channel must be in both.  Returns the :class:`Verdict` when every check passes.
+    named channel must be in both.  Returns the :class:`RegressionVerdict` when every check passes.
     """
     try:
         wanted = normalise(tolerances)
@@ -72,7 +72,7 @@ def assert_trajectory_matches(
     return verdict
 
 
-def assert_matches_reference(trajectory: Trajectory, directory: str | Path) -> Verdict:
+def assert_matches_reference(trajectory: Trajectory, directory: str | Path) -> RegressionVerdict:
     """Assert that a run matches its reference in a store (``crosscheck regress``'s layout).
 
     The reference is ``directory/<scenario name>/<backend>.csv`` for the run's scenario and

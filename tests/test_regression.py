@@ -395,6 +395,19 @@ def test_assert_matches_reference_uses_the_store_at_any_output_step():
         assert_matches_reference(slower, REFERENCE)
 
 
+def test_regression_result_types_have_names_of_their_own():
+    # issue 10: report.metrics has a Check and a Verdict of its own; these must not collide
+    import crosscheck.regression.check as check
+
+    assert {"ChannelCheck", "RegressionVerdict"} <= set(check.__all__)
+    assert not hasattr(check, "Check") and not hasattr(check, "Verdict")
+    verdict = assert_trajectory_matches(
+        _run("zhu_liu_2009", "lagrange"), _run("zhu_liu_2009", "lagrange"), {"v_b": 0.0}
+    )
+    assert isinstance(verdict, check.RegressionVerdict)
+    assert isinstance(verdict.checks[0], check.ChannelCheck)
+
+
 def test_read_reference_rejects_a_mislabelled_backend(tmp_path):
     root = _store(tmp_path, "steady_descent")
     shutil.copy(root / "steady_descent" / "newton.json", root / "steady_descent" / "lagrange.json")

@@ -316,7 +316,7 @@ def test_a_failing_case_is_recorded_and_the_others_finish(pool, short, tmp_path)
     assert res.loc[bad_length, "status"] == "failed"
     assert (
         "riser.length" in res.loc[bad_length, "error"]
-        and "positive" in res.loc[bad_length, "error"]
+        and "must lie in (0, 1000]" in res.loc[bad_length, "error"]
     )
     assert res.loc[bad_step, "status"] == "failed" and "lagrange" in res.loc[bad_step, "error"]
     assert "\n" not in res.loc[bad_step, "error"]
@@ -409,3 +409,10 @@ def test_cli_mistakes_are_one_line_and_exit_2(argv, words, tmp_path, capsys):
     code = main(["sweep", str(PAPER), "--out", str(tmp_path), *argv])
     err = capsys.readouterr().err
     assert code == 2 and words in err and len(err.strip().splitlines()) == 1
+
+
+def test_the_worker_warm_up_has_a_name_of_its_own():
+    # issue 10: backends.lagrange has an integrator helper called warm_up
+    import crosscheck.sweep.worker as worker
+
+    assert "warm_up_worker" in worker.__all__ and not hasattr(worker, "warm_up")

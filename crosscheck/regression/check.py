@@ -21,9 +21,11 @@ from ..trajectory import UNITS, Trajectory
 from .references import Reference
 from .tolerance_file import Tolerances, ToleranceTable
 
+__all__ = ["ChannelCheck", "RegressionVerdict", "check_frame", "check_reference"]
+
 
 @dataclass(frozen=True)
-class Check:
+class ChannelCheck:
     """One metric of one channel against its tolerance; ``t_worst`` is where |Δ| peaks, s."""
 
     channel: str
@@ -51,11 +53,11 @@ class Check:
 
 
 @dataclass(frozen=True)
-class Verdict:
+class RegressionVerdict:
     """All checks of one run against one reference."""
 
     label: str
-    checks: tuple[Check, ...]
+    checks: tuple[ChannelCheck, ...]
     t_start: float
     t_end: float
     notes: tuple[str, ...] = ()
@@ -65,7 +67,7 @@ class Verdict:
         return all(c.passed for c in self.checks)
 
     @property
-    def failures(self) -> list[Check]:
+    def failures(self) -> list[ChannelCheck]:
         return [c for c in self.checks if not c.passed]
 
     @property
@@ -127,7 +129,7 @@ def check_frame(
     label: str = "run",
     reference_name: str = "reference",
     notes: tuple[str, ...] = (),
-) -> Verdict:
+) -> RegressionVerdict:
     """Check ``run`` against ``reference`` (tables with ``t``) for every declared tolerance.
 
     Every channel named in ``tolerances`` must be in both tables (``position`` needs
@@ -150,7 +152,7 @@ def check_frame(
     except ComparisonError as exc:
         raise ComparisonError(f"{label} against {reference_name}: {exc}") from None
     checks = tuple(
-        Check(
+        ChannelCheck(
             channel=c,
             metric=metric,
             value=comparison.metric(c, metric),
@@ -160,14 +162,14 @@ def check_frame(
         for c, metrics in tolerances.items()
         for metric, tol in metrics.items()
     )
-    return Verdict(
+    return RegressionVerdict(
         label=label, checks=checks, t_start=comparison.t_start, t_end=comparison.t_end, notes=notes
     )
 
 
 def check_reference(
     trajectory: Trajectory, reference: Reference, table: ToleranceTable, scenario_name: str
-) -> Verdict:
+) -> RegressionVerdict:
     """Check a run against a stored reference with the tolerances the store declares.
 
     The reference's channels are checked (and ``position`` when it has ``x_b`` and

@@ -20,7 +20,7 @@ from ..backends import BackendError, get_backend
 from ..scenario import Scenario, ScenarioError, scenario_from_dict
 from .outputs import design_outputs
 
-__all__ = ["Chunk", "run_chunk", "case_rows", "warm_up", "OK", "FAILED"]
+__all__ = ["Chunk", "run_chunk", "case_rows", "warm_up_worker", "OK", "FAILED"]
 
 OK, FAILED = "ok", "failed"
 
@@ -56,7 +56,7 @@ def _one_line(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
 
 
-def warm_up(scenario: Scenario, backend) -> None:
+def warm_up_worker(scenario: Scenario, backend) -> None:
     """Run ``backend`` once on a descent of one output step, to compile it in this process."""
     try:
         backend.run(scenario.replace(**{"simulation.max_time": scenario.simulation.output_step}))
@@ -73,7 +73,7 @@ def _context(chunk: Chunk, backends: tuple[str, ...]) -> _Context:
         scenario = scenario_from_dict(chunk.scenario, chunk.source)
         instances = {name: get_backend(name) for name in backends}
         for backend in instances.values():
-            warm_up(scenario, backend)
+            warm_up_worker(scenario, backend)
         ctx = _CONTEXTS[key] = _Context(scenario, instances)
     return ctx
 
