@@ -399,6 +399,10 @@ def test_spread_plot_shows_every_backend(short, tmp_path):
         (["--vary", "riser.length=1,2", "--backends", "nope"], "unknown backend"),
         (["--vary", "riser.length=1,2", "--metrics", "nope"], "unknown metric"),
         (["--vary", "riser.length=±5%", "--method", "sobol", "--samples", "10"], "power of 2"),
+        (["--vary", "riser.length=1," + "9" * 400], "is not a finite number"),
+        (["--vary", "riser.length=1:2:²"], "range count must be an integer"),
+        (["--vary", "riser.length=1,2", "--seed", "-1"], "--seed"),
+        (["--vary", "riser.length=1,2", "--workers", "9" * 400], "CROSSCHECK_MAX_WORKERS"),
         (
             ["--vary", "riser.length=1,2", "--scheduler", "tcp://x:1", "--executor", "processes"],
             "--scheduler needs",
@@ -416,3 +420,85 @@ def test_the_worker_warm_up_has_a_name_of_its_own():
     import crosscheck.sweep.worker as worker
 
     assert "warm_up_worker" in worker.__all__ and not hasattr(worker, "warm_up")
+
+
+# ----------------------------------------------------------------------------- sizes, bad input
+BIG = "1" + "0" * 400  # a 400-digit integer
+
+
+@pytest.mark.parametrize(
+    "text, words",
+    [
+        ("parachute.reference_area=0.05:0.08:²", "range count must be an integer ≥ 2"),
+        ("parachute.reference_area=±10%:²", "band levels must be an integer ≥ 2"),
+        (f"parachute.reference_area=0.05:{BIG}:3", "is not a finite number"),
+        (f"parachute.reference_area=0.05,{BIG}", "is not a finite number"),
+        (f"parachute.reference_area=0.05:0.08:{BIG}", "the range count must be an integer"),
+        ("parachute.reference_area=0.05:0.08:2000000", "limit of 1000000"),
+        ("parachute.reference_area=[[[[[[[[[[[[1]]]]]]]]]]]]", "is not a number"),
+    ],
+)
+def test_bad_counts_and_huge_numbers_are_one_line_errors(text, words, short):
+    with pytest.raises(ScenarioError) as err:
+        resolve(parse_spec(text), short)
+    message = str(err.value)
+    assert words in message and "\n" not in message and len(message) < 300
+
+
+def test_levels_that_coincide_would_duplicate_cases_and_are_refused(short):
+    with pytest.raises(ScenarioError, match="gives the level 1.0 twice"):
+        resolve(parse_spec("riser.length=1,1.0"), short)
+    with pytest.raises(ScenarioError, match="twice"):
+        resolve(parse_spec("riser.length=±1e-14%"), short)  # levels round to one value
+
+
+def test_the_grid_cap_is_exact_where_np_prod_overflowed(short):
+    # 4 × 65,536 levels: 2**64 cases, which np.prod gave as 0
+    vary = [
+        f"{k}=0.5:1.5:65536"
+        for k in ("riser.length", "parachute.mass", "projectile.inertia", "parachute.inertia")
+    ]
+    with pytest.raises(ScenarioError) as err:
+        make_design(short, vary, "grid")
+    message = str(err.value)
+    assert "about 10^19 cases" in message and "limit of 1000000" in message
+    assert "CROSSCHECK_MAX_CASES" in message and "\n" not in message
+
+
+@pytest.mark.parametrize(
+    "method, vary, samples",
+    [
+        ("oat", ["riser.length=0.5:1.5:12"], None),
+        ("morris", ["riser.length=±10%", "parachute.mass=±10%"], 4),
+        ("sobol", ["riser.length=±10%", "parachute.mass=±10%"], 16),
+    ],
+)
+def test_every_method_is_capped_and_the_cap_can_be_raised(
+    method, vary, samples, short, monkeypatch
+):
+    monkeypatch.setenv("CROSSCHECK_MAX_CASES", "10")
+    with pytest.raises(ScenarioError, match="more than the limit of 10; raise it on purpose"):
+        make_design(short, vary, method, samples)
+    monkeypatch.setenv("CROSSCHECK_MAX_CASES", "100")
+    assert len(make_design(short, vary, method, samples).cases) > 10
+    monkeypatch.setenv("CROSSCHECK_MAX_CASES", "lots")
+    from crosscheck.errors import UsageError
+
+    with pytest.raises(UsageError, match="CROSSCHECK_MAX_CASES = 'lots'"):
+        make_design(short, vary, method, samples)
+
+
+def test_sample_count_and_seed_are_checked_before_sampling(short):
+    vary = ["riser.length=±10%"]
+    with pytest.raises(ScenarioError, match=r"sobol over 1 parameter gives about 10\^400"):
+        make_design(short, vary, "sobol", samples=2**1330)
+    with pytest.raises(ScenarioError, match="--seed"):
+        make_design(short, vary, "sobol", samples=16, seed=2**40)
+
+
+def test_too_many_workers_is_refused_before_any_process_starts():
+    from crosscheck.sweep.executor import ExecutorError
+
+    with pytest.raises(ExecutorError, match="limit of 256.*CROSSCHECK_MAX_WORKERS"):
+        with open_executor("processes", workers=int(BIG)):
+            pass

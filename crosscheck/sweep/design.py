@@ -26,6 +26,7 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
+import math
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -35,14 +36,23 @@ import numpy as np
 import pandas as pd
 
 from ..scenario import ScenarioError
+from .limits import CASES_VARIABLE, MAX_CASES, too_many
 from .spec import SOURCE, Parameter
 
-__all__ = ["METHODS", "DEFAULT_SAMPLES", "MORRIS_LEVELS", "Design", "build_design"]
+__all__ = [
+    "METHODS",
+    "DEFAULT_SAMPLES",
+    "MORRIS_LEVELS",
+    "MAX_SEED",
+    "Design",
+    "build_design",
+    "case_count",
+]
 
 METHODS = ("grid", "oat", "morris", "sobol")
 DEFAULT_SAMPLES = {"morris": 10, "sobol": 64}
 MORRIS_LEVELS = 4
-MAX_CASES = 1_000_000
+MAX_SEED = 2**32 - 1  # numpy's legacy seeding, which SALib uses, takes 0 … 2**32 − 1
 
 
 @dataclass(frozen=True)
@@ -132,12 +142,46 @@ def _problem(parameters: Sequence[Parameter], method: str) -> dict[str, Any]:
     }
 
 
+def case_count(method: str, parameters: Sequence[Parameter], samples: int | None) -> int:
+    """The number of cases ``build_design`` makes, nominal case included, computed exactly
+    (Python integers, no overflow) before any case is generated."""
+    d = len(parameters)
+    if method == "grid":
+        return 1 + math.prod(len(p.levels) for p in parameters)
+    if method == "oat":
+        return 1 + sum(
+            sum(repr(level) != repr(p.nominal) for level in p.levels) for p in parameters
+        )
+    return 1 + int(samples or 0) * (d + (1 if method == "morris" else 2))
+
+
+def _check_size(method: str, parameters: Sequence[Parameter], samples: int | None) -> None:
+    problem = too_many("cases", case_count(method, parameters, samples), MAX_CASES, CASES_VARIABLE)
+    if problem is None:
+        return
+    if method in ("morris", "sobol"):
+        raise ScenarioError(
+            "--samples",
+            "samples",
+            samples,
+            f"{method} over {len(parameters)} parameter{'s' * (len(parameters) != 1)} {problem}",
+        )
+    levels = " × ".join(str(len(p.levels)) for p in parameters)
+    raise ScenarioError(SOURCE, method, f"{levels} levels", problem)
+
+
 def build_design(
     method: str, parameters: Sequence[Parameter], samples: int | None = None, seed: int = 1
 ) -> Design:
-    """The cases of ``method`` over ``parameters`` (see the module docstring)."""
+    """The cases of ``method`` over ``parameters`` (see the module docstring).
+
+    The design's size is checked against the case limit (``CROSSCHECK_MAX_CASES``, default
+    :data:`~.limits.MAX_CASES`) before anything is generated.
+    """
     if method not in METHODS:
         raise ScenarioError("--method", "method", method, f"must be one of {', '.join(METHODS)}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= MAX_SEED:
+        raise ScenarioError("--seed", "seed", seed, f"must be an integer in 0 … {MAX_SEED}")
     parameters = tuple(parameters)
     nominal = tuple(p.nominal for p in parameters)
     rows, roles, varied = [nominal], ["nominal"], [""]
@@ -151,10 +195,8 @@ def build_design(
                 "only morris and sobol take a sample count (a grid's or a "
                 "one-at-a-time sweep's levels come from the specs)",
             )
+        _check_size(method, parameters, None)
         if method == "grid":
-            n = int(np.prod([len(p.levels) for p in parameters]))
-            if n > MAX_CASES:
-                raise ScenarioError(SOURCE, "grid", n, f"more than {MAX_CASES} cases")
             for combo in itertools.product(*(p.levels for p in parameters)):
                 rows.append(combo)
                 roles.append("sample")
@@ -172,6 +214,15 @@ def build_design(
         if samples < 2:
             raise ScenarioError("--samples", "samples", samples, "must be at least 2")
         problem = _problem(parameters, method)
+        if method == "sobol" and samples & (samples - 1):
+            raise ScenarioError(
+                "--samples",
+                "samples",
+                samples,
+                "sobol needs a power of 2 (the Sobol' sequence's balance "
+                "properties hold only then), e.g. 32, 64, 128",
+            )
+        _check_size(method, parameters, samples)
         x = _salib_sample(method, problem, samples, seed)
         for r in x:
             rows.append(tuple(float(v) for v in r))
@@ -189,14 +240,6 @@ def _salib_sample(method: str, problem: dict[str, Any], samples: int, seed: int)
         return morris.sample(problem, samples, num_levels=MORRIS_LEVELS, seed=seed)
     from SALib.sample import sobol
 
-    if samples & (samples - 1):
-        raise ScenarioError(
-            "--samples",
-            "samples",
-            samples,
-            "sobol needs a power of 2 (the Sobol' sequence's balance "
-            "properties hold only then), e.g. 32, 64, 128",
-        )
     with warnings.catch_warnings():
         # SALib warns when N exceeds skip_values; the scrambled sequence needs no skip
         warnings.simplefilter("ignore", UserWarning)

@@ -22,6 +22,8 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 
+from .limits import MAX_WORKERS, WORKERS_VARIABLE, too_many
+
 __all__ = ["EXECUTORS", "ExecutorError", "Pool", "default_workers", "open_executor"]
 
 EXECUTORS = ("processes", "dask")
@@ -62,6 +64,9 @@ def open_executor(
         raise ExecutorError(f"--executor {kind!r}: must be one of {', '.join(EXECUTORS)}")
     if workers is not None and workers < 1:
         raise ExecutorError(f"--workers {workers}: must be at least 1")
+    problem = too_many("processes", workers or 0, MAX_WORKERS, WORKERS_VARIABLE)
+    if problem:
+        raise ExecutorError(f"--workers {str(workers)[:20]}: {problem}")
     if kind == "processes":
         if scheduler:
             raise ExecutorError("--scheduler needs --executor dask")

@@ -23,11 +23,13 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..scenario import Scenario, ScenarioError
+from .limits import CASES_VARIABLE, MAX_CASES, too_many
 
 __all__ = ["ParameterSpec", "Parameter", "parse_spec", "parse_specs", "resolve", "nominal_value"]
 
 SOURCE = "--vary"
 DEFAULT_BAND_LEVELS = 3
+_COUNT = re.compile(r"[0-9]{1,30}")  # ASCII digits only: '²'.isdigit() is True
 _BAND = re.compile(
     r"^(?:±|\+-|\+/-)\s*([0-9]*\.?[0-9]+(?:[eE][-+]?[0-9]+)?)\s*%"
     r"(?:\s*:\s*(\S+))?$"
@@ -79,13 +81,39 @@ def _scalar(raw: str) -> Any:
         return tomllib.loads(f"v = {raw}")["v"]
     except tomllib.TOMLDecodeError:
         return raw  # a bare word, e.g. atmosphere=constant
+    except RecursionError:  # [[[[...]]]] nested thousands deep
+        return raw
+
+
+def _finite(value: Any) -> bool:
+    """A number that is a finite float (a 400-digit integer is not: float() overflows)."""
+    try:
+        return _is_number(value) and math.isfinite(float(value))
+    except OverflowError:
+        return False
 
 
 def _number(key: str, spec: str, raw: str, what: str) -> float:
     value = _scalar(raw.strip())
-    if not _is_number(value) or not math.isfinite(float(value)):
-        raise _fail(key, spec, f"{what} {raw.strip()!r} is not a finite number")
+    if not _finite(value):
+        raise _fail(key, spec, f"{what} {_short(raw.strip())!r} is not a finite number")
     return float(value)
+
+
+def _short(text: str) -> str:
+    return text if len(text) <= 30 else text[:27] + "..."
+
+
+def _count(key: str, spec: str, raw: str, what: str) -> int:
+    """A level count: ASCII digits, ≥ 2, and within the case limit (checked before any list
+    of that length is built)."""
+    raw = raw.strip()
+    if not _COUNT.fullmatch(raw) or int(raw) < 2:
+        raise _fail(key, spec, f"{what} must be an integer ≥ 2")
+    problem = too_many("levels", int(raw), MAX_CASES, CASES_VARIABLE)
+    if problem:
+        raise _fail(key, spec, f"{what} {problem}")
+    return int(raw)
 
 
 def _tidy(x: float) -> float:
@@ -115,9 +143,7 @@ def parse_spec(text: str) -> ParameterSpec:
             raise _fail(key, spec, "the band must be a positive percentage")
         levels = DEFAULT_BAND_LEVELS
         if m.group(2) is not None:
-            if not m.group(2).isdigit() or int(m.group(2)) < 2:
-                raise _fail(key, spec, "the number of band levels must be an integer ≥ 2")
-            levels = int(m.group(2))
+            levels = _count(key, spec, m.group(2), "the number of band levels")
         return ParameterSpec(key, "band", spec, fraction=percent / 100.0, levels=levels)
     if ":" in spec:
         parts = spec.split(":")
@@ -125,11 +151,9 @@ def parse_spec(text: str) -> ParameterSpec:
             raise _fail(key, spec, "expected a range start:stop:count, e.g. 0.05:0.08:7")
         start = _number(key, spec, parts[0], "start")
         stop = _number(key, spec, parts[1], "stop")
-        if not parts[2].strip().isdigit() or int(parts[2]) < 2:
-            raise _fail(key, spec, "the range count must be an integer ≥ 2")
+        n = _count(key, spec, parts[2], "the range count")
         if start == stop:
             raise _fail(key, spec, "the range start and stop must differ")
-        n = int(parts[2])
         values = tuple(_tidy(start + (stop - start) * i / (n - 1)) for i in range(n))
         return ParameterSpec(key, "range", spec, values=values)
     items = [s.strip() for s in spec.split(",")]
@@ -139,8 +163,8 @@ def parse_spec(text: str) -> ParameterSpec:
     if len(set(map(repr, values))) != len(values):
         raise _fail(key, spec, "repeated value in the list")
     for v in values:
-        if isinstance(v, float) and not math.isfinite(v):
-            raise _fail(key, spec, "list values must be finite")
+        if _is_number(v) and not _finite(v):
+            raise _fail(key, spec, f"list value {_short(repr(v))} is not a finite number")
     return ParameterSpec(key, "list", spec, values=values)
 
 
@@ -210,6 +234,7 @@ def resolve(spec: ParameterSpec, scenario: Scenario) -> Parameter:
             )
         f, n = spec.fraction, spec.levels
         levels = tuple(_tidy(nominal * (1 + f * (2 * i / (n - 1) - 1))) for i in range(n))
+        _distinct(spec, levels)
         lo, hi = sorted((_tidy(nominal * (1 - f)), _tidy(nominal * (1 + f))))
         return Parameter(spec.key, spec, nominal, levels, (lo, hi))
     values = spec.values
@@ -223,8 +248,24 @@ def resolve(spec: ParameterSpec, scenario: Scenario) -> Parameter:
             )
     if _is_number(nominal) and not isinstance(nominal, int):
         values = tuple(float(v) if _is_number(v) else v for v in values)
+    _distinct(spec, values)
     numeric = [float(v) for v in values if _is_number(v)]
     bounds = None
     if len(numeric) == len(values) and len(set(numeric)) >= 2:
         bounds = (min(numeric), max(numeric))
     return Parameter(spec.key, spec, nominal, tuple(values), bounds)
+
+
+def _distinct(spec: ParameterSpec, levels: tuple[Any, ...]) -> None:
+    """Refuse levels that coincide once read as the scenario's type (``1,1.0`` for a float
+    key, or a band so narrow that its levels round to one value): each would be a
+    duplicate case."""
+    seen: set[Any] = set()
+    for v in levels:
+        if v in seen:
+            raise _fail(
+                spec.key,
+                spec.text,
+                f"gives the level {v!r} twice (every level must be a distinct value)",
+            )
+        seen.add(v)
