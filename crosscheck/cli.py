@@ -21,6 +21,7 @@ from .errors import EXIT_FAILED, EXIT_OK, EXIT_USAGE, ScenarioError, UsageError
 #: parser with ``set_defaults(handler=run)``; ``run(args) -> int`` may raise ScenarioError or
 #: UsageError for user mistakes.
 EXTENSIONS: list[str] = [
+    "crosscheck.calibrate",
     "crosscheck.report.command",
     "crosscheck.regression.command",
     "crosscheck.sweep.command",
@@ -71,20 +72,6 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--format", choices=("table", "json"), default="table")
 
-    p = sub.add_parser(
-        "calibrate",
-        help="find the launch elevation that meets the design point",
-        description="Find the launch elevation for which the full simulation "
-        "(ballistic, deployment, descent) passes 1000 m at 85 m/s.",
-    )
-    _add_scenario(p)
-    p.add_argument("--backend", default="lagrange")
-    p.add_argument("--speed", type=float, default=85.0, help="design speed, m/s (default 85)")
-    p.add_argument("--low", type=float, default=35.0, help="lowest elevation tried, deg")
-    p.add_argument("--high", type=float, default=45.0, help="highest elevation tried, deg")
-    p.add_argument(
-        "--write", action="store_true", help="record the calibrated value in the scenario file"
-    )
     for module in EXTENSIONS:
         importlib.import_module(module).add_parser(sub)
     return parser
@@ -206,41 +193,10 @@ def cmd_errata(args) -> int:
     return EXIT_OK
 
 
-def cmd_calibrate(args) -> int:
-    from .calibrate import CalibrationError, calibrate_launch_angle, record_launch_angle
-
-    scenario = _load(args)
-    if scenario.flight is None:
-        raise ScenarioError(
-            scenario.source, "flight", "<missing>", "calibration needs a [flight] table"
-        )
-    try:
-        result = calibrate_launch_angle(
-            scenario, _backend(args.backend), speed=args.speed, bounds=(args.low, args.high)
-        )
-    except CalibrationError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return EXIT_FAILED
-    print(f"launch_angle_deg = {result.angle_deg:.6f}")
-    print(
-        f"speed at 1000 m = {result.speed:.6f} m/s (target {args.speed:g}, residual "
-        f"{result.residual:+.3e} m/s), crossing at t = {result.crossing_time:.3f} s"
-    )
-    print(
-        f"deployment at t = {result.deploy_time:g} s, altitude {result.deploy_altitude:.1f} m; "
-        f"{result.evaluations} simulations"
-    )
-    if args.write:
-        record_launch_angle(Path(args.scenario), result.angle_deg)
-        print(f"recorded in {args.scenario}")
-    return EXIT_OK
-
-
 COMMANDS = {
     "run": cmd_run,
     "backends": cmd_backends,
     "errata": cmd_errata,
-    "calibrate": cmd_calibrate,
 }
 
 if __name__ == "__main__":  # pragma: no cover

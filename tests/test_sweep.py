@@ -219,7 +219,9 @@ def test_nominal_case_equals_a_single_crosscheck_run(grid_study, pool, tmp_path)
     nominal = grid_study.results.set_index("case").loc[0]
     assert nominal["status"] == "ok"
     assert nominal["peak_tension"] == ev["peak_tension"]["tension"]
-    assert nominal["landing_range"] == ev["stop"]["x_b"] - ev["deployment"]["x_b"]
+    assert nominal["descent_range"] == ev["stop"]["x_b"] - ev["deployment"]["x_b"]
+    assert nominal["landing_x"] == ev["stop"]["x_b"]
+    assert nominal["landing_x"] > 10_000 > nominal["descent_range"] > 0  # not the same thing
     assert nominal["peak_alpha_deg"] == math.degrees(samples["alpha_b"].abs().max())
     # the short descent stops above 1000 m, still decelerating: no design-point values
     assert "design_altitude" not in ev
@@ -502,3 +504,33 @@ def test_too_many_workers_is_refused_before_any_process_starts():
     with pytest.raises(ExecutorError, match="limit of 256.*CROSSCHECK_MAX_WORKERS"):
         with open_executor("processes", workers=int(BIG)):
             pass
+
+
+# ----------------------------------------------------------------------------- the design point
+def test_v_design_is_the_speed_at_the_scenarios_design_altitude(pool, tmp_path):
+    # the short descent (to 1300 m) crosses a design altitude of 1400 m
+    scenario = load_scenario(PAPER, [*SHORT, "design.altitude=1400"])
+    design = make_design(scenario, ["riser.length=1.0,1.2"], "grid")
+    study = run_study(scenario, design, tmp_path / "sweep", pool, progress=False, plots=False)
+    res = study.results.set_index("case")
+    argv = ["run", str(PAPER), "--set", SHORT[0], "--out", str(tmp_path / "run")]
+    assert pool.executor.submit(main, argv).result() == 0
+    run = pd.read_csv(tmp_path / "run" / "lagrange.csv")
+    y, v = run["y_b"].to_numpy(), run["v_b"].to_numpy()
+    i = int(np.nonzero((y[:-1] > 1400) & (y[1:] <= 1400))[0][0])
+    expected = v[i] + (y[i] - 1400) / (y[i] - y[i + 1]) * (v[i + 1] - v[i])
+    assert res.loc[0, "v_design"] == pytest.approx(expected, abs=1e-3)
+    assert res["v_design"].notna().all() and res.loc[2, "v_design"] != res.loc[0, "v_design"]
+
+
+def test_without_a_design_table_there_is_no_v_design(tmp_path, capsys):
+    from crosscheck.sweep.outputs import default_metrics
+
+    scenario = load_scenario(VERIFICATION / "no_apparent_mass.toml")
+    assert scenario.design is None and "v_design" not in default_metrics(scenario)
+    assert "v_design" in default_metrics(load_scenario(PAPER))
+    argv = ["sweep", str(VERIFICATION / "no_apparent_mass.toml"), "--out", str(tmp_path)]
+    code = main([*argv, "--vary", "riser.length=1,2", "--metrics", "v_design,peak_tension"])
+    err = capsys.readouterr().err
+    assert code == 2 and len(err.strip().splitlines()) == 1
+    assert "--metrics: metric = 'v_design'" in err and "no [design] table" in err

@@ -16,7 +16,7 @@ import sys
 from ..scenario import load_scenario
 from .design import DEFAULT_SAMPLES, METHODS
 from .executor import EXECUTORS, ExecutorError, open_executor
-from .outputs import DEFAULT_METRICS, METRICS
+from .outputs import DEFAULT_METRICS, METRICS, default_metrics
 
 __all__ = ["add_parser", "run"]
 
@@ -69,8 +69,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--backends", default="lagrange", help="comma-separated backend names")
     p.add_argument(
         "--metrics",
-        default=",".join(DEFAULT_METRICS),
-        help="comma-separated metrics (default: %(default)s)",
+        default=None,
+        help=f"comma-separated metrics (default: {','.join(DEFAULT_METRICS)}; without "
+        "v_design for a scenario with no [design] table)",
     )
     p.add_argument(
         "--executor",
@@ -120,11 +121,12 @@ def run(args) -> int:
     from .store import StoreError, SweepStore
     from .study import check_names, identity, make_design, run_study
 
-    backends, metrics = _names(args.backends), _names(args.metrics)
-    check_names(backends, metrics)
     if args.chunk is not None and args.chunk < 1:
         raise UsageError(f"--chunk {args.chunk}: must be at least 1")
     scenario = load_scenario(args.scenario, args.overrides)
+    backends = _names(args.backends)
+    metrics = list(default_metrics(scenario)) if args.metrics is None else _names(args.metrics)
+    check_names(backends, metrics, scenario)
     design = make_design(scenario, args.vary, args.method, args.samples, args.seed)
     kind = args.executor or ("dask" if args.scheduler else "processes")
     n_cases = len(design.cases)

@@ -1,12 +1,13 @@
 """Design outputs of one descent: the numbers a sensitivity sweep studies.
 
 Each metric reduces a :class:`~crosscheck.trajectory.Trajectory` to one float (NaN when the
-run cannot give it, e.g. no tension from a backend without the riser, or no 1000 m crossing
-in a descent that stops above it).  Definitions:
+run cannot give it, e.g. no tension from a backend without the riser, or no crossing of
+the design altitude in a descent that stops above it).  Definitions:
 
 ``v_design`` (m/s)
-    Speed of B's CM where it first crosses the design-point altitude, 1000 m
-    (``meta["events"]["design_altitude"]["v_b"]``, the paper's 85 m/s requirement).
+    Speed of B's CM where it first crosses the scenario's design altitude (its ``[design]``
+    table: 1000 m in the paper's case, whose requirement is 85 m/s there).  Only for a
+    scenario with ``[design]``; NaN in a case whose descent stops above that altitude.
 ``peak_tension`` (N)
     Largest riser tension over the descent samples (``meta["events"]["peak_tension"]``).
 ``t_steady`` (s after deployment)
@@ -17,10 +18,14 @@ in a descent that stops above it).  Definitions:
     the terminal speed itself changes with altitude, by v²/(2H) ≈ 1.7 % of g at 59 m/s near
     the ground (H ≈ 10 km, the density's scale height), so a 1 % criterion is never met by a
     descent that is steady in every practical sense.  NaN when the stop comes first.
-``landing_range`` (m)
+``descent_range`` (m)
     Horizontal distance covered under the parachute: B's CM x at the stop minus B's CM x at
-    deployment (the total range from the launch point is the stop x itself).  At the stop
-    altitude, which is the ground unless the scenario says otherwise.
+    deployment (about 551 m in the paper's case).  Not the report's landing range: that is
+    ``landing_x``.
+``landing_x`` (m)
+    B's CM x at the stop, in the scenario's frame: the range from the launch point in a
+    scenario with ``[flight]`` (about 19 km in the paper's case), the landing point when the
+    stop is the ground.
 ``peak_alpha_deg`` (degrees)
     Largest |α_b|, the projectile's angle of attack (MODEL.md §1), over the descent.
 
@@ -36,13 +41,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..calibrate import design_crossing
+from ..scenario import Scenario
 from ..trajectory import Trajectory
 
 __all__ = [
     "Metric",
     "METRICS",
     "DEFAULT_METRICS",
+    "NEEDS_DESIGN",
     "STEADY_FRACTION",
+    "default_metrics",
     "design_outputs",
     "time_to_steady",
 ]
@@ -56,7 +65,7 @@ class Metric:
     name: str
     label: str
     unit: str
-    compute: Callable[[Trajectory, float], float]  # (trajectory, g in m/s²) -> value
+    compute: Callable[[Trajectory, Scenario], float]  # (run, the case's scenario) -> value
 
 
 def _event(tr: Trajectory, event: str, key: str) -> float:
@@ -86,8 +95,15 @@ def time_to_steady(t: np.ndarray, v: np.ndarray, t0: float, threshold: float) ->
     return float(t[k] + w * (t[k + 1] - t[k]) - t0)
 
 
-def _t_steady(tr: Trajectory, g: float) -> float:
-    return time_to_steady(tr.t, tr["v_b"], _event(tr, "deployment", "t"), STEADY_FRACTION * g)
+def _t_steady(tr: Trajectory, scenario: Scenario) -> float:
+    threshold = STEADY_FRACTION * scenario.environment.g
+    return time_to_steady(tr.t, tr["v_b"], _event(tr, "deployment", "t"), threshold)
+
+
+def _v_design(tr: Trajectory, scenario: Scenario) -> float:
+    if scenario.design is None:
+        return NAN
+    return design_crossing(tr, scenario.design.altitude).get("v_b", NAN)
 
 
 def _peak_abs_deg(values: np.ndarray) -> float:
@@ -99,34 +115,33 @@ def _peak_abs_deg(values: np.ndarray) -> float:
 METRICS: dict[str, Metric] = {
     m.name: m
     for m in (
-        Metric(
-            "v_design", "speed at 1000 m", "m/s", lambda tr, g: _event(tr, "design_altitude", "v_b")
-        ),
+        Metric("v_design", "speed at the design altitude", "m/s", _v_design),
         Metric(
             "peak_tension",
             "peak riser tension",
             "N",
-            lambda tr, g: _event(tr, "peak_tension", "tension"),
+            lambda tr, sc: _event(tr, "peak_tension", "tension"),
         ),
         Metric("t_steady", "time to near-steady descent", "s", _t_steady),
         Metric(
-            "landing_range",
-            "range under the parachute",
+            "descent_range",
+            "distance under the parachute",
             "m",
-            lambda tr, g: _event(tr, "stop", "x_b") - _event(tr, "deployment", "x_b"),
+            lambda tr, sc: _event(tr, "stop", "x_b") - _event(tr, "deployment", "x_b"),
         ),
+        Metric("landing_x", "x_b at the stop", "m", lambda tr, sc: _event(tr, "stop", "x_b")),
         Metric(
             "peak_alpha_deg",
             "peak |α_b| of the projectile",
             "deg",
-            lambda tr, g: _peak_abs_deg(tr["alpha_b"]),
+            lambda tr, sc: _peak_abs_deg(tr["alpha_b"]),
         ),
-        Metric("v_stop", "speed at the stop", "m/s", lambda tr, g: _event(tr, "stop", "v_b")),
+        Metric("v_stop", "speed at the stop", "m/s", lambda tr, sc: _event(tr, "stop", "v_b")),
         Metric(
             "peak_alpha_p_deg",
             "peak |α_p| of the parachute",
             "deg",
-            lambda tr, g: _peak_abs_deg(tr["alpha_p"]),
+            lambda tr, sc: _peak_abs_deg(tr["alpha_p"]),
         ),
     )
 }
@@ -134,13 +149,22 @@ DEFAULT_METRICS: tuple[str, ...] = (
     "v_design",
     "peak_tension",
     "t_steady",
-    "landing_range",
+    "descent_range",
+    "landing_x",
     "peak_alpha_deg",
 )
+NEEDS_DESIGN = frozenset({"v_design"})  # metrics of a scenario with a [design] table
+
+
+def default_metrics(scenario: Scenario) -> tuple[str, ...]:
+    """:data:`DEFAULT_METRICS`, without ``v_design`` for a scenario that has no [design]."""
+    if scenario.design is not None:
+        return DEFAULT_METRICS
+    return tuple(m for m in DEFAULT_METRICS if m not in NEEDS_DESIGN)
 
 
 def design_outputs(
-    tr: Trajectory, g: float, names: Sequence[str] = DEFAULT_METRICS
+    tr: Trajectory, scenario: Scenario, names: Sequence[str] = DEFAULT_METRICS
 ) -> dict[str, float]:
-    """The named metrics of one run; ``g`` (m/s²) is the scenario's gravity."""
-    return {name: METRICS[name].compute(tr, g) for name in names}
+    """The named metrics of one run of ``scenario`` (the case's own, overrides applied)."""
+    return {name: METRICS[name].compute(tr, scenario) for name in names}

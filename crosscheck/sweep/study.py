@@ -17,7 +17,7 @@ from ..backends import REGISTRY
 from ..scenario import Scenario, ScenarioError
 from .design import Design, build_design
 from .executor import Pool
-from .outputs import DEFAULT_METRICS, METRICS
+from .outputs import METRICS, NEEDS_DESIGN, default_metrics
 from .runner import SweepRun, run_sweep
 from .spec import parse_specs, resolve
 from .store import SweepStore
@@ -34,8 +34,11 @@ class Study:
     summary: Path | None
 
 
-def check_names(backends: Sequence[str], metrics: Sequence[str]) -> None:
-    """Unknown backend or metric names are one-line errors."""
+def check_names(
+    backends: Sequence[str], metrics: Sequence[str], scenario: Scenario | None = None
+) -> None:
+    """Unknown backend or metric names are one-line errors, and so is a metric of the design
+    point for a ``scenario`` without a [design] table."""
     for b in backends:
         if b not in REGISTRY:
             raise ScenarioError(
@@ -45,6 +48,14 @@ def check_names(backends: Sequence[str], metrics: Sequence[str]) -> None:
         if m not in METRICS:
             raise ScenarioError(
                 "--metrics", "metric", m, f"unknown metric (known: {', '.join(METRICS)})"
+            )
+    for m in metrics:
+        if scenario is not None and scenario.design is None and m in NEEDS_DESIGN:
+            raise ScenarioError(
+                "--metrics",
+                "metric",
+                m,
+                f"{scenario.source} has no [design] table (altitude, speed) to give it",
             )
     if not backends or not metrics:
         raise ScenarioError(
@@ -76,16 +87,20 @@ def run_study(
     pool: Pool,
     *,
     backends: Sequence[str] = ("lagrange",),
-    metrics: Sequence[str] = DEFAULT_METRICS,
+    metrics: Sequence[str] | None = None,
     resume: bool = False,
     chunk: int | None = None,
     progress: bool | None = None,
     plots: bool = True,
     on_part: Callable[[Path], None] | None = None,
 ) -> Study:
-    """Run ``design`` on ``pool`` into directory ``out`` and write its summary."""
-    backends, metrics = list(backends), list(metrics)
-    check_names(backends, metrics)
+    """Run ``design`` on ``pool`` into directory ``out`` and write its summary.
+
+    ``metrics`` None: :func:`~.outputs.default_metrics` of the scenario.
+    """
+    backends = list(backends)
+    metrics = list(default_metrics(scenario) if metrics is None else metrics)
+    check_names(backends, metrics, scenario)
     store = SweepStore(out)
     store.open(identity(scenario, design, metrics), design.cases, backends, resume)
     run = run_sweep(

@@ -150,9 +150,11 @@ def write_report(
     )
     parts.append(
         f"<p>t_steady: first time after deployment from which |dv_b/dt| stays below "
-        f"{STEADY_FRACTION:g}·g; landing_range: x_b at the stop minus x_b at "
-        "deployment; peak_alpha_deg: max |α_b|.  NaN (–) where a run cannot give "
-        "the value.</p>"
+        f"{STEADY_FRACTION:g}·g; descent_range: x_b at the stop minus x_b at "
+        "deployment (the distance under the parachute); landing_x: x_b at the stop (the "
+        "range from the launch point); v_design: the speed where B first crosses the "
+        "scenario's design altitude; peak_alpha_deg: max |α_b|.  NaN (–) where a run "
+        "cannot give the value.</p>"
     )
     if not indices.empty:
         parts += [f"<h2>Sensitivity indices: {_INDEX_TITLES[design.method]}</h2>", _table(indices)]

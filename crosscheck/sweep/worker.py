@@ -112,7 +112,7 @@ def case_rows(
         t0 = time.perf_counter()
         try:
             tr = backend.run(varied)
-            values = design_outputs(tr, varied.environment.g, metric_names)
+            values = design_outputs(tr, varied, metric_names)
             row = {
                 **values,
                 "status": OK,
