@@ -534,3 +534,89 @@ def test_without_a_design_table_there_is_no_v_design(tmp_path, capsys):
     err = capsys.readouterr().err
     assert code == 2 and len(err.strip().splitlines()) == 1
     assert "--metrics: metric = 'v_design'" in err and "no [design] table" in err
+
+
+# ----------------------------------------------------------------------------- the user's files
+TINY = ["riser.length=1.0,1.2"]
+
+
+def _sweep_cli(out, *extra, vary=TINY):
+    argv = ["sweep", str(PAPER), "--set", SHORT[0], "--out", str(out), "--no-plots"]
+    return main([*argv, *sum([["--vary", v] for v in vary], []), *extra])
+
+
+def _one_line_error(capsys, *words):
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1, err
+    for w in words:
+        assert w in err, err
+
+
+def test_out_that_is_a_file_is_a_one_line_error(tmp_path, capsys):
+    (tmp_path / "f").write_text("mine")
+    assert _sweep_cli(tmp_path / "f") == 2
+    _one_line_error(capsys, "is a file, not a directory")
+    assert (tmp_path / "f").read_text() == "mine"
+
+
+@pytest.mark.parametrize("name", ["summary.html", "indices.csv", "results.parquet", "plots/a.png"])
+def test_a_users_file_under_a_sweep_output_name_is_never_overwritten(name, tmp_path, capsys):
+    mine = tmp_path / name
+    mine.parent.mkdir(parents=True, exist_ok=True)
+    mine.write_text("the user's own")
+    assert _sweep_cli(tmp_path) == 2
+    _one_line_error(capsys, name, "not written by a sweep", "move it away")
+    assert mine.read_text() == "the user's own"
+    assert not (tmp_path / "sweep.json").exists()  # refused before anything was written
+
+
+def test_a_sweep_keeps_other_files_and_refuses_its_own_once_changed(pool, short, tmp_path):
+    from crosscheck.sweep.store import StoreError
+
+    (tmp_path / "thesis.tex").write_text("mine")
+    design = make_design(short, TINY, "oat")
+    study = run_study(short, design, tmp_path, pool, progress=False)
+    assert (tmp_path / "thesis.tex").read_text() == "mine"
+    recorded = json.loads((tmp_path / "sweep.json").read_text())["files"]
+    assert {"summary.html", "indices.csv", "results.parquet", "design.parquet"} <= set(recorded)
+    assert "plots/tornado_lagrange.png" in recorded
+    # resuming the same sweep rewrites its own files...
+    again = run_study(short, design, tmp_path, pool, progress=False, resume=True)
+    assert again.run.runs_computed == 0 and study.summary.exists()
+    # ... but not one the user has edited since
+    study.summary.write_text("my notes on the sweep")
+    with pytest.raises(StoreError, match="summary.html not written by a sweep there"):
+        run_study(short, design, tmp_path, pool, progress=False, resume=True)
+    assert study.summary.read_text() == "my notes on the sweep"
+
+
+def test_parts_without_sweep_json_carry_their_sweeps_digest(pool, short, tmp_path, capsys):
+    design = make_design(short, TINY, "grid")
+    run_study(short, design, tmp_path, pool, progress=False, plots=False)
+    (tmp_path / "sweep.json").unlink()
+    for name in ("results.parquet", "design.parquet", "summary.html"):
+        (tmp_path / name).unlink()
+    # another sweep does not take these parts as its own
+    assert _sweep_cli(tmp_path, "--resume", vary=["riser.length=1.0,1.4"]) == 2
+    _one_line_error(capsys, "a part of another sweep", "choose another --out")
+    # the same sweep continues from them
+    again = run_study(short, design, tmp_path, pool, progress=False, plots=False, resume=True)
+    assert again.run.runs_computed == 0 and len(again.results) == 3
+
+
+@pytest.mark.parametrize("damage", ["truncate", "empty", "manifest"])
+def test_corrupt_parts_and_sweep_json_are_one_line_errors(damage, pool, short, tmp_path, capsys):
+    design = make_design(short, TINY, "grid")
+    run_study(short, design, tmp_path, pool, progress=False, plots=False)
+    part = sorted((tmp_path / "parts").glob("part-*.parquet"))[0]
+    if damage == "truncate":
+        part.write_bytes(part.read_bytes()[:100])
+    elif damage == "empty":
+        part.write_bytes(b"")
+    else:
+        (tmp_path / "sweep.json").write_text('{"identity": {"meth')
+    assert _sweep_cli(tmp_path, "--resume") == 2
+    if damage == "manifest":
+        _one_line_error(capsys, "sweep.json: corrupt sweep manifest")
+    else:
+        _one_line_error(capsys, part.name, "corrupt or truncated sweep part", "move it out")

@@ -15,6 +15,7 @@ paths it wrote.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -58,9 +59,18 @@ def _label(metric: str) -> str:
 
 
 def _save(fig, path: Path) -> Path:
+    """Write the figure atomically (a kill leaves the old file or the new one, whole)."""
+    import os
+    import uuid
+
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110, bbox_inches="tight")
-    _plt().close(fig)
+    tmp = path.parent / f".{path.name}.{uuid.uuid4().hex[:8]}.tmp"
+    try:
+        fig.savefig(tmp, dpi=110, bbox_inches="tight", format="png")
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+        _plt().close(fig)
     return path
 
 
@@ -314,18 +324,29 @@ def all_plots(
     backends: list[str],
     metrics: list[str],
     out: Path,
+    record: Callable[[list[Path]], None] | None = None,
 ) -> list[Path]:
-    """Every figure that fits the design; PNG files under ``out``."""
-    paths: list[Path] = []
+    """Every figure that fits the design; PNG files under ``out``.
+
+    ``record`` is called with each figure's paths as soon as they are written, so that a
+    failure in a later figure leaves the earlier ones known as the sweep's own.
+    """
+    jobs: list[Callable[[], list[Path]]] = []
     for b in backends:
         if design.method == "oat":
-            paths += tornado(design, indices, b, metrics, out)
+            jobs.append(lambda b=b: tornado(design, indices, b, metrics, out))
         elif design.method == "grid":
-            paths += response_curves(design, results, b, metrics, out)
-            paths += heatmap(design, results, b, metrics, out)
+            jobs.append(lambda b=b: response_curves(design, results, b, metrics, out))
+            jobs.append(lambda b=b: heatmap(design, results, b, metrics, out))
         elif design.method == "morris":
-            paths += morris_bars(indices, b, metrics, out)
+            jobs.append(lambda b=b: morris_bars(indices, b, metrics, out))
         else:
-            paths += sobol_bars(indices, b, metrics, out)
-    paths += spread(design, results, backends, metrics, out)
+            jobs.append(lambda b=b: sobol_bars(indices, b, metrics, out))
+    jobs.append(lambda: spread(design, results, backends, metrics, out))
+    paths: list[Path] = []
+    for job in jobs:
+        written = job()
+        if record is not None and written:
+            record(written)
+        paths += written
     return paths

@@ -126,5 +126,6 @@ def run_study(
         scenario.meta.name,
         manifest.get("sessions", []),
         plots=plots,
+        record=store.record_files,
     )
     return Study(design, run, results, summary)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import html
 import math
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -70,14 +71,23 @@ def write_report(
     scenario_name: str,
     sessions: list[dict[str, Any]],
     plots: bool = True,
+    record: Callable[[list[Path]], None] | None = None,
 ) -> Path:
-    """Compute the indices, draw the figures and write ``summary.html``; returns its path."""
+    """Compute the indices, draw the figures and write ``summary.html``; returns its path.
+
+    Every file (``indices.csv``, the figures, the summary) is written atomically and passed
+    to ``record`` as soon as it is written.
+    """
     directory = Path(directory)
+    record = record or (lambda paths: None)
     indices = indices_table(design, results, backends, metrics)
     if not indices.empty:
-        indices.to_csv(directory / "indices.csv", index=False)
+        atomic_write_text(directory / "indices.csv", indices.to_csv(index=False))
+        record([directory / "indices.csv"])
     figures = (
-        all_plots(design, results, indices, backends, metrics, directory / "plots") if plots else []
+        all_plots(design, results, indices, backends, metrics, directory / "plots", record)
+        if plots
+        else []
     )
     counts = failure_counts(results)
     parts = [
@@ -173,4 +183,5 @@ def write_report(
     )
     path = directory / "summary.html"
     atomic_write_text(path, page)
+    record([path])
     return path
