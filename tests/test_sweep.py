@@ -620,3 +620,104 @@ def test_corrupt_parts_and_sweep_json_are_one_line_errors(damage, pool, short, t
         _one_line_error(capsys, "sweep.json: corrupt sweep manifest")
     else:
         _one_line_error(capsys, part.name, "corrupt or truncated sweep part", "move it out")
+
+
+# ----------------------------------------------------------------------------- limits in time
+class _Looping:
+    """A backend that never finishes, checking the deadline as the integrator's loop does."""
+
+    name = "looping"
+
+    def run(self, scenario):
+        from crosscheck import deadline
+
+        while True:
+            deadline.check()
+
+
+class _Quick:
+    """A backend that returns at once a trajectory with one event."""
+
+    name = "quick"
+
+    def run(self, scenario):
+        from crosscheck.trajectory import COLUMNS, Trajectory
+
+        data = pd.DataFrame({c: [0.0, 1.0] for c in COLUMNS})
+        return Trajectory(data, {"events": {"peak_tension": {"tension": 42.0}}, "warnings": []})
+
+
+def test_a_run_past_its_time_limit_fails_in_one_line_and_the_sweep_goes_on(short, monkeypatch):
+    import crosscheck.sweep.worker as worker
+
+    fakes = {"looping": _Looping(), "quick": _Quick()}
+    monkeypatch.setattr(worker, "get_backend", fakes.__getitem__)
+    monkeypatch.setattr(worker, "_CONTEXTS", {})
+    chunk = worker.Chunk(
+        short.to_dict(),
+        short.source,
+        ("peak_tension",),
+        ((1, {"riser.length": 1.2}, ("looping", "quick")), (2, {}, ("looping", "quick"))),
+        timeout=0.05,
+    )
+    rows = worker.run_chunk(chunk)  # the warm-up of "looping" is bounded too
+    by = {(r["case"], r["backend"]): r for r in rows}
+    assert len(rows) == 4
+    for case in (1, 2):
+        late, ok = by[(case, "looping")], by[(case, "quick")]
+        assert late["status"] == "failed" and math.isnan(late["peak_tension"])
+        assert late["error"] == "looping: did not finish within the time limit of 0.05 s"
+        assert ok["status"] == "ok" and ok["peak_tension"] == 42.0
+
+
+@pytest.mark.parametrize("value", ["0", "-1", "nan", "inf"])
+def test_timeout_must_be_a_positive_number(value, tmp_path, capsys):
+    assert _sweep_cli(tmp_path, "--timeout", value) == 2
+    _one_line_error(capsys, "--timeout", "positive number of seconds")
+
+
+PARENT = """
+import sys, time
+from crosscheck.sweep.executor import open_executor
+with open_executor("processes", workers=1) as pool:
+    pid = pool.executor.submit(__import__("os").getpid).result()
+    print(pid, flush=True)
+    pool.executor.submit(time.sleep, 600).result()
+"""
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"  # a zombie has exited
+    except FileNotFoundError:
+        return False
+
+
+@pytest.mark.skipif(not __import__("os").path.isdir("/proc"), reason="needs /proc")
+def test_workers_exit_when_the_sweep_process_is_killed(tmp_path):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    env = {**os.environ, "PYTHONPATH": str(PAPER.parents[1])}
+    parent = subprocess.Popen(
+        [sys.executable, "-c", PARENT], stdout=subprocess.PIPE, text=True, env=env
+    )
+    try:
+        worker = int(parent.stdout.readline())
+        assert _alive(worker)
+        os.kill(parent.pid, signal.SIGKILL)
+        parent.wait()
+        # the watchdog polls every 0.5 s; the generous bound only guards against a hang
+        for _ in range(1200):
+            if not _alive(worker):
+                break
+            time.sleep(0.05)
+        assert not _alive(worker), "the worker outlived the sweep's process"
+    finally:
+        parent.kill()
+        if _alive(worker if "worker" in locals() else -1):
+            os.kill(worker, signal.SIGKILL)

@@ -2,7 +2,7 @@
 
     crosscheck sweep SCENARIO --vary KEY=SPEC [--vary ...] [--method grid|oat|morris|sobol]
         [--samples N] [--backends lagrange,...] [--metrics ...] [--executor processes|dask]
-        [--scheduler ADDRESS] [--workers N] [--out DIR] [--resume]
+        [--scheduler ADDRESS] [--workers N] [--timeout SECONDS] [--out DIR] [--resume]
 
 Writes DIR/results.parquet (one row per case and backend: parameters, metrics, status,
 error, wall time), DIR/summary.html with its figures in DIR/plots/, and DIR/indices.csv.
@@ -11,6 +11,7 @@ error, wall time), DIR/summary.html with its figures in DIR/plots/, and DIR/indi
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 
 from ..scenario import load_scenario
@@ -99,6 +100,14 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         help="cases per task (default 1: each case is stored as soon as it "
         "finishes; larger chunks lose their unfinished part on a kill)",
     )
+    p.add_argument(
+        "--timeout",
+        type=float,
+        default=None,
+        metavar="SECONDS",
+        help="time limit of each run (case × backend); a run past it is recorded as "
+        "failed and the sweep goes on (default: none)",
+    )
     p.add_argument("--out", default="sweep", help="output directory (default: sweep)")
     p.add_argument(
         "--resume",
@@ -123,6 +132,8 @@ def run(args) -> int:
 
     if args.chunk is not None and args.chunk < 1:
         raise UsageError(f"--chunk {args.chunk}: must be at least 1")
+    if args.timeout is not None and not (math.isfinite(args.timeout) and args.timeout > 0):
+        raise UsageError(f"--timeout {args.timeout!r}: must be a positive number of seconds")
     scenario = load_scenario(args.scenario, args.overrides)
     backends = _names(args.backends)
     metrics = list(default_metrics(scenario)) if args.metrics is None else _names(args.metrics)
@@ -148,6 +159,7 @@ def run(args) -> int:
                 resume=args.resume,
                 chunk=args.chunk,
                 plots=not args.no_plots,
+                timeout=args.timeout,
             )
     except (ExecutorError, StoreError) as exc:
         raise UsageError(str(exc)) from None

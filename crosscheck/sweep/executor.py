@@ -4,7 +4,9 @@ so the sweep submits and collects through one code path (:mod:`.runner`).
 ``processes``
     A local :class:`~concurrent.futures.ProcessPoolExecutor` with ``workers`` processes
     (default: the cores this process may use).  Workers ignore SIGINT, so Ctrl-C reaches
-    only the sweep, which keeps what has finished.
+    only the sweep, which keeps what has finished; and each runs a watchdog thread that ends
+    the worker when the sweep's process is gone (killed with -9 it cannot stop them), so no
+    worker is left running orphaned.
 ``dask``
     Dask distributed: with no ``scheduler`` a :class:`~dask.distributed.LocalCluster` of
     ``workers`` single-threaded worker processes (numba holds the GIL), otherwise a
@@ -18,6 +20,8 @@ import concurrent.futures as cf
 import multiprocessing
 import os
 import signal
+import threading
+import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -51,8 +55,30 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def _ignore_sigint() -> None:
+WATCH_INTERVAL = 0.5  # s between a worker's checks that the sweep's process is alive
+EXIT_ORPHANED = 3  # a worker's exit status when it ends itself for that reason
+
+
+def _watch_parent(parent: int) -> None:
+    """End this process once its parent is gone (the orphan is re-parented: ppid changes)."""
+    while True:
+        if os.getppid() != parent:
+            os._exit(EXIT_ORPHANED)
+        time.sleep(WATCH_INTERVAL)
+
+
+def _init_worker(parent: int) -> None:
+    """Initializer of a local worker: ignore SIGINT, and watch the parent ``parent``.
+
+    A thread rather than prctl(PR_SET_PDEATHSIG): that signal follows the death of the
+    parent *thread* that started the worker, which need not be the main one.
+    """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if os.getppid() != parent:  # the parent died while this worker started
+        os._exit(EXIT_ORPHANED)
+    threading.Thread(
+        target=_watch_parent, args=(parent,), name="crosscheck-parent-watch", daemon=True
+    ).start()
 
 
 @contextmanager
@@ -74,7 +100,8 @@ def open_executor(
         # spawn: a clean interpreter per worker (no threads or locks inherited by fork)
         executor = cf.ProcessPoolExecutor(
             max_workers=n,
-            initializer=_ignore_sigint,
+            initializer=_init_worker,
+            initargs=(os.getpid(),),
             mp_context=multiprocessing.get_context("spawn"),
         )
         try:

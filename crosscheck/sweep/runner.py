@@ -89,11 +89,13 @@ def run_sweep(
     chunk: int | None = None,
     progress: bool | None = None,
     on_part: Callable[[Path], None] | None = None,
+    timeout: float | None = None,
 ) -> SweepRun:
     """Run every pending (case, backend) of ``design`` on ``pool``; rows go to ``store``.
 
     ``progress`` None shows the bar only on a terminal.  ``on_part`` is called with each
-    part file written (the tests use it to interrupt a sweep).
+    part file written (the tests use it to interrupt a sweep).  ``timeout`` is each run's
+    time limit in seconds (None: none); a run past it is a failed row.
     """
     from tqdm import tqdm
 
@@ -107,7 +109,7 @@ def run_sweep(
     size = chunk or chunk_size(len(pending), pool.workers)
     base, metrics = scenario.to_dict(), tuple(metrics)
     tasks = [
-        Chunk(base, scenario.source, metrics, tuple(pending[i : i + size]))
+        Chunk(base, scenario.source, metrics, tuple(pending[i : i + size]), timeout)
         for i in range(0, len(pending), size)
     ]
     before = total - sum(len(b) for _, _, b in pending)

@@ -93,10 +93,12 @@ def run_study(
     progress: bool | None = None,
     plots: bool = True,
     on_part: Callable[[Path], None] | None = None,
+    timeout: float | None = None,
 ) -> Study:
     """Run ``design`` on ``pool`` into directory ``out`` and write its summary.
 
-    ``metrics`` None: :func:`~.outputs.default_metrics` of the scenario.
+    ``metrics`` None: :func:`~.outputs.default_metrics` of the scenario.  ``timeout``:
+    each run's limit in seconds (None: none); a run past it is recorded as failed.
     """
     backends = list(backends)
     metrics = list(default_metrics(scenario) if metrics is None else metrics)
@@ -113,6 +115,7 @@ def run_study(
         chunk=chunk,
         progress=progress,
         on_part=on_part,
+        timeout=timeout,
     )
     results = store.consolidate(design.keys, metrics)
     manifest = store.manifest() or {}

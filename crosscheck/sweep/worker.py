@@ -16,6 +16,7 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
+from .. import deadline
 from ..backends import BackendError, get_backend
 from ..scenario import Scenario, ScenarioError, scenario_from_dict
 from .outputs import design_outputs
@@ -29,13 +30,15 @@ OK, FAILED = "ok", "failed"
 class Chunk:
     """One task: the base scenario (as a plain dict, which pickles) and some cases.
 
-    ``cases`` holds (case id, overrides, backends still to run for that case).
+    ``cases`` holds (case id, overrides, backends still to run for that case); ``timeout``
+    is each run's limit in seconds (None: none).
     """
 
     scenario: dict[str, Any]
     source: str
     metrics: tuple[str, ...]
     cases: tuple[tuple[int, dict[str, Any], tuple[str, ...]], ...]
+    timeout: float | None = None
 
 
 @dataclass
@@ -56,10 +59,13 @@ def _one_line(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
 
 
-def warm_up_worker(scenario: Scenario, backend) -> None:
-    """Run ``backend`` once on a descent of one output step, to compile it in this process."""
+def warm_up_worker(scenario: Scenario, backend, timeout: float | None = None) -> None:
+    """Run ``backend`` once on a descent of one output step, to compile it in this process
+    (within ``timeout`` seconds, like a case: a warm-up must not hang the worker)."""
     try:
-        backend.run(scenario.replace(**{"simulation.max_time": scenario.simulation.output_step}))
+        short = scenario.replace(**{"simulation.max_time": scenario.simulation.output_step})
+        with deadline.limit(timeout):
+            backend.run(short)
     except Exception:  # noqa: BLE001  (a failing warm-up shows up in the cases instead)
         pass
 
@@ -73,7 +79,7 @@ def _context(chunk: Chunk, backends: tuple[str, ...]) -> _Context:
         scenario = scenario_from_dict(chunk.scenario, chunk.source)
         instances = {name: get_backend(name) for name in backends}
         for backend in instances.values():
-            warm_up_worker(scenario, backend)
+            warm_up_worker(scenario, backend, chunk.timeout)
         ctx = _CONTEXTS[key] = _Context(scenario, instances)
     return ctx
 
@@ -84,8 +90,13 @@ def case_rows(
     case: int,
     overrides: dict[str, Any],
     metric_names: tuple[str, ...],
+    timeout: float | None = None,
 ) -> list[dict[str, Any]]:
-    """Run one case with each backend; a failure becomes a row with status ``failed``."""
+    """Run one case with each backend; a failure becomes a row with status ``failed``.
+
+    Each run gets ``timeout`` seconds (:func:`crosscheck.deadline.limit`); one past it
+    fails with a one-line error, and the next run goes on.
+    """
     worker = f"{socket.gethostname()}:{os.getpid()}"
     base = {"case": case, **overrides}
     nan = dict.fromkeys(metric_names, math.nan)
@@ -111,7 +122,8 @@ def case_rows(
     for name, backend in backends.items():
         t0 = time.perf_counter()
         try:
-            tr = backend.run(varied)
+            with deadline.limit(timeout):
+                tr = backend.run(varied)
             values = design_outputs(tr, varied, metric_names)
             row = {
                 **values,
@@ -120,7 +132,10 @@ def case_rows(
                 "warnings": "; ".join(tr.meta.get("warnings", [])),
             }
         except Exception as exc:  # noqa: BLE001  (BackendError or anything: record, go on)
-            row = {**nan, "status": FAILED, "error": _one_line(exc), "warnings": ""}
+            error = _one_line(exc)
+            if not error.startswith(f"{name}:"):
+                error = f"{name}: {error}"
+            row = {**nan, "status": FAILED, "error": error, "warnings": ""}
         rows.append(
             {
                 **base,
@@ -140,6 +155,11 @@ def run_chunk(chunk: Chunk) -> list[dict[str, Any]]:
     out: list[dict[str, Any]] = []
     for case, overrides, backends in chunk.cases:
         out += case_rows(
-            ctx.scenario, {b: ctx.backends[b] for b in backends}, case, overrides, chunk.metrics
+            ctx.scenario,
+            {b: ctx.backends[b] for b in backends},
+            case,
+            overrides,
+            chunk.metrics,
+            chunk.timeout,
         )
     return out
