@@ -721,3 +721,87 @@ def test_workers_exit_when_the_sweep_process_is_killed(tmp_path):
         parent.kill()
         if _alive(worker if "worker" in locals() else -1):
             os.kill(worker, signal.SIGKILL)
+
+
+# ----------------------------------------------------------------------------- summary, units
+def _indices(method, rows):
+    from crosscheck.sweep.design import Design
+
+    design = Design(method, (), pd.DataFrame(), 8, 1)
+    frame = pd.DataFrame([{"backend": "lagrange", "metric": "v_stop", **r} for r in rows])
+    return design, frame
+
+
+@pytest.mark.parametrize(
+    "s1, conf, words",
+    [
+        (1.48, 0.1, "S1(a) = 1.48 ± 0.1 outside [0, 1] by more than the 95% interval"),
+        (-0.05, 0.02, "S1(a) = -0.05 ± 0.02 outside [0, 1]"),
+        (0.5, 0.3, "intervals wider than ±0.2: S1(a) = 0.5 ± 0.3"),
+        (1.48, 0.67, "intervals wider than ±0.2: S1(a) = 1.48 ± 0.67"),
+        (1.02, 0.05, None),  # above 1, but within its interval: sampling error
+    ],
+)
+def test_sobol_warnings(s1, conf, words):
+    from crosscheck.sweep.indices import index_warnings
+
+    design, frame = _indices(
+        "sobol", [{"parameter": "a", "S1": s1, "S1_conf": conf, "ST": 0.5, "ST_conf": 0.01}]
+    )
+    lines = index_warnings(design, frame)
+    if words is None:
+        assert lines == []
+    else:
+        assert len(lines) == 1 and words in lines[0] and "too few samples (--samples 8)" in lines[0]
+
+
+def test_morris_warns_of_wide_intervals():
+    from crosscheck.sweep.indices import index_warnings
+
+    row = {"parameter": "a", "mu": 1.0, "mu_star": 1.0, "sigma": 0.1}
+    design, wide = _indices("morris", [{**row, "mu_star_conf": 0.8}])
+    assert "wider than 50% of μ*" in index_warnings(design, wide)[0]
+    design, narrow = _indices("morris", [{**row, "mu_star_conf": 0.1}])
+    assert index_warnings(design, narrow) == []
+
+
+def test_a_sobol_sweep_of_8_samples_warns_in_the_summary(pool, vertical, tmp_path):
+    # issue 16: --samples 8 gave S1 = 1.48 for the canopy area with no warning
+    design = make_design(vertical, INDICES_VARY, "sobol", samples=8)
+    study = run_study(vertical, design, tmp_path, pool, metrics=["v_stop"], progress=False)
+    s1 = study.indices.set_index("parameter").loc["parachute.reference_area", "S1"]
+    assert s1 > 1.2  # the estimator's artefact this warning is for
+    assert len(study.warnings) == 1 and "too few samples (--samples 8)" in study.warnings[0]
+    page = study.summary.read_text()
+    assert "cannot be trusted" in page and "dimensionless fractions" in page
+    assert list(study.indices.columns[:3]) == ["backend", "metric", "index_unit"]
+    assert set(study.indices["index_unit"]) == {"1"}
+
+
+def test_text_columns_are_left_aligned_and_parameters_have_units(grid_study):
+    page = grid_study.summary.read_text()
+    assert '<td class="text">parachute.reference_area</td><td class="text">m²</td>' in page
+    assert '<td class="num">' in page and ".text { text-align: left; }" in page
+
+
+def test_every_numeric_scenario_key_has_a_unit():
+    from crosscheck.scenario import _SCHEMA
+    from crosscheck.sweep.units import PARAMETER_UNITS, parameter_label
+
+    numeric = {
+        f"{section}.{key}"
+        for section, table in _SCHEMA.items()
+        for key, (kind, _) in table.items()
+        if kind in ("float", "floats")
+    }
+    assert numeric == set(PARAMETER_UNITS)
+    assert parameter_label("riser.length") == "riser.length (m)"
+    assert parameter_label("parachute.apparent_mass.k11") == "parachute.apparent_mass.k11 (–)"
+    assert parameter_label("solver.lagrange.rtol") == "solver.lagrange.rtol"
+
+
+def test_sweep_help_shows_single_percent_signs(capsys):
+    with pytest.raises(SystemExit):
+        main(["sweep", "--help"])
+    out = capsys.readouterr().out
+    assert "±10%" in out and "%%" not in out and "--timeout" in out

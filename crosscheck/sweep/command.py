@@ -30,7 +30,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         description="Run a scenario over varied parameters with one or more backends, locally "
         "or on Dask; write DIR/results.parquet and DIR/summary.html.",
         epilog="SPEC: a list 0.05,0.06,0.07 | a range start:stop:count 0.05:0.08:7 | a band "
-        "around the scenario's value ±10%% (or +-10%%; ±10%%:5 for 5 grid levels).  Metrics: "
+        "around the scenario's value ±10% (or +-10%; ±10%:5 for 5 grid levels).  Metrics: "
         + ", ".join(f"{k} ({m.unit})" for k, m in METRICS.items())
         + ".",
     )
@@ -176,6 +176,8 @@ def run(args) -> int:
         + (f"; skipped {r.runs_before} finished" if r.runs_before else "")
     )
     print(f"  {study.summary.parent / 'results.parquet'}, {study.summary}")
+    for line in study.warnings:
+        print(f"warning: {line}", file=sys.stderr)
     if failed:
         first = res[res["status"] == "failed"].iloc[0]
         print(f"  first failure: case {first['case']} ({first['backend']}): {first['error']}")

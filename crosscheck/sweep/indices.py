@@ -8,7 +8,12 @@
 - Sobol (SALib): first-order S1 and total-order ST with their bootstrap 95 % intervals;
   they need every sample, so a metric with a failed or NaN run gets no indices.
 
-The tables are long: one row per (backend, metric, parameter).
+The tables are long: one row per (backend, metric, parameter), with ``index_unit``, the
+unit of the indices in that row: the metric's (one-at-a-time), the metric's per full
+parameter range (Morris), ``1``, a dimensionless fraction of the metric's variance (Sobol).
+
+:func:`index_warnings` says when indices cannot be trusted: a Sobol index outside [0, 1] by
+more than its confidence interval, or intervals too wide to read (too few samples).
 """
 
 from __future__ import annotations
@@ -19,6 +24,7 @@ import numpy as np
 import pandas as pd
 
 from .design import MORRIS_LEVELS, Design
+from .outputs import METRICS
 from .worker import OK
 
 __all__ = [
@@ -27,12 +33,19 @@ __all__ = [
     "morris_table",
     "sobol_table",
     "indices_table",
+    "index_warnings",
     "CONF_LEVEL",
     "RESAMPLES",
+    "WIDE_SOBOL_CONF",
+    "WIDE_MORRIS_CONF",
 ]
 
 CONF_LEVEL = 0.95
 RESAMPLES = 200
+#: a Sobol interval (half-width) wider than this, on indices in [0, 1], says too few samples
+WIDE_SOBOL_CONF = 0.2
+#: a Morris interval of μ* wider than this fraction of μ* says too few trajectories
+WIDE_MORRIS_CONF = 0.5
 
 
 def metric_matrix(design: Design, results: pd.DataFrame, backend: str, metric: str) -> pd.Series:
@@ -161,6 +174,16 @@ def sobol_table(design: Design, results: pd.DataFrame, backend: str, metric: str
 _TABLES = {"oat": oat_table, "morris": morris_table, "sobol": sobol_table}
 
 
+def index_unit(method: str, metric: str) -> str:
+    """The unit of ``method``'s indices of ``metric``."""
+    unit = METRICS[metric].unit
+    if method == "sobol":
+        return "1"
+    if method == "morris":
+        return f"{unit} per full range"
+    return unit
+
+
 def indices_table(
     design: Design, results: pd.DataFrame, backends: list[str], metrics: list[str]
 ) -> pd.DataFrame:
@@ -170,4 +193,64 @@ def indices_table(
         return pd.DataFrame()
     frames = [table(design, results, b, m) for b in backends for m in metrics]
     frames = [f for f in frames if len(f)]
-    return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+    if not frames:
+        return pd.DataFrame()
+    out = pd.concat(frames, ignore_index=True)
+    out.insert(
+        out.columns.get_loc("metric") + 1,
+        "index_unit",
+        [index_unit(design.method, m) for m in out["metric"]],
+    )
+    return out
+
+
+def _finite(*values: float) -> bool:
+    return all(np.isfinite(v) for v in values)
+
+
+def index_warnings(design: Design, indices: pd.DataFrame) -> list[str]:
+    """One line per (backend, metric) whose indices cannot be trusted as they stand.
+
+    Sobol: an index outside [0, 1] by more than its confidence interval (an estimator
+    artefact of too few samples), or an interval wider than :data:`WIDE_SOBOL_CONF`.
+    Morris: an interval of μ* wider than :data:`WIDE_MORRIS_CONF` of μ*.
+    """
+    if indices.empty or design.method not in ("sobol", "morris"):
+        return []
+    lines = []
+    advice = (
+        f"too few samples (--samples {design.samples}): use more"
+        if design.method == "sobol"
+        else f"too few trajectories (--samples {design.samples}): use more"
+    )
+    for (backend, metric), rows in indices.groupby(["backend", "metric"], sort=False):
+        outside, wide = [], []
+        for r in rows.itertuples(index=False):
+            if design.method == "sobol":
+                for name in ("S1", "ST"):
+                    value, conf = getattr(r, name), getattr(r, f"{name}_conf")
+                    if not _finite(value, conf):
+                        continue
+                    if value < -conf or value > 1 + conf:
+                        outside.append(f"{name}({r.parameter}) = {value:.3g} ± {conf:.2g}")
+                    elif conf > WIDE_SOBOL_CONF:
+                        wide.append(f"{name}({r.parameter}) = {value:.3g} ± {conf:.2g}")
+            elif _finite(r.mu_star, r.mu_star_conf) and r.mu_star > 0:
+                if r.mu_star_conf > WIDE_MORRIS_CONF * r.mu_star:
+                    wide.append(f"μ*({r.parameter}) = {r.mu_star:.3g} ± {r.mu_star_conf:.2g}")
+        where = f"{design.method} {metric} ({backend})"
+        if outside:
+            lines.append(
+                f"{where}: {', '.join(outside)} outside [0, 1] by more than the "
+                f"{CONF_LEVEL:.0%} interval: {advice}"
+            )
+        if wide:
+            limit = (
+                f"wider than ±{WIDE_SOBOL_CONF:g}"
+                if design.method == "sobol"
+                else f"wider than {WIDE_MORRIS_CONF:.0%} of μ*"
+            )
+            lines.append(
+                f"{where}: {CONF_LEVEL:.0%} intervals {limit}: {', '.join(wide)}: {advice}"
+            )
+    return lines

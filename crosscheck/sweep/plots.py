@@ -24,6 +24,7 @@ import pandas as pd
 from .design import Design
 from .indices import metric_matrix
 from .outputs import METRICS
+from .units import parameter_label
 from .worker import OK
 
 __all__ = [
@@ -83,7 +84,14 @@ def _grid(n: int, ncols: int, w: float = 4.6, h: float = 3.2):
     )
     for ax in axes.flat[n:]:
         ax.set_visible(False)
+    _no_offset(axes.flat)
     return fig, list(axes.flat)
+
+
+def _no_offset(axes) -> None:
+    """Tick labels in full (18624.4 m), not as an offset "+1.862e4" and a remainder."""
+    for ax in axes:
+        ax.ticklabel_format(useOffset=False)
 
 
 def tornado(
@@ -105,13 +113,13 @@ def tornado(
         ax.set_yticks(
             ypos,
             [
-                f"{r.parameter}\n[{_short(r.low_value)} … {_short(r.high_value)}]"
+                f"{parameter_label(r.parameter)}\n[{_short(r.low_value)} … {_short(r.high_value)}]"
                 for r in t.itertuples()
             ],
             fontsize=7,
         )
         ax.set_xlabel(_label(metric))
-        ax.set_title(f"{metric}: nominal {nominal:.4g}", fontsize=9)
+        ax.set_title(f"{metric}: nominal {nominal:.4g} {METRICS[metric].unit}", fontsize=9)
         if not np.isfinite(nominal):
             ax.text(0.5, 0.5, "no value at the nominal point", transform=ax.transAxes, ha="center")
     from matplotlib.patches import Patch
@@ -164,11 +172,29 @@ def response_curves(
                 )
             if labels:
                 ax.set_xticks(range(len(labels)), labels)
-            ax.set_xlabel(key, fontsize=8)
+            ax.set_xlabel(parameter_label(key), fontsize=8)
             ax.set_ylabel(_label(metric), fontsize=8)
+            if not np.isfinite(y.to_numpy()).any():
+                ax.text(0.5, 0.5, "no values (NaN)", transform=ax.transAxes, ha="center")
     _legend(fig, axes)
     fig.suptitle(f"grid response curves ({backend})")
     return [_save(fig, out / f"response_{backend}.png")]
+
+
+MAX_TICKS = 8  # tick labels per heatmap axis: more would overlap at a readable size
+
+
+def _ticks(set_ticks, labels: list[str], rotate: bool = False) -> None:
+    """Cell-centred tick labels, every k-th one so that at most MAX_TICKS show."""
+    step = max(1, int(np.ceil(len(labels) / MAX_TICKS)))
+    positions = np.arange(0, len(labels), step)
+    shown = [labels[i] for i in positions]
+    if rotate:
+        set_ticks(
+            positions + 0.5, shown, fontsize=7, rotation=30, ha="right", rotation_mode="anchor"
+        )
+    else:
+        set_ticks(positions + 0.5, shown, fontsize=7)
 
 
 def heatmap(
@@ -193,18 +219,15 @@ def heatmap(
             shading="flat",
             cmap="viridis",
         )
-        ax.set_xticks(
-            np.arange(table.shape[1]) + 0.5,
-            lab1 or [f"{v:.4g}" for v in table.columns],
-            fontsize=6,
-            rotation=45,
-        )
-        ax.set_yticks(
-            np.arange(table.shape[0]) + 0.5, lab2 or [f"{v:.4g}" for v in table.index], fontsize=6
-        )
-        ax.set_xlabel(kx, fontsize=8)
-        ax.set_ylabel(ky, fontsize=8)
-        fig.colorbar(im, ax=ax, label=_label(metric))
+        _ticks(ax.set_xticks, lab1 or [_short(v) for v in table.columns], rotate=True)
+        _ticks(ax.set_yticks, lab2 or [_short(v) for v in table.index])
+        ax.set_xlabel(parameter_label(kx), fontsize=8)
+        ax.set_ylabel(parameter_label(ky), fontsize=8)
+        bar = fig.colorbar(im, ax=ax, label=_label(metric))
+        bar.formatter.set_useOffset(False)  # 18624.4 m, not "+1.862e4" and 4.4
+        bar.update_ticks()
+        if not np.isfinite(table.to_numpy()).any():
+            ax.text(0.5, 0.5, "no values (NaN)", transform=ax.transAxes, ha="center", fontsize=8)
     fig.suptitle(
         f"grid: {kx} × {ky}"
         + (" (mean over the others)" if len(design.keys) > 2 else "")
@@ -214,7 +237,13 @@ def heatmap(
 
 
 def _bars(
-    indices: pd.DataFrame, backend: str, metrics: list[str], pairs, title: str, path: Path
+    indices: pd.DataFrame,
+    backend: str,
+    metrics: list[str],
+    pairs,
+    title: str,
+    path: Path,
+    ylabel: Callable[[str], str],
 ) -> list[Path]:
     if indices.empty:
         return []
@@ -235,6 +264,7 @@ def _bars(
             )
         ax.set_xticks(x, t["parameter"], rotation=30, ha="right", fontsize=7)
         ax.set_title(_label(metric), fontsize=9)
+        ax.set_ylabel(ylabel(metric), fontsize=8)
         if t[pairs[0][0]].isna().all():
             ax.text(
                 0.5,
@@ -245,7 +275,7 @@ def _bars(
                 fontsize=8,
             )
     _legend(fig, axes)
-    fig.suptitle(f"{title} ({backend}), 95 % confidence intervals")
+    fig.suptitle(f"{title} ({backend}), 95 % confidence intervals", fontsize=10)
     return [_save(fig, path)]
 
 
@@ -255,8 +285,9 @@ def morris_bars(indices: pd.DataFrame, backend: str, metrics: list[str], out: Pa
         backend,
         metrics,
         [("mu_star", "mu_star_conf", "μ* (per full range)"), ("sigma", None, "σ")],
-        "Morris elementary effects",
+        "Morris elementary effects: μ* and σ in each metric's unit per full parameter range",
         out / f"morris_{backend}.png",
+        lambda metric: f"μ*, σ ({METRICS[metric].unit} per full range)",
     )
 
 
@@ -266,8 +297,9 @@ def sobol_bars(indices: pd.DataFrame, backend: str, metrics: list[str], out: Pat
         backend,
         metrics,
         [("S1", "S1_conf", "S1 first order"), ("ST", "ST_conf", "ST total order")],
-        "Sobol indices",
+        "Sobol indices: dimensionless fractions of each metric's variance",
         out / f"sobol_{backend}.png",
+        lambda metric: "index (–, fraction of variance)",
     )
 
 
@@ -286,6 +318,7 @@ def spread(
         squeeze=False,
         layout="constrained",
     )
+    _no_offset(axes.flat)
     for i, metric in enumerate(metrics):
         wide = ok.pivot_table(index="case", columns="backend", values=metric, aggfunc="first")
         wide = wide.reindex(columns=backends)
@@ -308,7 +341,7 @@ def spread(
         for j, key in enumerate(keys):
             x, labels = _axis(design.cases.loc[gap.index, key])
             axes[i, 1 + j].plot(x, gap.to_numpy(), ".", ms=4, color="tab:purple")
-            axes[i, 1 + j].set_xlabel(key, fontsize=8)
+            axes[i, 1 + j].set_xlabel(parameter_label(key), fontsize=8)
             axes[i, 1 + j].set_ylabel(f"spread of {metric} ({METRICS[metric].unit})", fontsize=8)
             if labels:
                 axes[i, 1 + j].set_xticks(range(len(labels)), labels)

@@ -17,6 +17,7 @@ from ..backends import REGISTRY
 from ..scenario import Scenario, ScenarioError
 from .design import Design, build_design
 from .executor import Pool
+from .indices import index_warnings, indices_table
 from .outputs import METRICS, NEEDS_DESIGN, default_metrics
 from .runner import SweepRun, run_sweep
 from .spec import parse_specs, resolve
@@ -32,6 +33,8 @@ class Study:
     run: SweepRun
     results: pd.DataFrame  # one row per (case, backend)
     summary: Path | None
+    indices: pd.DataFrame  # empty for a grid
+    warnings: list[str]  # indices that cannot be trusted as they stand
 
 
 def check_names(
@@ -120,15 +123,18 @@ def run_study(
     results = store.consolidate(design.keys, metrics)
     manifest = store.manifest() or {}
     all_backends = [b for b in manifest.get("backends", backends) if b in set(results["backend"])]
+    shown = all_backends or backends
+    indices = indices_table(design, results, shown, metrics)
     summary = write_report(
         store.dir,
         design,
         results,
-        all_backends or backends,
+        shown,
         metrics,
-        scenario.meta.name,
+        scenario,
         manifest.get("sessions", []),
         plots=plots,
         record=store.record_files,
+        indices=indices,
     )
-    return Study(design, run, results, summary)
+    return Study(design, run, results, summary, indices, index_warnings(design, indices))

@@ -11,20 +11,24 @@ from typing import Any
 
 import pandas as pd
 
+from ..scenario import Scenario
 from ..trajectory import atomic_write_text
 from .design import Design
-from .indices import indices_table
+from .indices import index_warnings, indices_table
 from .outputs import METRICS, STEADY_FRACTION
 from .plots import all_plots
+from .units import parameter_unit
 from .worker import FAILED
 
 __all__ = ["failure_counts", "write_report"]
 
 MAX_FAILURES_SHOWN = 50
 _INDEX_TITLES = {
-    "oat": "one at a time (metric at each parameter's lowest and highest level)",
-    "morris": "Morris elementary effects (μ* per full parameter range, 95 % interval)",
-    "sobol": "Sobol first-order S1 and total-order ST (95 % intervals)",
+    "oat": "one at a time: each metric, in its unit, at each parameter's lowest and highest level",
+    "morris": "Morris elementary effects: μ, μ* and σ in each metric's unit per full "
+    "parameter range (95 % interval of μ*)",
+    "sobol": "Sobol first-order S1 and total-order ST: dimensionless fractions of each "
+    "metric's variance, in [0, 1] (95 % intervals)",
 }
 
 
@@ -42,12 +46,24 @@ def _fmt(value: Any) -> str:
     return html.escape(str(value))
 
 
+def _is_text(column: pd.Series) -> bool:
+    """A column of words (names, specs, errors), not of numbers: shown left-aligned."""
+    values = [v for v in column if not (isinstance(v, float) and math.isnan(v))]
+    return bool(values) and not all(
+        isinstance(v, int | float) and not isinstance(v, bool) for v in values
+    )
+
+
 def _table(frame: pd.DataFrame) -> str:
     if frame.empty:
         return "<p><em>none</em></p>"
-    head = "".join(f"<th>{html.escape(str(c))}</th>" for c in frame.columns)
+    text = [_is_text(frame[c]) for c in frame.columns]
+    cls = ['class="text"' if t else 'class="num"' for t in text]
+    head = "".join(
+        f"<th {k}>{html.escape(str(c))}</th>" for c, k in zip(frame.columns, cls, strict=True)
+    )
     body = "".join(
-        "<tr>" + "".join(f"<td>{_fmt(v)}</td>" for v in row) + "</tr>"
+        "<tr>" + "".join(f"<td {k}>{_fmt(v)}</td>" for v, k in zip(row, cls, strict=True)) + "</tr>"
         for row in frame.itertuples(index=False)
     )
     return f"<table><tr>{head}</tr>{body}</table>"
@@ -56,10 +72,18 @@ def _table(frame: pd.DataFrame) -> str:
 _STYLE = """
 body { font-family: sans-serif; margin: 2em; max-width: 1300px; }
 table { border-collapse: collapse; font-size: 0.85em; margin: 0.5em 0 1.5em; }
-td, th { border: 1px solid #ccc; padding: 2px 6px; text-align: right; }
+td, th { border: 1px solid #ccc; padding: 2px 6px; }
+.num { text-align: right; } .text { text-align: left; }
 th { background: #eee; } img { max-width: 100%; border: 1px solid #ddd; margin: 0.5em 0; }
 .bad { color: #a00; }
 """
+
+
+def _meaning(metric: str, scenario: Scenario) -> str:
+    label = METRICS[metric].label
+    if metric == "v_design" and scenario.design is not None:
+        return f"{label}, {scenario.design.altitude:g} m ([design])"
+    return label
 
 
 def write_report(
@@ -68,10 +92,11 @@ def write_report(
     results: pd.DataFrame,
     backends: list[str],
     metrics: list[str],
-    scenario_name: str,
+    scenario: Scenario,
     sessions: list[dict[str, Any]],
     plots: bool = True,
     record: Callable[[list[Path]], None] | None = None,
+    indices: pd.DataFrame | None = None,
 ) -> Path:
     """Compute the indices, draw the figures and write ``summary.html``; returns its path.
 
@@ -79,8 +104,11 @@ def write_report(
     to ``record`` as soon as it is written.
     """
     directory = Path(directory)
+    scenario_name = scenario.meta.name
     record = record or (lambda paths: None)
-    indices = indices_table(design, results, backends, metrics)
+    if indices is None:
+        indices = indices_table(design, results, backends, metrics)
+    warnings = index_warnings(design, indices)
     if not indices.empty:
         atomic_write_text(directory / "indices.csv", indices.to_csv(index=False))
         record([directory / "indices.csv"])
@@ -102,6 +130,9 @@ def write_report(
                 [
                     {
                         "key": p.key,
+                        "unit": {None: "", "1": "–"}.get(
+                            parameter_unit(p.key), parameter_unit(p.key)
+                        ),
                         "spec": p.spec.text,
                         "nominal": p.nominal,
                         "levels": len(p.levels),
@@ -152,7 +183,7 @@ def write_report(
         _table(
             pd.DataFrame(
                 [
-                    {"metric": m, "meaning": METRICS[m].label, "unit": METRICS[m].unit}
+                    {"metric": m, "meaning": _meaning(m, scenario), "unit": METRICS[m].unit}
                     for m in metrics
                 ]
             )
@@ -167,7 +198,15 @@ def write_report(
         "cannot give the value.</p>"
     )
     if not indices.empty:
-        parts += [f"<h2>Sensitivity indices: {_INDEX_TITLES[design.method]}</h2>", _table(indices)]
+        parts.append(f"<h2>Sensitivity indices: {_INDEX_TITLES[design.method]}</h2>")
+        if warnings:
+            parts.append(
+                '<div class="bad"><p><strong>Warnings: these indices cannot be trusted as '
+                "they stand.</strong></p><ul>"
+                + "".join(f"<li>{html.escape(w)}</li>" for w in warnings)
+                + "</ul></div>"
+            )
+        parts.append(_table(indices))
     for fig in figures:
         rel = fig.relative_to(directory).as_posix()
         parts.append(f'<h3>{html.escape(fig.stem)}</h3><img src="{html.escape(rel)}">')
