@@ -455,3 +455,98 @@ def test_the_recorded_extent_is_checked_only_when_recorded(tmp_path, capsys):
     (folder / "lagrange.json").write_text(json.dumps({"channels": ["v_b"], "rows": "139"}))
     with pytest.raises(ReferenceStoreError, match=r"lagrange\.json: rows = '139'"):
         read_reference(root, "steady_descent", "lagrange")
+
+
+# ----------------------------------------------------------------------------- issue 16, 17
+STEADY = VERIFICATION / "steady_descent.toml"
+
+
+def _regress(root, *extra):
+    return main(["regress", str(STEADY), "--reference", str(root), *extra])
+
+
+def test_backends_are_comma_separated_and_the_old_form_is_refused(tmp_path, capsys):
+    root = _store(tmp_path, "steady_descent")
+    assert _regress(root, "--backends", "lagrange,newton") == 0
+    out = capsys.readouterr().out
+    assert "steady_descent / lagrange: pass" in out and "steady_descent / newton: pass" in out
+    assert "regress: 2 passed" in out
+    # the space-separated form took 'newton' for a scenario file
+    assert _regress(root, "--backends", "lagrange", "newton") == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1
+    assert "comma-separated" in err and "--backends lagrange,newton" in err
+    assert main(["regress", str(STEADY), "newton", "--reference", str(root)]) == 2
+    assert "'newton' is a backend name, not a scenario file" in capsys.readouterr().err
+    assert _regress(root, "--backends", "lagrange,,newton") == 2
+    assert "an empty name" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("damage", [_drop_json, _corrupt_json])
+def test_update_does_not_bypass_force_for_an_unreadable_reference(damage, tmp_path, capsys):
+    root = _store(tmp_path, "steady_descent")
+    folder = root / "steady_descent"
+    (folder / "lagrange.json").write_text(json.dumps({"channels": ["v_b"]}))  # hand-made
+    damage(folder)
+    before = {p.name: p.read_bytes() for p in folder.iterdir()}
+    assert _regress(root, "--backends", "lagrange", "--update") == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "add --force" in err
+    assert {p.name: p.read_bytes() for p in folder.iterdir()} == before
+    assert _regress(root, "--backends", "lagrange", "--update", "--force") == 0
+    assert "replaced an unusable reference" in capsys.readouterr().out
+
+
+def test_a_truncated_reference_without_its_extent_keys_is_refused(tmp_path, capsys):
+    root = _store(tmp_path, "steady_descent")
+    folder = root / "steady_descent"
+    _keep_rows(slice(None, 100))(folder)
+    meta = json.loads((folder / "lagrange.json").read_text())
+    for key in ("rows", "t_start", "t_end"):
+        del meta[key]
+    (folder / "lagrange.json").write_text(json.dumps(meta))
+    assert _regress(root, "--backends", "lagrange") == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1
+    assert "written by crosscheck but without rows, t_start, t_end" in err
+
+
+def test_a_reference_output_step_that_gives_no_valid_run_is_the_references_error(tmp_path, capsys):
+    root = _store(tmp_path, "steady_descent")
+    side = root / "steady_descent" / "lagrange.json"
+    meta = json.loads(side.read_text())
+    meta["output_step"] = 1e-12
+    side.write_text(json.dumps(meta))
+    assert _regress(root, "--backends", "lagrange") == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1
+    assert "lagrange.json: output_step = 1e-12" in err and "--set" not in err
+
+
+@pytest.mark.parametrize("name", ["../victim", "/tmp/victim", "", "a/../../victim"])
+def test_a_name_that_leads_outside_the_store_is_refused(name, tmp_path):
+    import dataclasses
+
+    from crosscheck.regression.references import scenario_directory, write_reference
+
+    root = _store(tmp_path, "steady_descent")
+    with pytest.raises(ReferenceStoreError, match="scenario name"):
+        scenario_directory(root, name)
+    with pytest.raises(ReferenceStoreError, match="scenario name"):
+        stored_backends(root, name)
+    # names are slugs once loaded; a scenario object built around that still cannot escape
+    scenario = load_scenario(STEADY)
+    bad = dataclasses.replace(scenario, meta=dataclasses.replace(scenario.meta, name=name))
+    with pytest.raises(ReferenceStoreError, match="scenario name"):
+        write_reference(root, bad, _run("steady_descent", "lagrange"), ["v_b"])
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ref"]
+
+
+def test_a_symlinked_scenario_folder_that_leads_outside_is_refused(tmp_path, capsys):
+    root = _store(tmp_path)
+    outside = tmp_path / "elsewhere"
+    outside.mkdir()
+    (root / "steady_descent").symlink_to(outside)
+    assert _regress(root, "--backends", "lagrange", "--update") == 2
+    assert "would lie outside" in capsys.readouterr().err
+    assert list(outside.iterdir()) == []

@@ -1,4 +1,8 @@
-"""``crosscheck regress SCENARIO... --reference DIR [--backends ...] [--update] [--set k=v]``.
+"""``crosscheck regress SCENARIO... --reference DIR [--backends a,b] [--update] [--set k=v]``.
+
+``--backends`` takes comma-separated names, as every list option of crosscheck does; the old
+space-separated form (``--backends lagrange newton``) is refused with a line that shows the
+comma form, rather than taking ``newton`` for a scenario file.
 
 Exit status: 0 every check passed (or the references were updated); 1 a check failed or a
 backend failed; 2 a user mistake: a bad scenario, an unknown backend, or a reference or
@@ -12,12 +16,12 @@ import argparse
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from ..errors import EXIT_FAILED, EXIT_OK
+
 if TYPE_CHECKING:
     from ..scenario import Scenario
     from .references import Reference
     from .tolerance_file import ToleranceTable
-
-EXIT_OK, EXIT_FAILED = 0, 1
 
 
 def add_parser(subparsers) -> None:
@@ -39,9 +43,10 @@ def add_parser(subparsers) -> None:
     )
     p.add_argument(
         "--backends",
-        nargs="+",
-        metavar="NAME",
-        help="backends to check (default: every backend with a reference)",
+        nargs="+",  # to refuse the old space-separated form with a clear line, not parse it
+        default=None,
+        metavar="NAME,NAME",
+        help="comma-separated backends to check (default: every backend with a reference)",
     )
     p.add_argument(
         "--update",
@@ -75,9 +80,10 @@ def run(args: argparse.Namespace) -> int:
     from .tolerance_file import read_tolerances
 
     root = Path(args.reference)
+    _refuse_space_separated(args)
     try:
         table = read_tolerances(root)
-        jobs = [_plan(path, root, args) for path in args.scenario]
+        jobs = [_plan(path, root, args, table) for path in args.scenario]
         if args.update:
             return _update(jobs, root, table, args.overrides)
         return _regress(jobs, table, args)
@@ -85,7 +91,43 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(str(exc)) from None
 
 
-def _plan(path: str, root: Path, args):
+def _refuse_space_separated(args: argparse.Namespace) -> None:
+    """``--backends a b`` makes ``b`` a scenario path: say how to write the list instead."""
+    from ..backends import REGISTRY
+    from ..errors import UsageError
+
+    given = list(args.backends or [])
+    if len(given) > 1:
+        raise UsageError(
+            f"--backends {' '.join(given)}: names are comma-separated, as in every crosscheck "
+            f"command: --backends {','.join(given)}"
+        )
+    for path in args.scenario:
+        if path in REGISTRY and not Path(path).exists():
+            given = ",".join([*given, path])
+            raise UsageError(
+                f"{path!r} is a backend name, not a scenario file: --backends takes "
+                f"comma-separated names, e.g. --backends {given}"
+            )
+
+
+def _checked_step(path: str, step: float | None, args, where: str) -> None:
+    """The output step a reference (or the tolerance file) imposes must give a valid run:
+    its mistake is named as the file's, before any backend runs."""
+    from ..scenario import ScenarioError
+    from .references import ReferenceStoreError
+
+    if any(o.split("=", 1)[0].strip() == "simulation.output_step" for o in args.overrides):
+        return  # the user's own --set wins, and is checked as theirs
+    try:
+        _scenario(path, step, args.overrides)
+    except ScenarioError as exc:
+        if exc.key != "simulation.output_step":
+            raise
+        raise ReferenceStoreError(f"{where}: output_step = {step!r}: {exc.problem}") from None
+
+
+def _plan(path: str, root: Path, args, table: ToleranceTable):
     """(scenario path, scenario name, [(backend, reference or problem)]) for one scenario."""
     from ..backends import UnknownBackendError, get_backend
     from ..errors import UsageError
@@ -93,6 +135,8 @@ def _plan(path: str, root: Path, args):
     from .references import Reference, ReferenceStoreError, read_reference, stored_backends
 
     name = load_scenario(path, args.overrides).meta.name
+    if args.update:
+        _checked_step(path, table.output_step, args, f"{table.source}: settings")
     names = _backend_names(args.backends) or stored_backends(root, name)
     if not names:
         hint = "give --backends" if args.update else "create them with --update --backends"
@@ -104,9 +148,14 @@ def _plan(path: str, root: Path, args):
         except UnknownBackendError as exc:
             raise UsageError(f"--backends: {exc}") from None
         if args.update:
-            try:  # the old reference, to report the changes; a bad one is replaced
+            try:  # the old reference, to report the changes
                 old: Reference | str | None = read_reference(root, name, b)
             except ReferenceStoreError as exc:
+                if b in stored and not args.force:
+                    # unreadable: it may be a hand-made one whose JSON is missing or broken
+                    raise UsageError(
+                        f"{exc}; --update would overwrite it: add --force to do so"
+                    ) from None
                 old = str(exc) if b in stored else None
             if (
                 isinstance(old, Reference)
@@ -120,12 +169,22 @@ def _plan(path: str, root: Path, args):
                 )
         else:
             old = read_reference(root, name, b)  # a bad reference stops here, before any run
+            _checked_step(path, old.output_step, args, str(old.path.with_suffix(".json")))
         backends.append((backend, old))
     return path, name, backends
 
 
 def _backend_names(given: list[str] | None) -> list[str]:
-    return [n for item in given or [] for n in item.split(",") if n]
+    """The names of a comma-separated ``--backends`` (one argument), in order, each once."""
+    from ..errors import UsageError
+
+    if not given:
+        return []
+    given = given[0]
+    names = [n.strip() for n in given.split(",")]
+    if not all(names):
+        raise UsageError(f"--backends = {given!r}: an empty name (write NAME,NAME)")
+    return list(dict.fromkeys(names))
 
 
 def _scenario(path: str, output_step: float | None, overrides: list[str]) -> Scenario:

@@ -9,7 +9,8 @@ the scenario as run), the backend, its engine version and settings, the crossche
 the date and the output step, which ``regress`` uses again, and the CSV's extent (``rows``,
 ``t_start``, ``t_end``): a CSV whose row count or first or last time differs from the recorded
 one (times to a relative 1e-9) has been truncated or altered and is rejected.  A reference
-without those keys (made by hand) is not checked for them.
+made by hand (no ``format`` or ``crosscheck_version`` key) need not record its extent; one
+written by crosscheck must, so removing those keys does not hide a truncation.
 
 Every problem (missing or unreadable file, malformed JSON, missing columns, non-numeric or
 non-finite values, a CSV that does not match its recorded extent) is a
@@ -29,6 +30,7 @@ import numpy as np
 import pandas as pd
 
 from .. import __version__
+from ..paths import PathError, child
 from ..scenario import Scenario
 from ..trajectory import Trajectory, atomic_write_text, to_jsonable
 
@@ -36,6 +38,8 @@ FORMAT = 1
 FLOAT_FORMAT = "%.12g"  # channels: rounding ≈ 5e-8 m at 10 km, far below any tolerance
 EXTENT_TIMES = ("t_start", "t_end")  # with "rows": the CSV's extent, checked when recorded
 EXTENT_RTOL = 1e-9  # relative to the recorded span (t is written in full precision)
+#: keys only ``regress --update`` writes: a reference with one of them must record its extent
+WRITTEN_BY_CROSSCHECK = ("format", "crosscheck_version")
 
 
 class ReferenceStoreError(ValueError):
@@ -67,7 +71,24 @@ class Reference:
 
 
 def scenario_directory(root: str | Path, scenario_name: str) -> Path:
-    return Path(root) / scenario_name
+    """``root/<scenario name>``; a name that would lead outside ``root`` is refused."""
+    try:
+        return child(root, scenario_name, what="scenario name")
+    except PathError as exc:
+        raise ReferenceStoreError(
+            f"{exc}: a reference is stored under its scenario's name"
+        ) from None
+
+
+def _reference_files(root: str | Path, scenario_name: str, backend: str) -> tuple[Path, Path]:
+    folder = scenario_directory(root, scenario_name)
+    try:
+        return (
+            child(folder, f"{backend}.csv", what="backend"),
+            child(folder, f"{backend}.json", what="backend"),
+        )
+    except PathError as exc:
+        raise ReferenceStoreError(str(exc)) from None
 
 
 def stored_backends(root: str | Path, scenario_name: str) -> list[str]:
@@ -80,8 +101,7 @@ def stored_backends(root: str | Path, scenario_name: str) -> list[str]:
 
 def read_reference(root: str | Path, scenario_name: str, backend: str) -> Reference:
     """Read and validate one reference; :class:`ReferenceStoreError` on any problem."""
-    folder = scenario_directory(root, scenario_name)
-    csv, side = folder / f"{backend}.csv", folder / f"{backend}.json"
+    csv, side = _reference_files(root, scenario_name, backend)
     meta = _read_meta(side, backend)
     frame = _read_frame(csv, meta["channels"])
     _check_extent(csv, frame, meta)
@@ -126,6 +146,14 @@ def _read_meta(path: Path, backend: str) -> dict[str, Any]:
             isinstance(t, bool) or not isinstance(t, int | float) or not np.isfinite(t)
         ):
             raise ReferenceStoreError(f"{path}: {key} = {t!r}: expected a finite number")
+    if any(k in meta for k in WRITTEN_BY_CROSSCHECK):
+        missing = [k for k in ("rows", *EXTENT_TIMES) if meta.get(k) is None]
+        if missing:
+            raise ReferenceStoreError(
+                f"{path}: written by crosscheck but without {', '.join(missing)}, so its "
+                "CSV cannot be checked for truncation: refused (rewrite it with regress "
+                "--update --force)"
+            )
     return meta
 
 
@@ -214,8 +242,7 @@ def write_reference(
     kept = [c for c in channels if np.isfinite(data[c].to_numpy(dtype=float)).all()]
     if not kept:
         raise ReferenceStoreError(f"{trajectory.backend}: no finite channel to store")
-    folder = scenario_directory(root, scenario.meta.name)
-    csv, side = folder / f"{trajectory.backend}.csv", folder / f"{trajectory.backend}.json"
+    csv, side = _reference_files(root, scenario.meta.name, trajectory.backend)
     frame = data[["t", *kept]]
     written = frame.copy()
     # t in full (shortest round-trip) precision, so that the exact stop row stays on the grid
