@@ -219,7 +219,9 @@ def test_nominal_case_equals_a_single_crosscheck_run(grid_study, pool, tmp_path)
     nominal = grid_study.results.set_index("case").loc[0]
     assert nominal["status"] == "ok"
     assert nominal["peak_tension"] == ev["peak_tension"]["tension"]
-    assert nominal["landing_range"] == ev["stop"]["x_b"] - ev["deployment"]["x_b"]
+    assert nominal["descent_range"] == ev["stop"]["x_b"] - ev["deployment"]["x_b"]
+    assert nominal["landing_x"] == ev["stop"]["x_b"]
+    assert nominal["landing_x"] > 10_000 > nominal["descent_range"] > 0  # not the same thing
     assert nominal["peak_alpha_deg"] == math.degrees(samples["alpha_b"].abs().max())
     # the short descent stops above 1000 m, still decelerating: no design-point values
     assert "design_altitude" not in ev
@@ -316,7 +318,7 @@ def test_a_failing_case_is_recorded_and_the_others_finish(pool, short, tmp_path)
     assert res.loc[bad_length, "status"] == "failed"
     assert (
         "riser.length" in res.loc[bad_length, "error"]
-        and "positive" in res.loc[bad_length, "error"]
+        and "must lie in (0, 1000]" in res.loc[bad_length, "error"]
     )
     assert res.loc[bad_step, "status"] == "failed" and "lagrange" in res.loc[bad_step, "error"]
     assert "\n" not in res.loc[bad_step, "error"]
@@ -399,6 +401,10 @@ def test_spread_plot_shows_every_backend(short, tmp_path):
         (["--vary", "riser.length=1,2", "--backends", "nope"], "unknown backend"),
         (["--vary", "riser.length=1,2", "--metrics", "nope"], "unknown metric"),
         (["--vary", "riser.length=±5%", "--method", "sobol", "--samples", "10"], "power of 2"),
+        (["--vary", "riser.length=1," + "9" * 400], "is not a finite number"),
+        (["--vary", "riser.length=1:2:²"], "range count must be an integer"),
+        (["--vary", "riser.length=1,2", "--seed", "-1"], "--seed"),
+        (["--vary", "riser.length=1,2", "--workers", "9" * 400], "CROSSCHECK_MAX_WORKERS"),
         (
             ["--vary", "riser.length=1,2", "--scheduler", "tcp://x:1", "--executor", "processes"],
             "--scheduler needs",
@@ -409,3 +415,393 @@ def test_cli_mistakes_are_one_line_and_exit_2(argv, words, tmp_path, capsys):
     code = main(["sweep", str(PAPER), "--out", str(tmp_path), *argv])
     err = capsys.readouterr().err
     assert code == 2 and words in err and len(err.strip().splitlines()) == 1
+
+
+def test_the_worker_warm_up_has_a_name_of_its_own():
+    # issue 10: backends.lagrange has an integrator helper called warm_up
+    import crosscheck.sweep.worker as worker
+
+    assert "warm_up_worker" in worker.__all__ and not hasattr(worker, "warm_up")
+
+
+# ----------------------------------------------------------------------------- sizes, bad input
+BIG = "1" + "0" * 400  # a 400-digit integer
+
+
+@pytest.mark.parametrize(
+    "text, words",
+    [
+        ("parachute.reference_area=0.05:0.08:²", "range count must be an integer ≥ 2"),
+        ("parachute.reference_area=±10%:²", "band levels must be an integer ≥ 2"),
+        (f"parachute.reference_area=0.05:{BIG}:3", "is not a finite number"),
+        (f"parachute.reference_area=0.05,{BIG}", "is not a finite number"),
+        (f"parachute.reference_area=0.05:0.08:{BIG}", "the range count must be an integer"),
+        ("parachute.reference_area=0.05:0.08:2000000", "limit of 1000000"),
+        ("parachute.reference_area=[[[[[[[[[[[[1]]]]]]]]]]]]", "is not a number"),
+    ],
+)
+def test_bad_counts_and_huge_numbers_are_one_line_errors(text, words, short):
+    with pytest.raises(ScenarioError) as err:
+        resolve(parse_spec(text), short)
+    message = str(err.value)
+    assert words in message and "\n" not in message and len(message) < 300
+
+
+def test_levels_that_coincide_would_duplicate_cases_and_are_refused(short):
+    with pytest.raises(ScenarioError, match="gives the level 1.0 twice"):
+        resolve(parse_spec("riser.length=1,1.0"), short)
+    with pytest.raises(ScenarioError, match="twice"):
+        resolve(parse_spec("riser.length=±1e-14%"), short)  # levels round to one value
+
+
+def test_the_grid_cap_is_exact_where_np_prod_overflowed(short):
+    # 4 × 65,536 levels: 2**64 cases, which np.prod gave as 0
+    vary = [
+        f"{k}=0.5:1.5:65536"
+        for k in ("riser.length", "parachute.mass", "projectile.inertia", "parachute.inertia")
+    ]
+    with pytest.raises(ScenarioError) as err:
+        make_design(short, vary, "grid")
+    message = str(err.value)
+    assert "about 10^19 cases" in message and "limit of 1000000" in message
+    assert "CROSSCHECK_MAX_CASES" in message and "\n" not in message
+
+
+@pytest.mark.parametrize(
+    "method, vary, samples",
+    [
+        ("oat", ["riser.length=0.5:1.5:12"], None),
+        ("morris", ["riser.length=±10%", "parachute.mass=±10%"], 4),
+        ("sobol", ["riser.length=±10%", "parachute.mass=±10%"], 16),
+    ],
+)
+def test_every_method_is_capped_and_the_cap_can_be_raised(
+    method, vary, samples, short, monkeypatch
+):
+    monkeypatch.setenv("CROSSCHECK_MAX_CASES", "10")
+    with pytest.raises(ScenarioError, match="more than the limit of 10; raise it on purpose"):
+        make_design(short, vary, method, samples)
+    monkeypatch.setenv("CROSSCHECK_MAX_CASES", "100")
+    assert len(make_design(short, vary, method, samples).cases) > 10
+    monkeypatch.setenv("CROSSCHECK_MAX_CASES", "lots")
+    from crosscheck.errors import UsageError
+
+    with pytest.raises(UsageError, match="CROSSCHECK_MAX_CASES = 'lots'"):
+        make_design(short, vary, method, samples)
+
+
+def test_sample_count_and_seed_are_checked_before_sampling(short):
+    vary = ["riser.length=±10%"]
+    with pytest.raises(ScenarioError, match=r"sobol over 1 parameter gives about 10\^400"):
+        make_design(short, vary, "sobol", samples=2**1330)
+    with pytest.raises(ScenarioError, match="--seed"):
+        make_design(short, vary, "sobol", samples=16, seed=2**40)
+
+
+def test_too_many_workers_is_refused_before_any_process_starts():
+    from crosscheck.sweep.executor import ExecutorError
+
+    with pytest.raises(ExecutorError, match="limit of 256.*CROSSCHECK_MAX_WORKERS"):
+        with open_executor("processes", workers=int(BIG)):
+            pass
+
+
+# ----------------------------------------------------------------------------- the design point
+def test_v_design_is_the_speed_at_the_scenarios_design_altitude(pool, tmp_path):
+    # the short descent (to 1300 m) crosses a design altitude of 1400 m
+    scenario = load_scenario(PAPER, [*SHORT, "design.altitude=1400"])
+    design = make_design(scenario, ["riser.length=1.0,1.2"], "grid")
+    study = run_study(scenario, design, tmp_path / "sweep", pool, progress=False, plots=False)
+    res = study.results.set_index("case")
+    argv = ["run", str(PAPER), "--set", SHORT[0], "--out", str(tmp_path / "run")]
+    assert pool.executor.submit(main, argv).result() == 0
+    run = pd.read_csv(tmp_path / "run" / "lagrange.csv")
+    y, v = run["y_b"].to_numpy(), run["v_b"].to_numpy()
+    i = int(np.nonzero((y[:-1] > 1400) & (y[1:] <= 1400))[0][0])
+    expected = v[i] + (y[i] - 1400) / (y[i] - y[i + 1]) * (v[i + 1] - v[i])
+    assert res.loc[0, "v_design"] == pytest.approx(expected, abs=1e-3)
+    assert res["v_design"].notna().all() and res.loc[2, "v_design"] != res.loc[0, "v_design"]
+
+
+def test_without_a_design_table_there_is_no_v_design(tmp_path, capsys):
+    from crosscheck.sweep.outputs import default_metrics
+
+    scenario = load_scenario(VERIFICATION / "no_apparent_mass.toml")
+    assert scenario.design is None and "v_design" not in default_metrics(scenario)
+    assert "v_design" in default_metrics(load_scenario(PAPER))
+    argv = ["sweep", str(VERIFICATION / "no_apparent_mass.toml"), "--out", str(tmp_path)]
+    code = main([*argv, "--vary", "riser.length=1,2", "--metrics", "v_design,peak_tension"])
+    err = capsys.readouterr().err
+    assert code == 2 and len(err.strip().splitlines()) == 1
+    assert "--metrics: metric = 'v_design'" in err and "no [design] table" in err
+
+
+# ----------------------------------------------------------------------------- the user's files
+TINY = ["riser.length=1.0,1.2"]
+
+
+def _sweep_cli(out, *extra, vary=TINY):
+    argv = ["sweep", str(PAPER), "--set", SHORT[0], "--out", str(out), "--no-plots"]
+    return main([*argv, *sum([["--vary", v] for v in vary], []), *extra])
+
+
+def _one_line_error(capsys, *words):
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1, err
+    for w in words:
+        assert w in err, err
+
+
+def test_out_that_is_a_file_is_a_one_line_error(tmp_path, capsys):
+    (tmp_path / "f").write_text("mine")
+    assert _sweep_cli(tmp_path / "f") == 2
+    _one_line_error(capsys, "is a file, not a directory")
+    assert (tmp_path / "f").read_text() == "mine"
+
+
+@pytest.mark.parametrize("name", ["summary.html", "indices.csv", "results.parquet", "plots/a.png"])
+def test_a_users_file_under_a_sweep_output_name_is_never_overwritten(name, tmp_path, capsys):
+    mine = tmp_path / name
+    mine.parent.mkdir(parents=True, exist_ok=True)
+    mine.write_text("the user's own")
+    assert _sweep_cli(tmp_path) == 2
+    _one_line_error(capsys, name, "not written by a sweep", "move it away")
+    assert mine.read_text() == "the user's own"
+    assert not (tmp_path / "sweep.json").exists()  # refused before anything was written
+
+
+def test_a_sweep_keeps_other_files_and_refuses_its_own_once_changed(pool, short, tmp_path):
+    from crosscheck.sweep.store import StoreError
+
+    (tmp_path / "thesis.tex").write_text("mine")
+    design = make_design(short, TINY, "oat")
+    study = run_study(short, design, tmp_path, pool, progress=False)
+    assert (tmp_path / "thesis.tex").read_text() == "mine"
+    recorded = json.loads((tmp_path / "sweep.json").read_text())["files"]
+    assert {"summary.html", "indices.csv", "results.parquet", "design.parquet"} <= set(recorded)
+    assert "plots/tornado_lagrange.png" in recorded
+    # resuming the same sweep rewrites its own files...
+    again = run_study(short, design, tmp_path, pool, progress=False, resume=True)
+    assert again.run.runs_computed == 0 and study.summary.exists()
+    # ... but not one the user has edited since
+    study.summary.write_text("my notes on the sweep")
+    with pytest.raises(StoreError, match="summary.html not written by a sweep there"):
+        run_study(short, design, tmp_path, pool, progress=False, resume=True)
+    assert study.summary.read_text() == "my notes on the sweep"
+
+
+def test_parts_without_sweep_json_carry_their_sweeps_digest(pool, short, tmp_path, capsys):
+    design = make_design(short, TINY, "grid")
+    run_study(short, design, tmp_path, pool, progress=False, plots=False)
+    (tmp_path / "sweep.json").unlink()
+    for name in ("results.parquet", "design.parquet", "summary.html"):
+        (tmp_path / name).unlink()
+    # another sweep does not take these parts as its own
+    assert _sweep_cli(tmp_path, "--resume", vary=["riser.length=1.0,1.4"]) == 2
+    _one_line_error(capsys, "a part of another sweep", "choose another --out")
+    # the same sweep continues from them
+    again = run_study(short, design, tmp_path, pool, progress=False, plots=False, resume=True)
+    assert again.run.runs_computed == 0 and len(again.results) == 3
+
+
+@pytest.mark.parametrize("damage", ["truncate", "empty", "manifest"])
+def test_corrupt_parts_and_sweep_json_are_one_line_errors(damage, pool, short, tmp_path, capsys):
+    design = make_design(short, TINY, "grid")
+    run_study(short, design, tmp_path, pool, progress=False, plots=False)
+    part = sorted((tmp_path / "parts").glob("part-*.parquet"))[0]
+    if damage == "truncate":
+        part.write_bytes(part.read_bytes()[:100])
+    elif damage == "empty":
+        part.write_bytes(b"")
+    else:
+        (tmp_path / "sweep.json").write_text('{"identity": {"meth')
+    assert _sweep_cli(tmp_path, "--resume") == 2
+    if damage == "manifest":
+        _one_line_error(capsys, "sweep.json: corrupt sweep manifest")
+    else:
+        _one_line_error(capsys, part.name, "corrupt or truncated sweep part", "move it out")
+
+
+# ----------------------------------------------------------------------------- limits in time
+class _Looping:
+    """A backend that never finishes, checking the deadline as the integrator's loop does."""
+
+    name = "looping"
+
+    def run(self, scenario):
+        from crosscheck import deadline
+
+        while True:
+            deadline.check()
+
+
+class _Quick:
+    """A backend that returns at once a trajectory with one event."""
+
+    name = "quick"
+
+    def run(self, scenario):
+        from crosscheck.trajectory import COLUMNS, Trajectory
+
+        data = pd.DataFrame({c: [0.0, 1.0] for c in COLUMNS})
+        return Trajectory(data, {"events": {"peak_tension": {"tension": 42.0}}, "warnings": []})
+
+
+def test_a_run_past_its_time_limit_fails_in_one_line_and_the_sweep_goes_on(short, monkeypatch):
+    import crosscheck.sweep.worker as worker
+
+    fakes = {"looping": _Looping(), "quick": _Quick()}
+    monkeypatch.setattr(worker, "get_backend", fakes.__getitem__)
+    monkeypatch.setattr(worker, "_CONTEXTS", {})
+    chunk = worker.Chunk(
+        short.to_dict(),
+        short.source,
+        ("peak_tension",),
+        ((1, {"riser.length": 1.2}, ("looping", "quick")), (2, {}, ("looping", "quick"))),
+        timeout=0.05,
+    )
+    rows = worker.run_chunk(chunk)  # the warm-up of "looping" is bounded too
+    by = {(r["case"], r["backend"]): r for r in rows}
+    assert len(rows) == 4
+    for case in (1, 2):
+        late, ok = by[(case, "looping")], by[(case, "quick")]
+        assert late["status"] == "failed" and math.isnan(late["peak_tension"])
+        assert late["error"] == "looping: did not finish within the time limit of 0.05 s"
+        assert ok["status"] == "ok" and ok["peak_tension"] == 42.0
+
+
+@pytest.mark.parametrize("value", ["0", "-1", "nan", "inf"])
+def test_timeout_must_be_a_positive_number(value, tmp_path, capsys):
+    assert _sweep_cli(tmp_path, "--timeout", value) == 2
+    _one_line_error(capsys, "--timeout", "positive number of seconds")
+
+
+PARENT = """
+import sys, time
+from crosscheck.sweep.executor import open_executor
+with open_executor("processes", workers=1) as pool:
+    pid = pool.executor.submit(__import__("os").getpid).result()
+    print(pid, flush=True)
+    pool.executor.submit(time.sleep, 600).result()
+"""
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"  # a zombie has exited
+    except FileNotFoundError:
+        return False
+
+
+@pytest.mark.skipif(not __import__("os").path.isdir("/proc"), reason="needs /proc")
+def test_workers_exit_when_the_sweep_process_is_killed(tmp_path):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    env = {**os.environ, "PYTHONPATH": str(PAPER.parents[1])}
+    parent = subprocess.Popen(
+        [sys.executable, "-c", PARENT], stdout=subprocess.PIPE, text=True, env=env
+    )
+    try:
+        worker = int(parent.stdout.readline())
+        assert _alive(worker)
+        os.kill(parent.pid, signal.SIGKILL)
+        parent.wait()
+        # the watchdog polls every 0.5 s; the generous bound only guards against a hang
+        for _ in range(1200):
+            if not _alive(worker):
+                break
+            time.sleep(0.05)
+        assert not _alive(worker), "the worker outlived the sweep's process"
+    finally:
+        parent.kill()
+        if _alive(worker if "worker" in locals() else -1):
+            os.kill(worker, signal.SIGKILL)
+
+
+# ----------------------------------------------------------------------------- summary, units
+def _indices(method, rows):
+    from crosscheck.sweep.design import Design
+
+    design = Design(method, (), pd.DataFrame(), 8, 1)
+    frame = pd.DataFrame([{"backend": "lagrange", "metric": "v_stop", **r} for r in rows])
+    return design, frame
+
+
+@pytest.mark.parametrize(
+    "s1, conf, words",
+    [
+        (1.48, 0.1, "S1(a) = 1.48 ± 0.1 outside [0, 1] by more than the 95% interval"),
+        (-0.05, 0.02, "S1(a) = -0.05 ± 0.02 outside [0, 1]"),
+        (0.5, 0.3, "intervals wider than ±0.2: S1(a) = 0.5 ± 0.3"),
+        (1.48, 0.67, "intervals wider than ±0.2: S1(a) = 1.48 ± 0.67"),
+        (1.02, 0.05, None),  # above 1, but within its interval: sampling error
+    ],
+)
+def test_sobol_warnings(s1, conf, words):
+    from crosscheck.sweep.indices import index_warnings
+
+    design, frame = _indices(
+        "sobol", [{"parameter": "a", "S1": s1, "S1_conf": conf, "ST": 0.5, "ST_conf": 0.01}]
+    )
+    lines = index_warnings(design, frame)
+    if words is None:
+        assert lines == []
+    else:
+        assert len(lines) == 1 and words in lines[0] and "too few samples (--samples 8)" in lines[0]
+
+
+def test_morris_warns_of_wide_intervals():
+    from crosscheck.sweep.indices import index_warnings
+
+    row = {"parameter": "a", "mu": 1.0, "mu_star": 1.0, "sigma": 0.1}
+    design, wide = _indices("morris", [{**row, "mu_star_conf": 0.8}])
+    assert "wider than 50% of μ*" in index_warnings(design, wide)[0]
+    design, narrow = _indices("morris", [{**row, "mu_star_conf": 0.1}])
+    assert index_warnings(design, narrow) == []
+
+
+def test_a_sobol_sweep_of_8_samples_warns_in_the_summary(pool, vertical, tmp_path):
+    # issue 16: --samples 8 gave S1 = 1.48 for the canopy area with no warning
+    design = make_design(vertical, INDICES_VARY, "sobol", samples=8)
+    study = run_study(vertical, design, tmp_path, pool, metrics=["v_stop"], progress=False)
+    s1 = study.indices.set_index("parameter").loc["parachute.reference_area", "S1"]
+    assert s1 > 1.2  # the estimator's artefact this warning is for
+    assert len(study.warnings) == 1 and "too few samples (--samples 8)" in study.warnings[0]
+    page = study.summary.read_text()
+    assert "cannot be trusted" in page and "dimensionless fractions" in page
+    assert list(study.indices.columns[:3]) == ["backend", "metric", "index_unit"]
+    assert set(study.indices["index_unit"]) == {"1"}
+
+
+def test_text_columns_are_left_aligned_and_parameters_have_units(grid_study):
+    page = grid_study.summary.read_text()
+    assert '<td class="text">parachute.reference_area</td><td class="text">m²</td>' in page
+    assert '<td class="num">' in page and ".text { text-align: left; }" in page
+
+
+def test_every_numeric_scenario_key_has_a_unit():
+    from crosscheck.scenario import _SCHEMA
+    from crosscheck.sweep.units import PARAMETER_UNITS, parameter_label
+
+    numeric = {
+        f"{section}.{key}"
+        for section, table in _SCHEMA.items()
+        for key, (kind, _) in table.items()
+        if kind in ("float", "floats")
+    }
+    assert numeric == set(PARAMETER_UNITS)
+    assert parameter_label("riser.length") == "riser.length (m)"
+    assert parameter_label("parachute.apparent_mass.k11") == "parachute.apparent_mass.k11 (–)"
+    assert parameter_label("solver.lagrange.rtol") == "solver.lagrange.rtol"
+
+
+def test_sweep_help_shows_single_percent_signs(capsys):
+    with pytest.raises(SystemExit):
+        main(["sweep", "--help"])
+    out = capsys.readouterr().out
+    assert "±10%" in out and "%%" not in out and "--timeout" in out

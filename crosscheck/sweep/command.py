@@ -2,7 +2,7 @@
 
     crosscheck sweep SCENARIO --vary KEY=SPEC [--vary ...] [--method grid|oat|morris|sobol]
         [--samples N] [--backends lagrange,...] [--metrics ...] [--executor processes|dask]
-        [--scheduler ADDRESS] [--workers N] [--out DIR] [--resume]
+        [--scheduler ADDRESS] [--workers N] [--timeout SECONDS] [--out DIR] [--resume]
 
 Writes DIR/results.parquet (one row per case and backend: parameters, metrics, status,
 error, wall time), DIR/summary.html with its figures in DIR/plots/, and DIR/indices.csv.
@@ -11,12 +11,13 @@ error, wall time), DIR/summary.html with its figures in DIR/plots/, and DIR/indi
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 
 from ..scenario import load_scenario
 from .design import DEFAULT_SAMPLES, METHODS
 from .executor import EXECUTORS, ExecutorError, open_executor
-from .outputs import DEFAULT_METRICS, METRICS
+from .outputs import DEFAULT_METRICS, METRICS, default_metrics
 
 __all__ = ["add_parser", "run"]
 
@@ -29,7 +30,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         description="Run a scenario over varied parameters with one or more backends, locally "
         "or on Dask; write DIR/results.parquet and DIR/summary.html.",
         epilog="SPEC: a list 0.05,0.06,0.07 | a range start:stop:count 0.05:0.08:7 | a band "
-        "around the scenario's value ±10%% (or +-10%%; ±10%%:5 for 5 grid levels).  Metrics: "
+        "around the scenario's value ±10% (or +-10%; ±10%:5 for 5 grid levels).  Metrics: "
         + ", ".join(f"{k} ({m.unit})" for k, m in METRICS.items())
         + ".",
     )
@@ -69,8 +70,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--backends", default="lagrange", help="comma-separated backend names")
     p.add_argument(
         "--metrics",
-        default=",".join(DEFAULT_METRICS),
-        help="comma-separated metrics (default: %(default)s)",
+        default=None,
+        help=f"comma-separated metrics (default: {','.join(DEFAULT_METRICS)}; without "
+        "v_design for a scenario with no [design] table)",
     )
     p.add_argument(
         "--executor",
@@ -98,6 +100,14 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         help="cases per task (default 1: each case is stored as soon as it "
         "finishes; larger chunks lose their unfinished part on a kill)",
     )
+    p.add_argument(
+        "--timeout",
+        type=float,
+        default=None,
+        metavar="SECONDS",
+        help="time limit of each run (case × backend); a run past it is recorded as "
+        "failed and the sweep goes on (default: none)",
+    )
     p.add_argument("--out", default="sweep", help="output directory (default: sweep)")
     p.add_argument(
         "--resume",
@@ -120,11 +130,14 @@ def run(args) -> int:
     from .store import StoreError, SweepStore
     from .study import check_names, identity, make_design, run_study
 
-    backends, metrics = _names(args.backends), _names(args.metrics)
-    check_names(backends, metrics)
     if args.chunk is not None and args.chunk < 1:
         raise UsageError(f"--chunk {args.chunk}: must be at least 1")
+    if args.timeout is not None and not (math.isfinite(args.timeout) and args.timeout > 0):
+        raise UsageError(f"--timeout {args.timeout!r}: must be a positive number of seconds")
     scenario = load_scenario(args.scenario, args.overrides)
+    backends = _names(args.backends)
+    metrics = list(default_metrics(scenario)) if args.metrics is None else _names(args.metrics)
+    check_names(backends, metrics, scenario)
     design = make_design(scenario, args.vary, args.method, args.samples, args.seed)
     kind = args.executor or ("dask" if args.scheduler else "processes")
     n_cases = len(design.cases)
@@ -146,6 +159,7 @@ def run(args) -> int:
                 resume=args.resume,
                 chunk=args.chunk,
                 plots=not args.no_plots,
+                timeout=args.timeout,
             )
     except (ExecutorError, StoreError) as exc:
         raise UsageError(str(exc)) from None
@@ -162,6 +176,8 @@ def run(args) -> int:
         + (f"; skipped {r.runs_before} finished" if r.runs_before else "")
     )
     print(f"  {study.summary.parent / 'results.parquet'}, {study.summary}")
+    for line in study.warnings:
+        print(f"warning: {line}", file=sys.stderr)
     if failed:
         first = res[res["status"] == "failed"].iloc[0]
         print(f"  first failure: case {first['case']} ({first['backend']}): {first['error']}")
