@@ -92,7 +92,7 @@ def test_a_scenario_without_design_needs_altitude_and_speed(copy, capsys):
 @pytest.mark.parametrize(
     "extra, words",
     [
-        (["--speed", "-5"], "--speed = -5.0: must lie in"),
+        (["--speed", "-5"], "--speed = -5.0: must be positive"),
         (["--speed", "nan"], "--speed = nan"),
         (["--altitude", "1e9"], "--altitude = 1000000000.0: must lie in"),
         (["--low", "41", "--high", "38"], "need --low < --high"),

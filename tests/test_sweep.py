@@ -318,7 +318,7 @@ def test_a_failing_case_is_recorded_and_the_others_finish(pool, short, tmp_path)
     assert res.loc[bad_length, "status"] == "failed"
     assert (
         "riser.length" in res.loc[bad_length, "error"]
-        and "must lie in (0, 1000]" in res.loc[bad_length, "error"]
+        and "positive" in res.loc[bad_length, "error"]
     )
     assert res.loc[bad_step, "status"] == "failed" and "lagrange" in res.loc[bad_step, "error"]
     assert "\n" not in res.loc[bad_step, "error"]
