@@ -22,6 +22,9 @@ try:
 except PackageNotFoundError:  # pragma: no cover - a source tree that was never installed
     __version__ = "0+unknown"
 
+# the submodule crosscheck.compare is loaded here, before the function of the same name below
+# replaces it as the package's attribute (a later import finds it loaded and leaves that be)
+from . import compare as _comparison  # noqa: E402
 from .errors import (  # noqa: E402
     BackendError,
     CrosscheckError,
@@ -37,7 +40,7 @@ __all__ = [
     "load_scenario",
     "Scenario",
     "run",
-    "backends",
+    "backend_names",
     "compare",
     "Trajectory",
     "CrosscheckError",
@@ -48,7 +51,7 @@ __all__ = [
 ]
 
 
-def backends() -> list[str]:
+def backend_names() -> list[str]:
     """The names of the registered backends."""
     from .backends import REGISTRY
 
@@ -71,6 +74,4 @@ def run(scenario: Scenario | str, backend: str = "lagrange", **settings) -> Traj
 def compare(trajectory: Trajectory, reference: Trajectory):
     """Metrics of ``trajectory`` against ``reference`` on their common time grid, per channel
     (:func:`crosscheck.compare.compare`)."""
-    from .compare import compare as _compare
-
-    return _compare(trajectory, reference)
+    return _comparison.compare(trajectory, reference)

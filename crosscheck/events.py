@@ -7,7 +7,8 @@
   with the opening-load factor peak / (q_d·CTp·Sp), q_d = ½ρ v_d² the dynamic pressure of
   the projectile's airspeed at deployment, and Pflanz's closed-form factor for the same
   ballistic parameter (:mod:`crosscheck.physics.opening`).
-- ``snatch_load`` (elastic riser): the first peak of the tension after line stretch.
+- ``snatch_load`` (elastic riser): the first peak of the tension after line stretch, at the
+  vertex of the parabola through the three samples around it.
 
 Peaks are found on the samples, joined with the backend's finer series of the opening window
 where it gives one (:attr:`crosscheck.backends.base.RawSolution.fine`): an opening that lasts
@@ -24,6 +25,20 @@ import numpy as np
 from .physics import params as P
 from .physics.atmosphere import density
 from .physics.opening import ballistic_parameter, dynamic_pressure, pflanz_factor
+
+
+def refined(t: np.ndarray, tension: np.ndarray, i: int) -> tuple[float, float]:
+    """(t, T) at the vertex of the parabola through samples i − 1, i, i + 1 (the sample itself
+    at an end or where the three do not bracket a maximum)."""
+    if 0 < i < len(t) - 1:
+        (t0, t1, t2), (f0, f1, f2) = t[i - 1 : i + 2], tension[i - 1 : i + 2]
+        d1, d2 = (f1 - f0) / (t1 - t0), (f2 - f1) / (t2 - t1)
+        curvature = (d2 - d1) / (t2 - t0)
+        if curvature < 0.0 and f1 >= f0 and f1 >= f2:
+            tv = 0.5 * (t0 + t1) - d1 / (2.0 * curvature)
+            if t0 <= tv <= t2:
+                return float(tv), float(f1 + d1 * (tv - t1) + curvature * (tv - t0) * (tv - t1))
+    return float(t[i]), float(tension[i])
 
 
 def first_peak(tension: np.ndarray) -> int:
@@ -74,7 +89,8 @@ def load_events(
     opening_from = 0
     if scenario.riser.elastic:
         k = first_peak(tension)
-        out["snatch_load"] = {"t": float(t[k]), "tension": float(tension[k])}
+        tk, value = refined(t, tension, k)  # a smooth peak: the parabola through it
+        out["snatch_load"] = {"t": tk, "tension": value}
         # the opening load is the largest tension after the snatch's first trough
         falls = np.nonzero(np.diff(tension[k:]) > 0.0)[0]
         opening_from = k + int(falls[0]) if falls.size else k

@@ -390,8 +390,9 @@ def specialize(fun, events, *, cache: bool = True) -> Kernel:
     copy's name carries a digest of the two functions' source, so that two different
     right-hand sides never share a cache entry.
     """
-    source = "".join(inspect.getsource(f.py_func) for f in (fun, events))
-    key = f"{fun.py_func.__module__}.{fun.py_func.__qualname__}:{source}"
+    funcs = [getattr(f, "py_func", f) for f in (fun, events)]  # plain with NUMBA_DISABLE_JIT
+    source = "".join(inspect.getsource(f) for f in funcs)
+    key = f"{funcs[0].__module__}.{funcs[0].__qualname__}:{source}"
     tag = hashlib.sha256(key.encode()).hexdigest()[:12]
     g = dict(globals())
     g["fun"], g["events"] = fun, events
@@ -403,7 +404,7 @@ def specialize(fun, events, *, cache: bool = True) -> Kernel:
         copy.__module__ = __name__
         made[name] = g[name] = njit(cache=cache)(copy)
     return Kernel(
-        name=f"{fun.py_func.__qualname__}/{tag}", fun=fun, events=events, run=made["_integrate"]
+        name=f"{funcs[0].__qualname__}/{tag}", fun=fun, events=events, run=made["_integrate"]
     )
 
 

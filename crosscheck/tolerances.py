@@ -188,3 +188,81 @@ DRIFT_LIMIT = MappingProxyType(
         "pymunk": 1e-4,
     }
 )
+
+# The verification cases of MODEL.md §10 (models/verification/), per backend.  An empty row
+# means the backend makes no claim yet.
+#   opening_speed, opening_tension        inflation_closed_form (k11 = 0): relative error of
+#                                         v_b, and of the tension relative to its peak
+#   quadrature_speed, quadrature_tension  inflation_quadrature (k11 > 0), likewise
+#   snatch_peak, snatch_half_period       snatch: the tension curve's error relative to the
+#                                         peak Δv√(kμ), and the slack onset's relative error
+#   galilean_position_m                   galilean_wind: |r_b − (r_b,still + w0 (t − t_d))|, m
+#   galilean_tension                      its tension against the still-air run's, of the peak
+#   ladder_rigid_tension                  stiffness_ladder at k = 1e7 N/m (damping ratio 0.5):
+#                                         tension against the rigid riser's, of the peak, after
+#                                         ten axial time constants
+EXTENSION_VERIFICATION = MappingProxyType(
+    {
+        "lagrange": {
+            "opening_speed": 1e-8,
+            "opening_tension": 1e-8,
+            "quadrature_speed": 1e-8,
+            "quadrature_tension": 1e-8,
+            "snatch_peak": 1e-8,
+            "snatch_half_period": 1e-8,
+            "galilean_position_m": 1e-8,
+            "galilean_tension": 1e-9,
+            "ladder_rigid_tension": 1e-5,
+        },
+        "newton": {
+            "opening_speed": 1e-8,
+            "opening_tension": 1e-8,
+            "quadrature_speed": 1e-8,
+            "quadrature_tension": 1e-8,
+            "snatch_peak": 1e-8,
+            "snatch_half_period": 1e-8,
+            "galilean_position_m": 1e-8,
+            "galilean_tension": 1e-9,
+            "ladder_rigid_tension": 1e-5,
+        },
+        "point-mass": {
+            "opening_speed": 1e-8,
+            "galilean_position_m": 1e-8,
+        },
+        "symbolic": {},
+        "exudyn": {},
+        "exudyn-tree": {},
+        "pymunk": {},
+    }
+)
+
+# Agreement with the reference backend on the paper's case with MODEL.md §10's extensions,
+# over the whole descent: metric -> limit (position_m, tension_rel_peak as in AGREEMENT;
+# riser_length_m: max |d − d_ref|; load_rel_peak: the snatch and opening loads, located on
+# the backends' fine opening series, relative to the peak).  A backend missing from a
+# scenario's table (or not applicable to it) makes no claim.
+EXTENSION_AGREEMENT = MappingProxyType(
+    {
+        "zhu_liu_2009_inflation": {
+            "newton": {"position_m": 1e-4, "tension_rel_peak": 1e-4, "load_rel_peak": 1e-4},
+            "point-mass": {"position_m": 2.0},
+        },
+        "zhu_liu_2009_opening": {
+            "newton": {
+                "position_m": 1e-4,
+                "tension_rel_peak": 1e-4,
+                "riser_length_m": 1e-6,
+                "load_rel_peak": 1e-4,
+            },
+        },
+        "zhu_liu_2009_wind": {
+            "newton": {"position_m": 1e-4, "tension_rel_peak": 1e-4},
+            "point-mass": {"position_m": 2.0},
+        },
+    }
+)
+
+
+def extension_tolerance(backend: str, check: str) -> float | None:
+    """The declared §10 tolerance, or None when the backend makes no claim for that check."""
+    return EXTENSION_VERIFICATION.get(backend, {}).get(check)

@@ -116,3 +116,171 @@ def momentum_x(columns, p: np.ndarray) -> np.ndarray:
     vx, vy = columns["dx_p"], columns["dy_p"]
     ve, vn = vx * c - vy * s, vx * s + vy * c
     return p[P.MP] * vx + a11 * ve * c + a22 * vn * s + p[P.MB] * columns["vx_b"]
+
+
+# ----------------------------------------------------------------------------- MODEL.md §10
+@dataclass(frozen=True)
+class Opening:
+    """The analytic opening of MODEL.md §10.1: constant density, no gravity, no projectile
+    drag, a rigid riser, the velocity along the axis.
+
+    The system's momentum P = (mp + mb + a11(τ))·v obeys dP/dτ = −½ρ·CTp·Sp·s(τ)·v², so
+    1/P(τ) = 1/P(0) + ∫₀^τ ½ρ·CTp·Sp·s/(mp + mb + a11)² dτ' (a quadrature; closed form when
+    a11 = 0), and the tension is mb·|dv/dτ| (B feels nothing else).
+    """
+
+    t0: float
+    v0: float
+    mass: float  # mp + mb, kg
+    mb: float
+    k: float  # ½ρ·CTp·Sp, kg/m
+    a11_full: float  # the full canopy's a11, kg (0: the closed form)
+    s0: float
+    j: float
+    fill_time: float
+
+    def area(self, tau: np.ndarray) -> np.ndarray:
+        x = np.clip(np.asarray(tau, dtype=float) / self.fill_time, 0.0, 1.0)
+        return np.where(np.asarray(tau) >= self.fill_time, 1.0, self.s0 + (1 - self.s0) * x**self.j)
+
+    def _inertia(self, tau):
+        return self.mass + self.a11_full * self.area(tau) ** 1.5
+
+    def _inverse_momentum(self, tau: float) -> float:
+        from scipy.integrate import quad
+
+        def f(t):
+            return self.k * float(self.area(t)) / float(self._inertia(t)) ** 2
+
+        p0 = self._inertia(0.0) * self.v0
+        if tau <= self.fill_time:
+            integral = quad(f, 0.0, tau, epsabs=0, epsrel=1e-13, limit=200)[0]
+        else:
+            integral = quad(f, 0.0, self.fill_time, epsabs=0, epsrel=1e-13, limit=200)[0]
+            integral += quad(f, self.fill_time, tau, epsabs=0, epsrel=1e-13, limit=200)[0]
+        return 1.0 / float(p0) + integral
+
+    def speed(self, t: np.ndarray) -> np.ndarray:
+        """v(t), m/s."""
+        tau = np.asarray(t, dtype=float) - self.t0
+        if self.a11_full == 0.0:
+            x = np.clip(tau / self.fill_time, 0.0, 1.0)
+            filling = self.s0 * x + (1 - self.s0) * x ** (self.j + 1) / (self.j + 1)
+            integral = np.where(
+                tau < self.fill_time,
+                self.fill_time * filling,
+                self.fill_time * (self.s0 + (1 - self.s0) / (self.j + 1)) + (tau - self.fill_time),
+            )
+            return 1.0 / (1.0 / self.v0 + self.k * integral / self.mass)
+        return np.array(
+            [
+                1.0 / (self._inverse_momentum(float(x)) * float(self._inertia(x)))
+                for x in np.atleast_1d(tau)
+            ]
+        )
+
+    def tension(self, t: np.ndarray) -> np.ndarray:
+        """T(t) = −mb·dv/dt, N: dv/dt from dP/dt = −k s v² and the inertia's rate."""
+        tau = np.asarray(t, dtype=float) - self.t0
+        v = self.speed(t)
+        s = self.area(tau)
+        m = self._inertia(tau)
+        x = np.clip(tau / self.fill_time, 0.0, 1.0)
+        ds = np.where(
+            tau < self.fill_time, (1 - self.s0) * self.j * x ** (self.j - 1) / self.fill_time, 0.0
+        )
+        dm = self.a11_full * 1.5 * np.sqrt(s) * ds
+        dv = (-self.k * s * v * v - dm * v) / m
+        return -self.mb * dv
+
+
+def opening(scenario) -> Opening:
+    """The analytic opening of a verification scenario (see :class:`Opening`)."""
+    if scenario.environment.atmosphere != "constant" or scenario.environment.g != 0.0:
+        raise ValueError("the analytic opening needs a constant atmosphere and no gravity")
+    if scenario.inflation is None or scenario.inflation.fill_time is None:
+        raise ValueError("the analytic opening needs an [inflation] table with a fill_time")
+    start = deployment_state(scenario)
+    p = P.pack(scenario)
+    rho = p[P.DENSITY]
+    inf = scenario.inflation
+    return Opening(
+        t0=start.time,
+        v0=math.hypot(start.vx, start.vy),
+        mass=p[P.MP] + p[P.MB],
+        mb=p[P.MB],
+        k=0.5 * rho * p[P.CTP] * p[P.SP],
+        a11_full=apparent_mass(rho, p)[0],
+        s0=inf.initial_area_fraction,
+        j=inf.area_exponent,
+        fill_time=inf.fill_time,
+    )
+
+
+@dataclass(frozen=True)
+class Snatch:
+    """The undamped snatch of MODEL.md §10.2: T(τ) = Δv·√(k·μ)·sin(ωτ) for 0 ≤ τ ≤ π/ω, then
+    a slack riser; μ = mp·mb/(mp + mb), ω = √(k/μ)."""
+
+    t0: float
+    dv: float
+    k: float
+    mu: float
+
+    @property
+    def omega(self) -> float:
+        return math.sqrt(self.k / self.mu)
+
+    @property
+    def peak(self) -> float:
+        return self.dv * math.sqrt(self.k * self.mu)
+
+    @property
+    def half_period(self) -> float:
+        return math.pi / self.omega
+
+    def tension(self, t: np.ndarray) -> np.ndarray:
+        tau = np.asarray(t, dtype=float) - self.t0
+        return np.where(
+            (tau >= 0) & (tau <= self.half_period),
+            self.peak * np.sin(self.omega * np.clip(tau, 0, None)),
+            0.0,
+        )
+
+
+def snatch(scenario) -> Snatch:
+    """The analytic snatch of a verification scenario (see :class:`Snatch`)."""
+    r = scenario.riser
+    if not r.elastic or r.damping != 0.0:
+        raise ValueError("the analytic snatch needs an undamped elastic riser")
+    mp, mb = scenario.parachute.mass, scenario.projectile.mass
+    start = deployment_state(scenario)
+    return Snatch(t0=start.time, dv=r.snatch_speed, k=r.stiffness, mu=mp * mb / (mp + mb))
+
+
+def galilean_counterpart(scenario):
+    """The still-air scenario whose motion relative to the air is ``scenario``'s: no wind,
+    and the deployment velocity minus the constant wind w0 (MODEL.md §10.3).
+
+    Returns (still-air scenario, w0).  The wind run's positions are the still run's plus
+    w0·(t − t_d); its tension is the same.
+    """
+    w = scenario.wind
+    if w is None or w.profile != "constant" or w.gust is not None or scenario.deployment is None:
+        raise ValueError("the Galilean check needs a constant wind, no gust and a [deployment]")
+    data = scenario.to_dict()
+    data.pop("wind")
+    data["deployment"]["vx"] -= w.speed
+    data["meta"]["name"] = scenario.meta.name + "_still"
+    from .scenario import scenario_from_dict
+
+    return scenario_from_dict(data, scenario.source), w.speed
+
+
+def rigid_counterpart(scenario):
+    """The same scenario with the rigid riser (for the convergence of the elastic one)."""
+    data = scenario.to_dict()
+    data["riser"] = {"length": scenario.riser.length}
+    from .scenario import scenario_from_dict
+
+    return scenario_from_dict(data, scenario.source)

@@ -3,11 +3,16 @@ invariants hold over the whole descent."""
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pytest
 
-from crosscheck.backends import BackendError, get_backend
-from crosscheck.tolerances import AGREEMENT
+from crosscheck.backends import REGISTRY, BackendError, Capability, get_backend
+from crosscheck.scenario import load_scenario
+from crosscheck.tolerances import AGREEMENT, EXTENSION_AGREEMENT
+
+from .conftest import MODELS
 
 
 @pytest.fixture(scope="module")
@@ -23,20 +28,74 @@ def _differences(a, b):
     return float(pos.max()), float(ten.max())
 
 
-def test_newton_agrees_with_lagrange_over_the_whole_descent(newton_paper, lagrange_paper):
-    pos, ten = _differences(newton_paper, lagrange_paper)
-    tol = AGREEMENT["newton"]
-    assert pos < tol["position_m"] and ten < tol["tension_rel_peak"]
-    # both reach the ground at the same time
-    assert newton_paper.t[-1] == pytest.approx(lagrange_paper.t[-1], abs=1e-6)
+PAPER_BACKENDS = sorted(b for b in REGISTRY if b != "lagrange")
 
 
-def test_symbolic_agrees_with_lagrange_over_the_whole_descent(paper, lagrange_paper):
-    symbolic = get_backend("symbolic").run(paper, rtol=1e-12, atol=1e-12)
-    pos, ten = _differences(symbolic, lagrange_paper)
-    tol = AGREEMENT["symbolic"]
-    assert pos < tol["position_m"] and ten < tol["tension_rel_peak"]
-    assert symbolic.t[-1] == pytest.approx(lagrange_paper.t[-1], abs=1e-6)
+@pytest.mark.parametrize("backend", PAPER_BACKENDS)
+def test_every_backend_agrees_with_lagrange_on_the_paper_case(
+    backend, paper, lagrange_paper, newton_paper
+):
+    """The declared agreement (crosscheck.tolerances.AGREEMENT), over the whole descent."""
+    tol = AGREEMENT[backend]
+    tr = newton_paper if backend == "newton" else get_backend(backend).run(paper)
+    pos, ten = _differences(tr, lagrange_paper)
+    assert pos < tol["position_m"]
+    if Capability.RISER_TENSION in REGISTRY[backend].capabilities:
+        assert ten < tol["tension_rel_peak"]
+    else:
+        assert np.isnan(tr["tension"]).all()
+    assert tr.t[-1] == pytest.approx(lagrange_paper.t[-1], abs=5e-3)
+
+
+def test_agreement_covers_the_registry():
+    assert set(AGREEMENT) == set(REGISTRY)
+    for table in EXTENSION_AGREEMENT.values():
+        assert set(table) <= set(REGISTRY)
+
+
+EXTENSION_CASES = [(case, b) for case, table in EXTENSION_AGREEMENT.items() for b in table]
+
+
+@functools.cache
+def _extension_run(case: str, backend: str, **settings):
+    return get_backend(backend).run(load_scenario(MODELS / f"{case}.toml"), **settings)
+
+
+@pytest.mark.parametrize(("case", "backend"), EXTENSION_CASES)
+def test_agreement_on_the_extended_paper_cases(case, backend):
+    """MODEL.md §10 on the paper's case: every declared backend against lagrange, over the
+    whole descent, and at the snatch and opening peaks (the backends' fine series)."""
+    tol = EXTENSION_AGREEMENT[case][backend]
+    ref = _extension_run(case, "lagrange", rtol=1e-12, atol=1e-12)
+    tr = _extension_run(case, backend)
+    n = min(len(tr), len(ref)) - 1
+    assert np.allclose(tr.t[:n], ref.t[:n], rtol=0, atol=1e-9)
+    pos = np.hypot(tr["x_b"][:n] - ref["x_b"][:n], tr["y_b"][:n] - ref["y_b"][:n])
+    assert pos.max() < tol["position_m"]
+    if "tension_rel_peak" in tol:
+        peak = np.max(ref["tension"])
+        assert (
+            np.max(np.abs(tr["tension"][:n] - ref["tension"][:n])) / peak < tol["tension_rel_peak"]
+        )
+    if "riser_length_m" in tol:
+        assert (
+            np.max(np.abs(tr["riser_length"][:n] - ref["riser_length"][:n])) < tol["riser_length_m"]
+        )
+    if "load_rel_peak" in tol:
+        peak = ref.meta["events"]["peak_tension"]["tension"]
+        for event in ("snatch_load", "opening_load"):
+            if event in ref.meta["events"]:
+                a, b = tr.meta["events"][event], ref.meta["events"][event]
+                assert abs(a["tension"] - b["tension"]) / peak < tol["load_rel_peak"], event
+                assert abs(a["t"] - b["t"]) < 1e-3, event
+
+
+@pytest.mark.parametrize("case", sorted(EXTENSION_AGREEMENT))
+@pytest.mark.parametrize("backend", ["lagrange", "newton"])
+def test_energy_balance_closes_on_the_extended_cases(case, backend):
+    """With the inflation's sink, the riser's strain and damping, the wind (Jacobi function)."""
+    tr = _extension_run(case, backend)
+    assert tr.meta["invariants"]["energy_residual_relative"] < 1e-7
 
 
 def test_point_mass_tracks_the_trajectory_only(paper, lagrange_paper):

@@ -120,3 +120,16 @@ def test_help_everywhere(capsys):
             main([*cmd, "--help"])
         assert exc.value.code == 0
     assert "usage" in capsys.readouterr().out
+
+
+def test_the_public_api_survives_the_submodule_of_the_same_name():
+    import crosscheck
+    import crosscheck.compare  # noqa: F401  (the submodule; must not shadow the function)
+
+    s = crosscheck.load_scenario(
+        crosscheck.__path__[0] + "/../models/verification/steady_descent.toml"
+    )
+    a, b = crosscheck.run(s, "lagrange"), crosscheck.run(s, "newton")
+    assert callable(crosscheck.compare)
+    assert crosscheck.compare(a, b).channels["position"].max_abs < 1e-6
+    assert "lagrange" in crosscheck.backend_names() and crosscheck.__version__

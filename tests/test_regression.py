@@ -34,7 +34,14 @@ from crosscheck.testing import assert_matches_reference, assert_trajectory_match
 from .conftest import PAPER, ROOT, VERIFICATION
 
 REFERENCE = ROOT / "reports" / "reference"
-SCENARIOS = {load_scenario(p).meta.name: p for p in [PAPER, *sorted(VERIFICATION.glob("*.toml"))]}
+SCENARIOS = {
+    load_scenario(p).meta.name: p
+    for p in [
+        PAPER,
+        *sorted(PAPER.parent.glob("zhu_liu_2009_*.toml")),
+        *sorted(VERIFICATION.glob("*.toml")),
+    ]
+}
 STORED = [(name, b) for name in SCENARIOS for b in stored_backends(REFERENCE, name)]
 FAST_BACKENDS = ("lagrange", "newton", "point-mass")
 AREA_1PCT = "parachute.reference_area=0.06262"  # 0.062 × 1.01
@@ -58,8 +65,13 @@ def _verdict(name: str, backend: str, *overrides: str):
 
 # ----------------------------------------------------------------------------- committed
 def test_the_paper_case_and_every_verification_case_have_references_for_the_fast_backends():
-    for name in SCENARIOS:
-        assert set(FAST_BACKENDS) <= set(stored_backends(REFERENCE, name)), name
+    from crosscheck.backends import REGISTRY
+    from crosscheck.backends.base import required_capabilities
+
+    for name, path in SCENARIOS.items():
+        need = required_capabilities(load_scenario(path))
+        applicable = {b for b in FAST_BACKENDS if need in REGISTRY[b].capabilities}
+        assert applicable <= set(stored_backends(REFERENCE, name)), name
     meta = read_reference(REFERENCE, "zhu_liu_2009", "lagrange").meta
     assert meta["output_step"] == read_tolerances(REFERENCE).output_step == 0.05
     assert (

@@ -131,4 +131,5 @@ def test_console_script_prints_no_traceback(tmp_path):
 @pytest.mark.parametrize("path", sorted(VERIFICATION.glob("*.toml")), ids=lambda p: p.stem)
 def test_verification_cases_load(path):
     s = load_scenario(path)
-    assert s.deployment is not None and s.environment.atmosphere == "constant"
+    assert s.deployment is not None or s.flight is not None
+    assert s.meta.name == path.stem

@@ -24,6 +24,7 @@ import numba
 import numpy as np
 from numba import njit
 
+from ..errors import BackendError
 from ..integrate import RECORD, SWITCH, TERMINAL, precompile, solve, specialize
 from ..physics import params as P
 from ..physics.energy import power_from
@@ -42,8 +43,9 @@ from .base import (
 )
 
 ZETA_OMEGA, OMEGA2 = P.N_PARAMS, P.N_PARAMS + 1  # Baumgarte gains, after the packed physics
-EVENT_KINDS = (TERMINAL, RECORD, SWITCH, TERMINAL)  # stop, design altitude, riser, closing
-RISER_EVENT, CLOSING_EVENT = 2, 3
+# stop, design altitude, riser taut/slack, closing, closest approach (d·ḋ from < 0 to > 0)
+EVENT_KINDS = (TERMINAL, RECORD, SWITCH, TERMINAL, SWITCH)
+RISER_EVENT, CLOSING_EVENT, APPROACH_EVENT = 2, 3, 4
 
 
 @njit(cache=True)
@@ -175,7 +177,7 @@ def rhs(t, y, p, out):
 
 @njit(cache=True)
 def events(t, y, p):
-    g = np.ones(4)
+    g = np.ones(5)
     g[0] = y[4] - p[P.STOP_ALTITUDE]
     g[1] = y[4] - p[P.DESIGN_ALTITUDE]
     if p[P.ELASTIC] != 0.0:
@@ -183,6 +185,9 @@ def events(t, y, p):
         value = switch_value(d, d_dot, p)
         g[2] = value if p[P.RISER_MODE] == P.TAUT else -value
         g[3] = d - 1e-3 * p[P.LC] if not closing_on_each_other(d, p) else -1.0
+        # d = |A − C| cannot go negative: bodies that pass through each other show only as a
+        # minimum of d, which a step can straddle; stop at every minimum and look there
+        g[4] = -d * d_dot
     return g
 
 
@@ -287,6 +292,18 @@ class NewtonBackend(Backend):
         y0, pp = self._setup(start, p, settings)
         sim = scenario.simulation
 
+        riser_mode = configurator(riser_of, RISER_EVENT)
+
+        def configure(params, t, y, cause):
+            if cause == APPROACH_EVENT:
+                d, _ = riser_of(y, params)
+                if closing_on_each_other(d, params):
+                    raise BackendError(
+                        f"the riser's length fell below 1e-3 of its unstretched length at "
+                        f"t = {t:.6g} s: the bodies close on each other"
+                    )
+            return riser_mode(params, t, y, cause)
+
         def run(t_end, dt_out):
             return solve(
                 KERNEL,
@@ -300,7 +317,7 @@ class NewtonBackend(Backend):
                 atol=settings.atol,
                 max_step=settings.max_step,
                 breakpoints=P.time_breakpoints(p),
-                configure=configurator(riser_of, RISER_EVENT),
+                configure=configure,
             )
 
         sol = run(start.time + sim.max_time, sim.output_step)

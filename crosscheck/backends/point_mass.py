@@ -5,8 +5,8 @@ bodies, ½ρ|u|²(CTp S(τ) + CDb Sb) along −û, ρ at the CM and u the CM's v
 the air (:func:`~crosscheck.physics.loads.point_mass_acceleration`,
 :func:`~crosscheck.physics.loads.drag_area`).  No attitude, no tension, no apparent mass,
 and no riser: an elastic-riser scenario is not applicable.  For the output, B's CM is placed
-ahead of the combined CM along the velocity, at the distance the straight chain puts it
-(mp/(mp+mb)·(lp + lc + lb)), and P's CM behind it.
+ahead of the combined CM along its velocity relative to the air, at the distance the
+straight chain puts it (mp/(mp+mb)·(lp + lc + lb)), and P's CM behind it.
 """
 
 from __future__ import annotations
@@ -22,6 +22,7 @@ from ..integrate import RECORD, TERMINAL, precompile, solve, specialize
 from ..physics import params as P
 from ..physics.loads import drag_area, point_mass_acceleration
 from ..physics.switching import configurator
+from ..physics.wind import relative_velocity
 from ..tolerances import ENERGY_RESIDUAL_LIMIT
 from .base import Backend, BackendSettings, Capability, solution_to_raw
 
@@ -37,18 +38,31 @@ def rhs(t, y, p, out):
 
 
 @njit(cache=True)
-def _offset(y, p):
-    """B's CM offset ahead of the combined CM along the velocity."""
-    v = math.hypot(y[2], y[3])
-    if v == 0.0:
+def _offset(t, y, p):
+    """B's CM offset ahead of the combined CM along the velocity relative to the air (the
+    chain streams downwind of the projectile, as at deployment)."""
+    ux, uy = relative_velocity(y[2], y[3], y[1], t, p)
+    u = math.hypot(ux, uy)
+    if u == 0.0:
         return 0.0, 0.0
     d = p[P.MP] / (p[P.MP] + p[P.MB]) * (p[P.LP] + p[P.LC] + p[P.LB])
-    return d * y[2] / v, d * y[3] / v
+    return d * ux / u, d * uy / u
+
+
+@njit(cache=True)
+def _directions(ts, ys, p):
+    """The unit air-relative velocity (n, 2) at every sample."""
+    out = np.zeros((ys.shape[0], 2))
+    d = p[P.MP] / (p[P.MP] + p[P.MB]) * (p[P.LP] + p[P.LC] + p[P.LB])
+    for i in range(ys.shape[0]):
+        ox, oy = _offset(ts[i], ys[i], p)
+        out[i, 0], out[i, 1] = ox / d, oy / d
+    return out
 
 
 @njit(cache=True)
 def events(t, y, p):
-    yb = y[1] + _offset(y, p)[1]
+    yb = y[1] + _offset(t, y, p)[1]
     return np.array([yb - p[P.STOP_ALTITUDE], yb - p[P.DESIGN_ALTITUDE]])
 
 
@@ -109,7 +123,8 @@ class PointMassBackend(Backend):
         raw = solution_to_raw(self.name, sol)
         ys = sol.y
         v = np.hypot(ys[:, 2], ys[:, 3])
-        ux, uy = ys[:, 2] / v, ys[:, 3] / v
+        e = _directions(sol.t, ys, p)
+        ux, uy = e[:, 0], e[:, 1]
         ahead = mp / m * (p[P.LP] + p[P.LC] + p[P.LB])
         behind = mb / m * (p[P.LP] + p[P.LC] + p[P.LB])
         theta = np.arctan2(ys[:, 3], ys[:, 2])

@@ -20,7 +20,8 @@ LENGTH_ROUNDING = 1e-9  # |d − lc| below this fraction of lc is line stretch e
 @njit(cache=True)
 def stretch(d: float, p) -> float:
     """d − lc, m, with a rounding-level difference taken as 0: a maximal-coordinate backend's
-    d = |A − C| at line stretch is lc only to the last digits."""
+    d = |A − C| at line stretch is lc only to the last digits.  Used where a state is judged
+    (the law on AUTO, the mode a segment starts in); the switching function is exact."""
     x = d - p[P.LC]
     return 0.0 if abs(x) <= LENGTH_ROUNDING * p[P.LC] else x
 
@@ -33,7 +34,7 @@ def switch_value(d: float, d_dot: float, p) -> float:
     condition written as one continuous function whose zero crossings are the switching
     events (taut → slack: the law's T reaches 0; slack → taut: d reaches lc with ḋ > 0).
     """
-    return p[P.RISER_K] * stretch(d, p) + min(0.0, p[P.RISER_C] * d_dot)
+    return p[P.RISER_K] * (d - p[P.LC]) + min(0.0, p[P.RISER_C] * d_dot)
 
 
 @njit(cache=True)
@@ -60,7 +61,7 @@ def elastic_tension(d: float, d_dot: float, p) -> float:
 @njit(cache=True)
 def taut_at(d: float, d_dot: float, p) -> bool:
     """Whether a segment that starts at (d, ḋ) is taut: g > 0, or g = 0 and rising."""
-    g = switch_value(d, d_dot, p)
+    g = p[P.RISER_K] * stretch(d, p) + min(0.0, p[P.RISER_C] * d_dot)
     return g > 0.0 or (g == 0.0 and d_dot > 0.0)
 
 
@@ -69,7 +70,7 @@ def strain_energy(d: float, p) -> float:
     """½k·max(d − lc, 0)², J (0 for the rigid riser)."""
     if p[P.ELASTIC] == 0.0:
         return 0.0
-    x = max(stretch(d, p), 0.0)
+    x = max(d - p[P.LC], 0.0)
     return 0.5 * p[P.RISER_K] * x * x
 
 
@@ -81,7 +82,7 @@ def dissipated_power(tension: float, d: float, d_dot: float, p) -> float:
     """
     if p[P.ELASTIC] == 0.0:
         return 0.0
-    return -(tension - p[P.RISER_K] * max(stretch(d, p), 0.0)) * d_dot
+    return -(tension - p[P.RISER_K] * max(d - p[P.LC], 0.0)) * d_dot
 
 
 @njit(cache=True)
