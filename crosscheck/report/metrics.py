@@ -70,7 +70,9 @@ VERDICT_METRICS: dict[str, tuple[str, str, Callable[[Comparison, Trajectory], fl
 
 
 @dataclass(frozen=True)
-class Check:
+class ToleranceCheck:
+    """One declared tolerance of a backend against its value (None: not evaluated)."""
+
     metric: str
     tolerance: float
     value: float | None
@@ -79,12 +81,12 @@ class Check:
 
 
 @dataclass(frozen=True)
-class Verdict:
+class BackendVerdict:
     """A backend's verdict: "pass", "fail", "failed to run" or "no declared tolerance"."""
 
     backend: str
     status: str
-    checks: tuple[Check, ...] = ()
+    checks: tuple[ToleranceCheck, ...] = ()
     note: str = ""
 
     @property
@@ -107,17 +109,17 @@ def verdicts(
     comparisons: Mapping[str, Comparison | str],
     reference: str,
     tolerances: Mapping[str, Mapping[str, float]],
-) -> dict[str, Verdict]:
+) -> dict[str, BackendVerdict]:
     """Every backend's verdict against ``tolerances`` (backend -> metric -> tolerance)."""
     ref = results.get(reference)
     out = {}
     for name, res in results.items():
         if not res.ok:
-            out[name] = Verdict(name, "failed to run", note=res.error or "")
+            out[name] = BackendVerdict(name, "failed to run", note=res.error or "")
             continue
         declared = tolerances.get(name, {})
         if not declared:
-            out[name] = Verdict(
+            out[name] = BackendVerdict(
                 name, "no declared tolerance", note="no entry in crosscheck.tolerances.AGREEMENT"
             )
             continue
@@ -125,18 +127,20 @@ def verdicts(
         checks = []
         for metric, tol in declared.items():
             if metric not in VERDICT_METRICS:
-                checks.append(Check(metric, tol, None, False, "unknown metric"))
+                checks.append(ToleranceCheck(metric, tol, None, False, "unknown metric"))
             elif not isinstance(cmp, Comparison):
-                checks.append(Check(metric, tol, None, False, str(cmp)))
+                checks.append(ToleranceCheck(metric, tol, None, False, str(cmp)))
             else:
                 try:
                     value = VERDICT_METRICS[metric][2](cmp, ref.trajectory)
                 except KeyError as exc:
-                    checks.append(Check(metric, tol, None, False, f"channel {exc} not compared"))
+                    checks.append(
+                        ToleranceCheck(metric, tol, None, False, f"channel {exc} not compared")
+                    )
                     continue
-                checks.append(Check(metric, tol, value, bool(value <= tol)))
+                checks.append(ToleranceCheck(metric, tol, value, bool(value <= tol)))
         status = "pass" if all(c.passed for c in checks) else "fail"
-        out[name] = Verdict(name, status, tuple(checks))
+        out[name] = BackendVerdict(name, status, tuple(checks))
     return out
 
 
