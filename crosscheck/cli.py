@@ -183,11 +183,11 @@ def cmd_backends(args) -> int:
 
 
 def cmd_errata(args) -> int:
-    from .errata import check_errata, disagreements_as_json, format_table
+    from .errata import check_errata, errata_as_json, format_table
 
     records = check_errata()
     if args.format == "json":
-        print(json.dumps(disagreements_as_json(records), indent=2))
+        print(json.dumps(errata_as_json(records), indent=2, ensure_ascii=False))
     else:
         print(format_table(records))
     return EXIT_OK

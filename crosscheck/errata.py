@@ -402,9 +402,37 @@ def check_errata() -> list[ErratumRecord]:
 
 def disagreements_as_json(records: Iterable[ErratumRecord]) -> list[dict]:
     """The disagreeing records as plain dicts with the keys equation, matrix, row, column,
-    printed, derived, kind (row and column are 1-based; None for a T remainder)."""
-    keys = ("equation", "matrix", "row", "column", "printed", "derived", "kind")
+    label, printed, derived, kind, note (row and column are 1-based; None for a T remainder;
+    the note says which sign is flipped or where a misplaced entry belongs)."""
+    keys = ("equation", "matrix", "row", "column", "label", "printed", "derived", "kind", "note")
     return [{k: getattr(r, k) for k in keys} for r in records if r.status == "disagrees"]
+
+
+def verified_as_json(records: Iterable[ErratumRecord]) -> list[dict]:
+    """The printed entries that agree with the derivation: equation, matrix, row, column,
+    label (the same conventions as :func:`disagreements_as_json`)."""
+    keys = ("equation", "matrix", "row", "column", "label")
+    return [{k: getattr(r, k) for k in keys} for r in records if r.status == "verified"]
+
+
+def errata_as_json(records: Iterable[ErratumRecord]) -> dict:
+    """The whole check as one JSON document (``crosscheck errata --format json``).
+
+    Keys: ``checked`` (printed entries compared), ``disagreements`` and ``verified`` (the
+    lists of :func:`disagreements_as_json` and :func:`verified_as_json`) and ``conventions``
+    (what T(i,j) and T(rest) stand for).
+    """
+    records = list(records)
+    return {
+        "checked": len(records),
+        "conventions": (
+            "eqs. 5, 11 and 12 as transcribed, compared with the derivation from the kinetic "
+            "energy T; T(i,j) = d2T/dq'i dq'j; T(rest) = the part of T that is not quadratic "
+            "in q'; B(i,k) multiplies q'k^2; rows and columns are 1-based"
+        ),
+        "disagreements": disagreements_as_json(records),
+        "verified": verified_as_json(records),
+    }
 
 
 def format_table(records: Iterable[ErratumRecord]) -> str:
@@ -434,13 +462,13 @@ def format_table(records: Iterable[ErratumRecord]) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Print the errata table (``--format table``) or the disagreements as JSON."""
+    """Print the errata table (``--format table``) or the whole check as JSON."""
     parser = argparse.ArgumentParser(prog="crosscheck errata", description=main.__doc__)
     parser.add_argument("--format", choices=("table", "json"), default="table")
     args = parser.parse_args(argv)
     records = check_errata()
     if args.format == "json":
-        print(json.dumps(disagreements_as_json(records), indent=2, ensure_ascii=False))
+        print(json.dumps(errata_as_json(records), indent=2, ensure_ascii=False))
     else:
         print(format_table(records))
     return 0

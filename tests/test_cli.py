@@ -90,14 +90,22 @@ def test_backends_lists_registry_with_capabilities(capsys):
     assert "apparent mass: exact" in out and "apparent mass: none" in out
 
 
-def test_errata_json(capsys):
+def test_errata_json_has_the_notes_and_the_verified_entries(capsys):
     assert main(["errata", "--format", "json"]) == 0
-    records = json.loads(capsys.readouterr().out)
+    doc = json.loads(capsys.readouterr().out)
+    records, verified = doc["disagreements"], doc["verified"]
     assert records and all(
-        set(r) == {"equation", "matrix", "row", "column", "printed", "derived", "kind"}
+        set(r)
+        == {"equation", "matrix", "row", "column", "label", "printed", "derived", "kind", "note"}
         for r in records
     )
     assert {r["kind"] for r in records} == {"sign", "misplaced", "typo"}
+    # the notes say what is wrong: a misplaced entry names where it belongs
+    notes = {r["label"]: r["note"] for r in records if r["equation"] == "12"}
+    assert "B(4,5)" in notes["B(3,5)"] and "B(3,5)" in notes["B(4,5)"]
+    assert all(set(v) == {"equation", "matrix", "row", "column", "label"} for v in verified)
+    assert {"A(1,1)", "C(3)"} <= {v["label"] for v in verified if v["equation"] == "12"}
+    assert doc["checked"] == len(records) + len(verified)
     assert main(["errata"]) == 0
     assert "verified" in capsys.readouterr().out
 

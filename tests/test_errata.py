@@ -19,7 +19,17 @@ from crosscheck.errata import (
     printed_equations,
 )
 
-JSON_KEYS = {"equation", "matrix", "row", "column", "printed", "derived", "kind"}
+JSON_KEYS = {
+    "equation",
+    "matrix",
+    "row",
+    "column",
+    "label",
+    "printed",
+    "derived",
+    "kind",
+    "note",
+}
 
 
 def _by_position() -> dict[tuple[str, str, int | None, int | None], object]:

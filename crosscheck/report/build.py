@@ -323,13 +323,9 @@ def _errata_doc(errata: ErrataResult | None) -> dict[str, Any] | None:
         return None
     if errata.error:
         return {"status": "failed", "error": errata.error}
-    from ..errata import disagreements_as_json
+    from ..errata import errata_as_json
 
-    return {
-        "status": "ok",
-        "checked": len(errata.records),
-        "disagreements": disagreements_as_json(errata.records),
-    }
+    return {"status": "ok", **errata_as_json(errata.records)}
 
 
 def _context(
