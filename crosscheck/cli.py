@@ -1,8 +1,11 @@
 """The ``crosscheck`` command line.
 
 Every user mistake (a bad scenario, an unknown backend or option value) ends in one line on
-stderr and exit status 2; a numerical failure of a backend in one line and status 1.  No
-traceback is shown unless ``CROSSCHECK_DEBUG=1``.
+stderr and exit status 2; a numerical failure of a backend, or an output that cannot be
+written, in one line and status 1.  Anything unexpected (a bug) is one line too, naming the
+command and the log file that holds the full trace (under ``$CROSSCHECK_LOG_DIR``, else
+``$XDG_CACHE_HOME/crosscheck/logs`` or ``~/.cache/crosscheck/logs``).  With
+``CROSSCHECK_DEBUG=1`` the traceback is shown instead.
 """
 
 from __future__ import annotations
@@ -10,12 +13,22 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import math
 import os
 import sys
+import time
+import traceback
 from collections.abc import Sequence
 from pathlib import Path
 
-from .errors import EXIT_FAILED, EXIT_OK, EXIT_USAGE, ScenarioError, UsageError
+from .errors import (
+    EXIT_FAILED,
+    EXIT_OK,
+    EXIT_USAGE,
+    CrosscheckError,
+    ScenarioError,
+    UsageError,
+)
 
 #: modules that add a subcommand: each has ``add_parser(subparsers)``, which registers its
 #: parser with ``set_defaults(handler=run)``; ``run(args) -> int`` may raise ScenarioError or
@@ -40,23 +53,68 @@ def _add_scenario(p: argparse.ArgumentParser) -> None:
     )
 
 
+def package_version() -> str:
+    """The installed distribution's version (the source tree's when not installed)."""
+    from importlib import metadata
+
+    try:
+        return metadata.version("crosscheck")
+    except metadata.PackageNotFoundError:
+        from . import __version__
+
+        return __version__
+
+
+def positive_seconds(text: str) -> float:
+    """argparse type of ``--timeout``: a finite number of seconds > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"{text!r}: must be a finite number of seconds > 0")
+    return value
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="crosscheck",
         description="Multibody cross-check of a planar parachute-projectile system.",
     )
+    parser.add_argument("--version", action="version", version=f"crosscheck {package_version()}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     p = sub.add_parser(
         "run",
         help="run one backend on a scenario, write NAME.csv and NAME.json",
-        description="Run one backend on a scenario; write DIR/NAME.csv (MODEL.md "
-        "§7 columns, then extras) and DIR/NAME.json (settings, events, warnings).",
+        description="Run one backend on a scenario; write DIR/NAME.csv (the trajectory "
+        "columns of docs/model.md, then extras) and DIR/NAME.json (scenario file, overrides, "
+        "settings, timings, events, warnings).  NAME is the backend, or BACKEND-TAG with "
+        "--tag: give each variant of a run its own tag (or --out) to keep them apart.",
     )
     _add_scenario(p)
     p.add_argument("--backend", default="lagrange", help="backend name (see `crosscheck backends`)")
     p.add_argument("--out", default="out", help="output directory (default: out)")
+    p.add_argument(
+        "--tag",
+        default=None,
+        metavar="TAG",
+        help="name the outputs BACKEND-TAG.csv/.json/.parquet, so that runs with different "
+        "--set values do not replace each other",
+    )
     p.add_argument("--parquet", action="store_true", help="also write NAME.parquet")
+    p.add_argument(
+        "--timeout",
+        type=positive_seconds,
+        default=None,
+        metavar="SECONDS",
+        help="fail the run (status 1, no table) if it computes longer than SECONDS",
+    )
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="replace NAME.csv/.json/.parquet even when no earlier run of crosscheck wrote them",
+    )
 
     sub.add_parser(
         "backends",
@@ -83,15 +141,25 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return args.handler(args) if hasattr(args, "handler") else COMMANDS[args.command](args)
-    except ScenarioError as exc:
+    except (ScenarioError, UsageError) as exc:
         return _fail(f"error: {exc}", EXIT_USAGE)
-    except UsageError as exc:
-        return _fail(f"error: {exc}", EXIT_USAGE)
+    except CrosscheckError as exc:  # a backend's failure, an output that cannot be written
+        return _fail(f"error: {exc}", EXIT_FAILED)
     except KeyboardInterrupt:
         return _fail("interrupted", 130)
     except BrokenPipeError:  # e.g. `crosscheck errata | head`
         sys.stdout = open(os.devnull, "w")  # noqa: SIM115  (silence the flush at exit)
         return EXIT_OK
+    except Exception as exc:  # a bug: one line, the trace in a log file
+        if os.environ.get("CROSSCHECK_DEBUG") == "1":
+            raise
+        log = log_trace(args.command, sys.argv if argv is None else ["crosscheck", *argv])
+        print(
+            f"error: crosscheck {args.command} failed unexpectedly ({_one_line(exc)}); "
+            f"the full trace is in {log}",
+            file=sys.stderr,
+        )
+        return EXIT_FAILED
 
 
 def _fail(message: str, code: int) -> int:
@@ -99,6 +167,43 @@ def _fail(message: str, code: int) -> int:
         raise
     print(message, file=sys.stderr)
     return code
+
+
+def _one_line(exc: BaseException, limit: int = 200) -> str:
+    text = " ".join(str(exc).split())
+    if len(text) > limit:
+        text = text[: limit - 1] + "…"
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+
+
+def log_directory() -> Path:
+    """Where unexpected failures are logged: ``$CROSSCHECK_LOG_DIR``, else
+    ``$XDG_CACHE_HOME/crosscheck/logs``, else ``~/.cache/crosscheck/logs``."""
+    if os.environ.get("CROSSCHECK_LOG_DIR"):
+        return Path(os.environ["CROSSCHECK_LOG_DIR"])
+    cache = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(cache) / "crosscheck" / "logs"
+
+
+def log_trace(command: str, argv: Sequence[str]) -> str:
+    """Write the current exception's trace to a new log file; returns its path (or, when
+    even that fails, a note saying so)."""
+    import tempfile
+
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    text = (
+        f"crosscheck {package_version()}, Python {sys.version.split()[0]}\n"
+        f"command: {' '.join(argv)}\n\n{traceback.format_exc()}"
+    )
+    for directory in (log_directory(), Path(tempfile.gettempdir())):
+        path = directory / f"crosscheck-{command}-{stamp}-{os.getpid()}.log"
+        try:
+            directory.mkdir(parents=True, exist_ok=True)
+            path.write_text(text, encoding="utf-8")
+        except OSError:
+            continue
+        return str(path)
+    return "<no log: neither the log directory nor the temporary directory is writable>"
 
 
 def _backend(name: str):
@@ -118,54 +223,114 @@ def _load(args):
 
 # ----------------------------------------------------------------------------- commands
 def cmd_run(args) -> int:
+    """``crosscheck run``: everything is checked before anything is computed or deleted.
+
+    Order: the backend, the tag, the scenario and its settings, the output directory (it
+    must be writable, and no output name may be a directory or a file that no earlier run
+    of crosscheck wrote, unless ``--force``); then the run; then the files.  A run that
+    fails removes the earlier run's table of the same name (crosscheck wrote it: its record
+    says so) and leaves a ``status: failed`` JSON.
+    """
+    from . import deadline, outputs
     from .backends import BackendError
+    from .physics.deployment import deployment_state
     from .trajectory import atomic_write_text, to_jsonable
 
     backend = _backend(args.backend)
-    out = Path(args.out)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise UsageError(f"--out = {args.out!r}: {exc.strerror or exc}") from None
-    csv, meta_path = out / f"{backend.name}.csv", out / f"{backend.name}.json"
-    # an earlier run's files must not survive a run that fails, whatever the reason
-    csv.unlink(missing_ok=True)
-    meta_path.unlink(missing_ok=True)
+    tag = outputs.check_tag(args.tag)
     scenario = _load(args)
     backend.settings_for(scenario)  # a bad setting is a usage error before anything runs
+    deployment_state(scenario)  # so is a stop altitude above the deployment
+    out = outputs.prepare_dir(Path(args.out))
+    stem = outputs.run_stem(backend.name, tag)
+    paths = {s: out / f"{stem}{s}" for s in outputs.RUN_SUFFIXES}
+    earlier = outputs.earlier_run_files(out, stem, backend.name)
+    own = earlier or set()
+    wanted = [paths[".csv"], paths[".json"]] + ([paths[".parquet"]] if args.parquet else [])
+    outputs.refuse_non_files(paths.values())
+    if not args.force:
+        for path in wanted:
+            if path.exists() and path.name not in own:
+                raise UsageError(
+                    f"--out {out}: {path.name} exists and no earlier crosscheck run wrote it "
+                    f"(no {paths['.json'].name} record of it); refusing to replace it: "
+                    "choose another --out or --tag, or give --force"
+                )
+    record = {
+        "file": str(Path(args.scenario).resolve()),
+        "overrides": list(args.overrides),
+        "tag": tag,
+        "timeout": args.timeout,
+    }
     try:
-        trajectory = backend.run(scenario)
+        with deadline.limit(args.timeout):
+            trajectory = backend.run(scenario)
     except BackendError as exc:
-        # never leave a plausible-looking table behind
-        csv.unlink(missing_ok=True)
-        record = {
+        # never leave a plausible-looking table behind: the earlier run's goes too
+        outputs.remove_own(out, own - {paths[".json"].name})
+        failed = {
             "backend": backend.name,
             "status": "failed",
             "error": str(exc),
-            "scenario": {"name": scenario.meta.name, "source": scenario.source},
+            "scenario": {
+                "name": scenario.meta.name,
+                "source": scenario.source,
+                "digest": scenario.digest(),
+                "overrides": list(args.overrides),
+            },
+            "run": record,
+            "outputs": [paths[".json"].name],
         }
-        atomic_write_text(meta_path, json.dumps(to_jsonable(record), indent=2) + "\n")
+        with outputs.writing(paths[".json"]):
+            atomic_write_text(paths[".json"], json.dumps(to_jsonable(failed), indent=2) + "\n")
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_FAILED
-    trajectory.to_csv(csv)
-    trajectory.to_json(meta_path)
+    meta = trajectory.meta
+    meta["scenario"]["overrides"] = list(args.overrides)
+    meta["run"] = record
+    meta["outputs"] = [p.name for p in wanted]
+    # the JSON last: it is the record that vouches for the other files
+    with outputs.writing(paths[".csv"]):
+        trajectory.to_csv(paths[".csv"])
     if args.parquet:
-        trajectory.to_parquet(out / f"{backend.name}.parquet")
-    ev = trajectory.meta["events"]
+        with outputs.writing(paths[".parquet"]):
+            trajectory.to_parquet(paths[".parquet"])
+    with outputs.writing(paths[".json"]):
+        trajectory.to_json(paths[".json"])
+    outputs.remove_own(out, own - {p.name for p in wanted})  # e.g. an earlier run's parquet
+    _print_run(trajectory, scenario, paths[".csv"], paths[".json"])
+    return EXIT_OK
+
+
+def _print_run(trajectory, scenario, csv: Path, record: Path) -> None:
+    from .summary import design_crossing, peak_tension_label
+
+    meta, ev = trajectory.meta, trajectory.meta["events"]
     print(
-        f"{backend.name}: {len(trajectory)} samples, t = {ev['deployment']['t']:.3f} … "
-        f"{ev['stop']['t']:.3f} s, wall {trajectory.meta['wall_time']:.3f} s → {csv}"
+        f"{meta['backend']}: {len(trajectory)} samples, t = {ev['deployment']['t']:.3f} … "
+        f"{ev['stop']['t']:.3f} s → {csv}, {record.name}"
     )
-    if "design_altitude" in ev:
-        d = ev["design_altitude"]
-        print(f"  1000 m crossing at t = {d['t']:.3f} s, v_b = {d['v_b']:.3f} m/s")
+    print(
+        f"  time: computing {meta['wall_time']:.3f} s (wall_time); preparation "
+        f"{meta.get('prepare_time', 0.0):.3f} s (prepare_time: compilation, model set-up)"
+    )
+    if scenario.design is not None:
+        d = design_crossing(trajectory, scenario.design.altitude)
+        where = f"{scenario.design.altitude:g} m"
+        if d is None:
+            print(f"  design altitude {where} not reached")
+        else:
+            print(
+                f"  design altitude {where} crossed at t = {d['t']:.3f} s, v_b = "
+                f"{d['v_b']:.3f} m/s (design speed {scenario.design.speed:g} m/s)"
+            )
     if "peak_tension" in ev:
         pk = ev["peak_tension"]
-        print(f"  peak riser tension {pk['tension']:.1f} N at t = {pk['t']:.3f} s")
+        label = peak_tension_label(trajectory, scenario)
+        print(f"  {label} {pk['tension']:.1f} N at t = {pk['t']:.3f} s")
     print(f"  stop at x_b = {ev['stop']['x_b']:.2f} m, v_b = {ev['stop']['v_b']:.3f} m/s")
-    for w in trajectory.meta["warnings"]:
+    for w in meta["warnings"]:
         print(f"  warning: {w}")
-    return EXIT_OK
 
 
 def cmd_backends(args) -> int:

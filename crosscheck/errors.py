@@ -15,6 +15,7 @@ __all__ = [
     "BackendError",
     "NotApplicableError",
     "TrajectoryError",
+    "OutputError",
     "MISSING",
     "EXIT_OK",
     "EXIT_FAILED",
@@ -61,3 +62,11 @@ class NotApplicableError(BackendError):
 
 class TrajectoryError(CrosscheckError, ValueError):
     """A trajectory file that cannot be read or lacks required columns."""
+
+
+class OutputError(CrosscheckError):
+    """An output that cannot be written (a full disk, a file vanished): one line, status 1.
+
+    A ``--out`` that cannot be written at all is found before anything runs and is a
+    :class:`UsageError` instead.
+    """

@@ -1,0 +1,56 @@
+"""The key facts of one trajectory, each said for what it is.
+
+Used by ``crosscheck run`` (its terminal lines) and by the report's summary:
+
+- :func:`design_crossing`: where the projectile passes the scenario's design altitude;
+- :func:`peak_tension_kind`: whether the peak riser tension is an opening load or only the
+  value that instant inflation gives at the first sample.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+#: the peak tension lies at the first sample: with instant inflation, that is the jump
+#: of the model's deployment, not a load the hardware would see
+INSTANT_INFLATION = "instant-inflation value at deployment, not an opening load"
+
+
+def design_crossing(trajectory, altitude: float) -> dict[str, float] | None:
+    """``{"t", "v_b"}`` at the first downward crossing of ``altitude`` by B's CM, or None.
+
+    The backend's own event is used when it was recorded for this altitude (located by the
+    integrator); otherwise the crossing is interpolated linearly between output samples.
+    """
+    event = trajectory.meta.get("events", {}).get("design_altitude")
+    if event and float(event.get("altitude", np.nan)) == float(altitude):
+        return {"t": float(event["t"]), "v_b": float(event["v_b"])}
+    t, y, v = (trajectory.data[c].to_numpy(dtype=float) for c in ("t", "y_b", "v_b"))
+    above = y > altitude
+    idx = np.nonzero(above[:-1] & ~above[1:])[0]
+    if idx.size == 0:
+        return None
+    i = int(idx[0])
+    w = (y[i] - altitude) / (y[i] - y[i + 1])
+    return {"t": float(t[i] + w * (t[i + 1] - t[i])), "v_b": float(v[i] + w * (v[i + 1] - v[i]))}
+
+
+def peak_tension_kind(trajectory, scenario) -> str | None:
+    """What the peak riser tension of ``trajectory`` is: :data:`INSTANT_INFLATION` when it
+    lies at the first sample of a scenario without an inflation model, "" for a peak later
+    in the descent, None when the backend has no tension."""
+    peak: dict[str, Any] | None = trajectory.meta.get("events", {}).get("peak_tension")
+    if not peak:
+        return None
+    first = float(trajectory.data["t"].iloc[0])
+    if getattr(scenario, "inflation", None) is None and float(peak["t"]) <= first:
+        return INSTANT_INFLATION
+    return ""
+
+
+def peak_tension_label(trajectory, scenario) -> str:
+    """ "peak riser tension", with what it is when that needs saying."""
+    kind = peak_tension_kind(trajectory, scenario)
+    return f"peak riser tension ({kind})" if kind else "peak riser tension"
