@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import tomllib
 from html.parser import HTMLParser
 from pathlib import Path
@@ -219,6 +220,7 @@ def test_every_referenced_file_exists_and_the_page_is_self_contained(report):
         assert (out / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     for name in ("lagrange", "newton", "point-mass"):
         assert f"{name}.csv" in page.links
+    assert not [p for p in out.iterdir() if p.name.startswith(".")], "staging left behind"
     assert not list(out.parent.glob(".zhu.*")), "temporary directory left behind"
 
 
@@ -246,7 +248,7 @@ def test_check_fails_on_the_broken_tolerance_and_the_failed_backend(report):
         checks["position_m"]["value"]
         == doc["backends"]["point-mass"]["metrics"]["position"]["max_abs"]
     )
-    assert doc["backends"]["lagrange"]["verdict"]["status"] == "pass"
+    assert doc["backends"]["lagrange"]["verdict"]["status"] == "reference"  # not scored
     failures = " ".join(doc["check"]["failures"])
     assert "point-mass: position_m" in failures and "pymunk: failed to run" in failures
 
@@ -287,7 +289,9 @@ def stubbed(report, monkeypatch):
         n: BackendResult(n, "ok", Trajectory.from_csv(out / f"{n}.csv"), elapsed=1.0)
         for n in ("lagrange", "point-mass")
     }
-    monkeypatch.setattr(build, "run_all", lambda *a, **k: (results, None))
+    monkeypatch.setattr(
+        build, "run_all", lambda path, sets, names, **k: ({n: results[n] for n in names}, None)
+    )
     monkeypatch.setattr(build, "draw_all", lambda *a, **k: [])
     return ["report", str(PAPER), *SHORT, "--backends", "lagrange,point-mass", "--no-errata"]
 
@@ -314,10 +318,13 @@ def test_the_report_is_replaced_atomically(stubbed, tmp_path, monkeypatch):
         raise RuntimeError("disk full")
 
     monkeypatch.setattr(html, "render", broken)
-    with pytest.raises(RuntimeError):
-        main([*stubbed, "--out", str(out)])
+    monkeypatch.setenv("CROSSCHECK_LOG_DIR", str(tmp_path / "logs"))
+    monkeypatch.delenv("CROSSCHECK_DEBUG", raising=False)
+    files = sorted(p.name for p in out.iterdir())
+    assert main([*stubbed, "--out", str(out)]) == 1  # an unexpected error: one line, logged
     assert (out / "index.html").read_text() == before
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["r"]
+    assert sorted(p.name for p in out.iterdir()) == files  # no staging directory left
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["logs", "r"]
 
 
 def test_an_out_directory_that_is_not_a_report_is_refused_before_anything_runs(
@@ -351,16 +358,26 @@ def test_an_out_directory_that_is_not_a_report_is_refused_before_anything_runs(
     assert main([*stubbed, "--out", str(tmp_path / "e")]) == 0
     assert (tmp_path / "e" / "index.html").is_file()
 
-    # a file put into the report directory while the backends ran is not deleted either
+    # a file put into the report directory while the backends ran is kept
     def run_and_write(*a, **k):
         (tmp_path / "e" / "notes.txt").write_text("keep\n")
-        (tmp_path / "e" / "metrics.json").unlink()
         return good_run_all(*a, **k)
 
     monkeypatch.setattr(build, "run_all", run_and_write)
+    assert main([*stubbed, "--out", str(tmp_path / "e")]) == 0
+    assert (tmp_path / "e" / "notes.txt").read_text() == "keep\n"
+
+    # a directory that stops being a report while the backends ran is not replaced
+    def run_and_break(*a, **k):
+        (tmp_path / "e" / "manifest.json").unlink()
+        (tmp_path / "e" / "metrics.json").unlink()
+        return good_run_all(*a, **k)
+
+    monkeypatch.setattr(build, "run_all", run_and_break)
     assert main([*stubbed, "--out", str(tmp_path / "e")]) == 2
     assert capsys.readouterr().err.count("\n") == 1
     assert (tmp_path / "e" / "notes.txt").read_text() == "keep\n"
+    assert not [p for p in (tmp_path / "e").iterdir() if p.name.startswith(".")]
     assert not list(tmp_path.glob(".e.*")), "temporary directory left behind"
 
 
@@ -478,27 +495,30 @@ def test_a_failed_reference_or_no_backend_at_all_still_gives_a_report(
     assert not (tmp_path / "none" / "fig4_speed.png").exists()
 
 
-def test_a_run_past_the_timeout_is_failed_and_stopped(tmp_path):
-    """symbolic with a 1 µs step cannot finish: it is recorded as timed out, the report is
-    written with the other backend, and no worker process is left behind."""
+def test_a_run_past_the_timeout_is_failed_and_stopped(tmp_path, monkeypatch):
+    """A task that waits by design (never a slow backend, so that nothing depends on the
+    machine's load) is recorded as timed out, the report is written, and no worker process
+    is left behind."""
     import multiprocessing
 
+    from crosscheck.report import runner
+
+    from .report_tasks import WAITING, waiting_or_canned
+
+    monkeypatch.setattr(runner, "_run_backend", waiting_or_canned)
     out = tmp_path / "to"
     code = main(
         [
             "report",
             str(PAPER),
-            *SHORT,
             "--backends",
-            "point-mass,symbolic",
-            "--reference-backend",
+            f"point-mass,{WAITING}",
+            "--reference",
             "point-mass",
             "--no-errata",
             "--no-progress",
-            "--set",
-            "solver.symbolic.max_step=1e-6",
             "--timeout",
-            "20",
+            "8",
             "--out",
             str(out),
             "--check",
@@ -506,9 +526,12 @@ def test_a_run_past_the_timeout_is_failed_and_stopped(tmp_path):
     )
     assert code == 1
     doc = json.loads((out / "metrics.json").read_text())
-    assert doc["backends"]["point-mass"]["status"] == "ok"
-    assert doc["backends"]["symbolic"]["status"] == "failed"
-    assert "did not finish within 20 s" in doc["backends"]["symbolic"]["error"]
+    assert doc["backends"][WAITING]["status"] == "failed"
+    assert "did not finish within 8 s" in doc["backends"][WAITING]["error"]
+    # the canned task returns at once, unless the machine is too loaded to start its
+    # worker within the limit: either way it is recorded, never lost
+    pm = doc["backends"]["point-mass"]
+    assert pm["status"] == "ok" or "did not finish within 8 s" in pm["error"]
     assert not multiprocessing.active_children()
 
 
@@ -560,3 +583,141 @@ def test_observed_order_ignores_an_error_that_does_not_depend_on_the_step():
         2.0, abs=0.2
     )
     assert observed_order([points[0], points[1], points[2].failed("diverged")]) is None
+
+
+# ----------------------------------------------------------------------------- the directory
+COMMITTED = PAPER.parents[1] / "reports" / "zhu_liu_2009"
+
+
+def _tree(root: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(root)): p.read_bytes() for p in root.rglob("*") if p.is_file()}
+
+
+def test_a_copied_scenario_is_refused_and_the_committed_report_is_untouched(
+    stubbed, tmp_path, monkeypatch, capsys
+):
+    """A copy of the paper's scenario keeps name = "zhu_liu_2009": it must not replace the
+    committed report (a legacy report, without a manifest), nor a copy of it."""
+    import shutil
+
+    copy = tmp_path / "my_case.toml"
+    copy.write_text(PAPER.read_text().replace("reference_area = 0.062", "reference_area = 0.07"))
+
+    def nothing(*a, **k):
+        raise AssertionError("went on although --out holds another scenario")
+
+    monkeypatch.setattr(build, "run_all", nothing)
+    monkeypatch.setattr(build.outdir, "make_staging", nothing)
+    committed = _tree(COMMITTED)
+    for target in (COMMITTED, tmp_path / "committed"):
+        if target != COMMITTED:
+            shutil.copytree(COMMITTED, target)
+        before = _tree(target)
+        for scenario in (copy, PAPER):  # another file; the same file with other --set values
+            code = main(["report", str(scenario), *SHORT, "--no-errata", "--out", str(target)])
+            err = capsys.readouterr().err
+            assert code == 2 and err.count("\n") == 1, err
+            assert "holds the report of" in err and "zhu_liu_2009.toml" in err
+            assert "--force" in err
+        assert _tree(target) == before
+    assert _tree(COMMITTED) == committed
+
+
+def test_force_replaces_a_report_of_another_scenario_and_keeps_a_users_files(
+    stubbed, tmp_path, capsys
+):
+    import shutil
+
+    target = tmp_path / "committed"
+    shutil.copytree(COMMITTED, target)
+    (target / "thesis.tex").write_text("\\chapter{mine}\n")
+    old_pngs = sorted(p.name for p in target.glob("*.png"))
+    assert old_pngs  # the legacy report's figures, named in its index.html
+    assert main([*stubbed, "--out", str(target)]) == 2  # another digest (--set)
+    assert main([*stubbed, "--out", str(target), "--force"]) == 0
+    assert (target / "thesis.tex").read_text() == "\\chapter{mine}\n"
+    # the earlier report's files are gone, as far as the new one does not rewrite them
+    assert not list(target.glob("*.png")) and not (target / "exudyn.csv").exists()
+    manifest = json.loads((target / "manifest.json").read_text())
+    assert "thesis.tex" not in manifest["files"]
+    assert set(manifest["files"]) == {p.name for p in target.iterdir()} - {"thesis.tex"}
+    # the manifest records the scenario file relative to the report and its digest
+    assert (target / manifest["scenario"]["file"]).resolve() == PAPER.resolve()
+    assert (
+        manifest["scenario"]["digest"]
+        == json.loads((target / "metrics.json").read_text())["scenario"]["digest"]
+    )
+    # rebuilt from the same scenario: no --force needed, the user's file still kept
+    assert main([*stubbed, "--out", str(target)]) == 0
+    assert (target / "thesis.tex").read_text() == "\\chapter{mine}\n"
+
+
+def test_a_name_the_report_would_write_that_the_earlier_report_did_not_is_refused(
+    stubbed, tmp_path, capsys
+):
+    out = tmp_path / "r"
+    assert main([*stubbed, "--out", str(out), "--backends", "lagrange"]) == 0
+    (out / "point-mass.csv").write_text("my own point-mass run\n")
+    capsys.readouterr()
+    assert main([*stubbed, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "point-mass.csv, which the earlier report did not" in err
+    assert (out / "point-mass.csv").read_text() == "my own point-mass run\n"
+    (out / "point-mass.csv").unlink()
+    (out / "lagrange.json").unlink()
+    (out / "lagrange.json").mkdir()
+    assert main([*stubbed, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "lagrange.json is a directory" in err
+    assert (out / "lagrange.json").is_dir()
+
+
+def test_the_default_output_is_untracked(stubbed, tmp_path, monkeypatch):
+    import shutil
+    import subprocess
+
+    monkeypatch.chdir(tmp_path)
+    assert main(stubbed) == 0
+    assert (tmp_path / "out" / "report" / "zhu_liu_2009" / "index.html").is_file()
+    root = PAPER.parents[1]
+    if shutil.which("git") is None or not (root / ".git").exists():
+        pytest.skip("not a git checkout")
+    ignored = subprocess.run(
+        ["git", "-C", str(root), "check-ignore", "-q", "out/report/zhu_liu_2009/index.html"]
+    )
+    assert ignored.returncode == 0, "out/ must be ignored by git"
+
+
+@pytest.mark.parametrize("target", [".", "..", ""])
+def test_out_dot_is_refused_before_anything_runs(target, stubbed, tmp_path, monkeypatch, capsys):
+    here = tmp_path / "a" / "b"
+    here.mkdir(parents=True)
+    monkeypatch.chdir(here)
+
+    def nothing(*a, **k):
+        raise AssertionError("ran although --out is the current directory")
+
+    monkeypatch.setattr(build, "run_all", nothing)
+    assert main([*stubbed, "--out", target]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "current directory" in err
+    assert sorted(p.name for p in tmp_path.rglob("*")) == ["a", "b"]
+
+
+def test_staging_left_by_a_killed_report_is_removed(stubbed, tmp_path, monkeypatch):
+    out = tmp_path / "zhu"
+    assert main([*stubbed, "--out", str(out)]) == 0
+    dead = out / ".crosscheck-staging-999999999-abc123"  # no such process
+    dead.mkdir()
+    (dead / "index.html").write_text("half")
+    alive = out / f".crosscheck-staging-{os.getppid()}-def456"  # a running process's
+    alive.mkdir()
+    legacy = tmp_path / ".zhu.k3j5a9b1.tmp"  # an older version's sibling
+    legacy.mkdir()
+    (legacy / "fig4_speed.png").write_bytes(b"\x89PNG")
+    mine = tmp_path / ".zhu.notes"  # not ours
+    mine.mkdir()
+    (mine / "a.txt").write_text("keep")
+    assert main([*stubbed, "--out", str(out)]) == 0
+    assert not dead.exists() and not legacy.exists()
+    assert alive.is_dir() and (mine / "a.txt").read_text() == "keep"

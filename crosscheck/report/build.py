@@ -1,15 +1,15 @@
-"""The whole report, written atomically into one directory.
+"""The whole report, written into one directory without losing anything else there.
 
-Everything is written into a temporary sibling of the output directory, which then replaces
-it: a reader sees the old report or the new one, never a half-written ``index.html``.
+The output directory is checked before anything runs (:mod:`.outdir`): it must be absent,
+empty or an earlier report of the same scenario (``force`` for another), and writable.  The
+report is written into a staging directory inside it, then moved in file by file: a reader
+sees the old ``index.html`` or the new one, never a half-written one, and only the files of
+the earlier report's manifest are replaced or removed.
 """
 
 from __future__ import annotations
 
 import json
-import os
-import shutil
-import tempfile
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -18,12 +18,13 @@ from pathlib import Path
 from typing import Any
 
 from ..compare import METRICS, Comparison
+from ..outputs import writing
 from ..physics import params as P
 from ..physics.deployment import deployment_state
 from ..scenario import load_scenario
 from ..tolerances import AGREEMENT
 from ..trajectory import UNITS, atomic_write_text, to_jsonable
-from . import html, metrics
+from . import html, metrics, outdir
 from .figures import backend_styles, draw_all
 from .runner import BackendResult, ErrataResult, run_all
 
@@ -48,6 +49,20 @@ class ReportOptions:
     errata: bool = True
     progress: bool | None = None
     timeout: float | None = None  # s for all the runs together; None: no limit
+    force: bool = False  # replace a report of another scenario
+
+
+def default_out(scenario) -> Path:
+    """Where a report goes without ``--out``: ``out/report/<scenario name>`` (untracked)."""
+    return Path("out") / "report" / scenario.meta.name
+
+
+def report_files(names) -> list[str]:
+    """The files a report of the backends ``names`` writes (besides the manifest)."""
+    files = ["index.html", "metrics.json", "metrics.csv"]
+    for name in names:
+        files += [f"{name}.csv", f"{name}.json"]
+    return files
 
 
 @dataclass(frozen=True)
@@ -72,21 +87,39 @@ def build_report(options: ReportOptions) -> ReportOutcome:
     t0 = time.perf_counter()
     scenario = load_scenario(options.scenario, options.overrides)
     deployment_state(scenario)  # the backends would each fail on it: one error instead
-    out = Path(options.out or Path("reports") / scenario.meta.name)
-    _check_out(out)
+    out = Path(options.out) if options.out else default_out(scenario)
     names = list(options.backends)
     if options.reference not in names:
         names.insert(0, options.reference)
-    results, errata = run_all(
-        options.scenario,
-        options.overrides,
-        names,
-        convergence=options.convergence,
-        errata=options.errata,
-        jobs=options.jobs,
-        progress=options.progress,
-        timeout=options.timeout,
-    )
+    ident = outdir.identity(scenario, options.scenario)
+    files = report_files(names)
+    outdir.check_out(out, ident, files, options.force)
+    staging, created = outdir.make_staging(out)
+    try:
+        results, errata = run_all(
+            options.scenario,
+            options.overrides,
+            names,
+            convergence=options.convergence,
+            errata=options.errata,
+            jobs=options.jobs,
+            progress=options.progress,
+            timeout=options.timeout,
+        )
+        with writing(out):
+            failures = _write(options, scenario, names, results, errata, staging, t0)
+        earlier = outdir.check_out(out, ident, files, options.force)  # it may have changed
+        with writing(out):
+            extra = {"source": scenario.source, "overrides": list(options.overrides)}
+            outdir.install(staging, out, earlier, ident, extra)
+    except BaseException:
+        outdir.discard_staging(staging, out, created)
+        raise
+    return ReportOutcome(out, tuple(failures), time.perf_counter() - t0)
+
+
+def _write(options, scenario, names, results, errata, tmp: Path, t0: float) -> list[str]:
+    """Compare, draw and write the report's files into ``tmp``; returns the failures."""
     ref = options.reference
     comparisons = metrics.reference_comparisons(results, ref)
     tolerances = metrics.effective_tolerances(AGREEMENT, options.tolerances)
@@ -97,136 +130,70 @@ def build_report(options: ReportOptions) -> ReportOutcome:
     failures = _failures(verdicts, curves, errata, results, ref)
     design = metrics.design_point(P.pack(scenario), events)
 
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.", suffix=".tmp"))
-    try:
-        figures = draw_all(results, ref, curves, tmp, scenario, conv)
-        _write_trajectories(results, scenario, tmp)
-        run_times = metrics.run_times(results)
-        wall = time.perf_counter() - t0
-        doc = {
-            "scenario": {
-                "name": scenario.meta.name,
-                "source": scenario.source,
-                "digest": scenario.digest(),
-                "overrides": list(options.overrides),
-            },
-            "generated": datetime.now().astimezone().isoformat(timespec="seconds"),
-            "git_revision": html.git_revision(),
-            "versions": html.versions(),
-            "wall_time_total": wall,
-            "reference_backend": ref,
-            "backends": _backend_docs(results, comparisons, verdicts, events, run_times, ref),
-            "tolerances": tolerances,
-            "tolerance_overrides": [
-                {"backend": b, "metric": m, "value": v} for (b, m), v in options.tolerances.items()
-            ],
-            "events_spread": spread,
-            "design_point": design.as_dict(),
-            "reference_curves": [_curve_doc(c) for c in curves],
-            "convergence": None
-            if conv is None
-            else {
-                n: {
-                    "parameter": r.parameter,
-                    "order": r.order,
-                    "points": list(r.points),
-                    "error": r.error,
-                }
-                for n, r in conv.items()
-            },
-            "errata": _errata_doc(errata),
-            "check": {"passed": not failures, "failures": failures},
-        }
-        atomic_write_text(
-            tmp / "metrics.json", json.dumps(to_jsonable(doc), indent=2, ensure_ascii=False) + "\n"
-        )
-        metrics.metrics_rows(comparisons, ref, curves).to_csv(
-            tmp / "metrics.csv", index=False, float_format="%.17g"
-        )
-        context = _context(
-            options,
-            scenario,
-            results,
-            comparisons,
-            verdicts,
-            events,
-            spread,
-            curves,
-            conv,
-            errata,
-            figures,
-            tolerances,
-            run_times,
-            doc,
-            names,
-            design,
-        )
-        atomic_write_text(tmp / "index.html", html.render(context))
-        os.chmod(tmp, 0o755)
-        _replace_dir(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return ReportOutcome(out, tuple(failures), time.perf_counter() - t0)
-
-
-#: keys of every metrics.json this module writes (those of the first released version)
-_REPORT_KEYS = frozenset({"scenario", "reference_backend", "backends", "check"})
-_REPORT_MARK = "Generated by <code>crosscheck report</code>"
-
-
-def _is_report(path: Path) -> bool:
-    """True when the directory holds an earlier report: our metrics.json and index.html."""
-    try:
-        doc = json.loads((path / "metrics.json").read_text(encoding="utf-8"))
-        page = (path / "index.html").read_text(encoding="utf-8")
-    except (OSError, ValueError):  # absent, unreadable, not JSON or not UTF-8
-        return False
-    return isinstance(doc, dict) and _REPORT_KEYS <= doc.keys() and _REPORT_MARK in page
-
-
-def _check_out(out: Path) -> None:
-    """UsageError unless ``out`` is absent, an empty directory or an earlier report.
-
-    Replacing ``out`` deletes what it holds: nothing else than a report may be lost.
-    """
-    if not out.exists() and not out.is_symlink():
-        return
-    if out.is_dir():
-        try:
-            empty = not any(out.iterdir())
-        except OSError as exc:
-            problem = f"cannot be listed ({exc.strerror})"
-        else:
-            if empty or _is_report(out):
-                return
-            problem = (
-                "is not empty and holds no earlier crosscheck report (metrics.json and index.html)"
-            )
-    else:
-        problem = "exists and is not a directory"
-    from ..errors import UsageError
-
-    raise UsageError(f"--out {out}: {problem}; refusing to replace it, choose another directory")
-
-
-def _replace_dir(new: Path, out: Path) -> None:
-    """Put ``new`` in the place of ``out`` (two renames; index.html is never partial).
-
-    ``out`` is checked again first (it may have changed during the runs).
-    """
-    _check_out(out)
-    old = None
-    if out.exists() or out.is_symlink():
-        old = out.with_name(f".{out.name}.old.{os.getpid()}")
-        os.replace(out, old)
-    os.replace(new, out)
-    if old is not None:
-        if old.is_symlink():
-            old.unlink()
-        else:
-            shutil.rmtree(old, ignore_errors=True)
+    figures = draw_all(results, ref, curves, tmp, scenario, conv)
+    _write_trajectories(results, scenario, tmp)
+    run_times = metrics.run_times(results)
+    wall = time.perf_counter() - t0
+    doc = {
+        "scenario": {
+            "name": scenario.meta.name,
+            "source": scenario.source,
+            "digest": scenario.digest(),
+            "overrides": list(options.overrides),
+        },
+        "generated": datetime.now().astimezone().isoformat(timespec="seconds"),
+        "git_revision": html.git_revision(),
+        "versions": html.versions(),
+        "wall_time_total": wall,
+        "reference_backend": ref,
+        "backends": _backend_docs(results, comparisons, verdicts, events, run_times, ref),
+        "tolerances": tolerances,
+        "tolerance_overrides": [
+            {"backend": b, "metric": m, "value": v} for (b, m), v in options.tolerances.items()
+        ],
+        "events_spread": spread,
+        "design_point": design.as_dict(),
+        "reference_curves": [_curve_doc(c) for c in curves],
+        "convergence": None
+        if conv is None
+        else {
+            n: {
+                "parameter": r.parameter,
+                "order": r.order,
+                "points": list(r.points),
+                "error": r.error,
+            }
+            for n, r in conv.items()
+        },
+        "errata": _errata_doc(errata),
+        "check": {"passed": not failures, "failures": failures},
+    }
+    atomic_write_text(
+        tmp / "metrics.json", json.dumps(to_jsonable(doc), indent=2, ensure_ascii=False) + "\n"
+    )
+    metrics.metrics_rows(comparisons, ref, curves).to_csv(
+        tmp / "metrics.csv", index=False, float_format="%.17g"
+    )
+    context = _context(
+        options,
+        scenario,
+        results,
+        comparisons,
+        verdicts,
+        events,
+        spread,
+        curves,
+        conv,
+        errata,
+        figures,
+        tolerances,
+        run_times,
+        doc,
+        names,
+        design,
+    )
+    atomic_write_text(tmp / "index.html", html.render(context))
+    return failures
 
 
 def _failures(verdicts, curves, errata: ErrataResult | None, results, ref: str) -> list[str]:

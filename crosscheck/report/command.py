@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from pathlib import Path
 
 EXIT_OK, EXIT_FAILED = 0, 1
 
@@ -40,10 +41,13 @@ def add_parser(subparsers) -> None:
         help="backends to run, comma-separated (default: all registered)",
     )
     p.add_argument(
+        "--reference",
         "--reference-backend",
+        dest="reference",
         default="lagrange",
         metavar="NAME",
-        help="the backend the others are compared with (default: lagrange)",
+        help="the backend the others are compared with (default: lagrange, the derived "
+        "eq. 12); added to --backends when not there",
     )
     p.add_argument(
         "--reference-curve",
@@ -71,7 +75,14 @@ def add_parser(subparsers) -> None:
         "--out",
         default=None,
         metavar="DIR",
-        help="output directory (default: reports/<scenario name>)",
+        help="output directory (default: out/report/<scenario name>); it must be absent, "
+        "empty or an earlier report of the same scenario",
+    )
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="replace an earlier report of another scenario (another file, or other "
+        "content or --set values); a user's own files in DIR are kept in any case",
     )
     p.add_argument(
         "--check",
@@ -140,9 +151,19 @@ def run(args: argparse.Namespace) -> int:
         names = [n.strip() for n in args.backends.split(",") if n.strip()]
         if not names:
             raise UsageError("--backends: no backend named")
-    for name in [*names, args.reference_backend]:
+    for option, name in [*(("--backends", n) for n in names), ("--reference", args.reference)]:
         if name not in REGISTRY:
-            raise UsageError(f"unknown backend {name!r} (known: {', '.join(REGISTRY)})")
+            raise UsageError(f"{option}: unknown backend {name!r} (known: {', '.join(REGISTRY)})")
+    if args.out is not None:
+        from .outdir import refuse_current_directory
+
+        refuse_current_directory(Path(args.out))
+    if args.backends is not None and args.reference not in names:
+        print(
+            f"note: the reference backend {args.reference} is not in --backends: it is "
+            "added, the others are compared with it (choose another with --reference NAME)",
+            file=sys.stderr,
+        )
     if args.jobs < 1:
         raise UsageError(f"--jobs = {args.jobs}: must be at least 1")
     if args.timeout is not None and not args.timeout > 0:
@@ -152,7 +173,7 @@ def run(args: argparse.Namespace) -> int:
         scenario=args.scenario,
         backends=tuple(dict.fromkeys(names)),
         overrides=tuple(args.overrides),
-        reference=args.reference_backend,
+        reference=args.reference,
         curves=tuple(args.curves),
         convergence=args.convergence,
         out=args.out,
@@ -161,6 +182,7 @@ def run(args: argparse.Namespace) -> int:
         errata=args.errata,
         progress=args.progress,
         timeout=args.timeout,
+        force=args.force,
     )
     outcome = build_report(options)
     print(f"report: {outcome.out / 'index.html'} ({outcome.wall_time:.1f} s)")

@@ -80,9 +80,13 @@ class ToleranceCheck:
     note: str = ""
 
 
+REFERENCE = "reference"  # the verdict status of the reference backend: not scored
+
+
 @dataclass(frozen=True)
 class BackendVerdict:
-    """A backend's verdict: "pass", "fail", "failed to run" or "no declared tolerance"."""
+    """A backend's verdict: "pass", "fail", "failed to run", "no declared tolerance" or
+    "reference" (the reference backend, which is not scored against itself)."""
 
     backend: str
     status: str
@@ -91,7 +95,7 @@ class BackendVerdict:
 
     @property
     def passed(self) -> bool:
-        return self.status in ("pass", "no declared tolerance")
+        return self.status in ("pass", "no declared tolerance", REFERENCE)
 
 
 def effective_tolerances(
@@ -116,6 +120,11 @@ def verdicts(
     for name, res in results.items():
         if not res.ok:
             out[name] = BackendVerdict(name, "failed to run", note=res.error or "")
+            continue
+        if name == reference:
+            out[name] = BackendVerdict(
+                name, REFERENCE, note="the reference backend: not scored against itself"
+            )
             continue
         declared = tolerances.get(name, {})
         if not declared:
