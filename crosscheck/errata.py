@@ -1,7 +1,7 @@
 """Symbolic errata check of the paper's kinetic energy and equations of motion.
 
 The equations of motion of Zhu & Liu (2009), eq. 12, ``A q̈ = B q̇² + C + Q``, are derived here
-with sympy from the kinetic energy of MODEL.md §2 and compared entry by entry with the
+with sympy from the kinetic energy of docs/model.md §2 and compared entry by entry with the
 printed kinetic energy (eqs. 5 and 11) and the printed A, B, C, typed in *as transcribed*
 (errors included) from ``seed/000_abf2903cb675324e.txt``.
 
@@ -37,7 +37,7 @@ _MAX_SIGN_TERMS = 10  # largest term list searched for sign flips (2**10 subsets
 
 @dataclass(frozen=True)
 class DerivedEquations:
-    """Kinetic energy and eq. 12 derived from MODEL.md §2 (A q̈ = B q̇² + C + Q)."""
+    """Kinetic energy and eq. 12 derived from docs/model.md §2 (A q̈ = B q̇² + C + Q)."""
 
     q: tuple[sp.Symbol, ...]
     qd: tuple[sp.Symbol, ...]
@@ -85,7 +85,7 @@ def _tidy(expr: sp.Expr) -> sp.Expr:
 
 @lru_cache(maxsize=1)
 def derive_equations() -> DerivedEquations:
-    """Derive T, T_p and A, B, C of eq. 12 from the kinetic energy of MODEL.md §2.
+    """Derive T, T_p and A, B, C of eq. 12 from the kinetic energy of docs/model.md §2.
 
     Lagrange: d/dt(∂T/∂q̇) − ∂T/∂q = Q, written as A q̈ = RHS + Q with
     RHS = ∂T/∂q − Σj ∂²T/∂q̇∂qj q̇j; B[i,k] is the coefficient of q̇k² in RHS_i and C_i the rest.
@@ -441,7 +441,7 @@ def format_table(records: Iterable[ErratumRecord]) -> str:
     bad = [r for r in records if r.status == "disagrees"]
     lines = [
         f"Errata of eqs. 5, 11, 12 as transcribed, against the derivation from T "
-        f"(MODEL.md §2): {len(bad)} of {len(records)} printed entries disagree.",
+        f"(docs/model.md §2): {len(bad)} of {len(records)} printed entries disagree.",
         "T(i,j) = d2T/dq'i dq'j; T(rest) = the part of T that is not quadratic in q'.",
         "",
         f"{'eq.':<4} {'entry':<8} {'kind':<10} printed / derived",

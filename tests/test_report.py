@@ -208,16 +208,29 @@ def test_the_comparisons_are_not_vacuous(report):
     assert 1e-3 < pm["position"]["max_abs"] < 2.0
 
 
-def test_every_referenced_file_exists_and_the_page_is_self_contained(report):
+def test_the_page_is_one_self_contained_file_with_its_figures_embedded(report):
+    """index.html references no image file: every figure is a data: URI (PNG), the summary
+    chart inline SVG; the links go to the CSV/JSON files beside it, which exist."""
+    import base64
+
     out, _, _ = report
     page = _parse(out / "index.html")
     assert not page.errors and not page.stack
     assert len(page.images) >= 10
-    for ref in page.images + [h for h in page.links if not h.startswith("#")]:
+    for src in page.images:
+        head, _, data = src.partition(",")
+        assert head == "data:image/png;base64", head[:40]
+        assert base64.b64decode(data)[:8] == b"\x89PNG\r\n\x1a\n"
+    text = (out / "index.html").read_text()
+    assert "<svg" in text  # the agreement chart
+    assert not list(out.glob("*.png")) and not list(out.glob("*.svg"))
+    for ref in [h for h in page.links if not h.startswith("#")]:
         assert "://" not in ref and not ref.startswith("//"), ref
+        if ref.endswith(".md"):  # the model documentation in the sources
+            assert (out / ref).resolve() == (PAPER.parents[1] / "docs" / "model.md").resolve()
+            continue
+        assert not ref.lower().endswith((".png", ".svg", ".jpg", ".gif")), ref
         assert (out / ref).is_file(), ref
-    for png in page.images:
-        assert (out / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     for name in ("lagrange", "newton", "point-mass"):
         assert f"{name}.csv" in page.links
     assert not [p for p in out.iterdir() if p.name.startswith(".")], "staging left behind"
@@ -427,10 +440,10 @@ def test_the_design_point_is_set_against_the_terminal_speed_at_1000_m(report):
     )
     alone = math.sqrt(weight / (0.5 * rho * parachute))
     dp = doc["design_point"]
-    assert dp["terminal_speed_1000m"] == pytest.approx(both, rel=1e-12)
-    assert dp["terminal_speed_1000m_parachute_only"] == pytest.approx(alone, rel=1e-12)
-    assert 60.0 < dp["terminal_speed_1000m"] < 62.0  # MODEL.md §8: about 61 m/s
-    assert 68.0 < dp["terminal_speed_1000m_parachute_only"] < 70.0  # about 69 m/s
+    assert dp["terminal_speed"] == pytest.approx(both, rel=1e-12)
+    assert dp["terminal_speed_parachute_only"] == pytest.approx(alone, rel=1e-12)
+    assert 60.0 < dp["terminal_speed"] < 62.0  # the model's §8: about 61 m/s
+    assert 68.0 < dp["terminal_speed_parachute_only"] < 70.0  # about 69 m/s
     assert dp["speed"] == 85.0 and dp["altitude"] == 1000.0
     assert dp["conclusion"].startswith("85 m/s exceeds the terminal speed")
     assert "still decelerating" in dp["conclusion"]
@@ -486,13 +499,12 @@ def test_a_failed_reference_or_no_backend_at_all_still_gives_a_report(
         assert "reference backend lagrange: failed to run" in doc["check"]["failures"]
         page = _parse(target / "index.html")
         assert not page.errors
-        for png in page.images:
-            assert (target / png).is_file()
+        assert all(src.startswith("data:image/png;base64,") for src in page.images)
     # with the reference gone the point-mass run is still drawn, but cannot be judged
     doc = json.loads((tmp_path / "ref" / "metrics.json").read_text())
     assert doc["backends"]["point-mass"]["verdict"]["status"] == "fail"
-    assert (tmp_path / "ref" / "fig4_speed.png").is_file()
-    assert not (tmp_path / "none" / "fig4_speed.png").exists()
+    assert 'id="fig4_speed"' in (tmp_path / "ref" / "index.html").read_text()
+    assert 'id="fig4_speed"' not in (tmp_path / "none" / "index.html").read_text()
 
 
 def test_a_run_past_the_timeout_is_failed_and_stopped(tmp_path, monkeypatch):
@@ -721,3 +733,149 @@ def test_staging_left_by_a_killed_report_is_removed(stubbed, tmp_path, monkeypat
     assert main([*stubbed, "--out", str(out)]) == 0
     assert not dead.exists() and not legacy.exists()
     assert alive.is_dir() and (mine / "a.txt").read_text() == "keep"
+
+
+# ----------------------------------------------------------------------------- the summary
+def test_the_summary_says_what_each_number_is(report):
+    out, _, doc = report
+    facts = {f["label"]: f for f in doc["summary"]["facts"]}
+    # stopped at 1300 m: the design altitude is not reached, and it says why
+    assert facts["speed at 1000 m"]["kind"] == "not reached"
+    assert "stops at 1300 m" in facts["speed at 1000 m"]["note"]
+    # the peak tension lies at deployment: the instant-inflation value, not an opening load
+    peak = facts["peak riser tension"]
+    assert peak["kind"] == "model artefact" and "instant-inflation" in peak["note"]
+    assert "not an opening load" in peak["note"]
+    assert f"{doc['backends']['lagrange']['events']['peak_tension']:.1f} N" in peak["value"]
+    assert "stop point (y_b = 1300 m, not the ground)" in facts
+    assert "terminal speed at 1300 m" in facts and "still decelerating" in str(facts)
+    text = _text(out / "index.html")
+    assert text.index("Summary") < text.index("1. Parameters")
+    assert "instant-inflation value" in text and "not scored against itself" in text
+
+
+def test_the_agreement_tiers_and_chart_come_from_the_metrics(report):
+    out, _, doc = report
+    rows = {a["backend"]: a for a in doc["summary"]["agreement"]}
+    assert "lagrange" not in rows  # the reference is not scored against itself
+    newton = doc["backends"]["newton"]["metrics"]
+    assert rows["newton"]["position_m"] == newton["position"]["max_abs"]
+    assert rows["newton"]["tier"] == "round-off" and rows["newton"]["position_tolerance"] == 1e-4
+    assert rows["point-mass"]["tension_rel"] is None and rows["point-mass"]["tier"] in (
+        "approximate",
+        "different model",
+    )
+    assert rows["pymunk"]["tier"] == "failed to run"
+    page = (out / "index.html").read_text()
+    chart = page[page.index("<svg") : page.index("</svg>")]
+    assert chart.count("<circle") == 3  # newton (position, tension), point-mass (position)
+
+
+def test_a_case_that_hardly_exercises_the_attitude_says_so(report):
+    out, _, doc = report
+    note = doc["summary"]["attitude_note"]
+    assert note.startswith("This case hardly exercises the attitude dynamics")
+    assert "point-mass, which has no attitude, stops" in note
+    assert note in _text(out / "index.html")
+
+
+def test_why_the_reference_is_the_reference(report):
+    out, _, doc = report
+    reasons = " ".join(doc["summary"]["reference_reasons"])
+    assert "eq. 12 as derived" in reasons and "tests/test_verification.py" in reasons
+    assert f"{len(doc['errata']['disagreements'])} of {doc['errata']['checked']}" in reasons
+    assert "closest independent formulation, newton" in reasons
+    assert "docs/model.md" in _text(out / "index.html")
+
+
+def test_angles_are_in_degrees_in_the_tables(report):
+    out, _, doc = report
+    from crosscheck.report.html import num
+
+    rad = doc["backends"]["newton"]["metrics"]["phi_b"]["max_abs"]
+    page = (out / "index.html").read_text()
+    shown = f'<code>phi_b</code></td><td>deg</td><td class="n">{num(math.degrees(rad))}</td>'
+    assert shown in page
+    assert "Angles in degrees" in _text(out / "index.html")
+
+
+def _canned(names=("lagrange", "point-mass")):
+    """Full descents from the committed paper-case report (they reach 1000 m)."""
+    return {n: BackendResult(n, "ok", Trajectory.from_csv(COMMITTED / f"{n}.csv")) for n in names}
+
+
+def test_a_calibrated_design_speed_is_marked_as_imposed():
+    from crosscheck.report.overview import key_facts
+    from crosscheck.scenario import load_scenario
+
+    results = _canned()
+    calibrated = key_facts(load_scenario(PAPER), results, "lagrange", None)
+    fact = next(f for f in calibrated if f.label.startswith("speed at the design altitude"))
+    assert fact.kind == "imposed" and "flight.launch_angle_deg is calibrated" in fact.note
+    assert fact.value.startswith("85.000 m/s")
+    # set by hand, the same angle is no longer a calibration: the speed is a result
+    angle = load_scenario(PAPER).flight.launch_angle_deg
+    chosen = load_scenario(PAPER, [f"flight.launch_angle_deg={angle}"])
+    fact = next(f for f in key_facts(chosen, results, "lagrange", None) if "design" in f.label)
+    assert fact.kind == "result" and "calibrat" not in fact.note
+
+
+def test_a_scenario_without_a_design_table_gets_no_design_point(stubbed, tmp_path):
+    text = PAPER.read_text()
+    start = text.index("[design]")
+    end = text.index("[simulation]")
+    plain = tmp_path / "no_design.toml"
+    plain.write_text(text[:start] + text[end:])
+    out = tmp_path / "r"
+    assert main(["report", str(plain), *stubbed[2:], "--out", str(out)]) == 0
+    doc = json.loads((out / "metrics.json").read_text())
+    assert doc["design_point"] is None
+    assert all("design" not in f["label"] for f in doc["summary"]["facts"])
+    assert all("v_design" not in row for row in (b["events"] for b in doc["backends"].values()))
+    page = (out / "index.html").read_text()
+    # the parameter table shows the file's own comments ("calibrate to 85 m/s at 1000 m")
+    page = page[: page.index('id="parameters"')] + page[page.index('id="capabilities"') :]
+    assert "design point" not in page and "85 m/s" not in page and "1000 m" not in page
+
+
+def test_no_report_calls_a_design_point_the_papers(report):
+    out, _, _ = report
+    assert "paper's design point" not in (out / "index.html").read_text()
+
+
+def test_figures_of_a_full_descent_with_a_mathtext_file_name(tmp_path, monkeypatch):
+    """Real figures from canned runs: a curve file named with $\\frac$ (mathtext) draws, and
+    the design-altitude crossings are listed under the speed figure."""
+    results = _canned()
+    monkeypatch.setattr(
+        build, "run_all", lambda path, sets, names, **k: ({n: results[n] for n in names}, None)
+    )
+    curve = tmp_path / "$\\frac$ digitised.csv"
+    t = np.linspace(62.0, 70.0, 9)
+    pd.DataFrame({"t": t, "v_b": 100.0 + 0.0 * t}).to_csv(curve, index=False)
+    out = tmp_path / "r"
+    args = ["report", str(PAPER), "--backends", "lagrange,point-mass", "--no-errata"]
+    assert main([*args, "--reference-curve", str(curve), "--out", str(out)]) == 0
+    page = _parse(out / "index.html")
+    assert not page.errors and len(page.images) >= 9
+    from crosscheck.report.html import num
+
+    html_text = (out / "index.html").read_text()
+    for name in ("lagrange", "point-mass"):
+        crossing = Trajectory.from_csv(COMMITTED / f"{name}.csv").meta["events"]["design_altitude"]
+        row = f'{name}</span></td><td class="n">{num(crossing["t"], 9)}</td>'
+        assert row + f'<td class="n">{num(crossing["v_b"], 9)}</td>' in html_text
+    assert "$\\frac$ digitised" in _text(out / "index.html")
+
+
+def test_the_reference_is_added_and_said_so(stubbed, tmp_path, capsys):
+    out = tmp_path / "r"
+    args = [a if a != "lagrange,point-mass" else "point-mass" for a in stubbed]
+    assert main([*args, "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert "note: the reference backend lagrange is not in --backends: it is added" in err
+    doc = json.loads((out / "metrics.json").read_text())
+    assert doc["reference_added"] is True and doc["backends"]["lagrange"]["status"] == "ok"
+    assert "was added as the reference" in _text(out / "index.html")
+    assert main([*stubbed, "--out", str(out)]) == 0
+    assert "note:" not in capsys.readouterr().err

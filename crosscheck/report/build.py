@@ -9,7 +9,10 @@ the earlier report's manifest are replaced or removed.
 
 from __future__ import annotations
 
+import dataclasses
 import json
+import math
+import os
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -17,14 +20,17 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any
 
+from markupsafe import Markup
+
 from ..compare import METRICS, Comparison
 from ..outputs import writing
 from ..physics import params as P
 from ..physics.deployment import deployment_state
 from ..scenario import load_scenario
+from ..summary import INSTANT_INFLATION, peak_tension_kind
 from ..tolerances import AGREEMENT
 from ..trajectory import UNITS, atomic_write_text, to_jsonable
-from . import html, metrics, outdir
+from . import html, metrics, outdir, overview
 from .figures import backend_styles, draw_all
 from .runner import BackendResult, ErrataResult, run_all
 
@@ -107,7 +113,7 @@ def build_report(options: ReportOptions) -> ReportOutcome:
             timeout=options.timeout,
         )
         with writing(out):
-            failures = _write(options, scenario, names, results, errata, staging, t0)
+            failures = _write(options, scenario, names, results, errata, staging, t0, out)
         earlier = outdir.check_out(out, ident, files, options.force)  # it may have changed
         with writing(out):
             extra = {"source": scenario.source, "overrides": list(options.overrides)}
@@ -118,26 +124,93 @@ def build_report(options: ReportOptions) -> ReportOutcome:
     return ReportOutcome(out, tuple(failures), time.perf_counter() - t0)
 
 
-def _write(options, scenario, names, results, errata, tmp: Path, t0: float) -> list[str]:
-    """Compare, draw and write the report's files into ``tmp``; returns the failures."""
+@dataclass
+class Computed:
+    """Everything the report shows, computed once from the runs."""
+
+    names: list[str]
+    results: dict[str, BackendResult]
+    errata: ErrataResult | None
+    comparisons: dict
+    tolerances: dict
+    verdicts: dict
+    events: dict
+    spread: dict
+    curves: list
+    convergence: dict | None
+    design: metrics.DesignPoint | None
+    facts: list[overview.Fact]
+    agreements: list[overview.Agreement]
+    attitude_note: str | None
+    reference_reasons: list[str]
+    failures: list[str]
+    run_times: dict = field(default_factory=dict)
+    figures: list = field(default_factory=list)
+
+
+def compute(options: ReportOptions, scenario, names, results, errata) -> Computed:
+    """Comparisons, verdicts, events, the design point and the summary of the runs."""
+    from ..backends import REGISTRY
+
     ref = options.reference
     comparisons = metrics.reference_comparisons(results, ref)
     tolerances = metrics.effective_tolerances(AGREEMENT, options.tolerances)
     verdicts = metrics.verdicts(results, comparisons, ref, tolerances)
-    events, spread = metrics.events_table(results)
+    events, spread = metrics.events_table(results, scenario.design)
     curves = [metrics.score_curve(p, results) for p in options.curves]
     conv = metrics.convergence_table(results, ref) if options.convergence else None
-    failures = _failures(verdicts, curves, errata, results, ref)
-    design = metrics.design_point(P.pack(scenario), events)
+    design = None
+    if scenario.design is not None:
+        design = metrics.design_point(P.pack(scenario), scenario.design, events)
+    rows = overview.agreements(results, comparisons, ref, tolerances)
+    records = errata.records if errata is not None else None
+    return Computed(
+        names=names,
+        results=results,
+        errata=errata,
+        comparisons=comparisons,
+        tolerances=tolerances,
+        verdicts=verdicts,
+        events=events,
+        spread=spread,
+        curves=curves,
+        convergence=conv,
+        design=design,
+        facts=overview.key_facts(scenario, results, ref, design),
+        agreements=rows,
+        attitude_note=overview.attitude_note(
+            results, ref, {n: REGISTRY[n].capabilities for n in results}
+        ),
+        reference_reasons=overview.reference_reasons(ref, results, rows, records),
+        failures=_failures(verdicts, curves, errata, results, ref),
+        run_times=metrics.run_times(results),
+    )
 
-    figures = draw_all(results, ref, curves, tmp, scenario, conv)
+
+def _write(options, scenario, names, results, errata, tmp: Path, t0: float, out: Path):
+    """Compute, draw and write the report's files into ``tmp``; returns the failures."""
+    c = compute(options, scenario, names, results, errata)
+    c.figures = draw_all(results, options.reference, c.curves, scenario, c.convergence)
     _write_trajectories(results, scenario, tmp)
-    run_times = metrics.run_times(results)
-    wall = time.perf_counter() - t0
-    doc = {
+    doc = _doc(options, scenario, c, time.perf_counter() - t0)
+    atomic_write_text(
+        tmp / "metrics.json", json.dumps(to_jsonable(doc), indent=2, ensure_ascii=False) + "\n"
+    )
+    metrics.metrics_rows(c.comparisons, options.reference, c.curves).to_csv(
+        tmp / "metrics.csv", index=False, float_format="%.17g"
+    )
+    atomic_write_text(tmp / "index.html", html.render(_context(options, scenario, c, doc, out)))
+    return c.failures
+
+
+def _doc(options, scenario, c: Computed, wall: float) -> dict[str, Any]:
+    """The content of metrics.json."""
+    ref = options.reference
+    return {
         "scenario": {
             "name": scenario.meta.name,
             "source": scenario.source,
+            "file": str(Path(options.scenario).resolve()),
             "digest": scenario.digest(),
             "overrides": list(options.overrides),
         },
@@ -146,16 +219,23 @@ def _write(options, scenario, names, results, errata, tmp: Path, t0: float) -> l
         "versions": html.versions(),
         "wall_time_total": wall,
         "reference_backend": ref,
-        "backends": _backend_docs(results, comparisons, verdicts, events, run_times, ref),
-        "tolerances": tolerances,
+        "reference_added": ref not in options.backends,
+        "summary": {
+            "facts": [dataclasses.asdict(f) for f in c.facts],
+            "agreement": [dataclasses.asdict(a) for a in c.agreements],
+            "attitude_note": c.attitude_note,
+            "reference_reasons": c.reference_reasons,
+        },
+        "backends": _backend_docs(c.results, c.comparisons, c.verdicts, c.events, c.run_times, ref),
+        "tolerances": c.tolerances,
         "tolerance_overrides": [
             {"backend": b, "metric": m, "value": v} for (b, m), v in options.tolerances.items()
         ],
-        "events_spread": spread,
-        "design_point": design.as_dict(),
-        "reference_curves": [_curve_doc(c) for c in curves],
+        "events_spread": c.spread,
+        "design_point": None if c.design is None else c.design.as_dict(),
+        "reference_curves": [_curve_doc(curve) for curve in c.curves],
         "convergence": None
-        if conv is None
+        if c.convergence is None
         else {
             n: {
                 "parameter": r.parameter,
@@ -163,37 +243,11 @@ def _write(options, scenario, names, results, errata, tmp: Path, t0: float) -> l
                 "points": list(r.points),
                 "error": r.error,
             }
-            for n, r in conv.items()
+            for n, r in c.convergence.items()
         },
-        "errata": _errata_doc(errata),
-        "check": {"passed": not failures, "failures": failures},
+        "errata": _errata_doc(c.errata),
+        "check": {"passed": not c.failures, "failures": c.failures},
     }
-    atomic_write_text(
-        tmp / "metrics.json", json.dumps(to_jsonable(doc), indent=2, ensure_ascii=False) + "\n"
-    )
-    metrics.metrics_rows(comparisons, ref, curves).to_csv(
-        tmp / "metrics.csv", index=False, float_format="%.17g"
-    )
-    context = _context(
-        options,
-        scenario,
-        results,
-        comparisons,
-        verdicts,
-        events,
-        spread,
-        curves,
-        conv,
-        errata,
-        figures,
-        tolerances,
-        run_times,
-        doc,
-        names,
-        design,
-    )
-    atomic_write_text(tmp / "index.html", html.render(context))
-    return failures
 
 
 def _failures(verdicts, curves, errata: ErrataResult | None, results, ref: str) -> list[str]:
@@ -295,43 +349,45 @@ def _errata_doc(errata: ErrataResult | None) -> dict[str, Any] | None:
     return {"status": "ok", **errata_as_json(errata.records)}
 
 
-def _context(
-    options,
-    scenario,
-    results,
-    comparisons,
-    verdicts,
-    events,
-    spread,
-    curves,
-    conv,
-    errata,
-    figures,
-    tolerances,
-    run_times,
-    doc,
-    names,
-    design,
-) -> dict[str, Any]:
+#: channels shown in degrees in the metric tables (metrics.json stays in radians)
+ANGLE_CHANNELS = frozenset(("phi_p", "phi_c", "phi_b", "theta_b", "theta_p", "alpha_b", "alpha_p"))
+
+
+def _metric_row(channel: str, m) -> dict[str, Any]:
+    row = {"channel": channel, "unit": UNITS.get(channel if channel != "position" else "x_b", "")}
+    row.update(m.as_dict())
+    if channel in ANGLE_CHANNELS:  # nrms and Theil's U are ratios: the same in degrees
+        row.update(unit="deg", max_abs=math.degrees(m.max_abs), rms=math.degrees(m.rms))
+    return row
+
+
+def model_doc_link(out: Path) -> str | None:
+    """A relative link from ``out`` to docs/model.md of the crosscheck sources (the checkout
+    the code runs from, else the current directory's), or None when neither has it."""
+    for root in (Path(__file__).resolve().parents[2], Path.cwd()):
+        doc = root / "docs" / "model.md"
+        if doc.is_file():
+            try:
+                return Path(os.path.relpath(doc, out.resolve())).as_posix()
+            except ValueError:  # another drive
+                return doc.as_uri()
+    return None
+
+
+def _context(options, scenario, c: Computed, doc, out: Path) -> dict[str, Any]:
+    names, results = c.names, c.results
     cap_columns, cap_rows = html.capability_rows(names, results, scenario)
     styles = backend_styles(names)
     errata_rows, verified = [], 0
-    if errata is not None and errata.records is not None:
-        errata_rows = [r for r in errata.records if r.status == "disagrees"]
-        verified = sum(r.status == "verified" for r in errata.records)
+    if c.errata is not None and c.errata.records is not None:
+        errata_rows = [r for r in c.errata.records if r.status == "disagrees"]
+        verified = sum(r.status == "verified" for r in c.errata.records)
     metric_tables = []
-    for name, cmp in comparisons.items():
+    for name, cmp in c.comparisons.items():
         if name == options.reference:
             continue
         if isinstance(cmp, Comparison):
-            rows = [
-                {
-                    "channel": c,
-                    "unit": UNITS.get(c if c != "position" else "x_b", ""),
-                    **m.as_dict(),
-                }
-                for c, m in cmp.channels.items()
-            ]
+            rows = [_metric_row(ch, m) for ch, m in cmp.channels.items()]
             metric_tables.append(
                 {"backend": name, "rows": rows, "error": None, "span": (cmp.t_start, cmp.t_end)}
             )
@@ -345,29 +401,47 @@ def _context(
         "results": results,
         "styles": styles,
         "reference": options.reference,
+        "reference_added": doc["reference_added"],
+        "reference_reasons": c.reference_reasons,
+        "facts": c.facts,
+        "agreements": c.agreements,
+        "agreement_chart": Markup(overview.agreement_chart(c.agreements, styles)),
+        "tiers": overview.TIERS,
+        "attitude_note": c.attitude_note,
+        "model_doc": model_doc_link(out),
         "parameters": html.parameter_rows(scenario),
         "cap_columns": cap_columns,
         "cap_rows": cap_rows,
-        "figures": figures,
+        "figures": c.figures,
         "metric_tables": metric_tables,
         "metric_names": METRICS,
-        "events": events,
-        "spread": spread,
-        "event_fields": metrics.EVENT_FIELDS,
-        "design_speed": P.DESIGN_POINT_SPEED,
-        "design_altitude": P.DESIGN_POINT_ALTITUDE,
-        "design_point": design,
+        "events": c.events,
+        "spread": c.spread,
+        "event_fields": metrics.event_fields(scenario.design, scenario.simulation.stop_altitude),
+        "design": scenario.design,
+        "design_point": c.design,
+        "calibrated": overview.calibrated_keys(scenario),
+        "instant_peak": _instant_peaks(results, scenario),
         "invariants": metrics.invariants_table(results),
         "invariant_fields": metrics.INVARIANT_FIELDS,
-        "errata": errata,
+        "errata": c.errata,
         "errata_rows": errata_rows,
         "errata_verified": verified,
-        "verdicts": verdicts,
-        "tolerances": tolerances,
+        "verdicts": c.verdicts,
+        "tolerances": c.tolerances,
         "verdict_metrics": {k: v[:2] for k, v in metrics.VERDICT_METRICS.items()},
         "overridden": set(options.tolerances),
-        "convergence": conv,
-        "curves": curves,
-        "run_times": run_times,
+        "convergence": c.convergence,
+        "curves": c.curves,
+        "run_times": c.run_times,
         "failures": doc["check"]["failures"],
     }
+
+
+def _instant_peaks(results, scenario) -> list[str]:
+    """The backends whose peak tension is the instant-inflation value at deployment."""
+    return [
+        n
+        for n, r in results.items()
+        if r.ok and peak_tension_kind(r.trajectory, scenario) == INSTANT_INFLATION
+    ]

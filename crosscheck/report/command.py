@@ -56,7 +56,7 @@ def add_parser(subparsers) -> None:
         default=[],
         metavar="FILE.csv",
         help="external curve to overlay and score: a 't' "
-        "column and MODEL.md §7 channel names, SI units (repeatable)",
+        "column and trajectory channel names (docs/model.md), SI units (repeatable)",
     )
     p.add_argument(
         "--convergence",

@@ -1,21 +1,26 @@
-"""The report's figures as PNG files (matplotlib's object API, no pyplot state).
+"""The report's figures, drawn as PNG and embedded in index.html as data URIs.
 
-Each backend keeps one colour, line style and width in every figure (:func:`backend_styles`,
-by its position in the registry); external curves are black markers.  Angles are drawn in
-degrees, everything else in SI units; time is the scenario's clock (0 at launch).
+matplotlib's object API, no pyplot state; a constrained layout, so that no axis label is
+clipped.  Each backend keeps one colour, line style and width in every figure
+(:func:`backend_styles`, by its position in the registry); external curves are black
+markers.  Angles are drawn in degrees, everything else in SI units; time is the scenario's
+clock (0 at launch).  Text that comes from a user (a curve's file name) is escaped for
+matplotlib's mathtext.
 """
 
 from __future__ import annotations
 
-import math
+import base64
+import io
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
-from pathlib import Path
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
 
 from ..physics import params as P
+from ..summary import INSTANT_INFLATION, design_crossing, peak_tension_kind
 from .metrics import ConvergenceRow, CurveScore
 from .runner import BackendResult
 
@@ -42,8 +47,13 @@ LINESTYLES = (
 )
 CSS_STYLES = ("solid", "dashed", "dashed", "dotted", "dashed", "dashed", "dashed")  # for HTML
 CURVE_MARKERS = ("o", "s", "^", "D", "v", "P", "X")
+#: markers of the design-altitude crossings: hollow, each backend its own shape and size,
+#: so that coincident crossings stay visible as concentric rings
+CROSSING_MARKERS = ("o", "s", "D", "^", "v", "p", "h", "<", ">", "8")
+ENVELOPE_POINTS = 120  # the running maximum of a difference spans 1/120 of the descent
+ENVELOPE_SAMPLES = 5  # and at least this many output samples
 DEPLOYMENT_ZOOM_S = 0.5  # s after deployment shown in the tension zoom
-DESIGN_ZOOM_S = 1.5  # s either side of the design-point crossing in the Fig. 4 zoom
+DESIGN_ZOOM_S = 0.6  # s either side of the design-point crossing in the Fig. 4 zoom
 DPI = 110
 DEG = {"phi_p", "phi_c", "phi_b", "alpha_p", "alpha_b", "theta_b", "theta_p"}
 SYMBOLS = {
@@ -83,12 +93,21 @@ TIME = "time t since launch (s)"
 
 @dataclass(frozen=True)
 class FigureInfo:
-    """One image of the report: its file name (beside index.html), title and caption."""
+    """One figure of the report: an anchor name, title, caption, section and the PNG image
+    as a ``data:`` URI; ``table``: rows of a small table shown under it (may be empty)."""
 
     file: str
     title: str
     caption: str
     section: str
+    data_uri: str = ""
+    table: tuple[dict[str, Any], ...] = field(default_factory=tuple)
+
+
+def plain(text: str) -> str:
+    """``text`` shown as it is by matplotlib: an unescaped ``$`` pair starts mathtext
+    (``$\\frac$`` in a file name fails to parse); ``\\$`` is a literal dollar."""
+    return str(text).replace("$", r"\$")
 
 
 def backend_styles(names: Sequence[str]) -> dict[str, dict]:
@@ -118,83 +137,69 @@ def _has(data, channel: str) -> bool:
 
 
 WIDTH = 11.0  # in
-# fixed margins, in inches: tight_layout would cost ~0.5 s a figure
-MARGIN = {
-    "left": 0.85,
-    "right": 0.2,
-    "top": 0.45,
-    "suptitle": 0.35,
-    "xlabel": 0.6,
-    "hgap": 0.5,
-    "hgap_labelled": 0.95,
-    "wgap": 1.0,
-    "legend_row": 0.27,
-}
 LEGEND_COLUMNS = 4
-LEGEND_CHARS = 120  # characters of label text that fit across the figure's legend
 
 
-def _new(rows: int = 1, cols: int = 1, height: float = 4.2, sharex: bool = False):
-    """A figure of ``rows`` × ``cols`` axes, each ``height`` inches tall (plus margins)."""
-    fig = Figure(figsize=(WIDTH, height * rows + 1.6), dpi=DPI)
-    axes = fig.subplots(rows, cols, sharex=sharex, squeeze=False).ravel()
+def _new(rows: int = 1, cols: int = 1, height: float = 4.2, sharex: bool = False, sharey=False):
+    """A figure of ``rows`` × ``cols`` axes, each about ``height`` inches tall."""
+    fig = Figure(figsize=(WIDTH, height * rows + 1.2), dpi=DPI, layout="constrained")
+    axes = fig.subplots(rows, cols, sharex=sharex, sharey=sharey, squeeze=False).ravel()
     for ax in axes:
         ax.grid(True, alpha=0.35)
-    fig._grid_shape = (rows, cols, sharex)  # read back by _legend_and_save for the margins
     return fig, axes
 
 
-def _legend_and_save(fig: Figure, path: Path) -> None:
-    """One legend for the whole figure, below the axes; fixed margins; write the PNG."""
+def _legend_and_png(fig: Figure) -> str:
+    """One legend for the whole figure, below the axes; the PNG as a ``data:`` URI."""
     handles, labels = [], []
     for ax in fig.axes:
         for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
             if lab not in labels and not lab.startswith("_"):
                 handles.append(h)
                 labels.append(lab)
-    W, H = fig.get_figwidth(), fig.get_figheight()
-    rows, cols, sharex = fig._grid_shape
-    longest = max((len(lab) for lab in labels), default=0)
-    ncol = max(1, min(LEGEND_COLUMNS, int(LEGEND_CHARS // max(longest, 1))))
-    legend_rows = math.ceil(len(labels) / ncol)
-    bottom = MARGIN["xlabel"] + MARGIN["legend_row"] * legend_rows + 0.15
-    top = MARGIN["top"] + (MARGIN["suptitle"] if fig._suptitle is not None else 0.0)
-    gap = MARGIN["hgap"] if sharex else MARGIN["hgap_labelled"]
-    avail_h = H - bottom - top
-    avail_w = W - MARGIN["left"] - MARGIN["right"]
-    hspace = gap * rows / max(avail_h - gap * (rows - 1), 0.1)
-    wspace = MARGIN["wgap"] * cols / max(avail_w - MARGIN["wgap"] * (cols - 1), 0.1)
-    fig.subplots_adjust(
-        left=MARGIN["left"] / W,
-        right=1 - MARGIN["right"] / W,
-        top=1 - top / H,
-        bottom=bottom / H,
-        hspace=hspace,
-        wspace=wspace,
-    )
     if handles:
+        longest = max(len(lab) for lab in labels)
+        ncol = max(1, min(LEGEND_COLUMNS, len(labels), 120 // max(longest, 1)))
         fig.legend(
             handles,
             labels,
-            loc="lower center",
-            ncol=min(len(labels), ncol),
+            loc="outside lower center",
+            ncol=ncol,
             fontsize=10,
             frameon=False,
-            bbox_to_anchor=(0.5, 0.05 / H),
             handlelength=4.0,
         )
-    fig.savefig(path)
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png")
+    return "data:image/png;base64," + base64.b64encode(buffer.getvalue()).decode("ascii")
+
+
+def running_max(t: np.ndarray, d: np.ndarray, window: float) -> np.ndarray:
+    """The maximum of ``d`` over the trailing ``window`` seconds at each sample (NaN ignored).
+
+    A difference between two oscillating solutions dips to zero twice a period; on a
+    logarithmic axis those dips turn every curve into a comb.  The running maximum shows
+    the level of the difference instead, and is never below it.  The samples are taken as
+    evenly spaced (the output grid).
+    """
+    d = np.asarray(d, dtype=float)
+    if d.size < 2:
+        return d.copy()
+    dt = float(np.median(np.diff(t)))
+    k = int(max(1, round(window / dt))) if dt > 0 else 1
+    padded = np.concatenate((np.full(k - 1, -np.inf), np.where(np.isnan(d), -np.inf, d)))
+    out = np.lib.stride_tricks.sliding_window_view(padded, k).max(axis=1)
+    return np.where(np.isneginf(out), np.nan, out)
 
 
 class Plotter:
-    """Draws every figure into ``outdir`` for one set of results."""
+    """Draws every figure for one set of results (kept in memory, embedded in the page)."""
 
     def __init__(
         self,
         results: Mapping[str, BackendResult],
         reference: str,
         curves: Sequence[CurveScore],
-        outdir: Path,
         scenario=None,
     ):
         self.ok = {n: r.trajectory for n, r in results.items() if r.ok}
@@ -202,8 +207,8 @@ class Plotter:
         self.styles = backend_styles(list(results))
         self.reference = reference
         self.curves = [c for c in curves if c.data is not None]
-        self.outdir = outdir
         self.scenario = scenario
+        self.design = getattr(scenario, "design", None)
         self.figures: list[FigureInfo] = []
 
     # -- helpers
@@ -232,7 +237,7 @@ class Plotter:
                     marker=CURVE_MARKERS[i % len(CURVE_MARKERS)],
                     color="black",
                     markersize=4,
-                    label=f"curve: {curve.label}",
+                    label=plain(f"curve: {curve.label}"),
                 )
         return missing
 
@@ -247,60 +252,90 @@ class Plotter:
             parts.append(f"Failed, so absent: {', '.join(self.failed)}.")
         return " ".join(parts)
 
-    def _save(self, fig: Figure, file: str, title: str, caption: str, section: str) -> None:
-        _legend_and_save(fig, self.outdir / file)
-        self.figures.append(FigureInfo(file, title, caption, section))
+    def _save(
+        self, fig: Figure, file: str, title: str, caption: str, section: str, table=()
+    ) -> None:
+        self.figures.append(
+            FigureInfo(file, title, caption, section, _legend_and_png(fig), tuple(table))
+        )
 
     def _deploy_time(self) -> float:
         return min(tr.t[0] for tr in self.ok.values())
 
+    def _window(self) -> float:
+        """The running-maximum window of the difference plots, s: long enough to span a
+        period of the projectile's pitch oscillation on the paper's case."""
+        span = max(tr.t[-1] for tr in self.ok.values()) - self._deploy_time()
+        step = getattr(getattr(self.scenario, "simulation", None), "output_step", 0.0)
+        return max(span / ENVELOPE_POINTS, ENVELOPE_SAMPLES * step)
+
     # -- the figures
     def speed(self) -> None:
-        fig, (ax, zoom) = _new(1, 2, height=4.8)
+        design = self.design
+        rows = []
+        if design is not None:
+            for name, tr in self.ok.items():
+                d = design_crossing(tr, design.altitude)
+                if d is not None:
+                    rows.append({"backend": name, "t": d["t"], "v_b": d["v_b"]})
+        fig, axes = _new(1, 2 if rows else 1, height=4.8)
+        ax = axes[0]
         missing = self._plot(ax, "v_b")
-        self._plot(zoom, "v_b")
-        for a in (ax, zoom):
-            a.axhline(
-                P.DESIGN_POINT_SPEED,
+        ax.set_title("projectile speed during the deceleration (as the paper's Fig. 4)")
+        for a in axes:
+            a.set_xlabel(TIME)
+            a.set_ylabel(LABELS["v_b"])
+        if design is not None:
+            ax.axhline(
+                design.speed,
                 color="black",
                 linewidth=0.9,
                 linestyle=":",
-                label=f"design speed {P.DESIGN_POINT_SPEED:g} m/s (paper)",
+                label=f"design speed {design.speed:g} m/s at {design.altitude:g} m",
             )
-            a.set_xlabel(TIME)
-            a.set_ylabel(LABELS["v_b"])
-        crossings = []
-        for name, tr in self.ok.items():
-            d = tr.meta["events"].get("design_altitude")
-            if d:
-                crossings.append(d["t"])
+        if design is None:
+            text = "The scenario has no [design] table: no design point is marked."
+        elif not rows:
+            text = (
+                f"No backend reaches the design altitude {design.altitude:g} m (the run stops "
+                f"at {self.scenario.simulation.stop_altitude:g} m): no crossing to zoom on."
+            )
+        else:
+            zoom = axes[1]
+            self._plot(zoom, "v_b")
+            zoom.axhline(design.speed, color="black", linewidth=0.9, linestyle=":")
+            for i, row in enumerate(rows):
                 zoom.plot(
-                    [d["t"]],
-                    [d["v_b"]],
-                    marker="o",
-                    markersize=6,
+                    [row["t"]],
+                    [row["v_b"]],
+                    marker=CROSSING_MARKERS[i % len(CROSSING_MARKERS)],
+                    markersize=max(6.0, 30.0 - 3.5 * i),
+                    markerfacecolor="none",
+                    markeredgewidth=1.8,
                     linestyle="none",
-                    color=self.styles[name]["color"],
+                    color=self.styles[row["backend"]]["color"],
+                    label="_crossing",
+                    zorder=10 + i,
                 )
-        ax.set_title("Fig. 4: projectile speed during the deceleration")
-        if crossings:
-            tc = float(np.median(crossings))
+            tc = float(np.median([r["t"] for r in rows]))
             zoom.set_xlim(tc - DESIGN_ZOOM_S, tc + DESIGN_ZOOM_S)
             _autoscale_y(zoom, tc - DESIGN_ZOOM_S, tc + DESIGN_ZOOM_S)
-            zoom.set_title(f"zoom on the {P.DESIGN_POINT_ALTITUDE:g} m crossing (dots)")
-        else:
-            zoom.set_title(f"no backend crosses {P.DESIGN_POINT_ALTITUDE:g} m")
+            zoom.set_title(f"zoom on the {design.altitude:g} m crossing (one ring per backend)")
+            text = (
+                f"Right: zoom on the {design.altitude:g} m crossing; each backend's crossing is "
+                "a ring of its colour, of its own shape and size, so that coinciding crossings "
+                "stay visible as concentric rings. The table lists them."
+            )
         self._save(
             fig,
-            "fig4_speed.png",
-            "Fig. 4 — projectile speed against time",
+            "fig4_speed",
+            "Projectile speed against time",
             self._caption(
-                f"Speed of B's CM from deployment to the stop. Right: zoom on "
-                f"the {P.DESIGN_POINT_ALTITUDE:g} m crossing, each backend's "
-                "crossing marked by a dot.",
+                f"Speed of B's CM from deployment to the stop, as in the paper's Fig. 4. {text}",
                 missing,
             ),
             "figures",
+            table=rows,
         )
 
     def range_height(self) -> None:
@@ -317,15 +352,15 @@ class Plotter:
         for a in (full, descent):
             a.set_xlabel(LABELS["x_b"])
             a.set_ylabel(LABELS["y_b"])
-        full.set_title("Fig. 5: range against height, whole flight")
+        full.set_title("range against height, whole flight (as the paper's Fig. 5)")
         descent.set_title("descent after deployment")
         self._save(
             fig,
-            "fig5_range_height.png",
-            "Fig. 5 — range against height",
+            "fig5_range_height",
+            "Range against height",
             self._caption(
-                "Path of B's CM. Left: the ballistic phase (point mass, "
-                "shared) and the descent; right: the descent alone.",
+                "Path of B's CM, as in the paper's Fig. 5. Left: the ballistic phase (point "
+                "mass, shared) and the descent; right: the descent alone.",
                 missing,
             ),
             "figures",
@@ -351,17 +386,23 @@ class Plotter:
         for a in (full, zoom):
             a.set_xlabel(TIME)
             a.set_ylabel(LABELS["tension"])
+        text = (
+            "Top: the whole descent, logarithmic scale (symmetric-logarithmic if the riser "
+            "goes slack); bottom: the deployment transient, linear."
+        )
+        instant = [
+            n
+            for n, tr in self.ok.items()
+            if self.scenario is not None
+            and peak_tension_kind(tr, self.scenario) == INSTANT_INFLATION
+        ]
+        if instant:
+            text += (
+                " The peak at deployment is the instant-inflation value (the canopy is taken "
+                "as fully open at once), not an opening load."
+            )
         self._save(
-            fig,
-            "tension.png",
-            "Riser tension against time",
-            self._caption(
-                "Top: the whole descent, logarithmic scale (symmetric-"
-                "logarithmic if the riser goes slack); bottom: the "
-                "deployment transient, linear.",
-                missing,
-            ),
-            "figures",
+            fig, "tension", "Riser tension against time", self._caption(text, missing), "figures"
         )
 
     def panels(self, channels: Sequence[str], file: str, title: str, caption: str) -> None:
@@ -376,16 +417,54 @@ class Plotter:
         if len(channels) == 1:
             axes[0].set_title(title)
         else:
-            fig.suptitle(title, y=1 - 0.12 / fig.get_figheight(), va="top")
+            fig.suptitle(title)
+        self._save(fig, file, title, self._caption(caption, missing), "figures")
+
+    def small_multiples(self, channels: Sequence[str], file: str, title: str, caption: str) -> None:
+        """One row per backend that has ``channels``, one column per channel; each panel
+        shows that backend over the reference (thin, grey), on a y scale shared per column."""
+        names = [n for n, tr in self.ok.items() if all(_has(tr.data, c) for c in channels)]
+        missing = [n for n in self.ok if n not in names]
+        if not names:
+            return
+        ref = self.ok.get(self.reference) if self.reference in names else None
+        fig, axes = _new(len(names), len(channels), height=1.7, sharex=True, sharey="col")
+        axes = axes.reshape(len(names), len(channels))
+        for row, name in enumerate(names):
+            data = self.ok[name].data
+            for col, channel in enumerate(channels):
+                ax = axes[row, col]
+                if ref is not None and name != self.reference:
+                    ax.plot(
+                        _values(ref.data, "t"),
+                        _values(ref.data, channel),
+                        color="0.6",
+                        linewidth=2.2,
+                        label=f"{self.reference} (reference)",
+                    )
+                ax.plot(  # solid: the row names the backend, the colour matches
+                    _values(data, "t"),
+                    _values(data, channel),
+                    label=name,
+                    **self._style(name, linewidth=1.2, linestyle="-"),
+                )
+                if row == 0:
+                    ax.set_title(f"{SYMBOLS[channel]}: {PANEL_TITLES[channel]}", fontsize=10)
+                if col == 0:
+                    ax.set_ylabel(f"{name}\n(deg)", fontsize=9)
+        for ax in axes[-1]:
+            ax.set_xlabel(TIME)
+        fig.suptitle(title)
         self._save(fig, file, title, self._caption(caption, missing), "figures")
 
     def differences(
         self, channels: Sequence[str], file: str, title: str, unit: str, caption: str
     ) -> None:
-        """|backend − reference| on the reference's grid, logarithmic."""
+        """Running maximum of |backend − reference| on the reference's grid, logarithmic."""
         ref = self.ok.get(self.reference)
-        fig, axes = _new(len(channels), 1, height=3.2 if len(channels) > 1 else 4.5, sharex=True)
+        fig, axes = _new(len(channels), 1, height=3.0 if len(channels) > 1 else 4.5, sharex=True)
         notes = []
+        window = self._window()
         for ax, channel in zip(axes, channels, strict=True):
             if ref is None:
                 ax.text(
@@ -404,26 +483,28 @@ class Plotter:
                 if d is None:
                     notes.append(name)
                     continue
-                shown = np.where(d > 0, d, np.nan)
+                shown = running_max(t, np.where(d > 0, d, np.nan), window)
                 if not np.isfinite(shown).any():
                     notes.append(f"{name} (identical)")
                     continue
-                # thin: differences are noisy and span many decades
-                ax.plot(t, shown, label=name, **self._style(name, linewidth=1.0))
+                ax.plot(t, shown, label=name, **self._style(name, linewidth=1.4))
                 drawn = True
             if drawn:
                 ax.set_yscale("log")
             label = SYMBOLS[channel] if channel == "position" else f"|Δ{SYMBOLS[channel]}|"
             ax.set_ylabel(f"{label} ({unit})")
         axes[-1].set_xlabel(TIME)
-        heading = f"{title}: |backend − {self.reference}| (reference), logarithmic"
+        heading = f"{title}: |backend − {self.reference}|, running maximum, logarithmic"
         if len(channels) == 1:
             axes[0].set_title(heading)
         else:
-            fig.suptitle(heading, y=1 - 0.12 / fig.get_figheight(), va="top")
+            fig.suptitle(heading)
             for ax, channel in zip(axes, channels, strict=True):
                 ax.set_title(f"{SYMBOLS[channel]}: {PANEL_TITLES[channel]}", fontsize=10)
-        text = caption
+        text = (
+            f"{caption} Drawn as the running maximum over {window:.3g} s, so that the "
+            "zero crossings of an oscillating difference do not hide its level."
+        )
         if notes:
             text += f" Not drawn: {', '.join(sorted(set(notes)))}."
         self._save(fig, file, title, self._caption(text), "differences")
@@ -461,7 +542,7 @@ class Plotter:
         ax.set_title("work–precision: error against wall time")
         self._save(
             fig,
-            "convergence.png",
+            "convergence",
             "Work–precision",
             "Each point is one run at the setting written beside it (rtol, or the step "
             "in s). The observed order is in the legend.",
@@ -501,12 +582,11 @@ def draw_all(
     results: Mapping[str, BackendResult],
     reference: str,
     curves: Sequence[CurveScore],
-    outdir: Path,
     scenario=None,
     convergence: Mapping[str, ConvergenceRow] | None = None,
 ) -> list[FigureInfo]:
-    """Draw every figure into ``outdir``; returns them in the order of the report."""
-    pl = Plotter(results, reference, curves, outdir, scenario)
+    """Draw every figure; returns them in the order of the report (images embedded)."""
+    pl = Plotter(results, reference, curves, scenario)
     if not pl.ok:
         return []
     pl.speed()
@@ -514,42 +594,44 @@ def draw_all(
     pl.tension()
     pl.panels(
         ("phi_p", "phi_c", "phi_b"),
-        "angles.png",
+        "angles",
         "The three angles against time",
         "Directions of the parachute axis, the riser and the projectile axis, "
         "clockwise from +x (the pitch attitude is −φ).",
     )
-    pl.panels(
+    pl.small_multiples(
         ("alpha_p", "alpha_b"),
-        "angles_of_attack.png",
-        "Angles of attack against time",
-        "α = wrap(ϑ − θ), ϑ = −φ the pitch attitude and θ the flight-path angle.",
+        "angles_of_attack",
+        "Angles of attack against time, one row per backend",
+        "α = wrap(ϑ − θ), ϑ = −φ the pitch attitude and θ the flight-path angle. Each "
+        "row is one backend (its colour) over the reference (grey); the y scale is shared "
+        "down each column.",
     )
-    pl.panels(("y_b",), "altitude.png", "Altitude against time", "Altitude of B's CM.")
+    pl.panels(("y_b",), "altitude", "Altitude against time", "Altitude of B's CM.")
     pl.differences(
         ("position",),
-        "diff_position.png",
+        "diff_position",
         "Position difference",
         "m",
         "Distance between B's CM and the reference's at the same time.",
     )
     pl.differences(
         ("v_b",),
-        "diff_speed.png",
+        "diff_speed",
         "Speed difference",
         "m/s",
         "Absolute difference of B's speed from the reference's.",
     )
     pl.differences(
         ("phi_p", "phi_c", "phi_b"),
-        "diff_angles.png",
+        "diff_angles",
         "Angle differences",
         "deg",
-        "Absolute differences of the three angles from the reference's.",
+        "Absolute differences of the three angles from the reference's, in degrees.",
     )
     pl.differences(
         ("tension",),
-        "diff_tension.png",
+        "diff_tension",
         "Tension difference",
         "N",
         "Absolute difference of the riser tension from the reference's.",

@@ -25,6 +25,7 @@ import pandas as pd
 from ..compare import METRICS, Comparison, ComparisonError, compare, compare_frames
 from ..physics import params as P
 from ..physics.atmosphere import density
+from ..summary import design_crossing
 from ..trajectory import COLUMNS, Trajectory
 from .convergence import ConvergencePoint, observed_order, position_difference
 from .runner import BackendResult
@@ -154,42 +155,58 @@ def verdicts(
 
 
 # ----------------------------------------------------------------------------- events
-#: event quantity -> (label, unit)
-EVENT_FIELDS: dict[str, tuple[str, str]] = {
-    "v_design": (f"speed at {P.DESIGN_POINT_ALTITUDE:g} m", "m/s"),
-    "dv_design": (f"speed at {P.DESIGN_POINT_ALTITUDE:g} m − {P.DESIGN_POINT_SPEED:g} m/s", "m/s"),
-    "t_design": (f"time of the {P.DESIGN_POINT_ALTITUDE:g} m crossing", "s"),
-    "peak_tension": ("peak riser tension", "N"),
-    "t_peak_tension": ("time of the peak tension", "s"),
-    "t_stop": ("landing (stop) time", "s"),
-    "x_stop": ("landing (stop) range x_b", "m"),
-    "v_stop": ("landing (stop) speed", "m/s"),
-}
+def event_fields(design=None, stop_altitude: float = 0.0) -> dict[str, tuple[str, str]]:
+    """Event quantity -> (label, unit); the design rows only for a scenario with a design."""
+    stop = "landing" if stop_altitude == 0.0 else f"stop (at {stop_altitude:g} m)"
+    out: dict[str, tuple[str, str]] = {}
+    if design is not None:
+        h, v = design.altitude, design.speed
+        out["v_design"] = (f"speed at {h:g} m", "m/s")
+        out["dv_design"] = (f"speed at {h:g} m − {v:g} m/s", "m/s")
+        out["t_design"] = (f"time of the {h:g} m crossing", "s")
+    out["peak_tension"] = ("peak riser tension", "N")
+    out["t_peak_tension"] = ("time of the peak tension", "s")
+    out["t_stop"] = (f"{stop} time", "s")
+    out["x_stop"] = (f"{stop} range x_b", "m")
+    out["v_stop"] = (f"{stop} speed", "m/s")
+    return out
 
 
-def events_table(results: Mapping[str, BackendResult]) -> tuple[dict[str, dict], dict]:
-    """Per backend the :data:`EVENT_FIELDS` (None where absent), and their spread.
+#: the fields without a design point (kept for callers that need no scenario)
+EVENT_FIELDS = event_fields()
 
-    The spread of a quantity: min, max and max − min over the backends that have it.
+
+def events_table(results: Mapping[str, BackendResult], design=None) -> tuple[dict[str, dict], dict]:
+    """Per backend the :func:`event_fields` (None where absent), and their spread.
+
+    ``design``: the scenario's :class:`~crosscheck.scenario.Design` (or None).  The spread
+    of a quantity: min, max and max − min over the backends that have it.
     """
     rows: dict[str, dict[str, float | None]] = {}
     for name, res in results.items():
         if not res.ok:
             continue
         ev = res.trajectory.meta["events"]
-        d, pk, st = ev.get("design_altitude"), ev.get("peak_tension"), ev["stop"]
-        rows[name] = {
-            "v_design": d["v_b"] if d else None,
-            "dv_design": d["v_b"] - P.DESIGN_POINT_SPEED if d else None,
-            "t_design": d["t"] if d else None,
-            "peak_tension": pk["tension"] if pk else None,
-            "t_peak_tension": pk["t"] if pk else None,
-            "t_stop": st["t"],
-            "x_stop": st["x_b"],
-            "v_stop": st["v_b"],
-        }
+        pk, st = ev.get("peak_tension"), ev["stop"]
+        row: dict[str, float | None] = {}
+        if design is not None:
+            d = design_crossing(res.trajectory, design.altitude)
+            row["v_design"] = d["v_b"] if d else None
+            row["dv_design"] = d["v_b"] - design.speed if d else None
+            row["t_design"] = d["t"] if d else None
+        row.update(
+            {
+                "peak_tension": pk["tension"] if pk else None,
+                "t_peak_tension": pk["t"] if pk else None,
+                "t_stop": st["t"],
+                "x_stop": st["x_b"],
+                "v_stop": st["v_b"],
+            }
+        )
+        rows[name] = row
     spread = {}
-    for key in EVENT_FIELDS:
+    keys = list(next(iter(rows.values()), {}))
+    for key in keys:
         values = [float(r[key]) for r in rows.values() if r[key] is not None]
         if values:
             spread[key] = {
@@ -215,7 +232,7 @@ def terminal_speed(p: np.ndarray, altitude: float, parachute_only: bool = False)
 
 @dataclass(frozen=True)
 class DesignPoint:
-    """The paper's design point next to the analytic terminal speeds there (MODEL.md §8).
+    """The scenario's design point next to the analytic terminal speeds there.
 
     ``backend_speeds``: each successful backend's speed at the design altitude (None when
     its run stopped above it).
@@ -270,27 +287,27 @@ class DesignPoint:
             "altitude": self.altitude,
             "speed": self.speed,
             "density": self.density,
-            "terminal_speed_1000m": self.terminal_speed,
-            "terminal_speed_1000m_parachute_only": self.terminal_speed_parachute_only,
+            "terminal_speed": self.terminal_speed,
+            "terminal_speed_parachute_only": self.terminal_speed_parachute_only,
             "backend_speeds": dict(self.backend_speeds),
             "conclusion": self.conclusion,
         }
 
 
 def design_point(
-    p: np.ndarray,
-    events: Mapping[str, Mapping[str, Any]] | None = None,
-    altitude: float = P.DESIGN_POINT_ALTITUDE,
-    speed: float = P.DESIGN_POINT_SPEED,
+    p: np.ndarray, design, events: Mapping[str, Mapping[str, Any]] | None = None
 ) -> DesignPoint:
-    """The design point (``speed`` at ``altitude``) against the terminal speeds there.
+    """The design point (``design.speed`` at ``design.altitude``) against the terminal
+    speeds there.
 
-    ``p``: the packed scenario (:func:`crosscheck.physics.params.pack`); ``events``: the
-    rows of :func:`events_table`, for the backends' speeds at the design altitude.
+    ``p``: the packed scenario (:func:`crosscheck.physics.params.pack`); ``design``: the
+    scenario's [design]; ``events``: the rows of :func:`events_table`, for the backends'
+    speeds at the design altitude.
     """
+    altitude = float(design.altitude)
     return DesignPoint(
-        altitude=float(altitude),
-        speed=float(speed),
+        altitude=altitude,
+        speed=float(design.speed),
         density=float(density(altitude, p)),
         terminal_speed=terminal_speed(p, altitude),
         terminal_speed_parachute_only=terminal_speed(p, altitude, parachute_only=True),
@@ -371,7 +388,7 @@ class CurveScore:
 
 
 def read_curve(path: str | Path) -> pd.DataFrame:
-    """An external curve: a ``t`` column (s) and MODEL.md §7 channels, SI units.
+    """An external curve: a ``t`` column (s) and trajectory channels, SI units.
 
     Lines starting with ``#`` are comments.  Raises :class:`ComparisonError` when the file
     cannot be read, lacks ``t``, has a column that is not a channel name, or holds text.
@@ -385,7 +402,9 @@ def read_curve(path: str | Path) -> pd.DataFrame:
         raise ComparisonError(f"{path}: no 't' column")
     unknown = [c for c in frame.columns if c not in COLUMNS]
     if unknown:
-        raise ComparisonError(f"{path}: not MODEL.md §7 channels: {', '.join(unknown)}")
+        raise ComparisonError(
+            f"{path}: not trajectory channels (docs/model.md): {', '.join(unknown)}"
+        )
     if len(frame.columns) < 2:
         raise ComparisonError(f"{path}: no channel besides 't'")
     try:
