@@ -3,8 +3,10 @@
 Used by ``crosscheck run`` (its terminal lines) and by the report's summary:
 
 - :func:`design_crossing`: where the projectile passes the scenario's design altitude;
-- :func:`peak_tension_kind`: whether the peak riser tension is an opening load or only the
-  value that instant inflation gives at the first sample.
+- :func:`peak_tension_kind`: whether the peak riser tension is only the value that instant
+  inflation gives at the first sample (not an opening load);
+- :data:`LOAD_EVENTS`: the riser's load events a run may record besides the peak (the
+  opening load with an inflation model, the snatch load of an elastic riser).
 """
 
 from __future__ import annotations
@@ -16,6 +18,11 @@ import numpy as np
 #: the peak tension lies at the first sample: with instant inflation, that is the jump
 #: of the model's deployment, not a load the hardware would see
 INSTANT_INFLATION = "instant-inflation value at deployment, not an opening load"
+#: event name -> what it is, for the load events that carry a ``tension`` (N) and ``t`` (s)
+LOAD_EVENTS = {
+    "opening_load": "opening load (the largest tension while and after the canopy fills)",
+    "snatch_load": "snatch load (the first tension peak after line stretch)",
+}
 
 
 def design_crossing(trajectory, altitude: float) -> dict[str, float] | None:
@@ -44,6 +51,8 @@ def peak_tension_kind(trajectory, scenario) -> str | None:
     peak: dict[str, Any] | None = trajectory.meta.get("events", {}).get("peak_tension")
     if not peak:
         return None
+    if "instant_inflation" in peak:  # the backend's own record says what the peak is
+        return INSTANT_INFLATION if peak["instant_inflation"] else ""
     first = float(trajectory.data["t"].iloc[0])
     if getattr(scenario, "inflation", None) is None and float(peak["t"]) <= first:
         return INSTANT_INFLATION

@@ -879,3 +879,28 @@ def test_the_reference_is_added_and_said_so(stubbed, tmp_path, capsys):
     assert "was added as the reference" in _text(out / "index.html")
     assert main([*stubbed, "--out", str(out)]) == 0
     assert "note:" not in capsys.readouterr().err
+
+
+def test_load_events_of_a_run_are_shown_for_what_they_are():
+    """An opening load (inflation) appears in the summary and the events table, and a peak
+    the run marks as not instant is not called the instant-inflation value."""
+    import copy
+
+    from crosscheck.report.metrics import event_fields, events_table
+    from crosscheck.report.overview import key_facts
+    from crosscheck.scenario import load_scenario
+
+    results = _canned(("lagrange",))
+    tr = results["lagrange"].trajectory
+    meta = copy.deepcopy(tr.meta)
+    meta["events"]["peak_tension"]["instant_inflation"] = False
+    meta["events"]["opening_load"] = {"t": 61.3, "tension": 1234.5, "factor": 1.4}
+    results["lagrange"] = BackendResult("lagrange", "ok", Trajectory(tr.data, meta))
+    facts = {f.label: f for f in key_facts(load_scenario(PAPER), results, "lagrange", None)}
+    assert facts["opening load"].value == "1234.5 N at t = 61.300 s (lagrange)"
+    assert "opening-load factor 1.4" in facts["opening load"].note
+    assert facts["peak riser tension"].kind == "result"
+    rows, _ = events_table(results)
+    assert rows["lagrange"]["opening_load"] == 1234.5 and rows["lagrange"]["t_opening_load"] == 61.3
+    assert "opening_load" in event_fields(loads=["opening_load"])
+    assert "opening_load" not in event_fields()

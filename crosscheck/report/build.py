@@ -417,7 +417,11 @@ def _context(options, scenario, c: Computed, doc, out: Path) -> dict[str, Any]:
         "metric_names": METRICS,
         "events": c.events,
         "spread": c.spread,
-        "event_fields": metrics.event_fields(scenario.design, scenario.simulation.stop_altitude),
+        "event_fields": metrics.event_fields(
+            scenario.design,
+            scenario.simulation.stop_altitude,
+            metrics.load_events_present(results),
+        ),
         "design": scenario.design,
         "design_point": c.design,
         "calibrated": overview.calibrated_keys(scenario),

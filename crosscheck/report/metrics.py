@@ -25,7 +25,7 @@ import pandas as pd
 from ..compare import METRICS, Comparison, ComparisonError, compare, compare_frames
 from ..physics import params as P
 from ..physics.atmosphere import density
-from ..summary import design_crossing
+from ..summary import LOAD_EVENTS, design_crossing
 from ..trajectory import COLUMNS, Trajectory
 from .convergence import ConvergencePoint, observed_order, position_difference
 from .runner import BackendResult
@@ -155,8 +155,18 @@ def verdicts(
 
 
 # ----------------------------------------------------------------------------- events
-def event_fields(design=None, stop_altitude: float = 0.0) -> dict[str, tuple[str, str]]:
-    """Event quantity -> (label, unit); the design rows only for a scenario with a design."""
+def load_events_present(results: Mapping[str, BackendResult]) -> list[str]:
+    """The load events of :data:`crosscheck.summary.LOAD_EVENTS` that some run recorded."""
+    return [
+        e
+        for e in LOAD_EVENTS
+        if any(r.ok and e in r.trajectory.meta.get("events", {}) for r in results.values())
+    ]
+
+
+def event_fields(design=None, stop_altitude: float = 0.0, loads=()) -> dict[str, tuple[str, str]]:
+    """Event quantity -> (label, unit); the design rows only for a scenario with a design,
+    the rows of the load events ``loads`` (opening, snatch) only when a run has them."""
     stop = "landing" if stop_altitude == 0.0 else f"stop (at {stop_altitude:g} m)"
     out: dict[str, tuple[str, str]] = {}
     if design is not None:
@@ -166,6 +176,10 @@ def event_fields(design=None, stop_altitude: float = 0.0) -> dict[str, tuple[str
         out["t_design"] = (f"time of the {h:g} m crossing", "s")
     out["peak_tension"] = ("peak riser tension", "N")
     out["t_peak_tension"] = ("time of the peak tension", "s")
+    for event in loads:
+        what = event.replace("_", " ")
+        out[event] = (what, "N")
+        out[f"t_{event}"] = (f"time of the {what}", "s")
     out["t_stop"] = (f"{stop} time", "s")
     out["x_stop"] = (f"{stop} range x_b", "m")
     out["v_stop"] = (f"{stop} speed", "m/s")
@@ -183,6 +197,7 @@ def events_table(results: Mapping[str, BackendResult], design=None) -> tuple[dic
     of a quantity: min, max and max − min over the backends that have it.
     """
     rows: dict[str, dict[str, float | None]] = {}
+    loads = load_events_present(results)
     for name, res in results.items():
         if not res.ok:
             continue
@@ -203,6 +218,9 @@ def events_table(results: Mapping[str, BackendResult], design=None) -> tuple[dic
                 "v_stop": st["v_b"],
             }
         )
+        for event in loads:
+            row[event] = ev[event]["tension"] if event in ev else None
+            row[f"t_{event}"] = ev[event]["t"] if event in ev else None
         rows[name] = row
     spread = {}
     keys = list(next(iter(rows.values()), {}))

@@ -25,7 +25,7 @@ import numpy as np
 
 from ..compare import Comparison
 from ..physics import params as P
-from ..summary import INSTANT_INFLATION, design_crossing, peak_tension_kind
+from ..summary import INSTANT_INFLATION, LOAD_EVENTS, design_crossing, peak_tension_kind
 from .metrics import DesignPoint, terminal_speed
 from .runner import BackendResult
 
@@ -164,6 +164,30 @@ def key_facts(
         else:
             what = "opening load" if scenario.inflation is not None else "peak riser tension"
             facts.append(Fact(what, value, spread))
+    for event, meaning in LOAD_EVENTS.items():
+        lname, ltr = _reference_or_first(
+            results, reference, has=lambda t, e=event: e in t.meta.get("events", {})
+        )
+        if ltr is None:
+            continue
+        load = ltr.meta["events"][event]
+        loads = [
+            t.meta["events"][event]["tension"]
+            for t in ok.values()
+            if event in t.meta.get("events", {})
+        ]
+        note = meaning
+        if load.get("factor") is not None:
+            note += f"; opening-load factor {load['factor']:.3g}"
+            if load.get("pflanz_factor") is not None:
+                note += f" (Pflanz's estimate {load['pflanz_factor']:.3g})"
+        facts.append(
+            Fact(
+                event.replace("_", " "),
+                f"{load['tension']:.1f} N at t = {load['t']:.3f} s ({lname})",
+                f"{note}; {_span(loads, 'N', 1)}",
+            )
+        )
     stop = scenario.simulation.stop_altitude
     ev = tr.meta["events"]["stop"]
     xs = [t.meta["events"]["stop"]["x_b"] for t in ok.values()]
