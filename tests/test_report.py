@@ -904,3 +904,44 @@ def test_load_events_of_a_run_are_shown_for_what_they_are():
     assert rows["lagrange"]["opening_load"] == 1234.5 and rows["lagrange"]["t_opening_load"] == 61.3
     assert "opening_load" in event_fields(loads=["opening_load"])
     assert "opening_load" not in event_fields()
+
+
+def test_an_out_that_cannot_be_written_is_refused_before_anything_runs(
+    stubbed, tmp_path, monkeypatch, capsys
+):
+    import errno
+    import tempfile
+
+    def read_only(*a, **k):
+        raise OSError(errno.EROFS, "Read-only file system")
+
+    def nothing(*a, **k):
+        raise AssertionError("ran although --out cannot be written")
+
+    monkeypatch.setattr(build, "run_all", nothing)
+    monkeypatch.setattr(tempfile, "mkdtemp", read_only)
+    assert main([*stubbed, "--out", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--out" in err and "Read-only file system" in err
+    assert not (tmp_path / "r").exists()
+
+
+def test_a_full_disk_while_writing_is_one_line_and_the_earlier_report_stays(
+    stubbed, tmp_path, monkeypatch, capsys
+):
+    import errno
+
+    out = tmp_path / "r"
+    assert main([*stubbed, "--out", str(out)]) == 0
+    before = _tree(out)
+
+    def full(path, text):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(build, "atomic_write_text", full)
+    capsys.readouterr()
+    assert main([*stubbed, "--out", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "No space left on device" in err and "Traceback" not in err
+    assert _tree(out) == before
+    assert not [p for p in out.iterdir() if p.name.startswith(".")]

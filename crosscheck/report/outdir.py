@@ -256,6 +256,11 @@ def make_staging(out: Path) -> tuple[Path, bool]:
         out.mkdir(parents=True, exist_ok=True)
         staging = Path(tempfile.mkdtemp(dir=out, prefix=f"{STAGING_PREFIX}{os.getpid()}-"))
     except OSError as exc:
+        if created and out.is_dir():
+            try:
+                out.rmdir()
+            except OSError:
+                pass
         raise UsageError(
             f"--out {out}: cannot be written ({exc.strerror or exc}); choose another directory"
         ) from None
