@@ -818,6 +818,33 @@ def test_a_calibrated_design_speed_is_marked_as_imposed():
     chosen = load_scenario(PAPER, [f"flight.launch_angle_deg={angle}"])
     fact = next(f for f in key_facts(chosen, results, "lagrange", None) if "design" in f.label)
     assert fact.kind == "result" and "calibrat" not in fact.note
+    # a calibration the run does not meet (another design speed) is not called imposed
+    other = load_scenario(PAPER, ["design.speed=90"])
+    fact = next(f for f in key_facts(other, results, "lagrange", None) if "design" in f.label)
+    assert fact.kind == "result" and "marked calibrated, but this run misses 90 m/s" in fact.note
+
+
+def test_a_backend_that_cannot_represent_the_scenario_is_not_applicable(
+    report, tmp_path, monkeypatch, capsys
+):
+    out, _, _ = report
+    results = {
+        "lagrange": BackendResult("lagrange", "ok", Trajectory.from_csv(out / "lagrange.csv")),
+        "pymunk": BackendResult(
+            "pymunk", "not applicable", error="pymunk: cannot represent an elastic riser"
+        ),
+    }
+    monkeypatch.setattr(build, "run_all", lambda *a, **k: (results, None))
+    target = tmp_path / "r"
+    args = ["report", str(PAPER), *SHORT, "--backends", "lagrange,pymunk", "--no-errata"]
+    assert main([*args, "--out", str(target), "--check"]) == 0  # not a failure
+    doc = json.loads((target / "metrics.json").read_text())
+    assert doc["backends"]["pymunk"]["verdict"]["status"] == "not applicable"
+    assert doc["check"]["failures"] == []
+    assert json.loads((target / "pymunk.json").read_text())["status"] == "not applicable"
+    text = _text(target / "index.html")
+    assert "pymunk is not applicable to this scenario (not a failure)" in text
+    assert "every applicable backend ran" in text
 
 
 def test_a_scenario_without_a_design_table_gets_no_design_point(stubbed, tmp_path):

@@ -252,7 +252,12 @@ def _doc(options, scenario, c: Computed, wall: float) -> dict[str, Any]:
 
 def _failures(verdicts, curves, errata: ErrataResult | None, results, ref: str) -> list[str]:
     out = []
-    if not results[ref].ok:
+    if results[ref].not_applicable:
+        out.append(
+            f"reference backend {ref}: not applicable ({results[ref].error}); "
+            "choose another with --reference"
+        )
+    elif not results[ref].ok:
         out.append(f"reference backend {ref}: failed to run")
     for v in verdicts.values():
         if v.status == "failed to run":
@@ -281,7 +286,7 @@ def _write_trajectories(results: Mapping[str, BackendResult], scenario, outdir: 
         else:
             record = {
                 "backend": name,
-                "status": "failed",
+                "status": res.status,
                 "error": res.error,
                 "traceback": res.traceback,
                 "scenario": {"name": scenario.meta.name, "source": scenario.source},

@@ -203,7 +203,8 @@ class Plotter:
         scenario=None,
     ):
         self.ok = {n: r.trajectory for n, r in results.items() if r.ok}
-        self.failed = [n for n, r in results.items() if not r.ok]
+        self.failed = [n for n, r in results.items() if not r.ok and not r.not_applicable]
+        self.not_applicable = [n for n, r in results.items() if r.not_applicable]
         self.styles = backend_styles(list(results))
         self.reference = reference
         self.curves = [c for c in curves if c.data is not None]
@@ -250,6 +251,10 @@ class Plotter:
             )
         if self.failed:
             parts.append(f"Failed, so absent: {', '.join(self.failed)}.")
+        if self.not_applicable:
+            parts.append(
+                f"Not applicable to this scenario, so absent: {', '.join(self.not_applicable)}."
+            )
         return " ".join(parts)
 
     def _save(

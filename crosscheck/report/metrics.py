@@ -28,7 +28,7 @@ from ..physics.atmosphere import density
 from ..summary import LOAD_EVENTS, design_crossing
 from ..trajectory import COLUMNS, Trajectory
 from .convergence import ConvergencePoint, observed_order, position_difference
-from .runner import BackendResult
+from .runner import NOT_APPLICABLE, BackendResult
 
 
 # ----------------------------------------------------------------------------- comparisons
@@ -86,8 +86,9 @@ REFERENCE = "reference"  # the verdict status of the reference backend: not scor
 
 @dataclass(frozen=True)
 class BackendVerdict:
-    """A backend's verdict: "pass", "fail", "failed to run", "no declared tolerance" or
-    "reference" (the reference backend, which is not scored against itself)."""
+    """A backend's verdict: "pass", "fail", "failed to run", "no declared tolerance",
+    "not applicable" (it cannot represent the scenario) or "reference" (the reference
+    backend, which is not scored against itself)."""
 
     backend: str
     status: str
@@ -96,7 +97,7 @@ class BackendVerdict:
 
     @property
     def passed(self) -> bool:
-        return self.status in ("pass", "no declared tolerance", REFERENCE)
+        return self.status in ("pass", "no declared tolerance", REFERENCE, NOT_APPLICABLE)
 
 
 def effective_tolerances(
@@ -119,6 +120,9 @@ def verdicts(
     ref = results.get(reference)
     out = {}
     for name, res in results.items():
+        if res.not_applicable:
+            out[name] = BackendVerdict(name, NOT_APPLICABLE, note=res.error or "")
+            continue
         if not res.ok:
             out[name] = BackendVerdict(name, "failed to run", note=res.error or "")
             continue

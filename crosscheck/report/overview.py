@@ -39,6 +39,8 @@ TIERS: tuple[tuple[float, str, str], ...] = (
 #: a case "hardly exercises the attitude" below these
 ATTITUDE_PATH_FRACTION = 1e-3  # landing difference of a model without attitude / path
 ATTITUDE_ALPHA_DEG = 1.0  # largest angle of attack, deg
+#: a calibrated run meets the design speed to this, m/s (calibrate's residual is ~1e-6)
+CALIBRATION_MATCH = 1e-3
 #: labels of crosscheck.tolerances.VERIFICATION's checks
 VERIFICATION_LABELS = {
     "steady_speed": "steady descent, speed",
@@ -116,18 +118,24 @@ def key_facts(
             speeds = [c["v_b"] for c in (design_crossing(t, h) for t in ok.values()) if c]
             value = f"{d['v_b']:.3f} m/s at t = {d['t']:.3f} s{by}"
             note = f"design speed {v:g} m/s; {_span(speeds, 'm/s', 3)}"
-            if calibrated:
-                facts.append(
-                    Fact(
-                        f"speed at the design altitude {h:g} m",
-                        value,
-                        f"imposed by calibration: {', '.join(calibrated)} is calibrated so "
-                        f"that the run meets {v:g} m/s here — not a validation result; {note}",
-                        "imposed",
-                    )
+            keys = ", ".join(calibrated)
+            label = f"speed at the design altitude {h:g} m"
+            miss = d["v_b"] - v
+            if calibrated and abs(miss) <= CALIBRATION_MATCH:
+                text = (
+                    f"{keys} is calibrated so that the run meets {v:g} m/s here: not a "
+                    f"validation result; {note}"
                 )
+                facts.append(Fact(label, value, text, "imposed"))
+            elif calibrated:
+                text = (
+                    f"{keys} is marked calibrated, but this run misses {v:g} m/s by "
+                    f"{miss:+.3g} m/s: the calibration was made for another model or other "
+                    f"settings; {note}"
+                )
+                facts.append(Fact(label, value, text))
             else:
-                facts.append(Fact(f"speed at the design altitude {h:g} m", value, note))
+                facts.append(Fact(label, value, note))
         if design is not None:
             facts.append(
                 Fact(
@@ -162,8 +170,14 @@ def key_facts(
                 )
             )
         else:
-            what = "opening load" if scenario.inflation is not None else "peak riser tension"
-            facts.append(Fact(what, value, spread))
+            events = ttr.meta["events"]
+            same = [
+                e.replace("_", " ")
+                for e in LOAD_EVENTS
+                if e in events and events[e]["t"] == pk["t"]
+            ]
+            note = f"it is the {' and the '.join(same)}; {spread}" if same else spread
+            facts.append(Fact("peak riser tension", value, note))
     for event, meaning in LOAD_EVENTS.items():
         lname, ltr = _reference_or_first(
             results, reference, has=lambda t, e=event: e in t.meta.get("events", {})
@@ -255,7 +269,8 @@ def agreements(
         declared = tolerances.get(name, {})
         tol = (declared.get("position_m"), declared.get("tension_rel_peak"))
         if not res.ok:
-            out.append(Agreement(name, None, None, "failed to run", "", *tol, res.error or ""))
+            state = res.status if res.not_applicable else "failed to run"
+            out.append(Agreement(name, None, None, state, "", *tol, res.error or ""))
             continue
         cmp = comparisons.get(name)
         if not isinstance(cmp, Comparison):

@@ -31,6 +31,7 @@ from ..trajectory import Trajectory
 from .convergence import ConvergencePoint, sweep_levels
 
 ERRATA_TASK = "errata"
+NOT_APPLICABLE = "not applicable"
 #: columns kept from a convergence run (the error measure is B's position)
 CONVERGENCE_COLUMNS = ("t", "x_b", "y_b")
 MAX_ERROR = 400  # characters of an error message kept in the report
@@ -45,7 +46,7 @@ class BackendResult:
     """
 
     name: str
-    status: str  # "ok" | "failed"
+    status: str  # "ok" | "failed" | "not applicable" (NOT_APPLICABLE)
     trajectory: Trajectory | None = None
     error: str | None = None
     elapsed: float = 0.0
@@ -56,6 +57,11 @@ class BackendResult:
     @property
     def ok(self) -> bool:
         return self.status == "ok"
+
+    @property
+    def not_applicable(self) -> bool:
+        """The backend cannot represent the scenario (a missing capability): not a failure."""
+        return self.status == NOT_APPLICABLE
 
 
 @dataclass
@@ -83,6 +89,7 @@ def _run_backend(
 ) -> BackendResult:
     """Worker: one backend's default run, then its convergence sweep (if asked)."""
     from ..backends import get_backend
+    from ..errors import NotApplicableError
     from ..scenario import load_scenario
 
     t0 = time.perf_counter()
@@ -90,6 +97,10 @@ def _run_backend(
         scenario = load_scenario(scenario_path, overrides)
         backend = get_backend(name)
         trajectory = backend.run(scenario)
+    except NotApplicableError as exc:  # a missing capability: shown, not a failure
+        return BackendResult(
+            name, NOT_APPLICABLE, error=_describe(exc), elapsed=time.perf_counter() - t0
+        )
     except Exception as exc:  # any failure of a backend is reported, never raised
         return BackendResult(
             name,
@@ -133,7 +144,7 @@ def _label(result: BackendResult | ErrataResult, name: str) -> str:
     if isinstance(result, ErrataResult):
         state = "ok" if result.error is None else "FAILED"
     else:
-        state = "ok" if result.ok else "FAILED"
+        state = "ok" if result.ok else NOT_APPLICABLE if result.not_applicable else "FAILED"
         if result.convergence:
             state += f", {len(result.convergence)} convergence runs"
     return f"{name}: {state} ({result.elapsed:.1f} s)"
