@@ -47,9 +47,9 @@ LINESTYLES = (
 )
 CSS_STYLES = ("solid", "dashed", "dashed", "dotted", "dashed", "dashed", "dashed")  # for HTML
 CURVE_MARKERS = ("o", "s", "^", "D", "v", "P", "X")
-#: markers of the design-altitude crossings: hollow, each backend its own shape and size,
-#: so that coincident crossings stay visible as concentric rings
-CROSSING_MARKERS = ("o", "s", "D", "^", "v", "p", "h", "<", ">", "8")
+#: the design-altitude crossings: hollow circles of decreasing size (pt), one per backend,
+#: so that coinciding crossings stay visible as concentric rings
+CROSSING_RING_MAX, CROSSING_RING_STEP, CROSSING_RING_MIN = 34.0, 4.0, 6.0
 ENVELOPE_POINTS = 120  # the running maximum of a difference spans 1/120 of the descent
 ENVELOPE_SAMPLES = 5  # and at least this many output samples
 DEPLOYMENT_ZOOM_S = 0.5  # s after deployment shown in the tension zoom
@@ -313,10 +313,10 @@ class Plotter:
                 zoom.plot(
                     [row["t"]],
                     [row["v_b"]],
-                    marker=CROSSING_MARKERS[i % len(CROSSING_MARKERS)],
-                    markersize=max(6.0, 30.0 - 3.5 * i),
+                    marker="o",
+                    markersize=max(CROSSING_RING_MIN, CROSSING_RING_MAX - CROSSING_RING_STEP * i),
                     markerfacecolor="none",
-                    markeredgewidth=1.8,
+                    markeredgewidth=2.0,
                     linestyle="none",
                     color=self.styles[row["backend"]]["color"],
                     label="_crossing",
@@ -328,8 +328,8 @@ class Plotter:
             zoom.set_title(f"zoom on the {design.altitude:g} m crossing (one ring per backend)")
             text = (
                 f"Right: zoom on the {design.altitude:g} m crossing; each backend's crossing is "
-                "a ring of its colour, of its own shape and size, so that coinciding crossings "
-                "stay visible as concentric rings. The table lists them."
+                "a ring of its colour and of its own size, so that coinciding crossings stay "
+                "visible as concentric rings. The table lists them."
             )
         self._save(
             fig,
