@@ -7,9 +7,14 @@ The pipeline, one module per stage:
 - :mod:`.convergence`: the tolerance / step levels of a backend and the observed orders;
 - :mod:`.metrics`: comparisons against the reference backend, events, invariants, run
   times, verdicts against :data:`crosscheck.tolerances.AGREEMENT`, external curves;
-- :mod:`.figures`: the PNG figures (one colour and line style per backend throughout);
+- :mod:`.overview`: the summary at the top (key facts said for what they are, agreement
+  tiers and their chart, the attitude note, why the reference is the reference);
+- :mod:`.figures`: the figures, embedded as PNG data URIs (one colour and line style per
+  backend throughout);
 - :mod:`.html`: header facts (date, git revision, versions), tables and the jinja2 page;
-- :mod:`.build`: the whole report written atomically into one directory;
+- :mod:`.outdir`: the report directory: its manifest, the scenario it holds, the checks
+  before anything runs and the file-by-file replacement;
+- :mod:`.build`: the whole report written into one directory;
 - :mod:`.command`: the ``crosscheck report`` subcommand.
 """
 

@@ -192,7 +192,7 @@ def _write(options, scenario, names, results, errata, tmp: Path, t0: float, out:
     c = compute(options, scenario, names, results, errata)
     c.figures = draw_all(results, options.reference, c.curves, scenario, c.convergence)
     _write_trajectories(results, scenario, tmp)
-    doc = _doc(options, scenario, c, time.perf_counter() - t0)
+    doc = _doc(options, scenario, c, time.perf_counter() - t0, out)
     atomic_write_text(
         tmp / "metrics.json", json.dumps(to_jsonable(doc), indent=2, ensure_ascii=False) + "\n"
     )
@@ -203,14 +203,22 @@ def _write(options, scenario, names, results, errata, tmp: Path, t0: float, out:
     return c.failures
 
 
-def _doc(options, scenario, c: Computed, wall: float) -> dict[str, Any]:
+def _relative(path: Path, out: Path) -> str:
+    """``path`` relative to the report directory ``out`` (so that it holds in any clone)."""
+    try:
+        return Path(os.path.relpath(path.resolve(), out.resolve())).as_posix()
+    except ValueError:  # another drive
+        return str(path.resolve())
+
+
+def _doc(options, scenario, c: Computed, wall: float, out: Path) -> dict[str, Any]:
     """The content of metrics.json."""
     ref = options.reference
     return {
         "scenario": {
             "name": scenario.meta.name,
             "source": scenario.source,
-            "file": str(Path(options.scenario).resolve()),
+            "file": _relative(Path(options.scenario), out),
             "digest": scenario.digest(),
             "overrides": list(options.overrides),
         },

@@ -22,8 +22,9 @@ def add_parser(subparsers) -> None:
         "report",
         help="run every backend, compare them and write an HTML validation report",
         description="Run the backends on a scenario (in parallel processes), compare them "
-        "with the reference backend and write DIR/index.html with its figures, plus "
-        "metrics.json, metrics.csv and each backend's trajectory CSV.",
+        "with the reference backend and write DIR/index.html (one self-contained page, its "
+        "figures embedded), metrics.json, metrics.csv, each backend's trajectory CSV and "
+        "JSON, and manifest.json (the scenario file, its digest and the report's files).",
     )
     p.add_argument("scenario", help="scenario TOML file (see models/)")
     p.add_argument(

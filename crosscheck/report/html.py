@@ -1,7 +1,8 @@
 """The report page: header facts, the parameter and capability tables, jinja2 rendering.
 
-The page is self-contained: inline CSS, no scripts, no network resources; images are PNG
-files beside ``index.html`` and referenced by relative name.
+The page is self-contained: inline CSS, no scripts, no network resources; the figures are
+PNG data URIs and the summary chart inline SVG, so that the one file can be mailed.  Links go
+to the CSV/JSON files beside it and to docs/model.md.
 """
 
 from __future__ import annotations
