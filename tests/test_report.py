@@ -642,9 +642,12 @@ def test_force_replaces_a_report_of_another_scenario_and_keeps_a_users_files(
 
     target = tmp_path / "committed"
     shutil.copytree(COMMITTED, target)
+    # made the report of an earlier version: no manifest, its figures PNG files beside it
+    (target / "manifest.json").unlink(missing_ok=True)
+    page = (target / "index.html").read_text()
+    (target / "index.html").write_text(page.replace("</body>", '<img src="fig4.png"></body>'))
+    (target / "fig4.png").write_bytes(b"\x89PNG\r\n\x1a\n")
     (target / "thesis.tex").write_text("\\chapter{mine}\n")
-    old_pngs = sorted(p.name for p in target.glob("*.png"))
-    assert old_pngs  # the legacy report's figures, named in its index.html
     assert main([*stubbed, "--out", str(target)]) == 2  # another digest (--set)
     assert main([*stubbed, "--out", str(target), "--force"]) == 0
     assert (target / "thesis.tex").read_text() == "\\chapter{mine}\n"

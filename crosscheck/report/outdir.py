@@ -57,8 +57,10 @@ class ScenarioIdentity:
     def same_as(self, other: ScenarioIdentity) -> bool:
         if self.digest != other.digest:
             return False
-        if self.file is not None and other.file is not None:
+        if self.file is not None and other.file is not None and self.file.exists():
             return _same_file(self.file, other.file)
+        # a legacy report, or a report directory moved away from its scenario: the file's
+        # name and the digest are what is left to compare
         names = {n for n in (self.legacy_file_name, other.legacy_file_name) if n}
         names |= {p.name for p in (self.file, other.file) if p is not None}
         return len(names) == 1
