@@ -1,7 +1,7 @@
 """Symbolic errata check of the paper's kinetic energy and equations of motion.
 
 The equations of motion of Zhu & Liu (2009), eq. 12, ``A q̈ = B q̇² + C + Q``, are derived here
-with sympy from the kinetic energy of MODEL.md §2 and compared entry by entry with the
+with sympy from the kinetic energy of docs/model.md §2 and compared entry by entry with the
 printed kinetic energy (eqs. 5 and 11) and the printed A, B, C, typed in *as transcribed*
 (errors included) from ``seed/000_abf2903cb675324e.txt``.
 
@@ -37,7 +37,7 @@ _MAX_SIGN_TERMS = 10  # largest term list searched for sign flips (2**10 subsets
 
 @dataclass(frozen=True)
 class DerivedEquations:
-    """Kinetic energy and eq. 12 derived from MODEL.md §2 (A q̈ = B q̇² + C + Q)."""
+    """Kinetic energy and eq. 12 derived from docs/model.md §2 (A q̈ = B q̇² + C + Q)."""
 
     q: tuple[sp.Symbol, ...]
     qd: tuple[sp.Symbol, ...]
@@ -85,7 +85,7 @@ def _tidy(expr: sp.Expr) -> sp.Expr:
 
 @lru_cache(maxsize=1)
 def derive_equations() -> DerivedEquations:
-    """Derive T, T_p and A, B, C of eq. 12 from the kinetic energy of MODEL.md §2.
+    """Derive T, T_p and A, B, C of eq. 12 from the kinetic energy of docs/model.md §2.
 
     Lagrange: d/dt(∂T/∂q̇) − ∂T/∂q = Q, written as A q̈ = RHS + Q with
     RHS = ∂T/∂q − Σj ∂²T/∂q̇∂qj q̇j; B[i,k] is the coefficient of q̇k² in RHS_i and C_i the rest.
@@ -402,9 +402,37 @@ def check_errata() -> list[ErratumRecord]:
 
 def disagreements_as_json(records: Iterable[ErratumRecord]) -> list[dict]:
     """The disagreeing records as plain dicts with the keys equation, matrix, row, column,
-    printed, derived, kind (row and column are 1-based; None for a T remainder)."""
-    keys = ("equation", "matrix", "row", "column", "printed", "derived", "kind")
+    label, printed, derived, kind, note (row and column are 1-based; None for a T remainder;
+    the note says which sign is flipped or where a misplaced entry belongs)."""
+    keys = ("equation", "matrix", "row", "column", "label", "printed", "derived", "kind", "note")
     return [{k: getattr(r, k) for k in keys} for r in records if r.status == "disagrees"]
+
+
+def verified_as_json(records: Iterable[ErratumRecord]) -> list[dict]:
+    """The printed entries that agree with the derivation: equation, matrix, row, column,
+    label (the same conventions as :func:`disagreements_as_json`)."""
+    keys = ("equation", "matrix", "row", "column", "label")
+    return [{k: getattr(r, k) for k in keys} for r in records if r.status == "verified"]
+
+
+def errata_as_json(records: Iterable[ErratumRecord]) -> dict:
+    """The whole check as one JSON document (``crosscheck errata --format json``).
+
+    Keys: ``checked`` (printed entries compared), ``disagreements`` and ``verified`` (the
+    lists of :func:`disagreements_as_json` and :func:`verified_as_json`) and ``conventions``
+    (what T(i,j) and T(rest) stand for).
+    """
+    records = list(records)
+    return {
+        "checked": len(records),
+        "conventions": (
+            "eqs. 5, 11 and 12 as transcribed, compared with the derivation from the kinetic "
+            "energy T; T(i,j) = d2T/dq'i dq'j; T(rest) = the part of T that is not quadratic "
+            "in q'; B(i,k) multiplies q'k^2; rows and columns are 1-based"
+        ),
+        "disagreements": disagreements_as_json(records),
+        "verified": verified_as_json(records),
+    }
 
 
 def format_table(records: Iterable[ErratumRecord]) -> str:
@@ -413,7 +441,7 @@ def format_table(records: Iterable[ErratumRecord]) -> str:
     bad = [r for r in records if r.status == "disagrees"]
     lines = [
         f"Errata of eqs. 5, 11, 12 as transcribed, against the derivation from T "
-        f"(MODEL.md §2): {len(bad)} of {len(records)} printed entries disagree.",
+        f"(docs/model.md §2): {len(bad)} of {len(records)} printed entries disagree.",
         "T(i,j) = d2T/dq'i dq'j; T(rest) = the part of T that is not quadratic in q'.",
         "",
         f"{'eq.':<4} {'entry':<8} {'kind':<10} printed / derived",
@@ -434,13 +462,13 @@ def format_table(records: Iterable[ErratumRecord]) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Print the errata table (``--format table``) or the disagreements as JSON."""
+    """Print the errata table (``--format table``) or the whole check as JSON."""
     parser = argparse.ArgumentParser(prog="crosscheck errata", description=main.__doc__)
     parser.add_argument("--format", choices=("table", "json"), default="table")
     args = parser.parse_args(argv)
     records = check_errata()
     if args.format == "json":
-        print(json.dumps(disagreements_as_json(records), indent=2, ensure_ascii=False))
+        print(json.dumps(errata_as_json(records), indent=2, ensure_ascii=False))
     else:
         print(format_table(records))
     return 0

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import tomllib
 from html.parser import HTMLParser
 from pathlib import Path
@@ -207,18 +208,32 @@ def test_the_comparisons_are_not_vacuous(report):
     assert 1e-3 < pm["position"]["max_abs"] < 2.0
 
 
-def test_every_referenced_file_exists_and_the_page_is_self_contained(report):
+def test_the_page_is_one_self_contained_file_with_its_figures_embedded(report):
+    """index.html references no image file: every figure is a data: URI (PNG), the summary
+    chart inline SVG; the links go to the CSV/JSON files beside it, which exist."""
+    import base64
+
     out, _, _ = report
     page = _parse(out / "index.html")
     assert not page.errors and not page.stack
     assert len(page.images) >= 10
-    for ref in page.images + [h for h in page.links if not h.startswith("#")]:
+    for src in page.images:
+        head, _, data = src.partition(",")
+        assert head == "data:image/png;base64", head[:40]
+        assert base64.b64decode(data)[:8] == b"\x89PNG\r\n\x1a\n"
+    text = (out / "index.html").read_text()
+    assert "<svg" in text  # the agreement chart
+    assert not list(out.glob("*.png")) and not list(out.glob("*.svg"))
+    for ref in [h for h in page.links if not h.startswith("#")]:
         assert "://" not in ref and not ref.startswith("//"), ref
+        if ref.endswith(".md"):  # the model documentation in the sources
+            assert (out / ref).resolve() == (PAPER.parents[1] / "docs" / "model.md").resolve()
+            continue
+        assert not ref.lower().endswith((".png", ".svg", ".jpg", ".gif")), ref
         assert (out / ref).is_file(), ref
-    for png in page.images:
-        assert (out / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     for name in ("lagrange", "newton", "point-mass"):
         assert f"{name}.csv" in page.links
+    assert not [p for p in out.iterdir() if p.name.startswith(".")], "staging left behind"
     assert not list(out.parent.glob(".zhu.*")), "temporary directory left behind"
 
 
@@ -246,7 +261,7 @@ def test_check_fails_on_the_broken_tolerance_and_the_failed_backend(report):
         checks["position_m"]["value"]
         == doc["backends"]["point-mass"]["metrics"]["position"]["max_abs"]
     )
-    assert doc["backends"]["lagrange"]["verdict"]["status"] == "pass"
+    assert doc["backends"]["lagrange"]["verdict"]["status"] == "reference"  # not scored
     failures = " ".join(doc["check"]["failures"])
     assert "point-mass: position_m" in failures and "pymunk: failed to run" in failures
 
@@ -287,7 +302,9 @@ def stubbed(report, monkeypatch):
         n: BackendResult(n, "ok", Trajectory.from_csv(out / f"{n}.csv"), elapsed=1.0)
         for n in ("lagrange", "point-mass")
     }
-    monkeypatch.setattr(build, "run_all", lambda *a, **k: (results, None))
+    monkeypatch.setattr(
+        build, "run_all", lambda path, sets, names, **k: ({n: results[n] for n in names}, None)
+    )
     monkeypatch.setattr(build, "draw_all", lambda *a, **k: [])
     return ["report", str(PAPER), *SHORT, "--backends", "lagrange,point-mass", "--no-errata"]
 
@@ -314,10 +331,13 @@ def test_the_report_is_replaced_atomically(stubbed, tmp_path, monkeypatch):
         raise RuntimeError("disk full")
 
     monkeypatch.setattr(html, "render", broken)
-    with pytest.raises(RuntimeError):
-        main([*stubbed, "--out", str(out)])
+    monkeypatch.setenv("CROSSCHECK_LOG_DIR", str(tmp_path / "logs"))
+    monkeypatch.delenv("CROSSCHECK_DEBUG", raising=False)
+    files = sorted(p.name for p in out.iterdir())
+    assert main([*stubbed, "--out", str(out)]) == 1  # an unexpected error: one line, logged
     assert (out / "index.html").read_text() == before
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["r"]
+    assert sorted(p.name for p in out.iterdir()) == files  # no staging directory left
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["logs", "r"]
 
 
 def test_an_out_directory_that_is_not_a_report_is_refused_before_anything_runs(
@@ -351,16 +371,26 @@ def test_an_out_directory_that_is_not_a_report_is_refused_before_anything_runs(
     assert main([*stubbed, "--out", str(tmp_path / "e")]) == 0
     assert (tmp_path / "e" / "index.html").is_file()
 
-    # a file put into the report directory while the backends ran is not deleted either
+    # a file put into the report directory while the backends ran is kept
     def run_and_write(*a, **k):
         (tmp_path / "e" / "notes.txt").write_text("keep\n")
-        (tmp_path / "e" / "metrics.json").unlink()
         return good_run_all(*a, **k)
 
     monkeypatch.setattr(build, "run_all", run_and_write)
+    assert main([*stubbed, "--out", str(tmp_path / "e")]) == 0
+    assert (tmp_path / "e" / "notes.txt").read_text() == "keep\n"
+
+    # a directory that stops being a report while the backends ran is not replaced
+    def run_and_break(*a, **k):
+        (tmp_path / "e" / "manifest.json").unlink()
+        (tmp_path / "e" / "metrics.json").unlink()
+        return good_run_all(*a, **k)
+
+    monkeypatch.setattr(build, "run_all", run_and_break)
     assert main([*stubbed, "--out", str(tmp_path / "e")]) == 2
     assert capsys.readouterr().err.count("\n") == 1
     assert (tmp_path / "e" / "notes.txt").read_text() == "keep\n"
+    assert not [p for p in (tmp_path / "e").iterdir() if p.name.startswith(".")]
     assert not list(tmp_path.glob(".e.*")), "temporary directory left behind"
 
 
@@ -410,10 +440,10 @@ def test_the_design_point_is_set_against_the_terminal_speed_at_1000_m(report):
     )
     alone = math.sqrt(weight / (0.5 * rho * parachute))
     dp = doc["design_point"]
-    assert dp["terminal_speed_1000m"] == pytest.approx(both, rel=1e-12)
-    assert dp["terminal_speed_1000m_parachute_only"] == pytest.approx(alone, rel=1e-12)
-    assert 60.0 < dp["terminal_speed_1000m"] < 62.0  # MODEL.md §8: about 61 m/s
-    assert 68.0 < dp["terminal_speed_1000m_parachute_only"] < 70.0  # about 69 m/s
+    assert dp["terminal_speed"] == pytest.approx(both, rel=1e-12)
+    assert dp["terminal_speed_parachute_only"] == pytest.approx(alone, rel=1e-12)
+    assert 60.0 < dp["terminal_speed"] < 62.0  # the model's §8: about 61 m/s
+    assert 68.0 < dp["terminal_speed_parachute_only"] < 70.0  # about 69 m/s
     assert dp["speed"] == 85.0 and dp["altitude"] == 1000.0
     assert dp["conclusion"].startswith("85 m/s exceeds the terminal speed")
     assert "still decelerating" in dp["conclusion"]
@@ -469,36 +499,38 @@ def test_a_failed_reference_or_no_backend_at_all_still_gives_a_report(
         assert "reference backend lagrange: failed to run" in doc["check"]["failures"]
         page = _parse(target / "index.html")
         assert not page.errors
-        for png in page.images:
-            assert (target / png).is_file()
+        assert all(src.startswith("data:image/png;base64,") for src in page.images)
     # with the reference gone the point-mass run is still drawn, but cannot be judged
     doc = json.loads((tmp_path / "ref" / "metrics.json").read_text())
     assert doc["backends"]["point-mass"]["verdict"]["status"] == "fail"
-    assert (tmp_path / "ref" / "fig4_speed.png").is_file()
-    assert not (tmp_path / "none" / "fig4_speed.png").exists()
+    assert 'id="fig4_speed"' in (tmp_path / "ref" / "index.html").read_text()
+    assert 'id="fig4_speed"' not in (tmp_path / "none" / "index.html").read_text()
 
 
-def test_a_run_past_the_timeout_is_failed_and_stopped(tmp_path):
-    """symbolic with a 1 µs step cannot finish: it is recorded as timed out, the report is
-    written with the other backend, and no worker process is left behind."""
+def test_a_run_past_the_timeout_is_failed_and_stopped(tmp_path, monkeypatch):
+    """A task that waits by design (never a slow backend, so that nothing depends on the
+    machine's load) is recorded as timed out, the report is written, and no worker process
+    is left behind."""
     import multiprocessing
 
+    from crosscheck.report import runner
+
+    from .report_tasks import WAITING, waiting_or_canned
+
+    monkeypatch.setattr(runner, "_run_backend", waiting_or_canned)
     out = tmp_path / "to"
     code = main(
         [
             "report",
             str(PAPER),
-            *SHORT,
             "--backends",
-            "point-mass,symbolic",
-            "--reference-backend",
+            f"point-mass,{WAITING}",
+            "--reference",
             "point-mass",
             "--no-errata",
             "--no-progress",
-            "--set",
-            "solver.symbolic.max_step=1e-6",
             "--timeout",
-            "20",
+            "8",
             "--out",
             str(out),
             "--check",
@@ -506,9 +538,12 @@ def test_a_run_past_the_timeout_is_failed_and_stopped(tmp_path):
     )
     assert code == 1
     doc = json.loads((out / "metrics.json").read_text())
-    assert doc["backends"]["point-mass"]["status"] == "ok"
-    assert doc["backends"]["symbolic"]["status"] == "failed"
-    assert "did not finish within 20 s" in doc["backends"]["symbolic"]["error"]
+    assert doc["backends"][WAITING]["status"] == "failed"
+    assert "did not finish within 8 s" in doc["backends"][WAITING]["error"]
+    # the canned task returns at once, unless the machine is too loaded to start its
+    # worker within the limit: either way it is recorded, never lost
+    pm = doc["backends"]["point-mass"]
+    assert pm["status"] == "ok" or "did not finish within 8 s" in pm["error"]
     assert not multiprocessing.active_children()
 
 
@@ -560,3 +595,383 @@ def test_observed_order_ignores_an_error_that_does_not_depend_on_the_step():
         2.0, abs=0.2
     )
     assert observed_order([points[0], points[1], points[2].failed("diverged")]) is None
+
+
+# ----------------------------------------------------------------------------- the directory
+COMMITTED = PAPER.parents[1] / "reports" / "zhu_liu_2009"
+
+
+def _tree(root: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(root)): p.read_bytes() for p in root.rglob("*") if p.is_file()}
+
+
+def test_a_copied_scenario_is_refused_and_the_committed_report_is_untouched(
+    stubbed, tmp_path, monkeypatch, capsys
+):
+    """A copy of the paper's scenario keeps name = "zhu_liu_2009": it must not replace the
+    committed report (a legacy report, without a manifest), nor a copy of it."""
+    import shutil
+
+    copy = tmp_path / "my_case.toml"
+    copy.write_text(PAPER.read_text().replace("reference_area = 0.062", "reference_area = 0.07"))
+
+    def nothing(*a, **k):
+        raise AssertionError("went on although --out holds another scenario")
+
+    monkeypatch.setattr(build, "run_all", nothing)
+    monkeypatch.setattr(build.outdir, "make_staging", nothing)
+    committed = _tree(COMMITTED)
+    for target in (COMMITTED, tmp_path / "committed"):
+        if target != COMMITTED:
+            shutil.copytree(COMMITTED, target)
+        before = _tree(target)
+        for scenario in (copy, PAPER):  # another file; the same file with other --set values
+            code = main(["report", str(scenario), *SHORT, "--no-errata", "--out", str(target)])
+            err = capsys.readouterr().err
+            assert code == 2 and err.count("\n") == 1, err
+            assert "holds the report of" in err and "zhu_liu_2009.toml" in err
+            assert "--force" in err
+        assert _tree(target) == before
+    assert _tree(COMMITTED) == committed
+
+
+def test_force_replaces_a_report_of_another_scenario_and_keeps_a_users_files(
+    stubbed, tmp_path, capsys
+):
+    import shutil
+
+    target = tmp_path / "committed"
+    shutil.copytree(COMMITTED, target)
+    # made the report of an earlier version: no manifest, its figures PNG files beside it
+    (target / "manifest.json").unlink(missing_ok=True)
+    page = (target / "index.html").read_text()
+    (target / "index.html").write_text(page.replace("</body>", '<img src="fig4.png"></body>'))
+    (target / "fig4.png").write_bytes(b"\x89PNG\r\n\x1a\n")
+    (target / "thesis.tex").write_text("\\chapter{mine}\n")
+    assert main([*stubbed, "--out", str(target)]) == 2  # another digest (--set)
+    assert main([*stubbed, "--out", str(target), "--force"]) == 0
+    assert (target / "thesis.tex").read_text() == "\\chapter{mine}\n"
+    # the earlier report's files are gone, as far as the new one does not rewrite them
+    assert not list(target.glob("*.png")) and not (target / "exudyn.csv").exists()
+    manifest = json.loads((target / "manifest.json").read_text())
+    assert "thesis.tex" not in manifest["files"]
+    assert set(manifest["files"]) == {p.name for p in target.iterdir()} - {"thesis.tex"}
+    # the manifest records the scenario file relative to the report and its digest
+    assert (target / manifest["scenario"]["file"]).resolve() == PAPER.resolve()
+    assert (
+        manifest["scenario"]["digest"]
+        == json.loads((target / "metrics.json").read_text())["scenario"]["digest"]
+    )
+    # rebuilt from the same scenario: no --force needed, the user's file still kept
+    assert main([*stubbed, "--out", str(target)]) == 0
+    assert (target / "thesis.tex").read_text() == "\\chapter{mine}\n"
+
+
+def test_a_name_the_report_would_write_that_the_earlier_report_did_not_is_refused(
+    stubbed, tmp_path, capsys
+):
+    out = tmp_path / "r"
+    assert main([*stubbed, "--out", str(out), "--backends", "lagrange"]) == 0
+    (out / "point-mass.csv").write_text("my own point-mass run\n")
+    capsys.readouterr()
+    assert main([*stubbed, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "point-mass.csv, which the earlier report did not" in err
+    assert (out / "point-mass.csv").read_text() == "my own point-mass run\n"
+    (out / "point-mass.csv").unlink()
+    (out / "lagrange.json").unlink()
+    (out / "lagrange.json").mkdir()
+    assert main([*stubbed, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "lagrange.json is a directory" in err
+    assert (out / "lagrange.json").is_dir()
+
+
+def test_the_default_output_is_untracked(stubbed, tmp_path, monkeypatch):
+    import shutil
+    import subprocess
+
+    monkeypatch.chdir(tmp_path)
+    assert main(stubbed) == 0
+    assert (tmp_path / "out" / "report" / "zhu_liu_2009" / "index.html").is_file()
+    root = PAPER.parents[1]
+    if shutil.which("git") is None or not (root / ".git").exists():
+        pytest.skip("not a git checkout")
+    ignored = subprocess.run(
+        ["git", "-C", str(root), "check-ignore", "-q", "out/report/zhu_liu_2009/index.html"]
+    )
+    assert ignored.returncode == 0, "out/ must be ignored by git"
+
+
+@pytest.mark.parametrize("target", [".", "..", ""])
+def test_out_dot_is_refused_before_anything_runs(target, stubbed, tmp_path, monkeypatch, capsys):
+    here = tmp_path / "a" / "b"
+    here.mkdir(parents=True)
+    monkeypatch.chdir(here)
+
+    def nothing(*a, **k):
+        raise AssertionError("ran although --out is the current directory")
+
+    monkeypatch.setattr(build, "run_all", nothing)
+    assert main([*stubbed, "--out", target]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "current directory" in err
+    assert sorted(p.name for p in tmp_path.rglob("*")) == ["a", "b"]
+
+
+def test_staging_left_by_a_killed_report_is_removed(stubbed, tmp_path, monkeypatch):
+    out = tmp_path / "zhu"
+    assert main([*stubbed, "--out", str(out)]) == 0
+    dead = out / ".crosscheck-staging-999999999-abc123"  # no such process
+    dead.mkdir()
+    (dead / "index.html").write_text("half")
+    alive = out / f".crosscheck-staging-{os.getppid()}-def456"  # a running process's
+    alive.mkdir()
+    legacy = tmp_path / ".zhu.k3j5a9b1.tmp"  # an older version's sibling
+    legacy.mkdir()
+    (legacy / "fig4_speed.png").write_bytes(b"\x89PNG")
+    mine = tmp_path / ".zhu.notes"  # not ours
+    mine.mkdir()
+    (mine / "a.txt").write_text("keep")
+    assert main([*stubbed, "--out", str(out)]) == 0
+    assert not dead.exists() and not legacy.exists()
+    assert alive.is_dir() and (mine / "a.txt").read_text() == "keep"
+
+
+# ----------------------------------------------------------------------------- the summary
+def test_the_summary_says_what_each_number_is(report):
+    out, _, doc = report
+    facts = {f["label"]: f for f in doc["summary"]["facts"]}
+    # stopped at 1300 m: the design altitude is not reached, and it says why
+    assert facts["speed at 1000 m"]["kind"] == "not reached"
+    assert "stops at 1300 m" in facts["speed at 1000 m"]["note"]
+    # the peak tension lies at deployment: the instant-inflation value, not an opening load
+    peak = facts["peak riser tension"]
+    assert peak["kind"] == "model artefact" and "instant-inflation" in peak["note"]
+    assert "not an opening load" in peak["note"]
+    assert f"{doc['backends']['lagrange']['events']['peak_tension']:.1f} N" in peak["value"]
+    assert "stop point (y_b = 1300 m, not the ground)" in facts
+    assert "terminal speed at 1300 m" in facts and "still decelerating" in str(facts)
+    text = _text(out / "index.html")
+    assert text.index("Summary") < text.index("1. Parameters")
+    assert "instant-inflation value" in text and "not scored against itself" in text
+
+
+def test_the_agreement_tiers_and_chart_come_from_the_metrics(report):
+    out, _, doc = report
+    rows = {a["backend"]: a for a in doc["summary"]["agreement"]}
+    assert "lagrange" not in rows  # the reference is not scored against itself
+    newton = doc["backends"]["newton"]["metrics"]
+    assert rows["newton"]["position_m"] == newton["position"]["max_abs"]
+    assert rows["newton"]["tier"] == "round-off" and rows["newton"]["position_tolerance"] == 1e-4
+    assert rows["point-mass"]["tension_rel"] is None and rows["point-mass"]["tier"] in (
+        "approximate",
+        "different model",
+    )
+    assert rows["pymunk"]["tier"] == "failed to run"
+    page = (out / "index.html").read_text()
+    chart = page[page.index("<svg") : page.index("</svg>")]
+    assert chart.count("<circle") == 3  # newton (position, tension), point-mass (position)
+
+
+def test_a_case_that_hardly_exercises_the_attitude_says_so(report):
+    out, _, doc = report
+    note = doc["summary"]["attitude_note"]
+    assert note.startswith("This case hardly exercises the attitude dynamics")
+    assert "point-mass, which has no attitude, stops" in note
+    assert note in _text(out / "index.html")
+
+
+def test_why_the_reference_is_the_reference(report):
+    out, _, doc = report
+    reasons = " ".join(doc["summary"]["reference_reasons"])
+    assert "eq. 12 as derived" in reasons and "tests/test_verification.py" in reasons
+    assert f"{len(doc['errata']['disagreements'])} of {doc['errata']['checked']}" in reasons
+    assert "closest independent formulation, newton" in reasons
+    assert "docs/model.md" in _text(out / "index.html")
+
+
+def test_angles_are_in_degrees_in_the_tables(report):
+    out, _, doc = report
+    from crosscheck.report.html import num
+
+    rad = doc["backends"]["newton"]["metrics"]["phi_b"]["max_abs"]
+    page = (out / "index.html").read_text()
+    shown = f'<code>phi_b</code></td><td>deg</td><td class="n">{num(math.degrees(rad))}</td>'
+    assert shown in page
+    assert "Angles in degrees" in _text(out / "index.html")
+
+
+def _canned(names=("lagrange", "point-mass")):
+    """Full descents from the committed paper-case report (they reach 1000 m)."""
+    return {n: BackendResult(n, "ok", Trajectory.from_csv(COMMITTED / f"{n}.csv")) for n in names}
+
+
+def test_a_calibrated_design_speed_is_marked_as_imposed():
+    from crosscheck.report.overview import key_facts
+    from crosscheck.scenario import load_scenario
+
+    results = _canned()
+    calibrated = key_facts(load_scenario(PAPER), results, "lagrange", None)
+    fact = next(f for f in calibrated if f.label.startswith("speed at the design altitude"))
+    assert fact.kind == "imposed" and "flight.launch_angle_deg is calibrated" in fact.note
+    assert fact.value.startswith("85.000 m/s")
+    # set by hand, the same angle is no longer a calibration: the speed is a result
+    angle = load_scenario(PAPER).flight.launch_angle_deg
+    chosen = load_scenario(PAPER, [f"flight.launch_angle_deg={angle}"])
+    fact = next(f for f in key_facts(chosen, results, "lagrange", None) if "design" in f.label)
+    assert fact.kind == "result" and "calibrat" not in fact.note
+    # a calibration the run does not meet (another design speed) is not called imposed
+    other = load_scenario(PAPER, ["design.speed=90"])
+    fact = next(f for f in key_facts(other, results, "lagrange", None) if "design" in f.label)
+    assert fact.kind == "result" and "marked calibrated, but this run misses 90 m/s" in fact.note
+
+
+def test_a_backend_that_cannot_represent_the_scenario_is_not_applicable(
+    report, tmp_path, monkeypatch, capsys
+):
+    out, _, _ = report
+    results = {
+        "lagrange": BackendResult("lagrange", "ok", Trajectory.from_csv(out / "lagrange.csv")),
+        "pymunk": BackendResult(
+            "pymunk", "not applicable", error="pymunk: cannot represent an elastic riser"
+        ),
+    }
+    monkeypatch.setattr(build, "run_all", lambda *a, **k: (results, None))
+    target = tmp_path / "r"
+    args = ["report", str(PAPER), *SHORT, "--backends", "lagrange,pymunk", "--no-errata"]
+    assert main([*args, "--out", str(target), "--check"]) == 0  # not a failure
+    doc = json.loads((target / "metrics.json").read_text())
+    assert doc["backends"]["pymunk"]["verdict"]["status"] == "not applicable"
+    assert doc["check"]["failures"] == []
+    assert json.loads((target / "pymunk.json").read_text())["status"] == "not applicable"
+    text = _text(target / "index.html")
+    assert "pymunk is not applicable to this scenario (not a failure)" in text
+    assert "every applicable backend ran" in text
+
+
+def test_a_scenario_without_a_design_table_gets_no_design_point(stubbed, tmp_path):
+    text = PAPER.read_text()
+    start = text.index("[design]")
+    end = text.index("[simulation]")
+    plain = tmp_path / "no_design.toml"
+    plain.write_text(text[:start] + text[end:])
+    out = tmp_path / "r"
+    assert main(["report", str(plain), *stubbed[2:], "--out", str(out)]) == 0
+    doc = json.loads((out / "metrics.json").read_text())
+    assert doc["design_point"] is None
+    assert all("design" not in f["label"] for f in doc["summary"]["facts"])
+    assert all("v_design" not in row for row in (b["events"] for b in doc["backends"].values()))
+    page = (out / "index.html").read_text()
+    # the parameter table shows the file's own comments ("calibrate to 85 m/s at 1000 m")
+    page = page[: page.index('id="parameters"')] + page[page.index('id="capabilities"') :]
+    assert "design point" not in page and "85 m/s" not in page and "1000 m" not in page
+
+
+def test_no_report_calls_a_design_point_the_papers(report):
+    out, _, _ = report
+    assert "paper's design point" not in (out / "index.html").read_text()
+
+
+def test_figures_of_a_full_descent_with_a_mathtext_file_name(tmp_path, monkeypatch):
+    """Real figures from canned runs: a curve file named with $\\frac$ (mathtext) draws, and
+    the design-altitude crossings are listed under the speed figure."""
+    results = _canned()
+    monkeypatch.setattr(
+        build, "run_all", lambda path, sets, names, **k: ({n: results[n] for n in names}, None)
+    )
+    curve = tmp_path / "$\\frac$ digitised.csv"
+    t = np.linspace(62.0, 70.0, 9)
+    pd.DataFrame({"t": t, "v_b": 100.0 + 0.0 * t}).to_csv(curve, index=False)
+    out = tmp_path / "r"
+    args = ["report", str(PAPER), "--backends", "lagrange,point-mass", "--no-errata"]
+    assert main([*args, "--reference-curve", str(curve), "--out", str(out)]) == 0
+    page = _parse(out / "index.html")
+    assert not page.errors and len(page.images) >= 9
+    from crosscheck.report.html import num
+
+    html_text = (out / "index.html").read_text()
+    for name in ("lagrange", "point-mass"):
+        crossing = Trajectory.from_csv(COMMITTED / f"{name}.csv").meta["events"]["design_altitude"]
+        row = f'{name}</span></td><td class="n">{num(crossing["t"], 9)}</td>'
+        assert row + f'<td class="n">{num(crossing["v_b"], 9)}</td>' in html_text
+    assert "$\\frac$ digitised" in _text(out / "index.html")
+
+
+def test_the_reference_is_added_and_said_so(stubbed, tmp_path, capsys):
+    out = tmp_path / "r"
+    args = [a if a != "lagrange,point-mass" else "point-mass" for a in stubbed]
+    assert main([*args, "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert "note: the reference backend lagrange is not in --backends: it is added" in err
+    doc = json.loads((out / "metrics.json").read_text())
+    assert doc["reference_added"] is True and doc["backends"]["lagrange"]["status"] == "ok"
+    assert "was added as the reference" in _text(out / "index.html")
+    assert main([*stubbed, "--out", str(out)]) == 0
+    assert "note:" not in capsys.readouterr().err
+
+
+def test_load_events_of_a_run_are_shown_for_what_they_are():
+    """An opening load (inflation) appears in the summary and the events table, and a peak
+    the run marks as not instant is not called the instant-inflation value."""
+    import copy
+
+    from crosscheck.report.metrics import event_fields, events_table
+    from crosscheck.report.overview import key_facts
+    from crosscheck.scenario import load_scenario
+
+    results = _canned(("lagrange",))
+    tr = results["lagrange"].trajectory
+    meta = copy.deepcopy(tr.meta)
+    meta["events"]["peak_tension"]["instant_inflation"] = False
+    meta["events"]["opening_load"] = {"t": 61.3, "tension": 1234.5, "factor": 1.4}
+    results["lagrange"] = BackendResult("lagrange", "ok", Trajectory(tr.data, meta))
+    facts = {f.label: f for f in key_facts(load_scenario(PAPER), results, "lagrange", None)}
+    assert facts["opening load"].value == "1234.5 N at t = 61.300 s (lagrange)"
+    assert "opening-load factor 1.4" in facts["opening load"].note
+    assert facts["peak riser tension"].kind == "result"
+    rows, _ = events_table(results)
+    assert rows["lagrange"]["opening_load"] == 1234.5 and rows["lagrange"]["t_opening_load"] == 61.3
+    assert "opening_load" in event_fields(loads=["opening_load"])
+    assert "opening_load" not in event_fields()
+
+
+def test_an_out_that_cannot_be_written_is_refused_before_anything_runs(
+    stubbed, tmp_path, monkeypatch, capsys
+):
+    import errno
+    import tempfile
+
+    def read_only(*a, **k):
+        raise OSError(errno.EROFS, "Read-only file system")
+
+    def nothing(*a, **k):
+        raise AssertionError("ran although --out cannot be written")
+
+    monkeypatch.setattr(build, "run_all", nothing)
+    monkeypatch.setattr(tempfile, "mkdtemp", read_only)
+    assert main([*stubbed, "--out", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--out" in err and "Read-only file system" in err
+    assert not (tmp_path / "r").exists()
+
+
+def test_a_full_disk_while_writing_is_one_line_and_the_earlier_report_stays(
+    stubbed, tmp_path, monkeypatch, capsys
+):
+    import errno
+
+    out = tmp_path / "r"
+    assert main([*stubbed, "--out", str(out)]) == 0
+    before = _tree(out)
+
+    def full(path, text):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(build, "atomic_write_text", full)
+    capsys.readouterr()
+    assert main([*stubbed, "--out", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "No space left on device" in err and "Traceback" not in err
+    assert _tree(out) == before
+    assert not [p for p in out.iterdir() if p.name.startswith(".")]

@@ -1,15 +1,18 @@
-"""The whole report, written atomically into one directory.
+"""The whole report, written into one directory without losing anything else there.
 
-Everything is written into a temporary sibling of the output directory, which then replaces
-it: a reader sees the old report or the new one, never a half-written ``index.html``.
+The output directory is checked before anything runs (:mod:`.outdir`): it must be absent,
+empty or an earlier report of the same scenario (``force`` for another), and writable.  The
+report is written into a staging directory inside it, then moved in file by file: a reader
+sees the old ``index.html`` or the new one, never a half-written one, and only the files of
+the earlier report's manifest are replaced or removed.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
+import math
 import os
-import shutil
-import tempfile
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -17,13 +20,17 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any
 
+from markupsafe import Markup
+
 from ..compare import METRICS, Comparison
+from ..outputs import writing
 from ..physics import params as P
 from ..physics.deployment import deployment_state
 from ..scenario import load_scenario
+from ..summary import INSTANT_INFLATION, peak_tension_kind
 from ..tolerances import AGREEMENT
 from ..trajectory import UNITS, atomic_write_text, to_jsonable
-from . import html, metrics
+from . import html, metrics, outdir, overview
 from .figures import backend_styles, draw_all
 from .runner import BackendResult, ErrataResult, run_all
 
@@ -48,6 +55,20 @@ class ReportOptions:
     errata: bool = True
     progress: bool | None = None
     timeout: float | None = None  # s for all the runs together; None: no limit
+    force: bool = False  # replace a report of another scenario
+
+
+def default_out(scenario) -> Path:
+    """Where a report goes without ``--out``: ``out/report/<scenario name>`` (untracked)."""
+    return Path("out") / "report" / scenario.meta.name
+
+
+def report_files(names) -> list[str]:
+    """The files a report of the backends ``names`` writes (besides the manifest)."""
+    files = ["index.html", "metrics.json", "metrics.csv"]
+    for name in names:
+        files += [f"{name}.csv", f"{name}.json"]
+    return files
 
 
 @dataclass(frozen=True)
@@ -72,166 +93,179 @@ def build_report(options: ReportOptions) -> ReportOutcome:
     t0 = time.perf_counter()
     scenario = load_scenario(options.scenario, options.overrides)
     deployment_state(scenario)  # the backends would each fail on it: one error instead
-    out = Path(options.out or Path("reports") / scenario.meta.name)
-    _check_out(out)
+    out = Path(options.out) if options.out else default_out(scenario)
     names = list(options.backends)
     if options.reference not in names:
         names.insert(0, options.reference)
-    results, errata = run_all(
-        options.scenario,
-        options.overrides,
-        names,
-        convergence=options.convergence,
-        errata=options.errata,
-        jobs=options.jobs,
-        progress=options.progress,
-        timeout=options.timeout,
-    )
-    ref = options.reference
-    comparisons = metrics.reference_comparisons(results, ref)
-    tolerances = metrics.effective_tolerances(AGREEMENT, options.tolerances)
-    verdicts = metrics.verdicts(results, comparisons, ref, tolerances)
-    events, spread = metrics.events_table(results)
-    curves = [metrics.score_curve(p, results) for p in options.curves]
-    conv = metrics.convergence_table(results, ref) if options.convergence else None
-    failures = _failures(verdicts, curves, errata, results, ref)
-    design = metrics.design_point(P.pack(scenario), events)
-
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.", suffix=".tmp"))
+    ident = outdir.identity(scenario, options.scenario)
+    files = report_files(names)
+    outdir.check_out(out, ident, files, options.force)
+    staging, created = outdir.make_staging(out)
     try:
-        figures = draw_all(results, ref, curves, tmp, scenario, conv)
-        _write_trajectories(results, scenario, tmp)
-        run_times = metrics.run_times(results)
-        wall = time.perf_counter() - t0
-        doc = {
-            "scenario": {
-                "name": scenario.meta.name,
-                "source": scenario.source,
-                "digest": scenario.digest(),
-                "overrides": list(options.overrides),
-            },
-            "generated": datetime.now().astimezone().isoformat(timespec="seconds"),
-            "git_revision": html.git_revision(),
-            "versions": html.versions(),
-            "wall_time_total": wall,
-            "reference_backend": ref,
-            "backends": _backend_docs(results, comparisons, verdicts, events, run_times, ref),
-            "tolerances": tolerances,
-            "tolerance_overrides": [
-                {"backend": b, "metric": m, "value": v} for (b, m), v in options.tolerances.items()
-            ],
-            "events_spread": spread,
-            "design_point": design.as_dict(),
-            "reference_curves": [_curve_doc(c) for c in curves],
-            "convergence": None
-            if conv is None
-            else {
-                n: {
-                    "parameter": r.parameter,
-                    "order": r.order,
-                    "points": list(r.points),
-                    "error": r.error,
-                }
-                for n, r in conv.items()
-            },
-            "errata": _errata_doc(errata),
-            "check": {"passed": not failures, "failures": failures},
-        }
-        atomic_write_text(
-            tmp / "metrics.json", json.dumps(to_jsonable(doc), indent=2, ensure_ascii=False) + "\n"
-        )
-        metrics.metrics_rows(comparisons, ref, curves).to_csv(
-            tmp / "metrics.csv", index=False, float_format="%.17g"
-        )
-        context = _context(
-            options,
-            scenario,
-            results,
-            comparisons,
-            verdicts,
-            events,
-            spread,
-            curves,
-            conv,
-            errata,
-            figures,
-            tolerances,
-            run_times,
-            doc,
+        results, errata = run_all(
+            options.scenario,
+            options.overrides,
             names,
-            design,
+            convergence=options.convergence,
+            errata=options.errata,
+            jobs=options.jobs,
+            progress=options.progress,
+            timeout=options.timeout,
         )
-        atomic_write_text(tmp / "index.html", html.render(context))
-        os.chmod(tmp, 0o755)
-        _replace_dir(tmp, out)
+        with writing(out):
+            failures = _write(options, scenario, names, results, errata, staging, t0, out)
+        earlier = outdir.check_out(out, ident, files, options.force)  # it may have changed
+        with writing(out):
+            extra = {"source": scenario.source, "overrides": list(options.overrides)}
+            outdir.install(staging, out, earlier, ident, extra)
     except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
+        outdir.discard_staging(staging, out, created)
         raise
     return ReportOutcome(out, tuple(failures), time.perf_counter() - t0)
 
 
-#: keys of every metrics.json this module writes (those of the first released version)
-_REPORT_KEYS = frozenset({"scenario", "reference_backend", "backends", "check"})
-_REPORT_MARK = "Generated by <code>crosscheck report</code>"
+@dataclass
+class Computed:
+    """Everything the report shows, computed once from the runs."""
+
+    names: list[str]
+    results: dict[str, BackendResult]
+    errata: ErrataResult | None
+    comparisons: dict
+    tolerances: dict
+    verdicts: dict
+    events: dict
+    spread: dict
+    curves: list
+    convergence: dict | None
+    design: metrics.DesignPoint | None
+    facts: list[overview.Fact]
+    agreements: list[overview.Agreement]
+    attitude_note: str | None
+    reference_reasons: list[str]
+    failures: list[str]
+    run_times: dict = field(default_factory=dict)
+    figures: list = field(default_factory=list)
 
 
-def _is_report(path: Path) -> bool:
-    """True when the directory holds an earlier report: our metrics.json and index.html."""
+def compute(options: ReportOptions, scenario, names, results, errata) -> Computed:
+    """Comparisons, verdicts, events, the design point and the summary of the runs."""
+    from ..backends import REGISTRY
+
+    ref = options.reference
+    comparisons = metrics.reference_comparisons(results, ref)
+    tolerances = metrics.effective_tolerances(AGREEMENT, options.tolerances)
+    verdicts = metrics.verdicts(results, comparisons, ref, tolerances)
+    events, spread = metrics.events_table(results, scenario.design)
+    curves = [metrics.score_curve(p, results) for p in options.curves]
+    conv = metrics.convergence_table(results, ref) if options.convergence else None
+    design = None
+    if scenario.design is not None:
+        design = metrics.design_point(P.pack(scenario), scenario.design, events)
+    rows = overview.agreements(results, comparisons, ref, tolerances)
+    records = errata.records if errata is not None else None
+    return Computed(
+        names=names,
+        results=results,
+        errata=errata,
+        comparisons=comparisons,
+        tolerances=tolerances,
+        verdicts=verdicts,
+        events=events,
+        spread=spread,
+        curves=curves,
+        convergence=conv,
+        design=design,
+        facts=overview.key_facts(scenario, results, ref, design),
+        agreements=rows,
+        attitude_note=overview.attitude_note(
+            results, ref, {n: REGISTRY[n].capabilities for n in results}
+        ),
+        reference_reasons=overview.reference_reasons(ref, results, rows, records),
+        failures=_failures(verdicts, curves, errata, results, ref),
+        run_times=metrics.run_times(results),
+    )
+
+
+def _write(options, scenario, names, results, errata, tmp: Path, t0: float, out: Path):
+    """Compute, draw and write the report's files into ``tmp``; returns the failures."""
+    c = compute(options, scenario, names, results, errata)
+    c.figures = draw_all(results, options.reference, c.curves, scenario, c.convergence)
+    _write_trajectories(results, scenario, tmp)
+    doc = _doc(options, scenario, c, time.perf_counter() - t0, out)
+    atomic_write_text(
+        tmp / "metrics.json", json.dumps(to_jsonable(doc), indent=2, ensure_ascii=False) + "\n"
+    )
+    metrics.metrics_rows(c.comparisons, options.reference, c.curves).to_csv(
+        tmp / "metrics.csv", index=False, float_format="%.17g"
+    )
+    atomic_write_text(tmp / "index.html", html.render(_context(options, scenario, c, doc, out)))
+    return c.failures
+
+
+def _relative(path: Path, out: Path) -> str:
+    """``path`` relative to the report directory ``out`` (so that it holds in any clone)."""
     try:
-        doc = json.loads((path / "metrics.json").read_text(encoding="utf-8"))
-        page = (path / "index.html").read_text(encoding="utf-8")
-    except (OSError, ValueError):  # absent, unreadable, not JSON or not UTF-8
-        return False
-    return isinstance(doc, dict) and _REPORT_KEYS <= doc.keys() and _REPORT_MARK in page
+        return Path(os.path.relpath(path.resolve(), out.resolve())).as_posix()
+    except ValueError:  # another drive
+        return str(path.resolve())
 
 
-def _check_out(out: Path) -> None:
-    """UsageError unless ``out`` is absent, an empty directory or an earlier report.
-
-    Replacing ``out`` deletes what it holds: nothing else than a report may be lost.
-    """
-    if not out.exists() and not out.is_symlink():
-        return
-    if out.is_dir():
-        try:
-            empty = not any(out.iterdir())
-        except OSError as exc:
-            problem = f"cannot be listed ({exc.strerror})"
-        else:
-            if empty or _is_report(out):
-                return
-            problem = (
-                "is not empty and holds no earlier crosscheck report (metrics.json and index.html)"
-            )
-    else:
-        problem = "exists and is not a directory"
-    from ..errors import UsageError
-
-    raise UsageError(f"--out {out}: {problem}; refusing to replace it, choose another directory")
-
-
-def _replace_dir(new: Path, out: Path) -> None:
-    """Put ``new`` in the place of ``out`` (two renames; index.html is never partial).
-
-    ``out`` is checked again first (it may have changed during the runs).
-    """
-    _check_out(out)
-    old = None
-    if out.exists() or out.is_symlink():
-        old = out.with_name(f".{out.name}.old.{os.getpid()}")
-        os.replace(out, old)
-    os.replace(new, out)
-    if old is not None:
-        if old.is_symlink():
-            old.unlink()
-        else:
-            shutil.rmtree(old, ignore_errors=True)
+def _doc(options, scenario, c: Computed, wall: float, out: Path) -> dict[str, Any]:
+    """The content of metrics.json."""
+    ref = options.reference
+    return {
+        "scenario": {
+            "name": scenario.meta.name,
+            "source": scenario.source,
+            "file": _relative(Path(options.scenario), out),
+            "digest": scenario.digest(),
+            "overrides": list(options.overrides),
+        },
+        "generated": datetime.now().astimezone().isoformat(timespec="seconds"),
+        "git_revision": html.git_revision(),
+        "versions": html.versions(),
+        "wall_time_total": wall,
+        "reference_backend": ref,
+        "reference_added": ref not in options.backends,
+        "summary": {
+            "facts": [dataclasses.asdict(f) for f in c.facts],
+            "agreement": [dataclasses.asdict(a) for a in c.agreements],
+            "attitude_note": c.attitude_note,
+            "reference_reasons": c.reference_reasons,
+        },
+        "backends": _backend_docs(c.results, c.comparisons, c.verdicts, c.events, c.run_times, ref),
+        "tolerances": c.tolerances,
+        "tolerance_overrides": [
+            {"backend": b, "metric": m, "value": v} for (b, m), v in options.tolerances.items()
+        ],
+        "events_spread": c.spread,
+        "design_point": None if c.design is None else c.design.as_dict(),
+        "reference_curves": [_curve_doc(curve) for curve in c.curves],
+        "convergence": None
+        if c.convergence is None
+        else {
+            n: {
+                "parameter": r.parameter,
+                "order": r.order,
+                "points": list(r.points),
+                "error": r.error,
+            }
+            for n, r in c.convergence.items()
+        },
+        "errata": _errata_doc(c.errata),
+        "check": {"passed": not c.failures, "failures": c.failures},
+    }
 
 
 def _failures(verdicts, curves, errata: ErrataResult | None, results, ref: str) -> list[str]:
     out = []
-    if not results[ref].ok:
+    if results[ref].not_applicable:
+        out.append(
+            f"reference backend {ref}: not applicable ({results[ref].error}); "
+            "choose another with --reference"
+        )
+    elif not results[ref].ok:
         out.append(f"reference backend {ref}: failed to run")
     for v in verdicts.values():
         if v.status == "failed to run":
@@ -260,7 +294,7 @@ def _write_trajectories(results: Mapping[str, BackendResult], scenario, outdir: 
         else:
             record = {
                 "backend": name,
-                "status": "failed",
+                "status": res.status,
                 "error": res.error,
                 "traceback": res.traceback,
                 "scenario": {"name": scenario.meta.name, "source": scenario.source},
@@ -323,52 +357,50 @@ def _errata_doc(errata: ErrataResult | None) -> dict[str, Any] | None:
         return None
     if errata.error:
         return {"status": "failed", "error": errata.error}
-    from ..errata import disagreements_as_json
+    from ..errata import errata_as_json
 
-    return {
-        "status": "ok",
-        "checked": len(errata.records),
-        "disagreements": disagreements_as_json(errata.records),
-    }
+    return {"status": "ok", **errata_as_json(errata.records)}
 
 
-def _context(
-    options,
-    scenario,
-    results,
-    comparisons,
-    verdicts,
-    events,
-    spread,
-    curves,
-    conv,
-    errata,
-    figures,
-    tolerances,
-    run_times,
-    doc,
-    names,
-    design,
-) -> dict[str, Any]:
+#: channels shown in degrees in the metric tables (metrics.json stays in radians)
+ANGLE_CHANNELS = frozenset(("phi_p", "phi_c", "phi_b", "theta_b", "theta_p", "alpha_b", "alpha_p"))
+
+
+def _metric_row(channel: str, m) -> dict[str, Any]:
+    row = {"channel": channel, "unit": UNITS.get(channel if channel != "position" else "x_b", "")}
+    row.update(m.as_dict())
+    if channel in ANGLE_CHANNELS:  # nrms and Theil's U are ratios: the same in degrees
+        row.update(unit="deg", max_abs=math.degrees(m.max_abs), rms=math.degrees(m.rms))
+    return row
+
+
+def model_doc_link(out: Path) -> str | None:
+    """A relative link from ``out`` to docs/model.md of the crosscheck sources (the checkout
+    the code runs from, else the current directory's), or None when neither has it."""
+    for root in (Path(__file__).resolve().parents[2], Path.cwd()):
+        doc = root / "docs" / "model.md"
+        if doc.is_file():
+            try:
+                return Path(os.path.relpath(doc, out.resolve())).as_posix()
+            except ValueError:  # another drive
+                return doc.as_uri()
+    return None
+
+
+def _context(options, scenario, c: Computed, doc, out: Path) -> dict[str, Any]:
+    names, results = c.names, c.results
     cap_columns, cap_rows = html.capability_rows(names, results, scenario)
     styles = backend_styles(names)
     errata_rows, verified = [], 0
-    if errata is not None and errata.records is not None:
-        errata_rows = [r for r in errata.records if r.status == "disagrees"]
-        verified = sum(r.status == "verified" for r in errata.records)
+    if c.errata is not None and c.errata.records is not None:
+        errata_rows = [r for r in c.errata.records if r.status == "disagrees"]
+        verified = sum(r.status == "verified" for r in c.errata.records)
     metric_tables = []
-    for name, cmp in comparisons.items():
+    for name, cmp in c.comparisons.items():
         if name == options.reference:
             continue
         if isinstance(cmp, Comparison):
-            rows = [
-                {
-                    "channel": c,
-                    "unit": UNITS.get(c if c != "position" else "x_b", ""),
-                    **m.as_dict(),
-                }
-                for c, m in cmp.channels.items()
-            ]
+            rows = [_metric_row(ch, m) for ch, m in cmp.channels.items()]
             metric_tables.append(
                 {"backend": name, "rows": rows, "error": None, "span": (cmp.t_start, cmp.t_end)}
             )
@@ -382,29 +414,51 @@ def _context(
         "results": results,
         "styles": styles,
         "reference": options.reference,
+        "reference_added": doc["reference_added"],
+        "reference_reasons": c.reference_reasons,
+        "facts": c.facts,
+        "agreements": c.agreements,
+        "agreement_chart": Markup(overview.agreement_chart(c.agreements, styles)),
+        "tiers": overview.TIERS,
+        "attitude_note": c.attitude_note,
+        "model_doc": model_doc_link(out),
         "parameters": html.parameter_rows(scenario),
         "cap_columns": cap_columns,
         "cap_rows": cap_rows,
-        "figures": figures,
+        "figures": c.figures,
         "metric_tables": metric_tables,
         "metric_names": METRICS,
-        "events": events,
-        "spread": spread,
-        "event_fields": metrics.EVENT_FIELDS,
-        "design_speed": P.DESIGN_POINT_SPEED,
-        "design_altitude": P.DESIGN_POINT_ALTITUDE,
-        "design_point": design,
+        "events": c.events,
+        "spread": c.spread,
+        "event_fields": metrics.event_fields(
+            scenario.design,
+            scenario.simulation.stop_altitude,
+            metrics.load_events_present(results),
+        ),
+        "design": scenario.design,
+        "design_point": c.design,
+        "calibrated": overview.calibrated_keys(scenario),
+        "instant_peak": _instant_peaks(results, scenario),
         "invariants": metrics.invariants_table(results),
         "invariant_fields": metrics.INVARIANT_FIELDS,
-        "errata": errata,
+        "errata": c.errata,
         "errata_rows": errata_rows,
         "errata_verified": verified,
-        "verdicts": verdicts,
-        "tolerances": tolerances,
+        "verdicts": c.verdicts,
+        "tolerances": c.tolerances,
         "verdict_metrics": {k: v[:2] for k, v in metrics.VERDICT_METRICS.items()},
         "overridden": set(options.tolerances),
-        "convergence": conv,
-        "curves": curves,
-        "run_times": run_times,
+        "convergence": c.convergence,
+        "curves": c.curves,
+        "run_times": c.run_times,
         "failures": doc["check"]["failures"],
     }
+
+
+def _instant_peaks(results, scenario) -> list[str]:
+    """The backends whose peak tension is the instant-inflation value at deployment."""
+    return [
+        n
+        for n, r in results.items()
+        if r.ok and peak_tension_kind(r.trajectory, scenario) == INSTANT_INFLATION
+    ]

@@ -25,9 +25,10 @@ import pandas as pd
 from ..compare import METRICS, Comparison, ComparisonError, compare, compare_frames
 from ..physics import params as P
 from ..physics.atmosphere import density
+from ..summary import LOAD_EVENTS, design_crossing
 from ..trajectory import COLUMNS, Trajectory
 from .convergence import ConvergencePoint, observed_order, position_difference
-from .runner import BackendResult
+from .runner import NOT_APPLICABLE, BackendResult
 
 
 # ----------------------------------------------------------------------------- comparisons
@@ -70,7 +71,9 @@ VERDICT_METRICS: dict[str, tuple[str, str, Callable[[Comparison, Trajectory], fl
 
 
 @dataclass(frozen=True)
-class Check:
+class ToleranceCheck:
+    """One declared tolerance of a backend against its value (None: not evaluated)."""
+
     metric: str
     tolerance: float
     value: float | None
@@ -78,18 +81,23 @@ class Check:
     note: str = ""
 
 
+REFERENCE = "reference"  # the verdict status of the reference backend: not scored
+
+
 @dataclass(frozen=True)
-class Verdict:
-    """A backend's verdict: "pass", "fail", "failed to run" or "no declared tolerance"."""
+class BackendVerdict:
+    """A backend's verdict: "pass", "fail", "failed to run", "no declared tolerance",
+    "not applicable" (it cannot represent the scenario) or "reference" (the reference
+    backend, which is not scored against itself)."""
 
     backend: str
     status: str
-    checks: tuple[Check, ...] = ()
+    checks: tuple[ToleranceCheck, ...] = ()
     note: str = ""
 
     @property
     def passed(self) -> bool:
-        return self.status in ("pass", "no declared tolerance")
+        return self.status in ("pass", "no declared tolerance", REFERENCE, NOT_APPLICABLE)
 
 
 def effective_tolerances(
@@ -107,17 +115,25 @@ def verdicts(
     comparisons: Mapping[str, Comparison | str],
     reference: str,
     tolerances: Mapping[str, Mapping[str, float]],
-) -> dict[str, Verdict]:
+) -> dict[str, BackendVerdict]:
     """Every backend's verdict against ``tolerances`` (backend -> metric -> tolerance)."""
     ref = results.get(reference)
     out = {}
     for name, res in results.items():
+        if res.not_applicable:
+            out[name] = BackendVerdict(name, NOT_APPLICABLE, note=res.error or "")
+            continue
         if not res.ok:
-            out[name] = Verdict(name, "failed to run", note=res.error or "")
+            out[name] = BackendVerdict(name, "failed to run", note=res.error or "")
+            continue
+        if name == reference:
+            out[name] = BackendVerdict(
+                name, REFERENCE, note="the reference backend: not scored against itself"
+            )
             continue
         declared = tolerances.get(name, {})
         if not declared:
-            out[name] = Verdict(
+            out[name] = BackendVerdict(
                 name, "no declared tolerance", note="no entry in crosscheck.tolerances.AGREEMENT"
             )
             continue
@@ -125,58 +141,94 @@ def verdicts(
         checks = []
         for metric, tol in declared.items():
             if metric not in VERDICT_METRICS:
-                checks.append(Check(metric, tol, None, False, "unknown metric"))
+                checks.append(ToleranceCheck(metric, tol, None, False, "unknown metric"))
             elif not isinstance(cmp, Comparison):
-                checks.append(Check(metric, tol, None, False, str(cmp)))
+                checks.append(ToleranceCheck(metric, tol, None, False, str(cmp)))
             else:
                 try:
                     value = VERDICT_METRICS[metric][2](cmp, ref.trajectory)
                 except KeyError as exc:
-                    checks.append(Check(metric, tol, None, False, f"channel {exc} not compared"))
+                    checks.append(
+                        ToleranceCheck(metric, tol, None, False, f"channel {exc} not compared")
+                    )
                     continue
-                checks.append(Check(metric, tol, value, bool(value <= tol)))
+                checks.append(ToleranceCheck(metric, tol, value, bool(value <= tol)))
         status = "pass" if all(c.passed for c in checks) else "fail"
-        out[name] = Verdict(name, status, tuple(checks))
+        out[name] = BackendVerdict(name, status, tuple(checks))
     return out
 
 
 # ----------------------------------------------------------------------------- events
-#: event quantity -> (label, unit)
-EVENT_FIELDS: dict[str, tuple[str, str]] = {
-    "v_design": (f"speed at {P.DESIGN_POINT_ALTITUDE:g} m", "m/s"),
-    "dv_design": (f"speed at {P.DESIGN_POINT_ALTITUDE:g} m − {P.DESIGN_POINT_SPEED:g} m/s", "m/s"),
-    "t_design": (f"time of the {P.DESIGN_POINT_ALTITUDE:g} m crossing", "s"),
-    "peak_tension": ("peak riser tension", "N"),
-    "t_peak_tension": ("time of the peak tension", "s"),
-    "t_stop": ("landing (stop) time", "s"),
-    "x_stop": ("landing (stop) range x_b", "m"),
-    "v_stop": ("landing (stop) speed", "m/s"),
-}
+def load_events_present(results: Mapping[str, BackendResult]) -> list[str]:
+    """The load events of :data:`crosscheck.summary.LOAD_EVENTS` that some run recorded."""
+    return [
+        e
+        for e in LOAD_EVENTS
+        if any(r.ok and e in r.trajectory.meta.get("events", {}) for r in results.values())
+    ]
 
 
-def events_table(results: Mapping[str, BackendResult]) -> tuple[dict[str, dict], dict]:
-    """Per backend the :data:`EVENT_FIELDS` (None where absent), and their spread.
+def event_fields(design=None, stop_altitude: float = 0.0, loads=()) -> dict[str, tuple[str, str]]:
+    """Event quantity -> (label, unit); the design rows only for a scenario with a design,
+    the rows of the load events ``loads`` (opening, snatch) only when a run has them."""
+    stop = "landing" if stop_altitude == 0.0 else f"stop (at {stop_altitude:g} m)"
+    out: dict[str, tuple[str, str]] = {}
+    if design is not None:
+        h, v = design.altitude, design.speed
+        out["v_design"] = (f"speed at {h:g} m", "m/s")
+        out["dv_design"] = (f"speed at {h:g} m − {v:g} m/s", "m/s")
+        out["t_design"] = (f"time of the {h:g} m crossing", "s")
+    out["peak_tension"] = ("peak riser tension", "N")
+    out["t_peak_tension"] = ("time of the peak tension", "s")
+    for event in loads:
+        what = event.replace("_", " ")
+        out[event] = (what, "N")
+        out[f"t_{event}"] = (f"time of the {what}", "s")
+    out["t_stop"] = (f"{stop} time", "s")
+    out["x_stop"] = (f"{stop} range x_b", "m")
+    out["v_stop"] = (f"{stop} speed", "m/s")
+    return out
 
-    The spread of a quantity: min, max and max − min over the backends that have it.
+
+#: the fields without a design point (kept for callers that need no scenario)
+EVENT_FIELDS = event_fields()
+
+
+def events_table(results: Mapping[str, BackendResult], design=None) -> tuple[dict[str, dict], dict]:
+    """Per backend the :func:`event_fields` (None where absent), and their spread.
+
+    ``design``: the scenario's :class:`~crosscheck.scenario.Design` (or None).  The spread
+    of a quantity: min, max and max − min over the backends that have it.
     """
     rows: dict[str, dict[str, float | None]] = {}
+    loads = load_events_present(results)
     for name, res in results.items():
         if not res.ok:
             continue
         ev = res.trajectory.meta["events"]
-        d, pk, st = ev.get("design_altitude"), ev.get("peak_tension"), ev["stop"]
-        rows[name] = {
-            "v_design": d["v_b"] if d else None,
-            "dv_design": d["v_b"] - P.DESIGN_POINT_SPEED if d else None,
-            "t_design": d["t"] if d else None,
-            "peak_tension": pk["tension"] if pk else None,
-            "t_peak_tension": pk["t"] if pk else None,
-            "t_stop": st["t"],
-            "x_stop": st["x_b"],
-            "v_stop": st["v_b"],
-        }
+        pk, st = ev.get("peak_tension"), ev["stop"]
+        row: dict[str, float | None] = {}
+        if design is not None:
+            d = design_crossing(res.trajectory, design.altitude)
+            row["v_design"] = d["v_b"] if d else None
+            row["dv_design"] = d["v_b"] - design.speed if d else None
+            row["t_design"] = d["t"] if d else None
+        row.update(
+            {
+                "peak_tension": pk["tension"] if pk else None,
+                "t_peak_tension": pk["t"] if pk else None,
+                "t_stop": st["t"],
+                "x_stop": st["x_b"],
+                "v_stop": st["v_b"],
+            }
+        )
+        for event in loads:
+            row[event] = ev[event]["tension"] if event in ev else None
+            row[f"t_{event}"] = ev[event]["t"] if event in ev else None
+        rows[name] = row
     spread = {}
-    for key in EVENT_FIELDS:
+    keys = list(next(iter(rows.values()), {}))
+    for key in keys:
         values = [float(r[key]) for r in rows.values() if r[key] is not None]
         if values:
             spread[key] = {
@@ -202,7 +254,7 @@ def terminal_speed(p: np.ndarray, altitude: float, parachute_only: bool = False)
 
 @dataclass(frozen=True)
 class DesignPoint:
-    """The paper's design point next to the analytic terminal speeds there (MODEL.md §8).
+    """The scenario's design point next to the analytic terminal speeds there.
 
     ``backend_speeds``: each successful backend's speed at the design altitude (None when
     its run stopped above it).
@@ -257,27 +309,27 @@ class DesignPoint:
             "altitude": self.altitude,
             "speed": self.speed,
             "density": self.density,
-            "terminal_speed_1000m": self.terminal_speed,
-            "terminal_speed_1000m_parachute_only": self.terminal_speed_parachute_only,
+            "terminal_speed": self.terminal_speed,
+            "terminal_speed_parachute_only": self.terminal_speed_parachute_only,
             "backend_speeds": dict(self.backend_speeds),
             "conclusion": self.conclusion,
         }
 
 
 def design_point(
-    p: np.ndarray,
-    events: Mapping[str, Mapping[str, Any]] | None = None,
-    altitude: float = P.DESIGN_POINT_ALTITUDE,
-    speed: float = P.DESIGN_POINT_SPEED,
+    p: np.ndarray, design, events: Mapping[str, Mapping[str, Any]] | None = None
 ) -> DesignPoint:
-    """The design point (``speed`` at ``altitude``) against the terminal speeds there.
+    """The design point (``design.speed`` at ``design.altitude``) against the terminal
+    speeds there.
 
-    ``p``: the packed scenario (:func:`crosscheck.physics.params.pack`); ``events``: the
-    rows of :func:`events_table`, for the backends' speeds at the design altitude.
+    ``p``: the packed scenario (:func:`crosscheck.physics.params.pack`); ``design``: the
+    scenario's [design]; ``events``: the rows of :func:`events_table`, for the backends'
+    speeds at the design altitude.
     """
+    altitude = float(design.altitude)
     return DesignPoint(
-        altitude=float(altitude),
-        speed=float(speed),
+        altitude=altitude,
+        speed=float(design.speed),
         density=float(density(altitude, p)),
         terminal_speed=terminal_speed(p, altitude),
         terminal_speed_parachute_only=terminal_speed(p, altitude, parachute_only=True),
@@ -358,7 +410,7 @@ class CurveScore:
 
 
 def read_curve(path: str | Path) -> pd.DataFrame:
-    """An external curve: a ``t`` column (s) and MODEL.md §7 channels, SI units.
+    """An external curve: a ``t`` column (s) and trajectory channels, SI units.
 
     Lines starting with ``#`` are comments.  Raises :class:`ComparisonError` when the file
     cannot be read, lacks ``t``, has a column that is not a channel name, or holds text.
@@ -372,7 +424,9 @@ def read_curve(path: str | Path) -> pd.DataFrame:
         raise ComparisonError(f"{path}: no 't' column")
     unknown = [c for c in frame.columns if c not in COLUMNS]
     if unknown:
-        raise ComparisonError(f"{path}: not MODEL.md §7 channels: {', '.join(unknown)}")
+        raise ComparisonError(
+            f"{path}: not trajectory channels (docs/model.md): {', '.join(unknown)}"
+        )
     if len(frame.columns) < 2:
         raise ComparisonError(f"{path}: no channel besides 't'")
     try:
