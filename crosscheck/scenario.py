@@ -1,8 +1,10 @@
-"""Scenario files: TOML → validated, frozen dataclasses (shared/MODEL.md §9).
+"""Scenario files: TOML → validated, frozen dataclasses (docs/model.md, "Scenario files").
 
-Nothing is silently defaulted except the keys MODEL.md documents as optional
-(``stop_altitude`` = 0, ``apparent_mass_weight``, meta text).  Every problem is a
-:class:`ScenarioError` naming the file, the key and the value.
+Nothing is silently defaulted except the keys documented as optional: ``stop_altitude`` = 0,
+the meta text, the §10 keys ``riser.model`` (rigid), ``riser.stretch_speed`` and the gust
+amplitudes (0); ``parachute.apparent_mass_weight`` is required.  Every number is finite and
+within wide physical bounds.  Every problem is a :class:`ScenarioError` naming the file (or
+``--set``), the key and the value.
 
 Provenance: a value in a scenario file may carry a trailing comment
 ``# paper: <where>`` or ``# assumed: <reason>``.  :func:`load_scenario` keeps these so that
@@ -328,8 +330,10 @@ _SCHEMA: dict[str, dict[str, tuple[str, Any]]] = {
         "attachment_offset": ("float", POSITIVE_LENGTH),
         "reference_area": ("float", POSITIVE_AREA),
         "tangential_coefficient": ("float", COEFFICIENT),
-        "normal_force_slope_per_deg": ("float", Num(-10.0, 10.0)),
-        "cp_offset": ("float", OFFSET),
+        # a negative slope or a centre of pressure ahead of the CM makes the canopy statically
+        # unstable: it tumbles at once, which this model of a stable drogue does not cover
+        "normal_force_slope_per_deg": ("float", Num(0.0, 10.0)),
+        "cp_offset": ("float", Num(0.0, 1e3)),
         "apparent_mass_weight": ("bool", None),
     },
     "parachute.apparent_mass": {
@@ -644,7 +648,7 @@ def scenario_from_dict(
             source,
             "simulation.stop_altitude",
             simulation.stop_altitude,
-            f"must be below the deployment altitude {deployment.y:g} m",
+            f"must be below the deployment altitude {deployment.y:g} m ([deployment] y)",
         )
     if deployment is not None and deployment.vx == 0.0 and deployment.vy == 0.0 and wind is None:
         raise ScenarioError(

@@ -73,7 +73,8 @@ UNITS = {
 class Trajectory:
     """Samples (a DataFrame with :data:`COLUMNS` first) plus metadata.
 
-    ``meta`` holds at least: backend, engine, engine_version, settings, wall_time, events,
+    ``meta`` holds at least: backend, engine (the engine and its version), settings,
+    wall_time, prepare_time, events,
     warnings, scenario (name, source, digest), capabilities, status.
     """
 
@@ -149,9 +150,33 @@ class Trajectory:
         return cls(data=data, meta=meta)
 
 
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def remove_stale_temporaries(path: Path) -> None:
+    """Remove the temporary files an earlier, killed write of ``path`` left behind.
+
+    Only our own: hidden siblings named ``.NAME.<pid>.<random>.tmp`` whose process is gone.
+    """
+    for tmp in path.parent.glob(f".{path.name}.*.tmp"):
+        parts = tmp.name[len(path.name) + 2 :].split(".")
+        if len(parts) == 3 and parts[0].isdigit() and not _pid_alive(int(parts[0])):
+            tmp.unlink(missing_ok=True)
+
+
 def _atomic_write(path: Path, text: str) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    remove_stale_temporaries(path)
+    fd, tmp = tempfile.mkstemp(
+        dir=path.parent, prefix=f".{path.name}.{os.getpid()}.", suffix=".tmp"
+    )
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as fh:
             fh.write(text)

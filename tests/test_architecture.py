@@ -81,3 +81,37 @@ def test_importing_the_registry_loads_no_heavy_engine():
         [sys.executable, "-c", code], capture_output=True, text=True, check=True
     ).stdout.strip()
     assert out == ""
+
+
+@pytest.mark.parametrize("name", sorted(REGISTRY))
+def test_backend_settings_follow_the_contract(name):
+    """Settings subclass BackendSettings; step_field names a field; drift backends declare
+    max_drift; every limit is a default from crosscheck.tolerances."""
+    from crosscheck.backends.base import BackendSettings
+
+    cls = REGISTRY[name]
+    assert issubclass(cls.Settings, BackendSettings)
+    names = {f.name for f in dataclasses.fields(cls.Settings)}
+    assert cls.Settings.step_field is None or cls.Settings.step_field in names
+    assert "max_energy_residual" in names
+    if Capability.CONSTRAINT_DRIFT in cls.capabilities:
+        assert "max_drift" in names
+    assert cls.Settings().validate() is None  # the documented defaults are valid
+
+
+def test_the_tolerance_tables_cover_the_registry_exactly():
+    from crosscheck import tolerances as T
+
+    for table in (T.VERIFICATION, T.AGREEMENT, T.ENERGY_RESIDUAL_LIMIT, T.EXTENSION_VERIFICATION):
+        assert set(table) == set(REGISTRY)
+
+
+def test_no_subpackage_imports_the_command_line():
+    root = PHYSICS.parent
+    for path in root.rglob("*.py"):
+        if path.name == "cli.py":
+            continue
+        tree = ast.parse(path.read_text())
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom):
+                assert not (node.module or "").endswith("cli"), f"{path} imports the CLI"

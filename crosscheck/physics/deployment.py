@@ -162,11 +162,16 @@ def deployment_state(scenario, p: np.ndarray | None = None) -> DeploymentState:
         key = "flight.deploy_time"
     stop = scenario.simulation.stop_altitude
     if stop >= y:
+        where = (
+            "[deployment]"
+            if scenario.deployment is not None
+            else (f"where [flight] puts the projectile at t = {t:g} s")
+        )
         raise ScenarioError(
             scenario.source,
             "simulation.stop_altitude",
             stop,
-            f"must be below the deployment altitude {y:.6g} m",
+            f"must be below the deployment altitude {y:.6g} m ({where})",
         )
     try:
         return chain_state(t, x, y, vx, vy, p)

@@ -2,7 +2,7 @@
 
 The varied setting comes from the backend's ``Settings`` fields, never from its name:
 
-- a fixed step (a field named in :data:`STEP_FIELDS`) is varied by :data:`STEP_FACTORS`
+- a fixed step (the field its ``Settings.step_field`` names) is varied by :data:`STEP_FACTORS`
   around the scenario's value, each level rounded to output_step / k so that every sample
   is a step end;
 - otherwise a relative tolerance ``rtol`` takes the values :data:`RTOL_LEVELS`, with
@@ -25,7 +25,6 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-STEP_FIELDS: tuple[str, ...] = ("step", "step_size")
 STEP_FACTORS: tuple[float, ...] = (2.0, 1.0, 0.5, 0.25)
 RTOL_LEVELS: tuple[float, ...] = (1e-4, 1e-6, 1e-8, 1e-10)
 
@@ -52,7 +51,7 @@ def sweep_levels(backend, scenario) -> list[ConvergencePoint]:
     """The levels of ``backend``'s sweep on ``scenario``; [] when it has no such setting."""
     settings = backend.settings_for(scenario)
     names = {f.name for f in dataclasses.fields(settings)}
-    step_field = next((f for f in STEP_FIELDS if f in names), None)
+    step_field = type(settings).step_field
     if step_field is not None:
         out_step = scenario.simulation.output_step
         levels = []
