@@ -193,7 +193,7 @@ real = L.kirchhoff_from
 def mutated(c, s, vy, ux, uy, dphi, a11, a22, d11, d22, d66, dwx_dy, dwx_dt, dwy_dt):
 {body}
 L.kirchhoff_from = mutated
-s = load_scenario({case!r})
+s = load_scenario({case!r}, {overrides!r})
 tr = get_backend("lagrange").run(s, max_energy_residual=1.0)
 {check}
 """
@@ -205,8 +205,10 @@ print(np.max(np.abs(tr["v_b"] / an.speed(tr.t) - 1)))
 ENERGY_CHECK = """print(tr.meta["invariants"]["energy_residual_relative"])"""
 
 
-def _mutated(body: str, case: str, check: str) -> float:
-    code = MUTATION.format(body=textwrap.indent(body, "    "), case=str(case), check=check)
+def _mutated(body: str, case: str, check: str, overrides: tuple[str, ...] = ()) -> float:
+    code = MUTATION.format(
+        body=textwrap.indent(body, "    "), case=str(case), check=check, overrides=list(overrides)
+    )
     env = {**os.environ, "NUMBA_DISABLE_JIT": "1", "PYTHONPATH": str(ROOT)}
     out = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True, cwd=ROOT
@@ -229,7 +231,12 @@ def test_the_energy_balance_catches_a_dropped_gust_term():
     """∂w/∂t left out of the Kirchhoff force: the Jacobi-function balance no longer closes."""
     body = "return real(c, s, vy, ux, uy, dphi, a11, a22, d11, d22, d66, dwx_dy, 0.0, 0.0)"
     wind = ROOT / "models" / "zhu_liu_2009_wind.toml"
-    err = _mutated(body, wind, ENERGY_CHECK)
+    short = (
+        "simulation.stop_altitude=1300",
+        "wind.gust.start_time=61.5",
+        "wind.gust.duration=0.5",
+    )  # the gust within a short descent
+    err = _mutated(body, wind, ENERGY_CHECK, short)
     assert err > 1e-6  # the sound run closes to about 1e-14
 
 

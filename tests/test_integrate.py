@@ -19,30 +19,47 @@ from crosscheck.integrate import (
     specialize,
 )
 
-
-@njit
-def oscillator(t, y, p, out):
-    out[0] = y[1]
-    out[1] = -(p[0] ** 2) * y[0]
+OSC, DEC, BOUNCE, BLOW = 0.0, 1.0, 2.0, 3.0  # p[0]: the problem (one kernel, one compile)
 
 
 @njit
-def oscillator_events(t, y, p):
-    return np.array([y[0] + 0.5, y[0] - 0.2])
+def problems(t, y, p, out):
+    """p[0] picks: an oscillator (ω = p[1]), a decay (rate p[1]), a ball bouncing on a stiff
+    spring (k = p[1], mode p[2]: 0 in the air, 1 in the spring), or y' = y² (blows up)."""
+    if p[0] == OSC:
+        out[0] = y[1]
+        out[1] = -(p[1] ** 2) * y[0]
+    elif p[0] == DEC:
+        out[:] = -p[1] * y * (1.0 + 0.5 * np.sin(t))
+    elif p[0] == BOUNCE:
+        out[0] = y[1]
+        out[1] = -9.81 + (-p[1] * y[0] if p[2] == 1.0 else 0.0)
+    else:
+        out[:] = y * y
 
 
-OSCILLATOR = specialize(oscillator, oscillator_events, cache=False)
+@njit
+def problem_events(t, y, p):
+    if p[0] == OSC:
+        return np.array([y[0] + 0.5, y[0] - 0.2])
+    if p[0] == BOUNCE:
+        # SWITCH: positive inside the segment (in the air: y > 0; in the spring: y < 0)
+        return np.array([1.0, y[0] if p[2] == 0.0 else -y[0]])
+    return np.array([1.0, 1.0])
+
+
+KERNEL = specialize(problems, problem_events)
 
 
 def test_exact_solution_output_grid_and_events():
     w = 2.0
     sol = solve(
-        OSCILLATOR,
+        KERNEL,
         np.array([1.0, 0.0]),
         0.0,
         10.0,
         0.05,
-        np.array([w]),
+        np.array([OSC, w, 0.0]),
         kinds=(TERMINAL, RECORD),
         rtol=1e-12,
         atol=1e-12,
@@ -58,29 +75,20 @@ def test_exact_solution_output_grid_and_events():
     assert sol.y[-1, 0] == pytest.approx(-0.5, abs=1e-12)
 
 
-@njit
-def decay(t, y, p, out):
-    out[:] = -p[0] * y * (1.0 + 0.5 * np.sin(t))
+DECAY_P = np.array([DEC, 0.7, 0.0])
 
 
-@njit
-def never(t, y, p):
-    return np.array([1.0])
-
-
-DECAY = specialize(decay, never, cache=False)
+def _decay(**kw):
+    return solve(KERNEL, np.array([1.0, 2.0]), 0.0, 5.0, 0.1, DECAY_P, kinds=(RECORD, RECORD), **kw)
 
 
 def test_matches_scipy_dop853_and_reaches_t_end():
-    p = np.array([0.7])
-    sol = solve(
-        DECAY, np.array([1.0, 2.0]), 0.0, 5.0, 0.1, p, kinds=(RECORD,), rtol=1e-10, atol=1e-12
-    )
+    sol = _decay(rtol=1e-10, atol=1e-12)
     assert sol.status == STATUS_MAX_TIME and sol.t[-1] == pytest.approx(5.0)
 
     def f(t, y):
         out = np.empty(2)
-        decay(t, y, p, out)
+        problems(t, y, DECAY_P, out)
         return out
 
     ref = solve_ivp(f, (0, 5), [1.0, 2.0], method="DOP853", rtol=1e-12, atol=1e-14, t_eval=sol.t)
@@ -91,41 +99,12 @@ def test_breakpoints_and_chunks_leave_the_samples_on_the_grid(monkeypatch):
     """Restarts at breakpoints and every few steps (the interrupt checks) change nothing."""
     import crosscheck.integrate as I
 
-    p = np.array([0.7])
-    y0 = np.array([1.0, 2.0])
-    ref = solve(DECAY, y0, 0.0, 5.0, 0.1, p, kinds=(RECORD,), rtol=1e-10, atol=1e-12)
+    ref = _decay(rtol=1e-10, atol=1e-12)
     monkeypatch.setattr(I, "CHUNK_STEPS", 3)
-    got = solve(
-        DECAY,
-        y0,
-        0.0,
-        5.0,
-        0.1,
-        p,
-        kinds=(RECORD,),
-        rtol=1e-10,
-        atol=1e-12,
-        breakpoints=(1.234, 2.5, 4.0),
-    )
+    got = _decay(rtol=1e-10, atol=1e-12, breakpoints=(1.234, 2.5, 4.0))
     assert np.allclose(got.t, ref.t, rtol=0, atol=1e-12)
     assert np.max(np.abs(got.y - ref.y)) < 1e-9
     assert len(got.t) == len(ref.t) == 51
-
-
-@njit
-def bouncing(t, y, p, out):
-    """A ball under gravity that is pushed by a stiff spring below y = 0 (mode p[1])."""
-    out[0] = y[1]
-    out[1] = -9.81 + (-p[0] * y[0] if p[1] == 1.0 else 0.0)
-
-
-@njit
-def bouncing_events(t, y, p):
-    # SWITCH: positive inside the segment (in the air: y > 0; in the spring: y < 0)
-    return np.array([1.0, y[0] if p[1] == 0.0 else -y[0]])
-
-
-BOUNCING = specialize(bouncing, bouncing_events, cache=False)
 
 
 def test_switch_events_restart_at_the_exact_crossings():
@@ -134,17 +113,17 @@ def test_switch_events_restart_at_the_exact_crossings():
     def configure(p, t, y, cause):
         q = p.copy()
         if cause == 1:
-            q[1] = 1.0 - p[1]
+            q[2] = 1.0 - p[2]
         return q
 
     h0 = 1.0
     sol = solve(
-        BOUNCING,
+        KERNEL,
         np.array([h0, 0.0]),
         0.0,
         2.0,
         0.01,
-        np.array([k, 0.0]),
+        np.array([BOUNCE, k, 0.0]),
         kinds=(RECORD, SWITCH),
         rtol=1e-12,
         atol=1e-12,
@@ -155,7 +134,6 @@ def test_switch_events_restart_at_the_exact_crossings():
     assert sol.switch_t[0] == pytest.approx(t_hit, abs=1e-10)
     # in the spring the ball follows x'' = −g − k x; it leaves when x returns to 0
     omega = np.sqrt(k)
-    # x(τ) = −g/k (1 − cos ωτ) − v sin(ωτ)/ω; solve x = 0 for the first τ > 0
     from scipy.optimize import brentq
 
     def x(tau):
@@ -166,41 +144,25 @@ def test_switch_events_restart_at_the_exact_crossings():
     assert np.all(np.diff(sol.t) > 0)
 
 
-@njit
-def blows_up(t, y, p, out):
-    out[0] = y[0] * y[0]
-
-
-NONLINEAR = specialize(blows_up, never, cache=False)
+BLOW_P = np.array([BLOW, 0.0, 0.0])
 
 
 def test_a_singularity_is_a_failure_not_a_hang():
-    sol = solve(NONLINEAR, np.array([1.0]), 0.0, 2.0, 0.1, np.zeros(1), kinds=(RECORD,))
+    sol = solve(KERNEL, np.array([1.0]), 0.0, 2.0, 0.1, BLOW_P, kinds=(RECORD, RECORD))
     assert sol.failed and sol.status != STATUS_MAX_TIME
 
 
 @pytest.mark.parametrize("tol", [np.inf, np.nan])
 def test_non_finite_tolerances_end(tol):
     """A NaN or infinite tolerance (settings refuse them; the integrator must still end)."""
-    sol = solve(
-        DECAY,
-        np.array([1.0, 2.0]),
-        0.0,
-        5.0,
-        0.1,
-        np.array([0.7]),
-        kinds=(RECORD,),
-        rtol=tol,
-        atol=tol,
-        max_steps=10_000,
-    )
+    sol = _decay(rtol=tol, atol=tol, max_steps=10_000)
     assert sol.n_steps + sol.n_rejected <= 10_000
     assert sol.status in (STATUS_MAX_TIME, STATUS_NOT_FINITE, STATUS_MAX_STEPS) or sol.failed
 
 
 def test_rejected_steps_count_toward_the_step_limit():
     sol = solve(
-        NONLINEAR, np.array([1.0]), 0.0, 2.0, 0.1, np.zeros(1), kinds=(RECORD,), max_steps=50
+        KERNEL, np.array([1.0]), 0.0, 2.0, 0.1, BLOW_P, kinds=(RECORD, RECORD), max_steps=50
     )
     assert sol.failed and sol.n_steps + sol.n_rejected <= 50 + 1
 
