@@ -31,6 +31,7 @@ from .errors import (
     ScenarioError,
     UsageError,
 )
+from .options import add_overrides
 
 __all__ = [
     "ANGLE_DECIMALS",
@@ -224,14 +225,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         "scenario's [design] table, or --altitude and --speed.",
     )
     p.add_argument("scenario", help="scenario TOML file (see models/)")
-    p.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="SECTION.KEY=VALUE",
-        help="override a scenario key (repeatable; not with --write)",
-    )
+    add_overrides(p, "override a scenario key (repeatable; not with --write)")
     p.add_argument("--backend", default="lagrange")
     p.add_argument(
         "--altitude", type=float, default=None, help="design altitude, m (default: [design])"

@@ -29,6 +29,7 @@ from .errors import (
     ScenarioError,
     UsageError,
 )
+from .options import add_overrides
 
 #: modules that add a subcommand: each has ``add_parser(subparsers)``, which registers its
 #: parser with ``set_defaults(handler=run)``; ``run(args) -> int`` may raise ScenarioError or
@@ -43,14 +44,7 @@ EXTENSIONS: list[str] = [
 
 def _add_scenario(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", help="scenario TOML file (see models/)")
-    p.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="SECTION.KEY=VALUE",
-        help="override a scenario key (repeatable)",
-    )
+    add_overrides(p)
 
 
 def package_version() -> str:

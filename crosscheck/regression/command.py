@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ..errors import EXIT_FAILED, EXIT_OK
+from ..options import add_overrides
 
 if TYPE_CHECKING:
     from ..scenario import Scenario
@@ -59,14 +60,7 @@ def add_parser(subparsers) -> None:
         help="with --update, also overwrite references that were not written by "
         "crosscheck (e.g. a digitised curve stored under a backend's name)",
     )
-    p.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="SECTION.KEY=VALUE",
-        help="override a scenario key (repeatable)",
-    )
+    add_overrides(p)
     p.add_argument(
         "-v", "--verbose", action="store_true", help="print the table for passing runs too"
     )

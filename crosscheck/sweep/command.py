@@ -14,6 +14,7 @@ import argparse
 import math
 import sys
 
+from ..options import add_overrides
 from ..scenario import load_scenario
 from .design import DEFAULT_SAMPLES, METHODS
 from .executor import EXECUTORS, ExecutorError, open_executor
@@ -35,14 +36,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         + ".",
     )
     p.add_argument("scenario", help="scenario TOML file (see models/)")
-    p.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="SECTION.KEY=VALUE",
-        help="override a scenario key for every case",
-    )
+    add_overrides(p, "override a scenario key for every case")
     p.add_argument(
         "--vary",
         action="append",
