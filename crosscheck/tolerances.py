@@ -152,6 +152,10 @@ BACKEND_CHECKS = MappingProxyType(
                 "event_time_s": 1e-6,  # design-point crossing time, symbolic vs lagrange
                 "event_speed": 1e-6,  # design-point speed, m/s
                 "transverse_relative": 1e-9,  # massless-link residual relative to the peak tension
+                # the short §10 descents against a tight lagrange (tests/test_symbolic.py)
+                "riser_length_m": 1e-6,  # d, m: issue 12's target (measured 1e-12 m)
+                "load_relative": 1e-4,  # snatch and opening loads, of the peak (measured 1e-10)
+                "switch_time_s": 1e-9,  # the riser's taut/slack events (measured 3e-12 s)
             }
         ),
     }
@@ -229,7 +233,20 @@ EXTENSION_VERIFICATION = MappingProxyType(
             "opening_speed": 1e-8,
             "galilean_position_m": 1e-8,
         },
-        "symbolic": {},
+        # the issues' targets; measured (rtol = atol = 1e-11): opening 1.8e-15 / 3.5e-15,
+        # quadrature 4.6e-14 / 6.8e-14, snatch curve 1.5e-10 and half-period 3.5e-12,
+        # Galilean 2.2e-11 m / 9.4e-15, ladder at 1e7 N/m 3.5e-6 (lagrange's to 5 digits)
+        "symbolic": {
+            "opening_speed": 1e-8,
+            "opening_tension": 1e-8,
+            "quadrature_speed": 1e-8,
+            "quadrature_tension": 1e-8,
+            "snatch_peak": 1e-8,
+            "snatch_half_period": 1e-8,
+            "galilean_position_m": 1e-8,
+            "galilean_tension": 1e-9,
+            "ladder_rigid_tension": 1e-5,
+        },
         "exudyn": {},
         "exudyn-tree": {},
         "pymunk": {},
@@ -245,6 +262,8 @@ EXTENSION_AGREEMENT = MappingProxyType(
     {
         "zhu_liu_2009_inflation": {
             "newton": {"position_m": 1e-4, "tension_rel_peak": 1e-4, "load_rel_peak": 1e-4},
+            # the issue's targets; measured 2.3e-10 m, 3.9e-14, loads 1.4e-14
+            "symbolic": {"position_m": 1e-4, "tension_rel_peak": 1e-4, "load_rel_peak": 1e-4},
             "point-mass": {"position_m": 2.0},
         },
         "zhu_liu_2009_opening": {
@@ -254,9 +273,18 @@ EXTENSION_AGREEMENT = MappingProxyType(
                 "riser_length_m": 1e-6,
                 "load_rel_peak": 1e-4,
             },
+            # the issue's targets; measured 1.5e-10 m, 2.7e-12, d 1.4e-13 m, loads 2.2e-12
+            "symbolic": {
+                "position_m": 1e-4,
+                "tension_rel_peak": 1e-4,
+                "riser_length_m": 1e-6,
+                "load_rel_peak": 1e-4,
+            },
         },
         "zhu_liu_2009_wind": {
             "newton": {"position_m": 1e-4, "tension_rel_peak": 1e-4},
+            # the issue's targets; measured 1.3e-10 m, 8e-13
+            "symbolic": {"position_m": 1e-4, "tension_rel_peak": 1e-4},
             "point-mass": {"position_m": 2.0},
         },
     }

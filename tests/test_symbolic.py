@@ -1,11 +1,17 @@
 """Tests of the ``symbolic`` backend: sympy.physics.mechanics against the hand derivation.
 
-``symbolic`` builds its equations from bodies, points and loads; ``lagrange`` codes the
-derived eq. 12 by hand.  Agreement between the two is a check of both derivations.
+``symbolic`` builds its equations from bodies, points, the kinetic energy of the relative
+flow and loads; ``lagrange`` codes the derived eq. 12 and the Kirchhoff form of MODEL.md §10
+by hand.  Agreement between the two, state by state and over short descents, is a check of
+both derivations.  The §10 verification cases (analytic opening, snatch, stiffness ladder,
+Galilean wind) and the agreement on the full §10 paper scenarios run for ``symbolic`` in the
+shared ``tests/test_extensions.py`` and ``tests/test_agreement.py``.
 """
 
 from __future__ import annotations
 
+import functools
+import math
 from pathlib import Path
 
 import numpy as np
@@ -16,41 +22,48 @@ from crosscheck.backends import symbolic as S
 from crosscheck.backends.lagrange import accelerations as lagrange_accelerations
 from crosscheck.backends.lagrange import riser_force as lagrange_riser_force
 from crosscheck.physics import params as P
-from crosscheck.physics.deployment import deployment_state
-from crosscheck.scenario import ScenarioError, load_scenario
-from crosscheck.tolerances import BACKEND_CHECKS
+from crosscheck.physics.deployment import deployment_state, prepare
+from crosscheck.scenario import ScenarioError, load_scenario, parse_override, scenario_from_dict
+from crosscheck.tolerances import BACKEND_CHECKS, EXTENSION_VERIFICATION
+from crosscheck.verification import opening, snatch
 
-PAPER = Path(__file__).resolve().parents[1] / "models" / "zhu_liu_2009.toml"
+MODELS = Path(__file__).resolve().parents[1] / "models"
+PAPER = MODELS / "zhu_liu_2009.toml"
 SHORT = ["simulation.stop_altitude=1300"]  # about 1.4 s of descent, through the opening shock
 PAST_DESIGN = ["simulation.stop_altitude=990"]  # just past the 1000 m design point
 # the paper's blunt body has no lift or moment: this variant exercises Fb ⊥ v and Mb too
 LIFTING = ["projectile.lift_slope_per_rad=1.5", "projectile.moment_slope_per_rad=-0.4"]
+# the wind scenario's gust moved into the short descent (the paper's starts 5 s after t_d)
+SHORT_GUST = ["wind.gust.start_time=61.3", "wind.gust.duration=0.5"]
+
+# 1e6 N/m at the opening scenario's damping ratio, 10 % of critical (μ = mp mb / (mp + mb))
+STIFF = ("riser.stiffness=1e6", f"riser.damping={2 * 0.1 * math.sqrt(1e6 * 0.15 * 12 / 12.15)}")
 
 TIGHT = {"rtol": 1e-12, "atol": 1e-12}  # both backends, for trajectory agreement
 TOL = BACKEND_CHECKS["symbolic"]  # crosscheck/tolerances.py
 
 
-@pytest.fixture(scope="module")
-def short():
-    return load_scenario(PAPER, SHORT)
+@functools.cache
+def scenario(name: str, *overrides: str):
+    """A scenario of ``models/`` (``all``: the opening case in the wind case's wind, its gust
+    during the filling), with ``--set`` overrides."""
+    if name == "all":
+        data = load_scenario(MODELS / "zhu_liu_2009_opening.toml").to_dict()
+        data["wind"] = load_scenario(MODELS / "zhu_liu_2009_wind.toml").to_dict()["wind"]
+        data["wind"]["gust"]["start_time"] = 61.0  # the deployment: during the filling
+        data["meta"]["name"] = "all_of_section_10"
+        return scenario_from_dict(data, "<all>").replace(**dict(map(parse_override, overrides)))
+    return load_scenario(MODELS / f"{name}.toml", list(overrides))
 
 
-@pytest.fixture(scope="module")
-def params(short):
-    return P.pack(short)
+@functools.cache
+def run(backend: str, name: str, *overrides: str, **settings):
+    return get_backend(backend).run(scenario(name, *overrides), **settings)
 
 
-@pytest.fixture(scope="module")
-def runs(short):
-    """(symbolic, lagrange) on the short descent, both at tight tolerances."""
-    return (
-        get_backend("symbolic").run(short, **TIGHT),
-        get_backend("lagrange").run(short, **TIGHT),
-    )
-
-
-def random_states(n: int, seed: int = 20090701) -> list[np.ndarray]:
-    """(q, q̇) with arbitrary angles and rates, altitudes where the apparent mass matters."""
+def random_states(n: int, seed: int = 20090701, elastic: bool = False) -> list[np.ndarray]:
+    """(q, q̇) with arbitrary angles and rates, altitudes where the apparent mass matters;
+    with the elastic riser's d around lc (taut and slack) and its rate."""
     rng = np.random.default_rng(seed)
     states = []
     for _ in range(n):
@@ -58,73 +71,223 @@ def random_states(n: int, seed: int = 20090701) -> list[np.ndarray]:
             ([rng.uniform(-1e3, 1e3), rng.uniform(0.0, 3e3)], rng.uniform(-np.pi, np.pi, 3))
         )
         dq = np.concatenate((rng.uniform(-250.0, 250.0, 2), rng.uniform(-20.0, 20.0, 3)))
+        if elastic:
+            q, dq = np.append(q, rng.uniform(0.95, 1.05)), np.append(dq, rng.uniform(-10, 10))
         states.append(np.concatenate((q, dq)))
     return states
 
 
-@pytest.mark.parametrize("overrides", [SHORT, SHORT + LIFTING], ids=["paper", "lifting"])
-def test_mass_matrix_and_forcing_agree_with_hand_derivation(overrides):
-    params = P.pack(load_scenario(PAPER, overrides))
-    eq = S.equations()
-    for y in random_states(20):
-        m, f, force_b = S.mass_matrix_forcing(0.0, y, params, eq)
-        qdd_ref, fbx, fby = lagrange_accelerations(0.0, y, params)
+# configuration -> (scenario, overrides, times after deployment to evaluate at)
+CONFIGURATIONS = {
+    "paper": ("zhu_liu_2009", (), (0.0,)),
+    "lifting": ("zhu_liu_2009", tuple(LIFTING), (0.0,)),
+    # during the filling (ȧ ≠ 0) and after it
+    "inflation": ("zhu_liu_2009_inflation", (), (1e-3, 2.5e-3, 0.5)),
+    "elastic": ("zhu_liu_2009_opening", (), (1e-3, 0.5)),
+    # the power profile (∂w/∂y) and inside the gust (∂w/∂t), 5 to 7 s after deployment
+    "wind": ("zhu_liu_2009_wind", (), (0.0, 5.3, 6.0, 6.7)),
+    "all": ("all", (), (1e-3, 2.5e-3, 0.7)),
+}
+
+
+def _config_states(config):
+    name, overrides, taus = CONFIGURATIONS[config]
+    start, p = prepare(scenario(name, *overrides))
+    elastic = p[P.ELASTIC] != 0.0
+    for i, y in enumerate(random_states(24, elastic=elastic)):
+        yield start.time + taus[i % len(taus)], y, p
+
+
+@pytest.mark.parametrize("config", sorted(CONFIGURATIONS))
+def test_equations_agree_with_the_hand_derivation(config):
+    """q̈ state by state: sympy's derivation against lagrange's eq. 12 and MODEL.md §10's
+    Kirchhoff form (inflation's ∂M/∂t, the relative flow's ∂w/∂y and ∂w/∂t, the riser's d)."""
+    for t, y, p in _config_states(config):
+        eq = S.equations_for(p)
+        m, f, force_b = S.mass_matrix_forcing(t, y, p, eq)
+        qdd_ref, fbx, fby = lagrange_accelerations(t, y, p)
+        assert len(qdd_ref) == eq.n
         assert np.abs(qdd_ref).max() > 1.0  # a state with real dynamics, not a trivial one
-        # the kinetic energy is a positive definite quadratic form in q̇
+        # the kinetic energy's Hessian in q̇ is symmetric positive definite
         np.testing.assert_allclose(m, m.T, rtol=0, atol=1e-12 * np.abs(m).max())
         assert np.linalg.eigvalsh(m).min() > 0.0
         residual = f - m @ qdd_ref
         assert np.abs(residual).max() <= TOL["forcing_relative"] * max(1.0, np.abs(f).max())
         qdd = np.linalg.solve(m, f)
         err = np.abs(qdd - qdd_ref).max() / max(1.0, np.abs(qdd_ref).max())
-        assert err <= TOL["qdd_relative"], (y, qdd, qdd_ref)
+        assert err <= TOL["qdd_relative"], (t, y, qdd, qdd_ref)
         assert force_b == pytest.approx((fbx, fby), rel=1e-13, abs=1e-12)
 
 
-def test_mass_matrix_contains_the_apparent_mass(params):
-    """M[0:2, 0:2] = (mp + mb)·I + a11·e·eᵀ + a22·n·nᵀ at P's altitude (MODEL.md §2)."""
-    from crosscheck.physics.apparent_mass import apparent_mass
-    from crosscheck.physics.atmosphere import density
+def _worst_mismatch(config, monkeypatch, name, replacement) -> float:
+    """The largest relative q̈ difference from lagrange with one input of sympy's equations
+    replaced (the numbers only: lagrange and the loads keep the shared physics)."""
+    monkeypatch.setattr(S, name, replacement)
+    worst = 0.0
+    for t, y, p in _config_states(config):
+        qdd, _ = S.accelerations(t, y, p)
+        ref, _, _ = lagrange_accelerations(t, y, p)
+        worst = max(worst, np.abs(qdd - ref).max() / max(1.0, np.abs(ref).max()))
+    return worst
 
+
+def test_the_derived_inflation_terms_are_the_ones_that_count(monkeypatch):
+    """Without the rates ȧ the derived ∂M/∂t terms vanish and q̈ leaves lagrange's."""
+    real = S.current_apparent_mass
+
+    def frozen(t, y, p):
+        return (*real(t, y, p)[:3], 0.0, 0.0, 0.0)
+
+    assert _worst_mismatch("inflation", monkeypatch, "current_apparent_mass", frozen) > 1e-4
+
+
+@pytest.mark.parametrize("term", ["dw/dy", "dw/dt", "inertial velocity"])
+def test_the_derived_wind_terms_are_the_ones_that_count(term, monkeypatch):
+    """∂w/∂y or ∂w/∂t left out, or the apparent mass of the inertial velocity (w = 0 in
+    T_a while the aerodynamic loads keep the air-relative one): q̈ leaves lagrange's."""
+    real = S.wind
+
+    def mutated(y, t, p):
+        wx, wy, dwx_dy, dwx_dt, dwy_dt = real(y, t, p)
+        if term == "dw/dy":
+            return wx, wy, 0.0, dwx_dt, dwy_dt
+        if term == "dw/dt":
+            return wx, wy, dwx_dy, 0.0, 0.0
+        return 0.0, 0.0, 0.0, 0.0, 0.0
+
+    assert _worst_mismatch("wind", monkeypatch, "wind", mutated) > 1e-6
+
+
+def test_the_quadrature_opening_fails_without_the_derived_inflation_force(monkeypatch):
+    """The analytic opening with k11 > 0 needs the ∂M/∂t force that sympy derived."""
+    real = S.current_apparent_mass
+    monkeypatch.setattr(S, "current_apparent_mass", lambda t, y, p: (*real(t, y, p)[:3], 0, 0, 0))
+    s = load_scenario(MODELS / "verification" / "inflation_quadrature.toml")
+    tr = get_backend("symbolic").run(s, max_energy_residual=1.0)
+    err = np.max(np.abs(tr["v_b"] / opening(s).speed(tr.t) - 1))
+    assert err > 100 * EXTENSION_VERIFICATION["symbolic"]["quadrature_speed"]
+
+
+def test_the_riser_tension_is_derived_as_minus_t_on_d():
+    """The force pair ±T·e(φc) at C and A does virtual work −T·δd only; B moves with d
+    along e(φc), so M[d, d] = mb."""
+    _, p = prepare(scenario("zhu_liu_2009_opening"))
+    eq = S.equations_for(p)
+    c = S.constants(p)
+    am, w = (0.04, 0.01, 1e-4, 2.0, 0.5, 0.01), (3.0, -1.0, 0.01, 0.2, 0.0, 0.1)
+    for y in random_states(5, seed=11, elastic=True):
+        q, dq = y[:6].tolist(), y[6:].tolist()
+        loads = [10.0, -20.0, 0.3, -5.0, 7.0, 0.1]
+        without = np.array(eq.mass_forcing(q, dq, (*loads, 0.0), am, w, c))
+        with_t = np.array(eq.mass_forcing(q, dq, (*loads, 1.0), am, w, c))
+        np.testing.assert_allclose(with_t[:36], without[:36], rtol=0, atol=0)  # M: no T
+        np.testing.assert_allclose(with_t[36:] - without[36:], [0, 0, 0, 0, 0, -1], atol=1e-12)
+        assert without[35] == pytest.approx(p[P.MB], rel=1e-14)
+
+
+def test_mass_matrix_contains_the_current_apparent_mass():
+    """M[0:2, 0:2] = (mp + mb)·I + a11·e·eᵀ + a22·n·nᵀ with the current (filling) a11, a22."""
+    from crosscheck.physics.apparent_mass import current_apparent_mass
+
+    start, p = prepare(scenario("zhu_liu_2009_inflation"))
     y = random_states(1, seed=7)[0]
-    m, _, _ = S.mass_matrix_forcing(0.0, y, params, S.equations())
-    a11, a22, _ = apparent_mass(density(y[1], params), params)
-    assert a11 > 0.01 * params[P.MP] and a22 > 0.005 * params[P.MP]  # not negligible
-    phi = y[2]
-    e, n = np.array([np.cos(phi), -np.sin(phi)]), np.array([np.sin(phi), np.cos(phi)])
-    expected = (
-        (params[P.MP] + params[P.MB]) * np.eye(2) + a11 * np.outer(e, e) + a22 * np.outer(n, n)
-    )
-    np.testing.assert_allclose(m[:2, :2], expected, rtol=1e-13, atol=1e-13)
+    for tau in (0.3 * p[P.FILL_TIME], 0.9 * p[P.FILL_TIME], 2.0 * p[P.FILL_TIME]):
+        t = start.time + tau
+        m, _, _ = S.mass_matrix_forcing(t, y, p)
+        a11, a22, a66, _, _, _ = current_apparent_mass(t, y[1], p)
+        assert a11 > 1e-3 * p[P.MP]  # not negligible
+        phi = y[2]
+        e, n = np.array([np.cos(phi), -np.sin(phi)]), np.array([np.sin(phi), np.cos(phi)])
+        expected = (p[P.MP] + p[P.MB]) * np.eye(2) + a11 * np.outer(e, e) + a22 * np.outer(n, n)
+        np.testing.assert_allclose(m[:2, :2], expected, rtol=1e-13, atol=1e-13)
 
 
-def test_riser_force_agrees_and_the_link_carries_no_transverse_force(params):
-    for y in random_states(10, seed=3):
-        tension, transverse = S.riser_force(0.0, y, params)
-        ref_tension, _ = lagrange_riser_force(0.0, y, params)
+@pytest.mark.parametrize("config", ["paper", "elastic"])
+def test_riser_force_agrees_and_the_link_carries_no_transverse_force(config):
+    """The rigid riser's tension from B's Newton equation, the elastic riser's law; in both
+    the rest of B's equation vanishes (a massless link)."""
+    for t, y, p in list(_config_states(config))[:10]:
+        tension, transverse = S.riser_force(t, y, p)
+        ref_tension, _ = lagrange_riser_force(t, y, p)
         assert tension == pytest.approx(ref_tension, rel=1e-9, abs=1e-9 * abs(ref_tension))
         assert abs(transverse) <= 1e-9 * max(1.0, abs(tension))
 
 
-def test_short_descent_agrees_with_lagrange(runs):
-    sym, lag = runs
-    n = min(len(sym), len(lag)) - 1  # common output-grid rows; the stop rows follow
-    assert n > 100
-    np.testing.assert_array_equal(sym.t[:n], lag.t[:n])
-    assert sym.t[-1] == pytest.approx(lag.t[-1], abs=1e-9)
+def test_the_derivation_is_cached_per_configuration():
+    from crosscheck.backends.symbolic_model import equations
+
+    rigid, elastic = equations(False, False), equations(True, False)
+    assert equations(False, False) is rigid
+    assert (rigid.n, elastic.n, equations(False, True).n, equations(True, True).n) == (5, 6, 5, 6)
+    assert rigid.derive_time > 0.0 and rigid.lambdify_time > 0.0
+
+
+def _agreement(sym, lag):
+    """(position m, tension of the peak, riser length m) over the common output rows."""
+    n = min(len(sym), len(lag)) - 1
+    np.testing.assert_allclose(sym.t[:n], lag.t[:n], rtol=0, atol=1e-9)
     rows = np.r_[np.arange(n), -1]
     peak = np.max(lag["tension"])
-    assert peak > 10 * (12.0 + 0.15) * 9.80665  # the opening shock is in the run
-    for col in ("x_b", "y_b"):
-        assert np.abs(sym[col][rows] - lag[col][rows]).max() <= TOL["position_m"], col
-    assert np.abs(sym["tension"][rows] - lag["tension"][rows]).max() <= (
-        TOL["tension_relative"] * peak
+    pos = np.hypot(sym["x_b"][rows] - lag["x_b"][rows], sym["y_b"][rows] - lag["y_b"][rows])
+    ten = np.abs(sym["tension"][rows] - lag["tension"][rows]) / peak
+    length = np.abs(sym["riser_length"][rows] - lag["riser_length"][rows])
+    return float(pos.max()), float(ten.max()), float(length.max())
+
+
+def test_short_descent_agrees_with_lagrange():
+    sym, lag = (
+        run("symbolic", "zhu_liu_2009", *SHORT, **TIGHT),
+        run("lagrange", "zhu_liu_2009", *SHORT, **TIGHT),
     )
+    assert len(sym) > 100
+    assert sym.t[-1] == pytest.approx(lag.t[-1], abs=1e-9)
+    assert np.max(lag["tension"]) > 10 * (12.0 + 0.15) * 9.80665  # the opening shock is in
+    pos, ten, _ = _agreement(sym, lag)
+    assert pos <= TOL["position_m"] and ten <= TOL["tension_relative"]
     assert sym.meta["invariants"]["transverse_force_relative"] <= TOL["transverse_relative"]
 
 
-def test_stop_state_and_output_grid(short, runs):
-    sym, _ = runs
+@pytest.mark.parametrize(
+    ("name", "overrides"),
+    [
+        ("zhu_liu_2009_opening", ()),  # snatch then inflation, on the nylon riser
+        ("zhu_liu_2009_opening", STIFF),  # a stiff riser, 100 Hz axial mode
+        ("zhu_liu_2009_wind", tuple(SHORT_GUST)),  # the power profile and a gust
+        ("all", ()),  # elastic riser, inflation, wind and a gust during the filling
+    ],
+    ids=["opening", "stiff-opening", "wind-gust", "all"],
+)
+def test_short_section_10_descents_agree_with_lagrange(name, overrides):
+    """Over the short descent, at default settings against a tight lagrange: positions,
+    tension, riser length, the snatch and opening loads (on the fine opening series), the
+    riser's switches; the energy balance closes (the work is integrated with the state)."""
+    sym = run("symbolic", name, *SHORT, *overrides)
+    lag = run("lagrange", name, *SHORT, *overrides, **TIGHT)
+    pos, ten, length = _agreement(sym, lag)
+    assert pos <= TOL["position_m"] and ten <= TOL["tension_relative"]
+    assert length <= TOL["riser_length_m"]
+    assert sym.meta["invariants"]["energy_residual_relative"] < 1e-9
+    assert sym.meta["invariants"]["transverse_force_relative"] <= TOL["transverse_relative"]
+    ev, ref = sym.meta["events"], lag.meta["events"]
+    peak = ref["peak_tension"]["tension"]
+    for key in ("snatch_load", "opening_load", "peak_tension"):
+        if key in ref:
+            assert abs(ev[key]["tension"] - ref[key]["tension"]) <= TOL["load_relative"] * peak
+            assert ev[key]["t"] == pytest.approx(ref[key]["t"], abs=TOL["event_time_s"])
+    if "riser_switches" in ref:
+        got, want = ev["riser_switches"], ref["riser_switches"]
+        assert [s["state"] for s in got] == [s["state"] for s in want]
+        for a, b in zip(got, want, strict=True):
+            assert a["t"] == pytest.approx(b["t"], abs=TOL["switch_time_s"])
+    # one segment per breakpoint and per switch
+    p = prepare(scenario(name, *SHORT, *overrides))[1]
+    breaks = [b for b in P.time_breakpoints(p) if b < sym.t[-1]]
+    assert sym.meta["stats"]["segments"] == 1 + len(breaks) + len(ev.get("riser_switches", []))
+
+
+def test_stop_state_and_output_grid():
+    short = scenario("zhu_liu_2009", *SHORT)
+    sym = run("symbolic", "zhu_liu_2009", *SHORT, **TIGHT)
     start = deployment_state(short)
     dt = short.simulation.output_step
     t = sym.t
@@ -137,14 +300,27 @@ def test_stop_state_and_output_grid(short, runs):
 
 
 def test_design_point_event_is_exact():
-    scenario = load_scenario(PAPER, PAST_DESIGN)
-    sym = get_backend("symbolic").run(scenario, rtol=1e-11, atol=1e-11)
-    lag = get_backend("lagrange").run(scenario, **TIGHT)
+    sym = run("symbolic", "zhu_liu_2009", *PAST_DESIGN)
+    lag = run("lagrange", "zhu_liu_2009", *PAST_DESIGN, **TIGHT)
     ev, ref = sym.meta["events"]["design_altitude"], lag.meta["events"]["design_altitude"]
     assert ev["t"] == pytest.approx(ref["t"], abs=TOL["event_time_s"])
     assert ev["v_b"] == pytest.approx(ref["v_b"], abs=TOL["event_speed"])
     i = int(np.argmax(sym["y_b"] <= 1000.0))  # first sample at or below 1000 m
     assert sym.t[i - 1] < ev["t"] <= sym.t[i]
+
+
+def test_a_closing_riser_is_one_line():
+    """The snatch case run on until the slack riser's bodies meet: d → 0 is an event."""
+    s = load_scenario(MODELS / "verification" / "snatch.toml", ["simulation.max_time=0.5"])
+    with pytest.raises(BackendError) as info:
+        get_backend("symbolic").run(s)
+    message = str(info.value)
+    assert "\n" not in message and message.startswith("symbolic:")
+    assert "close on each other" in message
+    # slack after half a period π/ω, then closing at Δv until d = 1e-3·lc
+    an = snatch(s)
+    t_closing = an.half_period + (1 - 1e-3) * s.riser.length / an.dv
+    assert float(message.split("t = ")[1].split()[0]) == pytest.approx(t_closing, abs=1e-6)
 
 
 def test_declared_interface():
@@ -155,26 +331,30 @@ def test_declared_interface():
         Capability.RISER_TENSION,
         Capability.APPARENT_MASS_EXACT,
         Capability.TRANSVERSE_FORCE,
+        Capability.INFLATION,
+        Capability.ELASTIC_RISER,
+        Capability.WIND,
     ):
         assert flag in backend.capabilities
     assert backend.capabilities.apparent_mass == "exact"
     assert backend.engine_version().startswith("sympy ")
     defaults = S.SymbolicSettings()
-    assert (defaults.rtol, defaults.atol) == (1e-10, 1e-10)
+    assert (defaults.rtol, defaults.atol) == (1e-11, 1e-11)
 
 
-def test_bad_settings_are_scenario_errors(short):
+def test_bad_settings_are_scenario_errors():
+    short = scenario("zhu_liu_2009", *SHORT)
     with pytest.raises(ScenarioError):
         get_backend("symbolic").run(short, rtol=0.0)
     with pytest.raises(ScenarioError):
         get_backend("symbolic").run(short, tolerance=1e-9)
 
 
-def test_nan_loads_are_a_backend_error(short, monkeypatch):
+def test_nan_loads_are_a_backend_error(monkeypatch):
     def nan_loads(t, y, vx, vy, phi, p):
         return (float("nan"),) * 3
 
     monkeypatch.setattr(S, "projectile_loads", nan_loads)
     with pytest.raises(BackendError) as info:
-        get_backend("symbolic").run(short)
+        get_backend("symbolic").run(scenario("zhu_liu_2009", *SHORT))
     assert "\n" not in str(info.value) and "symbolic" in str(info.value)

@@ -1,0 +1,205 @@
+"""The ``symbolic`` backend's model: equations of motion derived by ``sympy.physics.mechanics``.
+
+An independent check of the hand derivation behind ``lagrange`` (MODEL.md §2, §10): nothing
+here comes from ``lagrange.py``, ``errata.py`` or the shared Kirchhoff terms.  sympy builds
+the system from its parts,
+
+- the inertial frame N and q = (xp, yp, φp, φc, φb), or (…, d) for the elastic riser; each
+  body frame is N rotated by −φ about N.z, because the angles are clockwise, so its x axis is
+  e(φ) and its y axis n(φ);
+- the points P_cm, C = P_cm + lp·e(φp), A = C + ℓ·e(φc) with ℓ = lc (rigid) or the
+  coordinate d (elastic, MODEL.md §10.2), B_cm = A + lb·e(φb) (eq. 20), their velocities the
+  time derivatives of their positions in N;
+- the rigid bodies P (mp, Jp) and B (mb, Jb), and the parachute's apparent mass as the
+  kinetic energy of the relative flow, T_a = ½a11(u·e)² + ½a22(u·n)² + ½a66·φ̇p² with
+  u = v_p − w(yp, t) (MODEL.md §2, §10.3).  a11, a22, a66 are functions of time
+  (``Function('a11')(t)``: the inflation, §10.1) and the wind components functions of
+  (yp, t), so that Lagrange's equations produce the ∂M/∂t, ∂w/∂y and ∂w/∂t terms themselves;
+- the loads as symbols: forces (Fpx, Fpy) at P_cm and (Fbx, Fby) at B_cm plus the weights
+  mp·g and mb·g, counter-clockwise torques Mp, Mb on the two frames, and for the elastic riser
+  the tension T as the pair +T·e(φc) at C and −T·e(φc) at A (so that virtual work gives the
+  generalized force −T on d),
+
+and ``LagrangesMethod`` forms M(q, t)·q̈ = f(q, q̇, t, loads).  After the derivation the time
+functions and their derivatives become plain symbols, filled at run time with numbers from
+the shared physics (the coefficient values and rates, the wind and its gradients, the loads,
+the riser law): the physics is shared, the mechanics is sympy's.
+"""
+
+from __future__ import annotations
+
+import functools
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+N_CONSTANTS = 8  # (mp, Jp, mb, Jb, lp, lc, lb, g)
+
+
+@dataclass(frozen=True)
+class SymbolicEquations:
+    """The lambdified equations of one configuration (rigid or elastic riser, still air or
+    wind); ``n`` coordinates; ``c`` is (mp, Jp, mb, Jb, lp, lc, lb, g), SI units.
+
+    - ``kinematics(q, dq, c)`` → (xb, yb, vxb, vyb): B's CM position (m) and velocity (m/s).
+    - ``mass_forcing(q, dq, loads, am, w, c)`` → n² + n numbers: M row by row, then f, with
+      M·q̈ = f.  ``loads`` is (Fpx, Fpy, Mp, Fbx, Fby, Mb, T): the external loads without
+      weights (N, N m, moments counter-clockwise) and the riser tension (N, > 0 pulling; not
+      used by the rigid riser); ``am`` is (a11, a22, a66, ȧ11, ȧ22, ȧ66) (kg, kg m², /s);
+      ``w`` is (w_x, w_y, ∂w_x/∂y, ∂w_x/∂t, ∂w_y/∂y, ∂w_y/∂t) at P's CM (m/s, 1/s, m/s²;
+      not used in still air).
+    - ``acceleration_b(q, dq, ddq, c)`` → (ax, ay): B's CM acceleration, m/s².
+    - ``derive_time``, ``lambdify_time``: seconds spent deriving and compiling, once per
+      process and configuration.
+    """
+
+    n: int
+    elastic: bool
+    wind: bool
+    kinematics: Callable[..., list[float]]
+    mass_forcing: Callable[..., list[float]]
+    acceleration_b: Callable[..., list[float]]
+    derive_time: float
+    lambdify_time: float
+
+
+@functools.cache
+def equations(elastic: bool = False, wind: bool = False) -> SymbolicEquations:
+    """Derive the equations of motion of one configuration and lambdify them (cse=True).
+
+    Cached per process and configuration.  The functions use the ``math`` module: every call
+    is on scalars, where it is several times faster than numpy and gives the same numbers.
+    """
+    import sympy as sp
+    from sympy.physics.mechanics import (
+        LagrangesMethod,
+        Lagrangian,
+        Point,
+        ReferenceFrame,
+        RigidBody,
+        dynamicsymbols,
+        inertia,
+    )
+
+    started = time.perf_counter()
+    t = dynamicsymbols._t
+    q = dynamicsymbols("x_p y_p phi_p phi_c phi_b" + (" d" if elastic else ""))
+    n_q = len(q)
+    dq = [s.diff(t) for s in q]
+    ddq = [s.diff(t) for s in dq]
+    consts = sp.symbols("m_p J_p m_b J_b l_p l_c l_b g", positive=True)
+    mp, jp, mb, jb, lp, lc, lb, g = consts
+    loads = sp.symbols("F_px F_py M_p F_bx F_by M_b T", real=True)
+    fpx, fpy, mzp, fbx, fby, mzb, tension = loads
+    # the apparent mass follows the canopy's area: functions of time (MODEL.md §10.1)
+    am_funcs = [sp.Function(name)(t) for name in ("a11", "a22", "a66")]
+    a11, a22, a66 = am_funcs
+    am = sp.symbols("a11 a22 a66 a11_t a22_t a66_t", real=True)
+
+    frame_n = ReferenceFrame("N")
+    frame_p = frame_n.orientnew("P", "Axis", (-q[2], frame_n.z))
+    frame_c = frame_n.orientnew("C", "Axis", (-q[3], frame_n.z))
+    frame_b = frame_n.orientnew("B", "Axis", (-q[4], frame_n.z))
+    origin = Point("O")
+    origin.set_vel(frame_n, 0)
+    p_cm = origin.locatenew("P_cm", q[0] * frame_n.x + q[1] * frame_n.y)
+    confluence = p_cm.locatenew("C", lp * frame_p.x)
+    attachment = confluence.locatenew("A", (q[5] if elastic else lc) * frame_c.x)
+    b_cm = attachment.locatenew("B_cm", lb * frame_b.x)
+    for point in (p_cm, confluence, attachment, b_cm):
+        point.set_vel(frame_n, point.pos_from(origin).dt(frame_n))
+    body_p = RigidBody("P", p_cm, frame_p, mp, (inertia(frame_p, 0, 0, jp), p_cm))
+    body_b = RigidBody("B", b_cm, frame_b, mb, (inertia(frame_b, 0, 0, jb), b_cm))
+
+    # the entrained air's kinetic energy is that of the relative flow (MODEL.md §10.3)
+    wind_funcs = [sp.Function(name)(q[1], t) for name in ("w_x", "w_y")] if wind else []
+    w_vec = wind_funcs[0] * frame_n.x + wind_funcs[1] * frame_n.y if wind else 0 * frame_n.x
+    u = p_cm.vel(frame_n) - w_vec
+    apparent = (a11 * u.dot(frame_p.x) ** 2 + a22 * u.dot(frame_p.y) ** 2 + a66 * dq[2] ** 2) / 2
+    forcelist = [
+        (p_cm, fpx * frame_n.x + (fpy - mp * g) * frame_n.y),
+        (b_cm, fbx * frame_n.x + (fby - mb * g) * frame_n.y),
+        (frame_p, mzp * frame_n.z),
+        (frame_b, mzb * frame_n.z),
+    ]
+    if elastic:
+        # the riser pulls P at C along e(φc) and B at A the other way (MODEL.md §10.2)
+        forcelist += [(confluence, tension * frame_c.x), (attachment, -tension * frame_c.x)]
+    lagrangian = Lagrangian(frame_n, body_p, body_b) + apparent
+    lm = LagrangesMethod(lagrangian, q, forcelist=forcelist, frame=frame_n)
+    lm.form_lagranges_equations()
+    r_b, v_b, a_b = b_cm.pos_from(origin), b_cm.vel(frame_n), b_cm.acc(frame_n)
+    kin = [r_b.dot(frame_n.x), r_b.dot(frame_n.y), v_b.dot(frame_n.x), v_b.dot(frame_n.y)]
+    eom = list(lm.mass_matrix) + list(lm.forcing)
+    acc = [a_b.dot(frame_n.x), a_b.dot(frame_n.y)]
+    derived = time.perf_counter()
+
+    xs = sp.symbols(f"q0:{n_q}", real=True)
+    us = sp.symbols(f"u0:{n_q}", real=True)
+    ws = sp.symbols(f"w0:{n_q}", real=True)
+    wind_syms = sp.symbols("w_x w_y w_x_y w_x_t w_y_y w_y_t", real=True)
+    plain = dict(zip(ddq, ws, strict=True))
+    plain.update(zip(dq, us, strict=True))
+    plain.update(zip(q, xs, strict=True))
+    plain.update({f.diff(t): s for f, s in zip(am_funcs, am[3:], strict=True)})
+    plain.update(zip(am_funcs, am[:3], strict=True))
+    if wind:
+        plain.update(_wind_partials(eom, wind_funcs, q[1], t, wind_syms))
+        plain.update(zip(wind_funcs, wind_syms[:2], strict=True))
+    allowed = set(xs) | set(us) | set(ws) | set(consts) | set(loads) | set(am) | set(wind_syms)
+
+    def fn(args, exprs):
+        # xreplace matches top down: a derivative is replaced before the function inside it
+        out = [e.xreplace(plain) for e in exprs]
+        for e in out:
+            left = e.free_symbols - allowed
+            if left or e.atoms(sp.Derivative, sp.Subs, sp.core.function.AppliedUndef):
+                raise RuntimeError(f"symbolic: an unsubstituted term is left: {left or e}")
+        return sp.lambdify(args, out, modules="math", cse=True)
+
+    kinematics = fn([xs, us, consts], kin)
+    mass_forcing = fn([xs, us, loads, am, wind_syms, consts], eom)
+    acceleration_b = fn([xs, us, ws, consts], acc)
+    return SymbolicEquations(
+        n=n_q,
+        elastic=elastic,
+        wind=wind,
+        kinematics=kinematics,
+        mass_forcing=mass_forcing,
+        acceleration_b=acceleration_b,
+        derive_time=derived - started,
+        lambdify_time=time.perf_counter() - derived,
+    )
+
+
+def _wind_partials(exprs, wind_funcs, y_p, t, symbols) -> dict:
+    """The wind's partial derivatives in the derived expressions, mapped to plain symbols.
+
+    sympy writes ∂w/∂yp as ``Derivative(w(yp(t), t), yp(t))`` and ∂w/∂t as
+    ``Subs(Derivative(w(yp(t), ξ), ξ), ξ, t)``; ``symbols`` is (w_x, w_y, ∂w_x/∂y,
+    ∂w_x/∂t, ∂w_y/∂y, ∂w_y/∂t).  Any other derivative of the wind is an error: the
+    equations of motion hold first derivatives only.
+    """
+    import sympy as sp
+
+    index = {wind_funcs[0].func: 2, wind_funcs[1].func: 4}
+    out = {}
+    inner = set()  # the derivatives inside the Subs: replaced with them
+    for e in exprs:
+        for s in e.atoms(sp.Subs):
+            der = s.expr
+            if not (isinstance(der, sp.Derivative) and der.expr.func in index):
+                continue
+            xi = der.variables[0]
+            if der.variable_count != ((xi, 1),) or der.expr.args.index(xi) != 1 or s.point != (t,):
+                raise RuntimeError(f"symbolic: unexpected wind derivative {s}")
+            out[s] = symbols[index[der.expr.func] + 1]
+            inner.add(der)
+    for e in exprs:
+        for d in e.atoms(sp.Derivative):
+            if d.expr.func not in index or d in inner:
+                continue
+            if d.variable_count != ((y_p, 1),):
+                raise RuntimeError(f"symbolic: unexpected wind derivative {d}")
+            out[d] = symbols[index[d.expr.func]]
+    return out
