@@ -262,7 +262,7 @@ EXTENSION_AGREEMENT = MappingProxyType(
     {
         "zhu_liu_2009_inflation": {
             "newton": {"position_m": 1e-4, "tension_rel_peak": 1e-4, "load_rel_peak": 1e-4},
-            # the targets; measured 2.3e-10 m, 3.9e-14, loads 1.4e-14
+            # the targets; measured 1.2e-10 m, 3.4e-14, loads 1.5e-14
             "symbolic": {"position_m": 1e-4, "tension_rel_peak": 1e-4, "load_rel_peak": 1e-4},
             "point-mass": {"position_m": 2.0},
         },
@@ -283,7 +283,7 @@ EXTENSION_AGREEMENT = MappingProxyType(
         },
         "zhu_liu_2009_wind": {
             "newton": {"position_m": 1e-4, "tension_rel_peak": 1e-4},
-            # the targets; measured 1.3e-10 m, 8e-13
+            # the targets; measured 1.2e-10 m, 5.5e-14
             "symbolic": {"position_m": 1e-4, "tension_rel_peak": 1e-4},
             "point-mass": {"position_m": 2.0},
         },

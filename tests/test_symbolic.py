@@ -144,7 +144,10 @@ def test_the_derived_inflation_terms_are_the_ones_that_count(monkeypatch):
 @pytest.mark.parametrize("term", ["dw/dy", "dw/dt", "inertial velocity"])
 def test_the_derived_wind_terms_are_the_ones_that_count(term, monkeypatch):
     """∂w/∂y or ∂w/∂t left out, or the apparent mass of the inertial velocity (w = 0 in
-    T_a while the aerodynamic loads keep the air-relative one): q̈ leaves lagrange's."""
+    T_a while the aerodynamic loads keep the air-relative one): q̈ leaves lagrange's.
+
+    w enters sympy's equations only through T_a, so these numbers are those of a derivation
+    with w independent of y (or of t), or with T_a on v_p instead of u."""
     real = S.wind
 
     def mutated(y, t, p):
