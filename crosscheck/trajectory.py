@@ -45,6 +45,9 @@ COLUMNS: tuple[str, ...] = (
     "tension",
 )
 ATTITUDE_COLUMNS = ("phi_p", "phi_c", "phi_b", "dphi_p", "dphi_c", "dphi_b", "alpha_b", "alpha_p")
+#: the extra columns of MODEL.md §10: the riser's length d and its rate (every backend with a
+#: riser), the wind at P's CM (with [wind])
+EXTENSION_COLUMNS = ("riser_length", "riser_rate", "wind_x", "wind_y")
 
 UNITS = {
     "t": "s",
@@ -66,6 +69,10 @@ UNITS = {
     "energy_residual": "J",
     "riser_drift": "m",
     "transverse_force": "N",
+    "riser_length": "m",
+    "riser_rate": "m/s",
+    "wind_x": "m/s",
+    "wind_y": "m/s",
 }
 
 

@@ -8,7 +8,14 @@ command line), with the metric names defined there:
 
 - ``position_m``: max |r_b − r_b,ref| over the descent, m (the ``position`` channel of
   :func:`crosscheck.compare.compare`);
-- ``tension_rel_peak``: max |T − T_ref| / max T_ref.
+- ``tension_rel_peak``: max |T − T_ref| / max T_ref;
+- ``riser_length_m``: max |d − d_ref|, m (an elastic riser's length);
+- ``load_rel_peak``: the largest |load − load_ref| / peak T_ref over the snatch and opening
+  loads the reference records (located on the backends' fine opening series).
+
+A scenario of MODEL.md §10 that has its own table in
+:data:`crosscheck.tolerances.EXTENSION_AGREEMENT` is judged by that table
+(:func:`declared_tolerances`); every other scenario by ``AGREEMENT``.
 """
 
 from __future__ import annotations
@@ -22,20 +29,43 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..compare import METRICS, Comparison, ComparisonError, compare, compare_frames
+from ..compare import (
+    DEFAULT_CHANNELS,
+    METRICS,
+    Comparison,
+    ComparisonError,
+    compare,
+    compare_frames,
+)
 from ..physics import params as P
 from ..physics.atmosphere import density
 from ..summary import LOAD_EVENTS, design_crossing
-from ..trajectory import COLUMNS, Trajectory
+from ..tolerances import AGREEMENT, EXTENSION_AGREEMENT
+from ..trajectory import COLUMNS, EXTENSION_COLUMNS, Trajectory
 from .convergence import ConvergencePoint, observed_order, position_difference
 from .runner import NOT_APPLICABLE, BackendResult
 
 
 # ----------------------------------------------------------------------------- comparisons
+def compared_channels(scenario) -> tuple[str, ...]:
+    """The channels compared with the reference: :data:`crosscheck.compare.DEFAULT_CHANNELS`,
+    and ``riser_length`` when the scenario's riser is elastic (its length is then a
+    coordinate of the motion, not a constant or a constraint's drift)."""
+    extra = ("riser_length",) if scenario is not None and scenario.riser.elastic else ()
+    return (*DEFAULT_CHANNELS, *extra)
+
+
+def _has_channel(tr: Trajectory, channel: str) -> bool:
+    if channel == "position":
+        return True
+    return channel in tr.data and bool(np.isfinite(tr.data[channel].to_numpy(float)).any())
+
+
 def reference_comparisons(
-    results: Mapping[str, BackendResult], reference: str
+    results: Mapping[str, BackendResult], reference: str, channels: tuple[str, ...] = ()
 ) -> dict[str, Comparison | str]:
-    """Each successful backend (the reference included) against the reference backend.
+    """Each successful backend (the reference included) against the reference backend, on
+    ``channels`` (default: :data:`~crosscheck.compare.DEFAULT_CHANNELS`) where both have them.
 
     A value is the :class:`Comparison`, or the error text when it cannot be compared.
     """
@@ -47,27 +77,70 @@ def reference_comparisons(
         if ref is None or not ref.ok:
             out[name] = f"the reference backend {reference!r} did not run"
             continue
+        both = [
+            c
+            for c in channels or DEFAULT_CHANNELS
+            if _has_channel(res.trajectory, c) and _has_channel(ref.trajectory, c)
+        ]
         try:
-            out[name] = compare(res.trajectory, ref.trajectory)
+            out[name] = compare(res.trajectory, ref.trajectory, both)
         except ComparisonError as exc:
             out[name] = str(exc)
     return out
 
 
 # ----------------------------------------------------------------------------- verdicts
-def _position_m(cmp: Comparison, ref: Trajectory) -> float:
+def _position_m(cmp: Comparison, ref: Trajectory, tr: Trajectory) -> float:
     return cmp.metric("position", "max_abs")
 
 
-def _tension_rel_peak(cmp: Comparison, ref: Trajectory) -> float:
+def _tension_rel_peak(cmp: Comparison, ref: Trajectory, tr: Trajectory) -> float:
     return cmp.metric("tension", "max_abs") / float(np.nanmax(ref["tension"]))
 
 
-#: metric name of AGREEMENT -> (meaning, unit, evaluation on a Comparison)
-VERDICT_METRICS: dict[str, tuple[str, str, Callable[[Comparison, Trajectory], float]]] = {
+def _riser_length_m(cmp: Comparison, ref: Trajectory, tr: Trajectory) -> float:
+    return cmp.metric("riser_length", "max_abs")
+
+
+def _load_rel_peak(cmp: Comparison, ref: Trajectory, tr: Trajectory) -> float:
+    """max over the reference's snatch and opening loads of |load − load_ref| / peak T_ref;
+    KeyError naming what is missing."""
+    ref_events, events = ref.meta.get("events", {}), tr.meta.get("events", {})
+    loads = [e for e in LOAD_EVENTS if e in ref_events]
+    if not loads:
+        raise KeyError("load event")
+    peak = float(ref_events["peak_tension"]["tension"])
+    return max(abs(events[e]["tension"] - ref_events[e]["tension"]) / peak for e in loads)
+
+
+#: metric name of AGREEMENT -> (meaning, unit, evaluation on (comparison, reference, run))
+VERDICT_METRICS: dict[
+    str, tuple[str, str, Callable[[Comparison, Trajectory, Trajectory], float]]
+] = {
     "position_m": ("max |r_b − r_b,ref| over the descent", "m", _position_m),
     "tension_rel_peak": ("max |T − T_ref| / max T_ref", "–", _tension_rel_peak),
+    "riser_length_m": ("max |d − d_ref|, the elastic riser's length", "m", _riser_length_m),
+    "load_rel_peak": (
+        "max |load − load_ref| / max T_ref over the snatch and opening loads",
+        "–",
+        _load_rel_peak,
+    ),
 }
+
+
+def declared_tolerances(scenario) -> tuple[Mapping[str, Mapping[str, float]], str]:
+    """The declared tolerance table that judges ``scenario`` and its name.
+
+    A scenario of MODEL.md §10 (an [inflation] or [wind] table, an elastic riser) with an
+    entry in :data:`~crosscheck.tolerances.EXTENSION_AGREEMENT` is judged by that entry (a
+    backend missing from it makes no claim); every other scenario by ``AGREEMENT``.
+    """
+    from ..backends.base import required_capabilities
+
+    name = scenario.meta.name
+    if required_capabilities(scenario) and name in EXTENSION_AGREEMENT:
+        return EXTENSION_AGREEMENT[name], f'crosscheck.tolerances.EXTENSION_AGREEMENT["{name}"]'
+    return AGREEMENT, "crosscheck.tolerances.AGREEMENT"
 
 
 @dataclass(frozen=True)
@@ -146,11 +219,10 @@ def verdicts(
                 checks.append(ToleranceCheck(metric, tol, None, False, str(cmp)))
             else:
                 try:
-                    value = VERDICT_METRICS[metric][2](cmp, ref.trajectory)
+                    value = VERDICT_METRICS[metric][2](cmp, ref.trajectory, res.trajectory)
                 except KeyError as exc:
-                    checks.append(
-                        ToleranceCheck(metric, tol, None, False, f"channel {exc} not compared")
-                    )
+                    what = exc.args[0] if exc.args else "a channel"
+                    checks.append(ToleranceCheck(metric, tol, None, False, f"{what} not compared"))
                     continue
                 checks.append(ToleranceCheck(metric, tol, value, bool(value <= tol)))
         status = "pass" if all(c.passed for c in checks) else "fail"
@@ -422,7 +494,7 @@ def read_curve(path: str | Path) -> pd.DataFrame:
     frame.columns = [str(c).strip() for c in frame.columns]
     if "t" not in frame:
         raise ComparisonError(f"{path}: no 't' column")
-    unknown = [c for c in frame.columns if c not in COLUMNS]
+    unknown = [c for c in frame.columns if c not in COLUMNS and c not in EXTENSION_COLUMNS]
     if unknown:
         raise ComparisonError(
             f"{path}: not trajectory channels (docs/model.md): {', '.join(unknown)}"
