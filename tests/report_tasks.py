@@ -17,7 +17,9 @@ WAITING = "symbolic"
 CANNED = Path(__file__).resolve().parents[1] / "reports" / "zhu_liu_2009"
 
 
-def waiting_or_canned(scenario_path, overrides, name, convergence) -> BackendResult:
+def waiting_or_canned(
+    scenario_path, overrides, name, convergence, still_air=False
+) -> BackendResult:
     if name == WAITING:
         while True:  # terminated by the report's time limit
             time.sleep(0.5)

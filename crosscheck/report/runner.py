@@ -2,6 +2,9 @@
 
 One task per backend: its run with the scenario's settings and, with ``convergence``, its
 sweep over tolerances or step sizes (in the same process, so a backend compiles once).  The
+backend named by ``still_air_for`` (the reference, for a scenario with a [wind] table) also
+runs the scenario's still-air counterpart: the same scenario without its [wind] table, so
+that the report can show the drift with and without wind.  The
 symbolic errata check is one more task.  Whatever a backend raises is caught in the worker
 and comes back as a failed :class:`BackendResult` with its error; a worker that dies (a
 crash inside an engine) is retried alone, and recorded as failed if it dies again.
@@ -53,6 +56,10 @@ class BackendResult:
     traceback: str | None = None
     convergence: list[ConvergencePoint] = field(default_factory=list)
     convergence_error: str | None = None
+    #: the run of the scenario without its [wind] table (:func:`still_air_scenario`), when
+    #: asked; or why there is none
+    still_air: Trajectory | None = None
+    still_air_error: str | None = None
 
     @property
     def ok(self) -> bool:
@@ -84,10 +91,25 @@ def _describe(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
 
 
+def still_air_scenario(scenario):
+    """``scenario`` without its [wind] table (ballistic phase included), validated anew."""
+    from ..scenario import scenario_from_dict
+
+    data = scenario.to_dict()
+    data.pop("wind", None)
+    provenance = {k: v for k, v in scenario.provenance.items() if not k.startswith("wind.")}
+    return scenario_from_dict(data, f"{scenario.source} without [wind]", provenance)
+
+
 def _run_backend(
-    scenario_path: str, overrides: Sequence[str], name: str, convergence: bool
+    scenario_path: str,
+    overrides: Sequence[str],
+    name: str,
+    convergence: bool,
+    still_air: bool = False,
 ) -> BackendResult:
-    """Worker: one backend's default run, then its convergence sweep (if asked)."""
+    """Worker: one backend's default run, then (if asked) its run of the still-air
+    counterpart and its convergence sweep."""
     from ..backends import get_backend
     from ..errors import NotApplicableError
     from ..scenario import load_scenario
@@ -110,6 +132,11 @@ def _run_backend(
             traceback=traceback.format_exc(limit=-8),
         )
     result = BackendResult(name, "ok", trajectory=trajectory, elapsed=time.perf_counter() - t0)
+    if still_air and scenario.wind is not None:
+        try:
+            result.still_air = backend.run(still_air_scenario(scenario))
+        except Exception as exc:  # shown in the wind section, not a failure of the backend
+            result.still_air_error = _describe(exc)
     if convergence:
         try:
             levels = sweep_levels(backend, scenario)
@@ -145,6 +172,8 @@ def _label(result: BackendResult | ErrataResult, name: str) -> str:
         state = "ok" if result.error is None else "FAILED"
     else:
         state = "ok" if result.ok else NOT_APPLICABLE if result.not_applicable else "FAILED"
+        if result.still_air is not None:
+            state += ", still-air run"
         if result.convergence:
             state += f", {len(result.convergence)} convergence runs"
     return f"{name}: {state} ({result.elapsed:.1f} s)"
@@ -160,8 +189,12 @@ def run_all(
     jobs: int = 2,
     progress: bool | None = None,
     timeout: float | None = None,
+    still_air_for: str | None = None,
 ) -> tuple[dict[str, BackendResult], ErrataResult | None]:
     """Run every backend of ``names`` (and the errata check) in ``jobs`` processes.
+
+    ``still_air_for``: the backend that also runs the scenario without its [wind] table
+    (:attr:`BackendResult.still_air`); None: none does.
 
     ``progress``: True shows a tqdm bar on stderr, None shows it when stderr is a terminal;
     a line per finished task is printed in either case.  ``timeout`` (s, from the start)
@@ -171,7 +204,8 @@ def run_all(
     from tqdm import tqdm
 
     tasks: list[tuple[str, tuple]] = [
-        (n, (_run_backend, scenario_path, list(overrides), n, convergence)) for n in names
+        (n, (_run_backend, scenario_path, list(overrides), n, convergence, n == still_air_for))
+        for n in names
     ]
     if errata:
         tasks.append((ERRATA_TASK, (_run_errata,)))
