@@ -9,8 +9,10 @@ The pipeline, one module per stage:
   times, verdicts against :data:`crosscheck.tolerances.AGREEMENT`, external curves;
 - :mod:`.overview`: the summary at the top (key facts said for what they are, agreement
   tiers and their chart, the attitude note, why the reference is the reference);
+- :mod:`.sections`: the records of the sections beyond the paper (docs/model.md §10): the
+  canopy's opening, the elastic riser, the wind (each only for a scenario with its table);
 - :mod:`.figures`: the figures, embedded as PNG data URIs (one colour and line style per
-  backend throughout);
+  backend throughout), and :mod:`.extension_figures`, those of the §10 sections;
 - :mod:`.html`: header facts (date, git revision, versions), tables and the jinja2 page;
 - :mod:`.outdir`: the report directory: its manifest, the scenario it holds, the checks
   before anything runs and the file-by-file replacement;

@@ -28,9 +28,8 @@ from ..physics import params as P
 from ..physics.deployment import deployment_state
 from ..scenario import load_scenario
 from ..summary import INSTANT_INFLATION, peak_tension_kind
-from ..tolerances import AGREEMENT
 from ..trajectory import UNITS, atomic_write_text, to_jsonable
-from . import html, metrics, outdir, overview
+from . import html, metrics, outdir, overview, sections
 from .figures import backend_styles, draw_all
 from .runner import BackendResult, ErrataResult, run_all
 
@@ -39,8 +38,8 @@ from .runner import BackendResult, ErrataResult, run_all
 class ReportOptions:
     """What ``crosscheck report`` was asked for.
 
-    ``tolerances`` overrides :data:`crosscheck.tolerances.AGREEMENT` entries:
-    ``(backend, metric) -> tolerance``.
+    ``tolerances`` overrides entries of the declared table that judges the scenario
+    (:func:`.metrics.declared_tolerances`): ``(backend, metric) -> tolerance``.
     """
 
     scenario: str
@@ -63,11 +62,17 @@ def default_out(scenario) -> Path:
     return Path("out") / "report" / scenario.meta.name
 
 
-def report_files(names) -> list[str]:
-    """The files a report of the backends ``names`` writes (besides the manifest)."""
+STILL_AIR_TAG = "still-air"
+
+
+def report_files(names, still_air: str | None = None) -> list[str]:
+    """The files a report of the backends ``names`` writes (besides the manifest), with the
+    still-air run of the backend ``still_air`` (a scenario with wind)."""
     files = ["index.html", "metrics.json", "metrics.csv"]
     for name in names:
         files += [f"{name}.csv", f"{name}.json"]
+    if still_air is not None:
+        files += [f"{still_air}-{STILL_AIR_TAG}.csv", f"{still_air}-{STILL_AIR_TAG}.json"]
     return files
 
 
@@ -98,7 +103,8 @@ def build_report(options: ReportOptions) -> ReportOutcome:
     if options.reference not in names:
         names.insert(0, options.reference)
     ident = outdir.identity(scenario, options.scenario)
-    files = report_files(names)
+    still_air = options.reference if scenario.wind is not None else None
+    files = report_files(names, still_air)
     outdir.check_out(out, ident, files, options.force)
     staging, created = outdir.make_staging(out)
     try:
@@ -111,6 +117,7 @@ def build_report(options: ReportOptions) -> ReportOutcome:
             jobs=options.jobs,
             progress=options.progress,
             timeout=options.timeout,
+            still_air_for=still_air,
         )
         with writing(out):
             failures = _write(options, scenario, names, results, errata, staging, t0, out)
@@ -144,6 +151,8 @@ class Computed:
     attitude_note: str | None
     reference_reasons: list[str]
     failures: list[str]
+    sections: sections.Sections
+    tolerance_table: str
     run_times: dict = field(default_factory=dict)
     figures: list = field(default_factory=list)
 
@@ -153,8 +162,10 @@ def compute(options: ReportOptions, scenario, names, results, errata) -> Compute
     from ..backends import REGISTRY
 
     ref = options.reference
-    comparisons = metrics.reference_comparisons(results, ref)
-    tolerances = metrics.effective_tolerances(AGREEMENT, options.tolerances)
+    channels = metrics.compared_channels(scenario)
+    comparisons = metrics.reference_comparisons(results, ref, channels)
+    declared, table = metrics.declared_tolerances(scenario)
+    tolerances = metrics.effective_tolerances(declared, options.tolerances)
     verdicts = metrics.verdicts(results, comparisons, ref, tolerances)
     events, spread = metrics.events_table(results, scenario.design)
     curves = [metrics.score_curve(p, results) for p in options.curves]
@@ -164,6 +175,13 @@ def compute(options: ReportOptions, scenario, names, results, errata) -> Compute
         design = metrics.design_point(P.pack(scenario), scenario.design, events)
     rows = overview.agreements(results, comparisons, ref, tolerances)
     records = errata.records if errata is not None else None
+    extended = sections.sections(scenario, results, ref)
+    facts = overview.key_facts(scenario, results, ref, design)
+    drift = overview.wind_fact(extended.wind)
+    if drift is not None:  # after the landing (stop) point
+        starts = ("landing point", "stop point")
+        at = next((i + 1 for i, f in enumerate(facts) if f.label.startswith(starts)), len(facts))
+        facts.insert(at, drift)
     return Computed(
         names=names,
         results=results,
@@ -176,13 +194,15 @@ def compute(options: ReportOptions, scenario, names, results, errata) -> Compute
         curves=curves,
         convergence=conv,
         design=design,
-        facts=overview.key_facts(scenario, results, ref, design),
+        facts=facts,
         agreements=rows,
         attitude_note=overview.attitude_note(
             results, ref, {n: REGISTRY[n].capabilities for n in results}
         ),
         reference_reasons=overview.reference_reasons(ref, results, rows, records),
         failures=_failures(verdicts, curves, errata, results, ref),
+        sections=extended,
+        tolerance_table=table,
         run_times=metrics.run_times(results),
     )
 
@@ -190,7 +210,14 @@ def compute(options: ReportOptions, scenario, names, results, errata) -> Compute
 def _write(options, scenario, names, results, errata, tmp: Path, t0: float, out: Path):
     """Compute, draw and write the report's files into ``tmp``; returns the failures."""
     c = compute(options, scenario, names, results, errata)
-    c.figures = draw_all(results, options.reference, c.curves, scenario, c.convergence)
+    c.figures = draw_all(
+        results,
+        options.reference,
+        c.curves,
+        scenario,
+        c.convergence,
+        sections=c.sections,
+    )
     _write_trajectories(results, scenario, tmp)
     doc = _doc(options, scenario, c, time.perf_counter() - t0, out)
     atomic_write_text(
@@ -236,6 +263,7 @@ def _doc(options, scenario, c: Computed, wall: float, out: Path) -> dict[str, An
         },
         "backends": _backend_docs(c.results, c.comparisons, c.verdicts, c.events, c.run_times, ref),
         "tolerances": c.tolerances,
+        "tolerance_table": c.tolerance_table,
         "tolerance_overrides": [
             {"backend": b, "metric": m, "value": v} for (b, m), v in options.tolerances.items()
         ],
@@ -254,6 +282,7 @@ def _doc(options, scenario, c: Computed, wall: float, out: Path) -> dict[str, An
             for n, r in c.convergence.items()
         },
         "errata": _errata_doc(c.errata),
+        "sections": c.sections.as_dict(),
         "check": {"passed": not c.failures, "failures": c.failures},
     }
 
@@ -288,6 +317,9 @@ def _failures(verdicts, curves, errata: ErrataResult | None, results, ref: str) 
 
 def _write_trajectories(results: Mapping[str, BackendResult], scenario, outdir: Path) -> None:
     for name, res in results.items():
+        if res.still_air is not None:
+            res.still_air.to_csv(outdir / f"{name}-{STILL_AIR_TAG}.csv")
+            res.still_air.to_json(outdir / f"{name}-{STILL_AIR_TAG}.json")
         if res.ok:
             res.trajectory.to_csv(outdir / f"{name}.csv")
             res.trajectory.to_json(outdir / f"{name}.json")
@@ -446,7 +478,14 @@ def _context(options, scenario, c: Computed, doc, out: Path) -> dict[str, Any]:
         "errata_verified": verified,
         "verdicts": c.verdicts,
         "tolerances": c.tolerances,
-        "verdict_metrics": {k: v[:2] for k, v in metrics.VERDICT_METRICS.items()},
+        "tolerance_table": c.tolerance_table,
+        "verdict_metrics": {
+            k: v[:2]
+            for k, v in metrics.VERDICT_METRICS.items()
+            if any(k in row for row in c.tolerances.values())
+        },
+        "sections": c.sections,
+        "still_air_file": f"{options.reference}-{STILL_AIR_TAG}.csv",
         "overridden": set(options.tolerances),
         "convergence": c.convergence,
         "curves": c.curves,

@@ -589,11 +589,17 @@ def draw_all(
     curves: Sequence[CurveScore],
     scenario=None,
     convergence: Mapping[str, ConvergenceRow] | None = None,
+    sections=None,
 ) -> list[FigureInfo]:
-    """Draw every figure; returns them in the order of the report (images embedded)."""
+    """Draw every figure; returns them in the order of the report (images embedded).
+
+    ``sections``: the report's docs/model.md §10 sections (an object with ``opening``,
+    ``riser`` and ``wind`` attributes, each None when the scenario lacks the table: see
+    :mod:`.sections`).
+    """
     pl = Plotter(results, reference, curves, scenario)
     if not pl.ok:
-        return []
+        return pl.figures
     pl.speed()
     pl.range_height()
     pl.tension()
@@ -641,6 +647,16 @@ def draw_all(
         "N",
         "Absolute difference of the riser tension from the reference's.",
     )
+    if sections is not None:
+        from . import extension_figures
+
+        if sections.opening is not None:
+            extension_figures.opening(pl, sections.opening)
+        if sections.riser is not None:
+            extension_figures.riser(pl, sections.riser)
+        if sections.wind is not None:
+            ref = results.get(reference)
+            extension_figures.wind(pl, sections.wind, scenario, ref.still_air if ref else None)
     if convergence:
         pl.convergence(convergence)
     return pl.figures

@@ -5,8 +5,8 @@
   the value that instant inflation gives at deployment), the landing point and the terminal
   speed;
 - :func:`agreements`: each backend's worst position and tension difference from the
-  reference and its agreement tier, and :func:`agreement_chart`, the same on a log scale as
-  an inline SVG;
+  reference (and, with an elastic riser, its worst riser-length difference) and its agreement
+  tier, and :func:`agreement_chart`, the same on a log scale as an inline SVG;
 - :func:`attitude_note`: whether the case exercises the attitude dynamics at all;
 - :func:`reference_reasons`: why the reference backend is the reference.
 
@@ -28,6 +28,7 @@ from ..physics import params as P
 from ..summary import INSTANT_INFLATION, LOAD_EVENTS, design_crossing, peak_tension_kind
 from .metrics import DesignPoint, terminal_speed
 from .runner import BackendResult
+from .sections import peak_is
 
 #: agreement tiers by the worst position difference, m: (upper bound, name, meaning)
 TIERS: tuple[tuple[float, str, str], ...] = (
@@ -170,12 +171,7 @@ def key_facts(
                 )
             )
         else:
-            events = ttr.meta["events"]
-            same = [
-                e.replace("_", " ")
-                for e in LOAD_EVENTS
-                if e in events and events[e]["t"] == pk["t"]
-            ]
+            same = [e.replace("_", " ") for e in peak_is(ttr, scenario)]
             note = f"it is the {' and the '.join(same)}; {spread}" if same else spread
             facts.append(Fact("peak riser tension", value, note))
     for event, meaning in LOAD_EVENTS.items():
@@ -235,10 +231,30 @@ def key_facts(
     return facts
 
 
+def wind_fact(wind) -> Fact | None:
+    """The wind's drift at the stop, from the wind section (:class:`~.sections.Wind`): the
+    stop point with the wind minus without it; None where there is no still-air run."""
+    if wind is None or wind.landing_shift is None:
+        return None
+    return Fact(
+        "drift caused by the wind",
+        f"Δx_b = {wind.landing_shift:+.2f} m at the stop ({wind.still_air_backend})",
+        "the stop point with the wind minus that of the same scenario without its [wind] "
+        "table (ballistic phase included); measured from each run's own deployment point, "
+        f"the descent travels {wind.drift_shift:+.2f} m further with the wind (over "
+        f"{wind.descent_times[0]:.3f} s of descent instead of {wind.descent_times[1]:.3f} s)",
+    )
+
+
 # ----------------------------------------------------------------------------- agreement
 @dataclass(frozen=True)
 class Agreement:
-    """A backend's worst differences from the reference and its tier."""
+    """A backend's worst differences from the reference and its tier.
+
+    ``riser_length_m``: the worst |d − d_ref| (m) where the riser is elastic (its length is
+    then a coordinate of the motion), else None; the tier is then that of the larger of it
+    and ``position_m``, both lengths.
+    """
 
     backend: str
     position_m: float | None
@@ -248,6 +264,8 @@ class Agreement:
     position_tolerance: float | None = None
     tension_tolerance: float | None = None
     note: str = ""
+    riser_length_m: float | None = None
+    riser_length_tolerance: float | None = None
 
 
 def agreements(
@@ -268,21 +286,30 @@ def agreements(
             continue
         declared = tolerances.get(name, {})
         tol = (declared.get("position_m"), declared.get("tension_rel_peak"))
+        length_tol = {"riser_length_tolerance": declared.get("riser_length_m")}
         if not res.ok:
             state = res.status if res.not_applicable else "failed to run"
-            out.append(Agreement(name, None, None, state, "", *tol, res.error or ""))
+            out.append(Agreement(name, None, None, state, "", *tol, res.error or "", **length_tol))
             continue
         cmp = comparisons.get(name)
         if not isinstance(cmp, Comparison):
-            out.append(Agreement(name, None, None, "not compared", "", *tol, str(cmp)))
+            out.append(
+                Agreement(name, None, None, "not compared", "", *tol, str(cmp), **length_tol)
+            )
             continue
         pos = cmp.metric("position", "max_abs") if "position" in cmp.channels else None
         ten = None
         if "tension" in cmp.channels and peak:
             ten = cmp.metric("tension", "max_abs") / peak
-        name_t, meaning = tier(pos)
+        length = None
+        if "riser_length" in cmp.channels:
+            length = cmp.metric("riser_length", "max_abs")
+        worst = pos if length is None or pos is None else max(pos, length)
+        name_t, meaning = tier(worst)
         note = "" if ten is not None else "no tension"
-        out.append(Agreement(name, pos, ten, name_t, meaning, *tol, note))
+        if length is not None and pos is not None and length > pos:
+            note = "tier set by the riser length"
+        out.append(Agreement(name, pos, ten, name_t, meaning, *tol, note, length, **length_tol))
     return out
 
 
@@ -292,29 +319,35 @@ def _superscript(n: int) -> str:
 
 
 def agreement_chart(rows: Sequence[Agreement], styles: Mapping[str, Mapping[str, Any]]) -> str:
-    """Two log-scale strips (worst position difference, m; worst tension difference /
-    peak), one row per backend: a dot for the value, a bar for the declared tolerance.
-    Inline SVG, no script."""
-    values = [v for r in rows for v in (r.position_m, r.tension_rel) if v and v > 0]
-    values += [v for r in rows for v in (r.position_tolerance, r.tension_tolerance) if v]
+    """Log-scale strips (worst position difference, m; worst tension difference / peak;
+    with an elastic riser, worst riser-length difference, m), one row per backend: a dot for
+    the value, a bar for the declared tolerance.  Inline SVG, no script."""
+    length = any(r.riser_length_m is not None for r in rows)
+    keys = [("position_m", "position_tolerance"), ("tension_rel", "tension_tolerance")]
+    if length:
+        keys.append(("riser_length_m", "riser_length_tolerance"))
+    values = [getattr(r, k) for r in rows for k, _ in keys]
+    values = [v for v in values if v and v > 0]
+    values += [getattr(r, t) for r in rows for _, t in keys if getattr(r, t)]
     if not values:
         return ""
     lo = max(-16, math.floor(math.log10(min(values))))
     hi = min(4, math.ceil(math.log10(max(values))))
     if hi <= lo:
         hi = lo + 1
-    label_w, strip_w, gap, row_h, top, axis_h = 120, 330, 40, 22, 24, 30
-    width = label_w + 2 * strip_w + gap + 10
-    height = top + row_h * len(rows) + axis_h
-    strips = (
-        (label_w, "worst position difference |Δr_b| (m)", "position_m", "position_tolerance"),
-        (
-            label_w + strip_w + gap,
-            "worst tension difference / peak tension",
-            "tension_rel",
-            "tension_tolerance",
-        ),
+    label_w, gap, row_h, top, axis_h = 120, 40, 22, 24, 30
+    strip_w = 330 if not length else 300
+    titles = {
+        "position_m": "worst position difference |Δr_b| (m)",
+        "tension_rel": "worst tension difference / peak tension",
+        "riser_length_m": "worst riser-length difference |Δd| (m)",
+    }
+    strips = tuple(
+        (label_w + i * (strip_w + gap), titles[key], key, tol_key)
+        for i, (key, tol_key) in enumerate(keys)
     )
+    width = label_w + len(strips) * (strip_w + gap) - gap + 10
+    height = top + row_h * len(rows) + axis_h
 
     def x_of(x0: float, value: float) -> float:
         frac = (math.log10(value) - lo) / (hi - lo)
