@@ -13,6 +13,8 @@ The pipeline, one module per stage:
   canopy's opening, the elastic riser, the wind (each only for a scenario with its table);
 - :mod:`.figures`: the figures, embedded as PNG data URIs (one colour and line style per
   backend throughout), and :mod:`.extension_figures`, those of the §10 sections;
+- :mod:`.softness`: the data of a constraint-softness study handed to the report (drawn in
+  the convergence section only when given);
 - :mod:`.html`: header facts (date, git revision, versions), tables and the jinja2 page;
 - :mod:`.outdir`: the report directory: its manifest, the scenario it holds, the checks
   before anything runs and the file-by-file replacement;

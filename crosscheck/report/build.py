@@ -32,6 +32,7 @@ from ..trajectory import UNITS, atomic_write_text, to_jsonable
 from . import html, metrics, outdir, overview, sections
 from .figures import backend_styles, draw_all
 from .runner import BackendResult, ErrataResult, run_all
+from .softness import SoftnessStudy
 
 
 @dataclass(frozen=True)
@@ -40,6 +41,8 @@ class ReportOptions:
 
     ``tolerances`` overrides entries of the declared table that judges the scenario
     (:func:`.metrics.declared_tolerances`): ``(backend, metric) -> tolerance``.
+    ``softness``: a constraint-softness study to draw in the convergence section
+    (:mod:`.softness`); None: the section says nothing about softness.
     """
 
     scenario: str
@@ -55,6 +58,7 @@ class ReportOptions:
     progress: bool | None = None
     timeout: float | None = None  # s for all the runs together; None: no limit
     force: bool = False  # replace a report of another scenario
+    softness: SoftnessStudy | None = None
 
 
 def default_out(scenario) -> Path:
@@ -217,6 +221,7 @@ def _write(options, scenario, names, results, errata, tmp: Path, t0: float, out:
         scenario,
         c.convergence,
         sections=c.sections,
+        softness=options.softness,
     )
     _write_trajectories(results, scenario, tmp)
     doc = _doc(options, scenario, c, time.perf_counter() - t0, out)
@@ -283,6 +288,7 @@ def _doc(options, scenario, c: Computed, wall: float, out: Path) -> dict[str, An
         },
         "errata": _errata_doc(c.errata),
         "sections": c.sections.as_dict(),
+        "softness": None if options.softness is None else dataclasses.asdict(options.softness),
         "check": {"passed": not c.failures, "failures": c.failures},
     }
 
@@ -485,6 +491,7 @@ def _context(options, scenario, c: Computed, doc, out: Path) -> dict[str, Any]:
             if any(k in row for row in c.tolerances.values())
         },
         "sections": c.sections,
+        "softness": options.softness,
         "still_air_file": f"{options.reference}-{STILL_AIR_TAG}.csv",
         "overridden": set(options.tolerances),
         "convergence": c.convergence,

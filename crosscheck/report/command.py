@@ -65,6 +65,14 @@ def add_parser(subparsers) -> None:
         help="add the work-precision study (several tolerances or steps each)",
     )
     p.add_argument(
+        "--softness",
+        default=None,
+        metavar="FILE.json",
+        help="a constraint-softness study to draw in the convergence section (the data of "
+        "a benchmark such as benchmarks/mujoco_softness.py; its format: "
+        "crosscheck.report.softness)",
+    )
+    p.add_argument(
         "--tolerance",
         dest="tolerances",
         action="append",
@@ -170,6 +178,14 @@ def run(args: argparse.Namespace) -> int:
     if args.timeout is not None and not args.timeout > 0:
         raise UsageError(f"--timeout = {args.timeout:g}: must be positive")
     tolerances = dict(parse_tolerance(t, list(REGISTRY)) for t in args.tolerances)
+    softness = None
+    if args.softness is not None:
+        from .softness import SoftnessError, read_softness
+
+        try:
+            softness = read_softness(args.softness)
+        except SoftnessError as exc:
+            raise UsageError(f"--softness {exc}") from None
     options = ReportOptions(
         scenario=args.scenario,
         backends=tuple(dict.fromkeys(names)),
@@ -184,6 +200,7 @@ def run(args: argparse.Namespace) -> int:
         progress=args.progress,
         timeout=args.timeout,
         force=args.force,
+        softness=softness,
     )
     outcome = build_report(options)
     print(f"report: {outcome.out / 'index.html'} ({outcome.wall_time:.1f} s)")

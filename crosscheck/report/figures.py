@@ -554,6 +554,46 @@ class Plotter:
             "convergence",
         )
 
+    def softness(self, study) -> None:
+        """The constraint-softness study (:class:`~.softness.SoftnessStudy`): the tension
+        error and the riser-length drift against the constraint's time constant, one line
+        per time step."""
+        fig, (tension, drift) = _new(1, 2, height=4.8)
+        for i, h in enumerate(study.timesteps):
+            pts = sorted(
+                (p for p in study.points if p.timestep == h), key=lambda p: p.time_constant
+            )
+            style = {
+                "color": PALETTE[i % len(PALETTE)],
+                "linestyle": LINESTYLES[i % len(LINESTYLES)],
+                "marker": CURVE_MARKERS[i % len(CURVE_MARKERS)],
+                "label": f"time step {h:.3g} s",
+            }
+            tau = [p.time_constant for p in pts]
+            tension.plot(tau, [max(p.tension_error, 1e-300) for p in pts], **style)
+            drift.plot(tau, [max(p.length_drift, 1e-300) for p in pts], **style)
+        for ax, label in (
+            (tension, f"max $|T - T_{{ref}}|$ / max $T_{{ref}}$ (–), reference {study.reference}"),
+            (drift, "max riser-length drift $||A - C| - l_c|$ (m)"),
+        ):
+            ax.set_xscale("log")
+            ax.set_yscale("log")
+            ax.set_xlabel("constraint time constant (s)")
+            ax.set_ylabel(label)
+        tension.set_title(f"{plain(study.backend)}: tension error")
+        drift.set_title(f"{plain(study.backend)}: riser-length drift")
+        self._save(
+            fig,
+            "softness",
+            f"Constraint softness: {study.backend} against {study.reference}",
+            f"Each point is one run of {study.backend} on {study.scenario} at a constraint time "
+            f"constant and a time step, from the softness study handed to the report "
+            f"({len(study.points)} runs); a stiffer constraint (a smaller time constant) "
+            "holds the riser's length better, down to the smallest time constant the step "
+            "allows.",
+            "softness",
+        )
+
 
 def _autoscale_y(ax, lo: float, hi: float) -> None:
     ys = []
@@ -590,15 +630,18 @@ def draw_all(
     scenario=None,
     convergence: Mapping[str, ConvergenceRow] | None = None,
     sections=None,
+    softness=None,
 ) -> list[FigureInfo]:
     """Draw every figure; returns them in the order of the report (images embedded).
 
     ``sections``: the report's docs/model.md §10 sections (an object with ``opening``,
     ``riser`` and ``wind`` attributes, each None when the scenario lacks the table: see
-    :mod:`.sections`).
+    :mod:`.sections`); ``softness``: a :class:`~.softness.SoftnessStudy`, or None.
     """
     pl = Plotter(results, reference, curves, scenario)
     if not pl.ok:
+        if softness is not None:  # data of its own, drawn without the runs
+            pl.softness(softness)
         return pl.figures
     pl.speed()
     pl.range_height()
@@ -659,4 +702,6 @@ def draw_all(
             extension_figures.wind(pl, sections.wind, scenario, ref.still_air if ref else None)
     if convergence:
         pl.convergence(convergence)
+    if softness is not None:
+        pl.softness(softness)
     return pl.figures
