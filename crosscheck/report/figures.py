@@ -588,9 +588,8 @@ class Plotter:
             f"Constraint softness: {study.backend} against {study.reference}",
             f"Each point is one run of {study.backend} on {study.scenario} at a constraint time "
             f"constant and a time step, from the softness study handed to the report "
-            f"({len(study.points)} runs); a stiffer constraint (a smaller time constant) "
-            "holds the riser's length better, down to the smallest time constant the step "
-            "allows.",
+            f"({len(study.points)} runs). Left: the tension error relative to the reference's "
+            "peak; right: the riser-length drift; logarithmic axes.",
             "softness",
         )
 
