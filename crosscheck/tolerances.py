@@ -88,6 +88,20 @@ VERIFICATION = MappingProxyType(
             "tumbling_energy": 3e-4,
             "tumbling_momentum": 1e-5,
         },
+        # MuJoCo RK4 at 1 ms, the soft riser at solref (2 ms, 1), solimp 0.9999 (measured in
+        # brackets).  The tension's error is the impedance's: at deployment the constraint
+        # starts at rest (r = ṙ = 0) and delivers d = 0.9999 of the hard force (1 − d = 1e-4);
+        # it settles to the exact force within a few time constants.
+        "mujoco": {
+            "steady_speed": 1e-8,  # (1.8e-9)
+            "steady_tension": 3e-4,  # (1.0e-4, the first sample: 1 − d)
+            "descent_speed": 3e-8,  # no_apparent_mass (5.7e-9); vertical_deceleration skipped
+            "descent_tension": 3e-4,  # (1.0e-4, the first sample)
+            "free_fall_position": 1e-9,  # (9.5e-11)
+            "free_fall_energy": 1e-12,  # (4.8e-14)
+            "tumbling_energy": 5e-10,  # (1.2e-10)
+            "tumbling_momentum": 5e-8,  # (1.8e-8: the remainder of the apparent mass, estimated)
+        },
     }
 )
 
@@ -103,6 +117,9 @@ AGREEMENT = MappingProxyType(
         "exudyn-tree": {"position_m": 1e-3, "tension_rel_peak": 1e-3},
         "point-mass": {"position_m": 2.0},
         "pymunk": {"position_m": 0.15, "tension_rel_peak": 2e-3},
+        # (2.2e-6 m; 1.0e-4 of the peak, at deployment: the impedance 1 − d); the same with
+        # the apparent mass off (2.3e-6 m, 1.0e-4)
+        "mujoco": {"position_m": 1e-5, "tension_rel_peak": 3e-4},
     }
 )
 
@@ -176,6 +193,7 @@ ENERGY_RESIDUAL_LIMIT = MappingProxyType(
         "exudyn": 1e-4,
         "exudyn-tree": 1e-4,
         "pymunk": 1e-3,
+        "mujoco": 1e-5,  # sound runs 1e-9 to 3e-8 (the work integrated at every RK4 stage)
     }
 )
 
@@ -186,6 +204,7 @@ DRIFT_LIMIT = MappingProxyType(
         "newton": 1e-4,
         "exudyn": 1e-6,
         "pymunk": 1e-4,
+        "mujoco": 1e-4,  # the soft constraint's length error: 5.5e-6 m on the paper case
     }
 )
 
@@ -233,6 +252,19 @@ EXTENSION_VERIFICATION = MappingProxyType(
         "exudyn": {},
         "exudyn-tree": {},
         "pymunk": {},
+        # MuJoCo RK4 (measured in brackets): the soft constraint lags the opening load by
+        # about its time constant (the tension's error); the elastic riser has no constraint
+        "mujoco": {
+            "opening_speed": 1e-8,  # (3.2e-9)
+            "opening_tension": 3e-5,  # (1.0e-5)
+            "quadrature_speed": 1e-8,  # (3.7e-9)
+            "quadrature_tension": 5e-5,  # (1.6e-5)
+            "snatch_peak": 5e-8,  # (1.2e-8)
+            "snatch_half_period": 1e-8,  # (3.8e-9)
+            "galilean_position_m": 2e-10,  # (4.0e-11)
+            "galilean_tension": 5e-10,  # (9.9e-11)
+            "ladder_rigid_tension": 1e-5,  # (3.3e-6 at k = 1e7 N/m, against its own rigid riser)
+        },
     }
 )
 
@@ -246,6 +278,10 @@ EXTENSION_AGREEMENT = MappingProxyType(
         "zhu_liu_2009_inflation": {
             "newton": {"position_m": 1e-4, "tension_rel_peak": 1e-4, "load_rel_peak": 1e-4},
             "point-mass": {"position_m": 2.0},
+            # (3.1e-6 m, 3.5e-6); the opening load (5.7e-3): mujoco's is the left limit at the
+            # end of the filling, where the load peaks and then drops; lagrange's fine series
+            # samples it 11 µs before (a 2000-sample grid), where it is 0.57 % lower
+            "mujoco": {"position_m": 1e-5, "tension_rel_peak": 1e-5, "load_rel_peak": 1e-2},
         },
         "zhu_liu_2009_opening": {
             "newton": {
@@ -254,10 +290,17 @@ EXTENSION_AGREEMENT = MappingProxyType(
                 "riser_length_m": 1e-6,
                 "load_rel_peak": 1e-4,
             },
+            "mujoco": {
+                "position_m": 1e-5,  # (3.2e-6)
+                "tension_rel_peak": 3e-5,  # (1.1e-5)
+                "riser_length_m": 2e-6,  # (5.1e-7)
+                "load_rel_peak": 5e-4,  # snatch (1.2e-5), opening (1.3e-4: peak on step ends)
+            },
         },
         "zhu_liu_2009_wind": {
             "newton": {"position_m": 1e-4, "tension_rel_peak": 1e-4},
             "point-mass": {"position_m": 2.0},
+            "mujoco": {"position_m": 1e-5, "tension_rel_peak": 3e-4},  # (2.2e-6, 1.0e-4)
         },
     }
 )

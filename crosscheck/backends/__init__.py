@@ -1,6 +1,6 @@
 """The backend registry: an explicit dict from name to class.
 
-Heavy engines (exudyn, pymunk, sympy) are imported inside their backend's methods, so this
+Heavy engines (exudyn, pymunk, mujoco, sympy) are imported inside their backend's methods, so this
 module imports without them.
 """
 
@@ -10,6 +10,7 @@ from .base import Backend, BackendError, Capability, RawSolution
 from .exudyn_backend import ExudynBackend
 from .exudyn_tree import ExudynTreeBackend
 from .lagrange import LagrangeBackend
+from .mujoco_backend import MujocoBackend
 from .newton import NewtonBackend
 from .point_mass import PointMassBackend
 from .pymunk_backend import PymunkBackend
@@ -20,6 +21,7 @@ REGISTRY: dict[str, type[Backend]] = {
     ExudynBackend.name: ExudynBackend,
     ExudynTreeBackend.name: ExudynTreeBackend,
     PymunkBackend.name: PymunkBackend,
+    MujocoBackend.name: MujocoBackend,
     SymbolicBackend.name: SymbolicBackend,
     NewtonBackend.name: NewtonBackend,
     PointMassBackend.name: PointMassBackend,

@@ -1,0 +1,165 @@
+"""``mujoco``: the two bodies in MuJoCo, the riser as a tendon held by a soft equality.
+
+MODEL.md §6.  The model (bodies on planar joints, the riser tendon, the loads through
+``mjcb_passive`` at every RK4 stage, the apparent mass as armature plus a corrected remainder)
+is described in :mod:`.mujoco_model`; the step loop (samples on step ends, breakpoints, the
+located riser switches, the exact stop, the loud failures) in :mod:`.mujoco_driver`.
+
+What MuJoCo's soft constraint does to the riser.  The equality's constraint force is not a
+Lagrange multiplier: it drives the length error r towards the reference dynamics
+r̈ = −b ṙ − k r, b = 2/(d_max τ), k = d/(d_max² τ² ζ²) (τ, ζ = ``solref``), and only a
+fraction d (``solimp``) of the way.  In a quasi-steady load the error settles at
+r ≈ (1 − d)/d · a_u/k ≈ (1 − d) a_u τ², a_u the riser's unconstrained relative acceleration
+(≈ 1.5·10⁴ m/s² when the canopy opens at 309 m/s); the tension then is right, but it lags
+the load by about τ.  The defaults are the stiffest MuJoCo allows at a 1 ms step: τ = 2 ms,
+the least ``solref`` that ``refsafe`` accepts at that step (2·timestep), critically damped,
+and d = 0.9999, MuJoCo's largest impedance.  ``benchmarks/mujoco_softness.py`` measures the
+tension error and the drift against τ and the step.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..physics import params as P
+from ..physics.apparent_mass import current_apparent_mass
+from ..physics.geometry import minimal_from_maximal
+from ..physics.loads import parachute_dynamics, projectile_loads
+from ..tolerances import DRIFT_LIMIT, ENERGY_RESIDUAL_LIMIT
+from .base import Backend, BackendSettings, Capability, RawSolution
+from .mujoco_driver import descend
+from .mujoco_model import W_COLUMNS, MujocoModel, import_mujoco, stage_forces
+
+INTEGRATORS = ("RK4", "Euler", "implicitfast")
+MIN_IMPEDANCE, MAX_IMPEDANCE = 1e-4, 0.9999  # MuJoCo clamps solimp to this range
+
+
+@dataclass(frozen=True)
+class MujocoSettings(BackendSettings):
+    """Numerical settings of ``mujoco`` (MuJoCo's own integrator at a fixed step).
+
+    ``timestep`` is the largest step (s): the step used is output_step / k with k the
+    smallest whole number that does not exceed it (every sample a step end), and for an
+    elastic riser also not above ``max_riser_phase_step`` / ω, ω = √(k/μ) the riser's axial
+    frequency.  ``solref_timeconst`` (s) and ``solref_dampratio`` are the rigid riser's
+    ``solref``; it must be at least twice the timestep (MuJoCo's refsafe would otherwise
+    raise it silently).  ``solimp`` is the impedance d of ``solimp = (d, d, 0.001, 0.5, 2)``.
+    ``exact_diagonal`` sets MuJoCo's ``diagexact`` flag (the impedance from the exact
+    diagonal of J M⁻¹ Jᵀ at the current state).  ``integrator`` is MuJoCo's: "RK4" (the
+    default: the loads are evaluated at each of its four stages), or "Euler" or "implicitfast"
+    (first order; for comparison only).
+    """
+
+    integrator: str = "RK4"
+    timestep: float = 1.0e-3
+    solref_timeconst: float = 2.0e-3
+    solref_dampratio: float = 1.0
+    solimp: float = 0.9999
+    exact_diagonal: bool = True
+    max_riser_phase_step: float = 0.2  # rad: h·ω of the elastic riser's axial mode
+    max_drift: float = DRIFT_LIMIT["mujoco"]
+    max_energy_residual: float = ENERGY_RESIDUAL_LIMIT["mujoco"]
+    step_field = "timestep"
+
+    def validate(self):
+        if self.integrator not in INTEGRATORS:
+            return "integrator", f"must be one of {', '.join(INTEGRATORS)}"
+        problem = self.check_positive(
+            "timestep",
+            "solref_dampratio",
+            "max_riser_phase_step",
+            "max_drift",
+            "max_energy_residual",
+        )
+        if problem:
+            return problem
+        if not self.solref_timeconst >= 2.0 * self.timestep * (1.0 - 1e-12):
+            return "solref_timeconst", "must be at least 2·timestep (MuJoCo's refsafe limit)"
+        if not MIN_IMPEDANCE <= self.solimp <= MAX_IMPEDANCE:
+            return "solimp", f"must lie in [{MIN_IMPEDANCE:g}, {MAX_IMPEDANCE:g}] (MuJoCo's range)"
+        return None
+
+
+def largest_step(p: np.ndarray, settings: MujocoSettings) -> float:
+    """The largest step allowed, s: ``timestep``, and for the elastic riser also
+    ``max_riser_phase_step``/ω with ω = √(k/μ), μ = mp mb/(mp + mb)."""
+    step = settings.timestep
+    if p[P.ELASTIC] != 0.0:
+        mu = p[P.MP] * p[P.MB] / (p[P.MP] + p[P.MB])
+        step = min(step, settings.max_riser_phase_step / math.sqrt(p[P.RISER_K] / mu))
+    return step
+
+
+class MujocoBackend(Backend):
+    name = "mujoco"
+    description = (
+        "MuJoCo bodies on planar joints, the riser a tendon held by a soft equality "
+        "(or the elastic law); apparent mass as armature plus a corrected remainder"
+    )
+    capabilities = (
+        Capability.ATTITUDE
+        | Capability.RISER_TENSION
+        | Capability.APPARENT_MASS_APPROXIMATE
+        | Capability.CONSTRAINT_DRIFT
+        | Capability.INFLATION
+        | Capability.ELASTIC_RISER
+        | Capability.WIND
+    )
+    integrator = (
+        "MuJoCo RK4 (fixed step; loads in mjcb_passive at every stage; soft riser constraint "
+        "solved by Newton)"
+    )
+    Settings = MujocoSettings
+
+    def engine_version(self) -> str:
+        return f"mujoco {import_mujoco().__version__}"
+
+    def prepare(self, scenario, start, p, settings) -> None:
+        """Import MuJoCo and load the compiled shared loads (outside the run's wall time)."""
+        import_mujoco()
+        parachute_dynamics(start.time, start.y_b, 1.0, -1.0, 0.5, 0.1, p)
+        projectile_loads(start.time, start.y_b, 1.0, -1.0, 0.5, p)
+        current_apparent_mass(start.time, start.y_b, p)
+        z6, one = np.zeros(6), np.ones(1)
+        w = np.zeros(W_COLUMNS + 6)
+        w[W_COLUMNS:] = np.arange(6)
+        stage_forces(1, start.time, z6 + 1.0, z6 + 1.0, z6.copy(), z6.copy(), one, one, z6, p, w)
+
+    def _solve(self, scenario, start, p, settings) -> RawSolution:
+        mujoco = import_mujoco()
+        step = largest_step(p, settings)
+        model = MujocoModel(mujoco, start, p.copy(), settings, step)
+        run = descend(self.name, model, start, p, scenario.simulation, step, settings.max_drift)
+        rows = run.rows
+        s = rows[:, 1:13]
+        q, dq, length, rate = minimal_from_maximal(
+            s[:, 0:2], s[:, 2], s[:, 3:5], s[:, 5], s[:, 6:8], s[:, 8], s[:, 9:11], s[:, 11], p
+        )
+        channels = {
+            "t": rows[:, 0],
+            "q": q,
+            "dq": dq,
+            "x_b": s[:, 3],
+            "y_b": s[:, 4],
+            "vx_b": s[:, 9],
+            "vy_b": s[:, 10],
+            "tension": rows[:, 13],
+            "work": rows[:, 14],
+            "riser_length": length,
+            "riser_rate": rate,
+        }
+        stats = dict(run.stats)
+        stats["engine_step"] = float(step)
+        events = dict(run.events)
+        if p[P.ELASTIC] != 0.0:
+            events["riser_switches"] = run.switches[:1000]
+        return RawSolution(
+            channels=channels,
+            reached_stop=run.reached_stop,
+            stats=stats,
+            events=events,
+            fine=run.fine,
+        )

@@ -1,0 +1,305 @@
+"""The step loop of the ``mujoco`` backend: fixed steps to the stop, samples on step ends.
+
+As :mod:`.exudyn_driver` does for Exudyn: the step is output_step / k (k the smallest whole
+number with a step not above the largest allowed), so that every sample at t_d + i·output_step
+is a step end; a time breakpoint of the physics (the end of the filling, a gust's start and
+end: :func:`~crosscheck.physics.params.time_breakpoints`) splits the step it falls in, so
+that a step boundary lies on it; the elastic riser's taut/slack switches are located by
+repeating the step from its start with its length solved for (regula falsi on the shared
+switching function :func:`~crosscheck.physics.riser.switch_value`), and the segment after it
+runs in the new mode; the last step lands on the stop altitude exactly (the crossing step is
+repeated from its start with its length found by Newton's method on y_b(τ) = stop, starting
+from the root of the step's cubic Hermite interpolant).  After a breakpoint or a switch the
+physics is told the new segment's side (``INFLATION_PHASE``, ``RISER_MODE``), so every
+evaluation inside a step uses one smooth branch and RK4 keeps its order.
+
+Loud failures (one-line :class:`~crosscheck.errors.BackendError`): a state that is not finite,
+a speed above 10 km/s or an angular rate above 10⁴ rad/s (divergence), a rigid riser's drift
+beyond ``max_drift``, the elastic riser's bodies closing on each other (d < 10⁻³ lc after a
+step, or at a closest approach inside one, from the step's cubic Hermite interpolant of d).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .. import deadline
+from ..errors import BackendError
+from ..events import opening_window
+from ..physics import params as P
+from ..physics.riser import closing_on_each_other, switch_value, taut_at
+from ..physics.switching import segment_parameters
+from .exudyn_driver import _hermite_root
+
+STOP_TOLERANCE = 1e-9  # m: the last row's B altitude against stop_altitude
+SWITCH_TIME_TOLERANCE = 1e-13  # s: the located riser switch's bracket
+MAX_SPEED = 1.0e4  # m/s: beyond this the solution has diverged (the descent starts near 300)
+MAX_RATE = 1.0e4  # rad/s: likewise for the angular rates
+DEADLINE_EVERY = 500  # steps between deadline checks
+
+
+def steps_per_output(step: float, output_step: float) -> int:
+    """The smallest k with output_step / k ≤ step."""
+    return max(1, math.ceil(output_step / step * (1.0 - 1e-12)))
+
+
+@dataclass
+class Descent:
+    """The samples of one descent.
+
+    ``rows``: t, qpos (6), qvel (6), tension, work, d, ḋ per row.
+    """
+
+    rows: np.ndarray
+    reached_stop: bool
+    stats: dict
+    events: dict
+    fine: dict | None = None
+    switches: list = field(default_factory=list)
+
+
+def _hermite(y0, v0, y1, v1, h, s):
+    """The cubic Hermite interpolant of (y, ẏ) on a step of length h at s = τ/h ∈ [0, 1]."""
+    return (
+        (2 * s**3 - 3 * s**2 + 1) * y0
+        + (s**3 - 2 * s**2 + s) * h * v0
+        + (3 * s**2 - 2 * s**3) * y1
+        + (s**3 - s**2) * h * v1
+    )
+
+
+class _Run:
+    """The loop's state: the model, the packed parameters of the current segment, the rows."""
+
+    def __init__(self, name, model, start, p, simulation, step, max_drift):
+        self.name, self.model, self.p = name, model, p
+        self.pp = model.p  # the array the kernels read: the segment's switches are set in it
+        self.t0, self.sim = start.time, simulation
+        self.k_out = steps_per_output(step, simulation.output_step)
+        self.h = simulation.output_step / self.k_out
+        self.max_drift = max_drift
+        self.elastic = p[P.ELASTIC] != 0.0
+        self.taut = bool(taut_at(start.d, start.d_dot, p)) if self.elastic else None
+        self.window = (
+            self.t0 + opening_window(p)
+            if (p[P.INFLATION] != 0.0 or p[P.ELASTIC] != 0.0)
+            else -math.inf
+        )
+        self.rows, self.fine_t, self.fine_T, self.switches = [], [], [], []
+        self.events, self.steps, self.repeats, self.drift = {}, 0, 0, 0.0
+
+    # ------------------------------------------------------------------ helpers
+    def segment(self, t: float) -> None:
+        """Tell the physics which side of each switch the segment starting at t is on."""
+        self.pp[:] = segment_parameters(self.p, t, self.taut)
+
+    def row(self, t_row: float) -> None:
+        m = self.model
+        d, d_dot = m.riser()
+        self.rows.append(np.concatenate(([t_row], m.state(), [m.tension(), m.work, d, d_dot])))
+
+    def record_fine(self) -> None:
+        t = self.model.d.time
+        if t <= self.window:
+            self.fine_t.append(t)
+            self.fine_T.append(self.model.tension())
+
+    def fail(self, what: str) -> None:
+        raise BackendError(
+            f"{self.name}: {what} at t = {self.model.d.time:.6g} s with step {self.h:.3g} s"
+        )
+
+    def check(self, prev_riser: tuple[float, float], step: float) -> None:
+        """The loud failures after a step (see the module docstring)."""
+        m = self.model
+        if not m.finite():
+            self.fail("NaN: the state is not finite (the solution diverged)")
+        speed, rate = speed_and_rate(m.state())
+        if speed > MAX_SPEED or rate > MAX_RATE:
+            self.fail(
+                f"diverged (speed above {MAX_SPEED:g} m/s or angular rate above "
+                f"{MAX_RATE:g} rad/s); use a smaller solver.{self.name}.timestep"
+            )
+        d, d_dot = m.riser()
+        if not self.elastic:
+            drift = abs(d - self.p[P.LC])
+            self.drift = max(self.drift, drift)
+            if drift > self.max_drift:
+                self.fail(
+                    f"the riser's length drifts by {drift:.3g} m > max_drift {self.max_drift:g} m "
+                    f"(stiffen solver.{self.name}.solref_timeconst or solimp)"
+                )
+            return
+        closing = closing_on_each_other(d, self.p)
+        d0, v0 = prev_riser
+        if not closing and v0 < 0.0 < d_dot:  # a closest approach inside the step
+            s = np.linspace(0.0, 1.0, 65)
+            closing = bool(np.min(_hermite(d0, v0, d, d_dot, step, s)) < closing_threshold(self.p))
+        if closing:
+            raise BackendError(
+                f"{self.name}: the riser's length fell below 1e-3 of its unstretched length "
+                f"at t = {m.d.time:.6g} s: the bodies close on each other"
+            )
+
+    def switched(self) -> bool:
+        g = switch_value(*self.model.riser(), self.p)
+        return g <= 0.0 if self.taut else g > 0.0
+
+    # ------------------------------------------------------------------ located steps
+    def step_to(self, snap, tau: float, t_end: float) -> None:
+        self.model.restore(snap)
+        self.model.advance(tau, t_end)
+        self.repeats += 1
+
+    def locate_switch(self, snap, t: float, h: float) -> float:
+        """The riser's switching instant inside the step (t, t + h]: the model is left there,
+        on the far side of it (the switching function has changed sign)."""
+        lo, hi = 0.0, h
+        g_lo = 1.0 if self.taut else -1.0  # the segment's side (g may start at 0)
+        g_hi = switch_value(*self.model.riser(), self.p)
+        side = 1.0 if self.taut else -1.0
+        for _ in range(100):
+            if hi - lo <= SWITCH_TIME_TOLERANCE:
+                break
+            # regula falsi, kept inside the bracket
+            tau = hi - g_hi * (hi - lo) / (g_hi - g_lo) if g_hi != g_lo else 0.5 * (lo + hi)
+            tau = min(max(tau, lo + 0.01 * (hi - lo)), hi - 0.01 * (hi - lo))
+            self.step_to(snap, tau, t + tau)
+            g = switch_value(*self.model.riser(), self.p)
+            if g * side > 0.0:
+                lo, g_lo = tau, g
+            else:
+                hi, g_hi = tau, g
+        self.step_to(snap, hi, t + hi)
+        return t + hi
+
+    def locate_stop(self, snap, prev, t: float, h: float) -> None:
+        """Repeat the crossing step with the length that puts B's CM on the stop altitude."""
+        stop = self.sim.stop_altitude
+        s = self.model.state()
+        tau = _hermite_root(prev[4], prev[10], s[4], s[10], h, stop)
+        for _ in range(10):
+            tau = min(max(tau, 1e-6 * h), 1.5 * h)
+            self.step_to(snap, tau, t + tau)
+            s = self.model.state()
+            if abs(s[4] - stop) <= STOP_TOLERANCE:
+                return
+            if s[10] >= 0.0 or not math.isfinite(s[4]):
+                break
+            tau -= (s[4] - stop) / s[10]
+        raise BackendError(
+            f"{self.name}: could not place the last step on the stop altitude "
+            f"{stop:g} m (B's CM at {s[4]:.9g} m)"
+        )
+
+    def design_crossing(self, prev, s, t: float, h: float) -> None:
+        level = self.p[P.DESIGN_ALTITUDE]
+        if "design_altitude" in self.events or not (prev[4] > level >= s[4]):
+            return
+        tau = _hermite_root(prev[4], prev[10], s[4], s[10], h, level)
+        w = tau / h
+        v0, v1 = math.hypot(prev[9], prev[10]), math.hypot(s[9], s[10])
+        self.events["design_altitude"] = {"t": t + tau, "v_b": (1 - w) * v0 + w * v1}
+
+
+def closing_threshold(p: np.ndarray) -> float:
+    """The length below which the bodies close on each other, m (10⁻³ lc)."""
+    from ..physics.riser import MIN_LENGTH_FRACTION
+
+    return MIN_LENGTH_FRACTION * p[P.LC]
+
+
+def speed_and_rate(state: np.ndarray) -> tuple[float, float]:
+    """The larger CM speed (m/s) and the larger angular rate (rad/s) of the two bodies."""
+    return (
+        max(math.hypot(state[6], state[7]), math.hypot(state[9], state[10])),
+        max(abs(state[8]), abs(state[11])),
+    )
+
+
+def descend(name, model, start, p, simulation, step: float, max_drift: float) -> Descent:
+    """Run ``model`` from deployment to the stop altitude or ``max_time`` (module docstring).
+
+    ``step`` is the largest step (s).  Returns the rows at t_d + i·output_step and the stop.
+    """
+    run = _Run(name, model, start, p, simulation, step, max_drift)
+    t0, h0, k_out = run.t0, run.h, run.k_out
+    t_max = t0 + simulation.max_time
+    n_grid = math.floor(simulation.max_time / h0 * (1.0 + 1e-12))
+    tol = 1e-9 * h0
+    breaks = [b for b in P.time_breakpoints(p) if t0 + tol < b < t_max - tol]
+    run.segment(t0)
+    model.install()
+    try:
+        model.settle()
+        run.row(t0)
+        run.record_fine()
+        j, t, reached = 0, t0, False
+        while j < n_grid or t < t_max - tol:
+            if run.steps % DEADLINE_EVERY == 0:
+                deadline.check()
+            t_grid = t0 + (j + 1) * h0 if j < n_grid else t_max
+            t_end, at_break = t_grid, False
+            for b in breaks:  # a breakpoint on the grid ends its step; inside, it splits it
+                if t + tol < b <= t_grid + tol:
+                    t_end, at_break = min(b, t_grid) if b < t_grid - tol else t_grid, True
+                    break
+            snap, prev, prev_riser = model.snapshot(), model.state(), model.riser()
+            model.advance(t_end - t, t_end)
+            run.steps += 1
+            run.check(prev_riser, t_end - t)
+            new_segment = at_break
+            if run.elastic and run.switched():
+                t_end = run.locate_switch(snap, t, t_end - t)
+                new_segment = True
+                run.taut = not run.taut
+                run.switches.append({"t": t_end, "state": "taut" if run.taut else "slack"})
+                run.check(prev_riser, t_end - t)
+            s = model.state()
+            if s[4] <= simulation.stop_altitude:
+                run.locate_stop(snap, prev, t, t_end - t)
+                run.check(prev_riser, model.d.time - t)
+                run.design_crossing(prev, model.state(), t, model.d.time - t)
+                run.record_fine()
+                run.row(model.d.time)
+                reached = True
+                break
+            run.design_crossing(prev, s, t, t_end - t)
+            # the fine series takes the left limit at a switching instant: the opening load
+            # peaks at the end of the filling, where the inflation's force drops to 0
+            run.record_fine()
+            if new_segment:  # a breakpoint or a switch: the next segment starts here
+                run.segment(t_end)
+                model.restart = True
+                model.settle()
+            t = t_end
+            if t == t_grid and j < n_grid:
+                j += 1
+                if j % k_out == 0:
+                    run.row(t0 + (j // k_out) * simulation.output_step)
+        if not reached and run.rows[-1][0] < t - tol:
+            run.row(t)
+    finally:
+        model.uninstall()
+    stats = {
+        "steps": run.steps,
+        "step": h0,
+        "repeated_steps": run.repeats,
+        "set_const_calls": model.set_const_calls,
+    }
+    if not run.elastic:
+        stats["riser_drift_max_m"] = run.drift
+    fine = None
+    if run.fine_t:
+        fine = {"t": np.array(run.fine_t), "tension": np.array(run.fine_T)}
+    return Descent(
+        rows=np.array(run.rows),
+        reached_stop=reached,
+        stats=stats,
+        events=run.events,
+        fine=fine,
+        switches=run.switches,
+    )
