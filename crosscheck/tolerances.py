@@ -171,6 +171,21 @@ BACKEND_CHECKS = MappingProxyType(
                 "transverse_relative": 1e-9,  # massless-link residual relative to the peak tension
             }
         ),
+        # tests/test_mujoco.py, the paper's case to 1300 m at the defaults (measured)
+        "mujoco": MappingProxyType(
+            {
+                "no_apparent_mass_position_m": 1e-5,  # issue 14's 1e-3 m (2.3e-6)
+                "no_apparent_mass_tension_rel_peak": 3e-4,  # issue 14's 1e-3 (1.0e-4 = 1 − d)
+                "short_position_m": 1e-5,  # apparent mass on (2.2e-6)
+                "short_tension_rel_peak": 3e-4,  # (1.0e-4, at deployment: 1 − d)
+                "late_tension_rel_peak": 3e-7,  # after the first 0.1 s (6.8e-8)
+                "drift_m": 2e-5,  # max | |A − C| − lc | (5.5e-6 ≈ (1 − d) a_u τ²)
+                "energy_residual": 1e-7,  # relative (1.6e-8)
+                "sample_time_s": 1e-12,  # a sample's time against t_d + k output_step (0)
+                "stop_altitude_m": 1e-9,  # the last row's y_b against stop_altitude (2e-13)
+                "stop_time_s": 1e-7,  # against lagrange's (1.3e-8)
+            }
+        ),
     }
 )
 
