@@ -5,16 +5,22 @@ MODEL.md §6.  The model (bodies on planar joints, the riser tendon, the loads t
 is described in :mod:`.mujoco_model`; the step loop (samples on step ends, breakpoints, the
 located riser switches, the exact stop, the loud failures) in :mod:`.mujoco_driver`.
 
-What MuJoCo's soft constraint does to the riser.  The equality's constraint force is not a
-Lagrange multiplier: it drives the length error r towards the reference dynamics
-r̈ = −b ṙ − k r, b = 2/(d_max τ), k = d/(d_max² τ² ζ²) (τ, ζ = ``solref``), and only a
-fraction d (``solimp``) of the way.  In a quasi-steady load the error settles at
-r ≈ (1 − d)/d · a_u/k ≈ (1 − d) a_u τ², a_u the riser's unconstrained relative acceleration
-(≈ 1.5·10⁴ m/s² when the canopy opens at 309 m/s); the tension then is right, but it lags
-the load by about τ.  The defaults are the stiffest MuJoCo allows at a 1 ms step: τ = 2 ms,
-the least ``solref`` that ``refsafe`` accepts at that step (2·timestep), critically damped,
-and d = 0.9999, MuJoCo's largest impedance.  ``benchmarks/mujoco_softness.py`` measures the
-tension error and the drift against τ and the step.
+What MuJoCo's soft constraint does to the riser.  The equality's force is not a Lagrange
+multiplier: with impedance d (``solimp``) and the exact diagonal A of J M⁻¹ Jᵀ, it makes the
+length error's acceleration r̈ = d·a_ref + (1 − d)·a_u, a_ref = −b ṙ − k r the reference
+(b = 2/(d τ), k = 1/(d τ² ζ²) for a constant d; τ, ζ = ``solref``) and a_u the riser's
+unconstrained relative acceleration (≈ 1.4·10⁴ m/s² when the canopy opens at 309 m/s).  So
+
+- at deployment the constraint is at rest (r = ṙ = 0, a_ref = 0) and the first tension is
+  d times the hard one: the peak is low by 1 − d (MuJoCo's largest d, 0.9999, gives 1e-4);
+- under a quasi-steady load r settles at (1 − d)·a_u·τ²·ζ² (5.5 µm at the defaults), where
+  the force is exact again; the tension's error after the transient, the position's and the
+  energy balance's all scale as (1 − d)·τ²; the timestep hardly matters with RK4.
+
+The defaults are the stiffest MuJoCo allows at a 1 ms step: τ = 2 ms, the least ``solref``
+that ``refsafe`` accepts at that step (2·timestep), critically damped (ζ = 1), d = 0.9999.
+MuJoCo's own defaults (τ = 0.02 s, d from 0.9) stretch the paper's riser by half a metre and
+lose 10 % of the peak.  ``benchmarks/mujoco_softness.py`` measures all of this.
 """
 
 from __future__ import annotations

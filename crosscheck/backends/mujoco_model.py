@@ -59,6 +59,7 @@ repeated ``mj_forward`` calls would be exact but would no longer be MuJoCo's int
 from __future__ import annotations
 
 import math
+import threading
 
 import numpy as np
 from numba import njit
@@ -72,6 +73,7 @@ RESTART_ITERATIONS = 4  # evaluations of the first stage after a restart (fixed 
 # P's armature is renewed when a11 or a66 has moved by more than this fraction of P's mass or
 # moment of inertia (the corrected remainder carries the difference in between)
 ARMATURE_TOLERANCE = 1e-3
+_CALLBACK_LOCK = threading.Lock()  # mjcb_passive is one global of the MuJoCo library
 
 
 def import_mujoco():
@@ -276,10 +278,14 @@ class MujocoModel:
         )
 
     def install(self) -> None:
+        """Take the process's one ``mjcb_passive`` (a global of MuJoCo's): one run at a time
+        per process (threads of a dask worker wait for each other)."""
+        _CALLBACK_LOCK.acquire()
         self.mj.set_mjcb_passive(self.passive)
 
     def uninstall(self) -> None:
         self.mj.set_mjcb_passive(None)
+        _CALLBACK_LOCK.release()
 
     # ------------------------------------------------------------------ stepping
     def _set_armature(self) -> None:
