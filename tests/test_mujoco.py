@@ -227,3 +227,13 @@ def test_a_stiff_riser_gets_a_step_that_resolves_it():
     settings = get_backend("mujoco").settings_for(s)
     mu = p[P.MP] * p[P.MB] / (p[P.MP] + p[P.MB])
     assert largest_step(p, settings) == pytest.approx(0.2 / math.sqrt(1e6 / mu))
+
+
+def test_the_deadline_stops_the_step_loop_with_one_line():
+    with pytest.raises(BackendError) as info:
+        get_backend("mujoco").run(load_scenario(PAPER, SHORT), timeout=1e-9)
+    assert "\n" not in str(info.value) and "time limit" in str(info.value)
+    assert mujoco.get_mjcb_passive() is None
+    # and the next run takes the callback again (the lock was released)
+    tr = get_backend("mujoco").run(load_scenario(PAPER, [*SHORT, "simulation.max_time=0.05"]))
+    assert tr.t[-1] == pytest.approx(tr.t[0] + 0.05)
