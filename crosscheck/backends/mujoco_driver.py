@@ -112,18 +112,20 @@ class _Run:
             f"{self.name}: {what} at t = {self.model.d.time:.6g} s with step {self.h:.3g} s"
         )
 
-    def check(self, prev_riser: tuple[float, float], step: float) -> None:
-        """The loud failures after a step (see the module docstring)."""
+    def check(self, prev_riser: tuple[float, float], step: float):
+        """The loud failures after a step (see the module docstring); returns the state and
+        (d, ḋ) at its end."""
         m = self.model
-        if not m.finite():
+        state = m.state()
+        if not math.isfinite(state.sum() + m.views[2].sum()):
             self.fail("NaN: the state is not finite (the solution diverged)")
-        speed, rate = speed_and_rate(m.state())
+        speed, rate = speed_and_rate(state)
         if speed > MAX_SPEED or rate > MAX_RATE:
             self.fail(
                 f"diverged (speed above {MAX_SPEED:g} m/s or angular rate above "
                 f"{MAX_RATE:g} rad/s); use a smaller solver.{self.name}.timestep"
             )
-        d, d_dot = m.riser()
+        riser = d, d_dot = m.riser()
         if not self.elastic:
             drift = abs(d - self.p[P.LC])
             self.drift = max(self.drift, drift)
@@ -132,7 +134,7 @@ class _Run:
                     f"the riser's length drifts by {drift:.3g} m > max_drift {self.max_drift:g} m "
                     f"(stiffen solver.{self.name}.solref_timeconst or solimp)"
                 )
-            return
+            return state, riser
         closing = closing_on_each_other(d, self.p)
         d0, v0 = prev_riser
         if not closing and v0 < 0.0 < d_dot:  # a closest approach inside the step
@@ -143,9 +145,10 @@ class _Run:
                 f"{self.name}: the riser's length fell below 1e-3 of its unstretched length "
                 f"at t = {m.d.time:.6g} s: the bodies close on each other"
             )
+        return state, riser
 
-    def switched(self) -> bool:
-        g = switch_value(*self.model.riser(), self.p)
+    def switched(self, riser: tuple[float, float]) -> bool:
+        g = switch_value(*riser, self.p)
         return g <= 0.0 if self.taut else g > 0.0
 
     # ------------------------------------------------------------------ located steps
@@ -238,6 +241,7 @@ def descend(name, model, start, p, simulation, step: float, max_drift: float) ->
         run.row(t0)
         run.record_fine()
         j, t, reached = 0, t0, False
+        prev, prev_riser = model.state(), model.riser()
         while j < n_grid or t < t_max - tol:
             if run.steps % DEADLINE_EVERY == 0:
                 deadline.check()
@@ -247,22 +251,21 @@ def descend(name, model, start, p, simulation, step: float, max_drift: float) ->
                 if t + tol < b <= t_grid + tol:
                     t_end, at_break = min(b, t_grid) if b < t_grid - tol else t_grid, True
                     break
-            snap, prev, prev_riser = model.snapshot(), model.state(), model.riser()
+            snap = model.snapshot()
             model.advance(t_end - t, t_end)
             run.steps += 1
-            run.check(prev_riser, t_end - t)
+            s, riser = run.check(prev_riser, t_end - t)
             new_segment = at_break
-            if run.elastic and run.switched():
+            if run.elastic and run.switched(riser):
                 t_end = run.locate_switch(snap, t, t_end - t)
                 new_segment = True
                 run.taut = not run.taut
                 run.switches.append({"t": t_end, "state": "taut" if run.taut else "slack"})
-                run.check(prev_riser, t_end - t)
-            s = model.state()
+                s, riser = run.check(prev_riser, t_end - t)
             if s[4] <= simulation.stop_altitude:
                 run.locate_stop(snap, prev, t, t_end - t)
-                run.check(prev_riser, model.d.time - t)
-                run.design_crossing(prev, model.state(), t, model.d.time - t)
+                s, _ = run.check(prev_riser, model.d.time - t)
+                run.design_crossing(prev, s, t, model.d.time - t)
                 run.record_fine()
                 run.row(model.d.time)
                 reached = True
@@ -275,7 +278,7 @@ def descend(name, model, start, p, simulation, step: float, max_drift: float) ->
                 run.segment(t_end)
                 model.restart = True
                 model.settle()
-            t = t_end
+            t, prev, prev_riser = t_end, s, riser
             if t == t_grid and j < n_grid:
                 j += 1
                 if j % k_out == 0:

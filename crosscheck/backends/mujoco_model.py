@@ -58,7 +58,6 @@ repeated ``mj_forward`` calls would be exact but would no longer be MuJoCo's int
 
 from __future__ import annotations
 
-import math
 import threading
 
 import numpy as np
@@ -372,8 +371,3 @@ class MujocoModel:
     def state(self) -> np.ndarray:
         """(qpos, qvel) of the settled state: (xp, yp, φp, xb, yb, φb) and their rates."""
         return np.concatenate((self.views[0], self.views[1]))
-
-    def finite(self) -> bool:
-        """Whether the settled state and its accelerations are finite."""
-        v = self.views
-        return math.isfinite(v[0].sum() + v[1].sum() + v[2].sum())
