@@ -184,6 +184,7 @@ BACKEND_CHECKS = MappingProxyType(
                 "sample_time_s": 1e-12,  # a sample's time against t_d + k output_step (0)
                 "stop_altitude_m": 1e-9,  # the last row's y_b against stop_altitude (2e-13)
                 "stop_time_s": 1e-7,  # against lagrange's (1.3e-8)
+                "apparent_mass_descent_speed": 3e-8,  # vertical_deceleration, v_b (5.5e-9)
             }
         ),
     }

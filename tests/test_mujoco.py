@@ -237,3 +237,17 @@ def test_the_deadline_stops_the_step_loop_with_one_line():
     # and the next run takes the callback again (the lock was released)
     tr = get_backend("mujoco").run(load_scenario(PAPER, [*SHORT, "simulation.max_time=0.05"]))
     assert tr.t[-1] == pytest.approx(tr.t[0] + 0.05)
+
+
+def test_the_approximate_apparent_mass_meets_the_analytic_deceleration():
+    """The shared test skips an approximate apparent mass on vertical_deceleration (where the
+    answer depends on a11): the armature plus the estimated remainder meets it all the same."""
+    from crosscheck.verification import vertical_descent
+
+    s = load_scenario(VERIFICATION / "vertical_deceleration.toml")
+    tr = get_backend("mujoco").run(s)
+    an = vertical_descent(s)
+    err = np.max(np.abs(tr["v_b"] - an.speed(tr.t)) / an.speed(tr.t))
+    assert err < TOL["apparent_mass_descent_speed"]
+    no_am = vertical_descent(s, with_apparent_mass=False)  # and a11 matters here
+    assert np.max(np.abs(no_am.speed(tr.t) / an.speed(tr.t) - 1)) > 1e3 * err
