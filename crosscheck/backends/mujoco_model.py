@@ -33,19 +33,23 @@ per joint (slide x and slide z get the same), tendon and actuator armature add �
 length L(q), and the surge velocity v·e is not the rate of any length (it is not
 integrable).  So:
 
-- the isotropic part a11 I (the axial coefficient: the riser's impulsive load at deployment
-  and the opening load act along the axis) is the armature of P's two slides and a66 that of
-  its hinge.  Armature has no weight.  ``dof_armature`` takes effect only through
-  ``mj_setConst``, which overwrites the MjData it is given, so a scratch MjData is passed;
-  it is updated at the start of every step to a11, a66 at that state (density and inflation);
-- the remainder, (M_a − a11_step I) v̇p and (a66 − a66_step) φ̈p, is applied as a passive force
+- the isotropic part a I, a = max(a11, a22) (a11 for the paper's canopy: the axis, along
+  which the riser's impulsive load at deployment and the opening load act), is the armature
+  of P's two slides and a66 that of its hinge.  Armature has no weight.  ``dof_armature``
+  takes effect only through ``mj_setConst``, which overwrites the MjData it is given, so a
+  scratch MjData is passed; it is renewed at the start of a step when a or a66 has moved by
+  more than 10⁻³ of P's inertia (density and inflation);
+- the remainder, (M_a − a_step I) v̇p and (a66 − a66_step) φ̈p, is applied as a passive force
   with an estimate of the acceleration, since MuJoCo calls the callback before it solves for
   the accelerations: in each RK4 stage the previous stages' accelerations extrapolated to the
   stage's time (stage 1: the previous step's stage 4, same time; stage 2: stage 1 extrapolated
   with the previous step's stage 1; stage 3: stage 2, same time; stage 4: 2·a3 − a1), an
   O(h²) error.  At a restart (deployment, a breakpoint, a riser switch) the first evaluation
-  is repeated until the estimate is its own result (a fixed point that contracts by
-  |M_a − a11 I|/(mp + a11), 3 % for the paper's canopy).
+  is repeated until the estimate is its own result: a fixed point that contracts by
+  |a11 − a22|/(mp + a) < 1 whatever the masses, because a is the larger coefficient (3 % for
+  the paper's canopy).  Measured, the approximation is below the soft constraint's error
+  (the paper's case agrees with lagrange to 2.2e-6 m with it and 2.3e-6 m without apparent
+  mass; the tumbling case keeps its momentum to 1.8e-8).
 - The velocity terms (−Ṁ_a u, the Munk moment, the inflation's and the wind's terms) are the
   shared :func:`~crosscheck.physics.loads.parachute_dynamics`'s, with the full M_a.
 
@@ -288,10 +292,12 @@ class MujocoModel:
 
     # ------------------------------------------------------------------ stepping
     def _set_armature(self) -> None:
-        """P's armature: a11 on both slides and a66 on the hinge at the current state."""
+        """P's armature: max(a11, a22) on both slides and a66 on the hinge at the current
+        state (renewed when it has moved by more than ARMATURE_TOLERANCE)."""
         from ..physics.apparent_mass import current_apparent_mass
 
-        a11, _, a66, _, _, _ = current_apparent_mass(self.d.time, self.d.qpos[1], self.p)
+        a11, a22, a66, _, _, _ = current_apparent_mass(self.d.time, self.d.qpos[1], self.p)
+        a11 = max(a11, a22)  # the larger: the remainder.s fixed point then contracts
         scale = self.p[P.MP] + self.armature[0]
         if abs(a11 - self.armature[0]) > ARMATURE_TOLERANCE * scale or abs(
             a66 - self.armature[1]
