@@ -217,7 +217,10 @@ def opening_series(
     opening window with :data:`FINE_SAMPLES` samples (None when there is no opening to resolve).
 
     ``run(t_end, dt_out)`` integrates from deployment and returns an integrator
-    ``Solution``; ``tension_of(t, y)`` gives the tension at its samples.
+    ``Solution``; ``tension_of(t, y, params)`` gives the tension at its samples.  The
+    tension jumps down at the end of the filling, where ∂M_a/∂t vanishes, and its largest
+    value is the left limit there: a sample just before t_d + t_f with the filling's law is
+    added (the samples themselves are right-continuous).
     """
     from ..events import opening_window
 
@@ -227,7 +230,18 @@ def opening_series(
     sol = run(t0 + window, window / FINE_SAMPLES)
     if sol.failed:
         return None
-    return {"t": sol.t, "tension": tension_of(sol.t, sol.y)}
+    t, tension = sol.t, tension_of(sol.t, sol.y, p)
+    t_fill = t0 + p[P.FILL_TIME] if p[P.INFLATION] != 0.0 else math.inf
+    if t_fill < t0 + window:
+        end = run(t_fill, window / FINE_SAMPLES)  # its last row is the state at t_fill
+        if not end.failed and end.t[-1] == t_fill:
+            filling = p.copy()
+            filling[P.INFLATION_PHASE] = P.FILLING
+            left = tension_of(end.t[-1:], end.y[-1:], filling)[0]
+            i = int(np.searchsorted(t, t_fill))
+            t = np.insert(t, i, np.nextafter(t_fill, -math.inf))
+            tension = np.insert(tension, i, left)
+    return {"t": t, "tension": tension}
 
 
 def switch_events(sol, p: np.ndarray, riser_event: int) -> list[dict[str, Any]]:

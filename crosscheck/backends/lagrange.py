@@ -334,7 +334,7 @@ class LagrangeBackend(Backend):
         sol = run(start.time + sim.max_time, sim.output_step)
         raw = solution_to_raw(self.name, sol, closing_event=CLOSING_EVENT)
         raw.fine = opening_series(
-            run, lambda tt, yy: riser_forces(tt, yy, p)[:, 0], start.time, p, sim.max_time
+            run, lambda tt, yy, pv: riser_forces(tt, yy, pv)[:, 0], start.time, p, sim.max_time
         )
         if p[P.ELASTIC] != 0.0:
             raw.events["riser_switches"] = switch_events(sol, p, RISER_EVENT)

@@ -323,7 +323,11 @@ class NewtonBackend(Backend):
         sol = run(start.time + sim.max_time, sim.output_step)
         raw = solution_to_raw(self.name, sol, closing_event=CLOSING_EVENT)
         raw.fine = opening_series(
-            run, lambda tt, yy: tensions(tt, yy, pp), start.time, p, sim.max_time
+            run,
+            lambda tt, yy, pv: tensions(tt, yy, np.concatenate((pv, pp[P.N_PARAMS :]))),
+            start.time,
+            p,
+            sim.max_time,
         )
         if p[P.ELASTIC] != 0.0:
             raw.events["riser_switches"] = switch_events(sol, p, RISER_EVENT)

@@ -434,4 +434,14 @@ def _opening_series(segments, eq, p, t0: float, max_time: float):
     pa = auto(p)
     ys = sample(segments, ts)
     tension = [riser_force(t, y, pa, eq)[0] for t, y in zip(ts, ys, strict=True)]
+    t_fill = t0 + p[P.FILL_TIME] if p[P.INFLATION] != 0.0 else math.inf
+    if t_fill < ts[-1]:
+        # the left limit at the end of the filling, where the tension is largest and drops
+        filling = pa.copy()
+        filling[P.INFLATION_PHASE] = P.FILLING
+        seg = next(g for g in segments if g.t0 < t_fill <= g.t1)
+        left = riser_force(t_fill, seg.sol(t_fill), filling, eq)[0]
+        i = int(np.searchsorted(ts, t_fill))
+        ts = np.insert(ts, i, np.nextafter(t_fill, -math.inf))
+        tension.insert(i, left)
     return {"t": ts, "tension": np.array(tension)}
