@@ -31,6 +31,26 @@ the design altitude in a descent that stops above it).  Definitions:
 
 Extras (not in the default set): ``v_stop`` (m/s), B's speed at the stop (the landing speed
 when the stop is the ground); ``peak_alpha_p_deg`` (degrees), the parachute's largest |α_p|.
+
+Design loads (:mod:`crosscheck.events`, docs/model.md §10; NaN when the run has no such
+event, never an error):
+
+``opening_load`` (N)
+    The opening load: the largest riser tension once the snatch (if any) is over
+    (``meta["events"]["opening_load"]["tension"]``).  Only with [inflation]: with the paper's
+    instant inflation the peak tension is an artefact at the first sample, not an opening.
+``opening_load_factor`` (–)
+    That load over q_d·CTp·Sp, q_d the dynamic pressure at deployment
+    (``events["opening_load"]["factor"]``); with [inflation].
+``snatch_load`` (N)
+    The first tension peak after line stretch (``events["snatch_load"]["tension"]``); with
+    an elastic riser (``riser.model = "elastic"``).
+``t_peak_tension`` (s, on the scenario's clock)
+    When the largest riser tension occurs (``events["peak_tension"]["t"]``): 61.006 s in
+    the opening scenario, deployment being at 61 s.
+
+Each metric's ``needs`` names the scenario feature without which it is always NaN;
+:func:`available` says whether a scenario has it.
 """
 
 from __future__ import annotations
@@ -49,9 +69,12 @@ __all__ = [
     "Metric",
     "METRICS",
     "DEFAULT_METRICS",
+    "MONTECARLO_METRICS",
     "NEEDS_DESIGN",
     "STEADY_FRACTION",
     "default_metrics",
+    "montecarlo_metrics",
+    "available",
     "design_outputs",
     "time_to_steady",
 ]
@@ -66,6 +89,7 @@ class Metric:
     label: str
     unit: str
     compute: Callable[[Trajectory, Scenario], float]  # (run, the case's scenario) -> value
+    needs: str = ""  # "design", "inflation", "elastic riser": NaN in a scenario without it
 
 
 def _event(tr: Trajectory, event: str, key: str) -> float:
@@ -115,7 +139,7 @@ def _peak_abs_deg(values: np.ndarray) -> float:
 METRICS: dict[str, Metric] = {
     m.name: m
     for m in (
-        Metric("v_design", "speed at the design altitude", "m/s", _v_design),
+        Metric("v_design", "speed at the design altitude", "m/s", _v_design, "design"),
         Metric(
             "peak_tension",
             "peak riser tension",
@@ -143,6 +167,33 @@ METRICS: dict[str, Metric] = {
             "deg",
             lambda tr, sc: _peak_abs_deg(tr["alpha_p"]),
         ),
+        Metric(
+            "opening_load",
+            "opening load (peak tension after the snatch)",
+            "N",
+            lambda tr, sc: _event(tr, "opening_load", "tension"),
+            "inflation",
+        ),
+        Metric(
+            "opening_load_factor",
+            "opening-load factor T/(q_d·CTp·Sp)",
+            "1",
+            lambda tr, sc: _event(tr, "opening_load", "factor"),
+            "inflation",
+        ),
+        Metric(
+            "snatch_load",
+            "snatch load (first peak after line stretch)",
+            "N",
+            lambda tr, sc: _event(tr, "snatch_load", "tension"),
+            "elastic riser",
+        ),
+        Metric(
+            "t_peak_tension",
+            "time of the peak riser tension",
+            "s",
+            lambda tr, sc: _event(tr, "peak_tension", "t"),
+        ),
     )
 }
 DEFAULT_METRICS: tuple[str, ...] = (
@@ -154,6 +205,28 @@ DEFAULT_METRICS: tuple[str, ...] = (
     "peak_alpha_deg",
 )
 NEEDS_DESIGN = frozenset({"v_design"})  # metrics of a scenario with a [design] table
+#: a Monte Carlo study's outputs (those the scenario can give): the design loads, the landing
+#: range, the speed at the design altitude and the peak angle of attack
+MONTECARLO_METRICS: tuple[str, ...] = (
+    "opening_load",
+    "snatch_load",
+    "peak_tension",
+    "landing_x",
+    "v_design",
+    "peak_alpha_deg",
+)
+
+
+def available(metric: str, scenario: Scenario) -> bool:
+    """Whether ``scenario`` has what ``metric`` needs (else it is NaN in every run)."""
+    needs = METRICS[metric].needs
+    if needs == "design":
+        return scenario.design is not None
+    if needs == "inflation":
+        return scenario.inflation is not None
+    if needs == "elastic riser":
+        return bool(scenario.riser.elastic)
+    return True
 
 
 def default_metrics(scenario: Scenario) -> tuple[str, ...]:
@@ -161,6 +234,16 @@ def default_metrics(scenario: Scenario) -> tuple[str, ...]:
     if scenario.design is not None:
         return DEFAULT_METRICS
     return tuple(m for m in DEFAULT_METRICS if m not in NEEDS_DESIGN)
+
+
+def montecarlo_metrics(scenario: Scenario) -> tuple[str, ...]:
+    """:data:`MONTECARLO_METRICS` that ``scenario`` can give; ``peak_tension`` only where
+    there is no opening load (with instant inflation it is the deployment artefact, but the
+    only load there is)."""
+    names = [m for m in MONTECARLO_METRICS if available(m, scenario)]
+    if "opening_load" in names:
+        names.remove("peak_tension")
+    return tuple(names)
 
 
 def design_outputs(

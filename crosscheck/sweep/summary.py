@@ -18,9 +18,9 @@ from .indices import index_warnings, indices_table
 from .outputs import METRICS, STEADY_FRACTION
 from .plots import all_plots
 from .units import parameter_unit
-from .worker import FAILED
+from .worker import FAILED, NOT_APPLICABLE
 
-__all__ = ["failure_counts", "write_report"]
+__all__ = ["failure_counts", "runs_table", "sessions_table", "page", "write_report"]
 
 MAX_FAILURES_SHOWN = 50
 _INDEX_TITLES = {
@@ -32,12 +32,61 @@ _INDEX_TITLES = {
 }
 
 
-def failure_counts(results: pd.DataFrame) -> dict[str, tuple[int, int]]:
-    """backend → (runs, failed runs)."""
+def failure_counts(results: pd.DataFrame) -> dict[str, tuple[int, int, int]]:
+    """backend → (runs, failed runs, runs not applicable)."""
     out = {}
     for backend, rows in results.groupby("backend", sort=True):
-        out[str(backend)] = (len(rows), int((rows["status"] == FAILED).sum()))
+        out[str(backend)] = (
+            len(rows),
+            int((rows["status"] == FAILED).sum()),
+            int((rows["status"] == NOT_APPLICABLE).sum()),
+        )
     return out
+
+
+def runs_table(results: pd.DataFrame) -> str:
+    """Per backend: runs, failed, not applicable, ok."""
+    return _table(
+        pd.DataFrame(
+            [
+                {"backend": b, "runs": n, "failed": f, "not applicable": na, "ok": n - f - na}
+                for b, (n, f, na) in failure_counts(results).items()
+            ]
+        )
+    )
+
+
+def sessions_table(sessions: list[dict[str, Any]]) -> str:
+    """One row per session of a sweep: executor, counts, times and throughput."""
+    return _table(
+        pd.DataFrame(
+            [
+                {
+                    "session": i + 1,
+                    "executor": s.get("executor"),
+                    "workers": s.get("workers"),
+                    "runs computed": s.get("runs_computed"),
+                    "failed": s.get("failed"),
+                    "elapsed (s)": s.get("elapsed"),
+                    "start-up (s)": s.get("startup"),
+                    "runs/s": s.get("runs_per_second"),
+                    "runs/s after start-up": s.get("steady_runs_per_second"),
+                    "mean run wall time (s)": (s["run_time"] / s["runs_computed"])
+                    if s.get("runs_computed")
+                    else float("nan"),
+                }
+                for i, s in enumerate(sessions)
+            ]
+        )
+    )
+
+
+def page(title: str, parts: list[str]) -> str:
+    """A whole HTML page in the sweep's style."""
+    return (
+        f"<!doctype html><html><head><meta charset='utf-8'><title>{html.escape(title)}"
+        f"</title><style>{_STYLE}</style></head><body>{''.join(parts)}</body></html>\n"
+    )
 
 
 def _fmt(value: Any) -> str:
@@ -117,7 +166,6 @@ def write_report(
         if plots
         else []
     )
-    counts = failure_counts(results)
     parts = [
         f"<h1>Sweep of {html.escape(scenario_name)}: {design.method}</h1>",
         f"<p>{len(design.cases)} cases (case 0 is the nominal point) × {len(backends)} "
@@ -145,39 +193,10 @@ def write_report(
             )
         ),
         "<h2>Runs</h2>",
-        _table(
-            pd.DataFrame(
-                [
-                    {"backend": b, "runs": n, "failed": f, "ok": n - f}
-                    for b, (n, f) in counts.items()
-                ]
-            )
-        ),
+        runs_table(results),
     ]
     if sessions:
-        parts.append(
-            _table(
-                pd.DataFrame(
-                    [
-                        {
-                            "session": i + 1,
-                            "executor": s.get("executor"),
-                            "workers": s.get("workers"),
-                            "runs computed": s.get("runs_computed"),
-                            "failed": s.get("failed"),
-                            "elapsed (s)": s.get("elapsed"),
-                            "start-up (s)": s.get("startup"),
-                            "runs/s": s.get("runs_per_second"),
-                            "runs/s after start-up": s.get("steady_runs_per_second"),
-                            "mean run wall time (s)": (s["run_time"] / s["runs_computed"])
-                            if s.get("runs_computed")
-                            else float("nan"),
-                        }
-                        for i, s in enumerate(sessions)
-                    ]
-                )
-            )
-        )
+        parts.append(sessions_table(sessions))
     parts.append("<h2>Metrics</h2>")
     parts.append(
         _table(
@@ -216,11 +235,7 @@ def write_report(
         parts.append(
             _table(failed[["case", "backend", *design.keys, "error"]].head(MAX_FAILURES_SHOWN))
         )
-    page = (
-        f"<!doctype html><html><head><meta charset='utf-8'><title>sweep "
-        f"{html.escape(scenario_name)}</title><style>{_STYLE}</style></head><body>{''.join(parts)}</body></html>\n"
-    )
     path = directory / "summary.html"
-    atomic_write_text(path, page)
+    atomic_write_text(path, page(f"sweep {scenario_name}", parts))
     record([path])
     return path

@@ -18,12 +18,20 @@ from typing import Any
 
 from .. import deadline
 from ..backends import BackendError, get_backend
+from ..errors import NotApplicableError
 from ..scenario import Scenario, ScenarioError, scenario_from_dict
 from .outputs import design_outputs
+from .status import FAILED, NOT_APPLICABLE, OK
 
-__all__ = ["Chunk", "run_chunk", "case_rows", "warm_up_worker", "OK", "FAILED"]
-
-OK, FAILED = "ok", "failed"
+__all__ = [
+    "Chunk",
+    "run_chunk",
+    "case_rows",
+    "warm_up_worker",
+    "OK",
+    "FAILED",
+    "NOT_APPLICABLE",
+]
 
 
 @dataclass(frozen=True)
@@ -92,7 +100,8 @@ def case_rows(
     metric_names: tuple[str, ...],
     timeout: float | None = None,
 ) -> list[dict[str, Any]]:
-    """Run one case with each backend; a failure becomes a row with status ``failed``.
+    """Run one case with each backend; a failure becomes a row with status ``failed``, a
+    backend that cannot represent the scenario one with status ``not applicable``.
 
     Each run gets ``timeout`` seconds (:func:`crosscheck.deadline.limit`); one past it
     fails with a one-line error, and the next run goes on.
@@ -135,7 +144,8 @@ def case_rows(
             error = _one_line(exc)
             if not error.startswith(f"{name}:"):
                 error = f"{name}: {error}"
-            row = {**nan, "status": FAILED, "error": error, "warnings": ""}
+            status = NOT_APPLICABLE if isinstance(exc, NotApplicableError) else FAILED
+            row = {**nan, "status": status, "error": error, "warnings": ""}
         rows.append(
             {
                 **base,
