@@ -16,9 +16,13 @@ the cases that follow have role ``sample``:
 ``sobol``
     Saltelli's extension of the Sobol' sequence (SALib, scrambled, first and total order
     only): ``samples`` · (D + 2) cases; ``samples`` should be a power of 2.
+``montecarlo``
+    ``samples`` draws from each parameter's distribution (:mod:`.draws`, plain random or
+    Latin hypercube, one random stream per parameter).
 
 Morris and Sobol need numeric bounds on every parameter; grid and one-at-a-time take any
-values.  The design is deterministic for a given seed, which is what ``--resume`` relies on.
+values; a distribution is for Monte Carlo only.  The design is deterministic for a given
+seed, which is what ``--resume`` relies on.
 """
 
 from __future__ import annotations
@@ -49,8 +53,8 @@ __all__ = [
     "case_count",
 ]
 
-METHODS = ("grid", "oat", "morris", "sobol")
-DEFAULT_SAMPLES = {"morris": 10, "sobol": 64}
+METHODS = ("grid", "oat", "morris", "sobol", "montecarlo")
+DEFAULT_SAMPLES = {"morris": 10, "sobol": 64, "montecarlo": 1000}
 MORRIS_LEVELS = 4
 MAX_SEED = 2**32 - 1  # numpy's legacy seeding, which SALib uses, takes 0 … 2**32 − 1
 
@@ -152,6 +156,8 @@ def case_count(method: str, parameters: Sequence[Parameter], samples: int | None
         return 1 + sum(
             sum(repr(level) != repr(p.nominal) for level in p.levels) for p in parameters
         )
+    if method == "montecarlo":
+        return 1 + int(samples or 0)
     return 1 + int(samples or 0) * (d + (1 if method == "morris" else 2))
 
 
@@ -159,6 +165,8 @@ def _check_size(method: str, parameters: Sequence[Parameter], samples: int | Non
     problem = too_many("cases", case_count(method, parameters, samples), MAX_CASES, CASES_VARIABLE)
     if problem is None:
         return
+    if method == "montecarlo":
+        raise ScenarioError("--samples", "samples", samples, f"montecarlo {problem}")
     if method in ("morris", "sobol"):
         raise ScenarioError(
             "--samples",
@@ -170,19 +178,45 @@ def _check_size(method: str, parameters: Sequence[Parameter], samples: int | Non
     raise ScenarioError(SOURCE, method, f"{levels} levels", problem)
 
 
+def check_seed(seed: int) -> None:
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= MAX_SEED:
+        raise ScenarioError("--seed", "seed", seed, f"must be an integer in 0 … {MAX_SEED}")
+
+
 def build_design(
-    method: str, parameters: Sequence[Parameter], samples: int | None = None, seed: int = 1
+    method: str,
+    parameters: Sequence[Parameter],
+    samples: int | None = None,
+    seed: int = 1,
+    **montecarlo: Any,
 ) -> Design:
     """The cases of ``method`` over ``parameters`` (see the module docstring).
 
     The design's size is checked against the case limit (``CROSSCHECK_MAX_CASES``, default
-    :data:`~.limits.MAX_CASES`) before anything is generated.
+    :data:`~.limits.MAX_CASES`) before anything is generated.  ``montecarlo`` holds the
+    options of :func:`.draws.build_montecarlo` (``sampling``, ``block``).
     """
     if method not in METHODS:
         raise ScenarioError("--method", "method", method, f"must be one of {', '.join(METHODS)}")
-    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= MAX_SEED:
-        raise ScenarioError("--seed", "seed", seed, f"must be an integer in 0 … {MAX_SEED}")
+    check_seed(seed)
     parameters = tuple(parameters)
+    if method == "montecarlo":
+        from .draws import build_montecarlo
+
+        return build_montecarlo(parameters, samples, seed, **montecarlo)
+    if montecarlo:
+        raise ScenarioError(
+            "--sampling", "option", ", ".join(montecarlo), "only for --method montecarlo"
+        )
+    for p in parameters:
+        if p.spec.kind == "distribution":
+            raise ScenarioError(
+                SOURCE,
+                p.key,
+                p.spec.text,
+                f"a distribution is for --method montecarlo; {method} takes a list, a "
+                "range or a ±N% band",
+            )
     nominal = tuple(p.nominal for p in parameters)
     rows, roles, varied = [nominal], ["nominal"], [""]
     problem = None

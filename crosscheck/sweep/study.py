@@ -72,10 +72,17 @@ def make_design(
     method: str = "grid",
     samples: int | None = None,
     seed: int = 1,
+    **montecarlo,
 ) -> Design:
-    """Parse the ``--vary`` texts against ``scenario`` and build the design."""
+    """Parse the ``--vary`` texts against ``scenario`` and build the design
+    (``montecarlo``: ``sampling`` and ``block`` of a Monte Carlo design)."""
     parameters = [resolve(spec, scenario) for spec in parse_specs(vary)]
-    return build_design(method, parameters, samples, seed)
+    design = build_design(method, parameters, samples, seed, **montecarlo)
+    if method == "montecarlo":
+        from .draws import check_draws
+
+        check_draws(design, scenario)
+    return design
 
 
 def identity(scenario: Scenario, design: Design, metrics: Sequence[str]) -> dict:
