@@ -3,9 +3,13 @@
     crosscheck sweep SCENARIO --vary KEY=SPEC [--vary ...] [--method grid|oat|morris|sobol]
         [--samples N] [--backends lagrange,...] [--metrics ...] [--executor processes|dask]
         [--scheduler ADDRESS] [--workers N] [--timeout SECONDS] [--out DIR] [--resume]
+    crosscheck sweep SCENARIO --method montecarlo --vary KEY=DISTRIBUTION [--vary ...]
+        [--samples N] [--sampling random|lhs] [--lhs-block N] [--seed S]
+        [--until OUTPUT:PERCENTILE:HALFWIDTH] [--batch N] [--interval order|bootstrap] ...
 
 Writes DIR/results.parquet (one row per case and backend: parameters, metrics, status,
-error, wall time), DIR/summary.html with its figures in DIR/plots/, and DIR/indices.csv.
+error, wall time), DIR/summary.html with its figures in DIR/plots/, and DIR/indices.csv; a
+Monte Carlo study DIR/statistics.csv and the other tables of :mod:`.montecarlo`.
 """
 
 from __future__ import annotations
@@ -16,8 +20,12 @@ import sys
 
 from ..scenario import load_scenario
 from .design import DEFAULT_SAMPLES, METHODS
+from .draws import LHS_UNTIL_BLOCK, SAMPLINGS
 from .executor import EXECUTORS, ExecutorError, open_executor
+from .mcstats import DEFAULT_BATCH, DEFAULT_UNTIL_SAMPLES, INTERVALS
 from .outputs import DEFAULT_METRICS, METRICS, default_metrics
+
+_MONTECARLO_OPTIONS = ("sampling", "lhs_block", "until", "batch", "interval")
 
 __all__ = ["add_parser", "run"]
 
@@ -30,9 +38,11 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         description="Run a scenario over varied parameters with one or more backends, locally "
         "or on Dask; write DIR/results.parquet and DIR/summary.html.",
         epilog="SPEC: a list 0.05,0.06,0.07 | a range start:stop:count 0.05:0.08:7 | a band "
-        "around the scenario's value ±10% (or +-10%; ±10%:5 for 5 grid levels).  Metrics: "
-        + ", ".join(f"{k} ({m.unit})" for k, m in METRICS.items())
-        + ".",
+        "around the scenario's value ±10% (or +-10%; ±10%:5 for 5 grid levels) | for "
+        "montecarlo a distribution: normal(mean,sd), uniform(lo,hi), triangular(lo,mode,hi), "
+        "lognormal(median,sigma) (sigma: the standard deviation of ln x), "
+        "truncnormal(mean,sd,lo[,hi]) (the parent normal's mean and sd), or a band (uniform "
+        "over it).  Metrics: " + ", ".join(f"{k} ({m.unit})" for k, m in METRICS.items()) + ".",
     )
     p.add_argument("scenario", help="scenario TOML file (see models/)")
     p.add_argument(
@@ -55,7 +65,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         "--method",
         choices=METHODS,
         default="grid",
-        help="grid (default), oat (one at a time), morris, sobol",
+        help="grid (default), oat (one at a time), morris, sobol, montecarlo",
     )
     p.add_argument(
         "--samples",
@@ -64,9 +74,48 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         metavar="N",
         help=f"morris: trajectories (default {DEFAULT_SAMPLES['morris']}); sobol: "
         f"base samples, a power of 2, N·(D+2) cases (default "
-        f"{DEFAULT_SAMPLES['sobol']})",
+        f"{DEFAULT_SAMPLES['sobol']}); montecarlo: draws (default "
+        f"{DEFAULT_SAMPLES['montecarlo']}; with --until the most, default "
+        f"{DEFAULT_UNTIL_SAMPLES})",
     )
     p.add_argument("--seed", type=int, default=1, help="sampling seed (default 1)")
+    mc = p.add_argument_group("montecarlo")
+    mc.add_argument(
+        "--sampling",
+        choices=SAMPLINGS,
+        default=None,
+        help="plain random (default) or Latin hypercube draws",
+    )
+    mc.add_argument(
+        "--lhs-block",
+        type=int,
+        default=None,
+        metavar="N",
+        help="draws per Latin hypercube (default: all of them; with --until "
+        f"{LHS_UNTIL_BLOCK}); part of the draws, unlike --batch",
+    )
+    mc.add_argument(
+        "--until",
+        default=None,
+        metavar="OUTPUT:PERCENTILE:HALFWIDTH",
+        help="stop once that percentile's 95%% interval has a half-width at most HALFWIDTH "
+        "(in the output's unit, or relative with %%), e.g. opening_load:99.865:2%%",
+    )
+    mc.add_argument(
+        "--batch",
+        type=int,
+        default=None,
+        metavar="N",
+        help=f"with --until: cases run between checks (default {DEFAULT_BATCH}); the "
+        "result does not depend on it",
+    )
+    mc.add_argument(
+        "--interval",
+        choices=INTERVALS,
+        default=None,
+        help="percentile intervals from order statistics (default, distribution-free) or "
+        "a bootstrap seeded by --seed",
+    )
     p.add_argument("--backends", default="lagrange", help="comma-separated backend names")
     p.add_argument(
         "--metrics",
@@ -97,8 +146,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         type=int,
         default=None,
         metavar="CASES",
-        help="cases per task (default 1: each case is stored as soon as it "
-        "finishes; larger chunks lose their unfinished part on a kill)",
+        help="cases per task (default 1, montecarlo up to 10: each case is stored as soon "
+        "as it finishes; larger chunks lose their unfinished part on a kill)",
     )
     p.add_argument(
         "--timeout",
@@ -134,7 +183,14 @@ def run(args) -> int:
         raise UsageError(f"--chunk {args.chunk}: must be at least 1")
     if args.timeout is not None and not (math.isfinite(args.timeout) and args.timeout > 0):
         raise UsageError(f"--timeout {args.timeout!r}: must be a positive number of seconds")
+    if args.method != "montecarlo":
+        for name in _MONTECARLO_OPTIONS:
+            if getattr(args, name) is not None:
+                option = "--" + name.replace("_", "-")
+                raise UsageError(f"{option}: only for --method montecarlo")
     scenario = load_scenario(args.scenario, args.overrides)
+    if args.method == "montecarlo":
+        return _run_montecarlo(args, scenario)
     backends = _names(args.backends)
     metrics = list(default_metrics(scenario)) if args.metrics is None else _names(args.metrics)
     check_names(backends, metrics, scenario)
@@ -182,3 +238,98 @@ def run(args) -> int:
         first = res[res["status"] == "failed"].iloc[0]
         print(f"  first failure: case {first['case']} ({first['backend']}): {first['error']}")
     return EXIT_FAILED if failed == len(res) and len(res) else EXIT_OK
+
+
+def _run_montecarlo(args, scenario) -> int:
+    """``--method montecarlo``: draw, run, print the headline statistics."""
+    from ..errors import EXIT_FAILED, EXIT_OK, UsageError
+    from .mcstats import parse_until
+    from .montecarlo import run_montecarlo
+    from .outputs import montecarlo_metrics
+    from .runner import SweepError
+    from .store import StoreError, SweepStore
+    from .study import check_names, identity, make_design
+
+    if args.batch is not None and args.batch < 1:
+        raise UsageError(f"--batch {args.batch}: must be at least 1")
+    if args.batch is not None and args.until is None:
+        raise UsageError("--batch: only with --until (the cases run between two checks)")
+    until = parse_until(args.until, scenario) if args.until is not None else None
+    backends = _names(args.backends)
+    metrics = list(montecarlo_metrics(scenario)) if args.metrics is None else _names(args.metrics)
+    if until is not None and until.output not in metrics:
+        metrics.append(until.output)
+    check_names(backends, metrics, scenario)
+    samples = args.samples
+    if samples is None and until is not None:
+        samples = DEFAULT_UNTIL_SAMPLES
+    sampling = args.sampling or "random"
+    block = args.lhs_block
+    if block is None and sampling == "lhs" and until is not None:
+        block = LHS_UNTIL_BLOCK
+    design = make_design(
+        scenario, args.vary, "montecarlo", samples, args.seed, sampling=sampling, block=block
+    )
+    kind = args.executor or ("dask" if args.scheduler else "processes")
+    try:
+        SweepStore(args.out).check(identity(scenario, design, metrics), args.resume)
+        with open_executor(kind, args.workers, args.scheduler) as pool:
+            print(
+                f"montecarlo {scenario.meta.name}: {design.samples} draws"
+                + (f" at most, until {until.text}" if until else "")
+                + f" × {len(backends)} backend(s) on {pool.description} → {args.out}",
+                file=sys.stderr,
+            )
+            study = run_montecarlo(
+                scenario,
+                design,
+                args.out,
+                pool,
+                backends=backends,
+                metrics=metrics,
+                until=until,
+                batch=args.batch,
+                interval=args.interval or "order",
+                resume=args.resume,
+                chunk=args.chunk,
+                plots=not args.no_plots,
+                timeout=args.timeout,
+            )
+    except (ExecutorError, StoreError) as exc:
+        raise UsageError(str(exc)) from None
+    except SweepError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+    r, res = study.run, study.results
+    counts = res["status"].value_counts()
+    failed, na = int(counts.get("failed", 0)), int(counts.get("not applicable", 0))
+    print(
+        f"{len(res)} runs ({study.cases} draws and the nominal case × {len(backends)} "
+        f"backends): {len(res) - failed - na} ok, {failed} failed, {na} not applicable; "
+        f"this session {r.runs_computed} runs in {r.elapsed:.1f} s on {r.executor}: "
+        f"{r.runs_per_second:.2f} runs/s, {r.steady_runs_per_second:.2f} runs/s after the "
+        f"{r.startup:.1f} s start-up"
+        + (f"; skipped {r.runs_before} finished" if r.runs_before else "")
+    )
+    if study.stop is not None:
+        print(
+            f"  --until {study.stop.until.text}: "
+            + (f"met at {study.stop.cases} cases" if study.stop.met else "not met")
+        )
+    stats = study.statistics
+    for (output, backend), group in stats.groupby(["output", "backend"], sort=False):
+        if not group["n"].iloc[0]:
+            continue
+        cells = []
+        for _, row in group.iterrows():
+            if row["statistic"] in ("mean", "p50", "p99.865"):
+                cells.append(
+                    f"{row['statistic']} {row['estimate']:.6g} "
+                    f"[{row['lower']:.6g}, {row['upper']:.6g}]"
+                )
+        print(f"  {output} ({row['unit']}), {backend}: " + "; ".join(cells))
+    print(f"  {study.summary.parent / 'results.parquet'}, statistics.csv, {study.summary}")
+    for line in study.warnings:
+        print(f"warning: {line}", file=sys.stderr)
+    ok = len(res) - failed - na
+    return EXIT_FAILED if ok == 0 and len(res) else EXIT_OK

@@ -90,12 +90,15 @@ def run_sweep(
     progress: bool | None = None,
     on_part: Callable[[Path], None] | None = None,
     timeout: float | None = None,
+    record: bool = True,
 ) -> SweepRun:
     """Run every pending (case, backend) of ``design`` on ``pool``; rows go to ``store``.
 
     ``progress`` None shows the bar only on a terminal.  ``on_part`` is called with each
     part file written (the tests use it to interrupt a sweep).  ``timeout`` is each run's
-    time limit in seconds (None: none); a run past it is a failed row.
+    time limit in seconds (None: none); a run past it is a failed row.  ``record`` False
+    leaves the session out of ``sweep.json`` (a caller that runs a study in several calls
+    records one session for them).
     """
     from tqdm import tqdm
 
@@ -169,5 +172,6 @@ def run_sweep(
         startup,
         first_rows,
     )
-    store.record_session(run.as_dict())
+    if record:
+        store.record_session(run.as_dict())
     return run

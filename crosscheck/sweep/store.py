@@ -12,6 +12,8 @@ Layout of a sweep directory::
     DIR/results.parquet   the parts consolidated: one row per (case, backend), sorted
     DIR/summary.html, DIR/indices.csv, DIR/plots/*.png
                           the summary (:mod:`.summary`)
+    DIR/statistics.csv, DIR/agreement.csv, DIR/correlations.csv, DIR/convergence.csv
+                          a Monte Carlo study's statistics (:mod:`.mcstats`)
 
 ``--resume`` reads the parts, skips every (case, backend) pair already there (failed ones
 too: a failure is a result) and refuses a directory that holds a different sweep.
@@ -41,7 +43,16 @@ __all__ = ["SweepStore", "StoreError", "RESULT_TAIL", "OUTPUT_FILES", "identity_
 
 RESULT_TAIL = ("status", "error", "warnings", "wall_time", "worker")
 #: the files a sweep writes at the top of its directory (besides sweep.json, parts/, plots/)
-OUTPUT_FILES = ("design.parquet", "results.parquet", "summary.html", "indices.csv")
+OUTPUT_FILES = (
+    "design.parquet",
+    "results.parquet",
+    "summary.html",
+    "indices.csv",
+    "statistics.csv",
+    "agreement.csv",
+    "correlations.csv",
+    "convergence.csv",
+)
 PART_KEY = b"crosscheck_sweep"  # parquet key-value metadata: the sweep's digest
 
 
@@ -113,6 +124,7 @@ class SweepStore:
         self.design_path = self.dir / "design.parquet"
         self.digest: str | None = None  # of the sweep opened, which its parts carry
         self._seq = 0
+        self._read: dict[Path, pd.DataFrame] = {}  # parts read so far: they never change
 
     # ------------------------------------------------------------------ identity
     def manifest(self) -> dict[str, Any] | None:
@@ -221,6 +233,7 @@ class SweepStore:
             if (self.dir / rel).is_file()
         }
         self.digest = identity_digest(identity)
+        self._read.clear()
         manifest = {
             "identity": identity,
             "digest": self.digest,
@@ -230,13 +243,32 @@ class SweepStore:
         }
         try:
             self._write_manifest(manifest)
-            _atomic_parquet(design.reset_index(), self.design_path)
+            self.write_design(design)
         except OSError as exc:
             raise StoreError(
                 f"--out {self.dir}: cannot be written ({exc.strerror or exc})"
             ) from None
-        self.record_files([self.design_path])
         self._seq = len(self.part_files())
+
+    def write_design(self, design: pd.DataFrame) -> None:
+        """Write the cases (``design.parquet``, atomically) and record the file."""
+        _atomic_parquet(design.reset_index(), self.design_path)
+        self.record_files([self.design_path])
+
+    def read_design(self) -> pd.DataFrame | None:
+        """The stored cases (None when absent); StoreError when unreadable."""
+        import pyarrow as pa
+
+        if not self.design_path.is_file():
+            return None
+        try:
+            return pd.read_parquet(self.design_path)
+        except (OSError, ValueError, pa.ArrowException) as exc:
+            reason = (str(exc).strip().splitlines() or [type(exc).__name__])[0][:120]
+            raise StoreError(
+                f"{self.design_path}: corrupt or truncated ({reason}); it holds the study's "
+                "draws: restore it, or start the study afresh in another --out"
+            ) from None
 
     def _write_manifest(self, manifest: dict[str, Any]) -> None:
         atomic_write_text(self.manifest_path, json.dumps(to_jsonable(manifest), indent=2) + "\n")
@@ -247,6 +279,12 @@ class SweepStore:
         files = manifest.setdefault("files", {})
         for path in paths:
             files[Path(path).relative_to(self.dir).as_posix()] = _sha256(Path(path))
+        self._write_manifest(manifest)
+
+    def record_entry(self, name: str, value: Any) -> None:
+        """Set one top-level entry of ``sweep.json`` (a Monte Carlo study's stop, say)."""
+        manifest = self.manifest() or {}
+        manifest[name] = value
         self._write_manifest(manifest)
 
     def record_session(self, session: dict[str, Any]) -> None:
@@ -269,10 +307,12 @@ class SweepStore:
 
         frames = []
         for path in self.part_files():
-            try:
-                frames.append(pd.read_parquet(path))
-            except (OSError, ValueError, pa.ArrowException) as exc:
-                raise StoreError(_corrupt_part(path, exc)) from None
+            if path not in self._read:  # a part is written once, whole, and never changes
+                try:
+                    self._read[path] = pd.read_parquet(path)
+                except (OSError, ValueError, pa.ArrowException) as exc:
+                    raise StoreError(_corrupt_part(path, exc)) from None
+            frames.append(self._read[path])
         frames = [f for f in frames if len(f)]
         if not frames:
             return pd.DataFrame(columns=["case", "backend"])
@@ -285,10 +325,27 @@ class SweepStore:
         data = self.read_parts()
         return {(int(c), str(b)) for c, b in zip(data["case"], data["backend"], strict=True)}
 
-    def consolidate(self, keys: list[str], metrics: list[str]) -> pd.DataFrame:
-        """Gather the parts into ``results.parquet`` (atomically) and return the table."""
+    def consolidate(
+        self,
+        keys: list[str],
+        metrics: list[str],
+        last_case: int | None = None,
+        roles: pd.Series | None = None,
+    ) -> pd.DataFrame:
+        """Gather the parts into ``results.parquet`` (atomically) and return the table.
+
+        ``last_case``: only the cases up to it (a Monte Carlo study stopped by accuracy keeps
+        its later cases in the parts, not in the results).  ``roles``: the design's role of
+        each case (indexed by case), written as a column after ``case``.
+        """
         data = self.read_parts()
-        order = ["case", "backend", *keys, *metrics, *RESULT_TAIL]
+        if last_case is not None and len(data):
+            data = data[data["case"].astype(int) <= last_case].reset_index(drop=True)
+        head = ["case", "backend"]
+        if roles is not None:
+            data.insert(1, "role", roles.reindex(data["case"].astype(int)).to_numpy())
+            head = ["case", "role", "backend"]
+        order = [*head, *keys, *metrics, *RESULT_TAIL]
         for column in order:
             if column not in data.columns:
                 data[column] = pd.Series(dtype=float if column in metrics else object)

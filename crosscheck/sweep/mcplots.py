@@ -1,0 +1,219 @@
+"""Figures of a Monte Carlo study (matplotlib, Agg), PNG files; each returns its paths.
+
+- :func:`convergence`: each statistic (mean and percentiles) of each output and its 95 %
+  interval against the number of cases, every backend on the same axes: a sample is large
+  enough when the band has narrowed to what the user needs and the estimate has settled;
+- :func:`distributions`: per output, a histogram and the empirical CDF of every backend, the
+  percentiles marked and the nominal case's value dashed;
+- :func:`scatter`: per backend, each output against each drawn input, with Spearman's rank
+  correlation and its interval in the panel's title.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .mcstats import sample_values, stat_name
+from .outputs import METRICS
+from .plots import _grid, _save
+from .units import parameter_label
+from .worker import OK
+
+__all__ = ["convergence", "distributions", "scatter", "montecarlo_plots"]
+
+COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown")
+
+
+def _label(output: str) -> str:
+    m = METRICS[output]
+    return f"{m.label} ({'–' if m.unit == '1' else m.unit})"
+
+
+def _given(results: pd.DataFrame, backends: Sequence[str], output: str) -> list[str]:
+    return [b for b in backends if sample_values(results, b, output).notna().any()]
+
+
+def convergence(
+    table: pd.DataFrame,
+    backends: Sequence[str],
+    outputs: Sequence[str],
+    percentiles: Sequence[float],
+    out: Path,
+) -> list[Path]:
+    if table.empty:
+        return []
+    shown = [o for o in outputs if (table["output"] == o).any()]
+    statistics = ["mean", *(stat_name(p) for p in percentiles)]
+    fig, axes = _grid(len(shown) * len(statistics), len(statistics), w=3.6, h=2.7)
+    for i, output in enumerate(shown):
+        for j, statistic in enumerate(statistics):
+            ax = axes[i * len(statistics) + j]
+            for k, b in enumerate(backends):
+                t = table[
+                    (table["backend"] == b)
+                    & (table["output"] == output)
+                    & (table["statistic"] == statistic)
+                ]
+                if t.empty:
+                    continue
+                color = COLORS[k % len(COLORS)]
+                n = t["cases"].to_numpy(dtype=float)
+                lo = t["lower"].to_numpy(dtype=float)
+                hi = t["upper"].to_numpy(dtype=float)
+                est = t["estimate"].to_numpy(dtype=float)
+                closed = np.isfinite(lo) & np.isfinite(hi)
+                ax.fill_between(n, lo, hi, where=closed, color=color, alpha=0.2, lw=0)
+                ax.plot(n, est, "-", color=color, lw=1.2, label=b)
+                # an end without a bound: the other bound dashed, ▲ at the estimate
+                ax.plot(
+                    n, np.where(closed | ~np.isfinite(lo), np.nan, lo), "--", color=color, lw=0.8
+                )
+                ax.plot(
+                    n, np.where(closed | ~np.isfinite(hi), np.nan, hi), "--", color=color, lw=0.8
+                )
+                open_up = ~np.isfinite(hi)
+                if open_up.any():
+                    ax.plot(n[open_up], est[open_up], "^", ms=3, color=color)
+            ax.set_xscale("log")
+            ax.set_title(f"{output}: {statistic}", fontsize=8)
+            ax.set_xlabel("cases", fontsize=7)
+            ax.set_ylabel(_label(output), fontsize=7)
+            ax.tick_params(labelsize=7)
+    handles, labels = axes[0].get_legend_handles_labels()
+    if handles:
+        fig.legend(handles, labels, fontsize=7, loc="outside lower center", ncols=len(handles))
+    fig.suptitle(
+        "convergence: each estimate and its 95 % interval (band) against the number of "
+        "cases; where the interval has no upper bound yet, ▲ and its lower bound dashed",
+        fontsize=9,
+    )
+    return [_save(fig, out / "convergence.png")]
+
+
+def distributions(
+    results: pd.DataFrame,
+    statistics: pd.DataFrame,
+    backends: Sequence[str],
+    outputs: Sequence[str],
+    out: Path,
+) -> list[Path]:
+    shown = [o for o in outputs if _given(results, backends, o)]
+    if not shown:
+        return []
+    fig, axes = _grid(2 * len(shown), 2, w=5.0, h=3.0)
+    nominal = results[results["case"].astype(int) == 0].set_index("backend")
+    for i, output in enumerate(shown):
+        hist, ecdf = axes[2 * i], axes[2 * i + 1]
+        for k, b in enumerate(_given(results, backends, output)):
+            color = COLORS[k % len(COLORS)]
+            x = np.sort(sample_values(results, b, output).dropna().to_numpy())
+            x = x[np.isfinite(x)]
+            hist.hist(x, bins="auto", density=True, histtype="step", color=color, label=b)
+            ecdf.step(x, np.arange(1, len(x) + 1) / len(x), where="post", color=color, label=b)
+            s = statistics[
+                (statistics["backend"] == b)
+                & (statistics["output"] == output)
+                & statistics["percentile"].notna()
+            ]
+            for _, r in s.iterrows():
+                ecdf.plot([r["estimate"]], [r["percentile"] / 100.0], "o", ms=3, color=color)
+                if k == 0:
+                    ecdf.annotate(
+                        f"{r['percentile']:g}",
+                        (r["estimate"], r["percentile"] / 100),
+                        fontsize=6,
+                        xytext=(3, -8),
+                        textcoords="offset points",
+                    )
+            if b in nominal.index and np.isfinite(nominal.loc[b, output]):
+                for ax in (hist, ecdf):
+                    ax.axvline(nominal.loc[b, output], color=color, ls="--", lw=0.8)
+        hist.set_xlabel(_label(output), fontsize=8)
+        hist.set_ylabel("probability density", fontsize=8)
+        ecdf.set_xlabel(_label(output), fontsize=8)
+        ecdf.set_ylabel("fraction of cases ≤ x", fontsize=8)
+    handles, labels = axes[1].get_legend_handles_labels()
+    if handles:
+        fig.legend(handles, labels, fontsize=7, loc="outside lower center", ncols=len(handles))
+    fig.suptitle(
+        "histogram and empirical CDF of each output (dots: the percentiles; dashed: the "
+        "nominal case)",
+        fontsize=9,
+    )
+    return [_save(fig, out / "distributions.png")]
+
+
+def scatter(
+    results: pd.DataFrame,
+    correlations: pd.DataFrame,
+    keys: Sequence[str],
+    backend: str,
+    outputs: Sequence[str],
+    out: Path,
+) -> list[Path]:
+    shown = [o for o in outputs if _given(results, [backend], o)]
+    if not shown or not keys:
+        return []
+    rows = results[
+        (results["backend"] == backend)
+        & (results["case"].astype(int) >= 1)
+        & (results["status"] == OK)
+    ]
+    fig, axes = _grid(len(shown) * len(keys), len(keys), w=3.8, h=2.9)
+    for i, output in enumerate(shown):
+        for j, key in enumerate(keys):
+            ax = axes[i * len(keys) + j]
+            ax.plot(rows[key], rows[output], ".", ms=2, alpha=0.5, color="tab:blue")
+            c = correlations[
+                (correlations["backend"] == backend)
+                & (correlations["output"] == output)
+                & (correlations["parameter"] == key)
+            ]
+            if len(c) and np.isfinite(c["spearman"].iloc[0]):
+                r = c.iloc[0]
+                title = f"ρ = {r['spearman']:.3f} [{r['lower']:.3f}, {r['upper']:.3f}]"
+            else:
+                title = "ρ: –"
+            ax.set_title(title, fontsize=8)
+            ax.set_xlabel(parameter_label(key), fontsize=7)
+            ax.set_ylabel(_label(output), fontsize=7)
+            ax.tick_params(labelsize=7)
+    fig.suptitle(
+        f"each output against each input ({backend}), Spearman's rank correlation ρ with its "
+        "95 % interval",
+        fontsize=9,
+    )
+    return [_save(fig, out / f"scatter_{backend}.png")]
+
+
+def montecarlo_plots(
+    study,
+    backends: Sequence[str],
+    outputs: Sequence[str],
+    out: Path,
+    record: Callable[[list[Path]], None] | None = None,
+) -> list[Path]:
+    """Every figure of ``study`` (a :class:`~.montecarlo.MonteCarloStudy`) under ``out``;
+    ``record`` is called with each figure's paths as soon as they are written."""
+    percentiles = sorted(p for p in study.statistics["percentile"].dropna().unique())
+    jobs: list[Callable[[], list[Path]]] = [
+        lambda: convergence(study.convergence, backends, outputs, percentiles, out),
+        lambda: distributions(study.results, study.statistics, backends, outputs, out),
+    ]
+    for b in backends:
+        jobs.append(
+            lambda b=b: scatter(
+                study.results, study.correlations, study.design.keys, b, outputs, out
+            )
+        )
+    paths: list[Path] = []
+    for job in jobs:
+        written = job()
+        if record is not None and written:
+            record(written)
+        paths += written
+    return paths

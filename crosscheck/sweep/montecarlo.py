@@ -1,0 +1,288 @@
+"""A Monte Carlo study (``crosscheck sweep --method montecarlo``) on the sweep's machinery.
+
+The draws (:mod:`.draws`) are made once, in this process, and stored in ``design.parquet``;
+the runs go through the sweep's runner (:func:`.runner.run_sweep`: any executor, part files,
+``--resume``); the statistics (:mod:`.mcstats`) and the page (:mod:`.mcsummary`) read only
+the study's own tables.  With ``until`` the draws run in batches of ``batch`` cases, and
+after each batch the first n at which the criterion holds is looked for
+(:func:`.mcstats.stopping_point`); the estimate then rests on cases 1 … n whatever the batch
+size.  Cases a last batch ran beyond n stay in the parts (a later ``--resume`` with a tighter
+criterion uses them) but not in ``results.parquet`` or the statistics.
+
+Files, besides the sweep's (``sweep.json``, ``design.parquet``, ``parts/``):
+``results.parquet`` (one row per case and backend: case, role, backend, the draws, the
+outputs, status, error, warnings, wall time, worker), ``statistics.csv``,
+``agreement.csv`` (two or more backends), ``correlations.csv``, ``convergence.csv``,
+``summary.html`` and ``plots/*.png``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from ..scenario import Scenario
+from ..trajectory import atomic_write_text
+from .draws import MonteCarloDesign
+from .executor import Pool
+from .mcstats import (
+    DEFAULT_BATCH,
+    INTERVALS,
+    PERCENTILES,
+    Until,
+    agreement_table,
+    convergence_table,
+    correlation_table,
+    sample_values,
+    statistics_table,
+    stopping_point,
+)
+from .outputs import montecarlo_metrics
+from .runner import SweepError, SweepRun, run_sweep
+from .store import SweepStore
+
+__all__ = ["MonteCarloStudy", "Stop", "run_montecarlo"]
+
+
+@dataclass
+class Stop:
+    """How a study with ``--until`` ended: at ``cases`` with the criterion met (``met``), or
+    at the largest number of cases without it."""
+
+    until: Until
+    met: bool
+    cases: int
+    backends: dict[str, dict[str, float]] = field(default_factory=dict)
+
+    def as_dict(self, check_every: int) -> dict[str, Any]:
+        return {
+            "until": self.until.text,
+            "met": self.met,
+            "cases": self.cases,
+            "check_every": check_every,
+            "backends": self.backends,
+        }
+
+
+@dataclass
+class MonteCarloStudy:
+    design: MonteCarloDesign  # every draw stored (the estimate uses the first ``cases``)
+    cases: int  # draws in the estimate
+    run: SweepRun
+    results: pd.DataFrame  # one row per (case, backend), cases 0 … ``cases``
+    statistics: pd.DataFrame
+    agreement: pd.DataFrame
+    correlations: pd.DataFrame
+    convergence: pd.DataFrame
+    summary: Path | None
+    stop: Stop | None
+    warnings: list[str]
+
+
+def _contiguous(store: SweepStore, backends: Sequence[str], upto: int) -> int:
+    """The largest n ≤ ``upto`` such that cases 0 … n are finished for every backend."""
+    done = store.done()
+    n = -1
+    while n < upto and all((n + 1, b) in done for b in backends):
+        n += 1
+    return n
+
+
+def _combine(runs: list[SweepRun], total: int, before: int, pool: Pool) -> SweepRun:
+    computed = sum(r.runs_computed for r in runs)
+    first = next((r for r in runs if r.runs_computed), None)
+    return SweepRun(
+        total,
+        before,
+        computed,
+        sum(r.failed for r in runs),
+        sum(r.elapsed for r in runs),
+        sum(r.run_time for r in runs),
+        pool.workers,
+        pool.description,
+        first.startup if first else math.nan,
+        first.first_rows if first else 0,
+    )
+
+
+def run_montecarlo(
+    scenario: Scenario,
+    design: MonteCarloDesign,
+    out: str | Path,
+    pool: Pool,
+    *,
+    backends: Sequence[str] = ("lagrange",),
+    metrics: Sequence[str] | None = None,
+    until: Until | None = None,
+    batch: int | None = None,
+    interval: str = "order",
+    percentiles: Sequence[float] = PERCENTILES,
+    resume: bool = False,
+    chunk: int | None = None,
+    progress: bool | None = None,
+    plots: bool = True,
+    on_part: Callable[[Path], None] | None = None,
+    timeout: float | None = None,
+) -> MonteCarloStudy:
+    """Run the Monte Carlo ``design`` on ``pool`` into ``out`` (see the module docstring).
+
+    ``metrics`` None: :func:`~.outputs.montecarlo_metrics` of the scenario; the output of
+    ``until`` is added when missing.  ``interval``: ``order`` or ``bootstrap``
+    (:mod:`.mcstats`).  ``chunk`` None: up to 10 cases per task.
+    """
+    from .study import check_names, identity
+
+    if interval not in INTERVALS:
+        raise ValueError(f"interval must be one of {', '.join(INTERVALS)}")
+    backends = list(backends)
+    metrics = list(montecarlo_metrics(scenario) if metrics is None else metrics)
+    if until is not None and until.output not in metrics:
+        metrics.append(until.output)
+    percentiles = sorted(set(percentiles) | ({until.percentile} if until is not None else set()))
+    check_names(backends, metrics, scenario)
+    store = SweepStore(out)
+    ident = identity(scenario, design, metrics)
+    store.check(ident, resume)
+    stored = store.read_design() if resume else None
+    full = design.with_stored(stored) if stored is not None else design
+    store.open(ident, full.cases, backends, resume)
+    limit = int(design.samples)
+    batch = batch or (DEFAULT_BATCH if until is not None else limit)
+    size = chunk or max(1, min(10, math.ceil(limit / (pool.workers * 8))))
+    total = (limit + 1) * len(backends)
+    before = len({(c, b) for c, b in store.done() if c <= limit and b in backends})
+    runs: list[SweepRun] = []
+    stop: Stop | None = None
+    checked, previous = 0, None
+    try:
+        while True:
+            done = _contiguous(store, backends, limit)
+            if done == previous:  # a batch that finished nothing: never loop on it
+                raise SweepError(f"no progress past case {done}; continue with --resume")
+            previous = done
+            if until is not None and done > checked:
+                results = store.read_parts()
+                if runs and not any(
+                    sample_values(results, b, until.output).notna().any() for b in backends
+                ):
+                    raise SweepError(
+                        f"--until {until.text}: no backend gives {until.output} in the "
+                        "first cases (every value NaN or failed); nothing to stop on"
+                    )
+                found = stopping_point(
+                    results, backends, until, interval, design.seed, checked, done
+                )
+                checked = done
+                if found is not None:
+                    stop = Stop(until, True, found[0], found[1])
+                    break
+            if done >= limit:
+                break
+            target = limit if until is None else min(limit, (max(done, 0) // batch + 1) * batch)
+            runs.append(
+                run_sweep(
+                    full.prefix(target),
+                    scenario,
+                    backends,
+                    metrics,
+                    store,
+                    pool,
+                    chunk=size,
+                    progress=progress,
+                    on_part=on_part,
+                    timeout=timeout,
+                    record=False,
+                )
+            )
+    finally:
+        if runs:
+            store.record_session(_combine(runs, total, before, pool).as_dict())
+    cases = stop.cases if stop is not None else limit
+    if until is not None and stop is None:
+        stop = Stop(until, False, cases)
+    run = _combine(runs, total, before, pool)
+    results = store.consolidate(full.keys, metrics, last_case=cases, roles=full.cases["role"])
+    return _finish(
+        store,
+        full,
+        cases,
+        run,
+        results,
+        backends,
+        metrics,
+        scenario,
+        stop,
+        interval,
+        percentiles,
+        plots,
+    )
+
+
+def _finish(
+    store: SweepStore,
+    design: MonteCarloDesign,
+    cases: int,
+    run: SweepRun,
+    results: pd.DataFrame,
+    backends: list[str],
+    metrics: list[str],
+    scenario: Scenario,
+    stop: Stop | None,
+    interval: str,
+    percentiles: Sequence[float],
+    plots: bool,
+) -> MonteCarloStudy:
+    from .mcstats import CHECK_EVERY
+    from .mcsummary import study_warnings, write_montecarlo_report
+
+    seed = design.seed
+    statistics = statistics_table(results, backends, metrics, percentiles, interval, seed)
+    agreement = agreement_table(statistics)
+    correlations = correlation_table(results, design.keys, backends, metrics)
+    convergence = convergence_table(results, backends, metrics, percentiles, interval, seed)
+    tables = {
+        "statistics.csv": statistics,
+        "agreement.csv": agreement,
+        "correlations.csv": correlations,
+        "convergence.csv": convergence,
+    }
+    for name, table in tables.items():
+        if name == "agreement.csv" and table.empty:
+            continue
+        atomic_write_text(store.dir / name, table.to_csv(index=False))
+        store.record_files([store.dir / name])
+    record = {"cases": cases, "interval": interval, "percentiles": list(percentiles)}
+    if stop is not None:
+        record["stop"] = stop.as_dict(CHECK_EVERY[interval])
+    store.record_entry("montecarlo", record)
+    manifest = store.manifest() or {}
+    study = MonteCarloStudy(
+        design.prefix(cases),
+        cases,
+        run,
+        results,
+        statistics,
+        agreement,
+        correlations,
+        convergence,
+        None,
+        stop,
+        [],
+    )
+    study.warnings = study_warnings(study, backends)
+    study.summary = write_montecarlo_report(
+        store.dir,
+        study,
+        backends,
+        metrics,
+        scenario,
+        manifest.get("sessions", []),
+        plots=plots,
+        record=store.record_files,
+    )
+    return study
