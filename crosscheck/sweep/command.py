@@ -23,7 +23,7 @@ from .design import DEFAULT_SAMPLES, METHODS
 from .draws import LHS_UNTIL_BLOCK, SAMPLINGS
 from .executor import EXECUTORS, ExecutorError, open_executor
 from .mcstats import DEFAULT_BATCH, DEFAULT_UNTIL_SAMPLES, INTERVALS
-from .outputs import DEFAULT_METRICS, METRICS, default_metrics
+from .outputs import DEFAULT_METRICS, METRICS, MONTECARLO_METRICS, default_metrics
 
 _MONTECARLO_OPTIONS = ("sampling", "lhs_block", "until", "batch", "interval")
 
@@ -121,7 +121,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         "--metrics",
         default=None,
         help=f"comma-separated metrics (default: {','.join(DEFAULT_METRICS)}; without "
-        "v_design for a scenario with no [design] table)",
+        "v_design for a scenario with no [design] table; montecarlo: those of "
+        f"{','.join(MONTECARLO_METRICS)} the scenario gives, peak_tension only without "
+        "an opening load)",
     )
     p.add_argument(
         "--executor",
@@ -224,9 +226,12 @@ def run(args) -> int:
         return EXIT_FAILED
     r, res = study.run, study.results
     failed = int((res["status"] == "failed").sum())
+    na = int((res["status"] == "not applicable").sum())
     print(
-        f"{len(res)} runs ({n_cases} cases × {len(backends)} backends): {len(res) - failed} "
-        f"ok, {failed} failed; this session {r.runs_computed} runs in {r.elapsed:.1f} s on "
+        f"{len(res)} runs ({n_cases} cases × {len(backends)} backends): "
+        f"{len(res) - failed - na} ok, {failed} failed"
+        + (f", {na} not applicable" if na else "")
+        + f"; this session {r.runs_computed} runs in {r.elapsed:.1f} s on "
         f"{r.executor}: {r.runs_per_second:.2f} runs/s, {r.steady_runs_per_second:.2f} "
         f"runs/s after the {r.startup:.1f} s start-up (workers, compilation)"
         + (f"; skipped {r.runs_before} finished" if r.runs_before else "")
