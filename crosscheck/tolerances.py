@@ -313,10 +313,9 @@ EXTENSION_AGREEMENT = MappingProxyType(
             # the targets; measured 1.2e-10 m, 3.4e-14, loads 1.5e-14
             "symbolic": {"position_m": 1e-4, "tension_rel_peak": 1e-4, "load_rel_peak": 1e-4},
             "point-mass": {"position_m": 2.0},
-            # (3.1e-6 m, 3.5e-6); the opening load (5.7e-3): mujoco's is the left limit at the
-            # end of the filling, where the load peaks and then drops; lagrange's fine series
-            # samples it 11 µs before (a 2000-sample grid), where it is 0.57 % lower
-            "mujoco": {"position_m": 1e-5, "tension_rel_peak": 1e-5, "load_rel_peak": 1e-2},
+            # (3.1e-6 m, 3.5e-6); the opening load, the left limit at the end of the filling in
+            # both, 3.8e-5
+            "mujoco": {"position_m": 1e-5, "tension_rel_peak": 1e-5, "load_rel_peak": 2e-4},
         },
         "zhu_liu_2009_opening": {
             "newton": {
