@@ -127,6 +127,13 @@ BACKEND_CHECKS = MappingProxyType(
                 "oblique_angle_rad": 1.5e-4,  # φp, φc in an oblique descent at 0.5 ms (5.8e-5 rad)
                 "impulse_check_rel": 1e-9,  # | |T| − impulse/h | relative to the peak (1.4e-14)
                 "riser_drift_m": 1e-6,  # max | |A − C| − lc | (8e-10 m)
+                # MODEL.md §10, short runs: a 1e6 N/m riser (opening case, 0.1 s, a coarse
+                # opening window) after the window, against lagrange (1.7e-4; 2.1e-3 m)
+                "stiff_tension_rel_peak": 5e-4,
+                "stiff_position_m": 6e-3,
+                # a strong gust's effect on the tension (gust − calm) against lagrange's, of
+                # its largest value (6.7e-4; 1.0e-2 without the wind's ∂w/∂t)
+                "gust_tension_effect_rel": 2e-3,
             }
         ),
         "exudyn": MappingProxyType(
@@ -232,7 +239,21 @@ EXTENSION_VERIFICATION = MappingProxyType(
         "symbolic": {},
         "exudyn": {},
         "exudyn-tree": {},
-        "pymunk": {},
+        # first order, fixed steps refined over the opening window (the defaults); measured:
+        "pymunk": {
+            "opening_speed": 5e-6,  # 1.6e-6
+            "opening_tension": 2.5e-4,  # 7.7e-5 (step averages, interpolated to the samples)
+            "quadrature_speed": 5e-6,  # 1.6e-6
+            "quadrature_tension": 2e-4,  # 6.5e-5
+            "snatch_peak": 2e-6,  # 5.4e-7 (the snatch load itself 5.0e-7), ω h = 0.002
+            "snatch_half_period": 5e-7,  # 1.7e-7
+            # roundoff (x ≈ 18 km), amplified in the tension by the 1/h of its recovery
+            "galilean_position_m": 3e-10,  # 8.4e-11
+            "galilean_tension": 2e-6,  # 5.2e-7
+            # no ladder_rigid_tension: the elastic and rigid runs take different steps (ω h
+            # caps the elastic one), so their difference is pymunk's first-order step error
+            # (~1e-3 of the peak), not the O(1/k) of the model
+        },
     }
 )
 
@@ -246,6 +267,10 @@ EXTENSION_AGREEMENT = MappingProxyType(
         "zhu_liu_2009_inflation": {
             "newton": {"position_m": 1e-4, "tension_rel_peak": 1e-4, "load_rel_peak": 1e-4},
             "point-mass": {"position_m": 2.0},
+            # pymunk at its defaults (issue targets 0.5 m, 2 %); measured 0.065 m, 6.8e-4; the
+            # opening load (a jump at t_f) 5.7e-3, most of it lagrange's: its fine series
+            # (19 µs) finds T(t_f−) 0.57 % low, pymunk's (12 µs step midpoints) 2e-5 low
+            "pymunk": {"position_m": 0.2, "tension_rel_peak": 2e-3, "load_rel_peak": 0.015},
         },
         "zhu_liu_2009_opening": {
             "newton": {
@@ -254,10 +279,19 @@ EXTENSION_AGREEMENT = MappingProxyType(
                 "riser_length_m": 1e-6,
                 "load_rel_peak": 1e-4,
             },
+            # pymunk at its defaults (1 ms after the opening window, ω h = 0.58 for k = 5e4):
+            # measured 0.064 m, 1.7e-3, 7.7e-5 m, snatch and opening loads 2.2e-4, 8.8e-5
+            "pymunk": {
+                "position_m": 0.2,
+                "tension_rel_peak": 5e-3,
+                "riser_length_m": 2.5e-4,
+                "load_rel_peak": 1e-3,
+            },
         },
         "zhu_liu_2009_wind": {
             "newton": {"position_m": 1e-4, "tension_rel_peak": 1e-4},
             "point-mass": {"position_m": 2.0},
+            "pymunk": {"position_m": 0.2, "tension_rel_peak": 2e-3},  # 0.068 m, 7.5e-4
         },
     }
 )
