@@ -86,7 +86,7 @@ def convergence(label: str, extra: list[str]) -> None:
     prev = None
     for h in STEPS:
         try:
-            e = errors(pymunk(COARSE + extra, step=h), ref)
+            e = errors(pymunk(COARSE + extra, step_size=h), ref)
         except BackendError as exc:
             print(f"| {h * 1e3:g} | diverged: {exc} | | | | | |")
             prev = None
@@ -101,7 +101,7 @@ def convergence(label: str, extra: list[str]) -> None:
 
 
 def default_step() -> None:
-    h = get_backend("pymunk").Settings().step
+    h = get_backend("pymunk").Settings().step_size
     on, off = pymunk([]), pymunk(NO_APPARENT_MASS)
     ref_on = lagrange(["simulation.output_step=0.0005"])
     ref_off = lagrange(["simulation.output_step=0.0005"] + NO_APPARENT_MASS)
