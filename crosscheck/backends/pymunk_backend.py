@@ -173,7 +173,7 @@ class PymunkSettings(BackendSettings):
 
     step_field = "step_size"
 
-    step_size: float = 1.0e-3  # s; fixed step, must divide simulation.output_step (or exceed it)
+    step_size: float = 1.0e-3  # s; fixed step, divides simulation.output_step (or is cut to it)
     iterations: int = 10  # pymunk's impulse-solver iterations (one joint: the first is exact)
     error_bias: float = 0.0  # riser-length error left after 1 s (pymunk's); 0: all, each step
     max_drift: float = DRIFT_LIMIT["pymunk"]  # m; a larger | |A − C| − lc | is a divergence

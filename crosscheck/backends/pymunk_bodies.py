@@ -21,7 +21,7 @@ from ..physics.loads import parachute_loads, projectile_loads
 from ..physics.riser import elastic_tension
 from ..physics.wind import wind
 
-LOAD_TIME = 0.5  # the external loads of a step at its end minus this fraction of it
+LOAD_TIME = 0.5  # the loads' explicit time: the step's end less this fraction of it (midpoint)
 SNAP = 1e-9  # a breakpoint within this fraction of a step of a step end is that step end
 
 
@@ -113,6 +113,8 @@ def riser_state(s, lp: float, lb: float) -> tuple[float, float, float, float]:
     ddx = s[9] + lb * s[11] * sb - s[3] + lp * s[5] * sp
     ddy = s[10] - lb * s[11] * cb - s[4] - lp * s[5] * cp
     d = math.hypot(dx, dy)
+    if d == 0.0:  # A on C: no direction (the closing check stops the run)
+        return 0.0, 0.0, 0.0, 0.0
     ex, ey = dx / d, dy / d
     return d, ex * ddx + ey * ddy, ex, ey
 
@@ -180,7 +182,7 @@ class ParachuteLoads:
         self.p, self.riser = p, riser
         self.mp, self.jp, self.g = p[P.MP], p[P.JP], p[P.G]
         self.windy = p[P.WIND_PROFILE] != P.NO_WIND
-        self.t = self.t_start = t0  # s: the step's end (the loads' time) and its start
+        self.t = self.t_start = self.t_load = t0  # s: the step's end, start, loads' time
         self.a_f = 0.0  # the apparent mass folded into pymunk's mass for the current step
         self.end = (0.0, 0.0, 0.0)  # (a11, a22, a66) at the step's end, at its new altitude
         self.begin = (0.0, 0.0, 0.0)  # (a11, a22, a66) at the step's start, same altitude
@@ -246,14 +248,11 @@ class ParachuteLoads:
         """The step's force and moment that do not depend on its end velocity, and what the
         rest needs: (fx, fy, mz, ΔM_a at the end, c, s) with c, s = cos φ, sin φ."""
         p, a_f = self.p, self.a_f
-        theta = body.angle
-        vx, vy = body.velocity
-        y = body.position.y
-        phi = -theta
-        fx, fy, mz = parachute_loads(self.t_load, y, vx, vy, phi, p)
+        phi = -body.angle  # the new attitude; the velocity is still the step's start's
+        th0, v0x, v0y, om0 = self.start
+        fx, fy, mz = parachute_loads(self.t_load, body.position.y, v0x, v0y, phi, p)
         fy += a_f * self.g  # the folded apparent mass has no weight
         (a11, a22, a66), (b11, b22, b66) = self.end, self.begin
-        th0, v0x, v0y, om0 = self.start
         # the start's momentum of the relative flow beyond pymunk's a_f v:
         # M_a(t₀, ϑ₀)(v₀ − w₀) − a_f v₀; its end counterpart is subtracted in __call__
         sxx, sxy, syy = inertial_matrix(-th0, b11 - a_f, b22 - a_f)
