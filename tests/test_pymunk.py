@@ -381,7 +381,8 @@ def test_the_momentum_difference_carries_the_growing_apparent_mass(monkeypatch):
 
 def test_the_loads_time_is_the_step_midpoint(monkeypatch):
     """The canopy's growing area at the step's midpoint (where the step-average tension is
-    attributed); at its end, the closed-form opening is 10 to 80 times less accurate."""
+    attributed); at its end, the closed-form opening is 9 (speed) and 40 (tension) times
+    less accurate."""
     speed, tension = _closed_form_error("inflation_closed_form")
     monkeypatch.setattr(bodies, "LOAD_TIME", 0.0)
     speed_end, tension_end = _closed_form_error("inflation_closed_form")

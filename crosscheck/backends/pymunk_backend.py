@@ -27,9 +27,10 @@ For the paper's case at deployment (309 m/s) that is ω ≈ 700 rad/s and h < 2.
 - The loads' time.  A step's loads (x_k, v_{k−1}) give its impulse h·F, which is what the
   step averages; their explicit time dependence (the canopy's area, a gust) is evaluated at
   the step's midpoint t_{k−1} + h/2, where the step-average tension is attributed too.  At
-  the step's end instead, the closed-form opening (MODEL.md §10.1) is 10× less accurate in
-  speed and 80× in tension (4.2e-5 and 9e-3 against 3.8e-6 and 1.1e-4).  The apparent mass
-  and the wind of the momentum difference below belong to the step's ends.
+  the step's end (or its start) instead, the closed-form opening (MODEL.md §10.1) is 9×
+  less accurate in speed and 40× in tension (1.4e-5 and 3.0e-3 against 1.6e-6 and 7.7e-5 at
+  the default steps).  The apparent mass and the wind of the momentum difference below
+  belong to the step's ends.
 - The steps.  ``step_size`` h (1 ms), or the output step where that is shorter; it must divide
   ``simulation.output_step``.  With an [inflation] table or an elastic riser, the whole
   output intervals of the opening window (:func:`crosscheck.events.opening_window`: five
