@@ -338,9 +338,8 @@ EXTENSION_AGREEMENT = MappingProxyType(
             # both, 3.8e-5
             "mujoco": {"position_m": 1e-5, "tension_rel_peak": 1e-5, "load_rel_peak": 2e-4},
             # pymunk at its defaults (issue targets 0.5 m, 2 %); measured 0.065 m, 6.8e-4; the
-            # opening load (a jump at t_f) 5.7e-3, most of it lagrange's: its fine series
-            # (19 µs) finds T(t_f−) 0.57 % low, pymunk's (12 µs step midpoints) 2e-5 low
-            "pymunk": {"position_m": 0.2, "tension_rel_peak": 2e-3, "load_rel_peak": 0.015},
+            # opening load (a jump at t_f, both sides taking its left limit) 3.4e-5
+            "pymunk": {"position_m": 0.2, "tension_rel_peak": 2e-3, "load_rel_peak": 2e-4},
         },
         "zhu_liu_2009_opening": {
             "newton": {
