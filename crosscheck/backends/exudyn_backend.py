@@ -1,26 +1,33 @@
-"""``exudyn``: the two bodies in maximal coordinates, the riser as an Exudyn constraint.
+"""``exudyn``: the two bodies in maximal coordinates, the riser as an Exudyn connector.
 
-MODEL.md §6.  P and B are ``NodeRigidBody2D`` + ``ObjectRigidBody2D`` with their physical mass
-and inertia; the engine applies their weight (``LoadMassProportional``).  The riser is an
-``ObjectConnectorDistance`` between body markers at C and A (``riser = "distance"``, the
-default) or a massless link body pinned by two ``ObjectJointRevolute2D`` (``"revolute"``).
+MODEL.md §6, §10.  P and B are ``NodeRigidBody2D`` + ``ObjectRigidBody2D`` with their physical
+mass and inertia; the engine applies their weight (``LoadMassProportional``).  The riser:
+
+- rigid: an ``ObjectConnectorDistance`` between body markers at C and A (``riser =
+  "distance"``, the default) or a massless link body pinned by two ``ObjectJointRevolute2D``
+  (``"revolute"``); its tension is the constraint's force, positive in tension (MODEL.md §4);
+- elastic (MODEL.md §10.2): an ``ObjectConnectorSpringDamper`` between the same markers whose
+  force user function is the shared tension-only law
+  (:func:`~crosscheck.physics.riser.elastic_tension`), +T·ê on P at C and −T·ê on B at A,
+  ê = (A − C)/|A − C|; no constraint.  The tension of a sample is the law at its state.
 
 Everything else comes from the shared physics through one ``ObjectGenericODE2`` on the two
-body nodes (Kirchhoff's form of T, MODEL.md §2):
-- its mass-matrix user function adds the apparent mass M_a(ϑp) = a11 e eᵀ + a22 n nᵀ to P's
-  translation and a66 to its rotation, with a11, a22, a66 at the density of P's current
-  altitude, treated as constants;
-- its force user function returns the loads without weight (aero, apparent-mass weight), the
-  velocity force −ϑ̇p (dM_a/dϑ) v_p and the Munk moment ½ v_pᵀ (dM_a/dϑ) v_p.
+body nodes (Kirchhoff's form of T, MODEL.md §2, §10.1, §10.3):
+- its mass-matrix user function adds the current apparent mass M_a(ϑp) = a11 e eᵀ + a22 n nᵀ
+  to P's translation and a66 to its rotation (the inflating canopy's, at time t), with a11,
+  a22, a66 at the density of P's current altitude, treated as constants;
+- its force user function returns the loads without weight (aero on the current area with
+  the air-relative velocity, apparent-mass weight) and the Kirchhoff terms: −Ṁ_a·u with the
+  inflation's ∂M_a/∂t, the wind's terms and the Munk moment of the relative flow.
 
-Exudyn's rotation coordinate ϑ is counter-clockwise, the model's φ clockwise: ϑ = −φ, so
-e = (cos ϑ, sin ϑ), n = (−sin ϑ, cos ϑ), dM_a/dϑ = (a11 − a22)(e nᵀ + n eᵀ), and the Munk
-moment (a11 − a22)(v·e)(v·n) is counter-clockwise (MODEL.md's (a22 − a11)(v·e)(v·n) on φ).
+Every user function gets Exudyn's time t (the scenario's clock) and passes it on.  Exudyn's
+rotation coordinate ϑ is counter-clockwise, the model's φ clockwise: ϑ = −φ (the kernels in
+:mod:`.exudyn_kernels` convert).
 
-The integrator is Exudyn's implicit generalized-α (index 3): its explicit solvers reject
-constraints.  The riser tension is the constraint's force, positive in tension (MODEL.md §4).
-Sampling at exact output times, the exact stop and the failure checks are in
-:mod:`.exudyn_driver`, shared with ``exudyn-tree`` (:mod:`.exudyn_tree`).
+The integrator is Exudyn's implicit generalized-α (index 3 with the rigid riser): its
+explicit solvers reject constraints.  Fixed steps: :mod:`.exudyn_driver` puts step ends on
+the samples, the fine series over the opening and the breakpoints, locates the riser's
+switches inside a step and the exact stop; it is shared with ``exudyn-tree``.
 """
 
 from __future__ import annotations
@@ -30,16 +37,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import BackendError
 from ..physics import params as P
 from ..physics.geometry import minimal_from_maximal
 from ..tolerances import DRIFT_LIMIT, ENERGY_RESIDUAL_LIMIT
 from .base import Backend, BackendSettings, Capability, RawSolution
 from .exudyn_driver import (
+    Driver,
     Limits,
-    descend,
+    Resolution,
+    energy_ceiling,
     engine_version,
     import_exudyn,
-    kinetic_energy_ceiling,
     simulation_settings,
 )
 from .exudyn_kernels import (
@@ -48,6 +57,8 @@ from .exudyn_kernels import (
     body_forces_of,
     body_jacobian,
     body_probe,
+    body_tension,
+    riser_law,
 )
 
 RISERS = ("distance", "revolute")
@@ -58,22 +69,39 @@ RISERS = ("distance", "revolute")
 class ExudynSettings(BackendSettings):
     """Numerical settings of ``exudyn`` (generalized-α, Newton).
 
-    ``step_size`` is the largest step (s); the step used is output_step / k with k the
-    smallest whole number that does not exceed it, so that every sample is a step end.
-    Defaults, on the paper case: 2.5 ms keeps B's position within 2e-4 m of lagrange (the
-    method is second order) and a factor 2 from the step at which Newton fails in the
+    ``step_size`` is the largest step (s); between two samples the step is output_step / k
+    with k the smallest whole number that keeps within it, so that every sample is a step
+    end.  Defaults, on the paper case: 2.5 ms keeps B's position within 2e-4 m of lagrange
+    (the method is second order) and a factor 2 from the step at which Newton fails in the
     deployment shock (5 ms); with the Jacobian renewed every step (by compiled differences of
     the shared loads) one Newton iteration per step meets the relative tolerance 1e-6, which
     is what makes the run cheap: the time goes into the Python user-function calls.
+
+    MODEL.md §10: ``opening_step`` bounds the step over the opening window (the fine series'
+    times, :func:`crosscheck.events.opening_window`, are step ends there as well: 2000 of them,
+    19 µs apart on the paper's inflation case, whose filling lasts 3.6 ms); with an elastic
+    riser the step is at most 2π/(ω·``riser_steps_per_period``) (ω = √(k/μ), the riser's
+    axial mode) until ``riser_decay`` time constants 2μ/c of its damping after the opening
+    window (for the whole descent without damping).  Generalized-α is unconditionally stable:
+    after that the axial mode of a stiff riser is left to its numerical damping (ρ∞).  The
+    method's phase error, (ωh)²/12 per radian, sets the defaults: 200 steps per period keep the
+    tension within 7e-4 of its peak of lagrange's at k = 1e6 N/m on the opening case, and
+    ``opening_step`` 25 µs the undamped snatch within 7e-6 of its analytic curve.  With the
+    elastic riser there is no constraint, and ``elastic_spectral_radius`` (ρ∞ = 0.99) keeps
+    the method's numerical damping of the snatch small (ρ∞ = 0.9 loses 4e-5 of its energy).
     """
 
     step_size: float = 2.5e-3
     spectral_radius: float = 0.9  # ρ∞ of generalized-α; < 1 for the index-3 constraint
+    elastic_spectral_radius: float = 0.99  # ρ∞ with the elastic riser (no constraint)
     riser: str = "distance"  # "distance" (ObjectConnectorDistance) | "revolute" (massless link)
     newton_relative_tolerance: float = 1e-6
     newton_absolute_tolerance: float = 1e-10
     newton_max_iterations: int = 25
     jacobian_every_step: bool = True  # False: Exudyn's modified Newton keeps a Jacobian longer
+    opening_step: float = 2.5e-5  # s, the largest step over the opening window
+    riser_steps_per_period: float = 200.0  # steps per axial period while the transient lasts
+    riser_decay: float = 9.0  # time constants of the riser's damping resolved after the opening
     max_drift: float = DRIFT_LIMIT["exudyn"]  # m; a riser drift beyond this is a failure
     max_energy_residual: float = ENERGY_RESIDUAL_LIMIT["exudyn"]
     step_field = "step_size"
@@ -83,6 +111,9 @@ class ExudynSettings(BackendSettings):
             "step_size",
             "newton_relative_tolerance",
             "newton_absolute_tolerance",
+            "opening_step",
+            "riser_steps_per_period",
+            "riser_decay",
             "max_drift",
             "max_energy_residual",
         )
@@ -90,6 +121,8 @@ class ExudynSettings(BackendSettings):
             return problem
         if not 0.0 <= self.spectral_radius < 1.0:
             return "spectral_radius", "must lie in [0, 1) for the index-3 riser constraint"
+        if not 0.0 <= self.elastic_spectral_radius <= 1.0:
+            return "elastic_spectral_radius", "must lie in [0, 1]"
         if self.riser not in RISERS:
             return "riser", f"must be one of {', '.join(RISERS)}"
         if self.newton_max_iterations < 1:
@@ -98,7 +131,9 @@ class ExudynSettings(BackendSettings):
 
 
 class _BodyModel:
-    """The assembled maximal-coordinate system and how to read it (see :func:`descend`)."""
+    """The assembled maximal-coordinate system and how to read it (see :class:`.Driver`)."""
+
+    tension_column = 12  # in a sample row: q (6), v (6), tension
 
     def __init__(self, exu, start, p: np.ndarray, settings: ExudynSettings):
         from exudyn.itemInterface import (
@@ -107,6 +142,7 @@ class _BodyModel:
             MarkerBodyPosition,
             NodeRigidBody2D,
             ObjectConnectorDistance,
+            ObjectConnectorSpringDamper,
             ObjectGenericODE2,
             ObjectJointRevolute2D,
             ObjectRigidBody2D,
@@ -114,6 +150,9 @@ class _BodyModel:
         )
 
         self.exu, self.p = exu, p
+        self.p_run = p.copy()  # what the user functions read; the driver sets it per run
+        p_run = self.p_run
+        self.elastic = p[P.ELASTIC] != 0.0
         self.revolute = settings.riser == "revolute"
         self.system = exu.SystemContainer()
         mbs = self.mbs = self.system.AddSystem()
@@ -143,7 +182,23 @@ class _BodyModel:
             )
         m_c = mbs.AddMarker(MarkerBodyPosition(bodyNumber=o_p, localPosition=[lp, 0.0, 0.0]))
         m_a = mbs.AddMarker(MarkerBodyPosition(bodyNumber=o_b, localPosition=[-lb, 0.0, 0.0]))
-        if self.revolute:
+        self.sensor = None
+        if self.elastic:
+
+            def law(mbs, t, item, stretch, rate, stiffness, damping, force):
+                return riser_law(stretch, rate, p_run)
+
+            # stiffness and damping only feed Exudyn's connector Jacobian (the taut branch's)
+            mbs.AddObject(
+                ObjectConnectorSpringDamper(
+                    markerNumbers=[m_c, m_a],
+                    referenceLength=lc,
+                    stiffness=p[P.RISER_K],
+                    damping=p[P.RISER_C],
+                    springForceUserFunction=law,
+                )
+            )
+        elif self.revolute:
             xc, yc = q[0] + lp * math.cos(q[2]), q[1] - lp * math.sin(q[2])
             n_l = node(
                 xc,
@@ -158,20 +213,18 @@ class _BodyModel:
             m_l0 = mbs.AddMarker(MarkerBodyPosition(bodyNumber=o_l, localPosition=[0, 0, 0]))
             m_l1 = mbs.AddMarker(MarkerBodyPosition(bodyNumber=o_l, localPosition=[lc, 0, 0]))
             mbs.AddObject(ObjectJointRevolute2D(markerNumbers=[m_c, m_l0]))
-            self.riser = mbs.AddObject(ObjectJointRevolute2D(markerNumbers=[m_l1, m_a]))
+            riser = mbs.AddObject(ObjectJointRevolute2D(markerNumbers=[m_l1, m_a]))
         else:
-            self.riser = mbs.AddObject(
-                ObjectConnectorDistance(markerNumbers=[m_c, m_a], distance=lc)
-            )
+            riser = mbs.AddObject(ObjectConnectorDistance(markerNumbers=[m_c, m_a], distance=lc))
 
         def forces(mbs, t, item, qq, vv):
-            return body_forces_of(t, *qq, *vv, p)
+            return body_forces_of(t, *qq, *vv, p_run)
 
         def mass(mbs, t, item, qq, vv):
-            return body_apparent_mass(t, qq[1], qq[2], p)
+            return body_apparent_mass(t, qq[1], qq[2], p_run)
 
         def jacobian(mbs, t, item, qq, vv, f_q, f_v):
-            return body_jacobian(t, np.asarray(qq), np.asarray(vv), p, f_q, f_v)
+            return body_jacobian(t, np.asarray(qq), np.asarray(vv), p_run, f_q, f_v)
 
         mbs.AddObject(
             ObjectGenericODE2(
@@ -182,48 +235,63 @@ class _BodyModel:
                 jacobianUserFunction=jacobian,
             )
         )
-        # the riser's force sensor, read at each sample's own step end (not at Exudyn's
-        # sensor write times, which are the first step at or after each period)
-        self.sensor = mbs.AddSensor(
-            SensorObject(
-                objectNumber=self.riser,
-                outputVariableType=exu.OutputVariableType.Force,
-                storeInternal=False,
-                writeToFile=False,
+        if not self.elastic:
+            # the constraint's force, read at each sample's own step end
+            self.sensor = mbs.AddSensor(
+                SensorObject(
+                    objectNumber=riser,
+                    outputVariableType=exu.OutputVariableType.Force,
+                    storeInternal=False,
+                    writeToFile=False,
+                )
             )
-        )
         mbs.Assemble()
 
-    def probe(self, q, v):
-        return body_probe(q, v, self.p)
+    def probe(self, t, q, v):
+        return body_probe(t, q, v, self.p_run)
 
     def sample(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """One raw row: node coordinates, velocities and the riser tension (N)."""
-        force = self.mbs.GetSensorValues(self.sensor)
-        if self.revolute:
-            # the joint's force on the link is +T e_c, e_c along the link (node angle ϑc)
-            th = q[8]
-            tension = force[0] * math.cos(th) + force[1] * math.sin(th)
+        """One raw row: node coordinates, velocities and the riser tension (N), at the
+        system's current state (the constraint's force) or the law at (q, v)."""
+        if self.elastic:
+            tension = body_tension(q, v, self.p)
         else:
-            tension = float(force)
+            force = self.mbs.GetSensorValues(self.sensor)
+            if self.revolute:
+                # the joint's force on the link is +T e_c, e_c along the link (node angle ϑc)
+                th = q[8]
+                tension = force[0] * math.cos(th) + force[1] * math.sin(th)
+            else:
+                tension = float(force)
         return np.concatenate((q[:6], v[:6], [tension]))
+
+
+def _node_state(start) -> tuple[np.ndarray, np.ndarray]:
+    """The deployment state in node coordinates (xp, yp, ϑp, xb, yb, ϑb) and rates."""
+    q = np.concatenate((start.q[:2], [-start.q[2]], [start.x_b, start.y_b, -start.q[4]]))
+    v = np.concatenate((start.dq[:2], [-start.dq[2]], [start.vx, start.vy, -start.dq[4]]))
+    return q, v
 
 
 class ExudynBackend(Backend):
     name = "exudyn"
     description = (
         "Exudyn rigid bodies in maximal coordinates, riser as a distance constraint "
-        "(or a massless link with two revolute joints), generalized-α"
+        "(or a massless link with two revolute joints; a spring-damper connector when "
+        "elastic), generalized-α"
     )
     capabilities = (
         Capability.ATTITUDE
         | Capability.RISER_TENSION
         | Capability.APPARENT_MASS_EXACT
         | Capability.CONSTRAINT_DRIFT
+        | Capability.INFLATION
+        | Capability.ELASTIC_RISER
+        | Capability.WIND
     )
     integrator = (
-        "Exudyn generalized-α (implicit, index 3, fixed step; Newton with the "
-        "Jacobian renewed every step)"
+        "Exudyn generalized-α (implicit, index 3, fixed steps, finer over the opening; Newton "
+        "with the Jacobian renewed every step; riser switches located inside a step)"
     )
     Settings = ExudynSettings
 
@@ -232,15 +300,21 @@ class ExudynBackend(Backend):
 
     def prepare(self, scenario, start, p, settings):
         import_exudyn()
-        q = np.concatenate((start.q[:2], [-start.q[2]], [start.x_b, start.y_b, -start.q[4]]))
-        v = np.concatenate((start.dq[:2], [-start.dq[2]], [start.vx, start.vy, -start.dq[4]]))
+        q, v = _node_state(start)
         body_forces(start.time, q, v, p)
         body_apparent_mass(start.time, q[1], q[2], p)
         body_jacobian(start.time, q, v, p, 1.0, 1.0)
-        body_probe(q, v, p)
+        body_probe(start.time, q, v, p)
+        body_tension(q, v, p)
+        riser_law(0.0, 0.0, p)
 
     def _solve(self, scenario, start, p, settings) -> RawSolution:
         exu = import_exudyn()
+        if p[P.ELASTIC] != 0.0 and settings.riser == "revolute":
+            raise BackendError(
+                f'{self.name}: riser = "revolute" is a rigid link and cannot hold an elastic '
+                f'riser (use riser = "distance", whose elastic form is a spring-damper)'
+            )
         model = _BodyModel(exu, start, p, settings)
         ss = simulation_settings(exu, exu.DynamicSolverType.GeneralizedAlpha)
         newton = ss.timeIntegration.newton
@@ -248,22 +322,34 @@ class ExudynBackend(Backend):
         newton.absoluteTolerance = settings.newton_absolute_tolerance
         newton.maxIterations = settings.newton_max_iterations
         newton.modifiedNewtonJacUpdatePerStep = settings.jacobian_every_step
-        ss.timeIntegration.generalizedAlpha.spectralRadius = settings.spectral_radius
-        ss.timeIntegration.generalizedAlpha.computeInitialAccelerations = True
-        limits = Limits(
-            max_drift=settings.max_drift, max_kinetic=kinetic_energy_ceiling(start, p, scenario)
+        ss.timeIntegration.generalizedAlpha.spectralRadius = (
+            settings.elastic_spectral_radius if model.elastic else settings.spectral_radius
         )
-        run = descend(
+        ss.timeIntegration.generalizedAlpha.computeInitialAccelerations = True
+        q0, v0 = _node_state(start)
+        limits = Limits(
+            max_energy=energy_ceiling(model.probe(start.time, q0, v0)[3], start, p, scenario),
+            max_drift=settings.max_drift if p[P.ELASTIC] == 0.0 else math.inf,
+        )
+        resolution = Resolution.of(
+            start.time,
+            p,
+            settings.step_size,
+            settings.opening_step,
+            settings.riser_steps_per_period,
+            settings.riser_decay,
+        )
+        run = Driver(
             self.name,
             model,
             exu,
             ss,
             exu.MainSolverImplicitSecondOrder,
-            start.time,
+            start,
             scenario.simulation,
-            settings.step_size,
+            resolution,
             limits,
-        )
+        ).descend()
         rows = run.rows
         vp, vb = rows[:, 7:9], rows[:, 10:12]
         q, dq, length, rate = minimal_from_maximal(
@@ -284,12 +370,16 @@ class ExudynBackend(Backend):
             "tension": rows[:, 13],
             "riser_length": length,
             "riser_rate": rate,
+            "work": rows[:, 14],
             "x_b": rows[:, 4],
             "y_b": rows[:, 5],
             "vx_b": vb[:, 0],
             "vy_b": vb[:, 1],
         }
-        raw = RawSolution(
-            channels=channels, reached_stop=run.reached_stop, stats=run.stats, events=run.events
+        return RawSolution(
+            channels=channels,
+            reached_stop=run.reached_stop,
+            stats=run.stats,
+            events=run.events,
+            fine=run.fine,
         )
-        return raw

@@ -1,24 +1,54 @@
 """The driver shared by ``exudyn`` and ``exudyn-tree``: one Exudyn system stepped to the stop.
 
-It steps an assembled Exudyn model in chunks of whole steps, so that every output sample is
-a step end (Exudyn's sensors write at the first step at or after each period, so no sensor
-row is ever used), places the last step exactly on ``stop_altitude`` (the crossing step is
-redone from its start with its length solved for), and turns NaN, a Newton failure, runaway
-drift or energy, or an energy-balance residual past its limit into a one-line
-:class:`~crosscheck.backends.base.BackendError`.
+A descent is a sequence of *runs*: one Exudyn ``SolveSystem`` each, of equal fixed steps
+between two *marks* (:class:`StepPlan`).  The marks are the output samples, the times of the
+fine series over the opening (:func:`crosscheck.events.opening_window`, on the same grid as
+the adaptive backends' :func:`~crosscheck.backends.base.opening_series`), and the times at
+which the right-hand side jumps or kinks (:func:`crosscheck.physics.params.time_breakpoints`:
+the end of the filling, a gust's start and end), so that every sample is a step end and no
+step straddles a breakpoint.  Each run starts afresh from the state its predecessor ended in,
+with the inflation's phase and the riser's mode fixed for it
+(:func:`~crosscheck.physics.switching.segment_parameters`): inside a run every evaluation
+uses one smooth branch, and a run that ends at τ = t_f ends on the filling's left limit.
+
+Events inside a step are located, not stepped over:
+
+- the elastic riser's taut/slack switch (a sign change of
+  :func:`~crosscheck.physics.riser.switch_value` against the run's mode): the step is redone
+  from its start with lengths found by the Illinois method (to 1e-12 s), the run ends there,
+  and the next one starts in the other mode (``riser_switches``).  So a fixed-step method
+  makes no first-order error at a transition: each step sees one branch of the law;
+- the stop altitude (the crossing step redone with its length solved for by Newton);
+- the design altitude (the root of the step's cubic Hermite interpolant).
+
+After every step: the state must be finite, the Jacobi function h must stay below what the
+deployment's energy allows (a runaway), a rigid riser's drift below its limit, and the riser
+must not close (d < 1e-3·lc, looked for inside the step too: d = |A − C| of two bodies has a
+minimum a step can straddle).  Any of these, or a failed Newton iteration, is a one-line
+:class:`~crosscheck.backends.base.BackendError`.  The work W of the energy balance is
+integrated at every step (trapezoid on fixed steps; Simpson with the interpolated midpoint
+on adaptive ones) from :func:`crosscheck.physics.energy.power`.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..events import opening_window
 from ..physics import params as P
-from .base import BackendError
+from ..physics.riser import MIN_LENGTH_FRACTION, taut_at
+from ..physics.switching import segment_parameters
+from .base import FINE_SAMPLES, BackendError
 
 STOP_TOLERANCE = 1e-9  # m: the last row's B altitude against stop_altitude
+SWITCH_TOLERANCE = 1e-12  # s (relative to max(1, |t|)): a riser switch's bracket at the end
+MARK_MERGE = 0.25  # a fine-series time closer than this (in fine spacings) to another mark goes
+SAMPLE, FINE, BREAK, END = 1, 2, 4, 8  # kinds of mark (bits)
+# a probe's entries (exudyn_kernels.PROBE_SIZE)
+Y, VY, SPEED, ENERGY, DRIFT, FINITE, D, D_DOT, G, POWER = range(10)
 
 
 def import_exudyn():
@@ -37,81 +67,183 @@ def steps_per_output(step_size: float, output_step: float) -> int:
     return max(1, math.ceil(output_step / step_size * (1.0 - 1e-12)))
 
 
-def kinetic_energy_ceiling(start, p: np.ndarray, scenario) -> float:
-    """A bound no physical descent reaches, J: twice the deployment kinetic energy plus the
-    whole potential energy down to the stop altitude.  Aerodynamic loads only take energy out
-    (the apparent-mass weight and the frozen-density work are orders of magnitude smaller)."""
+def energy_ceiling(h0: float, start, p: np.ndarray, scenario) -> float:
+    """The largest Jacobi function h (J) a physical descent can have: its deployment value
+    plus twice the deployment kinetic energy and the whole potential energy down to the stop
+    altitude.  The loads take energy out (the apparent-mass weight and the frozen-density work
+    are orders of magnitude smaller), so h beyond this is a runaway solution."""
     m = p[P.MP] + p[P.MB]
     kinetic = 0.5 * m * (start.vx**2 + start.vy**2)
     drop = max(start.q[1], start.y_b) - scenario.simulation.stop_altitude
-    return 2.0 * (kinetic + m * p[P.G] * drop) + 1.0
+    return h0 + 2.0 * (kinetic + m * p[P.G] * drop) + 1.0
 
 
 @dataclass(frozen=True)
 class Limits:
     """What counts as a runaway solution: checked after every step."""
 
-    max_kinetic: float  # J
-    max_drift: float = math.inf  # m, |A − C| − lc
+    max_energy: float  # J, the Jacobi function's ceiling (:func:`energy_ceiling`)
+    max_drift: float = math.inf  # m, |A − C| − lc of a rigid riser
 
 
-@dataclass
-class Descent:
-    """Samples of one descent: ``rows`` has the time first, then the model's sample columns."""
-
-    rows: np.ndarray
-    reached_stop: bool
-    stats: dict
-    events: dict
-
-
-class _Quiet:
-    """Silence Exudyn's console output (its failure hints): our errors are one line."""
-
-    def __init__(self, exu):
-        self.config = exu.config
-
-    def __enter__(self):
-        self.saved = self.config.printToConsole
-        self.config.printToConsole = False
-
-    def __exit__(self, *exc):
-        self.config.printToConsole = self.saved
+def axial_frequency(p: np.ndarray) -> float:
+    """ω = √(k/μ), rad/s, μ = mp·mb/(mp + mb): the elastic riser's axial mode without the
+    apparent mass, which only adds inertia, so an upper bound for the step choice (0 for the
+    rigid riser)."""
+    if p[P.ELASTIC] == 0.0:
+        return 0.0
+    mu = p[P.MP] * p[P.MB] / (p[P.MP] + p[P.MB])
+    return math.sqrt(p[P.RISER_K] / mu)
 
 
-def simulation_settings(exu, solver_type):
-    """Settings common to both Exudyn backends: fixed steps, no files, no step adaptation
-    (a reduced step would move samples off their times; a Newton failure is an error)."""
-    ss = exu.SimulationSettings()
-    ti = ss.timeIntegration
-    ti.solverType = solver_type
-    ti.verboseMode = 0
-    ti.stepInformation = 0
-    ti.adaptiveStep = False
-    ti.automaticStepSize = False
-    ss.solution.file.write = False
-    ss.solution.sensors.writePeriod = 1e30
-    ss.show.statistics = False
-    return ss
+def riser_transient_end(t0: float, p: np.ndarray, decay: float) -> float:
+    """When the riser's axial transient has decayed by e^−``decay`` (s, scenario clock): the
+    opening window and ``decay`` time constants 2μ/c of the riser's own damping (the loads
+    damp it too, so this is an upper bound); +inf without damping."""
+    if p[P.ELASTIC] == 0.0:
+        return -math.inf
+    if p[P.RISER_C] == 0.0:
+        return math.inf
+    mu = p[P.MP] * p[P.MB] / (p[P.MP] + p[P.MB])
+    return t0 + opening_window(p) + decay * 2.0 * mu / p[P.RISER_C]
 
 
+@dataclass(frozen=True)
+class Resolution:
+    """The largest step (s) in each stretch of a descent (fixed steps), or the largest step
+    of an adaptive method (``coarse``).
+
+    ``opening`` holds over the opening window (:func:`crosscheck.events.opening_window`) and
+    ``riser`` until the time ``riser_until`` (the riser's axial transient); each stretch's
+    step is the smallest that applies.  The step used between two marks is their distance
+    over the smallest whole number of steps that keeps within it.
+    """
+
+    coarse: float
+    opening: float = math.inf
+    riser: float = math.inf
+    riser_until: float = -math.inf  # s, on the scenario's clock
+
+    @classmethod
+    def of(cls, t0, p, coarse, opening, steps_per_period, decay, stable=math.inf):
+        """The resolution of a descent from t0: ``coarse`` (at most ``stable`` / ω with an
+        elastic riser), ``opening`` over the opening window, and 2π/(ω·``steps_per_period``)
+        until the riser's transient has decayed (:func:`riser_transient_end`)."""
+        omega = axial_frequency(p)
+        if omega == 0.0:
+            return cls(coarse=coarse, opening=opening)
+        return cls(
+            coarse=min(coarse, stable / omega),
+            opening=opening,
+            riser=2.0 * math.pi / (omega * steps_per_period),
+            riser_until=riser_transient_end(t0, p, decay),
+        )
+
+
+class StepPlan:
+    """The marks of a fixed-step descent and the runs of equal steps between them.
+
+    ``times`` (sorted) and ``kinds`` (bits SAMPLE, FINE, BREAK, END) are the marks from
+    deployment to ``max_time``; ``steps[i]`` is the number of equal steps from mark i to
+    i + 1, and ``run_end[i]`` the last mark of the run of equal intervals that starts at i.
+    An adaptive descent's marks are the breakpoints and the end only (its samples are
+    interpolated).
+    """
+
+    def __init__(self, t0, simulation, resolution: Resolution, p: np.ndarray, adaptive: bool):
+        self.t0, self.dt = t0, simulation.output_step
+        self.resolution = resolution
+        t_end = t0 + simulation.max_time
+        self.fine_times = fine_times(t0, p, simulation.max_time)
+        self.fine_until = self.fine_times[-1] if self.fine_times is not None else -math.inf
+        breaks = [b for b in P.time_breakpoints(p) if t0 < b < t_end]
+        times = [np.array([t0]), np.array(breaks, dtype=float), np.array([t_end])]
+        kinds = [np.zeros(1, np.int64), np.full(len(breaks), BREAK), np.array([END])]
+        if not adaptive:
+            n_out = math.floor(simulation.max_time / self.dt * (1.0 + 1e-12))
+            times.append(t0 + np.arange(n_out + 1) * self.dt)
+            kinds.append(np.full(n_out + 1, SAMPLE))
+        times, kinds = _merge(np.concatenate(times), np.concatenate(kinds), 1e-9 * self.dt)
+        if self.fine_times is not None and not adaptive:
+            times, kinds = _with_fine(times, kinds, self.fine_times)
+        self.times, self.kinds = times, kinds
+        length = np.diff(times)
+        self.steps = np.maximum(
+            1, np.ceil(length / self._steps_at(times[:-1]) * (1.0 - 1e-12))
+        ).astype(np.int64)
+        # runs: consecutive intervals of the same length and step count
+        same = (self.steps[:-1] == self.steps[1:]) & (
+            np.abs(length[:-1] - length[1:]) <= 1e-9 * length[:-1]
+        )
+        last = np.nonzero(~np.append(same, False))[0]  # the last interval of each run
+        self.run_end = last[np.searchsorted(last, np.arange(len(length)))] + 1
+
+    def _steps_at(self, t: np.ndarray) -> np.ndarray:
+        r = self.resolution
+        h = np.full(len(t), r.coarse)
+        h = np.where(t < self.fine_until, np.minimum(h, r.opening), h)
+        return np.where(t < r.riser_until, np.minimum(h, r.riser), h)
+
+    def step_at(self, t: float) -> float:
+        """The largest step that applies at time t."""
+        return float(self._steps_at(np.array([t]))[0])
+
+    def next_run(self, t: float, tol: float) -> tuple[float, int]:
+        """(end time, number of steps) of the run that starts at t (0 steps at the end)."""
+        i = int(np.searchsorted(self.times, t - tol))
+        if i == len(self.times):
+            return t, 0
+        if abs(self.times[i] - t) <= tol:
+            if i == len(self.times) - 1:
+                return t, 0
+            j = int(self.run_end[i])
+            return float(self.times[j]), int(self.steps[i] * (j - i))
+        # a run that starts between marks (after an event): to the next mark
+        length = self.times[i] - t
+        return float(self.times[i]), max(1, math.ceil(length / self.step_at(t) * (1 - 1e-12)))
+
+
+def fine_times(t0: float, p: np.ndarray, max_time: float) -> np.ndarray | None:
+    """The fine series' times over the opening (None without inflation or an elastic riser):
+    :data:`~crosscheck.backends.base.FINE_SAMPLES` intervals over
+    :func:`~crosscheck.events.opening_window`, as the adaptive backends sample it."""
+    if p[P.INFLATION] == 0.0 and p[P.ELASTIC] == 0.0:
+        return None
+    window = min(max_time, opening_window(p))
+    return t0 + np.arange(FINE_SAMPLES + 1) * (window / FINE_SAMPLES)
+
+
+def _merge(times: np.ndarray, kinds: np.ndarray, tol: float):
+    """Sorted marks; those closer than ``tol`` become one (the first's time, all kinds)."""
+    order = np.argsort(times, kind="stable")
+    times, kinds = times[order], kinds[order]
+    first = np.concatenate(([True], np.diff(times) > tol))
+    starts = np.nonzero(first)[0]
+    return times[starts], np.bitwise_or.reduceat(kinds, starts)
+
+
+def _with_fine(times: np.ndarray, kinds: np.ndarray, fine: np.ndarray):
+    """The marks with the fine series' times; one closer than :data:`MARK_MERGE` fine spacings
+    to another mark is that mark instead (which then also feeds the fine series)."""
+    spacing = fine[1] - fine[0]
+    i = np.clip(np.searchsorted(times, fine), 1, len(times) - 1)
+    nearest = np.where(np.abs(times[i - 1] - fine) <= np.abs(times[i] - fine), i - 1, i)
+    close = np.abs(times[nearest] - fine) <= MARK_MERGE * spacing
+    kinds = kinds.copy()
+    kinds[nearest[close]] |= FINE
+    extra = fine[~close]
+    all_t = np.concatenate((times, extra))
+    all_k = np.concatenate((kinds, np.full(len(extra), FINE, dtype=np.int64)))
+    order = np.argsort(all_t, kind="stable")
+    return all_t[order], all_k[order]
+
+
+# ---------------------------------------------------------------------------------- interpolation
 def _hermite_root(y0, v0, y1, v1, h, level):
     """τ ∈ [0, h] where the cubic Hermite interpolant of (y, ẏ) on a step reaches ``level``."""
     tau = h * (y0 - level) / (y0 - y1) if y0 != y1 else 0.5 * h
     for _ in range(20):
-        s = tau / h
-        y = (
-            (2 * s**3 - 3 * s**2 + 1) * y0
-            + (s**3 - 2 * s**2 + s) * h * v0
-            + (3 * s**2 - 2 * s**3) * y1
-            + (s**3 - s**2) * h * v1
-        )
-        dy = (
-            (6 * s**2 - 6 * s) * y0
-            + (3 * s**2 - 4 * s + 1) * h * v0
-            + (6 * s - 6 * s**2) * y1
-            + (3 * s**2 - 2 * s) * h * v1
-        ) / h
+        y, dy = _cubic(tau, h, y0, v0, y1, v1)
         if dy == 0.0:
             break
         step = (y - level) / dy
@@ -119,6 +251,24 @@ def _hermite_root(y0, v0, y1, v1, h, level):
         if abs(step) < 1e-15 * h:
             break
     return tau
+
+
+def _cubic(tau, h, y0, v0, y1, v1):
+    """(y, ẏ) at τ ∈ [0, h] of the cubic Hermite interpolant of values and rates."""
+    s = tau / h
+    y = (
+        (2 * s**3 - 3 * s**2 + 1) * y0
+        + (s**3 - 2 * s**2 + s) * h * v0
+        + (3 * s**2 - 2 * s**3) * y1
+        + (s**3 - s**2) * h * v1
+    )
+    dy = (
+        (6 * s**2 - 6 * s) * y0
+        + (3 * s**2 - 4 * s + 1) * h * v0
+        + (6 * s - 6 * s**2) * y1
+        + (3 * s**2 - 2 * s) * h * v1
+    ) / h
+    return y, dy
 
 
 def quintic_hermite(tau: float, h: float, y0, v0, a0, y1, v1, a1):
@@ -159,184 +309,521 @@ def quintic_hermite(tau: float, h: float, y0, v0, a0, y1, v1, a1):
     return y, v, a
 
 
+def closest_approach(a: _Step, b: _Step) -> tuple[float, float]:
+    """(τ, |Δ(τ)|): the smallest riser length inside a step, from the cubic Hermite
+    interpolant of the vector Δ = A − C and its rate at both ends (sampled, then refined)."""
+    h = b.t - a.t
+    taus = np.linspace(0.0, h, 33)
+    s = a.probe
+    e = b.probe
+    best = (0.0, math.inf)
+    for tau in taus:
+        x, _ = _cubic(tau, h, s[10], s[12], e[10], e[12])
+        y, _ = _cubic(tau, h, s[11], s[13], e[11], e[13])
+        r = math.hypot(x, y)
+        if r < best[1]:
+            best = (float(tau), r)
+    return best
+
+
+# ---------------------------------------------------------------------------------- the descent
 @dataclass(slots=True)
 class _Step:
-    """A step end as the driver keeps it."""
+    """A step end as the driver keeps it: the state, its probe and the work W so far."""
 
     t: float
     q: np.ndarray
     v: np.ndarray
     a: np.ndarray | None
-    y: float  # B's CM altitude, m
-    vy: float  # its rate, m/s
-    speed: float  # B's CM speed, m/s
+    probe: tuple
+    work: float = 0.0
+
+    @property
+    def y(self) -> float:
+        return self.probe[Y]
 
 
-def descend(
-    name: str,
-    model,
-    exu,
-    ss,
-    solver_class,
-    t0: float,
-    simulation,
-    step_size: float,
-    limits: Limits,
-    adaptive: bool = False,
-) -> Descent:
-    """Run ``model`` from ``t0`` to the stop altitude or ``max_time``, sampling every output step.
+@dataclass
+class Descent:
+    """Samples of one descent: ``rows`` has the time first, the model's sample columns, then
+    the work W (J); ``fine`` the opening's fine series {"t", "tension"} (or None)."""
 
-    ``model`` has ``mbs``, ``probe(q, v) -> (y_b, ẏ_b, v_b, kinetic energy, drift, finite)``,
-    ``sample(q, v) -> row`` (reads what else it needs from the current state) and, for
-    ``adaptive`` step sizes, ``sample_state(t, q, v, a) -> row``.
+    rows: np.ndarray
+    reached_stop: bool
+    stats: dict
+    events: dict
+    fine: dict | None = None
 
-    Fixed steps: the step is output_step / k, so every sample is a step end; a step end that
-    misses its sample time (by more than 10⁻³ of a step) is an error.  Adaptive steps (DOPRI5):
-    a sample inside a step is the quintic Hermite interpolant of its two ends.  The stop is
-    exact: the crossing step is repeated from its start with the length τ found by Newton's
-    method on y_b(τ) = stop.  NaN, a failed solver, a runaway kinetic energy or riser drift
-    raise :class:`BackendError`; so does a run that never reached its first step.
-    """
-    mbs, sd = model.mbs, model.mbs.systemData
-    dt = simulation.output_step
-    k_out = steps_per_output(step_size, dt)
-    h = step_size if adaptive else dt / k_out
-    n_steps = max(1, math.floor(simulation.max_time / h * (1.0 + 1e-12)))
+
+@dataclass
+class _Progress:
+    """The state of a descent between steps (the post-step function's memory)."""
+
+    mark: int = 0  # index of the next mark to reach
+    prev: _Step | None = None  # the last accepted step end
+    run_start: bool = True  # the next post-step call is a run's initial state
+    event: str | None = None  # "stop" or "switch": why a run stopped early
+    event_step: _Step | None = None  # the step end past the event
+    fail: tuple[float, str] | None = None
+    design: dict | None = None
+    steps: int = 0
+    runs: int = 0
+    offset: float = 0.0  # largest |step end − sample time| at a sample, s
+    drift: float = 0.0  # largest |drift| at a step end, m
+    switches: list = field(default_factory=list)
+    fine_t: list = field(default_factory=list)
+    fine_tension: list = field(default_factory=list)
+
+
+class _Quiet:
+    """Silence Exudyn's console output (its failure hints): our errors are one line."""
+
+    def __init__(self, exu):
+        self.config = exu.config
+
+    def __enter__(self):
+        self.saved = self.config.printToConsole
+        self.config.printToConsole = False
+
+    def __exit__(self, *exc):
+        self.config.printToConsole = self.saved
+
+
+def simulation_settings(exu, solver_type):
+    """Settings common to both Exudyn backends: fixed steps, no files, no step adaptation
+    (a reduced step would move samples off their times; a Newton failure is an error)."""
+    ss = exu.SimulationSettings()
     ti = ss.timeIntegration
-    ti.startTime, ti.endTime, ti.numberOfSteps = t0, t0 + n_steps * h, n_steps
-    ti.automaticStepSize = adaptive
-    stop, design = simulation.stop_altitude, P.DESIGN_POINT_ALTITUDE
-    # a fixed step's end is its sample (Exudyn's clock is off by rounding only); an adaptive
-    # step's end counts as a sample only where it lands on it, else the sample is interpolated
-    tol_t = 1e-10 * max(1.0, abs(t0)) if adaptive else 1e-3 * h
-    rows: list[np.ndarray] = []
-    st = {
-        "next": 0,
-        "prev": None,
-        "fail": None,
-        "cross": None,
-        "design": None,
-        "steps": 0,
-        "offset": 0.0,
-        "drift": 0.0,
-    }
+    ti.solverType = solver_type
+    ti.verboseMode = 0
+    ti.stepInformation = 0
+    ti.adaptiveStep = False
+    ti.automaticStepSize = False
+    ss.solution.file.write = False
+    ss.solution.sensors.writePeriod = 1e30
+    ss.show.statistics = False
+    return ss
 
-    def emit_between(a: _Step, b: _Step, t_until: float) -> None:
-        """Interpolated samples strictly inside (a.t, t_until)."""
+
+class Driver:
+    """Steps an assembled model from deployment to the stop (see the module docstring).
+
+    ``model`` has ``mbs``; ``p_run``, the parameter array its user functions read (set per
+    run); ``p``, the packed parameters with every switch on AUTO (for samples);
+    ``probe(t, q, v)`` (:func:`~.exudyn_kernels.body_probe`'s tuple, with ``p_run``);
+    ``sample(t, q, v) -> row`` at the system's current state and, for adaptive steps,
+    ``sample_state(t, q, v, a) -> row``; ``tension_column``, the row's tension.
+    """
+
+    def __init__(self, name, model, exu, ss, solver_class, start, simulation, resolution, limits):
+        self.name, self.model, self.exu, self.ss = name, model, exu, ss
+        self.solver_class = solver_class
+        self.t0, self.sim, self.limits = start.time, simulation, limits
+        self.adaptive = bool(ss.timeIntegration.automaticStepSize)
+        self.plan = StepPlan(start.time, simulation, resolution, model.p, self.adaptive)
+        self._times, self._kinds = self.plan.times.tolist(), self.plan.kinds.tolist()
+        self.h_max = resolution.coarse
+        self.elastic = model.p[P.ELASTIC] != 0.0
+        self.taut = bool(taut_at(start.d, start.d_dot, model.p)) if self.elastic else None
+        self.rows: list[np.ndarray] = []
+        self.st = _Progress()
+        self.stats: dict = {"solver_steps": 0}
+        self._solver = solver_class()
+        self._single = solver_class()
+
+    # ------------------------------------------------------------------ bookkeeping
+    def _tol(self, h: float) -> float:
+        return 1e-10 * max(1.0, abs(self.t0)) if self.adaptive else 1e-3 * h
+
+    def _configure(self, t_a: float, t_b: float) -> None:
+        """The run's parameters: the inflation's phase at its midpoint, the riser's mode."""
+        m = self.model
+        m.p_run[:] = segment_parameters(m.p, 0.5 * (t_a + t_b), self.taut)
+
+    def _emit(self, t: float, step: _Step) -> np.ndarray:
+        row = self.model.sample(t, step.q, step.v)
+        self.rows.append(np.concatenate(([t], row, [step.work])))
+        return row
+
+    def _emit_interpolated(self, a: _Step, b: _Step, t_until: float) -> None:
+        """Samples and fine-series times strictly inside (a.t, t_until), interpolated."""
+        st, span = self.st, b.t - a.t
+        tol = self._tol(span)
         while True:
-            tk = t0 + st["next"] * dt
-            if tk >= t_until - tol_t:
-                return
-            tau, span = tk - a.t, b.t - a.t
-            q, v, acc = quintic_hermite(tau, span, a.q, a.v, a.a, b.q, b.v, b.a)
-            rows.append(np.concatenate(([tk], model.sample_state(tk, q, v, acc))))
-            st["next"] += 1
-
-    def post(mbs_, t):
-        # called after every step: keep it lean (it runs as often as the user functions)
-        q, v = sd.GetODE2Coordinates(), sd.GetODE2Coordinates_t()
-        y, vy, speed, kinetic, drift, finite = model.probe(q, v)
-        if not finite:
-            st["fail"] = (t, "NaN: the state is not finite (the solution diverged)")
-        elif kinetic > limits.max_kinetic:
-            st["fail"] = (
-                t,
-                f"runaway solution: kinetic energy {kinetic:.3g} J exceeds "
-                f"{limits.max_kinetic:.3g} J (step too large?)",
+            tk = self.t0 + len(self.rows) * self.sim.output_step
+            tf = (
+                self.plan.fine_times[len(st.fine_t)]
+                if self.plan.fine_times is not None and len(st.fine_t) < len(self.plan.fine_times)
+                else math.inf
             )
-        elif abs(drift) > limits.max_drift:
-            st["fail"] = (t, f"riser drift {drift:.3g} m exceeds max_drift {limits.max_drift:g} m")
-        if st["fail"]:
+            tn = min(tk, tf)
+            if tn >= t_until - tol:
+                return
+            tau = tn - a.t
+            q, v, acc = quintic_hermite(tau, span, a.q, a.v, a.a, b.q, b.v, b.a)
+            row = self.model.sample_state(tn, q, v, acc)
+            if tn == tf:
+                st.fine_t.append(tn)
+                st.fine_tension.append(row[self.model.tension_column])
+            if tn == tk:
+                w, _ = _cubic(tau, span, a.work, a.probe[POWER], b.work, b.probe[POWER])
+                self.rows.append(np.concatenate(([tk], row, [w])))
+
+    def _first_marks(self, step: _Step) -> None:
+        """The deployment's sample (and fine-series point) of an adaptive run."""
+        row = self._emit(self.t0, step)
+        if self.plan.fine_times is not None:
+            self.st.fine_t.append(self.t0)
+            self.st.fine_tension.append(row[self.model.tension_column])
+
+    def _marks_at(self, step: _Step, h: float, run_start: bool) -> None:
+        """Process the marks at this step end: samples, fine-series times.
+
+        A breakpoint's marks wait for the next run's start, so that their rows show the
+        values just after it (right-continuous; the constraint's force and the accelerations
+        come from the system in the new run's parameters)."""
+        st, times = self.st, self._times
+        if self.adaptive:
+            return
+        tol = 1e-3 * h
+        while st.mark < len(times) and times[st.mark] <= step.t + tol:
+            tm, kind = times[st.mark], self._kinds[st.mark]
+            if abs(tm - step.t) > tol:
+                raise BackendError(
+                    f"{self.name}: a step end at t = {step.t:.9g} s missed the mark at "
+                    f"t = {tm:.9g} s"
+                )
+            if kind & BREAK and not run_start:
+                return
+            row = None
+            if kind & SAMPLE:
+                st.offset = max(st.offset, abs(step.t - tm))
+                row = self._emit(tm, step)
+            if kind & FINE:
+                if row is None:
+                    row = self.model.sample(tm, step.q, step.v)
+                st.fine_t.append(tm)
+                st.fine_tension.append(row[self.model.tension_column])
+            st.mark += 1
+
+    def _step_end(self, t: float, sd) -> _Step:
+        q = sd.GetODE2Coordinates()
+        v = sd.GetODE2Coordinates_t()
+        a = sd.GetODE2Coordinates_tt() if self.adaptive else None
+        return _Step(t, q, v, a, self.model.probe(t, q, v))
+
+    def _work_to(self, prev: _Step, here: _Step) -> float:
+        """W at ``here`` from ``prev``: trapezoid on fixed steps, Simpson on adaptive ones
+        (with the power at the quintic interpolant's midpoint)."""
+        h = here.t - prev.t
+        p0, p1 = prev.probe[POWER], here.probe[POWER]
+        if not self.adaptive or prev.a is None or here.a is None:
+            return prev.work + 0.5 * h * (p0 + p1)
+        q, v, _ = quintic_hermite(0.5 * h, h, prev.q, prev.v, prev.a, here.q, here.v, here.a)
+        pm = self.model.probe(prev.t + 0.5 * h, q, v)[POWER]
+        return prev.work + h * (p0 + 4.0 * pm + p1) / 6.0
+
+    def _check(self, step: _Step) -> str | None:
+        """The failure a step end shows, or None."""
+        pr = step.probe
+        if not pr[FINITE]:
+            return "NaN: the state is not finite (the solution diverged)"
+        if pr[ENERGY] > self.limits.max_energy:
+            return (
+                f"runaway solution: the energy {pr[ENERGY]:.3g} J exceeds "
+                f"{self.limits.max_energy:.3g} J (step too large?)"
+            )
+        if abs(pr[DRIFT]) > self.limits.max_drift:
+            return f"riser drift {pr[DRIFT]:.3g} m exceeds max_drift {self.limits.max_drift:g} m"
+        return None
+
+    def _closing(self, prev: _Step, here: _Step) -> float | None:
+        """The time at which the riser is shorter than 1e-3·lc within this step, or None."""
+        if not self.elastic:
+            return None
+        limit = MIN_LENGTH_FRACTION * self.model.p[P.LC]
+        if here.probe[D] < limit:
+            return here.t
+        if prev.probe[D_DOT] < 0.0 and here.probe[D_DOT] > 0.0:  # a minimum inside
+            tau, d_min = closest_approach(prev, here)
+            if d_min < limit:
+                return prev.t + tau
+        return None
+
+    def _switched(self, here: _Step) -> bool:
+        """Whether the riser's switching function has left the run's side at ``here``."""
+        if not self.elastic:
             return False
-        if abs(drift) > st["drift"]:
-            st["drift"] = abs(drift)
-        here = _Step(t, q, v, sd.GetODE2Coordinates_tt() if adaptive else None, y, vy, speed)
-        prev = st["prev"]
-        if prev is not None:
-            if t <= prev.t:
-                return True
-            st["steps"] += 1
-            if y <= stop:
-                st["cross"] = here
-                return False
-            if st["design"] is None and prev.y > design >= y:
-                tau = _hermite_root(prev.y, prev.vy, y, vy, t - prev.t, design)
-                w = tau / (t - prev.t)
-                st["design"] = {"t": prev.t + tau, "v_b": (1 - w) * prev.speed + w * speed}
-            if adaptive:
-                emit_between(prev, here, t)
-        t_next = t0 + st["next"] * dt
-        if abs(t - t_next) <= tol_t:
-            st["offset"] = max(st["offset"], abs(t - t_next))
-            rows.append(np.concatenate(((t_next,), model.sample(t_next, q, v))))
-            st["next"] += 1
-        st["prev"] = here
+        g = here.probe[G]
+        return g <= 0.0 if self.taut else g > 0.0
+
+    # ------------------------------------------------------------------ the post-step function
+    def _post(self, mbs, t) -> bool:
+        """Exudyn's post-step user function: checks, events, marks; False stops the run."""
+        st = self.st
+        here = self._step_end(t, mbs.systemData)
+        problem = self._check(here)
+        if problem:
+            st.fail = (t, problem)
+            return False
+        if st.run_start:
+            st.run_start = False
+            if st.prev is not None:
+                here.work = st.prev.work
+            if self.adaptive and hasattr(self.model, "accelerations"):
+                here.a = self.model.accelerations()  # the new run's (right-continuous) q̈
+            st.prev = here
+            if self.adaptive and not self.rows:
+                self._first_marks(here)  # deployment: the first sample
+            self._marks_at(here, self.h_run, run_start=True)
+            return True
+        prev = st.prev
+        if t <= prev.t:
+            return True
+        here.work = self._work_to(prev, here)
+        closing = self._closing(prev, here)
+        if closing is not None:
+            st.fail = (
+                closing,
+                "the riser's length fell below 1e-3 of its unstretched length: the bodies "
+                "close on each other",
+            )
+            return False
+        if here.y <= self.sim.stop_altitude:
+            st.event, st.event_step = "stop", here
+            return False
+        if self._switched(here):
+            st.event, st.event_step = "switch", here
+            return False
+        st.steps += 1
+        st.drift = max(st.drift, abs(here.probe[DRIFT]))
+        design = self.model.p[P.DESIGN_ALTITUDE]
+        if st.design is None and prev.y > design >= here.y:
+            tau = _hermite_root(prev.y, prev.probe[VY], here.y, here.probe[VY], t - prev.t, design)
+            w = tau / (t - prev.t)
+            st.design = {
+                "t": prev.t + tau,
+                "v_b": (1 - w) * prev.probe[SPEED] + w * here.probe[SPEED],
+            }
+        if self.adaptive:
+            self._emit_interpolated(prev, here, t)
+        self._marks_at(here, self.h_run, run_start=False)
+        st.prev = here
         return True
 
-    stats = {"step_size": h, "adaptive": adaptive}
-    with _Quiet(exu):
-        mbs.SetPostStepUserFunction(post)
-        solver = solver_class()
+    # ------------------------------------------------------------------ runs and single steps
+    def _set_state(self, step: _Step) -> None:
+        sd, cfg = self.model.mbs.systemData, self.exu.ConfigurationType.Initial
+        sd.SetODE2Coordinates(step.q, configuration=cfg)
+        sd.SetODE2Coordinates_t(step.v, configuration=cfg)
+
+    def _solve(self, solver, t_a: float, t_b: float, n: int) -> tuple[bool, str]:
+        ti = self.ss.timeIntegration
+        ti.startTime, ti.endTime, ti.numberOfSteps = t_a, t_b, n
         why = ""
         try:
-            ok = solver.SolveSystem(mbs, ss)
+            ok = solver.SolveSystem(self.model.mbs, self.ss)
         except Exception as err:  # noqa: BLE001 - Exudyn raises several types
             ok, why = False, (str(err).strip().splitlines() or [""])[-1]
+        return ok, why
+
+    def _run(self, t_a: float, t_b: float, n: int) -> bool:
+        """One run of n steps from the current start state; False when it stopped early."""
+        st, mbs = self.st, self.model.mbs
+        self._configure(t_a, t_b)
+        self.h_run = (t_b - t_a) / n
+        st.run_start, st.event = True, None
+        st.runs += 1
+        mbs.SetPostStepUserFunction(self._post)
+        try:
+            ok, why = self._solve(self._solver, t_a, t_b, n)
         finally:
             mbs.SetPostStepUserFunction(0)
-        stats.update(_solver_stats(solver))
-        if st["fail"]:
-            t, problem = st["fail"]
-            raise BackendError(f"{name}: {problem} at t = {t:.6g} s")
-        if not ok and st["cross"] is None:
-            reason = _failure_reason(solver, why, mbs)
+        self._add_stats(self._solver)
+        if st.fail:
+            t, problem = st.fail
+            raise BackendError(f"{self.name}: {problem} at t = {t:.6g} s")
+        if st.event:
+            return False
+        if not ok:
+            reason = _failure_reason(self._solver, why, mbs)
             hint = " (try a smaller step_size)" if reason.startswith("Newton") else ""
             raise BackendError(
-                f"{name}: {reason} at t = {solver.it.currentTime:.6g} s with step {h:.3g} s{hint}"
+                f"{self.name}: {reason} at t = {self._solver.it.currentTime:.6g} s with step "
+                f"{self.h_run:.3g} s{hint}"
             )
-        if st["prev"] is None or not rows or rows[0][0] != t0:
-            raise BackendError(f"{name}: no sample at the deployment time {t0:.6g} s")
-        last = st["prev"]
-        expected = math.floor((last.t - t0) / dt + 1e-6) + 1
-        if len(rows) != expected:
+        return True
+
+    def step_from(self, prev: _Step, tau: float) -> _Step:
+        """One step of length τ from the state ``prev`` (a fresh start of the solver there,
+        in the current run's parameters)."""
+        ti = self.ss.timeIntegration
+        adaptive = ti.automaticStepSize
+        ti.automaticStepSize = False
+        self._set_state(prev)
+        try:
+            ok, _ = self._solve(self._single, prev.t, prev.t + tau, 1)
+        finally:
+            ti.automaticStepSize = adaptive
+        sd = self.model.mbs.systemData
+        q, v = np.array(sd.GetODE2Coordinates()), np.array(sd.GetODE2Coordinates_t())
+        if not ok or not (np.isfinite(q).all() and np.isfinite(v).all()):
             raise BackendError(
-                f"{name}: {len(rows)} samples up to t = {last.t:.6g} s, expected "
+                f"{self.name}: {_failure_reason(self._single, '', self.model.mbs)} in the step "
+                f"of {tau:.3g} s from t = {prev.t:.6g} s"
+            )
+        a = np.array(sd.GetODE2Coordinates_tt())
+        step = _Step(prev.t + tau, q, v, a, self.model.probe(prev.t + tau, q, v))
+        step.work = self._work_to(prev, step)
+        return step
+
+    def _add_stats(self, solver) -> None:
+        it = solver.it
+        self.stats["solver_steps"] += int(it.currentStepIndex)
+        if it.newtonStepsCount:
+            for key, value in (
+                ("newton_iterations", it.newtonStepsCount),
+                ("jacobians", it.newtonJacobiCount),
+            ):
+                self.stats[key] = self.stats.get(key, 0) + int(value)
+
+    def _locate_switch(self, prev: _Step, cross: _Step) -> tuple[_Step, bool]:
+        """(the state just past the riser's switch inside the step prev → cross, True): Illinois
+        on the step length, each trial a fresh step from ``prev``; ``prev`` itself when the run
+        started on the switch; (the step redone, False) when a fresh start shows no switch.
+        The system is left in the returned state."""
+        g0 = prev.probe[G]
+        if g0 == 0.0 or (g0 <= 0.0 if self.taut else g0 > 0.0):
+            return prev, True  # the run started on the switch itself
+        h = cross.t - prev.t
+        xtol = SWITCH_TOLERANCE * max(1.0, abs(prev.t))
+        a, fa = 0.0, g0
+        b_step = last = self.step_from(prev, h)
+        b, fb = h, b_step.probe[G]
+        if (fb > 0.0) == (fa > 0.0):
+            return b_step, False  # redone from a fresh start, the step shows no switch
+        side = 0
+        for _ in range(200):
+            if b - a <= xtol:
+                break
+            c = b - fb * (b - a) / (fb - fa)
+            if not a < c < b:
+                c = 0.5 * (a + b)
+            last = self.step_from(prev, c)
+            fc = last.probe[G]
+            if (fc > 0.0) == (fb > 0.0):
+                b, fb, b_step = c, fc, last
+                if side == -1:
+                    fa *= 0.5
+                side = -1
+            else:
+                a, fa = c, fc
+                if side == 1:
+                    fb *= 0.5
+                side = 1
+        if last is not b_step:
+            b_step = self.step_from(prev, b)
+        return b_step, True
+
+    def _stop_step(self, prev: _Step, cross: _Step) -> tuple[_Step, int]:
+        """The stop state: the crossing step repeated from its start with length τ,
+        y_b(τ) = stop (Newton's method with dy_b/dτ = ẏ_b(τ), from the cubic's root)."""
+        stop = self.sim.stop_altitude
+        h = cross.t - prev.t
+        tau = _hermite_root(prev.y, prev.probe[VY], cross.y, cross.probe[VY], h, stop)
+        end = cross
+        for iteration in range(1, 11):
+            tau = min(max(tau, 1e-6 * h), 1.5 * h)
+            end = self.step_from(prev, tau)
+            if abs(end.y - stop) <= STOP_TOLERANCE:
+                return end, iteration
+            if end.probe[VY] >= 0.0 or not math.isfinite(end.y):
+                break
+            tau -= (end.y - stop) / end.probe[VY]
+        raise BackendError(
+            f"{self.name}: could not place the last step on the stop altitude "
+            f"{stop:g} m (B's CM at {end.y:.9g} m)"
+        )
+
+    # ------------------------------------------------------------------ the whole descent
+    def descend(self) -> Descent:
+        """Run from deployment to the stop altitude or ``max_time``, sampling every output step."""
+        st, plan = self.st, self.plan
+        t, t_end = self.t0, self.t0 + self.sim.max_time
+        reached = False
+        with _Quiet(self.exu):
+            while True:
+                tol = 1e-10 * max(1.0, abs(t))
+                t_b, n = plan.next_run(t, tol)
+                if n == 0 or t >= t_end - tol:
+                    break
+                if st.prev is not None:
+                    self._set_state(st.prev)
+                if self._run(t, t_b, n):
+                    t = st.prev.t
+                    continue
+                prev, cross = st.prev, st.event_step
+                if st.event == "stop":
+                    final, iterations = self._stop_step(prev, cross)
+                    self.stats["stop_iterations"] = iterations
+                    if self.adaptive:
+                        self._emit_interpolated(prev, final, final.t)
+                    st.prev, reached = final, True
+                    break
+                # a riser switch inside the step prev → cross
+                at, switched = self._locate_switch(prev, cross)
+                again = st.switches and at.t - st.switches[-1]["t"] <= SWITCH_TOLERANCE
+                if switched and again:
+                    raise BackendError(
+                        f"{self.name}: the riser chatters between taut and slack at "
+                        f"t = {at.t:.6g} s"
+                    )
+                if switched:
+                    self.taut = not self.taut
+                    st.switches.append({"t": at.t, "state": "taut" if self.taut else "slack"})
+                if at is not prev:  # its marks wait for the next run, in the new mode
+                    st.steps += 1
+                    if self.adaptive:
+                        self._emit_interpolated(prev, at, at.t)
+                st.prev = at
+                t = at.t
+        return self._finish(reached)
+
+    def _finish(self, reached: bool) -> Descent:
+        st = self.st
+        final, dt = st.prev, self.sim.output_step
+        if final is None or not self.rows or self.rows[0][0] != self.t0:
+            raise BackendError(f"{self.name}: no sample at the deployment time {self.t0:.6g} s")
+        tol = self._tol(self.h_max)
+        k = round((final.t - self.t0) / dt)
+        on_sample = abs(final.t - self.t0 - k * dt) <= tol and k == len(self.rows)
+        if on_sample or abs(self.rows[-1][0] - final.t) > tol:
+            self._emit(self.t0 + k * dt if on_sample else final.t, final)
+        expected = math.floor((final.t - self.t0) / dt + 1e-6) + 1
+        if len(self.rows) < expected:
+            raise BackendError(
+                f"{self.name}: {len(self.rows)} samples up to t = {final.t:.6g} s, expected "
                 f"{expected}: a step end missed its sample time"
             )
-        t_max = t0 + simulation.max_time
-        if st["cross"] is None and last.t < t_max - tol_t:
-            # the remainder of max_time, shorter than a step
-            extra = _step_from(model, exu, ss, solver_class, last, t_max - last.t, name)
-            if extra.y <= stop:
-                st["cross"] = extra
-            else:
-                if adaptive:
-                    emit_between(last, extra, extra.t)
-                last = extra
-        reached = st["cross"] is not None
-        if reached:
-            final, iterations = _stop_step(
-                model, exu, ss, solver_class, last, st["cross"], stop, name
-            )
-            stats["stop_iterations"] = iterations
-            if adaptive:
-                emit_between(last, final, final.t)
-        else:
-            final = last
-        k = round((final.t - t0) / dt)
-        on_sample = k == st["next"] and abs(final.t - t0 - k * dt) <= tol_t
-        if on_sample or abs(rows[-1][0] - final.t) > tol_t:
-            rows.append(
-                np.concatenate(
-                    (
-                        [t0 + k * dt if on_sample else final.t],
-                        model.sample(final.t, final.q, final.v),
-                    )
-                )
-            )
-    stats.update(steps=st["steps"], max_sample_time_offset=st["offset"], max_step_drift=st["drift"])
-    events = {"design_altitude": st["design"]} if st["design"] else {}
-    return Descent(rows=np.array(rows), reached_stop=reached, stats=stats, events=events)
+        stats = {
+            **self.stats,
+            "step_size": self.h_max,
+            "adaptive": self.adaptive,
+            "steps": st.steps,
+            "runs": st.runs,
+            "max_sample_time_offset": st.offset,
+            "max_step_drift": st.drift,
+        }
+        events = {"design_altitude": st.design} if st.design else {}
+        if self.elastic:
+            events["riser_switches"] = st.switches[:1000]
+            stats["riser_switches"] = len(st.switches)
+        fine = None
+        if st.fine_t:
+            fine = {"t": np.array(st.fine_t), "tension": np.array(st.fine_tension)}
+        return Descent(
+            rows=np.array(self.rows), reached_stop=reached, stats=stats, events=events, fine=fine
+        )
 
 
 def _failure_reason(solver, why: str, mbs=None) -> str:
@@ -362,62 +849,3 @@ def _failure_reason(solver, why: str, mbs=None) -> str:
     if solver.it.newtonStepsCount and not getattr(conv, "newtonConverged", True):
         return "Newton's method did not converge"
     return f"the solver failed{': ' + why if why else ''}"
-
-
-def _solver_stats(solver) -> dict:
-    it = solver.it
-    out = {"solver_steps": int(it.currentStepIndex)}
-    if it.newtonStepsCount:
-        out.update(newton_iterations=int(it.newtonStepsCount), jacobians=int(it.newtonJacobiCount))
-    if it.rejectedAutomaticStepSizeSteps:
-        out["rejected_steps"] = int(it.rejectedAutomaticStepSizeSteps)
-    return out
-
-
-def _step_from(model, exu, ss, solver_class, prev: _Step, tau: float, name: str) -> _Step:
-    """One step of length τ from the state ``prev`` (a fresh start of the solver there)."""
-    sd, cfg = model.mbs.systemData, exu.ConfigurationType.Initial
-    ti = ss.timeIntegration
-    ti.automaticStepSize = False
-    sd.SetODE2Coordinates(prev.q, configuration=cfg)
-    sd.SetODE2Coordinates_t(prev.v, configuration=cfg)
-    ti.startTime, ti.endTime, ti.numberOfSteps = prev.t, prev.t + tau, 1
-    solver = solver_class()
-    try:
-        ok = solver.SolveSystem(model.mbs, ss)
-    except Exception:  # noqa: BLE001 - Exudyn raises several types
-        ok = False
-    q = np.asarray(sd.GetODE2Coordinates())
-    v = np.asarray(sd.GetODE2Coordinates_t())
-    if not ok or not (np.isfinite(q).all() and np.isfinite(v).all()):
-        raise BackendError(
-            f"{name}: {_failure_reason(solver, '', model.mbs)} in the step of "
-            f"{tau:.3g} s from t = {prev.t:.6g} s"
-        )
-    y, vy, speed = model.probe(q, v)[:3]
-    return _Step(prev.t + tau, q, v, np.asarray(sd.GetODE2Coordinates_tt()), y, vy, speed)
-
-
-def _stop_step(
-    model, exu, ss, solver_class, prev: _Step, cross: _Step, stop: float, name: str
-) -> tuple[_Step, int]:
-    """The stop state: the crossing step repeated from its start with length τ, y_b(τ) = stop.
-
-    τ starts at the root of the step's cubic Hermite interpolant and follows Newton's method
-    with dy_b/dτ = ẏ_b(τ); it converges in one to three repeats.
-    """
-    h = cross.t - prev.t
-    tau = _hermite_root(prev.y, prev.vy, cross.y, cross.vy, h, stop)
-    end = cross
-    for iteration in range(1, 11):
-        tau = min(max(tau, 1e-6 * h), 1.5 * h)
-        end = _step_from(model, exu, ss, solver_class, prev, tau, name)
-        if abs(end.y - stop) <= STOP_TOLERANCE:
-            return end, iteration
-        if end.vy >= 0.0 or not math.isfinite(end.y):
-            break
-        tau -= (end.y - stop) / end.vy
-    raise BackendError(
-        f"{name}: could not place the last step on the stop altitude "
-        f"{stop:g} m (B's CM at {end.y:.9g} m)"
-    )

@@ -1,28 +1,36 @@
 """``exudyn-tree``: the chain in minimal coordinates as an Exudyn ``ObjectKinematicTree``.
 
-MODEL.md §6: a second, independent route through the same engine.  Five joints, each link's
-frame at its joint: PrismaticX, PrismaticY (P's CM), RevoluteZ (P: mass mp, inertia Jp),
-RevoluteZ at C, lp along P's axis (the riser: massless), RevoluteZ at A, lc along the riser
-(B: mass mb, inertia Jb, CM lb along its axis).  The tree builds its own mass matrix and
-inertial forces (composite rigid body) and applies the weight of the links (``gravity``).
-The tree's coordinates are the joint values
+MODEL.md §6, §10: a second, independent route through the same engine.  The joints, each
+link's frame at its joint: PrismaticX, PrismaticY (P's CM), RevoluteZ (P: mass mp, inertia
+Jp), RevoluteZ at C, lp along P's axis (the riser: massless), then for the elastic riser
+(MODEL.md §10.2) a PrismaticX along the riser (massless: the riser's length d), and RevoluteZ
+at A, lc (or d) along the riser (B: mass mb, inertia Jb, CM lb along its axis).  The tree
+builds its own mass matrix and inertial forces (composite rigid body) and applies the weight
+of the links (``gravity``).  The tree's coordinates are the joint values
 
-    q = (xp, yp, ϑp, ϑc − ϑp, ϑb − ϑc),  ϑ = −φ (counter-clockwise, MODEL.md's φ clockwise).
+    q = (xp, yp, ϑp, ϑc − ϑp, ϑb − ϑc)   or   q = (xp, yp, ϑp, ϑc − ϑp, d, ϑb − ϑc),
+
+ϑ = −φ (counter-clockwise, MODEL.md's φ clockwise).
 
 An ``ObjectGenericODE2`` on the tree's node adds what a tree cannot hold, through the shared
-load code: the apparent mass M_a(ϑp) on (xp, yp) and a66 on ϑp (mass-matrix user function),
-and the loads without weight with the apparent-mass velocity and Munk terms, mapped to the
-joint coordinates by virtual work (force user function).  No constraints, so Exudyn's
-explicit solvers apply: RK44 (default), RK67, or DOPRI5 with step-size control (its samples
-are interpolated within a step, see :func:`.exudyn_backend.descend`).
+physics: the current apparent mass M_a(ϑp) on (xp, yp) and a66 on ϑp (mass-matrix user
+function, at time t: the inflating canopy's), and the loads without weight with the
+apparent-mass Kirchhoff terms (the inflation's ∂M_a/∂t, the wind's), mapped to the joint
+coordinates by virtual work, and the elastic riser's force −T on d from its law (force user
+function).  No constraints, so Exudyn's explicit solvers apply: RK44 (default), RK67, or
+DOPRI5 with step-size control (its samples are interpolated within a step).  The stepping,
+the samples, the located riser switches and the exact stop are in :mod:`.exudyn_driver`.
 
 Riser tension as in MODEL.md §4: T = −(mb a_b − F_b)·e(φc), with a_b from q̈ = M⁻¹ f of
 the sample's own state (Exudyn's mass matrix and right-hand side); the component along
-n(φc), which vanishes for a massless link, is reported as ``transverse_force``.
+n(φc), which vanishes for a massless link, is reported as ``transverse_force``.  The elastic
+riser's tension is its law at the sample's (d, ḋ), and ``transverse_force`` the residual of
+B's Newton equation against it.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,34 +39,53 @@ from ..physics import params as P
 from ..tolerances import ENERGY_RESIDUAL_LIMIT
 from .base import Backend, BackendSettings, Capability, RawSolution
 from .exudyn_driver import (
+    Driver,
     Limits,
-    descend,
+    Resolution,
+    energy_ceiling,
     engine_version,
     import_exudyn,
-    kinetic_energy_ceiling,
     simulation_settings,
 )
 from .exudyn_kernels import (
     tree_apparent_mass,
     tree_forces_of,
+    tree_forces_of6,
     tree_probe,
     tree_riser_force,
 )
 
 INTEGRATORS = ("RK44", "RK67", "DOPRI5")
+# the fixed-step methods' stability limits on the imaginary axis, |λ|h (an undamped mode)
+STABILITY = {"RK44": 2.0 * math.sqrt(2.0), "RK67": 2.0}
 
 
 def to_model_coordinates(q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(q, q̇) of MODEL.md, (n, 5), from joint coordinates and rates (n, 5)."""
+    """(q, q̇) of MODEL.md, (n, 5) or (n, 6) with d last, from joint coordinates and rates."""
     out = []
+    n = q.shape[1]
+    ib = n - 1
     for x in (q, v):
         y = np.empty_like(x)
         y[:, :2] = x[:, :2]
         y[:, 2] = -x[:, 2]
         y[:, 3] = -(x[:, 2] + x[:, 3])
-        y[:, 4] = -(x[:, 2] + x[:, 3] + x[:, 4])
+        y[:, 4] = -(x[:, 2] + x[:, 3] + x[:, ib])
+        if n == 6:
+            y[:, 5] = x[:, 4]
         out.append(y)
     return out[0], out[1]
+
+
+def joint_state(start, elastic: bool) -> tuple[list[float], list[float]]:
+    """The deployment state as joint coordinates and rates."""
+    q, dq = start.q, start.dq
+    q0 = [q[0], q[1], -q[2], q[2] - q[3], q[3] - q[4]]
+    v0 = [dq[0], dq[1], -dq[2], dq[2] - dq[3], dq[3] - dq[4]]
+    if elastic:
+        q0.insert(4, start.d)
+        v0.insert(4, start.d_dot)
+    return q0, v0
 
 
 @dataclass(frozen=True)
@@ -69,40 +96,64 @@ class ExudynTreeSettings(BackendSettings):
     step with ``rtol``/``atol`` up to ``step_size``.  The explicit stability limit of the
     deployment shock lies between 3.3 and 5 ms for RK44 (2.5 to 3.3 ms for RK67): the default
     2.5 ms keeps a margin of 1.3 to 2 from it, and a run beyond it fails loudly (energy
-    balance, runaway kinetic energy); B's position is then within 1e-7 m of lagrange.
+    balance, runaway energy); B's position is then within 1e-7 m of lagrange.
+
+    MODEL.md §10 (fixed steps): ``opening_step`` bounds the step over the opening window (the
+    fine series' times are step ends there as well); with an elastic riser the step is at most
+    2π/(ω·``riser_steps_per_period``) (ω = √(k/μ), the axial mode) until ``riser_decay``
+    time constants 2μ/c of its damping after the opening window (for the whole descent
+    without damping), and at most ``stability_fraction`` of the method's stability limit
+    (|λ|h = 2.83 for RK44) over ω everywhere: the cost grows as √k, the run stays stable.
     """
 
     integrator: str = "RK44"
     step_size: float = 2.5e-3  # s
     rtol: float = 1e-6  # DOPRI5 only
     atol: float = 1e-6  # DOPRI5 only
+    opening_step: float = 5e-5  # s, the largest step over the opening window
+    riser_steps_per_period: float = 20.0  # steps per axial period while the transient lasts
+    riser_decay: float = 9.0  # time constants of the riser's damping resolved after the opening
+    stability_fraction: float = 0.5  # of the explicit stability limit over the axial mode
     max_energy_residual: float = ENERGY_RESIDUAL_LIMIT["exudyn-tree"]
     step_field = "step_size"
 
     def validate(self):
         if self.integrator not in INTEGRATORS:
             return "integrator", f"must be one of {', '.join(INTEGRATORS)}"
-        return self.check_positive("step_size", "rtol", "atol", "max_energy_residual")
+        if not 0.0 < self.stability_fraction < 1.0:
+            return "stability_fraction", "must lie in (0, 1)"
+        return self.check_positive(
+            "step_size",
+            "rtol",
+            "atol",
+            "opening_step",
+            "riser_steps_per_period",
+            "riser_decay",
+            "max_energy_residual",
+        )
 
 
 class _TreeModel:
-    """The assembled kinematic tree and how to read it (see :func:`descend`)."""
+    """The assembled kinematic tree and how to read it (see :class:`.Driver`)."""
 
     def __init__(self, exu, start, p: np.ndarray):
         from exudyn.itemInterface import NodeGenericODE2, ObjectGenericODE2, ObjectKinematicTree
 
         self.p = p
+        self.p_run = p.copy()  # what the user functions read; the driver sets it per run
+        p_run = self.p_run
+        elastic = p[P.ELASTIC] != 0.0
+        n = self.n = 6 if elastic else 5
+        self.tension_column = 2 * n  # in a sample row: q (n), v (n), tension, transverse
         self.system = exu.SystemContainer()
         mbs = self.mbs = self.system.AddSystem()
-        q, dq = start.q, start.dq
-        q0 = [q[0], q[1], -q[2], q[2] - q[3], q[3] - q[4]]
-        v0 = [dq[0], dq[1], -dq[2], dq[2] - dq[3], dq[3] - dq[4]]
+        q0, v0 = joint_state(start, elastic)
         node = mbs.AddNode(
             NodeGenericODE2(
-                referenceCoordinates=[0.0] * 5,
+                referenceCoordinates=[0.0] * n,
                 initialCoordinates=q0,
                 initialCoordinates_t=v0,
-                numberOfODE2Coordinates=5,
+                numberOfODE2Coordinates=n,
             )
         )
 
@@ -113,43 +164,58 @@ class _TreeModel:
 
         joint = exu.JointType
         lp, lc, lb = p[P.LP], p[P.LC], p[P.LB]
+        types = [joint.PrismaticX, joint.PrismaticY, joint.RevoluteZ, joint.RevoluteZ]
+        offsets = [[0, 0, 0], [0, 0, 0], [0, 0, 0], [lp, 0, 0]]
+        inertias = [inertia(0.0), inertia(0.0), inertia(p[P.JP]), inertia(0.0)]
+        masses = [0.0, 0.0, p[P.MP], 0.0]
+        if elastic:  # the riser's length: a massless prismatic link along it
+            types.append(joint.PrismaticX)
+            offsets.append([0, 0, 0])
+            inertias.append(inertia(0.0))
+            masses.append(0.0)
+        types.append(joint.RevoluteZ)
+        offsets.append([0, 0, 0] if elastic else [lc, 0, 0])
+        inertias.append(inertia(p[P.JB]))
+        masses.append(p[P.MB])
         mbs.AddObject(
             ObjectKinematicTree(
                 nodeNumber=node,
-                jointTypes=[joint.PrismaticX, joint.PrismaticY] + [joint.RevoluteZ] * 3,
-                linkParents=[-1, 0, 1, 2, 3],
-                jointTransformations=exu.Matrix3DList([np.eye(3)] * 5),
-                jointOffsets=exu.Vector3DList(
-                    [[0, 0, 0], [0, 0, 0], [0, 0, 0], [lp, 0, 0], [lc, 0, 0]]
-                ),
-                linkInertiasCOM=exu.Matrix3DList(
-                    [inertia(0.0), inertia(0.0), inertia(p[P.JP]), inertia(0.0), inertia(p[P.JB])]
-                ),
-                linkCOMs=exu.Vector3DList([[0, 0, 0]] * 4 + [[lb, 0, 0]]),
-                linkMasses=[0.0, 0.0, p[P.MP], 0.0, p[P.MB]],
+                jointTypes=types,
+                linkParents=list(range(-1, n - 1)),
+                jointTransformations=exu.Matrix3DList([np.eye(3)] * n),
+                jointOffsets=exu.Vector3DList(offsets),
+                linkInertiasCOM=exu.Matrix3DList(inertias),
+                linkCOMs=exu.Vector3DList([[0, 0, 0]] * (n - 1) + [[lb, 0, 0]]),
+                linkMasses=masses,
                 gravity=[0.0, -p[P.G], 0.0],
             )
         )
 
-        def forces(mbs, t, item, qq, vv):
-            return tree_forces_of(t, *qq, *vv, p)
+        if elastic:
+
+            def forces(mbs, t, item, qq, vv):
+                return tree_forces_of6(t, *qq, *vv, p_run)
+
+        else:
+
+            def forces(mbs, t, item, qq, vv):
+                return tree_forces_of(t, *qq, *vv, p_run)
 
         def mass(mbs, t, item, qq, vv):
-            return tree_apparent_mass(t, qq[1], qq[2], p)
+            return tree_apparent_mass(n, t, qq[1], qq[2], p_run)
 
         mbs.AddObject(
             ObjectGenericODE2(
                 nodeNumbers=[node],
-                massMatrix=np.zeros((5, 5)),
+                massMatrix=np.zeros((n, n)),
                 forceUserFunction=forces,
                 massMatrixUserFunction=mass,
             )
         )
         mbs.Assemble()
-        self._sd = mbs.systemData
 
-    def probe(self, q, v):
-        return tree_probe(q, v, self.p)
+    def probe(self, t, q, v):
+        return tree_probe(t, q, v, self.p_run)
 
     def sample_state(self, t, q, v, a) -> np.ndarray:
         """One raw row: joint coordinates, rates, tension and transverse force (N)."""
@@ -165,7 +231,7 @@ class _TreeModel:
 
         Exudyn's end-of-step accelerations would cost one more right-hand side at every step;
         evaluating q̈ = M⁻¹ f at the samples only (Exudyn's own M and f, the same user
-        functions) is exact and costs a fraction of that.
+        functions, at the system's current time and state) is exact and costs a fraction.
         """
         self._evaluator = exu.MainSolverExplicit()
         self._evaluator.InitializeSolver(self.mbs, ss)
@@ -184,15 +250,21 @@ class ExudynTreeBackend(Backend):
     name = "exudyn-tree"
     description = (
         "Exudyn ObjectKinematicTree in minimal coordinates (the massless riser a "
-        "link), explicit Runge-Kutta"
+        "link; a prismatic joint when elastic), explicit Runge-Kutta"
     )
     capabilities = (
         Capability.ATTITUDE
         | Capability.RISER_TENSION
         | Capability.APPARENT_MASS_EXACT
         | Capability.TRANSVERSE_FORCE
+        | Capability.INFLATION
+        | Capability.ELASTIC_RISER
+        | Capability.WIND
     )
-    integrator = "Exudyn explicit Runge-Kutta (RK44 fixed step by default; RK67; DOPRI5)"
+    integrator = (
+        "Exudyn explicit Runge-Kutta (RK44 fixed steps by default, finer over the opening, "
+        "riser switches located inside a step; RK67; DOPRI5)"
+    )
     Settings = ExudynTreeSettings
 
     def engine_version(self) -> str:
@@ -200,11 +272,14 @@ class ExudynTreeBackend(Backend):
 
     def prepare(self, scenario, start, p, settings):
         import_exudyn()
-        q = np.array([*start.q[:2], -start.q[2], 0.0, 0.0])
-        v = np.array([*start.dq[:2], 0.0, 0.0, 0.0])
-        tree_forces_of(start.time, *q, *v, p)
-        tree_apparent_mass(start.time, q[1], q[2], p)
-        tree_probe(q, v, p)
+        elastic = p[P.ELASTIC] != 0.0
+        q, v = (np.array(x) for x in joint_state(start, elastic))
+        if elastic:
+            tree_forces_of6(start.time, *q, *v, p)
+        else:
+            tree_forces_of(start.time, *q, *v, p)
+        tree_apparent_mass(len(q), start.time, q[1], q[2], p)
+        tree_probe(start.time, q, v, p)
         tree_riser_force(start.time, q, v, v, p)
 
     def _solve(self, scenario, start, p, settings) -> RawSolution:
@@ -215,32 +290,52 @@ class ExudynTreeBackend(Backend):
         adaptive = settings.integrator == "DOPRI5"
         # the samples take q̈ from the evaluator; DOPRI5 interpolates with q̈ at every step end
         ti.explicit.computeEndOfStepAccelerations = adaptive
+        ti.automaticStepSize = adaptive
         ti.relativeTolerance, ti.absoluteTolerance = settings.rtol, settings.atol
         ti.startTime, ti.endTime, ti.numberOfSteps = start.time, start.time + 1.0, 1
         model.start_evaluator(exu, ss)
-        limits = Limits(max_kinetic=kinetic_energy_ceiling(start, p, scenario))
-        run = descend(
+        q0, v0 = (np.array(x) for x in joint_state(start, model.n == 6))
+        h0 = model.probe(start.time, q0, v0)[3]
+        limits = Limits(max_energy=energy_ceiling(h0, start, p, scenario))
+        if adaptive:  # DOPRI5 controls its own step, up to step_size
+            resolution = Resolution(coarse=settings.step_size)
+        else:
+            resolution = Resolution.of(
+                start.time,
+                p,
+                settings.step_size,
+                settings.opening_step,
+                settings.riser_steps_per_period,
+                settings.riser_decay,
+                stable=settings.stability_fraction * STABILITY[settings.integrator],
+            )
+        run = Driver(
             self.name,
             model,
             exu,
             ss,
             exu.MainSolverExplicit,
-            start.time,
+            start,
             scenario.simulation,
-            settings.step_size,
+            resolution,
             limits,
-            adaptive=adaptive,
-        )
-        rows = run.rows
-        q, dq = to_model_coordinates(rows[:, 1:6], rows[:, 6:11])
+        ).descend()
+        rows, n = run.rows, model.n
+        q, dq = to_model_coordinates(rows[:, 1 : 1 + n], rows[:, 1 + n : 1 + 2 * n])
         channels = {
             "t": rows[:, 0],
             "q": q,
             "dq": dq,
-            "tension": rows[:, 11],
-            "transverse_force": rows[:, 12],
+            "tension": rows[:, 1 + 2 * n],
+            "transverse_force": rows[:, 2 + 2 * n],
+            "work": rows[:, 3 + 2 * n],
         }
-        raw = RawSolution(
-            channels=channels, reached_stop=run.reached_stop, stats=run.stats, events=run.events
+        if n == 6:
+            channels["riser_length"], channels["riser_rate"] = q[:, 5], dq[:, 5]
+        return RawSolution(
+            channels=channels,
+            reached_stop=run.reached_stop,
+            stats=run.stats,
+            events=run.events,
+            fine=run.fine,
         )
-        return raw
