@@ -45,7 +45,6 @@ from .base import Backend, BackendSettings, Capability, RawSolution
 from .exudyn_driver import (
     Driver,
     Limits,
-    Resolution,
     energy_ceiling,
     engine_version,
     import_exudyn,
@@ -60,6 +59,7 @@ from .exudyn_kernels import (
     body_tension,
     riser_law,
 )
+from .exudyn_steps import Resolution
 
 RISERS = ("distance", "revolute")
 
@@ -169,8 +169,11 @@ class _BodyModel:
                 )
             )
 
-        n_p = node(q[0], q[1], q[2], dq[0], dq[1], dq[2])
-        n_b = node(start.x_b, start.y_b, q[4], start.vx, start.vy, dq[4])
+        # x from B's deployment point: the loads do not depend on x, and the constraint's
+        # residual |A − C| − lc keeps its digits (its multiplier's round-off grows as 1/h²)
+        x0 = self.x_origin = start.x_b
+        n_p = node(q[0] - x0, q[1], q[2], dq[0], dq[1], dq[2])
+        n_b = node(start.x_b - x0, start.y_b, q[4], start.vx, start.vy, dq[4])
         o_p = mbs.AddObject(ObjectRigidBody2D(mass=p[P.MP], inertia=p[P.JP], nodeNumber=n_p))
         o_b = mbs.AddObject(ObjectRigidBody2D(mass=p[P.MB], inertia=p[P.JB], nodeNumber=n_b))
         gravity = [0.0, -p[P.G], 0.0]
@@ -199,7 +202,7 @@ class _BodyModel:
                 )
             )
         elif self.revolute:
-            xc, yc = q[0] + lp * math.cos(q[2]), q[1] - lp * math.sin(q[2])
+            xc, yc = q[0] - x0 + lp * math.cos(q[2]), q[1] - lp * math.sin(q[2])
             n_l = node(
                 xc,
                 yc,
@@ -266,9 +269,9 @@ class _BodyModel:
         return np.concatenate((q[:6], v[:6], [tension]))
 
 
-def _node_state(start) -> tuple[np.ndarray, np.ndarray]:
-    """The deployment state in node coordinates (xp, yp, ϑp, xb, yb, ϑb) and rates."""
-    q = np.concatenate((start.q[:2], [-start.q[2]], [start.x_b, start.y_b, -start.q[4]]))
+def _node_state(start, x0: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """The deployment state in node coordinates (xp, yp, ϑp, xb, yb, ϑb), x from x0, and rates."""
+    q = np.array([start.q[0] - x0, start.q[1], -start.q[2], start.x_b - x0, start.y_b, -start.q[4]])
     v = np.concatenate((start.dq[:2], [-start.dq[2]], [start.vx, start.vy, -start.dq[4]]))
     return q, v
 
@@ -326,7 +329,7 @@ class ExudynBackend(Backend):
             settings.elastic_spectral_radius if model.elastic else settings.spectral_radius
         )
         ss.timeIntegration.generalizedAlpha.computeInitialAccelerations = True
-        q0, v0 = _node_state(start)
+        q0, v0 = _node_state(start, model.x_origin)
         limits = Limits(
             max_energy=energy_ceiling(model.probe(start.time, q0, v0)[3], start, p, scenario),
             max_drift=settings.max_drift if p[P.ELASTIC] == 0.0 else math.inf,
@@ -351,6 +354,8 @@ class ExudynBackend(Backend):
             limits,
         ).descend()
         rows = run.rows
+        rows[:, 1] += model.x_origin  # x_p, x_b on the scenario's axes
+        rows[:, 4] += model.x_origin
         vp, vb = rows[:, 7:9], rows[:, 10:12]
         q, dq, length, rate = minimal_from_maximal(
             rows[:, 1:3],

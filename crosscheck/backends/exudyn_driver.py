@@ -1,15 +1,17 @@
 """The driver shared by ``exudyn`` and ``exudyn-tree``: one Exudyn system stepped to the stop.
 
 A descent is a sequence of *runs*: one Exudyn ``SolveSystem`` each, of equal fixed steps
-between two *marks* (:class:`StepPlan`).  The marks are the output samples, the times of the
-fine series over the opening (:func:`crosscheck.events.opening_window`, on the same grid as
-the adaptive backends' :func:`~crosscheck.backends.base.opening_series`), and the times at
-which the right-hand side jumps or kinks (:func:`crosscheck.physics.params.time_breakpoints`:
-the end of the filling, a gust's start and end), so that every sample is a step end and no
-step straddles a breakpoint.  Each run starts afresh from the state its predecessor ended in,
-with the inflation's phase and the riser's mode fixed for it
-(:func:`~crosscheck.physics.switching.segment_parameters`): inside a run every evaluation
-uses one smooth branch, and a run that ends at τ = t_f ends on the filling's left limit.
+between two *marks* (:class:`~.exudyn_steps.StepPlan`).  The marks are the output samples,
+the times of the fine series over the opening (:func:`crosscheck.events.opening_window`, on
+the same grid as the adaptive backends' :func:`~crosscheck.backends.base.opening_series`),
+and the times at which the right-hand side jumps or kinks
+(:func:`crosscheck.physics.params.time_breakpoints`: the end of the filling, a gust's start
+and end), so that every sample is a step end and no step straddles a breakpoint.  Each run
+starts afresh from the state its predecessor ended in, with the inflation's phase and the
+riser's mode fixed for it (:func:`~crosscheck.physics.switching.segment_parameters`): inside
+a run every evaluation uses one smooth branch, and a run that ends at τ = t_f ends on the
+filling's left limit; the rows at a breakpoint are taken at the next run's start, so they
+show the values just after it (MODEL.md §10: right-continuous).
 
 Events inside a step are located, not stepped over:
 
@@ -37,16 +39,22 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..events import opening_window
 from ..physics import params as P
 from ..physics.riser import MIN_LENGTH_FRACTION, taut_at
 from ..physics.switching import segment_parameters
-from .base import FINE_SAMPLES, BackendError
+from .base import BackendError
+from .exudyn_steps import (
+    BREAK,
+    FINE,
+    SAMPLE,
+    StepPlan,
+    cubic_hermite,
+    hermite_root,
+    quintic_hermite,
+)
 
 STOP_TOLERANCE = 1e-9  # m: the last row's B altitude against stop_altitude
 SWITCH_TOLERANCE = 1e-12  # s (relative to max(1, |t|)): a riser switch's bracket at the end
-MARK_MERGE = 0.25  # a fine-series time closer than this (in fine spacings) to another mark goes
-SAMPLE, FINE, BREAK, END = 1, 2, 4, 8  # kinds of mark (bits)
 # a probe's entries (exudyn_kernels.PROBE_SIZE)
 Y, VY, SPEED, ENERGY, DRIFT, FINITE, D, D_DOT, G, POWER = range(10)
 
@@ -60,11 +68,6 @@ def import_exudyn():
 
 def engine_version() -> str:
     return f"exudyn {import_exudyn().__version__}"
-
-
-def steps_per_output(step_size: float, output_step: float) -> int:
-    """The smallest k with output_step / k ≤ step_size."""
-    return max(1, math.ceil(output_step / step_size * (1.0 - 1e-12)))
 
 
 def energy_ceiling(h0: float, start, p: np.ndarray, scenario) -> float:
@@ -86,229 +89,6 @@ class Limits:
     max_drift: float = math.inf  # m, |A − C| − lc of a rigid riser
 
 
-def axial_frequency(p: np.ndarray) -> float:
-    """ω = √(k/μ), rad/s, μ = mp·mb/(mp + mb): the elastic riser's axial mode without the
-    apparent mass, which only adds inertia, so an upper bound for the step choice (0 for the
-    rigid riser)."""
-    if p[P.ELASTIC] == 0.0:
-        return 0.0
-    mu = p[P.MP] * p[P.MB] / (p[P.MP] + p[P.MB])
-    return math.sqrt(p[P.RISER_K] / mu)
-
-
-def riser_transient_end(t0: float, p: np.ndarray, decay: float) -> float:
-    """When the riser's axial transient has decayed by e^−``decay`` (s, scenario clock): the
-    opening window and ``decay`` time constants 2μ/c of the riser's own damping (the loads
-    damp it too, so this is an upper bound); +inf without damping."""
-    if p[P.ELASTIC] == 0.0:
-        return -math.inf
-    if p[P.RISER_C] == 0.0:
-        return math.inf
-    mu = p[P.MP] * p[P.MB] / (p[P.MP] + p[P.MB])
-    return t0 + opening_window(p) + decay * 2.0 * mu / p[P.RISER_C]
-
-
-@dataclass(frozen=True)
-class Resolution:
-    """The largest step (s) in each stretch of a descent (fixed steps), or the largest step
-    of an adaptive method (``coarse``).
-
-    ``opening`` holds over the opening window (:func:`crosscheck.events.opening_window`) and
-    ``riser`` until the time ``riser_until`` (the riser's axial transient); each stretch's
-    step is the smallest that applies.  The step used between two marks is their distance
-    over the smallest whole number of steps that keeps within it.
-    """
-
-    coarse: float
-    opening: float = math.inf
-    riser: float = math.inf
-    riser_until: float = -math.inf  # s, on the scenario's clock
-
-    @classmethod
-    def of(cls, t0, p, coarse, opening, steps_per_period, decay, stable=math.inf):
-        """The resolution of a descent from t0: ``coarse`` (at most ``stable`` / ω with an
-        elastic riser), ``opening`` over the opening window, and 2π/(ω·``steps_per_period``)
-        until the riser's transient has decayed (:func:`riser_transient_end`)."""
-        omega = axial_frequency(p)
-        if omega == 0.0:
-            return cls(coarse=coarse, opening=opening)
-        return cls(
-            coarse=min(coarse, stable / omega),
-            opening=opening,
-            riser=2.0 * math.pi / (omega * steps_per_period),
-            riser_until=riser_transient_end(t0, p, decay),
-        )
-
-
-class StepPlan:
-    """The marks of a fixed-step descent and the runs of equal steps between them.
-
-    ``times`` (sorted) and ``kinds`` (bits SAMPLE, FINE, BREAK, END) are the marks from
-    deployment to ``max_time``; ``steps[i]`` is the number of equal steps from mark i to
-    i + 1, and ``run_end[i]`` the last mark of the run of equal intervals that starts at i.
-    An adaptive descent's marks are the breakpoints and the end only (its samples are
-    interpolated).
-    """
-
-    def __init__(self, t0, simulation, resolution: Resolution, p: np.ndarray, adaptive: bool):
-        self.t0, self.dt = t0, simulation.output_step
-        self.resolution = resolution
-        t_end = t0 + simulation.max_time
-        self.fine_times = fine_times(t0, p, simulation.max_time)
-        self.fine_until = self.fine_times[-1] if self.fine_times is not None else -math.inf
-        breaks = [b for b in P.time_breakpoints(p) if t0 < b < t_end]
-        times = [np.array([t0]), np.array(breaks, dtype=float), np.array([t_end])]
-        kinds = [np.zeros(1, np.int64), np.full(len(breaks), BREAK), np.array([END])]
-        if not adaptive:
-            n_out = math.floor(simulation.max_time / self.dt * (1.0 + 1e-12))
-            times.append(t0 + np.arange(n_out + 1) * self.dt)
-            kinds.append(np.full(n_out + 1, SAMPLE))
-        times, kinds = _merge(np.concatenate(times), np.concatenate(kinds), 1e-9 * self.dt)
-        if self.fine_times is not None and not adaptive:
-            times, kinds = _with_fine(times, kinds, self.fine_times)
-        self.times, self.kinds = times, kinds
-        length = np.diff(times)
-        self.steps = np.maximum(
-            1, np.ceil(length / self._steps_at(times[:-1]) * (1.0 - 1e-12))
-        ).astype(np.int64)
-        # runs: consecutive intervals of the same length and step count
-        same = (self.steps[:-1] == self.steps[1:]) & (
-            np.abs(length[:-1] - length[1:]) <= 1e-9 * length[:-1]
-        )
-        last = np.nonzero(~np.append(same, False))[0]  # the last interval of each run
-        self.run_end = last[np.searchsorted(last, np.arange(len(length)))] + 1
-
-    def _steps_at(self, t: np.ndarray) -> np.ndarray:
-        r = self.resolution
-        h = np.full(len(t), r.coarse)
-        h = np.where(t < self.fine_until, np.minimum(h, r.opening), h)
-        return np.where(t < r.riser_until, np.minimum(h, r.riser), h)
-
-    def step_at(self, t: float) -> float:
-        """The largest step that applies at time t."""
-        return float(self._steps_at(np.array([t]))[0])
-
-    def next_run(self, t: float, tol: float) -> tuple[float, int]:
-        """(end time, number of steps) of the run that starts at t (0 steps at the end)."""
-        i = int(np.searchsorted(self.times, t - tol))
-        if i == len(self.times):
-            return t, 0
-        if abs(self.times[i] - t) <= tol:
-            if i == len(self.times) - 1:
-                return t, 0
-            j = int(self.run_end[i])
-            return float(self.times[j]), int(self.steps[i] * (j - i))
-        # a run that starts between marks (after an event): to the next mark
-        length = self.times[i] - t
-        return float(self.times[i]), max(1, math.ceil(length / self.step_at(t) * (1 - 1e-12)))
-
-
-def fine_times(t0: float, p: np.ndarray, max_time: float) -> np.ndarray | None:
-    """The fine series' times over the opening (None without inflation or an elastic riser):
-    :data:`~crosscheck.backends.base.FINE_SAMPLES` intervals over
-    :func:`~crosscheck.events.opening_window`, as the adaptive backends sample it."""
-    if p[P.INFLATION] == 0.0 and p[P.ELASTIC] == 0.0:
-        return None
-    window = min(max_time, opening_window(p))
-    return t0 + np.arange(FINE_SAMPLES + 1) * (window / FINE_SAMPLES)
-
-
-def _merge(times: np.ndarray, kinds: np.ndarray, tol: float):
-    """Sorted marks; those closer than ``tol`` become one (the first's time, all kinds)."""
-    order = np.argsort(times, kind="stable")
-    times, kinds = times[order], kinds[order]
-    first = np.concatenate(([True], np.diff(times) > tol))
-    starts = np.nonzero(first)[0]
-    return times[starts], np.bitwise_or.reduceat(kinds, starts)
-
-
-def _with_fine(times: np.ndarray, kinds: np.ndarray, fine: np.ndarray):
-    """The marks with the fine series' times; one closer than :data:`MARK_MERGE` fine spacings
-    to another mark is that mark instead (which then also feeds the fine series)."""
-    spacing = fine[1] - fine[0]
-    i = np.clip(np.searchsorted(times, fine), 1, len(times) - 1)
-    nearest = np.where(np.abs(times[i - 1] - fine) <= np.abs(times[i] - fine), i - 1, i)
-    close = np.abs(times[nearest] - fine) <= MARK_MERGE * spacing
-    kinds = kinds.copy()
-    kinds[nearest[close]] |= FINE
-    extra = fine[~close]
-    all_t = np.concatenate((times, extra))
-    all_k = np.concatenate((kinds, np.full(len(extra), FINE, dtype=np.int64)))
-    order = np.argsort(all_t, kind="stable")
-    return all_t[order], all_k[order]
-
-
-# ---------------------------------------------------------------------------------- interpolation
-def _hermite_root(y0, v0, y1, v1, h, level):
-    """τ ∈ [0, h] where the cubic Hermite interpolant of (y, ẏ) on a step reaches ``level``."""
-    tau = h * (y0 - level) / (y0 - y1) if y0 != y1 else 0.5 * h
-    for _ in range(20):
-        y, dy = _cubic(tau, h, y0, v0, y1, v1)
-        if dy == 0.0:
-            break
-        step = (y - level) / dy
-        tau = min(max(tau - step, 0.0), h)
-        if abs(step) < 1e-15 * h:
-            break
-    return tau
-
-
-def _cubic(tau, h, y0, v0, y1, v1):
-    """(y, ẏ) at τ ∈ [0, h] of the cubic Hermite interpolant of values and rates."""
-    s = tau / h
-    y = (
-        (2 * s**3 - 3 * s**2 + 1) * y0
-        + (s**3 - 2 * s**2 + s) * h * v0
-        + (3 * s**2 - 2 * s**3) * y1
-        + (s**3 - s**2) * h * v1
-    )
-    dy = (
-        (6 * s**2 - 6 * s) * y0
-        + (3 * s**2 - 4 * s + 1) * h * v0
-        + (6 * s - 6 * s**2) * y1
-        + (3 * s**2 - 2 * s) * h * v1
-    ) / h
-    return y, dy
-
-
-def quintic_hermite(tau: float, h: float, y0, v0, a0, y1, v1, a1):
-    """(y, ẏ, ÿ) at τ ∈ [0, h] of the quintic matching value, rate and acceleration at both ends.
-
-    Errors O(h⁶), O(h⁵), O(h⁴): below those of the integrators it serves (DOPRI5).
-    """
-    s = tau / h
-    s2, s3, s4, s5 = s * s, s**3, s**4, s**5
-    b = (
-        1 - 10 * s3 + 15 * s4 - 6 * s5,
-        s - 6 * s3 + 8 * s4 - 3 * s5,
-        0.5 * s2 - 1.5 * s3 + 1.5 * s4 - 0.5 * s5,
-        10 * s3 - 15 * s4 + 6 * s5,
-        -4 * s3 + 7 * s4 - 3 * s5,
-        0.5 * s3 - s4 + 0.5 * s5,
-    )
-    d1 = (
-        -30 * s2 + 60 * s3 - 30 * s4,
-        1 - 18 * s2 + 32 * s3 - 15 * s4,
-        s - 4.5 * s2 + 6 * s3 - 2.5 * s4,
-        30 * s2 - 60 * s3 + 30 * s4,
-        -12 * s2 + 28 * s3 - 15 * s4,
-        1.5 * s2 - 4 * s3 + 2.5 * s4,
-    )
-    d2 = (
-        -60 * s + 180 * s2 - 120 * s3,
-        -36 * s + 96 * s2 - 60 * s3,
-        1 - 9 * s + 18 * s2 - 10 * s3,
-        60 * s - 180 * s2 + 120 * s3,
-        -24 * s + 84 * s2 - 60 * s3,
-        3 * s - 12 * s2 + 10 * s3,
-    )
-    terms = (y0, h * v0, h * h * a0, y1, h * v1, h * h * a1)
-    y = sum(c * x for c, x in zip(b, terms, strict=True))
-    v = sum(c * x for c, x in zip(d1, terms, strict=True)) / h
-    a = sum(c * x for c, x in zip(d2, terms, strict=True)) / (h * h)
-    return y, v, a
-
-
 def closest_approach(a: _Step, b: _Step) -> tuple[float, float]:
     """(τ, |Δ(τ)|): the smallest riser length inside a step, from the cubic Hermite
     interpolant of the vector Δ = A − C and its rate at both ends (sampled, then refined)."""
@@ -318,8 +98,8 @@ def closest_approach(a: _Step, b: _Step) -> tuple[float, float]:
     e = b.probe
     best = (0.0, math.inf)
     for tau in taus:
-        x, _ = _cubic(tau, h, s[10], s[12], e[10], e[12])
-        y, _ = _cubic(tau, h, s[11], s[13], e[11], e[13])
+        x, _ = cubic_hermite(tau, h, s[10], s[12], e[10], e[12])
+        y, _ = cubic_hermite(tau, h, s[11], s[13], e[11], e[13])
         r = math.hypot(x, y)
         if r < best[1]:
             best = (float(tau), r)
@@ -365,6 +145,7 @@ class _Progress:
     event: str | None = None  # "stop" or "switch": why a run stopped early
     event_step: _Step | None = None  # the step end past the event
     fail: tuple[float, str] | None = None
+    error: Exception | None = None  # raised in the post-step function
     design: dict | None = None
     steps: int = 0
     runs: int = 0
@@ -466,7 +247,7 @@ class Driver:
                 st.fine_t.append(tn)
                 st.fine_tension.append(row[self.model.tension_column])
             if tn == tk:
-                w, _ = _cubic(tau, span, a.work, a.probe[POWER], b.work, b.probe[POWER])
+                w, _ = cubic_hermite(tau, span, a.work, a.probe[POWER], b.work, b.probe[POWER])
                 self.rows.append(np.concatenate(([tk], row, [w])))
 
     def _first_marks(self, step: _Step) -> None:
@@ -559,7 +340,17 @@ class Driver:
 
     # ------------------------------------------------------------------ the post-step function
     def _post(self, mbs, t) -> bool:
-        """Exudyn's post-step user function: checks, events, marks; False stops the run."""
+        """Exudyn's post-step user function: checks, events, marks; False stops the run.
+
+        Exudyn reports an exception raised here only as a failed solve: it is kept and
+        raised again once the run has returned."""
+        try:
+            return self._after_step(mbs, t)
+        except Exception as exc:  # noqa: BLE001 - raised again by _run
+            self.st.error = exc
+            return False
+
+    def _after_step(self, mbs, t) -> bool:
         st = self.st
         here = self._step_end(t, mbs.systemData)
         problem = self._check(here)
@@ -599,7 +390,7 @@ class Driver:
         st.drift = max(st.drift, abs(here.probe[DRIFT]))
         design = self.model.p[P.DESIGN_ALTITUDE]
         if st.design is None and prev.y > design >= here.y:
-            tau = _hermite_root(prev.y, prev.probe[VY], here.y, here.probe[VY], t - prev.t, design)
+            tau = hermite_root(prev.y, prev.probe[VY], here.y, here.probe[VY], t - prev.t, design)
             w = tau / (t - prev.t)
             st.design = {
                 "t": prev.t + tau,
@@ -640,6 +431,8 @@ class Driver:
         finally:
             mbs.SetPostStepUserFunction(0)
         self._add_stats(self._solver)
+        if st.error is not None:
+            raise st.error
         if st.fail:
             t, problem = st.fail
             raise BackendError(f"{self.name}: {problem} at t = {t:.6g} s")
@@ -730,7 +523,7 @@ class Driver:
         y_b(τ) = stop (Newton's method with dy_b/dτ = ẏ_b(τ), from the cubic's root)."""
         stop = self.sim.stop_altitude
         h = cross.t - prev.t
-        tau = _hermite_root(prev.y, prev.probe[VY], cross.y, cross.probe[VY], h, stop)
+        tau = hermite_root(prev.y, prev.probe[VY], cross.y, cross.probe[VY], h, stop)
         end = cross
         for iteration in range(1, 11):
             tau = min(max(tau, 1e-6 * h), 1.5 * h)

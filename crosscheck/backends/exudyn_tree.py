@@ -41,7 +41,6 @@ from .base import Backend, BackendSettings, Capability, RawSolution
 from .exudyn_driver import (
     Driver,
     Limits,
-    Resolution,
     energy_ceiling,
     engine_version,
     import_exudyn,
@@ -54,10 +53,13 @@ from .exudyn_kernels import (
     tree_probe,
     tree_riser_force,
 )
+from .exudyn_steps import Resolution
 
 INTEGRATORS = ("RK44", "RK67", "DOPRI5")
-# the fixed-step methods' stability limits on the imaginary axis, |λ|h (an undamped mode)
-STABILITY = {"RK44": 2.0 * math.sqrt(2.0), "RK67": 2.0}
+# the fixed-step methods' stability limits on the imaginary axis, |λ|h of an undamped mode
+# (measured on Exudyn's solvers: RK44 at its theoretical 2√2; RK67 is weakly unstable there,
+# an undamped oscillator grows by half in 200 steps at |λ|h = 1.2)
+STABILITY = {"RK44": 2.0 * math.sqrt(2.0), "RK67": 1.2}
 
 
 def to_model_coordinates(q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
