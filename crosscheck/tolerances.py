@@ -140,6 +140,16 @@ BACKEND_CHECKS = MappingProxyType(
                 "stop_time_s": 1e-6,  # the stop time against lagrange's
                 "design_time_s": 1e-4,  # the 1000 m crossing against lagrange's
                 "design_speed": 1e-3,  # its speed, m/s
+                # MODEL.md §10, short descents (measured, worst of exudyn and exudyn-tree):
+                "extended_position_m": 1e-4,  # B against lagrange (3.3e-5 m)
+                "extended_tension": 1e-4,  # tension and snatch/opening loads, of peak (2.3e-5)
+                "riser_length_m": 2e-6,  # d against lagrange's (6.0e-7 m)
+                "load_time_s": 1e-7,  # snatch and opening load times (7.0e-9 s)
+                "extended_energy": 5e-6,  # relative energy-balance residual (1.2e-6)
+                "exudyn_half_period": 3e-6,  # the located slack onset, relative (5.6e-7)
+                "exudyn-tree_half_period": 1e-8,  # likewise, the issue's target (3.1e-13)
+                "stiff_tension": 5e-4,  # k = 1e6 N/m, tension of peak (1.5e-4; tree 2.0e-5)
+                "switch_time_s": 2e-6,  # its 12 taut/slack switches' times (5.3e-7 s)
             }
         ),
         "symbolic": MappingProxyType(
@@ -230,8 +240,32 @@ EXTENSION_VERIFICATION = MappingProxyType(
             "galilean_position_m": 1e-8,
         },
         "symbolic": {},
-        "exudyn": {},
-        "exudyn-tree": {},
+        # generalized-α (second order) at its default steps (measured in the comments); the
+        # rigid riser's tension is the index-3 constraint's multiplier, whose round-off grows
+        # as 1/h² with the short steps over the opening
+        "exudyn": {
+            "opening_speed": 1e-8,  # 9.0e-10
+            "opening_tension": 5e-6,  # 1.6e-6
+            "quadrature_speed": 1e-8,  # 1.1e-9
+            "quadrature_tension": 5e-6,  # 1.9e-6
+            "snatch_peak": 2e-5,  # the curve 6.9e-6 (its phase error), the peak 1.3e-8
+            "snatch_half_period": 5e-6,  # 2.2e-6
+            "galilean_position_m": 2e-10,  # 4.6e-11
+            "galilean_tension": 2e-5,  # 6.7e-6
+            "ladder_rigid_tension": 1e-5,  # 3.6e-6
+        },
+        # RK44 at its default steps: the issues' targets (measured in the comments)
+        "exudyn-tree": {
+            "opening_speed": 1e-8,  # 5.3e-15
+            "opening_tension": 1e-8,  # 1.0e-14
+            "quadrature_speed": 1e-8,  # 9.1e-15
+            "quadrature_tension": 1e-8,  # 1.5e-14
+            "snatch_peak": 1e-8,  # the curve 2.8e-10, the peak 8.4e-11
+            "snatch_half_period": 1e-8,  # 8.9e-11
+            "galilean_position_m": 1e-8,  # 1.5e-10
+            "galilean_tension": 1e-9,  # 2.9e-15
+            "ladder_rigid_tension": 1e-5,  # 3.5e-6
+        },
         "pymunk": {},
     }
 )
@@ -246,6 +280,10 @@ EXTENSION_AGREEMENT = MappingProxyType(
         "zhu_liu_2009_inflation": {
             "newton": {"position_m": 1e-4, "tension_rel_peak": 1e-4, "load_rel_peak": 1e-4},
             "point-mass": {"position_m": 2.0},
+            # measured: 1.3e-4 m, 6.5e-6, 5.3e-6 (the opening load at its fine-series peak)
+            "exudyn": {"position_m": 5e-4, "tension_rel_peak": 3e-5, "load_rel_peak": 3e-5},
+            # measured: 5.0e-8 m, 6.9e-9, 1.7e-15
+            "exudyn-tree": {"position_m": 2e-7, "tension_rel_peak": 3e-8, "load_rel_peak": 1e-9},
         },
         "zhu_liu_2009_opening": {
             "newton": {
@@ -254,10 +292,24 @@ EXTENSION_AGREEMENT = MappingProxyType(
                 "riser_length_m": 1e-6,
                 "load_rel_peak": 1e-4,
             },
+            "exudyn": {  # measured: 8.4e-5 m, 1.3e-5, 6.0e-7 m, 3.0e-6 (snatch 1.4e-6)
+                "position_m": 5e-4,
+                "tension_rel_peak": 5e-5,
+                "riser_length_m": 2e-6,
+                "load_rel_peak": 1e-5,
+            },
+            "exudyn-tree": {  # measured: 1.3e-7 m, 9.7e-7, 4.9e-8 m, 1.0e-10 (snatch 4.1e-11)
+                "position_m": 5e-7,
+                "tension_rel_peak": 3e-6,
+                "riser_length_m": 2e-7,
+                "load_rel_peak": 1e-9,
+            },
         },
         "zhu_liu_2009_wind": {
             "newton": {"position_m": 1e-4, "tension_rel_peak": 1e-4},
             "point-mass": {"position_m": 2.0},
+            "exudyn": {"position_m": 5e-4, "tension_rel_peak": 3e-6},  # 9.9e-5 m, 8.3e-7
+            "exudyn-tree": {"position_m": 5e-8, "tension_rel_peak": 2e-8},  # 1.4e-8 m, 4.0e-9
         },
     }
 )
