@@ -148,8 +148,8 @@ BACKEND_CHECKS = MappingProxyType(
                 "extended_energy": 5e-6,  # relative energy-balance residual (1.2e-6)
                 "exudyn_half_period": 3e-6,  # the located slack onset, relative (5.6e-7)
                 "exudyn-tree_half_period": 1e-8,  # likewise, the issue's target (3.1e-13)
-                "stiff_tension": 5e-4,  # k = 1e6 N/m, tension of peak (1.5e-4; tree 2.0e-5)
-                "switch_time_s": 2e-6,  # its 12 taut/slack switches' times (5.3e-7 s)
+                "stiff_tension": 3e-4,  # k = 1e6 N/m, tension of peak (6.7e-5; tree 2.0e-5)
+                "switch_time_s": 1e-6,  # its 12 taut/slack switches' times (2.4e-7 s)
             }
         ),
         "symbolic": MappingProxyType(

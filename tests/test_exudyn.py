@@ -404,7 +404,7 @@ def test_the_step_plan_ends_steps_on_breakpoints_samples_and_the_fine_series():
     for case in ("inflation", "gust"):
         s = _extended_short(case)
         start, p = prepare(s)
-        resolution = S.Resolution.of(start.time, p, 2.5e-3, 2.5e-5, 200.0, 9.0)
+        resolution = S.Resolution.of(start.time, p, s.simulation, 2.5e-3, 2.5e-5, 40.0, 9.0)
         plan = S.StepPlan(start.time, s.simulation, resolution, p, adaptive=False)
         breaks = P.time_breakpoints(p)
         assert breaks

@@ -79,16 +79,19 @@ class ExudynSettings(BackendSettings):
 
     MODEL.md §10: ``opening_step`` bounds the step over the opening window (the fine series'
     times, :func:`crosscheck.events.opening_window`, are step ends there as well: 2000 of them,
-    19 µs apart on the paper's inflation case, whose filling lasts 3.6 ms); with an elastic
-    riser the step is at most 2π/(ω·``riser_steps_per_period``) (ω = √(k/μ), the riser's
-    axial mode) until ``riser_decay`` time constants 2μ/c of its damping after the opening
-    window (for the whole descent without damping).  Generalized-α is unconditionally stable:
-    after that the axial mode of a stiff riser is left to its numerical damping (ρ∞).  The
-    method's phase error, (ωh)²/12 per radian, sets the defaults: 200 steps per period keep the
-    tension within 7e-4 of its peak of lagrange's at k = 1e6 N/m on the opening case, and
-    ``opening_step`` 25 µs the undamped snatch within 7e-6 of its analytic curve.  With the
-    elastic riser there is no constraint, and ``elastic_spectral_radius`` (ρ∞ = 0.99) keeps
-    the method's numerical damping of the snatch small (ρ∞ = 0.9 loses 4e-5 of its energy).
+    19 µs apart on the paper's inflation case, whose filling lasts 3.6 ms).  With an elastic
+    riser, until ``riser_decay`` time constants 2μ/c of its damping after the opening window
+    (the whole descent without damping), the step resolves the riser's axial mode
+    ω = √(k/μ): at least ``riser_steps_per_period`` steps a period, and short enough that the
+    method's phase error, (ωh)²/12 per radian, adds up to at most ``riser_phase_error`` over
+    the transient (so the steps a period grow as √(ωT): 140 at k = 5e4 N/m, 290 at 1e6 on the
+    opening case).  Measured there against lagrange: the tension within 3e-4 of its peak at
+    k = 1e6 and 4e-4 at 1e7 N/m.  Generalized-α is unconditionally stable: after the
+    transient the axial mode of a stiff riser is left to its numerical damping (ρ∞), at any
+    stiffness.  ``opening_step`` 25 µs keeps the undamped snatch within 7e-6 of its analytic
+    curve.  With the elastic riser there is no constraint, and ``elastic_spectral_radius``
+    (ρ∞ = 0.99) keeps the method's numerical damping of the snatch small (ρ∞ = 0.9 takes 4e-5
+    of the relative speed, and the bodies' slack approach then misses by 1.6e-5 m).
     """
 
     step_size: float = 2.5e-3
@@ -100,7 +103,8 @@ class ExudynSettings(BackendSettings):
     newton_max_iterations: int = 25
     jacobian_every_step: bool = True  # False: Exudyn's modified Newton keeps a Jacobian longer
     opening_step: float = 2.5e-5  # s, the largest step over the opening window
-    riser_steps_per_period: float = 200.0  # steps per axial period while the transient lasts
+    riser_steps_per_period: float = 40.0  # at least, per axial period while the transient lasts
+    riser_phase_error: float = 0.02  # rad: the axial mode's phase error over its transient
     riser_decay: float = 9.0  # time constants of the riser's damping resolved after the opening
     max_drift: float = DRIFT_LIMIT["exudyn"]  # m; a riser drift beyond this is a failure
     max_energy_residual: float = ENERGY_RESIDUAL_LIMIT["exudyn"]
@@ -113,6 +117,7 @@ class ExudynSettings(BackendSettings):
             "newton_absolute_tolerance",
             "opening_step",
             "riser_steps_per_period",
+            "riser_phase_error",
             "riser_decay",
             "max_drift",
             "max_energy_residual",
@@ -337,10 +342,12 @@ class ExudynBackend(Backend):
         resolution = Resolution.of(
             start.time,
             p,
+            scenario.simulation,
             settings.step_size,
             settings.opening_step,
             settings.riser_steps_per_period,
             settings.riser_decay,
+            phase_error=settings.riser_phase_error,
         )
         run = Driver(
             self.name,

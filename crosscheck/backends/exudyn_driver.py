@@ -91,19 +91,28 @@ class Limits:
 
 def closest_approach(a: _Step, b: _Step) -> tuple[float, float]:
     """(τ, |Δ(τ)|): the smallest riser length inside a step, from the cubic Hermite
-    interpolant of the vector Δ = A − C and its rate at both ends (sampled, then refined)."""
+    interpolant of the vector Δ = A − C and its rate at both ends (32 intervals, then a
+    golden-section search in the best two)."""
     h = b.t - a.t
-    taus = np.linspace(0.0, h, 33)
-    s = a.probe
-    e = b.probe
-    best = (0.0, math.inf)
-    for tau in taus:
+    s, e = a.probe, b.probe
+
+    def length(tau: float) -> float:
         x, _ = cubic_hermite(tau, h, s[10], s[12], e[10], e[12])
         y, _ = cubic_hermite(tau, h, s[11], s[13], e[11], e[13])
-        r = math.hypot(x, y)
-        if r < best[1]:
-            best = (float(tau), r)
-    return best
+        return math.hypot(x, y)
+
+    taus = np.linspace(0.0, h, 33)
+    k = int(np.argmin([length(tau) for tau in taus]))
+    lo, hi = taus[max(k - 1, 0)], taus[min(k + 1, 32)]
+    ratio = 0.5 * (math.sqrt(5.0) - 1.0)
+    for _ in range(40):
+        m1, m2 = hi - ratio * (hi - lo), lo + ratio * (hi - lo)
+        if length(m1) < length(m2):
+            hi = m2
+        else:
+            lo = m1
+    tau = 0.5 * (lo + hi)
+    return float(tau), length(tau)
 
 
 # ---------------------------------------------------------------------------------- the descent
@@ -338,6 +347,18 @@ class Driver:
         g = here.probe[G]
         return g <= 0.0 if self.taut else g > 0.0
 
+    def _design(self, prev: _Step, here: _Step) -> None:
+        """The design altitude's crossing inside the step prev → here (the cubic's root)."""
+        design, st = self.model.p[P.DESIGN_ALTITUDE], self.st
+        if st.design is None and prev.y > design >= here.y:
+            h = here.t - prev.t
+            tau = hermite_root(prev.y, prev.probe[VY], here.y, here.probe[VY], h, design)
+            w = tau / h
+            st.design = {
+                "t": prev.t + tau,
+                "v_b": (1 - w) * prev.probe[SPEED] + w * here.probe[SPEED],
+            }
+
     # ------------------------------------------------------------------ the post-step function
     def _post(self, mbs, t) -> bool:
         """Exudyn's post-step user function: checks, events, marks; False stops the run.
@@ -388,14 +409,7 @@ class Driver:
             return False
         st.steps += 1
         st.drift = max(st.drift, abs(here.probe[DRIFT]))
-        design = self.model.p[P.DESIGN_ALTITUDE]
-        if st.design is None and prev.y > design >= here.y:
-            tau = hermite_root(prev.y, prev.probe[VY], here.y, here.probe[VY], t - prev.t, design)
-            w = tau / (t - prev.t)
-            st.design = {
-                "t": prev.t + tau,
-                "v_b": (1 - w) * prev.probe[SPEED] + w * here.probe[SPEED],
-            }
+        self._design(prev, here)
         if self.adaptive:
             self._emit_interpolated(prev, here, t)
         self._marks_at(here, self.h_run, run_start=False)
@@ -559,6 +573,7 @@ class Driver:
                 if st.event == "stop":
                     final, iterations = self._stop_step(prev, cross)
                     self.stats["stop_iterations"] = iterations
+                    self._design(prev, final)
                     if self.adaptive:
                         self._emit_interpolated(prev, final, final.t)
                     st.prev, reached = final, True
@@ -576,6 +591,7 @@ class Driver:
                     st.switches.append({"t": at.t, "state": "taut" if self.taut else "slack"})
                 if at is not prev:  # its marks wait for the next run, in the new mode
                     st.steps += 1
+                    self._design(prev, at)
                     if self.adaptive:
                         self._emit_interpolated(prev, at, at.t)
                 st.prev = at

@@ -64,18 +64,35 @@ class Resolution:
     riser_until: float = -math.inf  # s, on the scenario's clock
 
     @classmethod
-    def of(cls, t0, p, coarse, opening, steps_per_period, decay, stable=math.inf):
+    def of(
+        cls,
+        t0,
+        p,
+        simulation,
+        coarse,
+        opening,
+        steps_per_period,
+        decay,
+        stable=math.inf,
+        phase_error=math.inf,
+    ):
         """The resolution of a descent from t0: ``coarse`` (at most ``stable`` / ω with an
-        elastic riser), ``opening`` over the opening window, and 2π/(ω·``steps_per_period``)
-        until the riser's transient has decayed (:func:`riser_transient_end`)."""
+        elastic riser), ``opening`` over the opening window, and until the riser's transient
+        has decayed (:func:`riser_transient_end`) at most 2π/(ω·``steps_per_period``) and the
+        step h whose phase error (ωh)²/12 per radian, a second-order method's, adds up to
+        ``phase_error`` (rad) over the ω·T radians of the transient (T to its end, at most
+        ``max_time``)."""
         omega = axial_frequency(p)
         if omega == 0.0:
             return cls(coarse=coarse, opening=opening)
+        until = riser_transient_end(t0, p, decay)
+        span = min(until, t0 + simulation.max_time) - t0
+        riser = min(
+            2.0 * math.pi / (omega * steps_per_period),
+            math.sqrt(12.0 * phase_error / (omega**3 * span)),
+        )
         return cls(
-            coarse=min(coarse, stable / omega),
-            opening=opening,
-            riser=2.0 * math.pi / (omega * steps_per_period),
-            riser_until=riser_transient_end(t0, p, decay),
+            coarse=min(coarse, stable / omega), opening=opening, riser=riser, riser_until=until
         )
 
 

@@ -305,6 +305,7 @@ class ExudynTreeBackend(Backend):
             resolution = Resolution.of(
                 start.time,
                 p,
+                scenario.simulation,
                 settings.step_size,
                 settings.opening_step,
                 settings.riser_steps_per_period,
