@@ -552,8 +552,13 @@ def test_nan_in_the_riser_law_is_a_backend_error(monkeypatch):
         ("exudyn", "spectral_radius", 1.0),
         ("exudyn", "riser", "rope"),
         ("exudyn", "step_size", 0.0),
+        ("exudyn", "elastic_spectral_radius", 1.5),
+        ("exudyn", "opening_step", 0.0),
+        ("exudyn", "riser_phase_error", -0.1),
         ("exudyn-tree", "integrator", "Euler"),
         ("exudyn-tree", "step_size", -1e-3),
+        ("exudyn-tree", "stability_fraction", 1.0),
+        ("exudyn-tree", "riser_steps_per_period", 0.0),
     ],
 )
 def test_bad_settings_name_the_key(name, key, value, paper_short):

@@ -91,7 +91,10 @@ class ExudynSettings(BackendSettings):
     stiffness.  ``opening_step`` 25 µs keeps the undamped snatch within 7e-6 of its analytic
     curve.  With the elastic riser there is no constraint, and ``elastic_spectral_radius``
     (ρ∞ = 0.99) keeps the method's numerical damping of the snatch small (ρ∞ = 0.9 takes 4e-5
-    of the relative speed, and the bodies' slack approach then misses by 1.6e-5 m).
+    of the relative speed, and the bodies' slack approach then misses by 1.6e-5 m).  The rigid
+    riser's tension is the index-3 constraint's multiplier, whose round-off grows as 1/h² at
+    the opening's short steps: about 7e-6 of the peak (the bodies sit with x measured from B's
+    deployment point, which keeps the constraint's residual's digits).
     """
 
     step_size: float = 2.5e-3
