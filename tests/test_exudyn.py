@@ -22,6 +22,7 @@ from crosscheck.backends import exudyn_backend as E
 from crosscheck.backends import exudyn_kernels as K
 from crosscheck.backends import exudyn_steps as S
 from crosscheck.backends import exudyn_tree as X
+from crosscheck.backends.interpolation import quintic_hermite
 from crosscheck.backends.lagrange import accelerations as lagrange_accelerations
 from crosscheck.backends.lagrange import accelerations_into
 from crosscheck.backends.lagrange import riser_force as lagrange_riser_force
@@ -275,7 +276,7 @@ def test_quintic_hermite_is_exact_for_quintics():
     t0, h = 0.4, 0.37
     ends = [f(x) for x in (t0, t0 + h) for f in (poly, d1, d2)]
     for tau in (0.0, 0.1, 0.25, h):
-        y, v, a = S.quintic_hermite(tau, h, *ends[:3], *ends[3:])
+        y, v, a = quintic_hermite(tau, h, *ends[:3], *ends[3:])
         assert (y, v, a) == pytest.approx((poly(t0 + tau), d1(t0 + tau), d2(t0 + tau)), abs=1e-12)
 
 

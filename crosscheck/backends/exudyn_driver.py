@@ -48,10 +48,8 @@ from .exudyn_steps import (
     FINE,
     SAMPLE,
     StepPlan,
-    cubic_hermite,
-    hermite_root,
-    quintic_hermite,
 )
+from .interpolation import cubic_hermite, hermite_root, quintic_hermite
 
 STOP_TOLERANCE = 1e-9  # m: the last row's B altitude against stop_altitude
 SWITCH_TOLERANCE = 1e-12  # s (relative to max(1, |t|)): a riser switch's bracket at the end
@@ -284,6 +282,7 @@ class Driver:
                     f"t = {tm:.9g} s"
                 )
             if kind & BREAK and not run_start:
+                self._filling_left_limit(step, tm, tol)
                 return
             row = None
             if kind & SAMPLE:
@@ -295,6 +294,19 @@ class Driver:
                 st.fine_t.append(tm)
                 st.fine_tension.append(row[self.model.tension_column])
             st.mark += 1
+
+    def _filling_left_limit(self, step: _Step, tm: float, tol: float) -> None:
+        """At the end of the filling, the tension of the run that ends there (the filling's
+        law): the opening load is this left limit, the largest value before the tension drops
+        with ∂M_a/∂t; it joins the fine series just before t_d + t_f."""
+        p = self.model.p
+        if self.plan.fine_times is None or p[P.INFLATION] == 0.0:
+            return
+        if abs(tm - (self.t0 + p[P.FILL_TIME])) > tol:
+            return
+        row = self.model.sample(tm, step.q, step.v)
+        self.st.fine_t.append(float(np.nextafter(tm, -np.inf)))
+        self.st.fine_tension.append(row[self.model.tension_column])
 
     def _step_end(self, t: float, sd) -> _Step:
         q = sd.GetODE2Coordinates()

@@ -32,7 +32,7 @@ from ..events import opening_window
 from ..physics import params as P
 from ..physics.riser import closing_on_each_other, switch_value, taut_at
 from ..physics.switching import segment_parameters
-from .exudyn_driver import _hermite_root
+from .interpolation import cubic_hermite, hermite_root
 
 STOP_TOLERANCE = 1e-9  # m: the last row's B altitude against stop_altitude
 SWITCH_TIME_TOLERANCE = 1e-13  # s: the located riser switch's bracket
@@ -59,16 +59,6 @@ class Descent:
     events: dict
     fine: dict | None = None
     switches: list = field(default_factory=list)
-
-
-def _hermite(y0, v0, y1, v1, h, s):
-    """The cubic Hermite interpolant of (y, ẏ) on a step of length h at s = τ/h ∈ [0, 1]."""
-    return (
-        (2 * s**3 - 3 * s**2 + 1) * y0
-        + (s**3 - 2 * s**2 + s) * h * v0
-        + (3 * s**2 - 2 * s**3) * y1
-        + (s**3 - s**2) * h * v1
-    )
 
 
 class _Run:
@@ -139,7 +129,10 @@ class _Run:
         d0, v0 = prev_riser
         if not closing and v0 < 0.0 < d_dot:  # a closest approach inside the step
             s = np.linspace(0.0, 1.0, 65)
-            closing = bool(np.min(_hermite(d0, v0, d, d_dot, step, s)) < closing_threshold(self.p))
+            closing = bool(
+                np.min(cubic_hermite(s * step, step, d0, v0, d, d_dot)[0])
+                < closing_threshold(self.p)
+            )
         if closing:
             raise BackendError(
                 f"{self.name}: the riser's length fell below 1e-3 of its unstretched length "
@@ -183,7 +176,7 @@ class _Run:
         """Repeat the crossing step with the length that puts B's CM on the stop altitude."""
         stop = self.sim.stop_altitude
         s = self.model.state()
-        tau = _hermite_root(prev[4], prev[10], s[4], s[10], h, stop)
+        tau = hermite_root(prev[4], prev[10], s[4], s[10], h, stop)
         for _ in range(10):
             tau = min(max(tau, 1e-6 * h), 1.5 * h)
             self.step_to(snap, tau, t + tau)
@@ -202,7 +195,7 @@ class _Run:
         level = self.p[P.DESIGN_ALTITUDE]
         if "design_altitude" in self.events or not (prev[4] > level >= s[4]):
             return
-        tau = _hermite_root(prev[4], prev[10], s[4], s[10], h, level)
+        tau = hermite_root(prev[4], prev[10], s[4], s[10], h, level)
         w = tau / h
         v0, v1 = math.hypot(prev[9], prev[10]), math.hypot(s[9], s[10])
         self.events["design_altitude"] = {"t": t + tau, "v_b": (1 - w) * v0 + w * v1}
