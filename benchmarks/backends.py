@@ -68,7 +68,7 @@ def main() -> None:
             rows.append((name, label, wall, tr.meta["prepare_time"], pos, ten, ""))
     base = {lab: w for n, lab, w, *_ in rows if n == "lagrange"}
     print(
-        f"paper case, full descent ({ref.t[-1] - ref.t[0]:.2f} s of flight); "
+        f"{scenario.meta.name}, full descent ({ref.t[-1] - ref.t[0]:.2f} s of flight); "
         f"reference: lagrange rtol=1e-13; best of {args.repeat}"
     )
     print(
