@@ -13,6 +13,8 @@ import math
 import sys
 from pathlib import Path
 
+from ..options import add_overrides
+
 EXIT_OK, EXIT_FAILED = 0, 1
 
 
@@ -27,14 +29,7 @@ def add_parser(subparsers) -> None:
         "JSON, and manifest.json (the scenario file, its digest and the report's files).",
     )
     p.add_argument("scenario", help="scenario TOML file (see models/)")
-    p.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="SECTION.KEY=VALUE",
-        help="override a scenario key (repeatable)",
-    )
+    add_overrides(p)
     p.add_argument(
         "--backends",
         default=None,
