@@ -28,6 +28,7 @@ from .errors import (
     CrosscheckError,
     ScenarioError,
     UsageError,
+    caused_by_interrupt,
 )
 from .options import add_overrides
 
@@ -145,6 +146,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         sys.stdout = open(os.devnull, "w")  # noqa: SIM115  (silence the flush at exit)
         return EXIT_OK
     except Exception as exc:  # a bug: one line, the trace in a log file
+        if caused_by_interrupt(exc):  # a Ctrl-C that an engine handed back wrapped
+            return _fail("interrupted", 130)
         if os.environ.get("CROSSCHECK_DEBUG") == "1":
             raise
         log = log_trace(args.command, sys.argv if argv is None else ["crosscheck", *argv])

@@ -70,3 +70,20 @@ class OutputError(CrosscheckError):
     A ``--out`` that cannot be written at all is found before anything runs and is a
     :class:`UsageError` instead.
     """
+
+
+def caused_by_interrupt(exc: BaseException) -> bool:
+    """True when ``exc`` was raised because of a Ctrl-C (a KeyboardInterrupt in its chain).
+
+    Compiled code and C++ engines wrap an interrupt that arrives inside them: numba's
+    dispatcher, for one, raises ``SystemError: ... returned a result with an exception set``
+    with the KeyboardInterrupt as its cause.
+    """
+    seen: set[int] = set()
+    node: BaseException | None = exc
+    while node is not None and id(node) not in seen:
+        if isinstance(node, KeyboardInterrupt):
+            return True
+        seen.add(id(node))
+        node = node.__cause__ or node.__context__
+    return False

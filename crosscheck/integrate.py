@@ -39,6 +39,7 @@ from numba import njit
 
 from . import _dop853_tables as _dc
 from . import deadline
+from .errors import caused_by_interrupt
 
 N_STAGES = 12
 _A = np.ascontiguousarray(_dc.A[:N_STAGES, :N_STAGES])
@@ -74,6 +75,19 @@ START, BREAKPOINT, PAUSED = -1, -2, -3  # the causes of a restart, besides a swi
 SAMPLE_BUFFER = 100_000  # output rows one kernel call holds
 SAMPLES_PER_STEP = 1000  # a step spans at most this many output steps
 CHUNK_STEPS = 20_000  # steps between two returns to Python (interrupt and deadline checks)
+
+
+def _run_chunk(kernel, *args):
+    """One chunk of the compiled loop; a Ctrl-C that came while it ran is a KeyboardInterrupt
+    (numba hands it back wrapped in a SystemError)."""
+    try:
+        return kernel.run(*args)
+    except SystemError as exc:
+        if caused_by_interrupt(exc):
+            raise KeyboardInterrupt from None
+        raise
+
+
 MAX_SWITCHES = 100_000
 
 
@@ -449,7 +463,8 @@ def solve(
             if cause != PAUSED and configure is not None:
                 params = np.ascontiguousarray(configure(params, t, y, cause), dtype=np.float64)
             deadline.check()
-            ts, ys, status, t, y, h, ns, nr, nf, k, i_next = kernel.run(
+            ts, ys, status, t, y, h, ns, nr, nf, k, i_next = _run_chunk(
+                kernel,
                 y,
                 t,
                 float(seg_end),

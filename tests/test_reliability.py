@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import shutil
 import subprocess
 import sys
 
@@ -22,6 +23,8 @@ from crosscheck.errors import ScenarioError
 from crosscheck.scenario import _SCHEMA, load_scenario
 
 from .conftest import MODELS, PAPER, VERIFICATION
+
+REFERENCES = PAPER.parents[1] / "reports" / "reference"
 
 SHORT = ["simulation.stop_altitude=1300"]
 
@@ -62,6 +65,31 @@ def test_newton_drift_beyond_its_limit_fails(paper_short):
         get_backend("newton").run(paper_short, rtol=0.01, atol=0.01)
     with pytest.raises(BackendError, match="drifts"):  # the drift check alone, on purpose
         get_backend("newton").run(paper_short, rtol=0.01, atol=0.01, max_energy_residual=1.0)
+
+
+def test_a_limit_loosened_on_purpose_lets_the_run_through(tmp_path, capsys):
+    """The same coarse run as above, with the energy limit raised by a setting: exit 0, the
+    residual recorded in the JSON for anyone to see."""
+    code = main(
+        [
+            "run",
+            str(PAPER),
+            "--set",
+            "simulation.stop_altitude=1000",
+            "--set",
+            "solver.lagrange.rtol=0.1",
+            "--set",
+            "solver.lagrange.atol=0.1",
+            "--set",
+            "solver.lagrange.max_energy_residual=100",
+            "--out",
+            str(tmp_path),
+        ]
+    )
+    assert code == 0, capsys.readouterr().err
+    meta = json.loads((tmp_path / "lagrange.json").read_text())
+    assert meta["status"] == "ok" and meta["settings"]["max_energy_residual"] == 100
+    assert meta["invariants"]["energy_residual_relative"] > 1e-3  # the coarse run, let through
 
 
 def test_every_backend_has_an_energy_limit_and_drift_backends_a_drift_limit():
@@ -113,6 +141,56 @@ def test_ctrl_c_reaches_a_long_compiled_integration(paper):
             get_backend("lagrange").run(paper)
 
 
+_CTRL_C = """
+import os, signal, sys, threading
+from crosscheck import deadline
+from crosscheck.cli import main
+
+check = deadline.check
+def ctrl_c_soon():
+    # called before each chunk of the compiled loop: Ctrl-C comes while one runs
+    if not getattr(ctrl_c_soon, "armed", False):
+        ctrl_c_soon.armed = True
+        threading.Timer(0.05, os.kill, (os.getpid(), signal.SIGINT)).start()
+    check()
+deadline.check = ctrl_c_soon
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+def test_a_real_ctrl_c_stops_a_compiled_integration_with_one_line(tmp_path):
+    """SIGINT while the compiled kernel runs (a paper descent at 1 µs steps: 2e7 steps in 1000
+    chunks, far longer than any machine needs to deliver the signal): exit 130, "interrupted",
+    no table."""
+    argv = [
+        "run",
+        str(PAPER),
+        "--set",
+        "solver.lagrange.max_step=1e-6",
+        "--out",
+        str(tmp_path),
+    ]
+    proc = subprocess.run(
+        [sys.executable, "-c", _CTRL_C, *argv], capture_output=True, text=True, timeout=600
+    )
+    assert proc.returncode == 130, proc.stderr
+    assert proc.stderr.strip() == "interrupted" and not (tmp_path / "lagrange.csv").exists()
+
+
+def test_a_long_compiled_integration_returns_to_python_every_chunk(paper_short, monkeypatch):
+    """What makes Ctrl-C and --timeout reach a compiled loop: one return to Python (a deadline
+    check, where Python's signal handling runs too) per CHUNK_STEPS steps, counted, not timed."""
+    from crosscheck import deadline, integrate
+
+    calls = []
+    check = deadline.check
+    monkeypatch.setattr(deadline, "check", lambda: calls.append(1) or check())
+    monkeypatch.setattr(integrate, "CHUNK_STEPS", 500)
+    trajectory = get_backend("lagrange").run(paper_short, max_step=2e-4)
+    steps = trajectory.meta["stats"]["steps"] + trajectory.meta["stats"]["rejected_steps"]
+    assert steps > 5000 and len(calls) >= steps // 500
+
+
 # ----------------------------------------------------------------------------- 3. names
 @pytest.mark.parametrize(
     "name", ["../victim", "/abs/victim", "", ".hidden", "a\x00b", "a/b", "x" * 101]
@@ -123,6 +201,46 @@ def test_a_name_is_a_plain_slug(name, tmp_path):
     path.write_text(text)
     with pytest.raises(ScenarioError, match="meta.name"):
         load_scenario(path)
+
+
+@pytest.mark.parametrize("command", ["report", "regress", "sweep"])
+def test_an_empty_name_is_refused_before_any_command_writes(command, tmp_path, capsys):
+    """``name = ""`` once sent a report into reports/ itself: now every command refuses the
+    file in one line and writes nothing."""
+    path = tmp_path / "s.toml"
+    path.write_text(PAPER.read_text().replace('name = "zhu_liu_2009"', 'name = ""'))
+    out, store = tmp_path / "out", tmp_path / "reference"
+    store.mkdir()
+    shutil.copy(REFERENCES / "tolerances.toml", store)
+    extra = {
+        "report": ["--out", str(out)],
+        "regress": ["--reference", str(store), "--update"],
+        "sweep": ["--vary", "riser.length=1,1.2", "--out", str(out)],
+    }[command]
+    assert main([command, str(path), *extra]) == 2
+    assert "meta.name" in _one_line(capsys)
+    assert not out.exists() and [p.name for p in store.iterdir()] == ["tolerances.toml"]
+
+
+@pytest.mark.parametrize(
+    "parts", [("..", "victim"), ("/abs",), ("",), ("a\x00b",), ("a", "..", "..", "b")]
+)
+def test_paths_built_from_input_stay_inside_their_directory(parts, tmp_path):
+    from crosscheck.paths import PathError, child
+
+    with pytest.raises(PathError, match="scenario name"):
+        child(tmp_path, *parts, what="scenario name")
+
+
+def test_a_symlink_out_of_the_directory_is_not_inside(tmp_path):
+    from crosscheck.paths import PathError, child, is_inside
+
+    (tmp_path / "root").mkdir()
+    (tmp_path / "root" / "link").symlink_to(tmp_path)
+    assert child(tmp_path / "root", "a", "b") == tmp_path / "root" / "a" / "b"
+    assert not is_inside(tmp_path / "root", tmp_path / "root")
+    with pytest.raises(PathError, match="outside"):
+        child(tmp_path / "root", "link", "x")
 
 
 # ----------------------------------------------------------------------------- 7. one line
@@ -280,6 +398,10 @@ CASES = [
         VERIFICATION / "snatch.toml",
     )
     for k in _scalar_keys(p)
+] + [  # fill_time (the paper's scenarios give fill_constant)
+    (VERIFICATION / "inflation_closed_form.toml", k)
+    for k in _scalar_keys(VERIFICATION / "inflation_closed_form.toml")
+    if k.startswith("inflation.")
 ]
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -557,6 +558,64 @@ def test_out_that_is_a_file_is_a_one_line_error(tmp_path, capsys):
     assert _sweep_cli(tmp_path / "f") == 2
     _one_line_error(capsys, "is a file, not a directory")
     assert (tmp_path / "f").read_text() == "mine"
+
+
+def _full_disk(only=None):
+    """A write that fails as on a full disk (only for file names starting with ``only``)."""
+    import errno
+
+    import pyarrow.parquet as pq
+
+    write = pq.write_table
+
+    def full(table, where, *a, **k):
+        if only is None or Path(where).name.lstrip(".").startswith(only):
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return write(table, where, *a, **k)
+
+    return full
+
+
+def _error_line(capsys, *words):
+    """After the sweep's header line: exactly one error line, no traceback."""
+    err = capsys.readouterr().err
+    errors = [line for line in err.splitlines() if line.startswith("error:")]
+    assert len(errors) == 1 and "Traceback" not in err, err
+    for w in words:
+        assert w in errors[0], err
+
+
+def test_an_out_that_cannot_be_written_is_one_line_before_any_case(tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr("pyarrow.parquet.write_table", _full_disk())
+    assert _sweep_cli(tmp_path / "o") == 2
+    _error_line(capsys, "--out", "cannot be written", "No space left on device")
+    assert not list((tmp_path / "o").glob("parts/*.parquet"))
+
+
+def test_a_full_disk_mid_sweep_is_one_line_and_keeps_what_was_written(
+    tmp_path, capsys, monkeypatch
+):
+    """The parts cannot be written (the design could): exit 1, one line that says how to go
+    on, and sweep.json and the design stay for --resume."""
+    monkeypatch.setattr("pyarrow.parquet.write_table", _full_disk(only="part-"))
+    assert _sweep_cli(tmp_path) == 1
+    _error_line(capsys, "cannot write", "No space left on device", "--resume")
+    assert (tmp_path / "sweep.json").is_file() and (tmp_path / "design.parquet").is_file()
+    monkeypatch.undo()
+    assert _sweep_cli(tmp_path, "--resume") == 0  # space freed: the study completes
+    assert len(pd.read_parquet(tmp_path / "results.parquet")) == 3
+
+
+def test_a_summary_that_cannot_be_written_is_one_line(tmp_path, capsys, monkeypatch):
+    import errno
+
+    def full(path, text):
+        raise OSError(errno.ENOSPC, "No space left on device", str(path))
+
+    monkeypatch.setattr("crosscheck.sweep.summary.atomic_write_text", full)
+    assert _sweep_cli(tmp_path) == 1
+    _error_line(capsys, "cannot write", "No space left on device", "--resume")
+    assert len(pd.read_parquet(tmp_path / "results.parquet")) == 3  # nothing computed is lost
 
 
 @pytest.mark.parametrize("name", ["summary.html", "indices.csv", "results.parquet", "plots/a.png"])

@@ -218,6 +218,8 @@ def run(args) -> int:
     except SweepError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_FAILED
+    except OSError as exc:  # a summary, a plot or a table on a full disk, say
+        raise _write_failed(args.out, exc) from None
     r, res = study.run, study.results
     failed = int((res["status"] == "failed").sum())
     na = int((res["status"] == "not applicable").sum())
@@ -299,6 +301,8 @@ def _run_montecarlo(args, scenario) -> int:
     except SweepError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_FAILED
+    except OSError as exc:  # a summary, a plot or a table on a full disk, say
+        raise _write_failed(args.out, exc) from None
     r, res = study.run, study.results
     counts = res["status"].value_counts()
     failed, na = int(counts.get("failed", 0)), int(counts.get("not applicable", 0))
@@ -332,3 +336,13 @@ def _run_montecarlo(args, scenario) -> int:
         print(f"warning: {line}", file=sys.stderr)
     ok = len(res) - failed - na
     return EXIT_FAILED if ok == 0 and len(res) else EXIT_OK
+
+
+def _write_failed(out, exc: OSError):
+    from ..errors import OutputError
+
+    where = exc.filename or out
+    return OutputError(
+        f"cannot write {where} ({exc.strerror or exc}); the finished cases are kept, "
+        "free the space and continue with --resume"
+    )

@@ -9,6 +9,7 @@ at the end, also after an interrupt.
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextlib
 import math
 import sys
 import time
@@ -17,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ..errors import OutputError
 from ..scenario import Scenario
 from .design import Design
 from .executor import Pool
@@ -156,10 +158,12 @@ def run_sweep(
     except BaseException:
         for future in futures:
             future.cancel()
-        raise
-    finally:
         bar.close()
-        store.consolidate(design.keys, list(metrics))
+        with contextlib.suppress(OutputError):  # keep the first failure's message
+            store.consolidate(design.keys, list(metrics))
+        raise
+    bar.close()
+    store.consolidate(design.keys, list(metrics))
     run = SweepRun(
         total,
         before,

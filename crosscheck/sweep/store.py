@@ -37,6 +37,7 @@ from typing import Any
 
 import pandas as pd
 
+from ..errors import OutputError
 from ..trajectory import atomic_write_text, to_jsonable
 
 __all__ = ["SweepStore", "StoreError", "RESULT_TAIL", "OUTPUT_FILES", "identity_digest"]
@@ -87,8 +88,20 @@ def _atomic_parquet(frame: pd.DataFrame, path: Path, digest: str | None = None) 
             )
         pq.write_table(table, tmp)
         os.replace(tmp, path)
+    except OSError as exc:
+        raise _write_failed(path, exc) from None
     finally:
         tmp.unlink(missing_ok=True)
+
+
+def _write_failed(path: Path, exc: OSError) -> OutputError:
+    """A write that failed mid-sweep (a full disk, say): one line; what was written stays."""
+    error = OutputError(
+        f"cannot write {path} ({exc.strerror or exc}); the finished cases are kept, "
+        "free the space and continue with --resume"
+    )
+    error.reason = exc.strerror or str(exc)
+    return error
 
 
 def _part_digest(path: Path) -> str | None:
@@ -244,10 +257,8 @@ class SweepStore:
         try:
             self._write_manifest(manifest)
             self.write_design(design)
-        except OSError as exc:
-            raise StoreError(
-                f"--out {self.dir}: cannot be written ({exc.strerror or exc})"
-            ) from None
+        except OutputError as exc:  # before any case: the --out is the user's mistake
+            raise StoreError(f"--out {self.dir}: cannot be written ({exc.reason})") from None
         self._seq = len(self.part_files())
 
     def write_design(self, design: pd.DataFrame) -> None:
@@ -271,7 +282,12 @@ class SweepStore:
             ) from None
 
     def _write_manifest(self, manifest: dict[str, Any]) -> None:
-        atomic_write_text(self.manifest_path, json.dumps(to_jsonable(manifest), indent=2) + "\n")
+        try:
+            atomic_write_text(
+                self.manifest_path, json.dumps(to_jsonable(manifest), indent=2) + "\n"
+            )
+        except OSError as exc:
+            raise _write_failed(self.manifest_path, exc) from None
 
     def record_files(self, paths: Iterable[Path]) -> None:
         """Record files the sweep has written (relative path → SHA-256) in ``sweep.json``."""
