@@ -115,3 +115,24 @@ def test_no_subpackage_imports_the_command_line():
         for node in ast.walk(tree):
             if isinstance(node, ast.ImportFrom):
                 assert not (node.module or "").endswith("cli"), f"{path} imports the CLI"
+
+
+def test_the_readme_python_example_runs_and_its_names_exist(monkeypatch, capsys):
+    """README's "Python API" block runs as printed, and every ``crosscheck.NAME`` the README
+    mentions is there (an example that has drifted from the code is a defect)."""
+    import re
+
+    import crosscheck
+
+    root = Path(__file__).resolve().parents[1]
+    text = (root / "README.md").read_text()
+    section = text.split("## Python API", 1)[1].split("\n## ", 1)[0]
+    code = re.search(r"```python\n(.*?)```", section, re.S).group(1)
+    monkeypatch.chdir(root)
+    exec(compile(code, "README.md", "exec"), {})
+    printed = float(capsys.readouterr().out.strip())
+    assert 0 < printed < 1e-6  # newton against lagrange on the paper's case, m
+    for name, call in set(re.findall(r"`crosscheck\.([A-Za-z_]\w*)(\(?)", text)):
+        assert hasattr(crosscheck, name), f"README names crosscheck.{name}, which is not there"
+        if call:
+            assert callable(getattr(crosscheck, name)), f"README calls crosscheck.{name}()"

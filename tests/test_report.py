@@ -975,3 +975,21 @@ def test_a_full_disk_while_writing_is_one_line_and_the_earlier_report_stays(
     assert err.count("\n") == 1 and "No space left on device" in err and "Traceback" not in err
     assert _tree(out) == before
     assert not [p for p in out.iterdir() if p.name.startswith(".")]
+
+
+def test_another_reference_is_what_everything_is_compared_with(stubbed, tmp_path):
+    """--reference point-mass: the metrics are point-mass's differences from the others,
+    lagrange is scored (against point-mass) and point-mass is not scored against itself."""
+    out_a, out_b = tmp_path / "a", tmp_path / "b"
+    assert main([*stubbed, "--out", str(out_a)]) == 0
+    assert main([*stubbed, "--reference", "point-mass", "--out", str(out_b)]) == 0
+    a = json.loads((out_a / "metrics.json").read_text())
+    b = json.loads((out_b / "metrics.json").read_text())
+    assert a["reference_backend"] == "lagrange" and b["reference_backend"] == "point-mass"
+    assert a["backends"]["lagrange"]["verdict"]["status"] == "reference"
+    assert b["backends"]["point-mass"]["verdict"]["status"] == "reference"
+    assert b["backends"]["lagrange"]["verdict"]["status"] != "reference"
+    # the same two trajectories, the difference seen from the other side
+    pos_a = a["backends"]["point-mass"]["metrics"]["position"]["max_abs"]
+    pos_b = b["backends"]["lagrange"]["metrics"]["position"]["max_abs"]
+    assert pos_a > 0 and pos_b == pytest.approx(pos_a, rel=1e-6)

@@ -110,9 +110,38 @@ def test_bad_scenario_one_line_error(case, tmp_path, capsys):
 
 
 def test_bad_override_on_command_line(tmp_path, capsys):
+    """An error in a --set value names --set, not the file (which holds a good value)."""
     code = main(["run", str(PAPER), "--set", "projectile.mass=0", "--out", str(tmp_path)])
     err = capsys.readouterr().err
     assert code == 2 and "projectile.mass = 0" in err and len(err.strip().splitlines()) == 1
+    assert err.startswith("error: --set:") and PAPER.name not in err
+
+
+def test_a_bad_value_in_the_file_names_the_file(tmp_path, capsys):
+    path = tmp_path / "mine.toml"
+    path.write_text(PAPER.read_text().replace("mass = 12.0", "mass = 0.0", 1))
+    assert main(["run", str(path), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "mine.toml" in err and "--set" not in err and "projectile.mass" in err
+
+
+@pytest.mark.parametrize(
+    "where", ["--set", "table"], ids=["--set", "the file's [solver.newton] table"]
+)
+def test_a_typo_in_another_backends_settings_is_refused(where, tmp_path, capsys):
+    """solver.newton.rtl (a typo) was accepted with exit 0 when lagrange ran: every
+    [solver.NAME] is checked against NAME's settings, whichever backend runs."""
+    if where == "--set":
+        argv = ["run", str(PAPER), "--set", "solver.newton.rtl=1e-6"]
+    else:
+        path = tmp_path / "s.toml"
+        path.write_text(PAPER.read_text() + "\n[solver.newton]\nrtl = 1e-6\n")
+        argv = ["run", str(path)]
+    assert main([*argv, "--backend", "lagrange", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1
+    assert "solver.newton.rtl" in err and "unknown setting" in err and "rtol" in err
+    assert not (tmp_path / "o" / "lagrange.csv").exists()
 
 
 def test_console_script_prints_no_traceback(tmp_path):

@@ -560,6 +560,19 @@ def test_out_that_is_a_file_is_a_one_line_error(tmp_path, capsys):
     assert (tmp_path / "f").read_text() == "mine"
 
 
+def test_the_default_output_is_out_sweep_and_the_scenario_name(tmp_path, monkeypatch, capsys):
+    """Without --out a sweep writes under out/ (ignored by git), never into a folder of
+    the user's; a Monte Carlo study goes beside it."""
+    monkeypatch.chdir(tmp_path)
+    argv = ["sweep", str(PAPER), "--set", SHORT[0], "--no-plots", "--vary", TINY[0]]
+    assert main(argv) == 0
+    assert (tmp_path / "out" / "sweep" / "zhu_liu_2009" / "sweep.json").is_file()
+    mc = ["--method", "montecarlo", "--samples", "2", "--vary", "riser.length=uniform(0.9,1.1)"]
+    assert main(["sweep", str(PAPER), "--set", SHORT[0], "--no-plots", *mc]) == 0
+    assert (tmp_path / "out" / "montecarlo" / "zhu_liu_2009" / "sweep.json").is_file()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+
+
 def _full_disk(only=None):
     """A write that fails as on a full disk (only for file names starting with ``only``)."""
     import errno

@@ -14,13 +14,24 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from ..physics import params as P
-from .figures import DPI, LABELS, TIME, WIDTH, Plotter, _autoscale_y, _has, _values
+from .figures import (
+    CROSSING_RING_MAX,
+    CROSSING_RING_MIN,
+    CROSSING_RING_STEP,
+    DPI,
+    LABELS,
+    TIME,
+    WIDTH,
+    Plotter,
+    _autoscale_y,
+    _has,
+    _values,
+)
 from .sections import Opening, Riser, Wind
 
 MS = 1e3  # s -> ms
 FILL_ZOOM = (-0.15, 1.6)  # the fill-time zoom spans these multiples of t_f
 EVENT_MARKER = {"opening_load": "*", "snatch_load": "^"}
-EVENT_SIZE = {"opening_load": 15, "snatch_load": 10}
 PROFILE_POINTS = 300
 TAU = r"time after deployment $\tau = t - t_d$ (ms)"
 
@@ -65,8 +76,10 @@ def _zoomed(pl: Plotter, ax, channel: str, t0: float, lo: float, hi: float, **kw
 
 
 def _events(pl: Plotter, ax, event: str, t0: float, label: str) -> None:
-    """Each backend's ``event`` (t, tension) as a marker of its colour; one legend entry."""
-    first = True
+    """Each backend's ``event`` (t, tension) as a hollow marker of its colour and of its own
+    size, so that coinciding events stay visible as nested outlines (as the Fig. 4 rings);
+    one legend entry, in black."""
+    shown = 0
     for name, tr in pl.ok.items():
         ev = tr.meta.get("events", {}).get(event)
         if not ev:
@@ -75,15 +88,26 @@ def _events(pl: Plotter, ax, event: str, t0: float, label: str) -> None:
             [(ev["t"] - t0) * MS],
             [ev["tension"]],
             marker=EVENT_MARKER[event],
-            markersize=EVENT_SIZE[event],
-            markeredgecolor="black",
-            markeredgewidth=0.8,
+            markersize=max(CROSSING_RING_MIN, CROSSING_RING_MAX - CROSSING_RING_STEP * shown),
+            markerfacecolor="none",
+            markeredgewidth=1.6,
             color=pl.styles[name]["color"],
             linestyle="none",
-            zorder=20,
-            label=label if first else "_" + label,
+            zorder=20 + shown,
+            label="_" + label,
         )
-        first = False
+        shown += 1
+    if shown:
+        ax.plot(
+            [],
+            [],
+            marker=EVENT_MARKER[event],
+            markersize=10,
+            markerfacecolor="none",
+            color="black",
+            linestyle="none",
+            label=label,
+        )
 
 
 def _include(ax, values) -> None:
@@ -164,7 +188,8 @@ def _opening_caption(sec: Opening) -> str:
         f"The lines join the output samples, one every {step * MS:g} ms ({1 / step:g} Hz), "
         f"marked as dots: {inside} of them fall{'s' if inside == 1 else ''} inside the "
         f"{sec.fill_time * MS:.3g} ms filling, so the lines do not resolve it and show no "
-        "load between the dots. The stars are each backend's opening load as it located it "
+        "load between the dots. The hollow stars are each backend's opening load as it located it, "
+        "one size per backend, nested so that coinciding ones stay visible "
         "(on its fine series of the opening window, or on the samples: the table says which); "
         "the dashed black curve is Pflanz's point-mass opening, in closed form, with the same "
         "ballistic parameter (no apparent mass, gravity or projectile drag), over the "
@@ -223,8 +248,9 @@ def riser(pl: Plotter, sec: Riser) -> None:
         f"descent and over the opening window; bottom: the tension over the opening window. "
         f"The lines join the output samples, one every {sec.output_step * MS:g} ms, marked "
         f"as dots; the snatch's half-period π/ω is {sec.half_period * MS:.3g} ms, so they do "
-        "not resolve it. The triangles (snatch loads) and stars (opening loads) are each "
-        "backend's events, located on its fine series of the opening window where it gives one."
+        "not resolve it. The hollow triangles (snatch loads) and stars (opening loads) are each "
+        "backend's events, located on its fine series of the opening window where it gives one, "
+        "one size per backend, nested so that coinciding events stay visible."
     )
     if slack:
         text += " Thin vertical lines: the riser going slack (short dashes) or taut (long dashes)."

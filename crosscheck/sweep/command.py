@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from pathlib import Path
 
 from ..options import add_overrides
 from ..scenario import load_scenario
@@ -153,7 +154,12 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         help="time limit of each run (case × backend); a run past it is recorded as "
         "failed and the sweep goes on (default: none)",
     )
-    p.add_argument("--out", default="sweep", help="output directory (default: sweep)")
+    p.add_argument(
+        "--out",
+        default=None,
+        help="output directory (default: out/sweep/<scenario name>, or "
+        "out/montecarlo/<scenario name>)",
+    )
     p.add_argument(
         "--resume",
         action="store_true",
@@ -185,6 +191,9 @@ def run(args) -> int:
                 option = "--" + name.replace("_", "-")
                 raise UsageError(f"{option}: only for --method montecarlo")
     scenario = load_scenario(args.scenario, args.overrides)
+    if args.out is None:  # an untracked place of its own, never a folder of the user's
+        kind = "montecarlo" if args.method == "montecarlo" else "sweep"
+        args.out = str(Path("out") / kind / scenario.meta.name)
     if args.method == "montecarlo":
         return _run_montecarlo(args, scenario)
     backends = _names(args.backends)
