@@ -146,11 +146,14 @@ import os, signal, sys, threading
 from crosscheck import deadline
 from crosscheck.cli import main
 
-check = deadline.check
+check, calls = deadline.check, []
 def ctrl_c_soon():
-    # called before each chunk of the compiled loop: Ctrl-C comes while one runs
-    if not getattr(ctrl_c_soon, "armed", False):
-        ctrl_c_soon.armed = True
+    # called before each chunk of the compiled loop: Ctrl-C comes while one runs.  Armed at
+    # the 10th call, inside the long integration (a run makes 3 calls besides it, and numba
+    # may swallow a Ctrl-C while it compiles); a loop that never returned to Python would
+    # never arm it and run to the end, exit 0.
+    calls.append(1)
+    if len(calls) == 10:
         threading.Timer(0.05, os.kill, (os.getpid(), signal.SIGINT)).start()
     check()
 deadline.check = ctrl_c_soon
