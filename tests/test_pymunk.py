@@ -24,6 +24,7 @@ from crosscheck.backends import pymunk_backend as backend_module
 from crosscheck.backends import pymunk_bodies as bodies
 from crosscheck.physics import params as P
 from crosscheck.physics.deployment import deployment_state, prepare
+from crosscheck.physics.riser import axial_frequency
 from crosscheck.physics.wind import wind
 from crosscheck.scenario import ScenarioError, load_scenario
 from crosscheck.tolerances import BACKEND_CHECKS, EXTENSION_AGREEMENT, extension_tolerance
@@ -304,7 +305,7 @@ def test_a_stiff_riser_gets_a_stable_step_from_its_stiffness():
         plan, _, p = _plan(
             MODELS / "zhu_liu_2009_opening.toml", [f"riser.stiffness={k}", f"riser.damping={c}"]
         )
-        omega, limit = bodies.axial_frequency(p), bodies.axial_stability_limit(p)
+        omega, limit = axial_frequency(p), bodies.axial_stability_limit(p)
         assert omega == pytest.approx(math.sqrt(k / mu))
         assert limit == pytest.approx(2 * (math.sqrt(1.01) - 0.1))
         h_window, h_after = plan.step_sizes()

@@ -19,20 +19,11 @@ import numpy as np
 
 from ..events import opening_window
 from ..physics import params as P
+from ..physics.riser import axial_frequency, reduced_mass
 from .base import FINE_SAMPLES
 
 MARK_MERGE = 0.25  # a fine-series time closer than this (in fine spacings) to another mark goes
 SAMPLE, FINE, BREAK, END = 1, 2, 4, 8  # kinds of mark (bits)
-
-
-def axial_frequency(p: np.ndarray) -> float:
-    """ω = √(k/μ), rad/s, μ = mp·mb/(mp + mb): the elastic riser's axial mode without the
-    apparent mass, which only adds inertia, so an upper bound for the step choice (0 for the
-    rigid riser)."""
-    if p[P.ELASTIC] == 0.0:
-        return 0.0
-    mu = p[P.MP] * p[P.MB] / (p[P.MP] + p[P.MB])
-    return math.sqrt(p[P.RISER_K] / mu)
 
 
 def riser_transient_end(t0: float, p: np.ndarray, decay: float) -> float:
@@ -43,8 +34,7 @@ def riser_transient_end(t0: float, p: np.ndarray, decay: float) -> float:
         return -math.inf
     if p[P.RISER_C] == 0.0:
         return math.inf
-    mu = p[P.MP] * p[P.MB] / (p[P.MP] + p[P.MB])
-    return t0 + opening_window(p) + decay * 2.0 * mu / p[P.RISER_C]
+    return t0 + opening_window(p) + decay * 2.0 * reduced_mass(p) / p[P.RISER_C]
 
 
 @dataclass(frozen=True)

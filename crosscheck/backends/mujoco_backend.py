@@ -25,7 +25,6 @@ lose 10 % of the peak.  ``benchmarks/mujoco_softness.py`` measures all of this.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,6 +33,7 @@ from ..physics import params as P
 from ..physics.apparent_mass import current_apparent_mass
 from ..physics.geometry import minimal_from_maximal
 from ..physics.loads import parachute_dynamics, projectile_loads
+from ..physics.riser import axial_frequency
 from ..tolerances import DRIFT_LIMIT, ENERGY_RESIDUAL_LIMIT
 from .base import Backend, BackendSettings, Capability, RawSolution
 from .mujoco_driver import descend
@@ -94,8 +94,7 @@ def largest_step(p: np.ndarray, settings: MujocoSettings) -> float:
     ``max_riser_phase_step``/ω with ω = √(k/μ), μ = mp mb/(mp + mb)."""
     step = settings.timestep
     if p[P.ELASTIC] != 0.0:
-        mu = p[P.MP] * p[P.MB] / (p[P.MP] + p[P.MB])
-        step = min(step, settings.max_riser_phase_step / math.sqrt(p[P.RISER_K] / mu))
+        step = min(step, settings.max_riser_phase_step / axial_frequency(p))
     return step
 
 

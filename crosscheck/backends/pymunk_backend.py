@@ -140,14 +140,19 @@ from ..physics.apparent_mass import current_apparent_mass, inertial_matrix, kirc
 from ..physics.energy import power
 from ..physics.geometry import minimal_from_maximal
 from ..physics.loads import parachute_loads, projectile_loads
-from ..physics.riser import closing_on_each_other, elastic_tension, switch_value, taut_at
+from ..physics.riser import (
+    axial_frequency,
+    closing_on_each_other,
+    elastic_tension,
+    switch_value,
+    taut_at,
+)
 from ..physics.wind import wind
 from ..tolerances import DRIFT_LIMIT, ENERGY_RESIDUAL_LIMIT
 from .base import Backend, BackendSettings, Capability, RawSolution
 from .pymunk_bodies import (
     StepPlan,
     advance,
-    axial_frequency,
     axial_stability_limit,
     build,
     closest_approach,

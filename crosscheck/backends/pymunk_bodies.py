@@ -18,7 +18,7 @@ import numpy as np
 from ..physics import params as P
 from ..physics.apparent_mass import current_apparent_mass, inertial_matrix, kirchhoff_from
 from ..physics.loads import parachute_loads, projectile_loads
-from ..physics.riser import elastic_tension
+from ..physics.riser import damping_ratio, elastic_tension
 from ..physics.wind import wind
 
 LOAD_TIME = 0.5  # the loads' explicit time: the step's end less this fraction of it (midpoint)
@@ -77,15 +77,6 @@ class StepPlan:
                 t_prev, dt_prev, after_break = t, dt, irregular
 
 
-def axial_frequency(p: np.ndarray) -> float:
-    """ω = √(k/μ), rad/s, the elastic riser's axial mode between the bare bodies
-    (μ = mp mb/(mp + mb)); the apparent mass only lowers it.  0 for a rigid riser."""
-    if p[P.ELASTIC] == 0.0:
-        return 0.0
-    mu = p[P.MP] * p[P.MB] / (p[P.MP] + p[P.MB])
-    return math.sqrt(p[P.RISER_K] / mu)
-
-
 def axial_stability_limit(p: np.ndarray) -> float:
     """The largest stable ω h of the scheme for the riser's axial mode: 2(√(1 + ζ²) − ζ),
     ζ = c/(2√(kμ)) its damping ratio (the damper acts on the step's old velocity).
@@ -97,8 +88,7 @@ def axial_stability_limit(p: np.ndarray) -> float:
     """
     if p[P.ELASTIC] == 0.0:
         return math.inf
-    mu = p[P.MP] * p[P.MB] / (p[P.MP] + p[P.MB])
-    zeta = p[P.RISER_C] / (2.0 * math.sqrt(p[P.RISER_K] * mu))
+    zeta = damping_ratio(p)
     return 2.0 * (math.sqrt(1.0 + zeta * zeta) - zeta)
 
 

@@ -103,3 +103,22 @@ def tension_from_projectile(mb: float, ax: float, ay: float, fx: float, fy: floa
     s, c = math.sin(phi_c), math.cos(phi_c)
     # e(φ) = (cos φ, −sin φ), n(φ) = (sin φ, cos φ)
     return -(rx * c - ry * s), rx * s + ry * c
+
+
+def reduced_mass(p) -> float:
+    """μ = mp·mb/(mp + mb), kg: the bare bodies' reduced mass, which the axial mode moves."""
+    return p[P.MP] * p[P.MB] / (p[P.MP] + p[P.MB])
+
+
+def axial_frequency(p) -> float:
+    """ω = √(k/μ), rad/s: the elastic riser's axial mode between the bare bodies (the
+    apparent mass only adds inertia and lowers it, so an upper bound for a step choice);
+    0 for a rigid riser."""
+    if p[P.ELASTIC] == 0.0:
+        return 0.0
+    return math.sqrt(p[P.RISER_K] / reduced_mass(p))
+
+
+def damping_ratio(p) -> float:
+    """ζ = c/(2√(kμ)) of the axial mode (elastic riser)."""
+    return p[P.RISER_C] / (2.0 * math.sqrt(p[P.RISER_K] * reduced_mass(p)))
