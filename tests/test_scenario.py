@@ -162,3 +162,107 @@ def test_verification_cases_load(path):
     s = load_scenario(path)
     assert s.deployment is not None or s.flight is not None
     assert s.meta.name == path.stem
+
+
+# MODEL.md §10's tables: each mistake named in issues 11–13 is one line, exit 2, naming the key
+INFLATION = PAPER.parent / "zhu_liu_2009_inflation.toml"
+OPENING = PAPER.parent / "zhu_liu_2009_opening.toml"
+WIND = PAPER.parent / "zhu_liu_2009_wind.toml"
+EXTENSION_MISTAKES = {
+    # name: (file, text edit, a word the message must hold)
+    "both fill keys": (
+        INFLATION,
+        ("fill_constant = 4.0", "fill_constant = 4.0\nfill_time = 0.01"),
+        "give exactly one of inflation.fill_time or inflation.fill_constant",
+    ),
+    "neither fill key": (
+        INFLATION,
+        ("fill_constant = 4.0", ""),
+        "inflation.fill_time = <missing>: give exactly one of",
+    ),
+    "area exponent below 1": (
+        INFLATION,
+        ("area_exponent = 2.0", "area_exponent = 0.5"),
+        "inflation.area_exponent",
+    ),
+    "initial fraction 1": (
+        INFLATION,
+        ("initial_area_fraction = 0.0", "initial_area_fraction = 1.0"),
+        "inflation.initial_area_fraction",
+    ),
+    "initial fraction negative": (
+        INFLATION,
+        ("initial_area_fraction = 0.0", "initial_area_fraction = -0.1"),
+        "inflation.initial_area_fraction",
+    ),
+    "non-positive fill time": (
+        INFLATION,
+        ("fill_constant = 4.0", "fill_time = 0.0"),
+        "inflation.fill_time",
+    ),
+    "non-positive stiffness": (
+        OPENING,
+        ("stiffness = 5.0e4", "stiffness = 0.0"),
+        "riser.stiffness",
+    ),
+    "negative damping": (OPENING, ("damping = 17.0", "damping = -1.0"), "riser.damping"),
+    "negative stretch speed": (
+        OPENING,
+        ("stretch_speed = 10.0", "stretch_speed = -1.0"),
+        "riser.stretch_speed",
+    ),
+    "stretch speed, rigid riser": (
+        OPENING,
+        ('model = "elastic"', 'model = "rigid"'),
+        'riser.stretch_speed = 10.0: only for riser.model = "elastic"',
+    ),
+    "stiffness, rigid riser": (
+        OPENING,
+        ('model = "elastic"', 'model = "rigid"'),
+        'riser.stiffness = 50000.0: only for riser.model = "elastic"',
+    ),
+    "unknown profile": (WIND, ('profile = "power"', 'profile = "log"'), "wind.profile"),
+    "power law without reference altitude": (
+        WIND,
+        ("reference_altitude = 10.0", ""),
+        "wind.reference_altitude",
+    ),
+    "table altitudes not increasing": (
+        WIND,
+        (
+            'profile = "power"',
+            'profile = "table"\naltitudes = [0.0, 500.0, 400.0]\nspeeds = [1.0, 2.0, 3.0]',
+        ),
+        "wind.altitudes",
+    ),
+    "table lengths differ": (
+        WIND,
+        (
+            'profile = "power"',
+            'profile = "table"\naltitudes = [0.0, 500.0]\nspeeds = [1.0, 2.0, 3.0]',
+        ),
+        "wind.speeds = [1.0, 2.0, 3.0]: has 3 values for 2 wind.altitudes",
+    ),
+    "gust duration 0": (WIND, ("duration = 2.0", "duration = 0.0"), "wind.gust.duration"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(EXTENSION_MISTAKES))
+def test_section_10_mistakes_are_one_line(case, tmp_path, capsys):
+    path, (old, new), word = EXTENSION_MISTAKES[case]
+    text = path.read_text()
+    assert old in text, old
+    if case == "stretch speed, rigid riser":
+        text = text.replace("stiffness = 5.0e4", "").replace("damping = 17.0", "")
+    if case == "stiffness, rigid riser":
+        text = text.replace("stretch_speed = 10.0", "").replace("damping = 17.0", "")
+    if case.startswith("table"):
+        text = text.replace("speed = 8.0", "").replace("reference_altitude = 10.0", "")
+        text = text.replace("exponent = 0.143", "")
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text.replace(old, new, 1))
+    assert main(["run", str(bad), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
+    assert word in err, err
+    assert not (tmp_path / "o").exists() or not list((tmp_path / "o").iterdir())
