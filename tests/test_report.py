@@ -993,3 +993,61 @@ def test_another_reference_is_what_everything_is_compared_with(stubbed, tmp_path
     pos_a = a["backends"]["point-mass"]["metrics"]["position"]["max_abs"]
     pos_b = b["backends"]["lagrange"]["metrics"]["position"]["max_abs"]
     assert pos_a > 0 and pos_b == pytest.approx(pos_a, rel=1e-6)
+
+
+def test_no_label_of_any_figure_is_clipped_and_angles_are_in_degrees(tmp_path, monkeypatch):
+    """Every axis label, title and tick label of every figure lies inside its PNG (α_p's label
+    was cut off once); the angle figures are drawn and their axes say degrees."""
+    from crosscheck.report import figures
+
+    results = _canned(("lagrange", "newton", "point-mass"))
+    monkeypatch.setattr(
+        build, "run_all", lambda path, sets, names, **k: ({n: results[n] for n in names}, None)
+    )
+    seen, angle_labels = [], []
+    real = figures._legend_and_png
+
+    def checked(fig):
+        uri = real(fig)  # saved: the constrained layout is final
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+        canvas = FigureCanvasAgg(fig)  # the same layout, drawn again to measure the texts
+        canvas.draw()
+        renderer = canvas.get_renderer()
+        box = fig.bbox
+        for ax in fig.axes:
+            # what is drawn of the axes: its labels, title and the tick labels in view
+            e = ax.get_tightbbox(renderer)
+            inside = e.x0 >= box.x0 - 1 and e.x1 <= box.x1 + 1
+            inside = inside and e.y0 >= box.y0 - 1 and e.y1 <= box.y1 + 1
+            assert inside, f"{ax.get_ylabel()!r} / {ax.get_title()!r}: {e} outside {box}"
+            label = ax.get_ylabel()
+            if any(a in label for a in ("alpha", "varphi", "angle")) or "\n" in label:
+                angle_labels.append(label)
+        seen.append(fig)
+        return uri
+
+    monkeypatch.setattr(figures, "_legend_and_png", checked)
+    out = tmp_path / "r"
+    args = ["report", str(PAPER), "--backends", "lagrange,newton,point-mass", "--no-errata"]
+    assert main([*args, "--out", str(out)]) == 0
+    assert len(seen) >= 9
+    html_text = (out / "index.html").read_text()
+    for figure_id in ("angles_of_attack", "diff_angles", "fig4_speed", "tension"):
+        assert f'id="{figure_id}"' in html_text, figure_id
+    assert angle_labels and all("deg" in label for label in angle_labels), angle_labels
+
+
+def test_a_descent_to_the_ground_is_summarised_by_its_landing_point():
+    """Stopped at 0 m the summary says "landing point", with x_b, the time and the spread
+    across backends (stopped above the ground it says "stop point": tested above)."""
+    from crosscheck.report.overview import key_facts
+    from crosscheck.scenario import load_scenario
+
+    results = _canned()
+    facts = {f.label: f for f in key_facts(load_scenario(PAPER), results, "lagrange", None)}
+    landing = facts["landing point"]
+    stop = results["lagrange"].trajectory.meta["events"]["stop"]
+    assert landing.kind == "result" and landing.value.startswith(f"x_b = {stop['x_b']:.2f} m")
+    assert f"t = {stop['t']:.3f} s" in landing.value and "2 backends within" in landing.note
+    assert "terminal speed at 0 m" in facts
