@@ -173,6 +173,9 @@ BACKEND_CHECKS = MappingProxyType(
                 "exudyn_half_period": 3e-6,  # the located slack onset, relative (5.6e-7)
                 "exudyn-tree_half_period": 1e-8,  # likewise, the issue's target (3.1e-13)
                 "stiff_tension": 3e-4,  # k = 1e6 N/m, tension of peak (6.7e-5; tree 2.0e-5)
+                # k = 1e7 N/m (c scaled as √k), to 1480 m: tension of peak (exudyn 4.3e-4);
+                # at this stiffness the sampled tension is k times any error in d
+                "very_stiff_tension": 1e-3,
                 "switch_time_s": 1e-6,  # its 12 taut/slack switches' times (2.4e-7 s)
             }
         ),

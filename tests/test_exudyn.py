@@ -30,7 +30,7 @@ from crosscheck.physics import params as P
 from crosscheck.physics.deployment import DeploymentState, prepare
 from crosscheck.physics.geometry import projectile_state
 from crosscheck.scenario import ScenarioError, load_scenario
-from crosscheck.tolerances import BACKEND_CHECKS
+from crosscheck.tolerances import BACKEND_CHECKS, EXTENSION_AGREEMENT
 
 from .conftest import MODELS, PAPER
 
@@ -465,6 +465,51 @@ def test_a_stiff_riser_stays_stable_and_accurate(name):
     assert np.max(np.abs(tr["tension"][:n] - ref["tension"][:n])) / peak < TOL["stiff_tension"]
     switches, ref_switches = (x.meta["events"]["riser_switches"] for x in (tr, ref))
     assert len(switches) == len(ref_switches) > 0
+    for a, b in zip(switches, ref_switches, strict=True):
+        assert a["state"] == b["state"]
+        assert a["t"] == pytest.approx(b["t"], abs=TOL["switch_time_s"])
+
+
+def test_a_run_after_a_switch_just_before_a_mark_steps_to_the_mark():
+    """A run that starts (after a located switch) closer to the next mark than the clock's
+    tolerance but further than half MARK_TOLERANCE of a step from it takes one step to that
+    mark, so that the plan's step ends are marks again; nearer, it is on the mark."""
+    s = _extended_short("opening")
+    start, p = prepare(s)
+    resolution = S.Resolution.of(start.time, p, s.simulation, 2.5e-3, 2.5e-5, 40.0, 9.0)
+    plan = S.StepPlan(start.time, s.simulation, resolution, p, adaptive=False)
+    i = len(plan.times) // 2
+    h = (plan.times[i + 1] - plan.times[i]) / plan.steps[i]
+    planned = (float(plan.times[plan.run_end[i]]), int(plan.steps[i] * (plan.run_end[i] - i)))
+    tol = 10.0 * S.MARK_TOLERANCE * h  # the clock's tolerance, here larger than a mark's
+    assert plan.next_run(float(plan.times[i]), tol) == planned
+    assert plan.next_run(plan.times[i] - 0.4 * S.MARK_TOLERANCE * h, tol) == planned
+    assert plan.next_run(plan.times[i] + 0.4 * S.MARK_TOLERANCE * h, tol) == planned
+    assert plan.next_run(plan.times[i] - 0.6 * S.MARK_TOLERANCE * h, tol) == (plan.times[i], 1)
+
+
+def test_a_very_stiff_riser_switch_next_to_a_mark():
+    """k = 1e7 N/m: the riser goes taut at 61.0086894 s, 5.5e-9 s before a fine-series mark
+    (less than the clock's tolerance, more than 1e-3 of the 2.7 µs step): the run from the
+    switch used to take the plan's steps from that mark, and its first step end missed it.
+    The descent runs and agrees with lagrange, switch by switch."""
+    base = load_scenario(MODELS / "zhu_liu_2009_opening.toml", ["simulation.stop_altitude=1480"])
+    r, k = base.riser, 1e7
+    s = base.replace(
+        **{"riser.stiffness": k, "riser.damping": r.damping / math.sqrt(r.stiffness) * math.sqrt(k)}
+    )
+    tr = get_backend("exudyn").run(s)
+    ref = get_backend("lagrange").run(s, rtol=1e-12, atol=1e-12)
+    n = len(ref.data) - 1
+    assert len(tr.data) == len(ref.data)
+    limits = EXTENSION_AGREEMENT["zhu_liu_2009_opening"]["exudyn"]
+    pos = np.hypot(tr["x_b"][:n] - ref["x_b"][:n], tr["y_b"][:n] - ref["y_b"][:n])
+    assert pos.max() < limits["position_m"]
+    peak = ref.meta["events"]["peak_tension"]["tension"]
+    tension = np.max(np.abs(tr["tension"][:n] - ref["tension"][:n])) / peak
+    assert tension < TOL["very_stiff_tension"]
+    switches, ref_switches = (x.meta["events"]["riser_switches"] for x in (tr, ref))
+    assert len(switches) == len(ref_switches) > 8  # through the taut switch at 61.0086891 s
     for a, b in zip(switches, ref_switches, strict=True):
         assert a["state"] == b["state"]
         assert a["t"] == pytest.approx(b["t"], abs=TOL["switch_time_s"])

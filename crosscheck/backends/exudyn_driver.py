@@ -46,6 +46,7 @@ from .base import BackendError
 from .exudyn_steps import (
     BREAK,
     FINE,
+    MARK_TOLERANCE,
     SAMPLE,
     StepPlan,
 )
@@ -221,7 +222,7 @@ class Driver:
 
     # ------------------------------------------------------------------ bookkeeping
     def _tol(self, h: float) -> float:
-        return 1e-10 * max(1.0, abs(self.t0)) if self.adaptive else 1e-3 * h
+        return 1e-10 * max(1.0, abs(self.t0)) if self.adaptive else MARK_TOLERANCE * h
 
     def _configure(self, t_a: float, t_b: float) -> None:
         """The run's parameters: the inflation's phase at its midpoint, the riser's mode."""
@@ -273,7 +274,7 @@ class Driver:
         st, times = self.st, self._times
         if self.adaptive:
             return
-        tol = 1e-3 * h
+        tol = MARK_TOLERANCE * h
         while st.mark < len(times) and times[st.mark] <= step.t + tol:
             tm, kind = times[st.mark], self._kinds[st.mark]
             if abs(tm - step.t) > tol:

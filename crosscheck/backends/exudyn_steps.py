@@ -23,6 +23,7 @@ from .base import FINE_SAMPLES
 
 MARK_MERGE = 0.25  # a fine-series time closer than this (in fine spacings) to another mark goes
 SAMPLE, FINE, BREAK, END = 1, 2, 4, 8  # kinds of mark (bits)
+MARK_TOLERANCE = 1e-3  # steps: the largest distance of a fixed step's end from its mark
 
 
 def axial_frequency(p: np.ndarray) -> float:
@@ -147,18 +148,35 @@ class StepPlan:
         return float(self._steps_at(np.array([t]))[0])
 
     def next_run(self, t: float, tol: float) -> tuple[float, int]:
-        """(end time, number of steps) of the run that starts at t (0 steps at the end)."""
-        i = int(np.searchsorted(self.times, t - tol))
-        if i == len(self.times):
+        """(end time, number of steps) of the run that starts at t (0 steps at the end).
+
+        t is on a mark when it is within ``tol`` (the clock's rounding) of it and within half
+        :data:`MARK_TOLERANCE` of a planned step there: the run then takes the plan's steps,
+        shifted by at most that distance, so each of its step ends is within
+        :data:`MARK_TOLERANCE` steps of its mark.  A run that starts between marks (after an
+        event, however close to the next mark) ends at the next mark, so the plan's step ends
+        are marks again after it."""
+        times, last = self.times, len(self.times) - 1
+        i = int(np.searchsorted(times, t))  # the first mark at or after t
+        for k in (i - 1, i):
+            if 0 <= k <= last and abs(times[k] - t) <= self._on_mark(k, tol):
+                if k == last:
+                    return t, 0
+                j = int(self.run_end[k])
+                return float(times[j]), int(self.steps[k] * (j - k))
+        if i > last:
             return t, 0
-        if abs(self.times[i] - t) <= tol:
-            if i == len(self.times) - 1:
-                return t, 0
-            j = int(self.run_end[i])
-            return float(self.times[j]), int(self.steps[i] * (j - i))
         # a run that starts between marks (after an event): to the next mark
-        length = self.times[i] - t
-        return float(self.times[i]), max(1, math.ceil(length / self.step_at(t) * (1 - 1e-12)))
+        length = times[i] - t
+        return float(times[i]), max(1, math.ceil(length / self.step_at(t) * (1 - 1e-12)))
+
+    def _on_mark(self, k: int, tol: float) -> float:
+        """How close to mark k a run's start is on it (s): ``tol``, and half
+        :data:`MARK_TOLERANCE` of the plan's step from mark k."""
+        if k == len(self.times) - 1:
+            return tol
+        h = (self.times[k + 1] - self.times[k]) / self.steps[k]
+        return min(tol, 0.5 * MARK_TOLERANCE * h)
 
 
 def fine_times(t0: float, p: np.ndarray, max_time: float) -> np.ndarray | None:
