@@ -37,22 +37,18 @@ def _one_line(capsys):
 
 
 # ----------------------------------------------------------------------------- 1. wrong tables
+COARSE = [
+    "run",
+    str(PAPER),
+    *("--set", "simulation.stop_altitude=1000"),
+    *("--set", "solver.lagrange.rtol=0.1"),
+    *("--set", "solver.lagrange.atol=0.1"),
+]
+
+
 def test_a_coarse_tolerance_fails_loudly_instead_of_a_wrong_table(tmp_path, capsys):
     """rtol = atol = 0.1 gave 406 m/s at 1000 m and 34.4 MN with exit 0; now exit 1, no CSV."""
-    code = main(
-        [
-            "run",
-            str(PAPER),
-            "--set",
-            "simulation.stop_altitude=1000",
-            "--set",
-            "solver.lagrange.rtol=0.1",
-            "--set",
-            "solver.lagrange.atol=0.1",
-            "--out",
-            str(tmp_path),
-        ]
-    )
+    code = main([*COARSE, "--out", str(tmp_path)])
     line = _one_line(capsys)
     assert code == 1 and "energy balance" in line
     assert not (tmp_path / "lagrange.csv").exists()
@@ -70,22 +66,8 @@ def test_newton_drift_beyond_its_limit_fails(paper_short):
 def test_a_limit_loosened_on_purpose_lets_the_run_through(tmp_path, capsys):
     """The same coarse run as above, with the energy limit raised by a setting: exit 0, the
     residual recorded in the JSON for anyone to see."""
-    code = main(
-        [
-            "run",
-            str(PAPER),
-            "--set",
-            "simulation.stop_altitude=1000",
-            "--set",
-            "solver.lagrange.rtol=0.1",
-            "--set",
-            "solver.lagrange.atol=0.1",
-            "--set",
-            "solver.lagrange.max_energy_residual=100",
-            "--out",
-            str(tmp_path),
-        ]
-    )
+    loosened = ["--set", "solver.lagrange.max_energy_residual=100"]
+    code = main([*COARSE, *loosened, "--out", str(tmp_path)])
     assert code == 0, capsys.readouterr().err
     meta = json.loads((tmp_path / "lagrange.json").read_text())
     assert meta["status"] == "ok" and meta["settings"]["max_energy_residual"] == 100
