@@ -124,42 +124,52 @@ def test_ctrl_c_reaches_a_long_compiled_integration(paper):
 
 
 _CTRL_C = """
-import os, signal, sys, threading
-from crosscheck import deadline
+import sys
+from pathlib import Path
+import crosscheck.integrate as I
 from crosscheck.cli import main
 
-check, calls = deadline.check, []
-def ctrl_c_soon():
-    # called before each chunk of the compiled loop: Ctrl-C comes while one runs.  Armed at
-    # the 10th call, inside the long integration (a run makes 3 calls besides it, and numba
-    # may swallow a Ctrl-C while it compiles); a loop that never returned to Python would
-    # never arm it and run to the end, exit 0.
-    calls.append(1)
-    if len(calls) == 10:
-        threading.Timer(0.05, os.kill, (os.getpid(), signal.SIGINT)).start()
-    check()
-deadline.check = ctrl_c_soon
-sys.exit(main(sys.argv[1:]))
+ready, real, paused = Path(sys.argv[1]), I._run_chunk, []
+def watched(kernel, *args):
+    out = real(kernel, *args)
+    if out[2] == I.STATUS_PAUSED:  # a chunk of the long integration ended: it is compiled
+        paused.append(1)
+        if len(paused) == 3:
+            ready.write_text("ready")  # the test sends Ctrl-C now, while later chunks run
+    return out
+I._run_chunk = watched
+sys.exit(main(sys.argv[2:]))
 """
 
 
 def test_a_real_ctrl_c_stops_a_compiled_integration_with_one_line(tmp_path):
-    """SIGINT while the compiled kernel runs (a paper descent at 1 µs steps: 2e7 steps in 1000
-    chunks, far longer than any machine needs to deliver the signal): exit 130, "interrupted",
-    no table."""
-    argv = [
-        "run",
-        str(PAPER),
-        "--set",
-        "solver.lagrange.max_step=1e-6",
-        "--out",
-        str(tmp_path),
-    ]
-    proc = subprocess.run(
-        [sys.executable, "-c", _CTRL_C, *argv], capture_output=True, text=True, timeout=600
+    """SIGINT from outside while the compiled kernel runs (a paper descent at 1 µs steps: 2e7
+    steps in 1000 chunks): exit 130, "interrupted", no table.  The signal is sent once three
+    chunks have ended, so the kernel is compiled (numba swallows a Ctrl-C that comes while it
+    compiles); a loop that never returned to Python would never say so and run to the end."""
+    import signal
+    import time
+
+    ready = tmp_path / "ready"
+    argv = ["run", str(PAPER), "--set", "solver.lagrange.max_step=1e-6", "--out", str(tmp_path)]
+    proc = subprocess.Popen(
+        [sys.executable, "-c", _CTRL_C, str(ready), *argv],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
     )
-    assert proc.returncode == 130, proc.stderr
-    assert proc.stderr.strip() == "interrupted" and not (tmp_path / "lagrange.csv").exists()
+    guard = time.monotonic() + 600  # fail the test rather than hang it
+    while not ready.exists() and proc.poll() is None and time.monotonic() < guard:
+        time.sleep(0.01)
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+    try:
+        _, err = proc.communicate(timeout=600)
+    finally:
+        proc.kill()
+    assert ready.exists(), "the integration never returned to Python between chunks"
+    assert proc.returncode == 130, err
+    assert err.strip() == "interrupted" and not (tmp_path / "lagrange.csv").exists()
 
 
 def test_a_long_compiled_integration_returns_to_python_every_chunk(paper_short, monkeypatch):
