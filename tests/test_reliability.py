@@ -124,8 +124,10 @@ def test_ctrl_c_reaches_a_long_compiled_integration(paper):
 
 
 _CTRL_C = """
-import sys
+import signal, sys
 from pathlib import Path
+# Ctrl-C as in a terminal: a test run started as a background job inherits SIGINT ignored
+signal.signal(signal.SIGINT, signal.default_int_handler)
 import crosscheck.integrate as I
 from crosscheck.cli import main
 
