@@ -43,6 +43,33 @@ def test_physics_core_imports_no_outer_layer_and_does_no_io(path):
             assert node.func.id not in {"open", "print"}, f"{path.name} calls {node.func.id}"
 
 
+#: the coefficients of the loads, the apparent mass, the atmosphere, inflation and wind:
+#: only crosscheck/physics/ turns them into forces, so no backend may read them
+PHYSICS_ONLY = {
+    "SP", "CTP", "CNP_PER_DEG", "CP_OFFSET", "K11", "K22", "K66", "AM_WEIGHT", "SB", "DB",
+    "CDB", "CLB_PER_RAD", "CMB_PER_RAD", "ATMOSPHERE", "DENSITY", "S0", "AREA_EXPONENT",
+    "WIND_SPEED", "WIND_REF_ALTITUDE", "WIND_EXPONENT", "GUST_START", "GUST_DURATION",
+    "GUST_AX", "GUST_AY", "WIND_TABLE", "WIND_TABLE_N",
+}  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    "path", sorted((PHYSICS.parent / "backends").glob("*.py")), ids=lambda p: p.name
+)
+def test_no_backend_writes_a_formula_of_the_physics_itself(path):
+    """A backend reads the masses and lengths it builds its bodies from, never a load,
+    apparent-mass, atmosphere, inflation or wind coefficient: those formulas have one home."""
+    tree = ast.parse(path.read_text())
+    used = {
+        node.attr
+        for node in ast.walk(tree)
+        if isinstance(node, ast.Attribute)
+        and isinstance(node.value, ast.Name)
+        and node.value.id == "P"
+    }
+    assert not used & PHYSICS_ONLY, f"{path.name} reads {sorted(used & PHYSICS_ONLY)}"
+
+
 @pytest.mark.parametrize("name", sorted(REGISTRY))
 def test_backend_declares_the_interface(name):
     cls = REGISTRY[name]
