@@ -573,6 +573,19 @@ def test_the_default_output_is_out_sweep_and_the_scenario_name(tmp_path, monkeyp
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
 
 
+def test_a_task_that_fails_as_a_whole_is_one_line_and_exit_1(tmp_path, capsys, monkeypatch):
+    """A worker that died (SweepError) stops the sweep: one error line, exit 1."""
+    from crosscheck.sweep import study
+    from crosscheck.sweep.runner import SweepError
+
+    def died(*a, **k):
+        raise SweepError("a task failed as a whole (BrokenProcessPool: a worker died)")
+
+    monkeypatch.setattr(study, "run_study", died)
+    assert _sweep_cli(tmp_path) == 1
+    _error_line(capsys, "a task failed as a whole", "a worker died")
+
+
 def _full_disk(only=None):
     """A write that fails as on a full disk (only for file names starting with ``only``)."""
     import errno

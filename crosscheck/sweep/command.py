@@ -15,6 +15,7 @@ Monte Carlo study DIR/statistics.csv and the other tables of :mod:`.montecarlo`.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import sys
 from pathlib import Path
@@ -177,8 +178,7 @@ def _names(text: str) -> list[str]:
 def run(args) -> int:
     """Handler of ``crosscheck sweep``; user mistakes raise ScenarioError / UsageError."""
     from ..errors import EXIT_FAILED, EXIT_OK, UsageError
-    from .runner import SweepError
-    from .store import StoreError, SweepStore
+    from .store import SweepStore
     from .study import check_names, identity, make_design, run_study
 
     if args.chunk is not None and args.chunk < 1:
@@ -202,7 +202,7 @@ def run(args) -> int:
     design = make_design(scenario, args.vary, args.method, args.samples, args.seed)
     kind = args.executor or ("dask" if args.scheduler else "processes")
     n_cases = len(design.cases)
-    try:
+    with _study_errors(args.out):
         SweepStore(args.out).check(identity(scenario, design, metrics), args.resume)
         with open_executor(kind, args.workers, args.scheduler) as pool:
             print(
@@ -222,13 +222,6 @@ def run(args) -> int:
                 plots=not args.no_plots,
                 timeout=args.timeout,
             )
-    except (ExecutorError, StoreError) as exc:
-        raise UsageError(str(exc)) from None
-    except SweepError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return EXIT_FAILED
-    except OSError as exc:  # a summary, a plot or a table on a full disk, say
-        raise _write_failed(args.out, exc) from None
     r, res = study.run, study.results
     failed = int((res["status"] == "failed").sum())
     na = int((res["status"] == "not applicable").sum())
@@ -256,8 +249,7 @@ def _run_montecarlo(args, scenario) -> int:
     from .mcstats import parse_until
     from .montecarlo import run_montecarlo
     from .outputs import montecarlo_metrics
-    from .runner import SweepError
-    from .store import StoreError, SweepStore
+    from .store import SweepStore
     from .study import check_names, identity, make_design
 
     if args.batch is not None and args.batch < 1:
@@ -281,7 +273,7 @@ def _run_montecarlo(args, scenario) -> int:
         scenario, args.vary, "montecarlo", samples, args.seed, sampling=sampling, block=block
     )
     kind = args.executor or ("dask" if args.scheduler else "processes")
-    try:
+    with _study_errors(args.out):
         SweepStore(args.out).check(identity(scenario, design, metrics), args.resume)
         with open_executor(kind, args.workers, args.scheduler) as pool:
             print(
@@ -305,13 +297,6 @@ def _run_montecarlo(args, scenario) -> int:
                 plots=not args.no_plots,
                 timeout=args.timeout,
             )
-    except (ExecutorError, StoreError) as exc:
-        raise UsageError(str(exc)) from None
-    except SweepError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return EXIT_FAILED
-    except OSError as exc:  # a summary, a plot or a table on a full disk, say
-        raise _write_failed(args.out, exc) from None
     r, res = study.run, study.results
     counts = res["status"].value_counts()
     failed, na = int(counts.get("failed", 0)), int(counts.get("not applicable", 0))
@@ -347,11 +332,18 @@ def _run_montecarlo(args, scenario) -> int:
     return EXIT_FAILED if ok == 0 and len(res) else EXIT_OK
 
 
-def _write_failed(out, exc: OSError):
-    from ..errors import OutputError
+@contextlib.contextmanager
+def _study_errors(out: str):
+    """A study's errors as the command reports them: a directory or executor that does not
+    fit is a usage mistake (exit 2); a file that cannot be written once cases have run is one
+    line (exit 1) that keeps what was written.  (A task that failed as a whole is a
+    :class:`~crosscheck.sweep.runner.SweepError`, exit 1, by itself.)"""
+    from ..errors import UsageError
+    from .store import StoreError, SweepWriteError
 
-    where = exc.filename or out
-    return OutputError(
-        f"cannot write {where} ({exc.strerror or exc}); the finished cases are kept, "
-        "free the space and continue with --resume"
-    )
+    try:
+        yield
+    except (ExecutorError, StoreError) as exc:
+        raise UsageError(str(exc)) from None
+    except OSError as exc:  # a summary, a plot or a table on a full disk, say
+        raise SweepWriteError(exc.filename or out, exc) from None

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..errors import OutputError
+from ..errors import CrosscheckError, OutputError
 from ..scenario import Scenario
 from .design import Design
 from .executor import Pool
@@ -31,9 +31,9 @@ CONSOLIDATE_EVERY = 30.0  # s
 TASKS_PER_WORKER = 8  # enough chunks per worker to balance uneven case times
 
 
-class SweepError(RuntimeError):
+class SweepError(CrosscheckError, RuntimeError):
     """A task that failed as a whole (a worker died, a connection dropped): the sweep stops,
-    the finished cases are kept, and ``--resume`` continues."""
+    the finished cases are kept, and ``--resume`` continues (one line, exit status 1)."""
 
 
 @dataclass

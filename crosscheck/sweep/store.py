@@ -40,7 +40,14 @@ import pandas as pd
 from ..errors import OutputError
 from ..trajectory import atomic_write_text, to_jsonable
 
-__all__ = ["SweepStore", "StoreError", "RESULT_TAIL", "OUTPUT_FILES", "identity_digest"]
+__all__ = [
+    "SweepStore",
+    "StoreError",
+    "SweepWriteError",
+    "RESULT_TAIL",
+    "OUTPUT_FILES",
+    "identity_digest",
+]
 
 RESULT_TAIL = ("status", "error", "warnings", "wall_time", "worker")
 #: the files a sweep writes at the top of its directory (besides sweep.json, parts/, plots/)
@@ -89,19 +96,21 @@ def _atomic_parquet(frame: pd.DataFrame, path: Path, digest: str | None = None) 
         pq.write_table(table, tmp)
         os.replace(tmp, path)
     except OSError as exc:
-        raise _write_failed(path, exc) from None
+        raise SweepWriteError(path, exc) from None
     finally:
         tmp.unlink(missing_ok=True)
 
 
-def _write_failed(path: Path, exc: OSError) -> OutputError:
-    """A write that failed mid-sweep (a full disk, say): one line; what was written stays."""
-    error = OutputError(
-        f"cannot write {path} ({exc.strerror or exc}); the finished cases are kept, "
-        "free the space and continue with --resume"
-    )
-    error.reason = exc.strerror or str(exc)
-    return error
+class SweepWriteError(OutputError):
+    """A sweep's file that cannot be written (a full disk, say): one line; what was written
+    stays.  ``reason`` is the system's word for it."""
+
+    def __init__(self, path: str | Path, exc: OSError):
+        self.reason = exc.strerror or str(exc)
+        super().__init__(
+            f"cannot write {path} ({self.reason}); the finished cases are kept, "
+            "free the space and continue with --resume"
+        )
 
 
 def _part_digest(path: Path) -> str | None:
@@ -257,7 +266,7 @@ class SweepStore:
         try:
             self._write_manifest(manifest)
             self.write_design(design)
-        except OutputError as exc:  # before any case: the --out is the user's mistake
+        except SweepWriteError as exc:  # before any case: the --out is the user's mistake
             raise StoreError(f"--out {self.dir}: cannot be written ({exc.reason})") from None
         self._seq = len(self.part_files())
 
@@ -287,7 +296,7 @@ class SweepStore:
                 self.manifest_path, json.dumps(to_jsonable(manifest), indent=2) + "\n"
             )
         except OSError as exc:
-            raise _write_failed(self.manifest_path, exc) from None
+            raise SweepWriteError(self.manifest_path, exc) from None
 
     def record_files(self, paths: Iterable[Path]) -> None:
         """Record files the sweep has written (relative path → SHA-256) in ``sweep.json``."""
