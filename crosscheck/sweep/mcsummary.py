@@ -14,10 +14,9 @@ import numpy as np
 import pandas as pd
 
 from ..scenario import Scenario
-from ..trajectory import atomic_write_text
 from .mcstats import BOOTSTRAP_MIN_TAIL, CONF_LEVEL
 from .outputs import METRICS
-from .summary import MAX_FAILURES_SHOWN, _table, page, runs_table, sessions_table
+from .summary import _table, runs_table, sessions_table, write_page
 from .units import parameter_unit
 from .worker import FAILED, NOT_APPLICABLE
 
@@ -248,13 +247,6 @@ def write_montecarlo_report(
                 .reset_index()
             )
         )
-    failed = res[res["status"] == FAILED]
-    parts.append(f'<h2 class="{"bad" if len(failed) else ""}">Failures: {len(failed)}</h2>')
-    if len(failed):
-        parts.append(
-            _table(failed[["case", "backend", *design.keys, "error"]].head(MAX_FAILURES_SHOWN))
-        )
-    path = directory / "summary.html"
-    atomic_write_text(path, page(f"Monte Carlo {scenario.meta.name}", parts))
-    record([path])
-    return path
+    return write_page(
+        directory, f"Monte Carlo {scenario.meta.name}", parts, res, design.keys, record
+    )

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import html
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -229,13 +229,24 @@ def write_report(
     for fig in figures:
         rel = fig.relative_to(directory).as_posix()
         parts.append(f'<h3>{html.escape(fig.stem)}</h3><img src="{html.escape(rel)}">')
+    return write_page(directory, f"sweep {scenario_name}", parts, results, design.keys, record)
+
+
+def write_page(
+    directory: Path,
+    title: str,
+    parts: list[str],
+    results: pd.DataFrame,
+    keys: Sequence[str],
+    record: Callable[[list[Path]], None],
+) -> Path:
+    """``parts`` and the failures (case, backend, the varied keys, the error) as
+    ``directory/summary.html``, written atomically and passed to ``record``."""
     failed = results[results["status"] == FAILED]
     parts.append(f'<h2 class="{"bad" if len(failed) else ""}">Failures: {len(failed)}</h2>')
     if len(failed):
-        parts.append(
-            _table(failed[["case", "backend", *design.keys, "error"]].head(MAX_FAILURES_SHOWN))
-        )
+        parts.append(_table(failed[["case", "backend", *keys, "error"]].head(MAX_FAILURES_SHOWN)))
     path = directory / "summary.html"
-    atomic_write_text(path, page(f"sweep {scenario_name}", parts))
+    atomic_write_text(path, page(title, parts))
     record([path])
     return path
