@@ -7,10 +7,11 @@ located on the same interpolant to ~1e-13 s.
 
 A backend's right-hand side ``fun(t, y, p, out)`` writes dy/dt into ``out`` (no allocation
 per call) and ``events(t, y, p) -> g`` returns the event values; both are numba-jitted
-functions.  :func:`specialize` compiles one kernel for that pair, with both as globals of the
-kernel rather than arguments, so that numba caches it: a process after the first loads it
-from the cache instead of compiling it (the cache's place is set in
-:mod:`crosscheck._numba_cache`).
+functions.  The integrator takes them as first-class functions of fixed signatures
+(:data:`RHS_SIGNATURE`, :data:`EVENTS_SIGNATURE`), called through their addresses: so it is
+compiled once for every backend, not once per right-hand side, and numba caches it, as it
+caches each right-hand side.  A process after the first loads both from the cache instead of
+compiling them (the cache's place is set in :mod:`crosscheck._numba_cache`).
 
 Events are downward crossings of g, of three kinds (``kinds``):
 
@@ -28,14 +29,13 @@ a deadline (:mod:`crosscheck.deadline`) can stop it, and joins the samples.
 
 from __future__ import annotations
 
-import hashlib
-import inspect
-import types
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
+from numba import types as nbt
+from numba.core.registry import CPUDispatcher
 
 from . import _dop853_tables as _dc
 from . import deadline
@@ -135,6 +135,14 @@ def _combine(y, h, coefficients, K, count, out):
         out[m] = y[m] + h * acc
 
 
+@njit(cache=True, inline="always")
+def _copy(src, dst):
+    """dst[:] = src, as a loop: a slice assignment compiles numba's shape-mismatch message
+    (string formatting), a few seconds of every first compile."""
+    for m in range(src.shape[0]):
+        dst[m] = src[m]
+
+
 @njit(cache=True)
 def _interpolate(F, y_old, t_old, h, t):
     x = (t - t_old) / h
@@ -149,16 +157,40 @@ def _interpolate(F, y_old, t_old, h, t):
     return y + y_old
 
 
-# ------------------------------------------------------------------------------- templates
-# The three functions below call the globals ``fun`` and ``events``.  They are never compiled
-# as they stand: :func:`specialize` compiles copies whose globals name a backend's pair.
-def _dense_coefficients(p, t_old, h, y_old, y_new, f_new, K, F, ytmp):
+# ------------------------------------------------------------------------------- the kernel
+_F, _V = nbt.float64, nbt.float64[::1]
+RHS_SIGNATURE = nbt.void(_F, _V, _V, _V)  # fun(t, y, p, out)
+EVENTS_SIGNATURE = _V(_F, _V, _V)  # events(t, y, p) -> g
+_INTEGRATE_ARGS = (
+    nbt.FunctionType(RHS_SIGNATURE),
+    nbt.FunctionType(EVENTS_SIGNATURE),
+    _V,  # y0
+    _F,  # t0
+    _F,  # t_end
+    _F,  # grid0
+    nbt.int64,  # i_next
+    _F,  # dt_out
+    _V,  # p
+    _F,  # rtol
+    _F,  # atol
+    _F,  # max_step
+    _F,  # h_first
+    nbt.int64,  # max_steps
+    nbt.int64,  # chunk
+    nbt.int64[::1],  # kinds
+    _V,  # ev_t
+    nbt.float64[:, ::1],  # ev_y
+)
+
+
+@njit(cache=True)
+def _dense_coefficients(fun, p, t_old, h, y_old, y_new, f_new, K, F, ytmp):
     n = y_old.shape[0]
     n_extra = _A_EXTRA.shape[0]
     for j in range(n_extra):
         s = N_STAGES + 1 + j
         _combine(y_old, h, _A_EXTRA[j], K, s, ytmp)
-        fun(t_old + _C_EXTRA[j] * h, ytmp, p, K[s])  # noqa: F821 - a global of the copy
+        fun(t_old + _C_EXTRA[j] * h, ytmp, p, K[s])
     for m in range(n):
         delta = y_new[m] - y_old[m]
         F[0, m] = delta
@@ -172,7 +204,8 @@ def _dense_coefficients(p, t_old, h, y_old, y_new, f_new, K, F, ytmp):
             F[3 + r, m] = h * acc
 
 
-def _locate(p, F, y_old, t_old, h, k, g_old, g_new, strict):
+@njit(cache=True)
+def _locate(events, p, F, y_old, t_old, h, k, g_old, g_new, strict):
     """The first crossing of event k in (t_old, t_old + h] by the Illinois method on the
     interpolant: g > 0 → g ≤ 0, or with ``strict`` g ≥ 0 → g < 0."""
     a, b, fa, fb = t_old, t_old + h, g_old, g_new
@@ -183,7 +216,7 @@ def _locate(p, F, y_old, t_old, h, k, g_old, g_new, strict):
         c = (a * fb - b * fa) / (fb - fa) if fb != fa else 0.5 * (a + b)
         if not (a < c < b):
             c = 0.5 * (a + b)
-        fc = events(c, _interpolate(F, y_old, t_old, h, c), p)[k]  # noqa: F821
+        fc = events(c, _interpolate(F, y_old, t_old, h, c), p)[k]
         before = fc >= 0.0 if strict else fc > 0.0
         if before:
             a, fa = c, fc
@@ -198,7 +231,10 @@ def _locate(p, F, y_old, t_old, h, k, g_old, g_new, strict):
     return b
 
 
+@njit(cache=True)
 def _integrate(
+    fun,
+    events,
     y0,
     t0,
     t_end,
@@ -235,9 +271,9 @@ def _integrate(
     scale = np.empty(n)
     t, y = t0, y0.copy()
     f = np.empty(n)
-    fun(t, y, p, f)  # noqa: F821
+    fun(t, y, p, f)
     n_fev = 1
-    g_old = events(t, y, p)  # noqa: F821
+    g_old = events(t, y, p)
     n_ev = g_old.shape[0]
     k_out = 0
     if i_next < 0:
@@ -249,12 +285,13 @@ def _integrate(
         t_k = grid0 + i_next * dt_out
     if abs(t_k - t0) <= 1e-12 * max(1.0, abs(t0)):
         t_out[0] = t0
-        y_out[0] = y
+        _copy(y, y_out[0])
         k_out = 1
         i_next += 1
     h = h_first
     if not np.isfinite(h) or h <= 0.0:
-        scale[:] = atol + np.abs(y) * rtol
+        for m in range(n):
+            scale[m] = atol + abs(y[m]) * rtol
         d0 = _rms_norm(y / scale)
         d1 = _rms_norm(f / scale)
         h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5 or not np.isfinite(d0 / d1)) else 0.01 * d0 / d1
@@ -280,14 +317,14 @@ def _integrate(
         tried += 1
         h = min(h, max_step, t_end - t, SAMPLES_PER_STEP * dt_out)
         # --- one DOP853 step, without allocations
-        K[0, :] = f
+        _copy(f, K[0])
         for s in range(1, N_STAGES):
             _combine(y, h, _A[s], K, s, ytmp)
-            fun(t + _C[s] * h, ytmp, p, K[s])  # noqa: F821
+            fun(t + _C[s] * h, ytmp, p, K[s])
         _combine(y, h, _B, K, N_STAGES, y_new)
         finite = np.all(np.isfinite(y_new))
-        fun(t + h, y_new, p, f_new)  # noqa: F821
-        K[N_STAGES, :] = f_new
+        fun(t + h, y_new, p, f_new)
+        _copy(f_new, K[N_STAGES])
         n_fev += N_STAGES
         e5 = 0.0
         e3 = 0.0
@@ -321,7 +358,7 @@ def _integrate(
         step_rejected = False
         n_steps += 1
         t_new = t + h
-        g_new = events(t_new, y_new, p)  # noqa: F821
+        g_new = events(t_new, y_new, p)
         # --- events in (t, t_new]: the earliest terminal or switching one ends the segment
         dense_ready = False
         t_stop = np.inf
@@ -334,13 +371,13 @@ def _integrate(
             if not crossed:
                 continue
             if not dense_ready:
-                _dense_coefficients(p, t, h, y, y_new, f_new, K, F, ytmp)
+                _dense_coefficients(fun, p, t, h, y, y_new, f_new, K, F, ytmp)
                 n_fev += K.shape[0] - N_STAGES - 1
                 dense_ready = True
-            tk = _locate(p, F, y, t, h, k, g_old[k], g_new[k], kind == 2)
+            tk = _locate(events, p, F, y, t, h, k, g_old[k], g_new[k], kind == 2)
             if kind == 1:
                 ev_t[k] = tk
-                ev_y[k] = _interpolate(F, y, t, h, tk)
+                _copy(_interpolate(F, y, t, h, tk), ev_y[k])
             elif tk < t_stop:
                 t_stop = tk
                 switch_k = k
@@ -351,13 +388,13 @@ def _integrate(
                 break
             if t_k > t:
                 if t_k == t_new:
-                    y_out[k_out] = y_new
+                    _copy(y_new, y_out[k_out])
                 else:
                     if not dense_ready:
-                        _dense_coefficients(p, t, h, y, y_new, f_new, K, F, ytmp)
+                        _dense_coefficients(fun, p, t, h, y, y_new, f_new, K, F, ytmp)
                         n_fev += K.shape[0] - N_STAGES - 1
                         dense_ready = True
-                    y_out[k_out] = _interpolate(F, y, t, h, t_k)
+                    _copy(_interpolate(F, y, t, h, t_k), y_out[k_out])
                 t_out[k_out] = t_k
                 k_out += 1
             i_next += 1
@@ -365,61 +402,62 @@ def _integrate(
             y_stop = _interpolate(F, y, t, h, t_stop)
             if kinds[switch_k] == 0:
                 ev_t[switch_k] = t_stop
-                ev_y[switch_k] = y_stop
+                _copy(y_stop, ev_y[switch_k])
                 t_out[k_out] = t_stop
-                y_out[k_out] = y_stop
+                _copy(y_stop, y_out[k_out])
                 k_out += 1
                 status = STATUS_OK
             else:
                 status = STATUS_SWITCH
             t = t_stop
-            y[:] = y_stop
+            _copy(y_stop, y)
             break
         t = t_new
-        y[:] = y_new
-        f[:] = f_new
+        _copy(y_new, y)
+        _copy(f_new, f)
         g_old = g_new
         h *= factor
     return (t_out[:k_out], y_out[:k_out], status, t, y, h, n_steps, n_rej, n_fev, switch_k, i_next)
 
 
-_TEMPLATES = ("_dense_coefficients", "_locate", "_integrate")
+_compiled = False
+
+
+def _load_integrator() -> None:
+    """Compile (or load from the cache) the one integrator, and allow no other signature:
+    a call with jitted functions then converts them to first-class functions instead of
+    compiling a copy for their own types."""
+    global _compiled
+    if not _compiled and isinstance(_integrate, CPUDispatcher):
+        _integrate.compile(_INTEGRATE_ARGS)
+        _integrate.disable_compile()
+    _compiled = True
 
 
 @dataclass(frozen=True)
 class Kernel:
-    """A compiled integrator for one right-hand side and its events (see :func:`specialize`)."""
+    """A right-hand side and its events, ready for the shared integrator (see
+    :func:`specialize`)."""
 
     name: str
     fun: Callable
     events: Callable
-    run: Callable  # the compiled ``_integrate`` copy
+
+    def run(self, *args):
+        """One call of the compiled integrator (``_integrate``'s arguments after the pair)."""
+        _load_integrator()
+        for f, signature in ((self.fun, RHS_SIGNATURE), (self.events, EVENTS_SIGNATURE)):
+            if isinstance(f, CPUDispatcher) and signature.args not in f.overloads:
+                f.compile(signature)
+        return _integrate(self.fun, self.events, *args)
 
 
-def specialize(fun, events, *, cache: bool = True) -> Kernel:
-    """A kernel for ``fun`` and ``events`` whose compiled code numba caches.
-
-    Numba cannot cache a function that takes a jitted function as an argument.  So the
-    templates above are copied with ``fun`` and ``events`` as globals of the copies; each
-    copy's name carries a digest of the two functions' source, so that two different
-    right-hand sides never share a cache entry.
-    """
-    funcs = [getattr(f, "py_func", f) for f in (fun, events)]  # plain with NUMBA_DISABLE_JIT
-    source = "".join(inspect.getsource(f) for f in funcs)
-    key = f"{funcs[0].__module__}.{funcs[0].__qualname__}:{source}"
-    tag = hashlib.sha256(key.encode()).hexdigest()[:12]
-    g = dict(globals())
-    g["fun"], g["events"] = fun, events
-    made = {}
-    for name in _TEMPLATES:
-        orig = globals()[name]
-        copy = types.FunctionType(orig.__code__, g, name, orig.__defaults__)
-        copy.__qualname__ = f"{name}__{tag}"
-        copy.__module__ = __name__
-        made[name] = g[name] = njit(cache=cache)(copy)
-    return Kernel(
-        name=f"{funcs[0].__qualname__}/{tag}", fun=fun, events=events, run=made["_integrate"]
-    )
+def specialize(fun, events) -> Kernel:
+    """The kernel of ``fun`` and ``events``: numba-jitted functions of the signatures
+    :data:`RHS_SIGNATURE` and :data:`EVENTS_SIGNATURE`, compiled (or loaded from numba's
+    cache, when they are jitted with ``cache=True``) at the first run."""
+    name = getattr(fun, "py_func", fun)  # a plain function with NUMBA_DISABLE_JIT
+    return Kernel(name=f"{name.__module__}.{name.__qualname__}", fun=fun, events=events)
 
 
 def solve(
