@@ -542,7 +542,10 @@ TINY = ["riser.length=1.0,1.2"]
 
 
 def _sweep_cli(out, *extra, vary=TINY):
+    """The command on a tiny sweep, in one worker process (these tests are about its files
+    and its errors; the parallel runs are tested with a pool above)."""
     argv = ["sweep", str(PAPER), "--set", SHORT[0], "--out", str(out), "--no-plots"]
+    argv += ["--workers", "1"]
     return main([*argv, *sum([["--vary", v] for v in vary], []), *extra])
 
 
@@ -564,11 +567,11 @@ def test_the_default_output_is_out_sweep_and_the_scenario_name(tmp_path, monkeyp
     """Without --out a sweep writes under out/ (ignored by git), never into a folder of
     the user's; a Monte Carlo study goes beside it."""
     monkeypatch.chdir(tmp_path)
-    argv = ["sweep", str(PAPER), "--set", SHORT[0], "--no-plots", "--vary", TINY[0]]
-    assert main(argv) == 0
+    argv = ["sweep", str(PAPER), "--set", SHORT[0], "--no-plots", "--workers", "1"]
+    assert main([*argv, "--vary", TINY[0]]) == 0
     assert (tmp_path / "out" / "sweep" / "zhu_liu_2009" / "sweep.json").is_file()
     mc = ["--method", "montecarlo", "--samples", "2", "--vary", "riser.length=uniform(0.9,1.1)"]
-    assert main(["sweep", str(PAPER), "--set", SHORT[0], "--no-plots", *mc]) == 0
+    assert main([*argv, *mc]) == 0
     assert (tmp_path / "out" / "montecarlo" / "zhu_liu_2009" / "sweep.json").is_file()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
 
