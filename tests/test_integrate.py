@@ -175,3 +175,55 @@ def test_the_tables_are_scipys():
     for name in ("C", "A", "B", "E3", "E5", "D"):
         assert np.array_equal(getattr(ours, name), getattr(dc, name)), name
     assert ours.N_STAGES == dc.N_STAGES
+
+
+SECOND_PROCESS = """
+import sys
+from numba.core import event
+
+compiled = []
+
+
+class Count(event.Listener):
+    def on_start(self, ev):
+        compiled.append(ev.data["dispatcher"].py_func.__qualname__)
+
+    def on_end(self, ev):
+        pass
+
+
+event.register("numba:compile", Count())
+from crosscheck.backends import get_backend
+from crosscheck.scenario import load_scenario
+
+scenario = load_scenario(sys.argv[1], ["simulation.stop_altitude=1300"])
+get_backend("point-mass").run(scenario)  # its kernel, after the ballistic phase's
+print(len(compiled), compiled.count("_integrate"), ",".join(sorted(set(compiled))) or "-")
+"""
+
+
+def test_a_process_after_the_first_compiles_nothing(tmp_path):
+    """The first process compiles into an empty cache of its own (no other test writes
+    there), the integrator once for the two kernels it runs (the ballistic phase's and
+    point-mass's); the next one loads everything from the cache.  numba reports a
+    compilation as a 'numba:compile' event, and a kernel loaded from the cache as none."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    paper = root / "models" / "zhu_liu_2009.toml"
+    runs = [
+        subprocess.run(
+            [sys.executable, "-c", SECOND_PROCESS, str(paper)],
+            capture_output=True,
+            text=True,
+            check=True,
+            cwd=root,
+            env={**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)},
+        ).stdout.split()
+        for _ in range(2)
+    ]
+    assert int(runs[0][0]) > 0 and runs[0][1] == "1", runs[0]  # compiled, the integrator once
+    assert runs[1] == ["0", "0", "-"], f"compiled in the second process: {runs[1][2]}"
