@@ -19,7 +19,7 @@ import pandas as pd
 
 from .mcstats import sample_values, stat_name
 from .outputs import METRICS
-from .plots import _grid, _save
+from .plots import _grid, _legend, _save
 from .units import parameter_label
 from .worker import OK
 
@@ -83,9 +83,7 @@ def convergence(
             ax.set_xlabel("cases", fontsize=7)
             ax.set_ylabel(_label(output), fontsize=7)
             ax.tick_params(labelsize=7)
-    handles, labels = axes[0].get_legend_handles_labels()
-    if handles:
-        fig.legend(handles, labels, fontsize=7, loc="outside lower center", ncols=len(handles))
+    _legend(fig, axes)
     fig.suptitle(
         "convergence: each estimate and its 95 % interval (band) against the number of "
         "cases; where the interval has no upper bound yet, ▲ and its lower bound dashed",
@@ -136,9 +134,7 @@ def distributions(
         hist.set_ylabel("probability density", fontsize=8)
         ecdf.set_xlabel(_label(output), fontsize=8)
         ecdf.set_ylabel("fraction of cases ≤ x", fontsize=8)
-    handles, labels = axes[1].get_legend_handles_labels()
-    if handles:
-        fig.legend(handles, labels, fontsize=7, loc="outside lower center", ncols=len(handles))
+    _legend(fig, axes[1::2])  # the CDF panels' lines
     fig.suptitle(
         "histogram and empirical CDF of each output (dots: the percentiles; dashed: the "
         "nominal case)",
