@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 from numba import njit
@@ -18,6 +22,8 @@ from crosscheck.integrate import (
     solve,
     specialize,
 )
+
+from .conftest import PAPER, ROOT
 
 OSC, DEC, BOUNCE, BLOW = 0.0, 1.0, 2.0, 3.0  # p[0]: the problem (one kernel, one compile)
 
@@ -207,20 +213,13 @@ def test_a_process_after_the_first_compiles_nothing(tmp_path):
     there), the integrator once for the two kernels it runs (the ballistic phase's and
     point-mass's); the next one loads everything from the cache.  numba reports a
     compilation as a 'numba:compile' event, and a kernel loaded from the cache as none."""
-    import os
-    import subprocess
-    import sys
-    from pathlib import Path
-
-    root = Path(__file__).resolve().parents[1]
-    paper = root / "models" / "zhu_liu_2009.toml"
     runs = [
         subprocess.run(
-            [sys.executable, "-c", SECOND_PROCESS, str(paper)],
+            [sys.executable, "-c", SECOND_PROCESS, str(PAPER)],
             capture_output=True,
             text=True,
             check=True,
-            cwd=root,
+            cwd=ROOT,
             env={**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)},
         ).stdout.split()
         for _ in range(2)
