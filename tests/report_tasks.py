@@ -1,4 +1,4 @@
-"""Worker tasks for the report's tests: importable by the spawned worker processes.
+"""Worker tasks for the report's and the sweep's tests: importable by the worker processes.
 
 :func:`waiting_or_canned` stands in for ``crosscheck.report.runner._run_backend``: the
 backend named :data:`WAITING` waits by design (only the time limit ends it); any other
@@ -24,3 +24,10 @@ def waiting_or_canned(
         while True:  # terminated by the report's time limit
             time.sleep(0.5)
     return BackendResult(name, "ok", Trajectory.from_csv(CANNED / f"{name}.csv"), elapsed=0.0)
+
+
+def worker_modules() -> list[str]:
+    """The modules imported in the worker process that runs this task."""
+    import sys
+
+    return sorted(sys.modules)

@@ -34,7 +34,7 @@ GRID_KEYS = ["parachute.reference_area", "riser.length"]
 
 @pytest.fixture(scope="module")
 def pool():
-    # one worker: each process compiles the integrator (~5–15 s), and these sweeps are tiny
+    # one worker: these sweeps are tiny
     with open_executor("processes", workers=1) as p:
         yield p
 
@@ -497,6 +497,18 @@ def test_sample_count_and_seed_are_checked_before_sampling(short):
         make_design(short, vary, "sobol", samples=2**1330)
     with pytest.raises(ScenarioError, match="--seed"):
         make_design(short, vary, "sobol", samples=16, seed=2**40)
+
+
+def test_workers_start_with_crosscheck_imported_and_nothing_of_the_parent(pool):
+    # forked from a server that imported crosscheck's core (crosscheck.processes), not from
+    # this process: pytest, imported here, is not in the worker
+    from crosscheck.processes import CORE
+
+    from .report_tasks import worker_modules
+
+    modules = set(pool.executor.submit(worker_modules).result())
+    assert set(CORE) <= modules
+    assert "_pytest" not in modules and "tests.conftest" not in modules
 
 
 def test_too_many_workers_is_refused_before_any_process_starts():

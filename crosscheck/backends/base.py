@@ -26,7 +26,8 @@ How to add a backend (the contract; ``tests/test_architecture.py`` checks what i
    numerical failure raises :class:`~crosscheck.errors.BackendError` with one line.
 3. Optionally ``prepare`` (compilation, derivation: excluded from ``wall_time``, reported as
    ``prepare_time``) and ``engine_version``.  Heavy engines are imported inside the methods,
-   so that the registry imports without them.
+   so that the registry imports without them; ``engine_modules`` names them, for the server
+   that worker processes are forked from (:mod:`crosscheck.processes`) to import beforehand.
 4. An entry in :data:`crosscheck.backends.REGISTRY`, and the backend's rows in
    :data:`crosscheck.tolerances.VERIFICATION`, :data:`~crosscheck.tolerances.AGREEMENT` and
    :data:`~crosscheck.tolerances.ENERGY_RESIDUAL_LIMIT` (a test checks that they cover the
@@ -270,6 +271,9 @@ class Backend(ABC):
     capabilities: ClassVar[Capability]
     integrator: ClassVar[str]
     Settings: ClassVar[type[BackendSettings]]
+    #: the modules of its engine, which a worker process imports beforehand
+    #: (:mod:`crosscheck.processes`); imported lazily everywhere else
+    engine_modules: ClassVar[tuple[str, ...]] = ()
 
     # ------------------------------------------------------------------ hooks
     @abstractmethod

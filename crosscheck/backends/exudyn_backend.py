@@ -305,6 +305,7 @@ class ExudynBackend(Backend):
         "with the Jacobian renewed every step; riser switches located inside a step)"
     )
     Settings = ExudynSettings
+    engine_modules = ("exudyn", "exudyn.itemInterface")
 
     def engine_version(self) -> str:
         return engine_version()

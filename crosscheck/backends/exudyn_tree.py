@@ -268,6 +268,7 @@ class ExudynTreeBackend(Backend):
         "riser switches located inside a step; RK67; DOPRI5)"
     )
     Settings = ExudynTreeSettings
+    engine_modules = ("exudyn", "exudyn.itemInterface")
 
     def engine_version(self) -> str:
         return engine_version()

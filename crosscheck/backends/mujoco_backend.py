@@ -118,6 +118,7 @@ class MujocoBackend(Backend):
         "solved by Newton)"
     )
     Settings = MujocoSettings
+    engine_modules = ("mujoco",)
 
     def engine_version(self) -> str:
         return f"mujoco {import_mujoco().__version__}"

@@ -320,6 +320,7 @@ class PymunkBackend(Backend):
     )
     integrator = "Chipmunk2D semi-implicit Euler with sequential impulses (fixed step, 1st order)"
     Settings = PymunkSettings
+    engine_modules = ("pymunk",)
 
     def engine_version(self) -> str:
         import pymunk

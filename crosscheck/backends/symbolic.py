@@ -197,6 +197,7 @@ class SymbolicBackend(Backend):
         "scipy solve_ivp DOP853 (adaptive, dense output, exact events, restarts at switches)"
     )
     Settings = SymbolicSettings
+    engine_modules = ("sympy.physics.mechanics", "scipy.integrate")
 
     def engine_version(self) -> str:
         import sympy

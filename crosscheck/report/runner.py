@@ -9,8 +9,9 @@ symbolic errata check is one more task.  Whatever a backend raises is caught in 
 and comes back as a failed :class:`BackendResult` with its error; a worker that dies (a
 crash inside an engine) is retried alone, and recorded as failed if it dies again.
 
-Workers are started with ``spawn``: no state (threads, numba or exudyn handles) is
-inherited from the parent.
+Workers are forked from a server that imported crosscheck and the backends' engines once
+(:mod:`crosscheck.processes`): no state (threads, numba or exudyn handles) is inherited from
+the parent.
 
 With a ``timeout``, the tasks not finished by then are recorded as failed ("did not finish
 within N s") and their worker processes are terminated, so a hanging engine cannot hold up
@@ -19,7 +20,6 @@ the report.
 
 from __future__ import annotations
 
-import multiprocessing
 import sys
 import time
 import traceback
@@ -30,6 +30,7 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from typing import Any
 
+from ..processes import context, engines_of
 from ..trajectory import Trajectory
 from .convergence import ConvergencePoint, sweep_levels
 
@@ -219,10 +220,11 @@ def run_all(
         dynamic_ncols=True,
     )
     deadline = None if timeout is None else time.monotonic() + timeout
+    engines = engines_of(names) + (["crosscheck.errata"] if errata else [])
     try:
-        broken = _execute(tasks, jobs, done, bar, deadline, timeout)
+        broken = _execute(tasks, jobs, done, bar, deadline, timeout, engines)
         for name, call in broken:  # alone, so that the crashing one is identified
-            if _execute([(name, call)], 1, done, bar, deadline, timeout):
+            if _execute([(name, call)], 1, done, bar, deadline, timeout, engines):
                 done[name] = _crashed(name, call)
                 bar.update(1)
                 tqdm.write(f"{name}: FAILED (worker process died)", file=sys.stderr)
@@ -253,16 +255,18 @@ def _execute(
     bar,
     deadline: float | None = None,
     timeout: float | None = None,
+    engines: Sequence[str] = (),
 ) -> list[tuple[str, tuple]]:
     """Run ``tasks`` in a pool; returns those lost to a broken pool (a dead worker).
 
     Tasks still running at ``deadline`` (time.monotonic) are recorded as timed out.
+    ``engines``: the modules the workers' server imports beforehand.
     """
     from tqdm import tqdm
 
     broken = []
-    context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=max(1, min(jobs, len(tasks))), mp_context=context) as pool:
+    workers = max(1, min(jobs, len(tasks)))
+    with ProcessPoolExecutor(max_workers=workers, mp_context=context(engines)) as pool:
         futures = {pool.submit(*call): (name, call) for name, call in tasks}
         wait = None if deadline is None else max(0.0, deadline - time.monotonic())
         try:

@@ -204,7 +204,7 @@ def run(args) -> int:
     n_cases = len(design.cases)
     with _study_errors(args.out):
         SweepStore(args.out).check(identity(scenario, design, metrics), args.resume)
-        with open_executor(kind, args.workers, args.scheduler) as pool:
+        with open_executor(kind, args.workers, args.scheduler, backends) as pool:
             print(
                 f"sweep {scenario.meta.name}: {design.method}, {n_cases} cases × "
                 f"{len(backends)} backend(s) on {pool.description} → {args.out}",
@@ -275,7 +275,7 @@ def _run_montecarlo(args, scenario) -> int:
     kind = args.executor or ("dask" if args.scheduler else "processes")
     with _study_errors(args.out):
         SweepStore(args.out).check(identity(scenario, design, metrics), args.resume)
-        with open_executor(kind, args.workers, args.scheduler) as pool:
+        with open_executor(kind, args.workers, args.scheduler, backends) as pool:
             print(
                 f"montecarlo {scenario.meta.name}: {design.samples} draws"
                 + (f" at most, until {until.text}" if until else "")

@@ -17,15 +17,15 @@ so the sweep submits and collects through one code path (:mod:`.runner`).
 from __future__ import annotations
 
 import concurrent.futures as cf
-import multiprocessing
+import multiprocessing.connection
 import os
 import signal
 import threading
-import time
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 
+from ..processes import context, engines_of
 from .limits import MAX_WORKERS, WORKERS_VARIABLE, too_many
 
 __all__ = ["EXECUTORS", "ExecutorError", "Pool", "default_workers", "open_executor"]
@@ -55,37 +55,46 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-WATCH_INTERVAL = 0.5  # s between a worker's checks that the sweep's process is alive
 EXIT_ORPHANED = 3  # a worker's exit status when it ends itself for that reason
 
 
-def _watch_parent(parent: int) -> None:
-    """End this process once its parent is gone (the orphan is re-parented: ppid changes)."""
-    while True:
-        if os.getppid() != parent:
-            os._exit(EXIT_ORPHANED)
-        time.sleep(WATCH_INTERVAL)
+def _watch_parent(sentinel: int) -> None:
+    """End this process once the sweep's process is gone: ``sentinel`` (the pipe that
+    multiprocessing keeps open from it) then becomes readable."""
+    multiprocessing.connection.wait([sentinel])
+    os._exit(EXIT_ORPHANED)
 
 
-def _init_worker(parent: int) -> None:
-    """Initializer of a local worker: ignore SIGINT, and watch the parent ``parent``.
+def _init_worker() -> None:
+    """Initializer of a local worker: ignore SIGINT, and watch the sweep's process.
 
-    A thread rather than prctl(PR_SET_PDEATHSIG): that signal follows the death of the
-    parent *thread* that started the worker, which need not be the main one.
+    The sweep's process is multiprocessing's parent process of the worker, though the worker
+    is forked from the server (:mod:`crosscheck.processes`).  A thread rather than
+    prctl(PR_SET_PDEATHSIG): that signal follows the death of the process that forked the
+    worker, the server.
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    if os.getppid() != parent:  # the parent died while this worker started
+    parent = multiprocessing.parent_process()
+    if parent is None:  # pragma: no cover  (always set in a pool's worker)
+        return
+    if not parent.is_alive():  # the sweep died while this worker started
         os._exit(EXIT_ORPHANED)
     threading.Thread(
-        target=_watch_parent, args=(parent,), name="crosscheck-parent-watch", daemon=True
+        target=_watch_parent, args=(parent.sentinel,), name="crosscheck-parent-watch", daemon=True
     ).start()
 
 
 @contextmanager
 def open_executor(
-    kind: str = "processes", workers: int | None = None, scheduler: str | None = None
+    kind: str = "processes",
+    workers: int | None = None,
+    scheduler: str | None = None,
+    backends: Sequence[str] = (),
 ) -> Iterator[Pool]:
-    """Start (and on exit stop) an executor of ``kind``; see the module docstring."""
+    """Start (and on exit stop) an executor of ``kind``; see the module docstring.
+
+    ``backends``: the backends the tasks run, whose engines local workers import beforehand.
+    """
     if kind not in EXECUTORS:
         raise ExecutorError(f"--executor {kind!r}: must be one of {', '.join(EXECUTORS)}")
     if workers is not None and workers < 1:
@@ -97,12 +106,11 @@ def open_executor(
         if scheduler:
             raise ExecutorError("--scheduler needs --executor dask")
         n = workers or default_workers()
-        # spawn: a clean interpreter per worker (no threads or locks inherited by fork)
+        # forked from a clean server, not from this process (no threads or locks inherited)
         executor = cf.ProcessPoolExecutor(
             max_workers=n,
             initializer=_init_worker,
-            initargs=(os.getpid(),),
-            mp_context=multiprocessing.get_context("spawn"),
+            mp_context=context(engines_of(backends)),
         )
         try:
             yield Pool(executor, n, kind, f"{n} local processes")
