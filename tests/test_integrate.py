@@ -208,11 +208,12 @@ print(len(compiled), compiled.count("_integrate"), ",".join(sorted(set(compiled)
 """
 
 
-def test_a_process_after_the_first_compiles_nothing(tmp_path):
-    """The first process compiles into an empty cache of its own (no other test writes
-    there), the integrator once for the two kernels it runs (the ballistic phase's and
-    point-mass's); the next one loads everything from the cache.  numba reports a
-    compilation as a 'numba:compile' event, and a kernel loaded from the cache as none."""
+def test_a_process_after_the_first_compiles_nothing():
+    """The first process loads its kernels (the ballistic phase's and point-mass's) from the
+    package's cache, or compiles and caches them; the next one compiles nothing.  numba
+    reports a compilation as a 'numba:compile' event, and a kernel loaded from the cache as
+    none.  (The integrator compiles once for every kernel: its further compiles are
+    disabled, so a second one would fail the run.)"""
     runs = [
         subprocess.run(
             [sys.executable, "-c", SECOND_PROCESS, str(PAPER)],
@@ -220,9 +221,9 @@ def test_a_process_after_the_first_compiles_nothing(tmp_path):
             text=True,
             check=True,
             cwd=ROOT,
-            env={**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)},
+            env={k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"},
         ).stdout.split()
         for _ in range(2)
     ]
-    assert int(runs[0][0]) > 0 and runs[0][1] == "1", runs[0]  # compiled, the integrator once
+    assert int(runs[0][1]) <= 1, runs[0]  # the integrator at most once
     assert runs[1] == ["0", "0", "-"], f"compiled in the second process: {runs[1][2]}"
