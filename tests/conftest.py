@@ -14,6 +14,28 @@ MODELS = ROOT / "models"
 PAPER = MODELS / "zhu_liu_2009.toml"
 VERIFICATION = MODELS / "verification"
 
+#: the test files that take longest, longest first (seconds on 2 cores, measured with
+#: --durations): the workers take files in this order, then the rest in collection order, so
+#: that no long file starts last while the other worker has nothing left (pyproject.toml
+#: turns off xdist's own order, by the number of tests).  The order changes no result.
+LONGEST_FIRST = (
+    "test_extensions.py",  # 47
+    "test_agreement.py",  # 37
+    "test_regression.py",  # 36
+    "test_report_extensions.py",  # 32
+    "test_montecarlo.py",  # 30
+    "test_report.py",  # 29
+    "test_sweep.py",  # 28
+    "test_reliability.py",  # 13
+    "test_exudyn.py",  # 12
+    "test_symbolic.py",  # 10
+)
+
+
+def pytest_collection_modifyitems(items):
+    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # stable: in-file order
+
 
 @pytest.fixture(scope="session")
 def paper():
