@@ -248,5 +248,8 @@ def test_the_energy_balance_catches_apparent_mass_on_the_inertial_velocity():
     """)
     # with a constant wind w0 along x, v = u + (w0, 0)
     body = body.replace("W_x", "12.0").replace("import crosscheck.physics.wind as W\n", "")
-    err = _mutated(body, CASES / "galilean_wind.toml", ENERGY_CHECK)
+    # the first 50 m: the residual peaks in the opening transient (2.0e-5, as to 1300 m)
+    err = _mutated(
+        body, CASES / "galilean_wind.toml", ENERGY_CHECK, ("simulation.stop_altitude=1450",)
+    )
     assert err > 1e-6

@@ -453,6 +453,7 @@ def test_the_same_draws_through_several_backends(pool, tmp_path):
         backends=["lagrange", "newton", "point-mass"],
         metrics=metrics,
         progress=False,
+        plots=False,  # the figures are tested on the known answers
     )
     res = study.results.set_index(["backend", "case"])
     assert (res.loc["point-mass", "status"] == "not applicable").all()
@@ -550,6 +551,7 @@ def test_the_command_line_study_with_lhs_and_bootstrap(pool, tmp_path, capsys):
         "v_stop",
         "--workers",
         "1",
+        "--no-plots",  # the figures are tested on the known answers
         "--out",
         str(tmp_path),
     ]

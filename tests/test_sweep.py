@@ -275,7 +275,7 @@ def test_dask_local_cluster_gives_the_process_results(grid_study, tmp_path, caps
 
 # ----------------------------------------------------------------------------- storage
 def test_interrupted_sweep_resumes_with_every_case_once(grid_study, pool, short, tmp_path):
-    design = make_design(short, GRID, "grid")
+    design = make_design(short, GRID, "grid")  # no figures: they are tested on grid_study
     parts = []
 
     def interrupt(path):
@@ -284,13 +284,17 @@ def test_interrupted_sweep_resumes_with_every_case_once(grid_study, pool, short,
             raise KeyboardInterrupt
 
     with pytest.raises(KeyboardInterrupt):
-        run_study(short, design, tmp_path, pool, chunk=1, progress=False, on_part=interrupt)
+        run_study(
+            short, design, tmp_path, pool, chunk=1, progress=False, plots=False, on_part=interrupt
+        )
     store = SweepStore(tmp_path)
     finished = pd.read_parquet(tmp_path / "results.parquet")
     assert len(finished) == 3 and len(store.done()) == 3  # kept, and consolidated
     with pytest.raises(Exception, match="--resume"):
-        run_study(short, design, tmp_path, pool, chunk=1, progress=False)
-    study = run_study(short, design, tmp_path, pool, chunk=2, progress=False, resume=True)
+        run_study(short, design, tmp_path, pool, chunk=1, progress=False, plots=False)
+    study = run_study(
+        short, design, tmp_path, pool, chunk=2, progress=False, plots=False, resume=True
+    )
     assert study.run.runs_before == 3 and study.run.runs_computed == 4
     res = study.results
     assert sorted(res["case"]) == list(range(7))
@@ -299,12 +303,12 @@ def test_interrupted_sweep_resumes_with_every_case_once(grid_study, pool, short,
         res[["case", *DEFAULT_METRICS]], grid_study.results[["case", *DEFAULT_METRICS]]
     )
     # resuming a finished sweep runs nothing
-    again = run_study(short, design, tmp_path, pool, progress=False, resume=True)
+    again = run_study(short, design, tmp_path, pool, progress=False, plots=False, resume=True)
     assert again.run.runs_computed == 0 and len(again.results) == 7
     # a different design is refused
     other = make_design(short, ["riser.length=0.8,1.2"], "grid")
     with pytest.raises(Exception, match="different sweep"):
-        run_study(short, other, tmp_path, pool, progress=False, resume=True)
+        run_study(short, other, tmp_path, pool, progress=False, plots=False, resume=True)
 
 
 def test_a_failing_case_is_recorded_and_the_others_finish(pool, short, tmp_path):
@@ -361,7 +365,9 @@ def test_sobol_indices_known_answers(pool, vertical, tmp_path):
 
 def test_morris_indices_known_answers(pool, vertical, tmp_path):
     design = make_design(vertical, INDICES_VARY, "morris", samples=6)
-    study = run_study(vertical, design, tmp_path, pool, metrics=INDICES_METRICS, progress=False)
+    study = run_study(
+        vertical, design, tmp_path, pool, metrics=INDICES_METRICS, progress=False, plots=False
+    )
     idx = pd.read_csv(tmp_path / "indices.csv").set_index(["metric", "parameter"])
     for metric in INDICES_METRICS:
         area = idx.loc[(metric, "parachute.reference_area")]
@@ -868,7 +874,9 @@ def test_morris_warns_of_wide_intervals():
 def test_a_sobol_sweep_of_8_samples_warns_in_the_summary(pool, vertical, tmp_path):
     # issue 16: --samples 8 gave S1 = 1.48 for the canopy area with no warning
     design = make_design(vertical, INDICES_VARY, "sobol", samples=8)
-    study = run_study(vertical, design, tmp_path, pool, metrics=["v_stop"], progress=False)
+    study = run_study(
+        vertical, design, tmp_path, pool, metrics=["v_stop"], progress=False, plots=False
+    )
     s1 = study.indices.set_index("parameter").loc["parachute.reference_area", "S1"]
     assert s1 > 1.2  # the estimator's artefact this warning is for
     assert len(study.warnings) == 1 and "too few samples (--samples 8)" in study.warnings[0]
