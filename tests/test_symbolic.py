@@ -222,7 +222,37 @@ def test_the_derivation_is_cached_per_configuration():
     rigid, elastic = equations(False, False), equations(True, False)
     assert equations(False, False) is rigid
     assert (rigid.n, elastic.n, equations(False, True).n, equations(True, True).n) == (5, 6, 5, 6)
-    assert rigid.derive_time > 0.0 and rigid.lambdify_time > 0.0
+    assert (rigid.derive_time > 0.0 or rigid.from_cache) and rigid.lambdify_time > 0.0
+
+
+def test_the_derivation_is_kept_for_the_next_process(tmp_path, monkeypatch):
+    """The first process derives and stores sympy's expressions, the next one loads them and
+    its equations give the same numbers; an unreadable file is derived again and replaced."""
+    from crosscheck import _numba_cache
+    from crosscheck.backends import symbolic_model as M
+
+    monkeypatch.setattr(_numba_cache, "cache_directory", lambda digest=None: tmp_path)
+    rng = np.random.default_rng(3)
+    q, dq = rng.normal(size=5).tolist(), rng.normal(size=5).tolist()
+    loads, am, w = rng.normal(size=7).tolist(), rng.uniform(size=6).tolist(), [0.0] * 6
+    c = (2.0, 0.1, 3.0, 0.2, 0.5, 1.0, 0.4, 9.81)
+
+    def fresh_process():
+        M.equations.cache_clear()
+        eq = M.equations(False, False)
+        return eq, eq.mass_forcing(q, dq, loads, am, w, c)
+
+    try:
+        (first, a), (second, b) = fresh_process(), fresh_process()
+        (stored,) = tmp_path.glob("symbolic-rigid-still-sympy*.pickle")
+        stored.write_bytes(b"not a pickle")
+        third, c_ = fresh_process()
+    finally:
+        M.equations.cache_clear()
+    assert (first.from_cache, second.from_cache, third.from_cache) == (False, True, False)
+    assert first.derive_time > 0.0 and second.derive_time == 0.0
+    assert a == b == c_  # the same expressions, to the last bit
+    assert M._load(stored) is not None  # replaced by the derivation
 
 
 def _agreement(sym, lag):

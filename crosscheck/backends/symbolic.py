@@ -3,8 +3,9 @@
 An independent check of the hand derivation behind ``lagrange``: nothing here comes from
 ``lagrange.py``, ``errata.py`` or the shared Kirchhoff terms.  :mod:`.symbolic_model`
 derives M(q, t)·q̈ = f with ``LagrangesMethod`` from bodies, points, the kinetic energy of
-the bodies and of the relative flow, and a force list, once per process and configuration
-(rigid or elastic riser, still air or wind).  This module fills in the numbers at run time
+the bodies and of the relative flow, and a force list, once per installation and
+configuration (rigid or elastic riser, still air or wind; later processes load sympy's
+expressions).  This module fills in the numbers at run time
 from the shared physics, and only these: the external loads
 (:func:`~crosscheck.physics.loads.parachute_loads`,
 :func:`~crosscheck.physics.loads.projectile_loads`), the apparent-mass coefficients and their
@@ -205,7 +206,7 @@ class SymbolicBackend(Backend):
         return f"sympy {sympy.__version__}"
 
     def prepare(self, scenario, start, p, settings):
-        """Derive and lambdify (once per process and configuration) and load the compiled
+        """Derive or load, and lambdify (once per process and configuration), and load the compiled
         shared physics (one right-hand side, event and riser-force evaluation), off the
         clock."""
         import scipy.integrate  # noqa: F401  (its first import takes a good part of a second)

@@ -29,9 +29,13 @@ the riser law): the physics is shared, the mechanics is sympy's.
 from __future__ import annotations
 
 import functools
+import os
+import pickle
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 
 N_CONSTANTS = 8  # (mp, Jp, mb, Jb, lp, lc, lb, g)
 
@@ -49,8 +53,9 @@ class SymbolicEquations:
       ``w`` is (w_x, w_y, ∂w_x/∂y, ∂w_x/∂t, ∂w_y/∂y, ∂w_y/∂t) at P's CM (m/s, 1/s, m/s²;
       not used in still air).
     - ``acceleration_b(q, dq, ddq, c)`` → (ax, ay): B's CM acceleration, m/s².
-    - ``derive_time``, ``lambdify_time``: seconds spent deriving and compiling, once per
-      process and configuration.
+    - ``derive_time``, ``lambdify_time``: seconds spent deriving (0 when ``from_cache``: the
+      expressions were derived by an earlier process) and lambdifying, once per process and
+      configuration.
     """
 
     n: int
@@ -61,15 +66,87 @@ class SymbolicEquations:
     acceleration_b: Callable[..., list[float]]
     derive_time: float
     lambdify_time: float
+    from_cache: bool = False
 
 
 @functools.cache
 def equations(elastic: bool = False, wind: bool = False) -> SymbolicEquations:
-    """Derive the equations of motion of one configuration and lambdify them (cse=True).
+    """The equations of motion of one configuration, lambdified (cse=True).
 
-    Cached per process and configuration.  The functions use the ``math`` module: every call
+    Derived once per installation and configuration: sympy's expressions are kept beside
+    the compiled kernels (:func:`crosscheck._numba_cache.cache_directory`, whose name carries
+    a digest of the package's source, so any edit derives them again) and later processes
+    load them.  Cached per process too.  The functions use the ``math`` module: every call
     is on scalars, where it is several times faster than numpy and gives the same numbers.
     """
+    import sympy as sp
+
+    started = time.perf_counter()
+    path = _cache_file(elastic, wind, sp.__version__)
+    derived = _load(path)
+    from_cache = derived is not None
+    if derived is None:
+        derived = _derive(elastic, wind)
+        _store(path, derived)
+    loaded = time.perf_counter()
+    args = derived["args"]
+
+    def fn(names, exprs):
+        return sp.lambdify([args[n] for n in names], derived[exprs], modules="math", cse=True)
+
+    kinematics = fn(("q", "u", "c"), "kinematics")
+    mass_forcing = fn(("q", "u", "loads", "am", "w", "c"), "mass_forcing")
+    acceleration_b = fn(("q", "u", "ddq", "c"), "acceleration_b")
+    return SymbolicEquations(
+        n=len(args["q"]),
+        elastic=elastic,
+        wind=wind,
+        kinematics=kinematics,
+        mass_forcing=mass_forcing,
+        acceleration_b=acceleration_b,
+        derive_time=0.0 if from_cache else loaded - started,
+        lambdify_time=time.perf_counter() - loaded,
+        from_cache=from_cache,
+    )
+
+
+def _cache_file(elastic: bool, wind: bool, sympy_version: str) -> Path:
+    from .._numba_cache import cache_directory
+
+    py = f"{sys.version_info[0]}{sys.version_info[1]}"
+    name = f"symbolic-{'elastic' if elastic else 'rigid'}-{'wind' if wind else 'still'}"
+    return cache_directory() / f"{name}-sympy{sympy_version}-py{py}.pickle"
+
+
+def _load(path: Path) -> dict | None:
+    """The derived expressions stored at ``path``; None when absent or unreadable (then they
+    are derived again)."""
+    try:
+        with path.open("rb") as f:
+            derived = pickle.load(f)
+    except Exception:  # noqa: BLE001  (absent, truncated, from another sympy: derive again)
+        return None
+    return derived if isinstance(derived, dict) and set(derived) == _KEYS else None
+
+
+def _store(path: Path, derived: dict) -> None:
+    """Write ``derived`` to ``path`` atomically; a cache that cannot be written is skipped."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with tmp.open("wb") as f:
+            pickle.dump(derived, f, protocol=pickle.HIGHEST_PROTOCOL)
+        os.replace(tmp, path)
+    except OSError:
+        tmp.unlink(missing_ok=True)
+
+
+_KEYS = {"args", "kinematics", "mass_forcing", "acceleration_b"}
+
+
+def _derive(elastic: bool, wind: bool) -> dict:
+    """Derive one configuration with ``LagrangesMethod``: the expressions of B's kinematics,
+    of M and f, and of B's acceleration, in plain symbols, and those symbols (``args``)."""
     import sympy as sp
     from sympy.physics.mechanics import (
         LagrangesMethod,
@@ -81,7 +158,6 @@ def equations(elastic: bool = False, wind: bool = False) -> SymbolicEquations:
         inertia,
     )
 
-    started = time.perf_counter()
     t = dynamicsymbols._t
     q = dynamicsymbols("x_p y_p phi_p phi_c phi_b" + (" d" if elastic else ""))
     n_q = len(q)
@@ -132,7 +208,6 @@ def equations(elastic: bool = False, wind: bool = False) -> SymbolicEquations:
     kin = [r_b.dot(frame_n.x), r_b.dot(frame_n.y), v_b.dot(frame_n.x), v_b.dot(frame_n.y)]
     eom = list(lm.mass_matrix) + list(lm.forcing)
     acc = [a_b.dot(frame_n.x), a_b.dot(frame_n.y)]
-    derived = time.perf_counter()
 
     xs = sp.symbols(f"q0:{n_q}", real=True)
     us = sp.symbols(f"u0:{n_q}", real=True)
@@ -148,28 +223,23 @@ def equations(elastic: bool = False, wind: bool = False) -> SymbolicEquations:
         plain.update(zip(wind_funcs, wind_syms[:2], strict=True))
     allowed = set(xs) | set(us) | set(ws) | set(consts) | set(loads) | set(am) | set(wind_syms)
 
-    def fn(args, exprs):
+    def plain_terms(exprs):
         # xreplace matches top down: a derivative is replaced before the function inside it
         out = [e.xreplace(plain) for e in exprs]
         for e in out:
             left = e.free_symbols - allowed
             if left or e.atoms(sp.Derivative, sp.Subs, sp.core.function.AppliedUndef):
                 raise RuntimeError(f"symbolic: an unsubstituted term is left: {left or e}")
-        return sp.lambdify(args, out, modules="math", cse=True)
+        return out
 
-    kinematics = fn([xs, us, consts], kin)
-    mass_forcing = fn([xs, us, loads, am, wind_syms, consts], eom)
-    acceleration_b = fn([xs, us, ws, consts], acc)
-    return SymbolicEquations(
-        n=n_q,
-        elastic=elastic,
-        wind=wind,
-        kinematics=kinematics,
-        mass_forcing=mass_forcing,
-        acceleration_b=acceleration_b,
-        derive_time=derived - started,
-        lambdify_time=time.perf_counter() - derived,
-    )
+    return {
+        "args": {
+            "q": xs, "u": us, "ddq": ws, "c": consts, "loads": loads, "am": am, "w": wind_syms,
+        },
+        "kinematics": plain_terms(kin),
+        "mass_forcing": plain_terms(eom),
+        "acceleration_b": plain_terms(acc),
+    }  # fmt: skip
 
 
 def _wind_partials(exprs, wind_funcs, y_p, t, symbols) -> dict:
