@@ -131,14 +131,24 @@ def _worst_mismatch(config, monkeypatch, name, replacement) -> float:
     return worst
 
 
+def _flow_with(change):
+    """``S._flow`` (P's loads, the apparent mass and the wind: the shared numbers that sympy's
+    equations take) with its result passed through ``change(loads, am, w)``."""
+    real = S._flow
+
+    def flow(t, yp, vxp, vyp, phip, p, windy):
+        return change(*real(t, yp, vxp, vyp, phip, p, windy))
+
+    return flow
+
+
+def _frozen_rates(loads, am, w):
+    return loads, (*am[:3], 0.0, 0.0, 0.0), w
+
+
 def test_the_derived_inflation_terms_are_the_ones_that_count(monkeypatch):
     """Without the rates ȧ the derived ∂M/∂t terms vanish and q̈ leaves lagrange's."""
-    real = S.current_apparent_mass
-
-    def frozen(t, y, p):
-        return (*real(t, y, p)[:3], 0.0, 0.0, 0.0)
-
-    assert _worst_mismatch("inflation", monkeypatch, "current_apparent_mass", frozen) > 1e-4
+    assert _worst_mismatch("inflation", monkeypatch, "_flow", _flow_with(_frozen_rates)) > 1e-4
 
 
 @pytest.mark.parametrize("term", ["dw/dy", "dw/dt", "inertial velocity"])
@@ -148,23 +158,21 @@ def test_the_derived_wind_terms_are_the_ones_that_count(term, monkeypatch):
 
     w enters sympy's equations only through T_a, so these numbers are those of a derivation
     with w independent of y (or of t), or with T_a on v_p instead of u."""
-    real = S.wind
 
-    def mutated(y, t, p):
-        wx, wy, dwx_dy, dwx_dt, dwy_dt = real(y, t, p)
+    def mutated(loads, am, w):
+        wx, wy, dwx_dy, dwx_dt, dwy_dy, dwy_dt = w
         if term == "dw/dy":
-            return wx, wy, 0.0, dwx_dt, dwy_dt
+            return loads, am, (wx, wy, 0.0, dwx_dt, dwy_dy, dwy_dt)
         if term == "dw/dt":
-            return wx, wy, dwx_dy, 0.0, 0.0
-        return 0.0, 0.0, 0.0, 0.0, 0.0
+            return loads, am, (wx, wy, dwx_dy, 0.0, dwy_dy, 0.0)
+        return loads, am, (0.0,) * 6
 
-    assert _worst_mismatch("wind", monkeypatch, "wind", mutated) > 1e-6
+    assert _worst_mismatch("wind", monkeypatch, "_flow", _flow_with(mutated)) > 1e-6
 
 
 def test_the_quadrature_opening_fails_without_the_derived_inflation_force(monkeypatch):
     """The analytic opening with k11 > 0 needs the ∂M/∂t force that sympy derived."""
-    real = S.current_apparent_mass
-    monkeypatch.setattr(S, "current_apparent_mass", lambda t, y, p: (*real(t, y, p)[:3], 0, 0, 0))
+    monkeypatch.setattr(S, "_flow", _flow_with(_frozen_rates))
     s = load_scenario(MODELS / "verification" / "inflation_quadrature.toml")
     tr = get_backend("symbolic").run(s, max_energy_residual=1.0)
     err = np.max(np.abs(tr["v_b"] / opening(s).speed(tr.t) - 1))
@@ -384,10 +392,12 @@ def test_bad_settings_are_scenario_errors():
 
 
 def test_nan_loads_are_a_backend_error(monkeypatch):
-    def nan_loads(t, y, vx, vy, phi, p):
-        return (float("nan"),) * 3
+    real = S._projectile
 
-    monkeypatch.setattr(S, "projectile_loads", nan_loads)
+    def nan_loads(*args):
+        return (float("nan"),) * 3, real(*args)[1]
+
+    monkeypatch.setattr(S, "_projectile", nan_loads)
     with pytest.raises(BackendError) as info:
         get_backend("symbolic").run(scenario("zhu_liu_2009", *SHORT))
     assert "\n" not in str(info.value) and "symbolic" in str(info.value)

@@ -11,7 +11,9 @@ from the shared physics, and only these: the external loads
 :func:`~crosscheck.physics.loads.projectile_loads`), the apparent-mass coefficients and their
 rates (:func:`~crosscheck.physics.apparent_mass.current_apparent_mass`), the wind and its
 gradients (:func:`~crosscheck.physics.wind.wind`) and the riser law
-(:func:`~crosscheck.physics.riser.elastic_tension`).
+(:func:`~crosscheck.physics.riser.elastic_tension`).  Small compiled functions gather those
+numbers (:func:`_flow`, :func:`_projectile`) and solve M·q̈ = f with the power of the loads
+(:func:`_derivative`); sympy's expressions are evaluated in Python, lambdified on ``math``.
 
 scipy's ``solve_ivp`` (DOP853) integrates the segments between switching instants: it stops
 and restarts at the time breakpoints (the end of the filling, a gust's start and end) and at
@@ -30,6 +32,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from .. import deadline
 from ..errors import BackendError
@@ -54,7 +57,6 @@ from .symbolic_model import SymbolicEquations, equations
 START, BREAKPOINT = -1, -2  # causes of a segment's start, besides the riser's event
 STOP_EVENT, DESIGN_EVENT, RISER_EVENT, CLOSING_EVENT = 0, 1, 2, 3
 MAX_SEGMENTS = 10_000  # more riser switches than this is chattering
-_STILL_AIR = (0.0,) * 6
 
 
 def configuration(p: np.ndarray) -> tuple[bool, bool]:
@@ -72,24 +74,62 @@ def constants(p: np.ndarray) -> tuple[float, ...]:
     return tuple(float(p[i]) for i in (P.MP, P.JP, P.MB, P.JB, P.LP, P.LC, P.LB, P.G))
 
 
+@njit(cache=True)
+def _flow(t, yp, vxp, vyp, phip, p, windy):
+    """P's loads, the apparent mass (values and rates) and the wind at P's CM, as the tuples
+    the equations take; still air: zeros, ∂w_y/∂y = 0 (the profile is horizontal)."""
+    loads = parachute_loads(t, yp, vxp, vyp, phip, p)
+    am = current_apparent_mass(t, yp, p)
+    if windy:
+        wx, wy, dwx_dy, dwx_dt, dwy_dt = wind(yp, t, p)
+        return loads, am, (wx, wy, dwx_dy, dwx_dt, 0.0, dwy_dt)
+    return loads, am, (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+@njit(cache=True)
+def _projectile(t, yb, vxb, vyb, phib, d, d_dot, p, elastic):
+    """B's loads at its CM state, and the elastic riser's tension (0 for the rigid one)."""
+    loads = projectile_loads(t, yb, vxb, vyb, phib, p)
+    return loads, elastic_tension(d, d_dot, p) if elastic else 0.0
+
+
+@njit(cache=True)
+def _accelerations(mf, n):
+    """q̈ from ``mf``: M (n × n, row by row), then f; NaN where M or f is not finite (as
+    numpy's solve gives, where numba's raises)."""
+    if not np.isfinite(mf).all():
+        return np.full(n, np.nan)
+    return np.linalg.solve(mf[: n * n].reshape((n, n)), mf[n * n :])
+
+
+@njit(cache=True)
+def _derivative(t, y, mf, n, loads_p, loads_b, vxb, vyb, tension, d, d_dot, p):
+    """(q̇, q̈, Ẇ) and whether q̈ is finite, from ``mf`` (see :func:`_accelerations`) and the
+    loads, with Ẇ the power of the non-conservative loads."""
+    out = np.empty(2 * n + 1)
+    out[:n] = y[n : 2 * n]
+    out[n : 2 * n] = _accelerations(mf, n)
+    fpx, fpy, mzp = loads_p
+    fbx, fby, mzb = loads_b
+    out[2 * n] = power(
+        t, y[1], y[n], y[n + 1], y[2], y[n + 2], fpx, fpy, mzp,
+        vxb, vyb, y[n + 4], fbx, fby, mzb, tension, d, d_dot, p,
+    )  # fmt: skip
+    return out, np.isfinite(out[n : 2 * n]).all()
+
+
 def _evaluate(t: float, state: list[float], p: np.ndarray, eq: SymbolicEquations, c):
-    """M, f and the loads at (t, q, q̇): the numbers from the shared physics, in sympy's
-    equations.  Returns (M, f, P's loads, B's loads, B's CM velocity, tension)."""
+    """M and f, and the loads, at (t, q, q̇): the numbers from the shared physics, in sympy's
+    equations.  Returns (mf: M row by row then f, P's loads, B's loads, B's CM velocity,
+    (d, ḋ): the riser's length and rate (lc, 0 for the rigid riser), tension)."""
     n = eq.n
     q, dq = state[:n], state[n : 2 * n]
-    loads_p = parachute_loads(t, q[1], dq[0], dq[1], q[2], p)
-    am = current_apparent_mass(t, q[1], p)
-    if eq.wind:
-        wx, wy, dwx_dy, dwx_dt, dwy_dt = wind(q[1], t, p)
-        w = (wx, wy, dwx_dy, dwx_dt, 0.0, dwy_dt)  # ∂w_y/∂y = 0: the profile is horizontal
-    else:
-        w = _STILL_AIR
+    loads_p, am, w = _flow(t, q[1], dq[0], dq[1], q[2], p, eq.wind)
     _, yb, vxb, vyb = eq.kinematics(q, dq, c)
-    loads_b = projectile_loads(t, yb, vxb, vyb, q[4], p)
-    tension = elastic_tension(q[5], dq[5], p) if eq.elastic else 0.0
-    out = eq.mass_forcing(q, dq, (*loads_p, *loads_b, tension), am, w, c)
-    m = np.array(out[: n * n]).reshape(n, n)
-    return m, np.array(out[n * n :]), loads_p, loads_b, (vxb, vyb), tension
+    d, d_dot = (q[5], dq[5]) if eq.elastic else (c[5], 0.0)
+    loads_b, tension = _projectile(t, yb, vxb, vyb, q[4], d, d_dot, p, eq.elastic)
+    mf = np.array(eq.mass_forcing(q, dq, (*loads_p, *loads_b, tension), am, w, c))
+    return mf, loads_p, loads_b, (vxb, vyb), (d, d_dot), tension
 
 
 def _state_list(y) -> list[float]:
@@ -112,8 +152,9 @@ def mass_matrix_forcing(
     """
     eq = equations_for(p) if eq is None else eq
     c = constants(p) if c is None else c
-    m, f, _, (fbx, fby, _), _, _ = _evaluate(t, _state_list(y), p, eq, c)
-    return m, f, (fbx, fby - c[2] * c[7])
+    n = eq.n
+    mf, _, (fbx, fby, _), _, _, _ = _evaluate(t, _state_list(y), p, eq, c)
+    return mf[: n * n].reshape(n, n), mf[n * n :], (fbx, fby - c[2] * c[7])
 
 
 def accelerations(
@@ -124,8 +165,10 @@ def accelerations(
     c: tuple[float, ...] | None = None,
 ) -> tuple[np.ndarray, tuple[float, float]]:
     """q̈ (n,) and the non-riser force on B (Fx, Fy, N) at (t, q, q̇)."""
-    m, f, force_b = mass_matrix_forcing(t, y, p, eq, c)
-    return np.linalg.solve(m, f), force_b
+    eq = equations_for(p) if eq is None else eq
+    c = constants(p) if c is None else c
+    mf, _, (fbx, fby, _), _, _, _ = _evaluate(t, _state_list(y), p, eq, c)
+    return _accelerations(mf, eq.n), (fbx, fby - c[2] * c[7])
 
 
 def riser_force(
@@ -141,8 +184,8 @@ def riser_force(
     c = constants(p)
     state = _state_list(y)
     n = eq.n
-    m, f, _, (fbx, fby, _), _, law = _evaluate(t, state, p, eq, c)
-    ddq = np.linalg.solve(m, f).tolist()
+    mf, _, (fbx, fby, _), _, _, law = _evaluate(t, state, p, eq, c)
+    ddq = _accelerations(mf, n).tolist()
     ax, ay = eq.acceleration_b(state[:n], state[n : 2 * n], ddq, c)
     tension, transverse = tension_from_projectile(c[2], ax, ay, fbx, fby - c[2] * c[7], state[3])
     if eq.elastic:
@@ -276,18 +319,13 @@ def _right_hand_side(eq: SymbolicEquations, p: np.ndarray):
 
     def rhs(t, y):
         deadline.check()
-        state = _state_list(y)
-        m, f, (fpx, fpy, mzp), (fbx, fby, mzb), (vxb, vyb), tension = _evaluate(t, state, p, eq, c)
-        ddq = np.linalg.solve(m, f)
-        if not math.isfinite(ddq.sum()):  # scipy's step control loops forever on NaN
+        mf, loads_p, loads_b, (vxb, vyb), (d, d_dot), tension = _evaluate(
+            t, _state_list(y), p, eq, c
+        )
+        out, finite = _derivative(t, y, mf, n, loads_p, loads_b, vxb, vyb, tension, d, d_dot, p)
+        if not finite:  # scipy's step control loops forever on NaN
             raise BackendError(f"symbolic: integration failed: q̈ is not finite at t = {t:.6g} s")
-        q, dq = state[:n], state[n : 2 * n]
-        d, d_dot = (q[5], dq[5]) if eq.elastic else (c[5], 0.0)
-        dh = power(
-            t, q[1], dq[0], dq[1], q[2], dq[2], fpx, fpy, mzp,
-            vxb, vyb, dq[4], fbx, fby, mzb, tension, d, d_dot, p,
-        )  # fmt: skip
-        return np.concatenate((y[n : 2 * n], ddq, (dh,)))
+        return out
 
     return rhs
 
