@@ -19,16 +19,16 @@ VERIFICATION = MODELS / "verification"
 #: that no long file starts last while the other worker has nothing left (pyproject.toml
 #: turns off xdist's own order, by the number of tests).  The order changes no result.
 LONGEST_FIRST = (
-    "test_extensions.py",  # 47
-    "test_agreement.py",  # 37
-    "test_regression.py",  # 36
-    "test_report_extensions.py",  # 32
-    "test_montecarlo.py",  # 30
+    "test_agreement.py",  # 31
+    "test_extensions.py",  # 29
     "test_report.py",  # 29
-    "test_sweep.py",  # 28
-    "test_reliability.py",  # 13
-    "test_exudyn.py",  # 12
-    "test_symbolic.py",  # 10
+    "test_regression.py",  # 25
+    "test_report_extensions.py",  # 25
+    "test_montecarlo.py",  # 19
+    "test_sweep.py",  # 18
+    "test_reliability.py",  # 12
+    "test_symbolic.py",  # 8
+    "test_pymunk.py",  # 7
 )
 
 
