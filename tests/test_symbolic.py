@@ -401,3 +401,17 @@ def test_nan_loads_are_a_backend_error(monkeypatch):
     with pytest.raises(BackendError) as info:
         get_backend("symbolic").run(scenario("zhu_liu_2009", *SHORT))
     assert "\n" not in str(info.value) and "symbolic" in str(info.value)
+
+
+def test_the_compiled_solve_equals_numpys_and_flags_what_it_cannot_solve():
+    """S._accelerations solves M·q̈ = f by elimination with partial pivoting, as LAPACK does;
+    a singular M or a NaN gives NaN, which the right-hand side reports as a BackendError."""
+    rng = np.random.default_rng(5)
+    for n in (5, 6) * 50:
+        b = rng.normal(size=(n, n)) * 10.0 ** rng.uniform(-2, 2, size=n)
+        m, f = b @ b.T + 1e-3 * np.eye(n), rng.normal(size=n)  # a mass matrix: SPD
+        got = S._accelerations(np.r_[m.ravel(), f], n)
+        ref = np.linalg.solve(m, f)
+        assert np.abs(got - ref).max() <= 1e-9 * np.abs(ref).max(), n
+    assert np.isnan(S._accelerations(np.r_[np.zeros(25), np.ones(5)], 5)).all()
+    assert np.isnan(S._accelerations(np.r_[np.eye(5).ravel(), [1.0, np.nan, 0, 0, 0]], 5)).all()

@@ -95,11 +95,36 @@ def _projectile(t, yb, vxb, vyb, phib, d, d_dot, p, elastic):
 
 @njit(cache=True)
 def _accelerations(mf, n):
-    """q̈ from ``mf``: M (n × n, row by row), then f; NaN where M or f is not finite (as
-    numpy's solve gives, where numba's raises)."""
+    """q̈ from ``mf``: M (n × n, row by row), then f, by Gaussian elimination with partial
+    pivoting (LAPACK's dgesv does the same; numba's binding of it takes 4.6 s to compile,
+    this 0.3 s); all NaN where M or f is not finite, or M singular."""
+    x = np.full(n, np.nan)
     if not np.isfinite(mf).all():
-        return np.full(n, np.nan)
-    return np.linalg.solve(mf[: n * n].reshape((n, n)), mf[n * n :])
+        return x
+    a = mf[: n * n].copy().reshape((n, n))
+    b = mf[n * n :].copy()
+    for k in range(n):
+        pivot = k
+        for i in range(k + 1, n):
+            if abs(a[i, k]) > abs(a[pivot, k]):
+                pivot = i
+        if a[pivot, k] == 0.0:
+            return x
+        if pivot != k:
+            for j in range(k, n):
+                a[k, j], a[pivot, j] = a[pivot, j], a[k, j]
+            b[k], b[pivot] = b[pivot], b[k]
+        for i in range(k + 1, n):
+            factor = a[i, k] / a[k, k]
+            for j in range(k + 1, n):
+                a[i, j] -= factor * a[k, j]
+            b[i] -= factor * b[k]
+    for i in range(n - 1, -1, -1):
+        total = b[i]
+        for j in range(i + 1, n):
+            total -= a[i, j] * x[j]
+        x[i] = total / a[i, i]
+    return x
 
 
 @njit(cache=True)
