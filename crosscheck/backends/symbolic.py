@@ -162,6 +162,14 @@ def _state_list(y) -> list[float]:
     return np.asarray(y, dtype=float).tolist()
 
 
+def _system(t, y, p, eq, c) -> tuple[int, np.ndarray, tuple[float, float]]:
+    """(n, mf: M row by row then f, the non-riser force on B with its weight) at (t, y)."""
+    eq = equations_for(p) if eq is None else eq
+    c = constants(p) if c is None else c
+    mf, _, (fbx, fby, _), _, _, _ = _evaluate(t, _state_list(y), p, eq, c)
+    return eq.n, mf, (fbx, fby - c[2] * c[7])
+
+
 def mass_matrix_forcing(
     t: float,
     y: np.ndarray,
@@ -175,11 +183,8 @@ def mass_matrix_forcing(
     M·q̈ = f.  The loads come from the shared code, at P's CM state and at B's CM state from
     sympy's kinematics.  ``c`` is :func:`constants` of ``p``, passed to save its rebuilding.
     """
-    eq = equations_for(p) if eq is None else eq
-    c = constants(p) if c is None else c
-    n = eq.n
-    mf, _, (fbx, fby, _), _, _, _ = _evaluate(t, _state_list(y), p, eq, c)
-    return mf[: n * n].reshape(n, n), mf[n * n :], (fbx, fby - c[2] * c[7])
+    n, mf, force_b = _system(t, y, p, eq, c)
+    return mf[: n * n].reshape(n, n), mf[n * n :], force_b
 
 
 def accelerations(
@@ -190,10 +195,8 @@ def accelerations(
     c: tuple[float, ...] | None = None,
 ) -> tuple[np.ndarray, tuple[float, float]]:
     """q̈ (n,) and the non-riser force on B (Fx, Fy, N) at (t, q, q̇)."""
-    eq = equations_for(p) if eq is None else eq
-    c = constants(p) if c is None else c
-    mf, _, (fbx, fby, _), _, _, _ = _evaluate(t, _state_list(y), p, eq, c)
-    return _accelerations(mf, eq.n), (fbx, fby - c[2] * c[7])
+    n, mf, force_b = _system(t, y, p, eq, c)
+    return _accelerations(mf, n), force_b
 
 
 def riser_force(
@@ -274,9 +277,9 @@ class SymbolicBackend(Backend):
         return f"sympy {sympy.__version__}"
 
     def prepare(self, scenario, start, p, settings):
-        """Derive or load, and lambdify (once per process and configuration), and load the compiled
-        shared physics (one right-hand side, event and riser-force evaluation), off the
-        clock."""
+        """Derive (or load) and lambdify the equations, once per process and configuration,
+        and load the compiled shared physics (one right-hand side, event and riser-force
+        evaluation), off the clock."""
         import scipy.integrate  # noqa: F401  (its first import takes a good part of a second)
 
         eq = equations_for(p)
