@@ -29,6 +29,7 @@ a deadline (:mod:`crosscheck.deadline`) can stop it, and joins the samples.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -122,10 +123,15 @@ class Solution:
 # ---------------------------------------------------------------------------------- helpers
 @njit(cache=True)
 def _rms_norm(x):
-    return np.sqrt(np.mean(x * x))
+    """√(mean of x²), as a loop (the order of np.mean's sum): no temporary array, and no
+    compiled mean."""
+    acc = 0.0
+    for m in range(x.shape[0]):
+        acc += x[m] * x[m]
+    return math.sqrt(acc / x.shape[0])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _combine(y, h, coefficients, K, count, out):
     """out = y + h · Σ_{i < count} coefficients[i] K[i], the input of a Runge–Kutta stage."""
     for m in range(y.shape[0]):
@@ -135,7 +141,7 @@ def _combine(y, h, coefficients, K, count, out):
         out[m] = y[m] + h * acc
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _copy(src, dst):
     """dst[:] = src, as a loop: a slice assignment compiles numba's shape-mismatch message
     (string formatting), a few seconds of every first compile."""

@@ -105,16 +105,22 @@ def body_jacobian(t, q, v, p, f_q: float, f_v: float):
     f0 = body_forces(t, q, v, p)
     jac = np.zeros((6, 6))
     qq, vv = q.copy(), v.copy()
+    # columns filled element by element: a slice assignment would compile numba's
+    # shape-mismatch message (string formatting), about 2 s of every first compile
     for j in range(6):
         if f_q != 0.0:
             eps = 1e-7 * max(1.0, abs(q[j]))
             qq[j] = q[j] + eps
-            jac[:, j] -= f_q * (body_forces(t, qq, v, p) - f0) / eps
+            df = body_forces(t, qq, v, p)
+            for i in range(6):
+                jac[i, j] -= f_q * (df[i] - f0[i]) / eps
             qq[j] = q[j]
         if f_v != 0.0:
             eps = 1e-7 * max(1.0, abs(v[j]))
             vv[j] = v[j] + eps
-            jac[:, j] -= f_v * (body_forces(t, q, vv, p) - f0) / eps
+            df = body_forces(t, q, vv, p)
+            for i in range(6):
+                jac[i, j] -= f_v * (df[i] - f0[i]) / eps
             vv[j] = v[j]
     return jac
 

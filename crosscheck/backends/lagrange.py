@@ -198,7 +198,8 @@ def rhs(t, y, p, out):
 def events(t, y, p):
     """Stop altitude, design altitude (B's CM), the riser's switch, and d → 0."""
     n = n_coordinates(p)
-    g = np.ones(4)
+    g = np.empty(4)
+    g[2] = g[3] = 1.0  # the rigid riser's: never crossed
     _, yb, _, _ = _projectile_kinematics(y, n, p, np.empty((2, n)), np.empty(2))
     g[0] = yb - p[P.STOP_ALTITUDE]
     g[1] = yb - p[P.DESIGN_ALTITUDE]

@@ -177,7 +177,8 @@ def rhs(t, y, p, out):
 
 @njit(cache=True)
 def events(t, y, p):
-    g = np.ones(5)
+    g = np.empty(5)
+    g[2] = g[3] = g[4] = 1.0  # the rigid riser's: never crossed
     g[0] = y[4] - p[P.STOP_ALTITUDE]
     g[1] = y[4] - p[P.DESIGN_ALTITUDE]
     if p[P.ELASTIC] != 0.0:

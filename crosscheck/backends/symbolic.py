@@ -132,8 +132,10 @@ def _derivative(t, y, mf, n, loads_p, loads_b, vxb, vyb, tension, d, d_dot, p):
     """(q̇, q̈, Ẇ) and whether q̈ is finite, from ``mf`` (see :func:`_accelerations`) and the
     loads, with Ẇ the power of the non-conservative loads."""
     out = np.empty(2 * n + 1)
-    out[:n] = y[n : 2 * n]
-    out[n : 2 * n] = _accelerations(mf, n)
+    ddq = _accelerations(mf, n)
+    for i in range(n):  # element by element: no compiled shape-mismatch message
+        out[i] = y[n + i]
+        out[n + i] = ddq[i]
     fpx, fpy, mzp = loads_p
     fbx, fby, mzb = loads_b
     out[2 * n] = power(
