@@ -8,6 +8,7 @@ to the CSV/JSON files beside it and to docs/model.md.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import platform
 import subprocess
@@ -150,8 +151,10 @@ def ratio(value: Any) -> str:
     return f"{value:,.0f}×" if value >= 100 else f"{value:.3g}×"
 
 
-def render(context: Mapping[str, Any]) -> str:
-    """The HTML page from ``templates/report.html.j2``."""
+@functools.cache
+def _environment() -> Environment:
+    """The jinja2 environment, made once per process: it keeps the compiled template
+    (compiling it takes about 0.1 s, and a sweep or a test session renders many pages)."""
     env = Environment(
         loader=FileSystemLoader(TEMPLATES),
         undefined=StrictUndefined,
@@ -161,4 +164,9 @@ def render(context: Mapping[str, Any]) -> str:
     )
     env.filters["num"] = num
     env.filters["ratio"] = ratio
-    return env.get_template("report.html.j2").render(**context)
+    return env
+
+
+def render(context: Mapping[str, Any]) -> str:
+    """The HTML page from ``templates/report.html.j2``."""
+    return _environment().get_template("report.html.j2").render(**context)
