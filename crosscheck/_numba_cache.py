@@ -6,6 +6,9 @@ not of the files it calls into, so an edit to the shared physics could leave a s
 in use.  The directory's name therefore carries a digest of every source file of the package:
 any change gives a fresh cache, which the first process compiles and every later one loads.
 
+The same directory keeps what sympy derives (the ``symbolic`` backend's equations, the errata
+check's records): :func:`derived_file`, :func:`load_derived` and :func:`store_derived`.
+
 The place, in order: ``$NUMBA_CACHE_DIR/crosscheck-<digest>`` when the user sets
 ``NUMBA_CACHE_DIR``; else ``__pycache__/numba-<digest>`` inside the installed package when it
 can be written; else the user's cache directory (``$XDG_CACHE_HOME`` or ``~/.cache``)
@@ -17,6 +20,8 @@ from __future__ import annotations
 
 import hashlib
 import os
+import pickle
+import sys
 from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parent
@@ -62,3 +67,32 @@ def configure() -> Path:
     directory = cache_directory()
     config.CACHE_DIR = str(directory)
     return directory
+
+
+def derived_file(stem: str, sympy_version: str) -> Path:
+    """Where sympy's results named ``stem`` are kept for this installation: beside the
+    kernels, under the versions of sympy and Python that pickled them."""
+    py = f"{sys.version_info[0]}{sys.version_info[1]}"
+    return cache_directory() / f"{stem}-sympy{sympy_version}-py{py}.pickle"
+
+
+def load_derived(path: Path) -> object | None:
+    """The object stored at ``path``; None when absent or unreadable (the caller derives it
+    again and checks what it got)."""
+    try:
+        with path.open("rb") as f:
+            return pickle.load(f)
+    except Exception:  # noqa: BLE001  (absent, truncated, from another sympy: derive again)
+        return None
+
+
+def store_derived(path: Path, value: object) -> None:
+    """Write ``value`` to ``path`` atomically; a cache that cannot be written is skipped."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with tmp.open("wb") as f:
+            pickle.dump(value, f, protocol=pickle.HIGHEST_PROTOCOL)
+        os.replace(tmp, path)
+    except OSError:
+        tmp.unlink(missing_ok=True)

@@ -30,6 +30,8 @@ from functools import lru_cache
 import sympy as sp
 from sympy.polys.polyerrors import PolynomialError
 
+from ._numba_cache import derived_file, load_derived, store_derived
+
 Q_NAMES = ("x_p", "y_p", "phi_p", "phi_c", "phi_b")
 PARAM_NAMES = ("m_p", "m_b", "a11", "a22", "a66", "J_p", "J_b", "l_p", "l_c", "l_b")
 _MAX_SIGN_TERMS = 10  # largest term list searched for sign flips (2**10 subsets)
@@ -385,8 +387,9 @@ def _compare_matrix(name: str, printed: sp.Matrix, derived: sp.Matrix) -> list[E
     ]
 
 
-@lru_cache(maxsize=1)
-def _check_errata() -> tuple[ErratumRecord, ...]:
+def compare_all() -> tuple[ErratumRecord, ...]:
+    """Derive the equations and compare every printed entry with them (a few seconds of
+    sympy; :func:`check_errata` keeps the result)."""
     d, p = derive_equations(), printed_equations()
     return tuple(
         _compare_T("5", p["T5"], d.T_p, d.qd)
@@ -395,8 +398,32 @@ def _check_errata() -> tuple[ErratumRecord, ...]:
     )
 
 
+def _cache_file():
+    return derived_file("errata", sp.__version__)
+
+
+@lru_cache(maxsize=1)
+def _check_errata() -> tuple[ErratumRecord, ...]:
+    path = _cache_file()
+    records = load_derived(path)
+    if (
+        isinstance(records, tuple)
+        and records
+        and all(isinstance(r, ErratumRecord) for r in records)
+    ):
+        return records
+    records = compare_all()
+    store_derived(path, records)
+    return records
+
+
 def check_errata() -> list[ErratumRecord]:
-    """Compare every printed entry of eqs. 5, 11 (T) and 12 (A, B, C) with the derivation."""
+    """Compare every printed entry of eqs. 5, 11 (T) and 12 (A, B, C) with the derivation.
+
+    The records are computed once per installation (:func:`compare_all`) and kept beside the
+    compiled kernels, in the directory named by the digest of the package's source, so any
+    edit computes them again; later processes load them.  Cached per process too.
+    """
     return list(_check_errata())
 
 

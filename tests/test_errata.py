@@ -2,17 +2,20 @@
 
 from __future__ import annotations
 
+import functools
 import json
 import random
 
 import sympy as sp
 from sympy.physics.mechanics import LagrangesMethod, dynamicsymbols, msubs
 
+from crosscheck import errata
 from crosscheck.errata import (
     PARAM_NAMES,
     canonical,
     check_errata,
     classify_entry,
+    compare_all,
     derive_equations,
     disagreements_as_json,
     format_table,
@@ -32,8 +35,15 @@ JSON_KEYS = {
 }
 
 
+@functools.cache
+def _fresh() -> list:
+    """The records computed here, never the installation's stored ones (check_errata may
+    load those; the last test checks that they are these)."""
+    return list(compare_all())
+
+
 def _by_position() -> dict[tuple[str, str, int | None, int | None], object]:
-    return {(r.equation, r.matrix, r.row, r.column): r for r in check_errata()}
+    return {(r.equation, r.matrix, r.row, r.column): r for r in _fresh()}
 
 
 def test_derived_A_equals_printed_A_entry_by_entry():
@@ -42,7 +52,7 @@ def test_derived_A_equals_printed_A_entry_by_entry():
     for i in range(5):
         for j in range(5):
             assert sp.simplify(sp.expand_trig(printed[i, j] - derived[i, j])) == 0, (i, j)
-    a_records = [r for r in check_errata() if r.matrix == "A"]
+    a_records = [r for r in _fresh() if r.matrix == "A"]
     assert len(a_records) == 25
     assert all(r.status == "verified" and r.kind is None for r in a_records)
 
@@ -104,7 +114,7 @@ def test_derived_equations_match_an_independent_lagrange_residual():
 
 
 def test_every_printed_B_and_C_entry_is_checked():
-    records = check_errata()
+    records = _fresh()
     for name, count in (("B", 25), ("C", 5)):
         recs = [r for r in records if r.equation == "12" and r.matrix == name]
         assert len(recs) == count
@@ -146,7 +156,7 @@ def test_expected_findings_and_kinds():
 
 
 def test_json_has_exact_keys_and_one_based_indices():
-    out = disagreements_as_json(check_errata())
+    out = disagreements_as_json(_fresh())
     assert out and json.loads(json.dumps(out)) == out
     for entry in out:
         assert set(entry) == JSON_KEYS
@@ -160,7 +170,7 @@ def test_json_has_exact_keys_and_one_based_indices():
 
 
 def test_format_table_lists_disagreements_and_verified():
-    text = format_table(check_errata())
+    text = format_table(_fresh())
     for label in ("B(3,1)", "B(3,5)", "B(4,5)", "C(1)", "C(2)", "T(rest)", "misplaced", "typo"):
         assert label in text
     assert "verified (eq. 12): A(1,1) A(1,2)" in text
@@ -188,3 +198,36 @@ def test_canonical_form_is_trig_reduced():
     assert canonical(sp.sin(x) ** 2 + sp.cos(x) ** 2 - 1) == 0
     assert canonical(sp.cos(x - y) - sp.cos(x) * sp.cos(y) - sp.sin(x) * sp.sin(y)) == 0
     assert canonical(sp.sin(x)) != 0
+
+
+def test_the_records_are_kept_for_the_next_process(tmp_path, monkeypatch):
+    """The first process computes and stores the records, the next one loads them without
+    computing; an unreadable file is computed again and replaced.  The installation's own
+    stored records are the ones computed here."""
+    from crosscheck import _numba_cache
+
+    errata._check_errata.cache_clear()
+    assert check_errata() == _fresh()  # whatever this installation stored, or computed now
+    computed = []
+
+    def counted():
+        computed.append(1)
+        return tuple(_fresh())
+
+    monkeypatch.setattr(_numba_cache, "cache_directory", lambda digest=None: tmp_path)
+    monkeypatch.setattr(errata, "compare_all", counted)
+
+    def fresh_process():
+        errata._check_errata.cache_clear()
+        return check_errata()
+
+    try:
+        first, second = fresh_process(), fresh_process()
+        (stored,) = tmp_path.glob("errata-sympy*.pickle")
+        stored.write_bytes(b"not a pickle")
+        third = fresh_process()
+    finally:
+        errata._check_errata.cache_clear()
+    assert first == second == third == _fresh()
+    assert len(computed) == 2  # the first process and the one after the damage
+    assert _numba_cache.load_derived(stored) == tuple(_fresh())  # replaced

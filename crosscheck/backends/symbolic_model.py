@@ -29,13 +29,12 @@ the riser law): the physics is shared, the mechanics is sympy's.
 from __future__ import annotations
 
 import functools
-import os
-import pickle
-import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+
+from .._numba_cache import derived_file, load_derived, store_derived
 
 N_CONSTANTS = 8  # (mp, Jp, mb, Jb, lp, lc, lb, g)
 
@@ -87,7 +86,7 @@ def equations(elastic: bool = False, wind: bool = False) -> SymbolicEquations:
     from_cache = derived is not None
     if derived is None:
         derived = _derive(elastic, wind)
-        _store(path, derived)
+        store_derived(path, derived)
     loaded = time.perf_counter()
     args = derived["args"]
 
@@ -111,34 +110,15 @@ def equations(elastic: bool = False, wind: bool = False) -> SymbolicEquations:
 
 
 def _cache_file(elastic: bool, wind: bool, sympy_version: str) -> Path:
-    from .._numba_cache import cache_directory
-
-    py = f"{sys.version_info[0]}{sys.version_info[1]}"
     name = f"symbolic-{'elastic' if elastic else 'rigid'}-{'wind' if wind else 'still'}"
-    return cache_directory() / f"{name}-sympy{sympy_version}-py{py}.pickle"
+    return derived_file(name, sympy_version)
 
 
 def _load(path: Path) -> dict | None:
     """The derived expressions stored at ``path``; None when absent or unreadable (then they
     are derived again)."""
-    try:
-        with path.open("rb") as f:
-            derived = pickle.load(f)
-    except Exception:  # noqa: BLE001  (absent, truncated, from another sympy: derive again)
-        return None
+    derived = load_derived(path)
     return derived if isinstance(derived, dict) and set(derived) == _KEYS else None
-
-
-def _store(path: Path, derived: dict) -> None:
-    """Write ``derived`` to ``path`` atomically; a cache that cannot be written is skipped."""
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        with tmp.open("wb") as f:
-            pickle.dump(derived, f, protocol=pickle.HIGHEST_PROTOCOL)
-        os.replace(tmp, path)
-    except OSError:
-        tmp.unlink(missing_ok=True)
 
 
 _KEYS = {"args", "kinematics", "mass_forcing", "acceleration_b"}
