@@ -14,21 +14,34 @@ MODELS = ROOT / "models"
 PAPER = MODELS / "zhu_liu_2009.toml"
 VERIFICATION = MODELS / "verification"
 
-#: the test files that take longest, longest first (seconds on 2 cores, measured with
-#: --durations): the workers take files in this order, then the rest in collection order, so
-#: that no long file starts last while the other worker has nothing left (pyproject.toml
-#: turns off xdist's own order, by the number of tests).  The order changes no result.
+#: every test file, longest first (seconds on 2 cores, measured with --durations): the
+#: workers take whole files in this order, so that the last files to start are the shortest
+#: and neither worker waits long for the other at the end (pyproject.toml turns off xdist's
+#: own order, by the number of tests).  A file missing here runs last.  The order changes no
+#: result.
 LONGEST_FIRST = (
-    "test_agreement.py",  # 31
-    "test_extensions.py",  # 29
-    "test_report.py",  # 29
-    "test_regression.py",  # 25
-    "test_report_extensions.py",  # 25
-    "test_montecarlo.py",  # 19
-    "test_sweep.py",  # 18
-    "test_reliability.py",  # 12
+    "test_agreement.py",  # 30
+    "test_extensions.py",  # 28
+    "test_report.py",  # 26
+    "test_report_extensions.py",  # 24
+    "test_regression.py",  # 23
+    "test_montecarlo.py",  # 17
+    "test_sweep.py",  # 16
+    "test_reliability.py",  # 10
     "test_symbolic.py",  # 8
     "test_pymunk.py",  # 7
+    "test_cli.py",  # 6
+    "test_integrate.py",  # 5
+    "test_calibrate.py",  # 5
+    "test_verification.py",  # 5
+    "test_exudyn.py",  # 4
+    "test_errata.py",  # 4
+    "test_architecture.py",  # 1.5
+    "test_derivation.py",  # 1.1
+    "test_scenario.py",  # 0.8
+    "test_mujoco.py",  # 0.5
+    "test_compare.py",  # < 0.1
+    "test_physics.py",  # < 0.1
 )
 
 

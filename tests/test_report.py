@@ -530,7 +530,7 @@ def test_a_run_past_the_timeout_is_failed_and_stopped(tmp_path, monkeypatch):
             "--no-errata",
             "--no-progress",
             "--timeout",
-            "3",
+            "1",
             "--out",
             str(out),
             "--check",
@@ -539,11 +539,11 @@ def test_a_run_past_the_timeout_is_failed_and_stopped(tmp_path, monkeypatch):
     assert code == 1
     doc = json.loads((out / "metrics.json").read_text())
     assert doc["backends"][WAITING]["status"] == "failed"
-    assert "did not finish within 3 s" in doc["backends"][WAITING]["error"]
+    assert "did not finish within 1 s" in doc["backends"][WAITING]["error"]
     # the canned task returns at once, unless the machine is too loaded to start its
     # worker within the limit: either way it is recorded, never lost
     pm = doc["backends"]["point-mass"]
-    assert pm["status"] == "ok" or "did not finish within 3 s" in pm["error"]
+    assert pm["status"] == "ok" or "did not finish within 1 s" in pm["error"]
     assert not multiprocessing.active_children()
 
 
