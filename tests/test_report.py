@@ -873,25 +873,65 @@ def test_no_report_calls_a_design_point_the_papers(report):
     assert "paper's design point" not in (out / "index.html").read_text()
 
 
-def test_figures_of_a_full_descent_with_a_mathtext_file_name(tmp_path, monkeypatch):
-    """Real figures from canned runs: a curve file named with $\\frac$ (mathtext) draws, and
-    the design-altitude crossings are listed under the speed figure."""
-    results = _canned()
-    monkeypatch.setattr(
-        build, "run_all", lambda path, sets, names, **k: ({n: results[n] for n in names}, None)
-    )
-    curve = tmp_path / "$\\frac$ digitised.csv"
+@pytest.fixture(scope="module")
+def full_descent(tmp_path_factory):
+    """Real figures from canned runs (lagrange, newton, point-mass) of the whole descent, with
+    a curve file named with $\\frac$ (mathtext); every figure is drawn again as saved, to
+    measure its texts.  Returns (out, exit status, the figures' axes found outside their
+    PNG, the angle axes' labels, the number of figures)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    from crosscheck.report import figures
+
+    results = _canned(("lagrange", "newton", "point-mass"))
+    outside, angle_labels, seen = [], [], []
+    real = figures._legend_and_png
+
+    def checked(fig):
+        uri = real(fig)  # saved: the constrained layout is final
+        canvas = FigureCanvasAgg(fig)  # the same layout, drawn again to measure the texts
+        canvas.draw()
+        renderer = canvas.get_renderer()
+        box = fig.bbox
+        for ax in fig.axes:
+            # what is drawn of the axes: its labels, title and the tick labels in view
+            e = ax.get_tightbbox(renderer)
+            inside = e.x0 >= box.x0 - 1 and e.x1 <= box.x1 + 1
+            inside = inside and e.y0 >= box.y0 - 1 and e.y1 <= box.y1 + 1
+            if not inside:
+                outside.append(f"{ax.get_ylabel()!r} / {ax.get_title()!r}: {e} outside {box}")
+            label = ax.get_ylabel()
+            if any(a in label for a in ("alpha", "varphi", "angle")) or "\n" in label:
+                angle_labels.append(label)
+        seen.append(fig)
+        return uri
+
+    d = tmp_path_factory.mktemp("full")
+    curve = d / "$\\frac$ digitised.csv"
     t = np.linspace(62.0, 70.0, 9)
     pd.DataFrame({"t": t, "v_b": 100.0 + 0.0 * t}).to_csv(curve, index=False)
-    out = tmp_path / "r"
-    args = ["report", str(PAPER), "--backends", "lagrange,point-mass", "--no-errata"]
-    assert main([*args, "--reference-curve", str(curve), "--out", str(out)]) == 0
+    out = d / "r"
+    args = ["report", str(PAPER), "--backends", "lagrange,newton,point-mass", "--no-errata"]
+    with pytest.MonkeyPatch.context() as monkeypatch:
+        monkeypatch.setattr(
+            build, "run_all", lambda path, sets, names, **k: ({n: results[n] for n in names}, None)
+        )
+        monkeypatch.setattr(figures, "_legend_and_png", checked)
+        code = main([*args, "--reference-curve", str(curve), "--out", str(out)])
+    return out, code, outside, angle_labels, len(seen)
+
+
+def test_figures_of_a_full_descent_with_a_mathtext_file_name(full_descent):
+    """A curve file named with $\\frac$ (mathtext) draws, and the design-altitude crossings
+    are listed under the speed figure."""
+    out, code, _, _, _ = full_descent
+    assert code == 0
     page = _parse(out / "index.html")
     assert not page.errors and len(page.images) >= 9
     from crosscheck.report.html import num
 
     html_text = (out / "index.html").read_text()
-    for name in ("lagrange", "point-mass"):
+    for name in ("lagrange", "newton", "point-mass"):
         crossing = Trajectory.from_csv(COMMITTED / f"{name}.csv").meta["events"]["design_altitude"]
         row = f'{name}</span></td><td class="n">{num(crossing["t"], 9)}</td>'
         assert row + f'<td class="n">{num(crossing["v_b"], 9)}</td>' in html_text
@@ -995,43 +1035,12 @@ def test_another_reference_is_what_everything_is_compared_with(stubbed, tmp_path
     assert pos_a > 0 and pos_b == pytest.approx(pos_a, rel=1e-6)
 
 
-def test_no_label_of_any_figure_is_clipped_and_angles_are_in_degrees(tmp_path, monkeypatch):
+def test_no_label_of_any_figure_is_clipped_and_angles_are_in_degrees(full_descent):
     """Every axis label, title and tick label of every figure lies inside its PNG (α_p's label
     was cut off once); the angle figures are drawn and their axes say degrees."""
-    from crosscheck.report import figures
-
-    results = _canned(("lagrange", "newton", "point-mass"))
-    monkeypatch.setattr(
-        build, "run_all", lambda path, sets, names, **k: ({n: results[n] for n in names}, None)
-    )
-    seen, angle_labels = [], []
-    real = figures._legend_and_png
-
-    def checked(fig):
-        uri = real(fig)  # saved: the constrained layout is final
-        from matplotlib.backends.backend_agg import FigureCanvasAgg
-
-        canvas = FigureCanvasAgg(fig)  # the same layout, drawn again to measure the texts
-        canvas.draw()
-        renderer = canvas.get_renderer()
-        box = fig.bbox
-        for ax in fig.axes:
-            # what is drawn of the axes: its labels, title and the tick labels in view
-            e = ax.get_tightbbox(renderer)
-            inside = e.x0 >= box.x0 - 1 and e.x1 <= box.x1 + 1
-            inside = inside and e.y0 >= box.y0 - 1 and e.y1 <= box.y1 + 1
-            assert inside, f"{ax.get_ylabel()!r} / {ax.get_title()!r}: {e} outside {box}"
-            label = ax.get_ylabel()
-            if any(a in label for a in ("alpha", "varphi", "angle")) or "\n" in label:
-                angle_labels.append(label)
-        seen.append(fig)
-        return uri
-
-    monkeypatch.setattr(figures, "_legend_and_png", checked)
-    out = tmp_path / "r"
-    args = ["report", str(PAPER), "--backends", "lagrange,newton,point-mass", "--no-errata"]
-    assert main([*args, "--out", str(out)]) == 0
-    assert len(seen) >= 9
+    out, code, outside, angle_labels, drawn = full_descent
+    assert code == 0 and drawn >= 9
+    assert not outside, outside
     html_text = (out / "index.html").read_text()
     for figure_id in ("angles_of_attack", "diff_angles", "fig4_speed", "tension"):
         assert f'id="{figure_id}"' in html_text, figure_id

@@ -3,8 +3,8 @@ the softness study of the convergence section.
 
 Three real reports (module fixtures, ≈ 10–20 s each on two idle cores): the inflation, opening
 (inflation and an elastic riser) and wind scenarios stopped at 1300 m, with lagrange, newton
-and point-mass.  The paper's case and the softness study are built from the committed
-paper-case trajectories with the runs stubbed out (a second or two each).
+and point-mass.  The paper's case (one module fixture) and the softness study are built
+from the committed paper-case trajectories with the runs stubbed out (a second or two each).
 """
 
 from __future__ import annotations
@@ -131,14 +131,29 @@ def _canned_results(names=("lagrange", "point-mass")):
     return {n: BackendResult(n, "ok", Trajectory.from_csv(COMMITTED / f"{n}.csv")) for n in names}
 
 
-@pytest.fixture()
-def canned(monkeypatch):
-    """build_report on the paper's case with the runs replaced by the committed report's."""
+def _use_canned(monkeypatch) -> list[str]:
+    """build_report on the paper's case with the runs replaced by the committed report's;
+    returns the command's arguments."""
     results = _canned_results()
     monkeypatch.setattr(
         build, "run_all", lambda path, sets, names, **k: ({n: results[n] for n in names}, None)
     )
     return ["report", str(PAPER), "--backends", "lagrange,point-mass", "--no-errata"]
+
+
+@pytest.fixture()
+def canned(monkeypatch):
+    return _use_canned(monkeypatch)
+
+
+@pytest.fixture(scope="module")
+def paper_report(tmp_path_factory):
+    """The canned paper-case report, with no §10 section and no softness study: (out, exit
+    status)."""
+    out = tmp_path_factory.mktemp("paper") / "r"
+    with pytest.MonkeyPatch.context() as monkeypatch:
+        code = main([*_use_canned(monkeypatch), "--out", str(out)])
+    return out, code
 
 
 # ----------------------------------------------------------------------------- presence
@@ -162,9 +177,9 @@ def test_each_section_appears_for_its_scenario_only(fixture, present, request):
             assert (fig in page.ids) == shown, fig
 
 
-def test_the_papers_case_has_none_of_them(canned, tmp_path):
-    out = tmp_path / "paper"
-    assert main([*canned, "--out", str(out)]) == 0
+def test_the_papers_case_has_none_of_them(paper_report):
+    out, code = paper_report
+    assert code == 0
     page = _page(out)
     doc = json.loads((out / "metrics.json").read_text())
     assert doc["sections"] == {"opening": None, "riser": None, "wind": None}
@@ -376,12 +391,12 @@ SOFTNESS = {
 }
 
 
-def test_the_softness_study_is_drawn_only_when_given(canned, tmp_path):
+def test_the_softness_study_is_drawn_only_when_given(canned, paper_report, tmp_path):
     study = tmp_path / "softness.json"
     study.write_text(json.dumps(SOFTNESS))
-    given, plain = tmp_path / "given", tmp_path / "plain"
+    given, (plain, code) = tmp_path / "given", paper_report
     assert main([*canned, "--softness", str(study), "--out", str(given)]) == 0
-    assert main([*canned, "--out", str(plain)]) == 0
+    assert code == 0
     page = _page(given)
     assert "softness" in page.ids
     rows = page.tables["softness"][0][1:]
