@@ -17,8 +17,8 @@ VERIFICATION = MODELS / "verification"
 #: every test file, longest first (seconds on 2 cores, measured with --durations): the
 #: workers take whole files in this order, so that the last files to start are the shortest
 #: and neither worker waits long for the other at the end (pyproject.toml turns off xdist's
-#: own order, by the number of tests).  A file missing here runs last.  The order changes no
-#: result.
+#: own order, by the number of tests); test_architecture checks that it names every file.  The
+#: order changes no result.
 LONGEST_FIRST = (
     "test_agreement.py",  # 30
     "test_extensions.py",  # 28

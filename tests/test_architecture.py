@@ -163,3 +163,12 @@ def test_the_readme_python_example_runs_and_its_names_exist(monkeypatch, capsys)
         assert hasattr(crosscheck, name), f"README names crosscheck.{name}, which is not there"
         if call:
             assert callable(getattr(crosscheck, name)), f"README calls crosscheck.{name}()"
+
+
+def test_the_test_order_names_every_test_file_once():
+    """conftest's longest-first order lists each test file exactly once, so that a renamed or
+    new file is not silently run last (and a stale name is not kept)."""
+    from .conftest import LONGEST_FIRST
+
+    files = sorted(p.name for p in Path(__file__).parent.glob("test_*.py"))
+    assert sorted(LONGEST_FIRST) == files
