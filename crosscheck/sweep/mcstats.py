@@ -35,6 +35,7 @@ relative to the estimate, for every backend that gives the output.
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 from collections.abc import Sequence
@@ -85,14 +86,22 @@ def stat_name(percentile: float) -> str:
 
 
 # ----------------------------------------------------------------------------- intervals
+@functools.lru_cache(maxsize=1024)
 def order_ranks(n: int, q: float, conf: float = CONF_LEVEL) -> tuple[int, int, float]:
     """(l, u, coverage): the 1-based ranks of the distribution-free interval [X₍ₗ₎, X₍ᵤ₎] of
     the q-quantile (0 < q < 1) of n values, and its exact coverage for a continuous
-    distribution.  l = 0 stands for −∞ and u = n + 1 for +∞ (no bound at that end)."""
+    distribution.  l = 0 stands for −∞ and u = n + 1 for +∞ (no bound at that end).
+
+    Kept per (n, q, conf): a study asks for the same ranks at every batch, and scipy's
+    binomial calls cost about a millisecond (a frozen distribution more: it builds its
+    docstrings)."""
     from scipy.stats import binom
 
     a = (1.0 - conf) / 2.0
-    cdf = binom(n, q).cdf
+
+    def cdf(k):
+        return binom.cdf(k, n, q)
+
     k = int(binom.ppf(a, n, q))  # the smallest k with F(k) ≥ a
     low = k if cdf(k) <= a else k - 1  # the largest j with F(j) ≤ a: l − 1
     up = int(binom.ppf(1.0 - a, n, q))  # the smallest k with F(k) ≥ 1 − a: u − 1
