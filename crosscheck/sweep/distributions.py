@@ -24,6 +24,7 @@ is a one-line :class:`~crosscheck.scenario.ScenarioError` with source ``--vary``
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 import tomllib
@@ -72,22 +73,9 @@ class Distribution:
         return dict(zip(DISTRIBUTIONS[self.name], self.args, strict=False))
 
     def frozen(self):
-        """The :mod:`scipy.stats` frozen distribution."""
-        from scipy import stats
-
-        a = self.args
-        if self.name == "normal":
-            return stats.norm(loc=a[0], scale=a[1])
-        if self.name == "uniform":
-            return stats.uniform(loc=a[0], scale=a[1] - a[0])
-        if self.name == "triangular":
-            lo, mode, hi = a
-            return stats.triang(c=(mode - lo) / (hi - lo), loc=lo, scale=hi - lo)
-        if self.name == "lognormal":
-            return stats.lognorm(s=a[1], scale=a[0])
-        mean, sd, lo = a[:3]
-        hi = a[3] if len(a) > 3 else math.inf
-        return stats.truncnorm((lo - mean) / sd, (hi - mean) / sd, loc=mean, scale=sd)
+        """The :mod:`scipy.stats` frozen distribution (one per distribution and process:
+        building one takes about a millisecond, and a study asks at every batch)."""
+        return _frozen(self.name, self.args)
 
     def ppf(self, u: np.ndarray) -> np.ndarray:
         """The inverse CDF at the uniforms ``u`` in (0, 1)."""
@@ -102,6 +90,24 @@ class Distribution:
 
     def std(self) -> float:
         return float(self.frozen().std())
+
+
+@functools.lru_cache(maxsize=256)
+def _frozen(name: str, a: tuple[float, ...]):
+    from scipy import stats
+
+    if name == "normal":
+        return stats.norm(loc=a[0], scale=a[1])
+    if name == "uniform":
+        return stats.uniform(loc=a[0], scale=a[1] - a[0])
+    if name == "triangular":
+        lo, mode, hi = a
+        return stats.triang(c=(mode - lo) / (hi - lo), loc=lo, scale=hi - lo)
+    if name == "lognormal":
+        return stats.lognorm(s=a[1], scale=a[0])
+    mean, sd, lo = a[:3]
+    hi = a[3] if len(a) > 3 else math.inf
+    return stats.truncnorm((lo - mean) / sd, (hi - mean) / sd, loc=mean, scale=sd)
 
 
 def uniform(lo: float, hi: float) -> Distribution:
