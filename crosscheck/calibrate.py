@@ -2,9 +2,9 @@
 
 The design point is the scenario's ``[design]`` table: a speed of B's CM at an altitude (the
 paper's 85 m/s at 1000 m; the paper does not give θ0).  The full simulation (ballistic phase,
-deployment at ``deploy_time``, descent) is run for trial elevations; the speed at the design
-altitude crossing is a smooth function of θ0 and Brent's method finds the root of
-v(θ0) − speed.
+deployment at ``deploy_time``, descent) is run for trial elevations, each stopped just below
+the design altitude; the speed at the design altitude crossing is a smooth function of θ0
+and Brent's method finds the root of v(θ0) − speed.
 
 ``--write`` records the elevation in the scenario file, with a comment that says what it was
 calibrated to; it calibrates exactly what it writes: the file's own scenario (no ``--set``),
@@ -47,6 +47,7 @@ __all__ = [
 ]
 
 ANGLE_DECIMALS = 9  # deg, as written by --write (5e-10 deg moves v by ~1e-9 m/s)
+STOP_BELOW_DESIGN = 10.0  # m: where a trial run stops, under the design altitude
 
 
 class CalibrationError(CrosscheckError, RuntimeError):
@@ -125,8 +126,13 @@ def calibrate_launch_angle(
     from scipy.optimize import brentq
 
     altitude, speed = _design(scenario, altitude, speed)
-    # the backends record their design-altitude event where [design] says
-    target = scenario.replace(**{"design.altitude": altitude, "design.speed": speed})
+    # the backends record their design-altitude event where [design] says; a trial stops
+    # STOP_BELOW_DESIGN under the design altitude, not at the scenario's stop: the descent
+    # up to the crossing, and so the crossing itself, is the same either way
+    stop = max(scenario.simulation.stop_altitude, altitude - STOP_BELOW_DESIGN)
+    target = scenario.replace(
+        **{"design.altitude": altitude, "design.speed": speed, "simulation.stop_altitude": stop}
+    )
     count = 0
 
     def trial(angle: float):
