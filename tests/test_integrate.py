@@ -28,23 +28,27 @@ from .conftest import PAPER, ROOT
 OSC, DEC, BOUNCE, BLOW = 0.0, 1.0, 2.0, 3.0  # p[0]: the problem (one kernel, one compile)
 
 
-@njit
+@njit(cache=True)
 def problems(t, y, p, out):
     """p[0] picks: an oscillator (ω = p[1]), a decay (rate p[1]), a ball bouncing on a stiff
-    spring (k = p[1], mode p[2]: 0 in the air, 1 in the spring), or y' = y² (blows up)."""
+    spring (k = p[1], mode p[2]: 0 in the air, 1 in the spring), or y' = y² (blows up).
+    (Element by element, as in the backends: a slice assignment compiles numba's
+    shape-mismatch message, about 2 s.)"""
     if p[0] == OSC:
         out[0] = y[1]
         out[1] = -(p[1] ** 2) * y[0]
     elif p[0] == DEC:
-        out[:] = -p[1] * y * (1.0 + 0.5 * np.sin(t))
+        for i in range(y.shape[0]):
+            out[i] = -p[1] * y[i] * (1.0 + 0.5 * np.sin(t))
     elif p[0] == BOUNCE:
         out[0] = y[1]
         out[1] = -9.81 + (-p[1] * y[0] if p[2] == 1.0 else 0.0)
     else:
-        out[:] = y * y
+        for i in range(y.shape[0]):
+            out[i] = y[i] * y[i]
 
 
-@njit
+@njit(cache=True)
 def problem_events(t, y, p):
     if p[0] == OSC:
         return np.array([y[0] + 0.5, y[0] - 0.2])
