@@ -17,7 +17,10 @@ from .conftest import MODELS
 
 @pytest.fixture(scope="module")
 def newton_paper(paper):
-    return get_backend("newton").run(paper, rtol=1e-12, atol=1e-12)
+    """newton at its own tolerance (rtol = atol = 1e-11).  Tighter, its error estimate sits on
+    round-off: at 1e-12 it took 530,113 steps instead of 8,314 and ended 16 times farther
+    from lagrange (1.3e-9 m against 8.4e-11 m)."""
+    return get_backend("newton").run(paper)
 
 
 def _differences(a, b):
