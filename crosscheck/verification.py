@@ -146,19 +146,32 @@ class Opening:
     def _inertia(self, tau):
         return self.mass + self.a11_full * self.area(tau) ** 1.5
 
-    def _inverse_momentum(self, tau: float) -> float:
+    def _integrand(self, tau: float) -> float:
+        """½ρ·CTp·Sp·s/(mp + mb + a11)² at one τ (scalars: the quadrature calls it often)."""
+        if tau >= self.fill_time:
+            s = 1.0
+        else:
+            x = min(max(tau / self.fill_time, 0.0), 1.0)
+            s = self.s0 + (1 - self.s0) * x**self.j
+        return self.k * s / (self.mass + self.a11_full * s**1.5) ** 2
+
+    def _inverse_momenta(self, tau: np.ndarray) -> np.ndarray:
+        """1/P(τ) at every τ ≥ 0: the quadrature over the filling, piece by piece between the
+        sorted times (each piece to 1e-13), and exact after it, where the integrand is the
+        full canopy's constant."""
         from scipy.integrate import quad
 
-        def f(t):
-            return self.k * float(self.area(t)) / float(self._inertia(t)) ** 2
-
-        p0 = self._inertia(0.0) * self.v0
-        if tau <= self.fill_time:
-            integral = quad(f, 0.0, tau, epsabs=0, epsrel=1e-13, limit=200)[0]
-        else:
-            integral = quad(f, 0.0, self.fill_time, epsabs=0, epsrel=1e-13, limit=200)[0]
-            integral += quad(f, self.fill_time, tau, epsabs=0, epsrel=1e-13, limit=200)[0]
-        return 1.0 / float(p0) + integral
+        tau = np.asarray(tau, dtype=float)
+        ft = self.fill_time
+        knots = np.unique(np.concatenate(([0.0], np.clip(tau, 0.0, ft))))
+        pieces = [
+            quad(self._integrand, a, b, epsabs=0, epsrel=1e-13, limit=200)[0]
+            for a, b in zip(knots[:-1], knots[1:], strict=True)
+        ]
+        cumulative = np.concatenate(([0.0], np.cumsum(pieces)))
+        integral = cumulative[np.searchsorted(knots, np.clip(tau, 0.0, ft))]
+        integral = integral + np.maximum(tau - ft, 0.0) * self._integrand(ft)
+        return 1.0 / float(self._inertia(0.0) * self.v0) + integral
 
     def speed(self, t: np.ndarray) -> np.ndarray:
         """v(t), m/s."""
@@ -172,12 +185,8 @@ class Opening:
                 self.fill_time * (self.s0 + (1 - self.s0) / (self.j + 1)) + (tau - self.fill_time),
             )
             return 1.0 / (1.0 / self.v0 + self.k * integral / self.mass)
-        return np.array(
-            [
-                1.0 / (self._inverse_momentum(float(x)) * float(self._inertia(x)))
-                for x in np.atleast_1d(tau)
-            ]
-        )
+        tau = np.atleast_1d(tau)
+        return 1.0 / (self._inverse_momenta(tau) * self._inertia(tau))
 
     def tension(self, t: np.ndarray) -> np.ndarray:
         """T(t) = −mb·dv/dt, N: dv/dt from dP/dt = −k s v² and the inertia's rate."""
