@@ -147,13 +147,8 @@ class Opening:
         return self.mass + self.a11_full * self.area(tau) ** 1.5
 
     def _integrand(self, tau: float) -> float:
-        """½ρ·CTp·Sp·s/(mp + mb + a11)² at one τ (scalars: the quadrature calls it often)."""
-        if tau >= self.fill_time:
-            s = 1.0
-        else:
-            x = min(max(tau / self.fill_time, 0.0), 1.0)
-            s = self.s0 + (1 - self.s0) * x**self.j
-        return self.k * s / (self.mass + self.a11_full * s**1.5) ** 2
+        """½ρ·CTp·Sp·s/(mp + mb + a11)² at one τ."""
+        return self.k * float(self.area(tau)) / float(self._inertia(tau)) ** 2
 
     def _inverse_momenta(self, tau: np.ndarray) -> np.ndarray:
         """1/P(τ) at every τ ≥ 0: the quadrature over the filling, piece by piece between the
