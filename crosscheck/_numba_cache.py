@@ -1,5 +1,5 @@
-"""Where numba keeps the compiled kernels, and the ``symbolic`` backend sympy's derived
-equations: one directory per version of crosscheck's source.
+"""Where numba keeps the compiled kernels, and what sympy derives for ``symbolic`` and the
+errata check: one directory per version of crosscheck's source.
 
 Numba's own cache checks only the time stamp of the file a cached function is written in,
 not of the files it calls into, so an edit to the shared physics could leave a stale kernel
