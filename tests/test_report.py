@@ -938,6 +938,39 @@ def test_figures_of_a_full_descent_with_a_mathtext_file_name(full_descent):
     assert "$\\frac$ digitised" in _text(out / "index.html")
 
 
+def test_figures_share_one_mathtext_parser_and_draw_the_same_pixels(monkeypatch):
+    """A second figure parses none of the labels the first one parsed, and its PNG is byte
+    for byte matplotlib's own canvas's (whose renderer has a parser of its own)."""
+    import base64
+
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    from matplotlib.mathtext import MathTextParser
+
+    from crosscheck.report import figures
+
+    def figure():
+        fig = Figure(figsize=(4, 3), dpi=figures.DPI, layout="constrained")
+        ax = fig.subplots()
+        ax.plot([0, 1], [0, 1], label=figures.SYMBOLS["phi_p"])
+        ax.set_ylabel(figures.LABELS["phi_b"])
+        ax.set_title(figures.SYMBOLS["position"])
+        return fig
+
+    cache = MathTextParser._parse_cached
+    figures._legend_and_png(figure())
+    misses = cache.cache_info().misses
+    ours = figures._legend_and_png(figure())
+    assert cache.cache_info().misses == misses  # every string came from the shared cache
+
+    monkeypatch.setattr(figures._Canvas, "get_renderer", FigureCanvasAgg.get_renderer)
+    plain = figures._legend_and_png(figure())
+    assert cache.cache_info().misses > misses  # a renderer's own parser parsed them again
+    png = base64.b64decode(ours.split(",", 1)[1])
+    assert png.startswith(b"\x89PNG") and len(png) > 1000
+    assert png == base64.b64decode(plain.split(",", 1)[1])
+
+
 def test_the_reference_is_added_and_said_so(stubbed, tmp_path, capsys):
     out = tmp_path / "r"
     args = [a if a != "lagrange,point-mass" else "point-mass" for a in stubbed]
