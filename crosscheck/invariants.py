@@ -71,6 +71,14 @@ def _energy_and_power(
     return h, rate
 
 
+def _array(values) -> np.ndarray:
+    """``values`` as a contiguous, writeable float array: the compiled function is compiled
+    (and cached) for one type of array; a read-only column (pandas' copy-on-write gives
+    them) would be a second type and a second compilation of 0.35 s."""
+    a = np.ascontiguousarray(values, dtype=float)
+    return a if a.flags.writeable else a.copy()
+
+
 def energy_balance(
     columns: dict[str, np.ndarray], p: np.ndarray, scenario=None
 ) -> dict[str, np.ndarray]:
@@ -90,7 +98,7 @@ def energy_balance(
         d_dot = columns.get("riser_rate", np.zeros(n))
         tension = columns["tension"]
         args = [
-            np.ascontiguousarray(columns[c], dtype=float)
+            _array(columns[c])
             for c in (
                 "t",
                 "x_p",
@@ -109,9 +117,9 @@ def energy_balance(
         ]
         h, rate = _energy_and_power(
             *args,
-            np.ascontiguousarray(d, dtype=float),
-            np.ascontiguousarray(d_dot, dtype=float),
-            np.ascontiguousarray(np.nan_to_num(tension), dtype=float),
+            _array(d),
+            _array(d_dot),
+            _array(np.nan_to_num(tension)),
             auto(p),
         )
         energy = h if energy is None else energy

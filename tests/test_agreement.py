@@ -158,6 +158,26 @@ def test_energy_balance_detects_a_missing_apparent_mass_energy(lagrange_paper, p
     assert good < 1e-6 and wrong > 100 * good
 
 
+def test_read_only_columns_give_the_same_balance_and_no_second_compilation(lagrange_paper, paper):
+    """pandas gives read-only columns (copy-on-write): the balance is the same, and the
+    compiled function keeps its one signature (a read-only array would be a second type)."""
+    from crosscheck.invariants import _energy_and_power, energy_balance
+    from crosscheck.physics import params as P
+
+    balance = ("energy", "work", "energy_residual")
+    columns = {
+        c: np.array(lagrange_paper[c]) for c in lagrange_paper.data.columns if c not in balance
+    }
+    p = P.pack(paper)
+    writeable = energy_balance(columns, p)
+    for values in columns.values():
+        values.flags.writeable = False
+    read_only = energy_balance(columns, p)
+    for key, values in writeable.items():
+        assert np.array_equal(values, read_only[key]), key
+    assert len(_energy_and_power.signatures) == 1, _energy_and_power.signatures
+
+
 def test_stop_is_exact_and_samples_on_the_grid(lagrange_paper, newton_paper, paper):
     for tr in (lagrange_paper, newton_paper):
         assert tr["y_b"][-1] == pytest.approx(paper.simulation.stop_altitude, abs=1e-9)
