@@ -7,7 +7,7 @@
    run one after the other, best of ``--repeat``), its steps and riser switches, and its
    error against a tight lagrange (rtol = atol = 1e-12): B's position, the tension (of its
    peak), the riser length, the snatch load; and its energy residual.
-2. ``--derivation``: the time to derive and lambdify each configuration (rigid/elastic riser,
+2. ``--derivation``: the time to derive and compile each configuration (rigid/elastic riser,
    still air/wind) in a fresh process, the first one including sympy's import.
 
     python benchmarks/symbolic_stiffness.py [--stiffness 1e4,1e5,1e6] [--repeat 1]
@@ -36,7 +36,7 @@ for elastic, wind in ((False, False), (True, False), (False, True), (True, True)
     t1 = time.perf_counter()
     eq = equations(elastic, wind)
     print(f"{'elastic' if elastic else 'rigid':8s} {'wind' if wind else 'still air':9s} "
-          f"derive {eq.derive_time:5.2f} s  lambdify {eq.lambdify_time:5.2f} s  "
+          f"derive {eq.derive_time:5.2f} s  compile {eq.compile_time:5.2f} s  "
           f"total {time.perf_counter() - t1:5.2f} s")
 print(f"all four in one process, with the imports: {time.perf_counter() - t0:.2f} s")
 """

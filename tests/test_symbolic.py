@@ -171,12 +171,28 @@ def test_the_derived_wind_terms_are_the_ones_that_count(term, monkeypatch):
 
 
 def test_the_quadrature_opening_fails_without_the_derived_inflation_force(monkeypatch):
-    """The analytic opening with k11 > 0 needs the ∂M/∂t force that sympy derived."""
+    """The analytic opening with k11 > 0 needs the ∂M/∂t force that sympy derived (the
+    right-hand side put together in Python, so that the replaced ``_flow`` is the one used)."""
     monkeypatch.setattr(S, "_flow", _flow_with(_frozen_rates))
+    composed = functools.partial(S._right_hand_side, compiled=False)
+    monkeypatch.setattr(S, "_right_hand_side", composed)
     s = load_scenario(MODELS / "verification" / "inflation_quadrature.toml")
     tr = get_backend("symbolic").run(s, max_energy_residual=1.0)
     err = np.max(np.abs(tr["v_b"] / opening(s).speed(tr.t) - 1))
     assert err > 100 * EXTENSION_VERIFICATION["symbolic"]["quadrature_speed"]
+
+
+@pytest.mark.parametrize("config", sorted(CONFIGURATIONS))
+def test_the_compiled_right_hand_side_is_the_composed_one(config):
+    """``eq.derivative`` (one compiled call per evaluation) gives the numbers of its parts
+    called one by one from Python, to the last bit."""
+    for t, y, p in list(_config_states(config))[:8]:
+        eq, c = S.equations_for(p), S.constants(p)
+        y = np.append(y, 0.0)  # the work
+        compiled, finite = eq.derivative(t, y, p, c)
+        composed, finite_too = S.composed_derivative(t, y, p, eq, c)
+        assert finite and finite_too
+        assert np.array_equal(compiled, composed), config
 
 
 def test_the_riser_tension_is_derived_as_minus_t_on_d():
@@ -187,10 +203,11 @@ def test_the_riser_tension_is_derived_as_minus_t_on_d():
     c = S.constants(p)
     am, w = (0.04, 0.01, 1e-4, 2.0, 0.5, 0.01), (3.0, -1.0, 0.01, 0.2, 0.0, 0.1)
     for y in random_states(5, seed=11, elastic=True):
-        q, dq = y[:6].tolist(), y[6:].tolist()
-        loads = [10.0, -20.0, 0.3, -5.0, 7.0, 0.1]
-        without = np.array(eq.mass_forcing(q, dq, (*loads, 0.0), am, w, c))
-        with_t = np.array(eq.mass_forcing(q, dq, (*loads, 1.0), am, w, c))
+        q, dq = y[:6].copy(), y[6:12].copy()
+        loads = (10.0, -20.0, 0.3, -5.0, 7.0, 0.1)
+        without, with_t = np.empty(42), np.empty(42)
+        eq.mass_forcing(q, dq, (*loads, 0.0), am, w, c, without)
+        eq.mass_forcing(q, dq, (*loads, 1.0), am, w, c, with_t)
         np.testing.assert_allclose(with_t[:36], without[:36], rtol=0, atol=0)  # M: no T
         np.testing.assert_allclose(with_t[36:] - without[36:], [0, 0, 0, 0, 0, -1], atol=1e-12)
         assert without[35] == pytest.approx(p[P.MB], rel=1e-14)
@@ -230,7 +247,7 @@ def test_the_derivation_is_cached_per_configuration():
     rigid, elastic = equations(False, False), equations(True, False)
     assert equations(False, False) is rigid
     assert (rigid.n, elastic.n, equations(False, True).n, equations(True, True).n) == (5, 6, 5, 6)
-    assert (rigid.derive_time > 0.0 or rigid.from_cache) and rigid.lambdify_time > 0.0
+    assert (rigid.derive_time > 0.0 or rigid.from_cache) and rigid.compile_time > 0.0
 
 
 def test_the_derivation_is_kept_for_the_next_process(tmp_path, monkeypatch):
@@ -241,14 +258,16 @@ def test_the_derivation_is_kept_for_the_next_process(tmp_path, monkeypatch):
 
     monkeypatch.setattr(_numba_cache, "cache_directory", lambda digest=None: tmp_path)
     rng = np.random.default_rng(3)
-    q, dq = rng.normal(size=5).tolist(), rng.normal(size=5).tolist()
-    loads, am, w = rng.normal(size=7).tolist(), rng.uniform(size=6).tolist(), [0.0] * 6
+    q, dq = rng.normal(size=5), rng.normal(size=5)
+    loads, am, w = tuple(rng.normal(size=7)), tuple(rng.uniform(size=6)), (0.0,) * 6
     c = (2.0, 0.1, 3.0, 0.2, 0.5, 1.0, 0.4, 9.81)
 
     def fresh_process():
         M.equations.cache_clear()
         eq = M.equations(False, False)
-        return eq, eq.mass_forcing(q, dq, loads, am, w, c)
+        out = np.empty(30)
+        eq.mass_forcing(q, dq, loads, am, w, c, out)
+        return eq, out.tolist()
 
     try:
         (first, a), (second, b) = fresh_process(), fresh_process()

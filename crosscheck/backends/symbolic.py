@@ -13,7 +13,9 @@ rates (:func:`~crosscheck.physics.apparent_mass.current_apparent_mass`), the win
 gradients (:func:`~crosscheck.physics.wind.wind`) and the riser law
 (:func:`~crosscheck.physics.riser.elastic_tension`).  Small compiled functions gather those
 numbers (:func:`_flow`, :func:`_projectile`) and solve M·q̈ = f with the power of the loads
-(:func:`_derivative`); sympy's expressions are evaluated in Python, lambdified on ``math``.
+(:func:`_derivative`); sympy's expressions are printed as Python and compiled by numba
+(:mod:`.symbolic_model`), and one compiled call per configuration evaluates the right-hand
+side (``SymbolicEquations.derivative``).
 
 scipy's ``solve_ivp`` (DOP853) integrates the segments between switching instants: it stops
 and restarts at the time breakpoints (the end of the filling, a gust's start and end) and at
@@ -145,30 +147,38 @@ def _derivative(t, y, mf, n, loads_p, loads_b, vxb, vyb, tension, d, d_dot, p):
     return out, np.isfinite(out[n : 2 * n]).all()
 
 
-def _evaluate(t: float, state: list[float], p: np.ndarray, eq: SymbolicEquations, c):
-    """M and f, and the loads, at (t, q, q̇): the numbers from the shared physics, in sympy's
-    equations.  Returns (mf: M row by row then f, P's loads, B's loads, B's CM velocity,
-    (d, ḋ): the riser's length and rate (lc, 0 for the rigid riser), tension)."""
+def _evaluate(t: float, y: np.ndarray, p: np.ndarray, eq: SymbolicEquations, c):
+    """M and f, and the loads, at (t, q, q̇) with y = (q, q̇, …): the numbers from the shared
+    physics, in sympy's equations.  Returns (mf: M row by row then f, P's loads, B's loads,
+    B's CM velocity, (d, ḋ): the riser's length and rate (lc, 0 for the rigid riser),
+    tension).  The integration's right-hand side is the same, compiled in one piece
+    (``eq.derivative``)."""
     n = eq.n
-    q, dq = state[:n], state[n : 2 * n]
+    y = np.ascontiguousarray(y, dtype=float)
+    q, dq = y[:n], y[n : 2 * n]
     loads_p, am, w = _flow(t, q[1], dq[0], dq[1], q[2], p, eq.wind)
-    _, yb, vxb, vyb = eq.kinematics(q, dq, c)
-    d, d_dot = (q[5], dq[5]) if eq.elastic else (c[5], 0.0)
-    loads_b, tension = _projectile(t, yb, vxb, vyb, q[4], d, d_dot, p, eq.elastic)
-    mf = np.array(eq.mass_forcing(q, dq, (*loads_p, *loads_b, tension), am, w, c))
-    return mf, loads_p, loads_b, (vxb, vyb), (d, d_dot), tension
+    kin = np.empty(4)
+    eq.kinematics(q, dq, c, kin)
+    d, d_dot = (float(q[5]), float(dq[5])) if eq.elastic else (c[5], 0.0)
+    loads_b, tension = _projectile(t, kin[1], kin[2], kin[3], q[4], d, d_dot, p, eq.elastic)
+    mf = np.empty(n * n + n)
+    eq.mass_forcing(q, dq, (*loads_p, *loads_b, tension), am, w, c, mf)
+    return mf, loads_p, loads_b, (float(kin[2]), float(kin[3])), (d, d_dot), tension
 
 
-def _state_list(y) -> list[float]:
-    # Python floats: the lambdified arithmetic is several times slower on numpy scalars
-    return np.asarray(y, dtype=float).tolist()
+def _kinematics(eq: SymbolicEquations, y: np.ndarray, c) -> np.ndarray:
+    """(xb, yb, vxb, vyb) at y = (q, q̇, …)."""
+    y = np.ascontiguousarray(y, dtype=float)
+    out = np.empty(4)
+    eq.kinematics(y[: eq.n], y[eq.n : 2 * eq.n], c, out)
+    return out
 
 
 def _system(t, y, p, eq, c) -> tuple[int, np.ndarray, tuple[float, float]]:
     """(n, mf: M row by row then f, the non-riser force on B with its weight) at (t, y)."""
     eq = equations_for(p) if eq is None else eq
     c = constants(p) if c is None else c
-    mf, _, (fbx, fby, _), _, _, _ = _evaluate(t, _state_list(y), p, eq, c)
+    mf, _, (fbx, fby, _), _, _, _ = _evaluate(t, y, p, eq, c)
     return eq.n, mf, (fbx, fby - c[2] * c[7])
 
 
@@ -212,12 +222,13 @@ def riser_force(
     """
     eq = equations_for(p) if eq is None else eq
     c = constants(p)
-    state = _state_list(y)
+    y = np.ascontiguousarray(y, dtype=float)
     n = eq.n
-    mf, _, (fbx, fby, _), _, _, law = _evaluate(t, state, p, eq, c)
-    ddq = _accelerations(mf, n).tolist()
-    ax, ay = eq.acceleration_b(state[:n], state[n : 2 * n], ddq, c)
-    tension, transverse = tension_from_projectile(c[2], ax, ay, fbx, fby - c[2] * c[7], state[3])
+    mf, _, (fbx, fby, _), _, _, law = _evaluate(t, y, p, eq, c)
+    acc = np.empty(2)
+    eq.acceleration_b(y[:n], y[n : 2 * n], _accelerations(mf, n), c, acc)
+    ax, ay = float(acc[0]), float(acc[1])
+    tension, transverse = tension_from_projectile(c[2], ax, ay, fbx, fby - c[2] * c[7], y[3])
     if eq.elastic:
         return law, math.hypot(tension - law, transverse)
     return tension, transverse
@@ -279,7 +290,7 @@ class SymbolicBackend(Backend):
         return f"sympy {sympy.__version__}"
 
     def prepare(self, scenario, start, p, settings):
-        """Derive (or load) and lambdify the equations, once per process and configuration,
+        """Derive (or load) and compile the equations, once per process and configuration,
         and load the compiled shared physics (one right-hand side, event and riser-force
         evaluation), off the clock."""
         import scipy.integrate  # noqa: F401  (its first import takes a good part of a second)
@@ -311,8 +322,7 @@ class SymbolicBackend(Backend):
         raw_events = {}
         if "design" in events:
             t_d, y_d = events["design"]
-            state = _state_list(y_d)
-            _, _, vx, vy = eq.kinematics(state[:n], state[n : 2 * n], constants(p))
+            _, _, vx, vy = _kinematics(eq, y_d, constants(p))
             raw_events["design_altitude"] = {"t": t_d, "v_b": math.hypot(vx, vy)}
         if eq.elastic:
             raw_events["riser_switches"] = events["riser_switches"][:1000]
@@ -342,17 +352,28 @@ def initial_state(start, p: np.ndarray) -> np.ndarray:
     return np.append(state, 0.0)
 
 
-def _right_hand_side(eq: SymbolicEquations, p: np.ndarray):
-    """(q̇, q̈, Ẇ) of a segment whose switches ``p`` fixes, for ``solve_ivp``."""
+def composed_derivative(t: float, y: np.ndarray, p: np.ndarray, eq: SymbolicEquations, c):
+    """``eq.derivative`` put together in Python from :func:`_evaluate` and
+    :func:`_derivative`: the same numbers, to the last bit; the functions it calls can be
+    replaced one by one (the tests leave terms out with it)."""
+    mf, loads_p, loads_b, (vxb, vyb), (d, d_dot), tension = _evaluate(t, y, p, eq, c)
+    return _derivative(t, y, mf, eq.n, loads_p, loads_b, vxb, vyb, tension, d, d_dot, p)
+
+
+def _right_hand_side(eq: SymbolicEquations, p: np.ndarray, compiled: bool = True):
+    """(q̇, q̈, Ẇ) of a segment whose switches ``p`` fixes, for ``solve_ivp``: one compiled
+    call (``eq.derivative``), or :func:`composed_derivative` when not ``compiled``."""
     c = constants(p)
-    n = eq.n
+    if compiled:
+        derivative = eq.derivative
+    else:
+
+        def derivative(t, y, p, c):
+            return composed_derivative(t, y, p, eq, c)
 
     def rhs(t, y):
         deadline.check()
-        mf, loads_p, loads_b, (vxb, vyb), (d, d_dot), tension = _evaluate(
-            t, _state_list(y), p, eq, c
-        )
-        out, finite = _derivative(t, y, mf, n, loads_p, loads_b, vxb, vyb, tension, d, d_dot, p)
+        out, finite = derivative(t, y, p, c)
         if not finite:  # scipy's step control loops forever on NaN
             raise BackendError(f"symbolic: integration failed: q̈ is not finite at t = {t:.6g} s")
         return out
@@ -367,8 +388,7 @@ def _events(eq: SymbolicEquations, p: np.ndarray) -> list:
     n = eq.n
 
     def altitude(y):
-        state = _state_list(y)
-        return eq.kinematics(state[:n], state[n : 2 * n], c)[1]
+        return _kinematics(eq, y, c)[1]
 
     def stop(_t, y):
         return altitude(y) - p[P.STOP_ALTITUDE]

@@ -29,10 +29,14 @@ the riser law): the physics is shared, the mechanics is sympy's.
 from __future__ import annotations
 
 import functools
+import os
 import time
+import types
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+
+import numpy as np
 
 from .._numba_cache import derived_file, load_derived, store_derived
 
@@ -41,42 +45,51 @@ N_CONSTANTS = 8  # (mp, Jp, mb, Jb, lp, lc, lb, g)
 
 @dataclass(frozen=True)
 class SymbolicEquations:
-    """The lambdified equations of one configuration (rigid or elastic riser, still air or
-    wind); ``n`` coordinates; ``c`` is (mp, Jp, mb, Jb, lp, lc, lb, g), SI units.
+    """The equations of one configuration (rigid or elastic riser, still air or wind), as
+    numba-compiled functions printed from sympy's expressions; ``n`` coordinates; ``c`` is the
+    tuple (mp, Jp, mb, Jb, lp, lc, lb, g), SI units.  Each writes its numbers into ``out``.
 
-    - ``kinematics(q, dq, c)`` → (xb, yb, vxb, vyb): B's CM position (m) and velocity (m/s).
-    - ``mass_forcing(q, dq, loads, am, w, c)`` → n² + n numbers: M row by row, then f, with
-      M·q̈ = f.  ``loads`` is (Fpx, Fpy, Mp, Fbx, Fby, Mb, T): the external loads without
-      weights (N, N m, moments counter-clockwise) and the riser tension (N, > 0 pulling; not
-      used by the rigid riser); ``am`` is (a11, a22, a66, ȧ11, ȧ22, ȧ66) (kg, kg m², /s);
-      ``w`` is (w_x, w_y, ∂w_x/∂y, ∂w_x/∂t, ∂w_y/∂y, ∂w_y/∂t) at P's CM (m/s, 1/s, m/s²;
-      not used in still air).
-    - ``acceleration_b(q, dq, ddq, c)`` → (ax, ay): B's CM acceleration, m/s².
-    - ``derive_time``, ``lambdify_time``: seconds spent deriving (0 when ``from_cache``: the
-      expressions were derived by an earlier process) and lambdifying, once per process and
-      configuration.
+    - ``kinematics(q, dq, c, out)``: (xb, yb, vxb, vyb), B's CM position (m) and velocity (m/s).
+    - ``mass_forcing(q, dq, loads, am, w, c, out)``: n² + n numbers, M row by row, then f,
+      with M·q̈ = f.  ``loads`` is (Fpx, Fpy, Mp, Fbx, Fby, Mb, T): the external loads
+      without weights (N, N m, moments counter-clockwise) and the riser tension (N, > 0
+      pulling; not used by the rigid riser); ``am`` is (a11, a22, a66, ȧ11, ȧ22, ȧ66) (kg,
+      kg m², /s); ``w`` is (w_x, w_y, ∂w_x/∂y, ∂w_x/∂t, ∂w_y/∂y, ∂w_y/∂t) at P's CM (m/s, 1/s,
+      m/s²; not used in still air).
+    - ``acceleration_b(q, dq, ddq, c, out)``: (ax, ay), B's CM acceleration, m/s².
+    - ``derivative(t, y, p, c)``: the right-hand side of the integration, ((q̇, q̈, Ẇ), whether
+      q̈ is finite), with the loads from the shared physics (see
+      :mod:`crosscheck.backends.symbolic`).
+
+    ``q``, ``dq``, ``ddq`` and ``out`` are float arrays, the others tuples of floats.
+    ``derive_time``, ``compile_time``: seconds spent deriving (0 when ``from_cache``: the
+    expressions were derived by an earlier process) and turning the expressions into
+    compiled functions (printing them, and numba's compiling or loading them from its cache),
+    once per process and configuration.
     """
 
     n: int
     elastic: bool
     wind: bool
-    kinematics: Callable[..., list[float]]
-    mass_forcing: Callable[..., list[float]]
-    acceleration_b: Callable[..., list[float]]
+    kinematics: Callable[..., None]
+    mass_forcing: Callable[..., None]
+    acceleration_b: Callable[..., None]
+    derivative: Callable[..., tuple]
     derive_time: float
-    lambdify_time: float
+    compile_time: float
     from_cache: bool = False
 
 
 @functools.cache
 def equations(elastic: bool = False, wind: bool = False) -> SymbolicEquations:
-    """The equations of motion of one configuration, lambdified (cse=True).
+    """The equations of motion of one configuration, compiled.
 
     Derived once per installation and configuration: sympy's expressions are kept beside
     the compiled kernels (:func:`crosscheck._numba_cache.cache_directory`, whose name carries
     a digest of the package's source, so any edit derives them again) and later processes
-    load them.  Cached per process too.  The functions use the ``math`` module: every call
-    is on scalars, where it is several times faster than numpy and gives the same numbers.
+    load them.  They are printed as Python (after sympy's common-subexpression elimination)
+    into a module beside them, whose functions numba compiles and caches; cached per
+    process too.
     """
     import sympy as sp
 
@@ -88,25 +101,119 @@ def equations(elastic: bool = False, wind: bool = False) -> SymbolicEquations:
         derived = _derive(elastic, wind)
         store_derived(path, derived)
     loaded = time.perf_counter()
-    args = derived["args"]
-
-    def fn(names, exprs):
-        return sp.lambdify([args[n] for n in names], derived[exprs], modules="math", cse=True)
-
-    kinematics = fn(("q", "u", "c"), "kinematics")
-    mass_forcing = fn(("q", "u", "loads", "am", "w", "c"), "mass_forcing")
-    acceleration_b = fn(("q", "u", "ddq", "c"), "acceleration_b")
+    module = _compiled(path.with_suffix(".py"), _source(derived, elastic, wind))
+    x = np.zeros(len(derived["args"]["q"]))
+    c = (1.0,) * N_CONSTANTS
+    module.kinematics(x, x, c, np.empty(4))  # compiled (or loaded) here, off any clock
+    module.mass_forcing(
+        x, x, (0.0,) * 7, (0.0,) * 6, (0.0,) * 6, c, np.empty(x.size * (x.size + 1))
+    )
+    module.acceleration_b(x, x, x, c, np.empty(2))
     return SymbolicEquations(
-        n=len(args["q"]),
+        n=len(derived["args"]["q"]),
         elastic=elastic,
         wind=wind,
-        kinematics=kinematics,
-        mass_forcing=mass_forcing,
-        acceleration_b=acceleration_b,
+        kinematics=module.kinematics,
+        mass_forcing=module.mass_forcing,
+        acceleration_b=module.acceleration_b,
+        derivative=module.derivative,
         derive_time=0.0 if from_cache else loaded - started,
-        lambdify_time=time.perf_counter() - loaded,
+        compile_time=time.perf_counter() - loaded,
         from_cache=from_cache,
     )
+
+
+_HEADER = '''"""sympy's equations of motion for crosscheck's ``symbolic`` backend ({config}),
+printed by crosscheck.backends.symbolic_model.  Generated: do not edit (any edit of crosscheck
+generates it again, in a fresh directory)."""
+
+import math
+
+import numpy as np
+from numba import njit
+
+from crosscheck.backends.symbolic import _derivative, _flow, _projectile
+
+N = {n}
+ELASTIC = {elastic}
+WINDY = {wind}
+'''
+
+_DERIVATIVE = '''
+
+@njit(cache=CACHE)
+def derivative(t, y, p, c):
+    """((q̇, q̈, Ẇ), whether q̈ is finite) at (t, y): the loads from the shared physics."""
+    q = y[:N]
+    u = y[N : 2 * N]
+    loads_p, am, w = _flow(t, q[1], u[0], u[1], q[2], p, WINDY)
+    kin = np.empty(4)
+    kinematics(q, u, c, kin)
+    d, d_dot = {riser}
+    loads_b, tension = _projectile(t, kin[1], kin[2], kin[3], q[4], d, d_dot, p, ELASTIC)
+    mf = np.empty(N * N + N)
+    mass_forcing(q, u, loads_p + loads_b + (tension,), am, w, c, mf)
+    return _derivative(t, y, mf, N, loads_p, loads_b, kin[2], kin[3], tension, d, d_dot, p)
+'''
+
+#: the compiled functions: (name, the argument arrays and tuples before ``out``, what it is)
+_FUNCTIONS = (
+    ("kinematics", ("q", "u", "c"), "(xb, yb, vxb, vyb) into out"),
+    ("mass_forcing", ("q", "u", "loads", "am", "w", "c"), "M row by row, then f, into out"),
+    ("acceleration_b", ("q", "u", "ddq", "c"), "(ax, ay) into out"),
+)
+
+
+def _source(derived: dict, elastic: bool, wind: bool) -> str:
+    """The Python source of one configuration's module: sympy's common subexpressions, then
+    each result written into ``out``; ``derivative`` calls them with the shared loads."""
+    import sympy as sp
+    from sympy.printing.pycode import PythonCodePrinter
+
+    printer = PythonCodePrinter({"fully_qualified_modules": True, "standard": "python3"})
+    args = derived["args"]
+    n = len(args["q"])
+    config = f"{'elastic' if elastic else 'rigid'} riser, {'wind' if wind else 'still air'}"
+    text = [_HEADER.format(config=config, n=n, elastic=elastic, wind=wind)]
+    for name, names, doc in _FUNCTIONS:
+        common, results = sp.cse(derived[name])
+        lines = ["", "", "@njit(cache=CACHE)", f"def {name}({', '.join(names)}, out):"]
+        lines.append(f'    """{doc}"""')
+        for a in names:
+            lines += [f"    {printer.doprint(s)} = {a}[{i}]" for i, s in enumerate(args[a])]
+        lines += [f"    {printer.doprint(s)} = {printer.doprint(e)}" for s, e in common]
+        lines += [f"    out[{i}] = {printer.doprint(e)}" for i, e in enumerate(results)]
+        text.append("\n".join(lines) + "\n")
+    riser = "q[5], u[5]" if elastic else "c[5], 0.0"
+    text.append(_DERIVATIVE.format(riser=riser))
+    return "".join(text)
+
+
+def _compiled(path: Path, source: str):
+    """The module of ``source``, written to ``path`` (unless it holds ``source`` already, so
+    that numba's cache, which checks the file's time stamp, stays valid) and imported, its
+    functions cached by numba; where ``path`` cannot be written, the module is built in
+    memory and its functions compiled in every process."""
+    import importlib.util
+    import sys
+
+    name = f"crosscheck_generated_{path.stem.replace('-', '_').replace('.', '_')}"
+    try:
+        if not path.is_file() or path.read_text(encoding="utf-8") != source:
+            tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+            tmp.write_text(source, encoding="utf-8")
+            os.replace(tmp, path)
+    except OSError:
+        module = types.ModuleType(name)
+        module.CACHE = False
+        exec(compile(source, f"<{name}>", "exec"), module.__dict__)  # noqa: S102
+        return module
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    module.CACHE = True
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return module
 
 
 def _cache_file(elastic: bool, wind: bool, sympy_version: str) -> Path:
