@@ -28,9 +28,12 @@ PACKAGE = Path(__file__).resolve().parent
 
 
 def source_digest() -> str:
-    """A digest of the package's Python sources (names and contents), 16 hex digits."""
+    """A digest of the package's Python sources (names and contents), 16 hex digits; not of
+    what the cache holds (``__pycache__``: the modules ``symbolic`` generates are there)."""
     h = hashlib.sha256()
     for path in sorted(PACKAGE.rglob("*.py")):
+        if "__pycache__" in path.relative_to(PACKAGE).parts:
+            continue
         h.update(str(path.relative_to(PACKAGE)).encode())
         h.update(path.read_bytes())
     return h.hexdigest()[:16]

@@ -231,3 +231,19 @@ def test_a_process_after_the_first_compiles_nothing():
     ]
     assert int(runs[0][1]) <= 1, runs[0]  # the integrator at most once
     assert runs[1] == ["0", "0", "-"], f"compiled in the second process: {runs[1][2]}"
+
+
+def test_what_the_cache_holds_does_not_change_the_source_digest():
+    """``symbolic`` writes generated modules into the cache directory, which for an installed
+    package is inside it (``__pycache__``): the digest, and so the cache, must not move."""
+    from crosscheck import _numba_cache
+
+    before = _numba_cache.source_digest()
+    directory = _numba_cache.PACKAGE / "__pycache__" / f"numba-{before}"
+    directory.mkdir(parents=True, exist_ok=True)
+    probe = directory / f"probe-{os.getpid()}.py"
+    probe.write_text("X = 1\n")
+    try:
+        assert _numba_cache.source_digest() == before
+    finally:
+        probe.unlink()
