@@ -133,10 +133,9 @@ import numpy as np
 from numba import njit
 
 from crosscheck.backends.symbolic import _derivative, _flow, _projectile
+from crosscheck.physics import params as P
 
 N = {n}
-ELASTIC = {elastic}
-WINDY = {wind}
 '''
 
 _DERIVATIVE = '''
@@ -144,16 +143,21 @@ _DERIVATIVE = '''
 @njit(cache=CACHE)
 def derivative(t, y, p, c):
     """((q̇, q̈, Ẇ), whether q̈ is finite) at (t, y): the loads from the shared physics."""
+    # n and the switches as run-time values, as Python passes them: the shared functions are
+    # then compiled once for every configuration (a constant would be a type of its own)
+    n = y.size // 2
+    windy = p[P.WIND_PROFILE] != P.NO_WIND
+    elastic = p[P.ELASTIC] != 0.0
     q = y[:N]
     u = y[N : 2 * N]
-    loads_p, am, w = _flow(t, q[1], u[0], u[1], q[2], p, WINDY)
+    loads_p, am, w = _flow(t, q[1], u[0], u[1], q[2], p, windy)
     kin = np.empty(4)
     kinematics(q, u, c, kin)
     d, d_dot = {riser}
-    loads_b, tension = _projectile(t, kin[1], kin[2], kin[3], q[4], d, d_dot, p, ELASTIC)
+    loads_b, tension = _projectile(t, kin[1], kin[2], kin[3], q[4], d, d_dot, p, elastic)
     mf = np.empty(N * N + N)
     mass_forcing(q, u, loads_p + loads_b + (tension,), am, w, c, mf)
-    return _derivative(t, y, mf, N, loads_p, loads_b, kin[2], kin[3], tension, d, d_dot, p)
+    return _derivative(t, y, mf, n, loads_p, loads_b, kin[2], kin[3], tension, d, d_dot, p)
 '''
 
 #: the compiled functions: (name, the argument arrays and tuples before ``out``, what it is)
@@ -174,7 +178,7 @@ def _source(derived: dict, elastic: bool, wind: bool) -> str:
     args = derived["args"]
     n = len(args["q"])
     config = f"{'elastic' if elastic else 'rigid'} riser, {'wind' if wind else 'still air'}"
-    text = [_HEADER.format(config=config, n=n, elastic=elastic, wind=wind)]
+    text = [_HEADER.format(config=config, n=n)]
     for name, names, doc in _FUNCTIONS:
         common, results = sp.cse(derived[name])
         lines = ["", "", "@njit(cache=CACHE)", f"def {name}({', '.join(names)}, out):"]
