@@ -434,3 +434,27 @@ def test_the_compiled_solve_equals_numpys_and_flags_what_it_cannot_solve():
         assert np.abs(got - ref).max() <= 1e-9 * np.abs(ref).max(), n
     assert np.isnan(S._accelerations(np.r_[np.zeros(25), np.ones(5)], 5)).all()
     assert np.isnan(S._accelerations(np.r_[np.eye(5).ravel(), [1.0, np.nan, 0, 0, 0]], 5)).all()
+
+
+def test_equations_that_cannot_be_written_are_compiled_in_memory(tmp_path):
+    """Where the generated module cannot be written (here its directory is a file, which
+    even root cannot write into), it is built in memory, uncached, and gives the same
+    numbers as the cached one."""
+    import sympy as sp
+
+    from crosscheck.backends import symbolic_model as M
+
+    derived = M._load(M._cache_file(False, False, sp.__version__))
+    if derived is None:  # no stored derivation in this cache yet
+        M.equations(False, False)
+        derived = M._load(M._cache_file(False, False, sp.__version__))
+    source = M._source(derived, False, False)
+    (tmp_path / "file").write_text("")
+    module = M._compiled(tmp_path / "file" / "generated.py", source)
+    assert module.CACHE is False and not (tmp_path / "file").is_dir()
+    q, dq, c = np.linspace(0.1, 0.5, 5), np.linspace(-1.0, 1.0, 5), (1.0,) * M.N_CONSTANTS
+    loads, am, w = (1.0,) * 7, (0.1, 0.2, 0.01, 0.0, 0.0, 0.0), (0.0,) * 6
+    ours, cached = np.empty(30), np.empty(30)
+    module.mass_forcing(q, dq, loads, am, w, c, ours)
+    M.equations(False, False).mass_forcing(q, dq, loads, am, w, c, cached)
+    assert np.array_equal(ours, cached)
