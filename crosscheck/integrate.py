@@ -29,7 +29,10 @@ a deadline (:mod:`crosscheck.deadline`) can stop it, and joins the samples.
 
 from __future__ import annotations
 
+import contextlib
 import math
+import signal
+import threading
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -78,15 +81,46 @@ SAMPLES_PER_STEP = 1000  # a step spans at most this many output steps
 CHUNK_STEPS = 20_000  # steps between two returns to Python (interrupt and deadline checks)
 
 
-def _run_chunk(kernel, *args):
-    """One chunk of the compiled loop; a Ctrl-C that came while it ran is a KeyboardInterrupt
-    (numba hands it back wrapped in a SystemError)."""
+_SIGINTS = [0]  # Ctrl-Cs seen by :func:`_counting_sigint`'s handler
+
+
+def _count_and_interrupt(signum, frame):
+    _SIGINTS[0] += 1
+    signal.default_int_handler(signum, frame)
+
+
+@contextlib.contextmanager
+def _counting_sigint():
+    """Python's own Ctrl-C handler, which also counts the Ctrl-Cs (in the main thread, and
+    only where that handler is the one installed)."""
+    if (
+        threading.current_thread() is not threading.main_thread()
+        or signal.getsignal(signal.SIGINT) is not signal.default_int_handler
+    ):
+        yield
+        return
+    signal.signal(signal.SIGINT, _count_and_interrupt)
     try:
-        return kernel.run(*args)
-    except SystemError as exc:
-        if caused_by_interrupt(exc):
-            raise KeyboardInterrupt from None
-        raise
+        yield
+    finally:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
+def _run_chunk(kernel, *args):
+    """One chunk of the compiled loop; a Ctrl-C that came while it ran is a KeyboardInterrupt.
+
+    numba hands one back wrapped in a SystemError, and one that comes while it converts the
+    right-hand side into a first-class function at the call, it loses: the conversion fails
+    with a TypeError of its own (``_get_wrapper_address() missing 1 required positional
+    argument``).  So a failure during which a Ctrl-C came is the Ctrl-C."""
+    seen = _SIGINTS[0]
+    with _counting_sigint():
+        try:
+            return kernel.run(*args)
+        except Exception as exc:
+            if caused_by_interrupt(exc) or _SIGINTS[0] != seen:
+                raise KeyboardInterrupt from None
+            raise
 
 
 MAX_SWITCHES = 100_000

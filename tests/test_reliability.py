@@ -454,3 +454,44 @@ def test_a_killed_write_leaves_no_temporary_file_for_long(tmp_path):
         f.write_text("x")
     atomic_write_text(target, "{}")
     assert target.read_text() == "{}" and not stale.exists() and live.exists() and mine.exists()
+
+
+def test_a_ctrl_c_that_numba_loses_at_the_call_is_still_an_interrupt():
+    """A Ctrl-C that comes while numba converts the right-hand side at the kernel's call is
+    lost there: the conversion fails with a TypeError of its own, the interrupt nowhere in
+    its chain.  A failure during which a Ctrl-C came is the Ctrl-C; one without is itself."""
+    import os
+    import signal
+    import threading
+    import time
+
+    import crosscheck.integrate as I
+
+    if threading.current_thread() is not threading.main_thread():
+        pytest.skip("signals reach the main thread only")
+    lost = "_get_wrapper_address() missing 1 required positional argument: 'sig'"
+
+    class Losing:
+        """Stands for numba's call: takes a real SIGINT, swallows it, fails otherwise."""
+
+        def __init__(self, interrupted):
+            self.interrupted = interrupted
+
+        def run(self, *args):
+            if self.interrupted:
+                try:
+                    os.kill(os.getpid(), signal.SIGINT)
+                    time.sleep(1.0)  # the handler raises at once
+                except KeyboardInterrupt:
+                    pass
+            raise TypeError(lost)
+
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            I._run_chunk(Losing(True))
+        with pytest.raises(TypeError, match="missing 1 required"):
+            I._run_chunk(Losing(False))
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
+    finally:
+        signal.signal(signal.SIGINT, previous)
