@@ -29,7 +29,6 @@ the riser law): the physics is shared, the mechanics is sympy's.
 from __future__ import annotations
 
 import functools
-import os
 import time
 import types
 from collections.abc import Callable
@@ -202,11 +201,11 @@ def _compiled(path: Path, source: str):
     import sys
 
     name = f"crosscheck_generated_{path.stem.replace('-', '_').replace('.', '_')}"
+    from ..trajectory import atomic_write_text
+
     try:
         if not path.is_file() or path.read_text(encoding="utf-8") != source:
-            tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-            tmp.write_text(source, encoding="utf-8")
-            os.replace(tmp, path)
+            atomic_write_text(path, source)
     except OSError:
         module = types.ModuleType(name)
         module.CACHE = False
