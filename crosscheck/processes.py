@@ -4,9 +4,10 @@ Every pool of worker processes (a report's backends, a sweep's or a Monte Carlo 
 cases) uses multiprocessing's ``forkserver`` start method.  The first pool of a process
 starts the server, a fresh interpreter as with ``spawn``, which imports :data:`CORE` and the
 engines the caller names, and then forks each worker from it.  A worker is ready in a few
-milliseconds instead of the 0.8 s of CPU that a new interpreter spends importing numpy,
-pandas, numba and crosscheck, and it inherits nothing of the parent's state: the server is
-single-threaded and has run nothing but imports.
+milliseconds instead of the 1.1 s of CPU that a new interpreter spends importing numpy,
+pandas, numba and crosscheck and setting up numba for its first compiled call, and it
+inherits nothing of the parent's state: the server is single-threaded and has run nothing
+but imports and numba's set-up.
 
 The server's modules and environment are fixed when it starts: a later pool that needs
 another engine imports it in its workers, and a variable set in the parent after the first
@@ -18,8 +19,14 @@ from __future__ import annotations
 import multiprocessing
 from collections.abc import Iterable
 
-#: what every worker imports: the backend registry and the tasks of the report and the sweep
-CORE = ("crosscheck.backends", "crosscheck.report.runner", "crosscheck.sweep.worker")
+#: what every worker imports: the backend registry, the tasks of the report and the sweep,
+#: and numba's CPU target, initialized (:mod:`crosscheck._jit_ready`)
+CORE = (
+    "crosscheck.backends",
+    "crosscheck.report.runner",
+    "crosscheck.sweep.worker",
+    "crosscheck._jit_ready",
+)
 
 
 def engines_of(backends: Iterable[str]) -> list[str]:

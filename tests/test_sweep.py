@@ -515,6 +515,9 @@ def test_workers_start_with_crosscheck_imported_and_nothing_of_the_parent(pool):
     modules = set(pool.executor.submit(worker_modules).result())
     assert set(CORE) <= modules
     assert "_pytest" not in modules and "tests.conftest" not in modules
+    # numba's CPU target was set up in the server (crosscheck._jit_ready), not left to the
+    # worker's first compiled call: its implementations of arrays and linalg are loaded
+    assert {"numba.np.arraymath", "numba.np.linalg", "numba.cpython.unicode"} <= modules
 
 
 def test_too_many_workers_is_refused_before_any_process_starts():
