@@ -68,6 +68,7 @@ import numpy as np
 from numba import njit
 
 from ..physics import params as P
+from ..physics.apparent_mass import current_apparent_mass
 from ..physics.energy import power_from
 from ..physics.loads import parachute_dynamics, projectile_loads
 from ..physics.riser import elastic_tension
@@ -294,8 +295,6 @@ class MujocoModel:
     def _set_armature(self) -> None:
         """P's armature: max(a11, a22) on both slides and a66 on the hinge at the current
         state (renewed when it has moved by more than ARMATURE_TOLERANCE)."""
-        from ..physics.apparent_mass import current_apparent_mass
-
         a11, a22, a66, _, _, _ = current_apparent_mass(self.d.time, self.d.qpos[1], self.p)
         a11 = max(a11, a22)  # the larger: the remainder.s fixed point then contracts
         scale = self.p[P.MP] + self.armature[0]
