@@ -1,13 +1,14 @@
-"""Shared fixtures: scenarios and cached reference runs (session scope, compiled once)."""
+"""Shared fixtures: scenarios and cached reference runs (session scope, compiled once).
+
+crosscheck is imported inside the fixtures: pytest-xdist's controller loads this file before
+it starts the workers, and it needs none of crosscheck (0.65 s of imports on one core while
+the other waits)."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
 import pytest
-
-from crosscheck.backends import get_backend
-from crosscheck.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 MODELS = ROOT / "models"
@@ -52,20 +53,28 @@ def pytest_collection_modifyitems(items):
 
 @pytest.fixture(scope="session")
 def paper():
+    from crosscheck.scenario import load_scenario
+
     return load_scenario(PAPER)
 
 
 @pytest.fixture(scope="session")
 def paper_short():
     """The paper's case, stopped at 1300 m (≈ 2.5 s of descent, through the transient)."""
+    from crosscheck.scenario import load_scenario
+
     return load_scenario(PAPER, ["simulation.stop_altitude=1300"])
 
 
 @pytest.fixture(scope="session")
 def lagrange_paper(paper):
+    from crosscheck.backends import get_backend
+
     return get_backend("lagrange").run(paper, rtol=1e-12, atol=1e-12)
 
 
 @pytest.fixture(scope="session")
 def lagrange_paper_short(paper_short):
+    from crosscheck.backends import get_backend
+
     return get_backend("lagrange").run(paper_short, rtol=1e-12, atol=1e-12)
