@@ -101,15 +101,14 @@ def equations(elastic: bool = False, wind: bool = False) -> SymbolicEquations:
         store_derived(path, derived)
     loaded = time.perf_counter()
     module = _compiled(path.with_suffix(".py"), _source(derived, elastic, wind))
-    x = np.zeros(len(derived["args"]["q"]))
+    n = len(derived["args"]["q"])
+    x = np.zeros(n)
     c = (1.0,) * N_CONSTANTS
     module.kinematics(x, x, c, np.empty(4))  # compiled (or loaded) here, off any clock
-    module.mass_forcing(
-        x, x, (0.0,) * 7, (0.0,) * 6, (0.0,) * 6, c, np.empty(x.size * (x.size + 1))
-    )
+    module.mass_forcing(x, x, (0.0,) * 7, (0.0,) * 6, (0.0,) * 6, c, np.empty(n * (n + 1)))
     module.acceleration_b(x, x, x, c, np.empty(2))
     return SymbolicEquations(
-        n=len(derived["args"]["q"]),
+        n=n,
         elastic=elastic,
         wind=wind,
         kinematics=module.kinematics,
@@ -200,9 +199,9 @@ def _compiled(path: Path, source: str):
     import importlib.util
     import sys
 
-    name = f"crosscheck_generated_{path.stem.replace('-', '_').replace('.', '_')}"
     from ..trajectory import atomic_write_text
 
+    name = f"crosscheck_generated_{path.stem.replace('-', '_').replace('.', '_')}"
     try:
         if not path.is_file() or path.read_text(encoding="utf-8") != source:
             atomic_write_text(path, source)
