@@ -17,14 +17,14 @@ a few milliseconds falls between two samples of a 100 Hz output.
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
 
 from .physics import params as P
 from .physics.atmosphere import density
-from .physics.opening import ballistic_parameter, dynamic_pressure, pflanz_factor
+from .physics.opening import opening_factors as _opening_factors
+from .physics.riser import axial_mode
 
 
 def refined(t: np.ndarray, tension: np.ndarray, i: int) -> tuple[float, float]:
@@ -55,10 +55,7 @@ def opening_window(p: np.ndarray) -> float:
     """How long after deployment the opening's loads last, s: five fill times or snatch
     half-periods (whichever is longer) and 20 ms more; where backends resolve them finely."""
     fill = p[P.FILL_TIME] if p[P.INFLATION] != 0.0 else 0.0
-    snatch = 0.0
-    if p[P.ELASTIC] != 0.0:
-        mu = p[P.MP] * p[P.MB] / (p[P.MP] + p[P.MB])
-        snatch = math.pi * math.sqrt(mu / p[P.RISER_K])
+    snatch = axial_mode(p).half_period if p[P.ELASTIC] != 0.0 else 0.0
     return 5.0 * max(fill, snatch) + 0.02
 
 
@@ -105,20 +102,6 @@ def load_events(
 
 
 def opening_factors(peak: float, scenario, start, p: np.ndarray) -> dict[str, float]:
-    """The opening-load factor of ``peak`` and Pflanz's estimate for the same opening."""
-    rho = density(start.y_b, p)
-    q_d = dynamic_pressure(rho, start.airspeed)
-    cd_area = p[P.CTP] * p[P.SP]
-    mass = p[P.MP] + p[P.MB]
-    a = ballistic_parameter(mass, rho, cd_area, start.airspeed, p[P.FILL_TIME])
-    x1, x_peak = pflanz_factor(a, p[P.AREA_EXPONENT], p[P.S0])
-    factor = peak / (q_d * cd_area) if q_d > 0 else math.nan
-    return {
-        "dynamic_pressure": q_d,
-        "factor": factor,
-        "fill_time": float(p[P.FILL_TIME]),
-        "ballistic_parameter": a,
-        "pflanz_factor": x1,
-        "pflanz_peak_time": float(start.time + x_peak * p[P.FILL_TIME]),
-        "factor_difference": factor - x1,
-    }
+    """The opening-load factor of ``peak`` and Pflanz's estimate for the same opening
+    (:func:`crosscheck.physics.opening.opening_factors` at the deployment state)."""
+    return _opening_factors(peak, density(start.y_b, p), start.airspeed, start.time, p)

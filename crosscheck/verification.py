@@ -22,7 +22,10 @@ import numpy as np
 
 from .physics import params as P
 from .physics.apparent_mass import apparent_mass
+from .physics.atmosphere import constant_density
 from .physics.deployment import deployment_state
+from .physics.loads import drag_constant, parachute_drag_area, projectile_drag_area, terminal_speed
+from .physics.riser import AxialMode, reduced_mass
 
 
 @dataclass(frozen=True)
@@ -80,11 +83,12 @@ def vertical_descent(scenario, with_apparent_mass: bool = True) -> VerticalDesce
     if abs(start.vx) > 0.0 or start.vy >= 0.0:
         raise ValueError("the analytic vertical descent needs a vertical, downward start")
     p = P.pack(scenario)
-    rho = p[P.DENSITY]
+    rho = constant_density(p)
     a11 = apparent_mass(rho, p)[0] if with_apparent_mass else 0.0
     m = p[P.MP] + p[P.MB]
-    k = 0.5 * rho * (p[P.CTP] * p[P.SP] + p[P.CDB] * p[P.SB])
-    vs = math.sqrt(m * p[P.G] / k)
+    cd_area = parachute_drag_area(p) + projectile_drag_area(p)
+    k = drag_constant(rho, cd_area)
+    vs = terminal_speed(m, p[P.G], rho, cd_area)
     return VerticalDescent(
         t0=start.time,
         y0=start.y_b,
@@ -93,7 +97,7 @@ def vertical_descent(scenario, with_apparent_mass: bool = True) -> VerticalDesce
         tau=(m + a11) / (k * vs),
         mb=p[P.MB],
         g=p[P.G],
-        kb=0.5 * rho * p[P.CDB] * p[P.SB],
+        kb=drag_constant(rho, projectile_drag_area(p)),
     )
 
 
@@ -111,7 +115,7 @@ def momentum_x(columns, p: np.ndarray) -> np.ndarray:
     p_x = mp v_px + (M_a v_p)_x + mb v_bx with M_a v = a11 (v·e) e + a22 (v·n) n, e_x = cos φp,
     n_x = sin φp; constant without horizontal forces (constant density).
     """
-    a11, a22, _ = apparent_mass(p[P.DENSITY] if p[P.ATMOSPHERE] else np.nan, p)
+    a11, a22, _ = apparent_mass(constant_density(p), p)
     c, s = np.cos(columns["phi_p"]), np.sin(columns["phi_p"])
     vx, vy = columns["dx_p"], columns["dy_p"]
     ve, vn = vx * c - vy * s, vx * s + vy * c
@@ -206,14 +210,14 @@ def opening(scenario) -> Opening:
         raise ValueError("the analytic opening needs an [inflation] table with a fill_time")
     start = deployment_state(scenario)
     p = P.pack(scenario)
-    rho = p[P.DENSITY]
+    rho = constant_density(p)
     inf = scenario.inflation
     return Opening(
         t0=start.time,
         v0=math.hypot(start.vx, start.vy),
         mass=p[P.MP] + p[P.MB],
         mb=p[P.MB],
-        k=0.5 * rho * p[P.CTP] * p[P.SP],
+        k=drag_constant(rho, parachute_drag_area(p)),
         a11_full=apparent_mass(rho, p)[0],
         s0=inf.initial_area_fraction,
         j=inf.area_exponent,
@@ -232,16 +236,20 @@ class Snatch:
     mu: float
 
     @property
+    def mode(self) -> AxialMode:
+        return AxialMode(self.k, 0.0, self.mu, self.dv)
+
+    @property
     def omega(self) -> float:
-        return math.sqrt(self.k / self.mu)
+        return self.mode.omega
 
     @property
     def peak(self) -> float:
-        return self.dv * math.sqrt(self.k * self.mu)
+        return self.mode.snatch_peak
 
     @property
     def half_period(self) -> float:
-        return math.pi / self.omega
+        return self.mode.half_period
 
     def tension(self, t: np.ndarray) -> np.ndarray:
         tau = np.asarray(t, dtype=float) - self.t0
@@ -257,9 +265,9 @@ def snatch(scenario) -> Snatch:
     r = scenario.riser
     if not r.elastic or r.damping != 0.0:
         raise ValueError("the analytic snatch needs an undamped elastic riser")
-    mp, mb = scenario.parachute.mass, scenario.projectile.mass
     start = deployment_state(scenario)
-    return Snatch(t0=start.time, dv=r.snatch_speed, k=r.stiffness, mu=mp * mb / (mp + mb))
+    mu = float(reduced_mass(P.pack(scenario)))
+    return Snatch(t0=start.time, dv=r.snatch_speed, k=r.stiffness, mu=mu)
 
 
 def galilean_counterpart(scenario):

@@ -43,6 +43,7 @@ LONGEST_FIRST = (
     "test_mujoco.py",  # 0.5
     "test_compare.py",  # < 0.1
     "test_physics.py",  # < 0.1
+    "test_formulas.py",  # < 0.1
 )
 
 

@@ -172,3 +172,137 @@ def test_the_test_order_names_every_test_file_once():
 
     files = sorted(p.name for p in Path(__file__).parent.glob("test_*.py"))
     assert sorted(LONGEST_FIRST) == files
+
+
+# ----------------------------------------------------------------------------- one home per formula
+PACKAGE = PHYSICS.parent
+OUTSIDE_PHYSICS = sorted(p for p in PACKAGE.rglob("*.py") if PHYSICS not in p.parents)
+#: the scenario's names of the coefficients that PHYSICS_ONLY packs: a product with one of them
+#: outside crosscheck/physics/ is a load or an area written again
+COEFFICIENT_FIELDS = {
+    "tangential_coefficient", "normal_force_slope_per_deg", "drag_coefficient",
+    "lift_slope_per_rad", "moment_slope_per_rad", "k11", "k22", "k66",
+}  # fmt: skip
+#: what stands for a density in a formula
+DENSITY_NAMES = {"rho", "density", "isa_density", "constant_density"}
+
+
+def _name(node: ast.AST) -> str | None:
+    """The name a node ends with: ``x`` for ``x``, ``b`` for ``a.b``, ``f`` for ``f(...)``."""
+    if isinstance(node, ast.Call):
+        return _name(node.func)
+    if isinstance(node, ast.Name):
+        return node.id
+    if isinstance(node, ast.Attribute):
+        return node.attr
+    return None
+
+
+def _factors(node: ast.AST) -> list[ast.AST]:
+    """The factors of a product a·b·c… (the node itself when it is no product)."""
+    if isinstance(node, ast.BinOp) and isinstance(node.op, ast.Mult):
+        return _factors(node.left) + _factors(node.right)
+    return [node]
+
+
+def formula_copies(source: str) -> list[str]:
+    """The physics formulas ``source`` writes itself instead of calling crosscheck.physics:
+    a read of a PHYSICS_ONLY coefficient of the packed parameters (``P.CTP``: loads, apparent
+    mass, atmosphere, inflation, wind), a product with a scenario coefficient, the reduced
+    mass a·b/(a + b), the canopy diameter √(4S/π), and ½ρ·… (a dynamic pressure, a drag, a
+    terminal speed).  One line per finding, ``line N: what``."""
+    found = set()
+    for node in ast.walk(ast.parse(source)):
+        line = getattr(node, "lineno", 0)
+        if (
+            isinstance(node, ast.Attribute)
+            and isinstance(node.value, ast.Name)
+            and node.value.id in ("P", "params")
+            and node.attr in PHYSICS_ONLY
+        ):
+            found.add((line, f"reads P.{node.attr}"))
+        if not isinstance(node, ast.BinOp):
+            continue
+        if isinstance(node.op, ast.Div) and all(
+            isinstance(side, ast.BinOp) for side in (node.left, node.right)
+        ):
+            num, den = node.left, node.right
+            if isinstance(num.op, ast.Mult) and isinstance(den.op, ast.Add):
+                pair = lambda b: sorted(ast.dump(x) for x in (b.left, b.right))  # noqa: E731
+                if pair(num) == pair(den):
+                    found.add((line, "the reduced mass a·b/(a + b)"))
+        if isinstance(node.op, ast.Mult):
+            factors = _factors(node)
+            names = {_name(f) for f in factors}
+            if any(isinstance(f, ast.Constant) and f.value == 0.5 for f in factors) and (
+                names & DENSITY_NAMES
+            ):
+                found.add((line, "½ρ·… (a dynamic pressure or a drag)"))
+            if names & COEFFICIENT_FIELDS:
+                found.add((line, f"a product with {sorted(names & COEFFICIENT_FIELDS)}"))
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Call) and _name(node.func) == "sqrt" and node.args:
+            inside = list(ast.walk(node.args[0]))
+            if any(_name(n) == "pi" for n in inside) and any(
+                isinstance(n, ast.Constant) and n.value == 4 for n in inside
+            ):
+                found.add((node.lineno, "the canopy diameter √(4S/π)"))
+    return [f"line {line}: {what}" for line, what in sorted(found)]
+
+
+@pytest.mark.parametrize(
+    "path", OUTSIDE_PHYSICS, ids=lambda p: str(p.relative_to(PACKAGE)).replace("/", ".")
+)
+def test_no_module_outside_the_physics_writes_a_physics_formula(path):
+    """Every module but crosscheck/physics/ (the backends, the report, events, verification,
+    the summary, the sweep) calls the physics for its loads, areas, reduced mass, diameter
+    and terminal speed: a formula has one home, so no copy lags behind a change of it."""
+    assert formula_copies(path.read_text()) == [], path.name
+
+
+@pytest.mark.parametrize(
+    ("copy", "what"),
+    [
+        ("mu = p[P.MP] * p[P.MB] / (p[P.MP] + p[P.MB])", "reduced mass"),
+        ("mu = mb * mp / (mp + mb)", "reduced mass"),
+        ("dp = math.sqrt(4.0 * area / math.pi)", "canopy diameter"),
+        ("dp = np.sqrt(4 * s.parachute.reference_area / np.pi)", "canopy diameter"),
+        ("q = 0.5 * rho * v**2 * S * C", "½ρ"),
+        ("v = math.sqrt(w / (0.5 * density(h, p) * area))", "½ρ"),
+        ("area = p[P.CTP] * p[P.SP] + p[P.CDB] * p[P.SB]", "reads P.CTP"),
+        ("a11 = p[P.K11] * rho * volume", "reads P.K11"),
+        ("cd_area = pr.drag_coefficient * pr.reference_area", "drag_coefficient"),
+    ],
+)
+def test_the_formula_checker_flags_a_planted_copy(copy, what):
+    """The checker of the test above finds each kind of copy planted in a module's source
+    (so that the real tree passing it means something)."""
+    source = f"import math\n\n\ndef f(p, s, rho, v, w, h, area):\n    {copy}\n    return 0\n"
+    found = formula_copies(source)
+    assert any(what in f and f.startswith("line 5:") for f in found), found
+
+
+def test_the_formula_checker_leaves_numerics_alone():
+    """Midpoints, norms, differences and interpolation are no physics formula."""
+    source = (
+        "c = 0.5 * (a + b)\nh = a * b / (a - b)\nr = math.sqrt(x * x + y * y)\n"
+        "w = (y0 - level) / (y0 - y1)\nk = 0.5 * h * (p0 + p1)\nm = P.MP + P.MB\n"
+    )
+    assert formula_copies(source) == []
+
+
+def test_each_formula_has_one_definition_in_the_physics():
+    """Inside crosscheck/physics/ itself: the canopy diameter and the reduced mass are written
+    once, and ½ρ·… twice, as the dynamic pressure ½ρ|u|² and the drag constant ½ρ·CdA of
+    loads.py, which every load, drag and terminal speed calls."""
+    where: dict[str, list[str]] = {}
+    for path in sorted(PHYSICS.glob("*.py")):
+        for finding in formula_copies(path.read_text()):
+            what = finding.split(": ", 1)[1]
+            if not what.startswith(("reads", "a product")):
+                where.setdefault(what, []).append(path.name)
+    assert where == {
+        "the canopy diameter √(4S/π)": ["inflation.py"],
+        "the reduced mass a·b/(a + b)": ["riser.py"],
+        "½ρ·… (a dynamic pressure or a drag)": ["loads.py", "loads.py"],
+    }

@@ -32,7 +32,7 @@ from numba import njit
 
 from ..integrate import RECORD, SWITCH, TERMINAL, precompile, solve, specialize
 from ..physics import params as P
-from ..physics.energy import power_from
+from ..physics.energy import PowerTerms, power_from
 from ..physics.geometry import projectile_state
 from ..physics.loads import parachute_dynamics, projectile_loads
 from ..physics.riser import (
@@ -157,24 +157,27 @@ def accelerations_into(t, y, p, A, rhs, J, gamma):
         d, d_dot = y[5], y[n + 5]
         tension = elastic_tension(d, d_dot, p)
         rhs[5] -= tension
+    riser_tension = 0.0 if n == 5 else tension  # NaN for the rigid riser: not computed here
     dh = power_from(
-        vx,
-        vy,
-        w_p,
-        fpx,
-        fpy,
-        mzp,
-        vxb,
-        vyb,
-        y[n + 4],
-        fbx,
-        fby,
-        mzb,
-        0.0 if n == 5 else tension,
-        d,
-        d_dot,
-        dT_dt,
-        frozen,
+        PowerTerms(
+            vxp=vx,
+            vyp=vy,
+            dphip=w_p,
+            fpx=fpx,
+            fpy=fpy,
+            mzp=mzp,
+            vxb=vxb,
+            vyb=vyb,
+            dphib=y[n + 4],
+            fbx=fbx,
+            fby=fby,
+            mzb=mzb,
+            tension=riser_tension,
+            d=d,
+            d_dot=d_dot,
+            dT_dt=dT_dt,
+            frozen=frozen,
+        ),
         p,
     )
     _solve_spd(A, rhs, n)

@@ -69,7 +69,7 @@ from numba import njit
 
 from ..physics import params as P
 from ..physics.apparent_mass import current_apparent_mass
-from ..physics.energy import power_from
+from ..physics.energy import PowerTerms, power_from
 from ..physics.loads import parachute_dynamics, projectile_loads
 from ..physics.riser import elastic_tension
 
@@ -187,23 +187,25 @@ def stage_forces(stage, t, qpos, qvel, qacc, qfrc, length, rate, ten_j, p, w):
         for k in range(ten_j.shape[0]):
             qfrc[int(w[W_COLUMNS + k])] -= tension * ten_j[k]
     w[W_POWER + stage - 1] = power_from(
-        vxp,
-        vyp,
-        dphp,
-        fpx,
-        fpy,
-        mzp,
-        qvel[3],
-        qvel[4],
-        qvel[5],
-        fbx,
-        fby,
-        mzb,
-        tension,
-        d,
-        d_dot,
-        dT_dt,
-        frozen,
+        PowerTerms(
+            vxp=vxp,
+            vyp=vyp,
+            dphip=dphp,
+            fpx=fpx,
+            fpy=fpy,
+            mzp=mzp,
+            vxb=qvel[3],
+            vyb=qvel[4],
+            dphib=qvel[5],
+            fbx=fbx,
+            fby=fby,
+            mzb=mzb,
+            tension=tension,
+            d=d,
+            d_dot=d_dot,
+            dT_dt=dT_dt,
+            frozen=frozen,
+        ),
         p,
     )
     if stage == 1:

@@ -27,7 +27,7 @@ from numba import njit
 from ..errors import BackendError
 from ..integrate import RECORD, SWITCH, TERMINAL, precompile, solve, specialize
 from ..physics import params as P
-from ..physics.energy import power_from
+from ..physics.energy import PowerTerms, power_from
 from ..physics.geometry import minimal_from_maximal
 from ..physics.loads import parachute_dynamics, projectile_loads
 from ..physics.riser import closing_on_each_other, elastic_tension, switch_value
@@ -143,23 +143,25 @@ def solve_tension(t, y, p):
     fpx, fpy, mzp, dT_dt, frozen = loads[0], loads[1], loads[2], loads[10], loads[11]
     fbx, fby, mzb = loads[12], loads[13], loads[14]
     dh = power_from(
-        y[6],
-        y[7],
-        y[8],
-        fpx,
-        fpy,
-        mzp,
-        y[9],
-        y[10],
-        y[11],
-        fbx,
-        fby,
-        mzb,
-        tension,
-        d,
-        d_dot,
-        dT_dt,
-        frozen,
+        PowerTerms(
+            vxp=y[6],
+            vyp=y[7],
+            dphip=y[8],
+            fpx=fpx,
+            fpy=fpy,
+            mzp=mzp,
+            vxb=y[9],
+            vyb=y[10],
+            dphib=y[11],
+            fbx=fbx,
+            fby=fby,
+            mzb=mzb,
+            tension=tension,
+            d=d,
+            d_dot=d_dot,
+            dT_dt=dT_dt,
+            frozen=frozen,
+        ),
         p,
     )
     return tension, _body_accelerations(t, y, p, tension, loads), dh

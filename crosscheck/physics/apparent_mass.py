@@ -24,14 +24,14 @@ from numba import njit
 
 from . import params as P
 from .atmosphere import density, density_gradient
-from .inflation import area_fraction
+from .inflation import area_fraction, canopy_diameter
 from .wind import wind
 
 
 @njit(cache=True)
 def parachute_diameter(p) -> float:
     """Reference diameter of the full canopy, dp = √(4 Sp / π), m."""
-    return math.sqrt(4.0 * p[P.SP] / math.pi)
+    return canopy_diameter(p[P.SP])
 
 
 @njit(cache=True)

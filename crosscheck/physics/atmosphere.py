@@ -61,3 +61,8 @@ def density_gradient(h: float, p) -> float:
     if p[P.ATMOSPHERE] != 0.0:
         return 0.0
     return isa_density_gradient(h)
+
+
+def constant_density(p) -> float:
+    """The constant atmosphere's density, kg/m³; NaN with the ISA atmosphere."""
+    return float(p[P.DENSITY]) if p[P.ATMOSPHERE] != 0.0 else math.nan

@@ -14,6 +14,7 @@ from numba import njit
 
 from ..integrate import RECORD, solve, specialize
 from . import params as P
+from .inflation import fill_time
 from .loads import point_mass_acceleration
 from .wind import relative_velocity
 
@@ -188,4 +189,17 @@ def prepare(scenario) -> tuple[DeploymentState, np.ndarray]:
     """The deployment state and the packed parameters completed there (t_d, t_f)."""
     p = P.pack(scenario)
     start = deployment_state(scenario, p)
-    return start, P.with_deployment(p, scenario, start.time, start.airspeed)
+    return start, with_deployment(p, scenario, start.time, start.airspeed)
+
+
+def with_deployment(p: np.ndarray, scenario, time: float, airspeed: float) -> np.ndarray:
+    """``p`` completed at deployment: the deployment time t_d and the fill time t_f.
+
+    ``airspeed`` is the projectile's airspeed at deployment, v_d (m/s), which sets
+    t_f = n·dp/v_d for a fill constant n.
+    """
+    out = p.copy()
+    out[P.DEPLOY_TIME] = time
+    if scenario.inflation is not None:
+        out[P.FILL_TIME] = fill_time(scenario, airspeed)
+    return out

@@ -14,6 +14,8 @@ integrated by :mod:`crosscheck.invariants` with the same function.
 
 from __future__ import annotations
 
+from collections import namedtuple
+
 from numba import njit
 
 from . import params as P
@@ -38,31 +40,48 @@ def jacobi(t, xp, yp, vxp, vyp, phip, dphip, xb, yb, vxb, vyb, phib, dphib, d, p
     return kinetic + h_a + potential
 
 
+#: What the energy balance's rate takes besides the parameters, named: P's and B's velocity,
+#: angular rate (clockwise) and external loads without weight (moments counter-clockwise);
+#: the riser's tension, length and rate; the apparent mass's ∂T/∂t and frozen-density rate
+#: (as :func:`~crosscheck.physics.loads.parachute_dynamics` gives them).  A named tuple of
+#: floats: numba passes it as one homogeneous tuple and the fields are read by name.
+PowerTerms = namedtuple(
+    "PowerTerms",
+    [
+        "vxp",
+        "vyp",
+        "dphip",
+        "fpx",
+        "fpy",
+        "mzp",
+        "vxb",
+        "vyb",
+        "dphib",
+        "fbx",
+        "fby",
+        "mzb",
+        "tension",
+        "d",
+        "d_dot",
+        "dT_dt",
+        "frozen",
+    ],
+)
+
+
 @njit(cache=True)
-def power_from(
-    vxp,
-    vyp,
-    dphip,
-    fpx,
-    fpy,
-    mzp,
-    vxb,
-    vyb,
-    dphib,
-    fbx,
-    fby,
-    mzb,
-    tension,
-    d,
-    d_dot,
-    dT_dt,
-    frozen,
-    p,
-) -> float:
-    """dh/dt, W, from the loads and the apparent mass's ∂T/∂t and frozen-density rate (as
-    :func:`~crosscheck.physics.loads.parachute_dynamics` gives them); see :func:`power`."""
-    loads = fpx * vxp + fpy * vyp - mzp * dphip + fbx * vxb + fby * vyb - mzb * dphib
-    return loads + dissipated_power(tension, d, d_dot, p) - dT_dt + frozen
+def power_from(terms, p) -> float:
+    """dh/dt, W, from a :data:`PowerTerms`; see :func:`power`."""
+    x = terms
+    loads = (
+        x.fpx * x.vxp
+        + x.fpy * x.vyp
+        - x.mzp * x.dphip
+        + x.fbx * x.vxb
+        + x.fby * x.vyb
+        - x.mzb * x.dphib
+    )
+    return loads + dissipated_power(x.tension, x.d, x.d_dot, p) - x.dT_dt + x.frozen
 
 
 @njit(cache=True)
@@ -96,22 +115,24 @@ def power(
     """
     _, dT_dt, frozen = apparent_energy(t, yp, vxp, vyp, phip, dphip, p)
     return power_from(
-        vxp,
-        vyp,
-        dphip,
-        fpx,
-        fpy,
-        mzp,
-        vxb,
-        vyb,
-        dphib,
-        fbx,
-        fby,
-        mzb,
-        tension,
-        d,
-        d_dot,
-        dT_dt,
-        frozen,
+        PowerTerms(
+            vxp=vxp,
+            vyp=vyp,
+            dphip=dphip,
+            fpx=fpx,
+            fpy=fpy,
+            mzp=mzp,
+            vxb=vxb,
+            vyb=vyb,
+            dphib=dphib,
+            fbx=fbx,
+            fby=fby,
+            mzb=mzb,
+            tension=tension,
+            d=d,
+            d_dot=d_dot,
+            dT_dt=dT_dt,
+            frozen=frozen,
+        ),
         p,
     )

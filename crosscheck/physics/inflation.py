@@ -50,6 +50,17 @@ def opening_end(p) -> float:
     return p[P.DEPLOY_TIME] + (p[P.FILL_TIME] if p[P.INFLATION] != 0.0 else 0.0)
 
 
-def diameter(area: float) -> float:
-    """The diameter √(4S/π) of a canopy of area S, m."""
+@njit(cache=True)
+def canopy_diameter(area: float) -> float:
+    """The diameter √(4S/π) of a canopy of area S, m: the reference diameter dp of the full
+    canopy (``Sp``) for the apparent mass and the fill time."""
     return math.sqrt(4.0 * area / math.pi)
+
+
+def fill_time(scenario, airspeed: float) -> float:
+    """The inflation's fill time t_f, s: ``fill_time``, or n·dp/v_d from ``fill_constant``
+    (``airspeed`` = v_d, the projectile's airspeed at deployment, m/s)."""
+    inf = scenario.inflation
+    if inf.fill_time is not None:
+        return inf.fill_time
+    return inf.fill_constant * canopy_diameter(scenario.parachute.reference_area) / airspeed

@@ -30,6 +30,35 @@ from .wind import relative_velocity, wind
 
 
 @njit(cache=True)
+def dynamic_pressure(rho: float, speed_squared: float) -> float:
+    """q = ½ρ|u|², Pa, of an air-relative speed squared |u|² (m²/s²)."""
+    return 0.5 * rho * speed_squared
+
+
+@njit(cache=True)
+def drag_constant(rho: float, cd_area: float) -> float:
+    """½ρ·CdA, kg/m: the drag of a body of drag area CdA over its speed squared."""
+    return 0.5 * rho * cd_area
+
+
+@njit(cache=True)
+def parachute_drag_area(p) -> float:
+    """The full canopy's drag area CTp·Sp along its axis, m²."""
+    return p[P.CTP] * p[P.SP]
+
+
+@njit(cache=True)
+def projectile_drag_area(p) -> float:
+    """The projectile's drag area CDb·Sb, m²."""
+    return p[P.CDB] * p[P.SB]
+
+
+def terminal_speed(mass: float, g: float, rho: float, cd_area: float) -> float:
+    """The steady speed √(m g / (½ρ·CdA)) at which drag balances the weight m·g, m/s."""
+    return math.sqrt(mass * g / drag_constant(rho, cd_area))
+
+
+@njit(cache=True)
 def parachute_aero(ux: float, uy: float, phi: float, rho: float, area: float, p):
     """Aerodynamic load on P at its CM: (Fx, Fy, Mz_ccw).  Eqs. 21–22.
 
@@ -37,7 +66,7 @@ def parachute_aero(ux: float, uy: float, phi: float, rho: float, area: float, p)
     Tangential force Xp = q S CTp along −e(φp); normal force Yp = q S CNp along +n(φp) with
     CNp = CNα αp, αp in degrees; pitching moment Mzp = −Yp Lp (restoring).
     """
-    qdyn = 0.5 * rho * (ux * ux + uy * uy)
+    qdyn = dynamic_pressure(rho, ux * ux + uy * uy)
     alpha_deg = math.degrees(angle_of_attack(phi, ux, uy))
     xt = qdyn * area * p[P.CTP]
     yn = qdyn * area * p[P.CNP_PER_DEG] * alpha_deg
@@ -59,7 +88,7 @@ def projectile_aero(ux: float, uy: float, phi: float, rho: float, p):
         return 0.0, 0.0, 0.0
     v = math.sqrt(v2)
     ex, ey = ux / v, uy / v
-    qs = 0.5 * rho * v2 * p[P.SB]
+    qs = dynamic_pressure(rho, v2) * p[P.SB]
     alpha = angle_of_attack(phi, ux, uy)
     drag = qs * p[P.CDB]
     lift = qs * p[P.CLB_PER_RAD] * alpha
@@ -145,7 +174,7 @@ def projectile_loads(t: float, y: float, vx: float, vy: float, phi: float, p):
 @njit(cache=True)
 def drag_area(t: float, p) -> float:
     """The system's summed drag area CTp·S(τ) + CDb·Sb, m² (the point-mass model's)."""
-    return p[P.CTP] * p[P.SP] * area_fraction(t, p)[0] + p[P.CDB] * p[P.SB]
+    return parachute_drag_area(p) * area_fraction(t, p)[0] + projectile_drag_area(p)
 
 
 @njit(cache=True)
@@ -158,6 +187,6 @@ def point_mass_acceleration(
     (m0, CD0·S0) and the point-mass descent (mp + mb, :func:`drag_area`).
     """
     ux, uy = relative_velocity(vx, vy, y, t, p)
-    k = 0.5 * density(y, p) * cd_area * math.hypot(ux, uy)
+    k = drag_constant(density(y, p), cd_area) * math.hypot(ux, uy)
     fx, fy = -k * ux, -k * uy
     return fx / mass, fy / mass - p[P.G], fx * vx + fy * vy

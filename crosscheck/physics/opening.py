@@ -12,7 +12,12 @@ filling is the opening-load factor X1 (Pflanz); for s0 = 0 it is in closed form.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+from . import params as P
+from .loads import dynamic_pressure, parachute_drag_area
 
 
 def ballistic_parameter(
@@ -54,6 +59,26 @@ def pflanz_factor(a: float, j: float, s0: float = 0.0) -> tuple[float, float]:
     return float(force_ratio(x_peak, a, j, s0)), float(x_peak)
 
 
-def dynamic_pressure(rho: float, speed: float) -> float:
-    """q = ½ρv², Pa."""
-    return 0.5 * rho * speed * speed
+def opening_factors(peak: float, rho: float, airspeed: float, deploy_time: float, p):
+    """The opening-load factor of ``peak`` (N) and Pflanz's estimate for the same opening.
+
+    ``rho`` and ``airspeed`` are the density and the projectile's airspeed at deployment
+    (``deploy_time``, s); ``p`` the packed parameters completed there.  The factor is
+    peak / (q_d·CTp·Sp), q_d = ½ρ v_d²; Pflanz's X1 is for the ballistic parameter of the
+    system's mass mp + mb and the full canopy's drag area.
+    """
+    q_d = dynamic_pressure(rho, airspeed * airspeed)
+    cd_area = parachute_drag_area(p)
+    mass = p[P.MP] + p[P.MB]
+    a = ballistic_parameter(mass, rho, cd_area, airspeed, p[P.FILL_TIME])
+    x1, x_peak = pflanz_factor(a, p[P.AREA_EXPONENT], p[P.S0])
+    factor = peak / (q_d * cd_area) if q_d > 0 else math.nan
+    return {
+        "dynamic_pressure": q_d,
+        "factor": factor,
+        "fill_time": float(p[P.FILL_TIME]),
+        "ballistic_parameter": a,
+        "pflanz_factor": x1,
+        "pflanz_peak_time": float(deploy_time + x_peak * p[P.FILL_TIME]),
+        "factor_difference": factor - x1,
+    }

@@ -82,7 +82,7 @@ def pack(scenario) -> np.ndarray:
     """The scenario's physical parameters as a float64 array indexed by this module's names.
 
     The deployment time and the fill time need the deployment state:
-    :func:`with_deployment` completes them.
+    :func:`crosscheck.physics.deployment.with_deployment` completes them.
     """
     s = scenario
     p = np.zeros(N_PARAMS)
@@ -132,33 +132,6 @@ def pack(scenario) -> np.ndarray:
     return p
 
 
-def with_deployment(p: np.ndarray, scenario, time: float, airspeed: float) -> np.ndarray:
-    """``p`` completed at deployment: the deployment time t_d and the fill time t_f.
-
-    ``airspeed`` is the projectile's airspeed at deployment, v_d (m/s), which sets
-    t_f = n·dp/v_d for a fill constant n.
-    """
-    out = p.copy()
-    out[DEPLOY_TIME] = time
-    if scenario.inflation is not None:
-        out[FILL_TIME] = fill_time(scenario, airspeed)
-    return out
-
-
-def fill_time(scenario, airspeed: float) -> float:
-    """The inflation's fill time t_f, s: ``fill_time``, or n·dp/v_d from ``fill_constant``."""
-    inf = scenario.inflation
-    if inf.fill_time is not None:
-        return inf.fill_time
-    dp = math.sqrt(4.0 * scenario.parachute.reference_area / math.pi)
-    return inf.fill_constant * dp / airspeed
-
-
-def design_speed(scenario) -> float | None:
-    """The design requirement's speed, m/s, or None without a [design] table."""
-    return scenario.design.speed if scenario.design is not None else None
-
-
 def time_breakpoints(p: np.ndarray) -> list[float]:
     """Times after deployment at which the right-hand side switches or kinks: the end of
     the filling (ds/dτ jumps) and a gust's start and end.  Sorted, on the scenario's clock."""
@@ -168,9 +141,3 @@ def time_breakpoints(p: np.ndarray) -> list[float]:
     if p[WIND_PROFILE] != NO_WIND and p[GUST] != 0.0:
         out += [p[GUST_START], p[GUST_START] + p[GUST_DURATION]]
     return sorted(t for t in out if t > p[DEPLOY_TIME])
-
-
-# The paper's design requirement (85 m/s at 1000 m).  Scenarios state theirs in [design];
-# these remain for the modules that have not moved to ``scenario.design`` yet.
-DESIGN_POINT_ALTITUDE = 1000.0  # m
-DESIGN_POINT_SPEED = 85.0  # m/s

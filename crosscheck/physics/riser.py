@@ -8,6 +8,7 @@ Sign conventions: T > 0 pulls.  The riser acts on P at C with +T·ê and on B at
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 from numba import njit
 
@@ -110,15 +111,51 @@ def reduced_mass(p) -> float:
     return p[P.MP] * p[P.MB] / (p[P.MP] + p[P.MB])
 
 
+@dataclass(frozen=True)
+class AxialMode:
+    """The elastic riser's axial mode between the bare bodies, without loads (MODEL.md §10.2):
+    μ ẍ + c ẋ + k x = 0 for the stretch x = d − lc, started at line stretch with ẋ = Δv."""
+
+    stiffness: float  # k, N/m
+    damping: float  # c, N s/m
+    reduced_mass: float  # μ, kg
+    stretch_speed: float  # Δv, m/s
+
+    @property
+    def omega(self) -> float:
+        """ω = √(k/μ), rad/s (undamped)."""
+        return math.sqrt(self.stiffness / self.reduced_mass)
+
+    @property
+    def half_period(self) -> float:
+        """π/ω = π√(μ/k), s: how long the undamped snatch without loads pulls."""
+        return math.pi * math.sqrt(self.reduced_mass / self.stiffness)
+
+    @property
+    def damping_ratio(self) -> float:
+        """ζ = c/(2√(kμ))."""
+        return self.damping / (2.0 * math.sqrt(self.stiffness * self.reduced_mass))
+
+    @property
+    def snatch_peak(self) -> float:
+        """Δv·√(kμ), N: the undamped snatch's peak tension without loads."""
+        return self.stretch_speed * math.sqrt(self.stiffness * self.reduced_mass)
+
+
+def axial_mode(p) -> AxialMode:
+    """The axial mode of the elastic riser packed in ``p``."""
+    return AxialMode(p[P.RISER_K], p[P.RISER_C], reduced_mass(p), p[P.STRETCH_SPEED])
+
+
 def axial_frequency(p) -> float:
     """ω = √(k/μ), rad/s: the elastic riser's axial mode between the bare bodies (the
     apparent mass only adds inertia and lowers it, so an upper bound for a step choice);
     0 for a rigid riser."""
     if p[P.ELASTIC] == 0.0:
         return 0.0
-    return math.sqrt(p[P.RISER_K] / reduced_mass(p))
+    return axial_mode(p).omega
 
 
 def damping_ratio(p) -> float:
     """ζ = c/(2√(kμ)) of the axial mode (elastic riser)."""
-    return p[P.RISER_C] / (2.0 * math.sqrt(p[P.RISER_K] * reduced_mass(p)))
+    return axial_mode(p).damping_ratio

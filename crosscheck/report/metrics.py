@@ -39,6 +39,8 @@ from ..compare import (
 )
 from ..physics import params as P
 from ..physics.atmosphere import density
+from ..physics.loads import parachute_drag_area, projectile_drag_area
+from ..physics.loads import terminal_speed as _terminal_speed
 from ..summary import LOAD_EVENTS, design_crossing
 from ..tolerances import AGREEMENT, EXTENSION_AGREEMENT
 from ..trajectory import COLUMNS, EXTENSION_COLUMNS, Trajectory
@@ -319,9 +321,8 @@ def terminal_speed(p: np.ndarray, altitude: float, parachute_only: bool = False)
     The weight (mp + mb) g balances the drag ½ρv²(CTp·Sp + CDb·Sb), or with
     ``parachute_only`` the parachute's alone, ½ρv²·CTp·Sp; ρ = ρ(altitude).
     """
-    area = p[P.CTP] * p[P.SP] + (0.0 if parachute_only else p[P.CDB] * p[P.SB])
-    weight = (p[P.MP] + p[P.MB]) * p[P.G]
-    return math.sqrt(weight / (0.5 * density(altitude, p) * area))
+    area = parachute_drag_area(p) + (0.0 if parachute_only else projectile_drag_area(p))
+    return _terminal_speed(p[P.MP] + p[P.MB], p[P.G], density(altitude, p), area)
 
 
 @dataclass(frozen=True)

@@ -21,6 +21,8 @@ from typing import Any
 import numpy as np
 
 from ..physics import params as P
+from ..physics.loads import parachute_drag_area
+from ..physics.riser import AxialMode, reduced_mass
 from ..summary import INSTANT_INFLATION, LOAD_EVENTS, peak_tension_kind
 from .runner import BackendResult
 
@@ -185,12 +187,12 @@ def opening(scenario, results: Mapping[str, BackendResult]) -> Opening | None:
         fill_time=float(common["fill_time"]),
         window=float(opening_window(p)),
         dynamic_pressure=float(common["dynamic_pressure"]),
-        drag_area=float(p[P.CTP] * p[P.SP]),
+        drag_area=float(parachute_drag_area(p)),
         ballistic_parameter=float(common["ballistic_parameter"]),
         pflanz_factor=float(common["pflanz_factor"]),
         pflanz_peak_time=float(common["pflanz_peak_time"]),
-        area_exponent=float(p[P.AREA_EXPONENT]),
-        initial_area_fraction=float(p[P.S0]),
+        area_exponent=float(scenario.inflation.area_exponent),
+        initial_area_fraction=float(scenario.inflation.initial_area_fraction),
         output_step=float(scenario.simulation.output_step),
         rows=tuple(rows),
         spread=spread(rows, OPENING_SPREAD),
@@ -234,24 +236,29 @@ class Riser:
     absent: tuple[tuple[str, str], ...]
 
     @property
+    def mode(self) -> AxialMode:
+        """The riser's axial mode (:class:`crosscheck.physics.riser.AxialMode`)."""
+        return AxialMode(self.stiffness, self.damping, self.reduced_mass, self.stretch_speed)
+
+    @property
     def omega(self) -> float:
         """ω = √(k/μ), rad/s."""
-        return math.sqrt(self.stiffness / self.reduced_mass)
+        return self.mode.omega
 
     @property
     def half_period(self) -> float:
         """π/ω, s: how long the undamped snatch without loads pulls."""
-        return math.pi / self.omega
+        return self.mode.half_period
 
     @property
     def damping_ratio(self) -> float:
         """ζ = c / (2√(kμ))."""
-        return self.damping / (2.0 * math.sqrt(self.stiffness * self.reduced_mass))
+        return self.mode.damping_ratio
 
     @property
     def analytic_snatch(self) -> float:
         """Δv·√(kμ), N: the undamped snatch's peak without aerodynamic loads."""
-        return self.stretch_speed * math.sqrt(self.stiffness * self.reduced_mass)
+        return self.mode.snatch_peak
 
     def as_dict(self) -> dict[str, Any]:
         d = asdict(self)
@@ -308,7 +315,7 @@ def riser(scenario, results: Mapping[str, BackendResult]) -> Riser | None:
         stiffness=float(p[P.RISER_K]),
         damping=float(p[P.RISER_C]),
         stretch_speed=float(p[P.STRETCH_SPEED]),
-        reduced_mass=float(p[P.MP] * p[P.MB] / (p[P.MP] + p[P.MB])),
+        reduced_mass=float(reduced_mass(p)),
         window=float(opening_window(p)),
         deploy_time=float(p[P.DEPLOY_TIME]),
         output_step=float(scenario.simulation.output_step),
