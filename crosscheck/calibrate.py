@@ -40,7 +40,6 @@ __all__ = [
     "add_parser",
     "calibrate_launch_angle",
     "calibration_comment",
-    "design_crossing",
     "design_point_speed",
     "record_launch_angle",
     "run",
@@ -69,23 +68,20 @@ class Calibration:
     evaluations: int
 
 
-def design_crossing(trajectory, altitude: float) -> dict[str, float]:
-    """``{"t", "v_b"}`` (s, m/s) where B's CM first crosses ``altitude`` (m) going down.
+def __getattr__(name: str):
+    # design_crossing is crosscheck.events's (the one implementation), imported when asked
+    # for: the command line imports this module to build its parser, without numba
+    if name == "design_crossing":
+        from .events import design_crossing
 
-    The backend's recorded ``design_altitude`` event (located on the dense output) is used
-    when it is at ``altitude``; otherwise the output samples are interpolated linearly.
-    Empty when the descent never crosses it.
-    """
-    event = (trajectory.meta.get("events") or {}).get("design_altitude")
-    if event and event.get("altitude") == altitude:
-        return {"t": float(event["t"]), "v_b": float(event["v_b"])}
-    from .backends.base import crossing
-
-    return crossing(trajectory.t, trajectory["y_b"], trajectory["v_b"], altitude)
+        return design_crossing
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def design_point_speed(scenario, backend, altitude: float) -> tuple[float, float, float]:
     """(speed at ``altitude``, crossing time, deployment altitude); NaN when never crossed."""
+    from .events import design_crossing
+
     trajectory = backend.run(scenario)
     d = design_crossing(trajectory, altitude)
     deploy = trajectory.meta["events"]["deployment"]["y_b"]

@@ -300,7 +300,7 @@ def cmd_run(args) -> int:
 
 
 def _print_run(trajectory, scenario, csv: Path, record: Path) -> None:
-    from .summary import LOAD_EVENTS, design_crossing, peak_tension_label
+    from .summary import design_crossing, load_event_lines, peak_tension_label
 
     meta, ev = trajectory.meta, trajectory.meta["events"]
     print(
@@ -325,10 +325,8 @@ def _print_run(trajectory, scenario, csv: Path, record: Path) -> None:
         pk = ev["peak_tension"]
         label = peak_tension_label(trajectory, scenario)
         print(f"  {label} {pk['tension']:.1f} N at t = {pk['t']:.3f} s")
-    for event in LOAD_EVENTS:
-        if event in ev:
-            load = ev[event]
-            print(f"  {event.replace('_', ' ')} {load['tension']:.1f} N at t = {load['t']:.3f} s")
+    for line in load_event_lines(trajectory):
+        print(f"  {line}")
     print(f"  stop at x_b = {ev['stop']['x_b']:.2f} m, v_b = {ev['stop']['v_b']:.3f} m/s")
     for w in meta["warnings"]:
         print(f"  warning: {w}")

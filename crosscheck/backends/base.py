@@ -55,7 +55,7 @@ import pandas as pd
 
 from .. import __version__, deadline
 from ..errors import BackendError, NotApplicableError, ScenarioError
-from ..events import load_events
+from ..events import crossing, load_events
 from ..invariants import energy_balance, relative_energy_residual
 from ..physics import params as P
 from ..physics.atmosphere import ISA_MAX_ALTITUDE, ISA_MIN_ALTITUDE
@@ -619,14 +619,3 @@ def _setting_value(source: str, full: str, key: str, value: Any, default: Any) -
     if not isinstance(value, type(default)):
         raise ScenarioError(source, full, value, f"expected {type(default).__name__}")
     return value
-
-
-def crossing(t: np.ndarray, y: np.ndarray, v: np.ndarray, level: float) -> dict[str, float]:
-    """First downward crossing of ``level`` by y, linearly interpolated; {} when none."""
-    above = y > level
-    idx = np.nonzero(above[:-1] & ~above[1:])[0]
-    if idx.size == 0:
-        return {}
-    i = int(idx[0])
-    w = (y[i] - level) / (y[i] - y[i + 1])
-    return {"t": float(t[i] + w * (t[i + 1] - t[i])), "v_b": float(v[i] + w * (v[i + 1] - v[i]))}

@@ -25,7 +25,13 @@ import numpy as np
 
 from ..compare import Comparison
 from ..physics import params as P
-from ..summary import INSTANT_INFLATION, LOAD_EVENTS, design_crossing, peak_tension_kind
+from ..summary import (
+    INSTANT_INFLATION,
+    KELVIN_VOIGT_JUMP,
+    LOAD_EVENTS,
+    design_crossing,
+    peak_tension_kind,
+)
 from .metrics import DesignPoint, terminal_speed
 from .runner import BackendResult
 from .sections import peak_is
@@ -186,7 +192,7 @@ def key_facts(
             for t in ok.values()
             if event in t.meta.get("events", {})
         ]
-        note = meaning
+        note = f"{meaning}: the {KELVIN_VOIGT_JUMP}" if load.get("kelvin_voigt_jump") else meaning
         if load.get("factor") is not None:
             note += f"; opening-load factor {load['factor']:.3g}"
             if load.get("pflanz_factor") is not None:

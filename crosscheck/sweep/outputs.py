@@ -127,7 +127,8 @@ def _t_steady(tr: Trajectory, scenario: Scenario) -> float:
 def _v_design(tr: Trajectory, scenario: Scenario) -> float:
     if scenario.design is None:
         return NAN
-    return design_crossing(tr, scenario.design.altitude).get("v_b", NAN)
+    d = design_crossing(tr, scenario.design.altitude)
+    return d["v_b"] if d else NAN
 
 
 def _peak_abs_deg(values: np.ndarray) -> float:
