@@ -220,6 +220,16 @@ def _load(args):
 
 # ----------------------------------------------------------------------------- commands
 def cmd_run(args) -> int:
+    """``crosscheck run``, holding its output name in ``--out`` (:mod:`.locks`): a second run
+    of the same backend and tag into the same directory is refused while this one runs."""
+    from . import locks, outputs
+
+    stem = outputs.run_stem(_backend(args.backend).name, outputs.check_tag(args.tag))
+    with locks.hold(Path(args.out), name=stem):
+        return _run(args)
+
+
+def _run(args) -> int:
     """``crosscheck run``: everything is checked before anything is computed or deleted.
 
     Order: the backend, the tag, the scenario and its settings, the output directory (it

@@ -10,7 +10,8 @@ holds in any clone) and the scenario's digest.  From it:
   (``thesis.tex``) is never moved or deleted, and a name the report would write that the
   manifest does not list is refused;
 - a directory that is neither empty nor a report is refused, as is ``--out .`` (or any
-  directory that holds the current one), before anything runs.
+  directory that holds the current one), before anything runs (a staging directory or the
+  lock file of :mod:`crosscheck.locks` does not count: they are crosscheck's own).
 
 The new report is written into a hidden staging directory inside the report directory,
 ``.crosscheck-staging-PID-XXXX``, then moved in file by file (each move atomic, index.html
@@ -31,6 +32,7 @@ from html.parser import HTMLParser
 from pathlib import Path
 
 from ..errors import UsageError
+from ..locks import is_lock_file
 from ..outputs import check_writable, refuse_non_files
 from ..trajectory import atomic_write_text
 
@@ -177,8 +179,12 @@ def check_out(
     if not out.is_dir():
         _refuse(out, "exists and is not a directory")
     remove_stale_staging(out)
-    try:  # staging directories are crosscheck's own, never a user's content
-        entries = [p.name for p in out.iterdir() if not _STAGING.fullmatch(p.name)]
+    try:  # staging directories and lock files are crosscheck's own, never a user's content
+        entries = [
+            p.name
+            for p in out.iterdir()
+            if not (_STAGING.fullmatch(p.name) or is_lock_file(p.name))
+        ]
     except OSError as exc:
         _refuse(out, f"cannot be listed ({exc.strerror})")
     earlier = read_earlier(out)

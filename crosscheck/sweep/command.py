@@ -339,10 +339,12 @@ def _study_errors(out: str):
     line (exit 1) that keeps what was written.  (A task that failed as a whole is a
     :class:`~crosscheck.sweep.runner.SweepError`, exit 1, by itself.)"""
     from ..errors import UsageError
+    from ..locks import hold
     from .store import StoreError, SweepWriteError
 
     try:
-        yield
+        with hold(out):  # one study at a time in ``out`` (crosscheck.locks)
+            yield
     except (ExecutorError, StoreError) as exc:
         raise UsageError(str(exc)) from None
     except OSError as exc:  # a summary, a plot or a table on a full disk, say
