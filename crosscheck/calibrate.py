@@ -331,7 +331,15 @@ def _write(path: Path, scenario, result: Calibration, backend_name: str) -> int:
     except (OSError, CalibrationError, ScenarioError) as exc:
         written, problem = None, str(exc)
     if written is None or written.digest() != expected.digest():
-        atomic_write_text(path, original)
+        try:  # a write that failed (a full disk) left the file as it was: nothing to restore
+            if path.read_text(encoding="utf-8") != original:
+                atomic_write_text(path, original)
+        except OSError as exc:
+            print(
+                f"error: --write: {path} could not be restored ({exc.strerror or exc}): {problem}",
+                file=sys.stderr,
+            )
+            return EXIT_FAILED
         print(f"error: --write: {path} restored unchanged: {problem}", file=sys.stderr)
         return EXIT_FAILED
     print(f"recorded in {path}: {calibration_comment(result, backend_name)}")

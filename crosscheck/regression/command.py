@@ -70,6 +70,7 @@ def add_parser(subparsers) -> None:
 def run(args: argparse.Namespace) -> int:
     from ..compare import ComparisonError
     from ..errors import UsageError
+    from ..locks import hold
     from .references import ReferenceStoreError
     from .tolerance_file import read_tolerances
 
@@ -77,9 +78,11 @@ def run(args: argparse.Namespace) -> int:
     _refuse_space_separated(args)
     try:
         table = read_tolerances(root)
+        if args.update:  # one --update at a time in DIR (crosscheck.locks)
+            with hold(root, option="--reference"):
+                jobs = [_plan(path, root, args, table) for path in args.scenario]
+                return _update(jobs, root, table, args.overrides)
         jobs = [_plan(path, root, args, table) for path in args.scenario]
-        if args.update:
-            return _update(jobs, root, table, args.overrides)
         return _regress(jobs, table, args)
     except (ReferenceStoreError, ComparisonError) as exc:
         raise UsageError(str(exc)) from None
@@ -142,6 +145,12 @@ def _plan(path: str, root: Path, args, table: ToleranceTable):
         except UnknownBackendError as exc:
             raise UsageError(f"--backends: {exc}") from None
         if args.update:
+            if not table.resolve(name, b):  # nothing to store: refused before any run
+                raise UsageError(
+                    f"{table.source}: declares no tolerance for {name} / {b}, so --update "
+                    "would store no channel: declare one (e.g. [default] v_b = "
+                    "{ max_abs = 1e-5 })"
+                )
             try:  # the old reference, to report the changes
                 old: Reference | str | None = read_reference(root, name, b)
             except ReferenceStoreError as exc:
@@ -166,6 +175,34 @@ def _plan(path: str, root: Path, args, table: ToleranceTable):
             _checked_step(path, old.output_step, args, str(old.path.with_suffix(".json")))
         backends.append((backend, old))
     return path, name, backends
+
+
+def _override_mismatch(path: str, reference: Reference, given: list[str]) -> str | None:
+    """Why ``reference``, written with ``--set`` overrides, is not of the scenario run with
+    ``given`` (None when it is).  Each recorded override must be in effect: applied after
+    ``given`` it changes nothing (the same digest, so that ``a=1e4`` and ``a = 10000``
+    agree).  Further ``--set`` values are what-ifs, as against any reference; a reference that
+    records none (hand-made, or written before they were recorded) is not checked."""
+    from ..scenario import ScenarioError
+
+    recorded = (reference.meta.get("scenario") or {}).get("overrides")
+    if not isinstance(recorded, list) or not recorded or list(recorded) == list(given):
+        return None
+    recorded = [str(o) for o in recorded]
+    try:
+        run = _scenario(path, reference.output_step, given).digest()
+        same = _scenario(path, reference.output_step, [*given, *recorded]).digest() == run
+    except ScenarioError:  # a recorded override the scenario no longer takes
+        same = False
+    if same:
+        return None
+    shown = " ".join(f"--set {o}" for o in recorded)
+    now = " ".join(f"--set {o}" for o in given) or "none"
+    return (
+        f"{reference.path.with_suffix('.json')} was written with {shown}, not in effect in "
+        f"this regress (it gives {now}): give the same --set, or rewrite the reference with "
+        "--update"
+    )
 
 
 def _backend_names(given: list[str] | None) -> list[str]:
@@ -205,6 +242,11 @@ def _regress(jobs, table: ToleranceTable, args) -> int:
     for path, name, backends in jobs:
         for backend, reference in backends:
             total += 1
+            mismatch = _override_mismatch(path, reference, args.overrides)
+            if mismatch is not None:  # another scenario than the reference's: not run
+                print(f"{name} / {backend.name}: FAIL, {mismatch}")
+                failed += 1
+                continue
             trajectory = _execute(backend, _scenario(path, reference.output_step, args.overrides))
             if trajectory is None:
                 failed += 1
@@ -222,6 +264,7 @@ def _regress(jobs, table: ToleranceTable, args) -> int:
 
 
 def _update(jobs, root: Path, table: ToleranceTable, overrides: list[str]) -> int:
+    from ..outputs import writing
     from .references import write_reference
 
     failed = 0
@@ -238,7 +281,8 @@ def _update(jobs, root: Path, table: ToleranceTable, overrides: list[str]) -> in
                     c for d in declared for c in (("x_b", "y_b") if d == "position" else (d,))
                 )
             )
-            new = write_reference(root, scenario, trajectory, channels)
+            with writing(f"the reference of {name} / {backend.name} in {root}"):
+                new = write_reference(root, scenario, trajectory, channels, overrides)
             print(
                 f"{name} / {backend.name}: wrote {new.path} ({len(new.frame)} rows, "
                 f"{len(new.channels)} channels, output step {new.output_step:g} s)"

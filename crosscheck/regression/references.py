@@ -5,8 +5,9 @@ The CSV holds ``t`` (s, the scenario's clock) and the reference channels in SI u
 ``channels`` (the list of channels the CSV must hold) is required, so a curve digitised from
 a figure can be stored by hand with ``{"channels": ["v_b"]}``.  References written by
 ``crosscheck regress --update`` also record the scenario's digest (``Scenario.digest()`` of
-the scenario as run), the backend, its engine version and settings, the crosscheck version,
-the date and the output step, which ``regress`` uses again, and the CSV's extent (``rows``,
+the scenario as run) and the ``--set`` overrides it was run with (``regress`` refuses other
+ones), the backend, its engine version and settings, the crosscheck version, the date and
+the output step, which ``regress`` uses again, and the CSV's extent (``rows``,
 ``t_start``, ``t_end``): a CSV whose row count or first or last time differs from the recorded
 one (times to a relative 1e-9) has been truncated or altered and is rejected.  A reference
 made by hand (no ``format`` or ``crosscheck_version`` key) need not record its extent; one
@@ -227,11 +228,16 @@ def _read_frame(path: Path, channels: Iterable[str]) -> pd.DataFrame:
 
 
 def write_reference(
-    root: str | Path, scenario: Scenario, trajectory: Trajectory, channels: Iterable[str]
+    root: str | Path,
+    scenario: Scenario,
+    trajectory: Trajectory,
+    channels: Iterable[str],
+    overrides: Iterable[str] = (),
 ) -> Reference:
     """Write ``trajectory``'s ``channels`` as the reference of its backend on ``scenario``.
 
-    ``scenario`` is the scenario as run (its output step and digest are recorded).  Channels
+    ``scenario`` is the scenario as run (its output step and digest are recorded), with the
+    user's ``overrides`` (``--set``, recorded as given: ``regress`` checks them).  Channels
     that are all NaN in the run (a quantity the backend does not model) are left out; a
     channel that is not a column of the run is an error.
     """
@@ -254,6 +260,7 @@ def write_reference(
             "name": scenario.meta.name,
             "source": scenario.source,
             "digest": scenario.digest(),
+            "overrides": list(overrides),
         },
         "engine": trajectory.meta.get("engine"),
         "crosscheck_version": __version__,

@@ -3,14 +3,19 @@
 Registered through ``crosscheck.cli.EXTENSIONS``; this module imports nothing heavy, so
 building the parser stays cheap.  Exit status: 0, or 1 with ``--check`` when a backend
 fails to run or breaks a declared tolerance (or a reference curve or the errata check
-cannot be evaluated); 2 for a usage mistake.
+cannot be evaluated); 2 for a usage mistake (a reference curve or ``--softness`` file that
+cannot be used is one, found before anything runs); 143 when stopped by SIGTERM, which, as a
+Ctrl-C, ends the workers and leaves no staging directory.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
+import signal
 import sys
+import threading
 from pathlib import Path
 
 from ..options import add_overrides
@@ -143,6 +148,61 @@ def parse_tolerance(text: str, known_backends) -> tuple[tuple[str, str], float]:
     return (backend, metric), value
 
 
+def check_curves(paths) -> None:
+    """Read every ``--reference-curve`` before anything runs: a file that is missing,
+    empty, without ``t``, with a column that is not a channel, with fewer than two times or
+    times that do not increase, or without one value, is a UsageError (one line)."""
+    import numpy as np
+
+    from ..compare import ComparisonError
+    from ..errors import UsageError
+    from .metrics import read_curve
+
+    for path in paths:
+        try:
+            frame = read_curve(path)
+        except ComparisonError as exc:
+            raise UsageError(f"--reference-curve {exc}") from None
+        t = frame["t"].to_numpy(dtype=float)
+        if t.size < 2 or not np.all(np.isfinite(t)) or not np.all(np.diff(t) > 0):
+            problem = "'t' must hold at least two finite times, increasing strictly"
+        elif not np.isfinite(frame.drop(columns="t").to_numpy(dtype=float)).any():
+            problem = "no finite value in any channel"
+        else:
+            continue
+        raise UsageError(f"--reference-curve {path}: {problem}")
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where Ctrl-C's KeyboardInterrupt is, so that the same clean-up runs
+    (a subclass: the paths that recognise an interrupt wrapped by an engine see it too)."""
+
+
+@contextlib.contextmanager
+def terminated_as_interrupt():
+    """For the ``with`` block, SIGTERM ends the worker processes and raises
+    :class:`Terminated` in this process (the staging directory is then discarded as on
+    Ctrl-C); outside the main thread, a no-op."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum, frame):
+        import multiprocessing
+
+        # a Ctrl-C in a terminal reaches the workers too; SIGTERM reaches only this process,
+        # whose pool would otherwise wait for the runs under way before the clean-up
+        for child in multiprocessing.active_children():
+            child.terminate()
+        raise Terminated
+
+    previous = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 def run(args: argparse.Namespace) -> int:
     """Handler of ``crosscheck report``."""
     from ..backends import REGISTRY
@@ -173,6 +233,7 @@ def run(args: argparse.Namespace) -> int:
     if args.timeout is not None and not args.timeout > 0:
         raise UsageError(f"--timeout = {args.timeout:g}: must be positive")
     tolerances = dict(parse_tolerance(t, list(REGISTRY)) for t in args.tolerances)
+    check_curves(args.curves)
     softness = None
     if args.softness is not None:
         from .softness import SoftnessError, read_softness
@@ -197,7 +258,21 @@ def run(args: argparse.Namespace) -> int:
         force=args.force,
         softness=softness,
     )
-    outcome = build_report(options)
+    if args.out is None:
+        from ..scenario import load_scenario
+        from .build import default_out
+
+        out = default_out(load_scenario(args.scenario, args.overrides))
+    else:
+        out = Path(args.out)
+    from ..locks import hold
+
+    try:
+        with hold(out), terminated_as_interrupt():  # one command at a time in ``out``
+            outcome = build_report(options)
+    except Terminated:
+        print("terminated", file=sys.stderr)
+        return 128 + signal.SIGTERM
     print(f"report: {outcome.out / 'index.html'} ({outcome.wall_time:.1f} s)")
     for failure in outcome.failures:
         print(f"  FAIL {failure}", file=sys.stderr)
