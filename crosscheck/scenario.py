@@ -263,12 +263,18 @@ class Num:
     hi: float
     lo_open: bool = False
     hi_open: bool = False
+    why: str | None = None  # said after the range: where a bound comes from
 
     def problem(self, x: float) -> str | None:
         below = x < self.lo or (self.lo_open and x == self.lo)
         above = x > self.hi or (self.hi_open and x == self.hi)
         if not (below or above):
             return None
+        if self.why:
+            return f"{self._range_problem(below, above)} ({self.why})"
+        return self._range_problem(below, above)
+
+    def _range_problem(self, below: bool, above: bool) -> str:
         if below and self.lo == 0.0:
             return "must be positive" if self.lo_open else "must not be negative"
         if above and self.lo == 0.0 and not self.hi_open:
@@ -344,7 +350,12 @@ _SCHEMA: dict[str, dict[str, tuple[str, Any]]] = {
     "riser": {
         "length": ("float", POSITIVE_LENGTH),
         "model": ("str", ("rigid", "elastic")),
-        "stiffness": ("float", Num(0.0, 1e9, lo_open=True)),
+        # the range every backend is documented and tested to handle (docs/model.md, "Stiff
+        # risers"): above it newton and exudyn-tree take minutes where lagrange takes seconds
+        "stiffness": (
+            "float",
+            Num(0.0, 1e7, lo_open=True, why="the stiffest riser the backends are tested on"),
+        ),
         "damping": ("float", Num(0.0, 1e7)),
         "stretch_speed": ("float", Num(0.0, 1e3)),
     },

@@ -297,10 +297,11 @@ def test_a_gust_starts_and_ends_on_a_step_end(start_time, split):
 
 def test_a_stiff_riser_gets_a_stable_step_from_its_stiffness():
     """ω h after the opening window below half the explicit scheme's stability limit
-    2(√(1 + ζ²) − ζ), and ω h ≤ opening_axial_phase inside it, for 5e4 to 1e8 N/m."""
+    2(√(1 + ζ²) − ζ), and ω h ≤ opening_axial_phase inside it, for 5e4 to 1e7 N/m (the
+    schema's range)."""
     settings = backend_module.PymunkSettings()
     mu = 0.15 * 12.0 / 12.15
-    for k in (5e4, 1e6, 1e8):
+    for k in (5e4, 1e6, 1e7):
         c = 2 * 0.1 * math.sqrt(k * mu)  # damping ratio 0.1
         plan, _, p = _plan(
             MODELS / "zhu_liu_2009_opening.toml", [f"riser.stiffness={k}", f"riser.damping={c}"]
@@ -311,7 +312,7 @@ def test_a_stiff_riser_gets_a_stable_step_from_its_stiffness():
         h_window, h_after = plan.step_sizes()
         assert omega * h_after <= settings.axial_fraction * limit
         assert omega * h_window <= settings.opening_axial_phase * (1 + 1e-9)
-    assert h_after < 4e-5  # 1e8 N/m: 35 µs, the cost grows as √k
+    assert h_after < 1.2e-4  # 1e7 N/m: 111 µs, the cost grows as √k
 
 
 STIFF = ["simulation.max_time=0.1", "simulation.output_step=0.001"]
