@@ -11,7 +11,9 @@ so the sweep submits and collects through one code path (:mod:`.runner`).
     Dask distributed: with no ``scheduler`` a :class:`~dask.distributed.LocalCluster` of
     ``workers`` single-threaded worker processes (numba holds the GIL), otherwise a
     :class:`~dask.distributed.Client` connected to ``scheduler`` (``tcp://host:8786``).  The
-    executor is the client's own ``get_executor()``: Dask does the scheduling.
+    executor is the client's own ``get_executor()``: Dask does the scheduling.  The workers
+    of a LocalCluster watch the sweep's process as local ones do (:func:`_parent_watch`); a
+    remote cluster's workers are its own.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ import multiprocessing.connection
 import os
 import signal
 import threading
+import time
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -82,6 +85,52 @@ def _init_worker() -> None:
     threading.Thread(
         target=_watch_parent, args=(parent.sentinel,), name="crosscheck-parent-watch", daemon=True
     ).start()
+
+
+def _watch_pid(parent: int, every: float = 0.5) -> None:
+    """End this process once ``parent`` is no longer its parent (it died: the process was
+    handed to init or a subreaper).  The parent pid, not a pid's liveness: a pid reused by
+    another process since cannot keep an orphan alive."""
+    while os.getppid() == parent:
+        time.sleep(every)
+    os._exit(EXIT_ORPHANED)
+
+
+def _parent_watch(parent: int):
+    """A Dask worker plugin: each worker of a :class:`~dask.distributed.LocalCluster` (a
+    child of the sweep's process, through the nanny that lives in it) ends itself when the
+    sweep's process ``parent`` is gone, as local workers do (:func:`_init_worker`).
+    Registered on the client, so a worker the nanny restarts is watched too.  (Built here:
+    this module does not import distributed unless Dask is asked for.)"""
+    from distributed.diagnostics.plugin import WorkerPlugin
+
+    class ParentWatch(WorkerPlugin):
+        def __init__(self, parent: int):
+            self.parent = parent
+
+        def setup(self, worker=None) -> None:
+            if os.getppid() != self.parent:  # orphaned already, or not a child of the sweep
+                if not _alive(self.parent):
+                    os._exit(EXIT_ORPHANED)
+                return
+            threading.Thread(
+                target=_watch_pid,
+                args=(self.parent,),
+                name="crosscheck-parent-watch",
+                daemon=True,
+            ).start()
+
+    return ParentWatch(parent)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:
+        return True
+    return True
 
 
 @contextmanager
@@ -152,6 +201,8 @@ def _dask_client(workers: int | None, scheduler: str | None):
     )
     client = Client(cluster)
     try:
+        # the workers are this process's children; killed with -9 it cannot stop them
+        client.register_plugin(_parent_watch(os.getpid()), name="crosscheck-parent-watch")
         yield client, f"Dask LocalCluster of {n} workers"
     finally:
         client.close()
