@@ -29,6 +29,7 @@ LONGEST_FIRST = (
     "test_montecarlo.py",  # 17
     "test_sweep.py",  # 16
     "test_reliability.py",  # 10
+    "test_reliability3.py",  # 10
     "test_symbolic.py",  # 8
     "test_pymunk.py",  # 7
     "test_cli.py",  # 6
