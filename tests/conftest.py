@@ -21,6 +21,7 @@ VERIFICATION = MODELS / "verification"
 #: own order, by the number of tests); test_architecture checks that it names every file.  The
 #: order changes no result.
 LONGEST_FIRST = (
+    "test_reliability3.py",  # 220 with -n 0 on a loaded machine: real processes, kill -9
     "test_agreement.py",  # 30
     "test_extensions.py",  # 28
     "test_report.py",  # 26
@@ -29,7 +30,6 @@ LONGEST_FIRST = (
     "test_montecarlo.py",  # 17
     "test_sweep.py",  # 16
     "test_reliability.py",  # 10
-    "test_reliability3.py",  # 10
     "test_symbolic.py",  # 8
     "test_pymunk.py",  # 7
     "test_cli.py",  # 6

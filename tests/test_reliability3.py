@@ -168,11 +168,35 @@ def _tolerances(tmp_path) -> Path:
     return root
 
 
+@pytest.fixture(scope="module")
+def held(tmp_path_factory):
+    """A directory (with a tolerance file, for regress) held by one real process, and its
+    run name ``lagrange`` by another: (directory, {"dir": pid, "run": pid})."""
+    where = tmp_path_factory.mktemp("held")
+    shutil.copy(REFERENCE / "tolerances.toml", where)
+    procs = {}
+    for key, name in (("dir", ""), ("run", "lagrange")):
+        procs[key] = subprocess.Popen(
+            [sys.executable, "-c", HOLDER, str(where), name],
+            stdout=subprocess.PIPE,
+            text=True,
+            env=ENV,
+        )
+    try:
+        for proc in procs.values():
+            assert proc.stdout.readline().strip() == "held"
+        yield where, {key: proc.pid for key, proc in procs.items()}
+    finally:
+        for proc in procs.values():
+            proc.kill()
+            proc.wait()
+
+
 @pytest.mark.parametrize("command", ["sweep", "montecarlo", "report", "regress", "run"])
-def test_every_writing_command_is_refused_in_a_held_directory(command, tmp_path, holder, capsys):
+def test_every_writing_command_is_refused_in_a_held_directory(command, held, capsys):
     """Each command that writes a directory, while another holds it: one line naming the
     holder's pid, exit 2, nothing written (and the holder's lock still there)."""
-    out = tmp_path / "out"
+    where, pids = held
     argv = {
         "sweep": ["sweep", VERTICAL, "--vary", f"{AREA}=0.06,0.062", "--workers", "1"],
         "montecarlo": [*MC, "--samples", "4"],
@@ -181,11 +205,10 @@ def test_every_writing_command_is_refused_in_a_held_directory(command, tmp_path,
         "run": ["run", VERTICAL],
     }[command]
     option = "--reference" if command == "regress" else "--out"
-    where = _tolerances(tmp_path) if command == "regress" else out
-    proc = holder(where, "lagrange" if command == "run" else None)
+    pid = pids["run" if command == "run" else "dir"]
     before = sorted(p.name for p in where.iterdir())
     assert main([*map(str, argv), option, str(where)]) == 2
-    _one_line(capsys.readouterr().err, f"{option} {where}", "in use", f"pid {proc.pid}")
+    _one_line(capsys.readouterr().err, f"{option} {where}", "in use", f"pid {pid}")
     assert sorted(p.name for p in where.iterdir()) == before
 
 
