@@ -333,7 +333,7 @@ def test_the_stiffness_range_is_the_tested_one(tmp_path, capsys):
 
 def test_newton_runs_the_stiffest_accepted_riser():
     """At the schema's limit newton finishes the opening (the issue's 1e9 did not in 300 s)
-    and its snatch load agrees with lagrange's."""
+    and its peak tension agrees with lagrange's."""
     from crosscheck.backends import get_backend
     from crosscheck.scenario import load_scenario
 
@@ -344,7 +344,7 @@ def test_newton_runs_the_stiffest_accepted_riser():
     s = load_scenario(MODELS / "zhu_liu_2009_opening.toml", sets)
     newton, lagrange = (get_backend(n).run(s) for n in ("newton", "lagrange"))
     a, b = (r.meta["events"]["peak_tension"]["tension"] for r in (newton, lagrange))
-    assert abs(a - b) <= 3e-3 * b
+    assert abs(a - b) <= 1e-6 * b  # measured: 5e-9 of the 23.1 kN peak
 
 
 # ----------------------------------------------------------------------------- SIGTERM
