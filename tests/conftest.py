@@ -21,6 +21,7 @@ VERIFICATION = MODELS / "verification"
 #: own order, by the number of tests); test_architecture checks that it names every file.  The
 #: order changes no result.
 LONGEST_FIRST = (
+    "test_reliability3.py",  # 220 with -n 0 on a loaded machine: real processes, kill -9
     "test_agreement.py",  # 30
     "test_extensions.py",  # 28
     "test_report.py",  # 26
