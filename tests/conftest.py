@@ -28,6 +28,7 @@ LONGEST_FIRST = (
     "test_regression.py",  # 23
     "test_montecarlo.py",  # 17
     "test_sweep.py",  # 16
+    "test_sweep_review.py",  # 8
     "test_reliability.py",  # 10
     "test_symbolic.py",  # 8
     "test_pymunk.py",  # 7

@@ -19,9 +19,9 @@ from scipy import integrate, stats
 from crosscheck.cli import main
 from crosscheck.scenario import ScenarioError, load_scenario
 from crosscheck.sweep import make_design, open_executor
-from crosscheck.sweep.distributions import parse_distribution
-from crosscheck.sweep.draws import RANDOM_BLOCK, uniforms
-from crosscheck.sweep.mcstats import (
+from crosscheck.sweep.montecarlo.distributions import parse_distribution
+from crosscheck.sweep.montecarlo.draws import RANDOM_BLOCK, uniforms
+from crosscheck.sweep.montecarlo.statistics import (
     CHECK_EVERY,
     describe,
     order_ranks,
@@ -29,8 +29,8 @@ from crosscheck.sweep.mcstats import (
     sample_values,
     statistics_table,
 )
-from crosscheck.sweep.mcsummary import needed_cases
-from crosscheck.sweep.montecarlo import run_montecarlo
+from crosscheck.sweep.montecarlo.study import run_montecarlo
+from crosscheck.sweep.montecarlo.summary import needed_cases
 from crosscheck.sweep.outputs import design_outputs, montecarlo_metrics
 from crosscheck.verification import vertical_descent
 
@@ -144,14 +144,18 @@ def test_known_answers_from_real_runs(known, vertical):
     assert "no upper bound" in page and "needs n ≥ 2731" in page
 
 
-@pytest.mark.parametrize("interval, seeds", [("order", 1000), ("bootstrap", 300)])
-def test_intervals_cover_the_true_values_at_their_nominal_rate(vertical, interval, seeds):
-    """An ensemble of studies of 100 draws each (seeds 0 … R − 1) through the analytic map:
+@pytest.mark.parametrize(
+    "interval, seeds, n", [("order", 1000, 100), ("bootstrap", 300, 100), ("order", 2000, 10)]
+)
+def test_intervals_cover_the_true_values_at_their_nominal_rate(vertical, interval, seeds, n):
+    """An ensemble of studies of n draws each (seeds 0 … R − 1) through the analytic map:
     each interval holds the true value at about its nominal rate.  The order-statistic
-    intervals' exact coverage (≥ 95 %: the ranks are discrete) is known; the mean's t, the
-    standard deviation's asymptotic and the bootstrap intervals are approximate at n = 100
-    (the bootstrap's of the standard deviation covers about 92 %)."""
-    v, truth, n = _terminal_speed(vertical), _truth(vertical), 100
+    intervals' exact coverage (≥ 95 %: the ranks are discrete) is known; the mean's t and the
+    standard deviation's chi-square intervals are exact for normal values, which these nearly
+    are (at n = 10 too: the asymptotic interval of s² covered 79 % there, 86 % at n = 20);
+    the bootstrap intervals are approximate at n = 100 (its standard deviation's covers about
+    92 %)."""
+    v, truth = _terminal_speed(vertical), _truth(vertical)
     truth["sd"] = _true_sd(vertical)
     parameter = _design(vertical, samples=2).parameters[0]
     hits = dict.fromkeys(("mean", "sd", "p50", "p90"), 0)
@@ -164,7 +168,8 @@ def test_intervals_cover_the_true_values_at_their_nominal_rate(vertical, interva
     for k, count in hits.items():
         exact = interval == "order" and k.startswith("p")
         p = order_ranks(n, float(k[1:]) / 100)[2] if exact else 0.95
-        slack = 3.5 * math.sqrt(p * (1 - p) / seeds) + (0.0 if exact else 0.035)
+        approximate = 0.0 if exact else 0.01 if interval == "order" else 0.035
+        slack = 3.5 * math.sqrt(p * (1 - p) / seeds) + approximate
         assert abs(count / seeds - p) <= slack, (k, count / seeds, p)
 
 
@@ -557,7 +562,10 @@ def test_the_command_line_study_with_lhs_and_bootstrap(pool, tmp_path, capsys):
     ]
     assert main(argv) == 0
     out = capsys.readouterr().out
-    assert "21 runs (20 draws and the nominal case" in out and "v_stop (m/s), lagrange" in out
+    assert (
+        "21 runs in the statistics (20 draws and the nominal case" in out
+        and "v_stop (m/s), lagrange" in out
+    )
     stats_ = pd.read_csv(tmp_path / "statistics.csv")
     assert set(stats_["method"]) == {"bootstrap"}
     identity = json.loads((tmp_path / "sweep.json").read_text())["identity"]

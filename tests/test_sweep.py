@@ -312,26 +312,29 @@ def test_interrupted_sweep_resumes_with_every_case_once(grid_study, pool, short,
 
 
 def test_a_failing_case_is_recorded_and_the_others_finish(pool, short, tmp_path):
+    from crosscheck.sweep.worker import case_rows
+
     design = make_design(
-        short, ["riser.length=-1,1.5", "solver.lagrange.max_step=1e-16,0.25"], "oat"
+        short, ["riser.length=0.8,1.5", "solver.lagrange.max_step=1e-16,0.25"], "oat"
     )
     study = run_study(short, design, tmp_path, pool, progress=False)
     res = study.results.set_index("case")
     assert len(res) == 5
-    bad_length = res.index[res["riser.length"] == -1][0]
     bad_step = res.index[res["solver.lagrange.max_step"] == 1e-16][0]
-    assert res.loc[bad_length, "status"] == "failed"
-    assert (
-        "riser.length" in res.loc[bad_length, "error"]
-        and "positive" in res.loc[bad_length, "error"]
-    )
     assert res.loc[bad_step, "status"] == "failed" and "lagrange" in res.loc[bad_step, "error"]
     assert "\n" not in res.loc[bad_step, "error"]
-    good = res.drop([bad_length, bad_step])
+    good = res.drop([bad_step])
     assert (good["status"] == "ok").all() and good["peak_tension"].notna().all()
-    assert study.run.failed == 2
+    assert study.run.failed == 1
     page = study.summary.read_text()
-    assert "Failures: 2" in page and (tmp_path / "plots" / "tornado_lagrange.png").exists()
+    assert "Failures: 1" in page and (tmp_path / "plots" / "tornado_lagrange.png").exists()
+    # a level outside the key's domain is refused before anything runs (test_sweep_review);
+    # a case the scenario refuses all the same (two keys together) is a failed row
+    with pytest.raises(ScenarioError, match="gives the level -1 .case 1."):
+        make_design(short, ["riser.length=-1,1.5"], "oat")
+    (row,) = case_rows(short, {"lagrange": None}, 7, {"riser.length": -1}, ("peak_tension",))
+    assert row["status"] == "failed" and "riser.length" in row["error"]
+    assert "positive" in row["error"]
 
 
 # ----------------------------------------------------------------------------- indices
@@ -662,7 +665,7 @@ def test_a_summary_that_cannot_be_written_is_one_line(tmp_path, capsys, monkeypa
     def full(path, text):
         raise OSError(errno.ENOSPC, "No space left on device", str(path))
 
-    monkeypatch.setattr("crosscheck.sweep.summary.atomic_write_text", full)
+    monkeypatch.setattr("crosscheck.sweep.page.atomic_write_text", full)
     assert _sweep_cli(tmp_path) == 1
     _error_line(capsys, "cannot write", "No space left on device", "--resume")
     assert len(pd.read_parquet(tmp_path / "results.parquet")) == 3  # nothing computed is lost
@@ -703,7 +706,7 @@ def test_parts_without_sweep_json_carry_their_sweeps_digest(pool, short, tmp_pat
     design = make_design(short, TINY, "grid")
     run_study(short, design, tmp_path, pool, progress=False, plots=False)
     (tmp_path / "sweep.json").unlink()
-    for name in ("results.parquet", "design.parquet", "summary.html"):
+    for name in ("results.parquet", "results.csv", "design.parquet", "summary.html"):
         (tmp_path / name).unlink()
     # another sweep does not take these parts as its own
     assert _sweep_cli(tmp_path, "--resume", vary=["riser.length=1.0,1.4"]) == 2

@@ -1,6 +1,6 @@
 """Parameter sensitivity sweeps (``crosscheck sweep``): specs, designs, executors, storage,
 indices, figures and the summary page; Monte Carlo studies of the same machinery
-(:mod:`.montecarlo`).  See :mod:`crosscheck.sweep.command`.
+(the wing :mod:`.montecarlo`).  See :mod:`crosscheck.sweep.command`.
 
 The names below load on first use, so that the command line's parser (which imports
 :mod:`crosscheck.sweep.command`) does not pay for the backends and SALib.
@@ -24,10 +24,10 @@ _EXPORTS = {
     "Study": "study",
     "make_design": "study",
     "run_study": "study",
-    "MonteCarloDesign": "draws",
-    "parse_distribution": "distributions",
-    "parse_until": "mcstats",
-    "run_montecarlo": "montecarlo",
+    "MonteCarloDesign": "montecarlo.draws",
+    "parse_distribution": "montecarlo.distributions",
+    "parse_until": "montecarlo.statistics",
+    "run_montecarlo": "montecarlo.study",
 }
 __all__ = sorted(_EXPORTS)
 

@@ -9,7 +9,7 @@
 
 Writes DIR/results.parquet (one row per case and backend: parameters, metrics, status,
 error, wall time), DIR/summary.html with its figures in DIR/plots/, and DIR/indices.csv; a
-Monte Carlo study DIR/statistics.csv and the other tables of :mod:`.montecarlo`.
+Monte Carlo study DIR/statistics.csv and the other tables of :mod:`.montecarlo.study`.
 """
 
 from __future__ import annotations
@@ -23,9 +23,9 @@ from pathlib import Path
 from ..options import add_overrides
 from ..scenario import load_scenario
 from .design import DEFAULT_SAMPLES, METHODS
-from .draws import LHS_UNTIL_BLOCK, SAMPLINGS
 from .executor import EXECUTORS, ExecutorError, open_executor
-from .mcstats import DEFAULT_BATCH, DEFAULT_UNTIL_SAMPLES, INTERVALS
+from .montecarlo.draws import LHS_UNTIL_BLOCK, SAMPLINGS
+from .montecarlo.statistics import DEFAULT_BATCH, DEFAULT_UNTIL_SAMPLES, INTERVALS
 from .outputs import DEFAULT_METRICS, METRICS, MONTECARLO_METRICS, default_metrics
 
 _MONTECARLO_OPTIONS = ("sampling", "lhs_block", "until", "batch", "interval")
@@ -206,10 +206,12 @@ def run(args) -> int:
         SweepStore(args.out).check(identity(scenario, design, metrics), args.resume)
         with open_executor(kind, args.workers, args.scheduler, backends) as pool:
             print(
-                f"sweep {scenario.meta.name}: {design.method}, {n_cases} cases × "
-                f"{len(backends)} backend(s) on {pool.description} → {args.out}",
+                f"sweep {scenario.meta.name}: {design.method}, {n_cases} cases "
+                f"({design.count_text()}) × {len(backends)} backend(s) on "
+                f"{pool.description} → {args.out}",
                 file=sys.stderr,
             )
+            _say_expected_time(backends, n_cases, pool.workers)
             study = run_study(
                 scenario,
                 design,
@@ -246,8 +248,9 @@ def run(args) -> int:
 def _run_montecarlo(args, scenario) -> int:
     """``--method montecarlo``: draw, run, print the headline statistics."""
     from ..errors import EXIT_FAILED, EXIT_OK, UsageError
-    from .mcstats import parse_until
-    from .montecarlo import run_montecarlo
+    from .montecarlo.statistics import parse_until
+    from .montecarlo.study import run_montecarlo
+    from .montecarlo.summary import interval_text
     from .outputs import montecarlo_metrics
     from .store import SweepStore
     from .study import check_names, identity, make_design
@@ -282,6 +285,7 @@ def _run_montecarlo(args, scenario) -> int:
                 + f" × {len(backends)} backend(s) on {pool.description} → {args.out}",
                 file=sys.stderr,
             )
+            _say_expected_time(backends, len(design.cases), pool.workers)
             study = run_montecarlo(
                 scenario,
                 design,
@@ -300,13 +304,20 @@ def _run_montecarlo(args, scenario) -> int:
     r, res = study.run, study.results
     counts = res["status"].value_counts()
     failed, na = int(counts.get("failed", 0)), int(counts.get("not applicable", 0))
+    beyond = r.runs_before + r.runs_computed - len(res)  # past the stopping point
     print(
-        f"{len(res)} runs ({study.cases} draws and the nominal case × {len(backends)} "
-        f"backends): {len(res) - failed - na} ok, {failed} failed, {na} not applicable; "
-        f"this session {r.runs_computed} runs in {r.elapsed:.1f} s on {r.executor}: "
+        f"{len(res)} runs in the statistics ({study.cases} draws and the nominal case × "
+        f"{len(backends)} backends): {len(res) - failed - na} ok, {failed} failed, {na} not "
+        f"applicable; this session computed {r.runs_computed} runs"
+        + (
+            f" ({beyond} past the stopping point, kept in parts/ for a later --resume)"
+            if beyond > 0
+            else ""
+        )
+        + f" in {r.elapsed:.1f} s on {r.executor}: "
         f"{r.runs_per_second:.2f} runs/s, {r.steady_runs_per_second:.2f} runs/s after the "
         f"{r.startup:.1f} s start-up"
-        + (f"; skipped {r.runs_before} finished" if r.runs_before else "")
+        + (f"; skipped {r.runs_before} runs finished earlier" if r.runs_before else "")
     )
     if study.stop is not None:
         print(
@@ -320,16 +331,22 @@ def _run_montecarlo(args, scenario) -> int:
         cells = []
         for _, row in group.iterrows():
             if row["statistic"] in ("mean", "p50", "p99.865"):
-                cells.append(
-                    f"{row['statistic']} {row['estimate']:.6g} "
-                    f"[{row['lower']:.6g}, {row['upper']:.6g}]"
-                )
+                cells.append(f"{row['statistic']} {interval_text(row, '{:.6g}'.format)}")
         print(f"  {output} ({row['unit']}), {backend}: " + "; ".join(cells))
     print(f"  {study.summary.parent / 'results.parquet'}, statistics.csv, {study.summary}")
     for line in study.warnings:
         print(f"warning: {line}", file=sys.stderr)
     ok = len(res) - failed - na
     return EXIT_FAILED if ok == 0 and len(res) else EXIT_OK
+
+
+def _say_expected_time(backends: list[str], cases: int, workers: int) -> None:
+    """The expected time, before the start, of a study with a slow backend."""
+    from .progress import expected_time
+
+    line = expected_time(backends, cases, workers)
+    if line:
+        print(line, file=sys.stderr)
 
 
 @contextlib.contextmanager

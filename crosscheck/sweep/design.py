@@ -17,8 +17,8 @@ the cases that follow have role ``sample``:
     Saltelli's extension of the Sobol' sequence (SALib, scrambled, first and total order
     only): ``samples`` · (D + 2) cases; ``samples`` should be a power of 2.
 ``montecarlo``
-    ``samples`` draws from each parameter's distribution (:mod:`.draws`, plain random or
-    Latin hypercube, one random stream per parameter).
+    ``samples`` draws from each parameter's distribution: :mod:`.montecarlo.draws`, whose
+    design extends :class:`Design` (the study's :func:`~.study.make_design` dispatches).
 
 Morris and Sobol need numeric bounds on every parameter; grid and one-at-a-time take any
 values; a distribution is for Monte Carlo only.  The design is deterministic for a given
@@ -45,15 +45,21 @@ from .spec import SOURCE, Parameter
 
 __all__ = [
     "METHODS",
+    "SWEEP_METHODS",
     "DEFAULT_SAMPLES",
     "MORRIS_LEVELS",
     "MAX_SEED",
     "Design",
     "build_design",
     "case_count",
+    "cases_frame",
+    "check_size",
+    "check_seed",
+    "check_domain",
 ]
 
-METHODS = ("grid", "oat", "morris", "sobol", "montecarlo")
+SWEEP_METHODS = ("grid", "oat", "morris", "sobol")  # what :func:`build_design` builds
+METHODS = (*SWEEP_METHODS, "montecarlo")
 DEFAULT_SAMPLES = {"morris": 10, "sobol": 64, "montecarlo": 1000}
 MORRIS_LEVELS = 4
 MAX_SEED = 2**32 - 1  # numpy's legacy seeding, which SALib uses, takes 0 … 2**32 − 1
@@ -83,6 +89,29 @@ class Design:
         row = self.cases.loc[case]
         return {k: _python(row[k]) for k in self.keys}
 
+    def count_text(self) -> str:
+        """Where the number of cases comes from: ``3 × 5 = 15 grid points, plus the nominal
+        case`` (one-at-a-time, Morris, Sobol and Monte Carlo in their own terms)."""
+        n = len(self.cases) - 1
+        d = len(self.parameters)
+        if self.method == "grid":
+            sizes = [len(p.levels) for p in self.parameters]
+            product = " × ".join(map(str, sizes)) + " = " if d > 1 else ""
+            made = f"{product}{n} grid point{'s' * (n != 1)}"
+        elif self.method == "oat":
+            moves = [sum(repr(v) != repr(p.nominal) for v in p.levels) for p in self.parameters]
+            made = (" + ".join(map(str, moves)) + " = " if d > 1 else "") + (
+                f"{n} level{'s' * (n != 1)} one at a time (a level equal to the nominal "
+                "value is the nominal case itself)"
+            )
+        elif self.method in ("morris", "sobol"):
+            extra = 1 if self.method == "morris" else 2
+            what = "trajectories" if self.method == "morris" else "base samples"
+            made = f"{self.samples} {what} × ({d} + {extra}) = {n} points"
+        else:
+            made = f"{n} draw{'s' * (n != 1)}"
+        return made + ", plus the nominal case"
+
     def samples_frame(self) -> pd.DataFrame:
         """The non-nominal cases in design order (the order SALib expects)."""
         return self.cases[self.cases["role"] == "sample"]
@@ -110,7 +139,7 @@ def _python(value: Any) -> Any:
     return value.item() if isinstance(value, np.generic) else value
 
 
-def _frame(
+def cases_frame(
     parameters: Sequence[Parameter],
     rows: list[tuple[Any, ...]],
     roles: list[str],
@@ -161,7 +190,7 @@ def case_count(method: str, parameters: Sequence[Parameter], samples: int | None
     return 1 + int(samples or 0) * (d + (1 if method == "morris" else 2))
 
 
-def _check_size(method: str, parameters: Sequence[Parameter], samples: int | None) -> None:
+def check_size(method: str, parameters: Sequence[Parameter], samples: int | None) -> None:
     problem = too_many("cases", case_count(method, parameters, samples), MAX_CASES, CASES_VARIABLE)
     if problem is None:
         return
@@ -188,26 +217,19 @@ def build_design(
     parameters: Sequence[Parameter],
     samples: int | None = None,
     seed: int = 1,
-    **montecarlo: Any,
 ) -> Design:
-    """The cases of ``method`` over ``parameters`` (see the module docstring).
+    """The cases of ``method`` (one of :data:`SWEEP_METHODS`) over ``parameters`` (see the
+    module docstring).  A Monte Carlo design is :func:`.montecarlo.draws.build_montecarlo`'s.
 
     The design's size is checked against the case limit (``CROSSCHECK_MAX_CASES``, default
-    :data:`~.limits.MAX_CASES`) before anything is generated.  ``montecarlo`` holds the
-    options of :func:`.draws.build_montecarlo` (``sampling``, ``block``).
+    :data:`~.limits.MAX_CASES`) before anything is generated.
     """
     if method not in METHODS:
         raise ScenarioError("--method", "method", method, f"must be one of {', '.join(METHODS)}")
+    if method not in SWEEP_METHODS:
+        raise ValueError(f"{method} designs are built by crosscheck.sweep.montecarlo.draws")
     check_seed(seed)
     parameters = tuple(parameters)
-    if method == "montecarlo":
-        from .draws import build_montecarlo
-
-        return build_montecarlo(parameters, samples, seed, **montecarlo)
-    if montecarlo:
-        raise ScenarioError(
-            "--sampling", "option", ", ".join(montecarlo), "only for --method montecarlo"
-        )
     for p in parameters:
         if p.spec.kind == "distribution":
             raise ScenarioError(
@@ -229,7 +251,7 @@ def build_design(
                 "only morris and sobol take a sample count (a grid's or a "
                 "one-at-a-time sweep's levels come from the specs)",
             )
-        _check_size(method, parameters, None)
+        check_size(method, parameters, None)
         if method == "grid":
             for combo in itertools.product(*(p.levels for p in parameters)):
                 rows.append(combo)
@@ -256,14 +278,14 @@ def build_design(
                 "sobol needs a power of 2 (the Sobol' sequence's balance "
                 "properties hold only then), e.g. 32, 64, 128",
             )
-        _check_size(method, parameters, samples)
+        check_size(method, parameters, samples)
         x = _salib_sample(method, problem, samples, seed)
         for r in x:
             rows.append(tuple(float(v) for v in r))
             roles.append("sample")
             varied.append("")
     return Design(
-        method, parameters, _frame(parameters, rows, roles, varied), samples, seed, problem
+        method, parameters, cases_frame(parameters, rows, roles, varied), samples, seed, problem
     )
 
 
@@ -278,3 +300,41 @@ def _salib_sample(method: str, problem: dict[str, Any], samples: int, seed: int)
         # SALib warns when N exceeds skip_values; the scrambled sequence needs no skip
         warnings.simplefilter("ignore", UserWarning)
         return sobol.sample(problem, samples, calc_second_order=False, scramble=True, seed=seed)
+
+
+def check_domain(design: Design, scenario: Any, hint: str = "") -> None:
+    """Refuse, before any case runs, a case value the scenario cannot take (a grid level
+    below a key's lower limit, a draw of a wide normal that makes an area negative).
+
+    Each parameter's values are tried alone, the others nominal, through the scenario's own
+    validation (:meth:`~crosscheck.scenario.Scenario.replace`): the smallest and the largest
+    of a numeric parameter (every key's domain is an interval), each distinct value of any
+    other.  The error names the key, the spec, the value and its first case; ``hint`` says
+    how to mend it.  One check for every design: a grid, a one-at-a-time sweep, Morris,
+    Sobol and Monte Carlo.
+    """
+    cases = design.samples_frame()
+    for p in design.parameters:
+        column = cases[p.key].tolist()
+        if not column:
+            continue
+        if all(isinstance(v, int | float) and not isinstance(v, bool) for v in column):
+            if not all(math.isfinite(float(v)) for v in column):
+                raise ScenarioError(SOURCE, p.key, p.spec.text, "gives a value that is not finite")
+            tried = [min(column, key=float), max(column, key=float)]
+        else:
+            tried = list(dict.fromkeys(column))
+        for value in tried:
+            try:
+                scenario.replace(**{p.key: _python(value)})
+            except ScenarioError as exc:
+                case = int(cases.index[column.index(value)])
+                shown = f"{value:.6g}" if isinstance(value, float) else repr(value)
+                word = "draws" if design.method == "montecarlo" else "gives the level"
+                raise ScenarioError(
+                    SOURCE,
+                    p.key,
+                    p.spec.text,
+                    f"{word} {shown} (case {case}), where the scenario's key {exc.problem}"
+                    + (f"; {hint}" if hint else ""),
+                ) from None

@@ -6,7 +6,7 @@ paths it wrote.
 - :func:`response_curves` (grid): the metric against each parameter, the mean over the other
   parameters' levels with their min–max band;
 - :func:`heatmap` (grid, ≥ 2 parameters): the metric over the first two parameters (mean over
-  the rest);
+  the rest), each cell's value written in it;
 - :func:`morris_bars` and :func:`sobol_bars`: μ*/σ and S1/ST with 95 % confidence intervals;
 - :func:`spread` (≥ 2 backends): the same metric from each backend, case by case, and the
   cross-backend spread (max − min) against each parameter, which shows where the
@@ -22,6 +22,7 @@ import numpy as np
 import pandas as pd
 
 from .design import Design
+from .figure import axis_label, draw_all, legend, no_offset, panels, pyplot, save
 from .indices import metric_matrix
 from .outputs import METRICS
 from .units import parameter_label
@@ -38,15 +39,6 @@ __all__ = [
 ]
 
 
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
 LOW, HIGH = "tab:blue", "tab:red"
 
 
@@ -54,52 +46,12 @@ def _short(value) -> str:
     return f"{value:.4g}" if isinstance(value, int | float) else str(value)
 
 
-def _label(metric: str) -> str:
-    m = METRICS[metric]
-    return f"{m.label} ({m.unit})"
-
-
-def _save(fig, path: Path) -> Path:
-    """Write the figure atomically (a kill leaves the old file or the new one, whole)."""
-    import os
-    import uuid
-
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.parent / f".{path.name}.{uuid.uuid4().hex[:8]}.tmp"
-    try:
-        fig.savefig(tmp, dpi=110, format="png")
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
-        _plt().close(fig)
-    return path
-
-
-def _grid(n: int, ncols: int, w: float = 4.6, h: float = 3.2):
-    plt = _plt()
-    ncols = max(1, min(ncols, n))
-    nrows = int(np.ceil(n / ncols))
-    fig, axes = plt.subplots(
-        nrows, ncols, figsize=(w * ncols, h * nrows), squeeze=False, layout="constrained"
-    )
-    for ax in axes.flat[n:]:
-        ax.set_visible(False)
-    _no_offset(axes.flat)
-    return fig, list(axes.flat)
-
-
-def _no_offset(axes) -> None:
-    """Tick labels in full (18624.4 m), not as an offset "+1.862e4" and a remainder."""
-    for ax in axes:
-        ax.ticklabel_format(useOffset=False)
-
-
 def tornado(
     design: Design, indices: pd.DataFrame, backend: str, metrics: list[str], out: Path
 ) -> list[Path]:
     if indices.empty:
         return []
-    fig, axes = _grid(len(metrics), 2, w=6.0, h=1.2 + 0.5 * len(design.parameters))
+    fig, axes = panels(len(metrics), 2, w=6.0, h=1.2 + 0.5 * len(design.parameters))
     for ax, metric in zip(axes, metrics, strict=False):
         t = indices[(indices["backend"] == backend) & (indices["metric"] == metric)]
         t = t.assign(span=(t["at_high"] - t["at_low"]).abs()).sort_values("span")
@@ -118,7 +70,7 @@ def tornado(
             ],
             fontsize=7,
         )
-        ax.set_xlabel(_label(metric))
+        ax.set_xlabel(axis_label(metric))
         ax.set_title(f"{metric}: nominal {nominal:.4g} {METRICS[metric].unit}", fontsize=9)
         if not np.isfinite(nominal):
             ax.text(0.5, 0.5, "no value at the nominal point", transform=ax.transAxes, ha="center")
@@ -132,16 +84,7 @@ def tornado(
         ncols=2,
     )
     fig.suptitle(f"one-at-a-time sensitivity ({backend})")
-    return [_save(fig, out / f"tornado_{backend}.png")]
-
-
-def _legend(fig, axes) -> None:
-    """One legend for the figure, from the first axes that has labelled artists."""
-    for ax in axes:
-        handles, labels = ax.get_legend_handles_labels()
-        if handles:
-            fig.legend(handles, labels, fontsize=7, loc="outside lower center", ncols=len(handles))
-            return
+    return [save(fig, out / f"tornado_{backend}.png")]
 
 
 def _axis(values: pd.Series) -> tuple[np.ndarray, list[str] | None]:
@@ -157,7 +100,7 @@ def response_curves(
 ) -> list[Path]:
     cases = design.samples_frame()
     keys = design.keys
-    fig, axes = _grid(len(metrics) * len(keys), len(keys))
+    fig, axes = panels(len(metrics) * len(keys), len(keys))
     for i, metric in enumerate(metrics):
         y = metric_matrix(design, results, backend, metric).loc[cases.index]
         for j, key in enumerate(keys):
@@ -173,12 +116,12 @@ def response_curves(
             if labels:
                 ax.set_xticks(range(len(labels)), labels)
             ax.set_xlabel(parameter_label(key), fontsize=8)
-            ax.set_ylabel(_label(metric), fontsize=8)
+            ax.set_ylabel(axis_label(metric), fontsize=8)
             if not np.isfinite(y.to_numpy()).any():
                 ax.text(0.5, 0.5, "no values (NaN)", transform=ax.transAxes, ha="center")
-    _legend(fig, axes)
+    legend(fig, axes)
     fig.suptitle(f"grid response curves ({backend})")
-    return [_save(fig, out / f"response_{backend}.png")]
+    return [save(fig, out / f"response_{backend}.png")]
 
 
 MAX_TICKS = 8  # tick labels per heatmap axis: more would overlap at a readable size
@@ -197,6 +140,32 @@ def _ticks(set_ticks, labels: list[str], rotate: bool = False) -> None:
         set_ticks(positions + 0.5, shown, fontsize=7)
 
 
+MAX_LABELLED_CELLS = 400  # a heat map with more cells shows its colours only
+
+
+def _cell_values(ax, mesh, values: np.ndarray) -> None:
+    """Write each cell's value in it (dark text on the light cells, light on the dark), so
+    that the map reads as a table too; NaN cells stay empty."""
+    rows, cols = values.shape
+    if rows * cols > MAX_LABELLED_CELLS:
+        return
+    size = 7 if rows * cols <= 36 else 6 if rows * cols <= 100 else 5
+    for i in range(rows):
+        for j in range(cols):
+            v = values[i, j]
+            if np.isfinite(v):
+                light = mesh.norm(v) > 0.55  # viridis: light (yellow) at the top
+                ax.text(
+                    j + 0.5,
+                    i + 0.5,
+                    f"{v:.4g}",
+                    ha="center",
+                    va="center",
+                    fontsize=size,
+                    color="black" if light else "white",
+                )
+
+
 def heatmap(
     design: Design, results: pd.DataFrame, backend: str, metrics: list[str], out: Path
 ) -> list[Path]:
@@ -204,7 +173,7 @@ def heatmap(
         return []
     cases = design.samples_frame()
     kx, ky = design.keys[:2]
-    fig, axes = _grid(len(metrics), 3, w=4.4, h=3.6)
+    fig, axes = panels(len(metrics), 3, w=4.4, h=3.6)
     for ax, metric in zip(axes, metrics, strict=False):
         y = metric_matrix(design, results, backend, metric).loc[cases.index]
         x1, lab1 = _axis(cases[kx])
@@ -219,11 +188,12 @@ def heatmap(
             shading="flat",
             cmap="viridis",
         )
+        _cell_values(ax, im, table.to_numpy())
         _ticks(ax.set_xticks, lab1 or [_short(v) for v in table.columns], rotate=True)
         _ticks(ax.set_yticks, lab2 or [_short(v) for v in table.index])
         ax.set_xlabel(parameter_label(kx), fontsize=8)
         ax.set_ylabel(parameter_label(ky), fontsize=8)
-        bar = fig.colorbar(im, ax=ax, label=_label(metric))
+        bar = fig.colorbar(im, ax=ax, label=axis_label(metric))
         bar.formatter.set_useOffset(False)  # 18624.4 m, not "+1.862e4" and 4.4
         bar.update_ticks()
         if not np.isfinite(table.to_numpy()).any():
@@ -233,7 +203,7 @@ def heatmap(
         + (" (mean over the others)" if len(design.keys) > 2 else "")
         + f" ({backend})"
     )
-    return [_save(fig, out / f"heatmap_{backend}.png")]
+    return [save(fig, out / f"heatmap_{backend}.png")]
 
 
 def _bars(
@@ -247,7 +217,7 @@ def _bars(
 ) -> list[Path]:
     if indices.empty:
         return []
-    fig, axes = _grid(len(metrics), 2, w=5.0, h=3.4)
+    fig, axes = panels(len(metrics), 2, w=5.0, h=3.4)
     for ax, metric in zip(axes, metrics, strict=False):
         t = indices[(indices["backend"] == backend) & (indices["metric"] == metric)]
         x = np.arange(len(t))
@@ -263,7 +233,7 @@ def _bars(
                 label=name,
             )
         ax.set_xticks(x, t["parameter"], rotation=30, ha="right", fontsize=7)
-        ax.set_title(_label(metric), fontsize=9)
+        ax.set_title(axis_label(metric), fontsize=9)
         ax.set_ylabel(ylabel(metric), fontsize=8)
         if t[pairs[0][0]].isna().all():
             ax.text(
@@ -274,9 +244,9 @@ def _bars(
                 ha="center",
                 fontsize=8,
             )
-    _legend(fig, axes)
+    legend(fig, axes)
     fig.suptitle(f"{title} ({backend}), 95 % confidence intervals", fontsize=10)
-    return [_save(fig, path)]
+    return [save(fig, path)]
 
 
 def morris_bars(indices: pd.DataFrame, backend: str, metrics: list[str], out: Path) -> list[Path]:
@@ -308,7 +278,7 @@ def spread(
 ) -> list[Path]:
     if len(backends) < 2:
         return []
-    plt = _plt()
+    plt = pyplot()
     keys = design.keys
     ok = results[results["status"] == OK]
     fig, axes = plt.subplots(
@@ -318,7 +288,7 @@ def spread(
         squeeze=False,
         layout="constrained",
     )
-    _no_offset(axes.flat)
+    no_offset(axes.flat)
     for i, metric in enumerate(metrics):
         wide = ok.pivot_table(index="case", columns="backend", values=metric, aggfunc="first")
         wide = wide.reindex(columns=backends)
@@ -326,7 +296,7 @@ def spread(
         for b in backends:
             ax.plot(wide.index, wide[b], ".", ms=4, label=b)
         ax.set_xlabel("case", fontsize=8)
-        ax.set_ylabel(_label(metric), fontsize=8)
+        ax.set_ylabel(axis_label(metric), fontsize=8)
         # a spread needs two values: NaN where only one backend gives this metric
         gap = (wide.max(axis=1) - wide.min(axis=1)).where(wide.notna().sum(axis=1) >= 2)
         if gap.isna().all():
@@ -347,7 +317,7 @@ def spread(
                 axes[i, 1 + j].set_xticks(range(len(labels)), labels)
     axes[0, 0].legend(fontsize=7)
     fig.suptitle("cross-backend spread: each backend per case, and max − min across backends")
-    return [_save(fig, out / "spread.png")]
+    return [save(fig, out / "spread.png")]
 
 
 def all_plots(
@@ -359,11 +329,8 @@ def all_plots(
     out: Path,
     record: Callable[[list[Path]], None] | None = None,
 ) -> list[Path]:
-    """Every figure that fits the design; PNG files under ``out``.
-
-    ``record`` is called with each figure's paths as soon as they are written, so that a
-    failure in a later figure leaves the earlier ones known as the sweep's own.
-    """
+    """Every figure that fits the design; PNG files under ``out``, each passed to
+    ``record`` as soon as it is written (:func:`~.figure.draw_all`)."""
     jobs: list[Callable[[], list[Path]]] = []
     for b in backends:
         if design.method == "oat":
@@ -376,10 +343,4 @@ def all_plots(
         else:
             jobs.append(lambda b=b: sobol_bars(indices, b, metrics, out))
     jobs.append(lambda: spread(design, results, backends, metrics, out))
-    paths: list[Path] = []
-    for job in jobs:
-        written = job()
-        if record is not None and written:
-            record(written)
-        paths += written
-    return paths
+    return draw_all(jobs, record)

@@ -11,7 +11,6 @@ from __future__ import annotations
 import concurrent.futures as cf
 import contextlib
 import math
-import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -22,6 +21,7 @@ from ..errors import CrosscheckError, OutputError
 from ..scenario import Scenario
 from .design import Design
 from .executor import Pool
+from .progress import Progress
 from .store import SweepStore
 from .worker import FAILED, Chunk, run_chunk
 
@@ -89,21 +89,22 @@ def run_sweep(
     pool: Pool,
     *,
     chunk: int | None = None,
-    progress: bool | None = None,
+    progress: bool | Progress | None = None,
     on_part: Callable[[Path], None] | None = None,
     timeout: float | None = None,
     record: bool = True,
 ) -> SweepRun:
     """Run every pending (case, backend) of ``design`` on ``pool``; rows go to ``store``.
 
-    ``progress`` None shows the bar only on a terminal.  ``on_part`` is called with each
+    ``progress``: None shows a bar on a terminal and a line every 10 % or 30 s elsewhere
+    (:class:`~.progress.Progress`), True the bar, False nothing; a caller that runs a study
+    in several calls passes its own :class:`~.progress.Progress`, which this call updates
+    and leaves open.  ``on_part`` is called with each
     part file written (the tests use it to interrupt a sweep).  ``timeout`` is each run's
     time limit in seconds (None: none); a run past it is a failed row.  ``record`` False
     leaves the session out of ``sweep.json`` (a caller that runs a study in several calls
     records one session for them).
     """
-    from tqdm import tqdm
-
     done = store.done()
     total = len(design.cases) * len(backends)
     pending: list[tuple[int, dict[str, Any], tuple[str, ...]]] = []
@@ -120,16 +121,12 @@ def run_sweep(
     before = total - sum(len(b) for _, _, b in pending)
     computed = failed = first_rows = 0
     run_time, startup = 0.0, math.nan
-    bar = tqdm(
-        total=total,
-        initial=before,
-        unit="run",
-        desc="sweep",
-        file=sys.stderr,
-        disable=(not sys.stderr.isatty()) if progress is None else not progress,
-        smoothing=0.1,
-        dynamic_ncols=True,
-    )
+    own = not isinstance(progress, Progress)
+    if own:
+        mode = None if progress is None else "bar" if progress else "off"
+        bar = Progress(total, initial=before, desc="sweep", mode=mode)
+    else:
+        bar = progress
     t0 = last = time.perf_counter()
     futures = [pool.executor.submit(run_chunk, task) for task in tasks]
     try:
@@ -145,11 +142,11 @@ def run_sweep(
             path = store.write_part(rows)
             if not computed:
                 startup, first_rows = time.perf_counter() - t0, len(rows)
+            bad = sum(r["status"] == FAILED for r in rows)
             computed += len(rows)
-            failed += sum(r["status"] == FAILED for r in rows)
+            failed += bad
             run_time += sum(r["wall_time"] for r in rows)
-            bar.update(len(rows))
-            bar.set_postfix(failed=failed, refresh=False)
+            bar.update(len(rows), bad)
             if on_part is not None:
                 on_part(path)
             if time.perf_counter() - last > CONSOLIDATE_EVERY:
@@ -158,11 +155,13 @@ def run_sweep(
     except BaseException:
         for future in futures:
             future.cancel()
-        bar.close()
+        if own:
+            bar.close()
         with contextlib.suppress(OutputError):  # keep the first failure's message
             store.consolidate(design.keys, list(metrics))
         raise
-    bar.close()
+    if own:
+        bar.close()
     store.consolidate(design.keys, list(metrics))
     run = SweepRun(
         total,

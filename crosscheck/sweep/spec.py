@@ -7,12 +7,14 @@
 - a range, ``0.05:0.08:7`` (start:stop:count, both ends included, evenly spaced);
 - a relative band around the scenario's own (nominal) value, ``±10%`` or ``+-10%``;
   ``±10%:5`` gives 5 levels for a grid or one-at-a-time sweep (default 3: low, nominal, high);
-- a distribution, ``normal(0.062,0.002)``, for a Monte Carlo study (:mod:`.distributions`).
+- a distribution, ``normal(0.062,0.002)``, for a Monte Carlo study: recognised here by its
+  form ``NAME(...)``, parsed and checked by the study (:mod:`.montecarlo.distributions`).
 
 For Morris and Sobol a parameter needs bounds: a list gives [min, max], a range
 [start, stop], a band nominal·(1 ∓ fraction).  A Monte Carlo study needs a distribution; a
-band stands for the uniform distribution over nominal·(1 ∓ fraction).  Every mistake is a
-:class:`ScenarioError` with source ``--vary`` (one line, exit status 2 on the command line).
+band stands for the uniform distribution over those bounds (:mod:`.montecarlo.draws`).
+Every mistake is a :class:`ScenarioError` with source ``--vary`` (one line, exit status 2 on
+the command line).
 """
 
 from __future__ import annotations
@@ -25,7 +27,6 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..scenario import Scenario, ScenarioError
-from .distributions import Distribution, is_distribution, parse_distribution, uniform
 from .limits import CASES_VARIABLE, MAX_CASES, too_many
 
 __all__ = ["ParameterSpec", "Parameter", "parse_spec", "parse_specs", "resolve", "nominal_value"]
@@ -33,6 +34,7 @@ __all__ = ["ParameterSpec", "Parameter", "parse_spec", "parse_specs", "resolve",
 SOURCE = "--vary"
 DEFAULT_BAND_LEVELS = 3
 _COUNT = re.compile(r"[0-9]{1,30}")  # ASCII digits only: '²'.isdigit() is True
+_DISTRIBUTION = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*\s*\(")  # NAME(...)
 _BAND = re.compile(
     r"^(?:±|\+-|\+/-)\s*([0-9]*\.?[0-9]+(?:[eE][-+]?[0-9]+)?)\s*%"
     r"(?:\s*:\s*(\S+))?$"
@@ -49,7 +51,6 @@ class ParameterSpec:
     values: tuple[Any, ...] = ()  # list: the values; range: the evenly spaced values
     fraction: float = 0.0  # band: 0.10 for ±10 %
     levels: int = DEFAULT_BAND_LEVELS  # band: levels on a grid / one-at-a-time axis
-    distribution: Distribution | None = None  # distribution: the parsed distribution
 
 
 @dataclass(frozen=True)
@@ -58,8 +59,9 @@ class Parameter:
 
     ``levels`` are the values a grid or one-at-a-time sweep visits; ``bounds`` the
     (low, high) interval Morris and Sobol sample (None when the spec gives a single value or
-    non-numeric values).  ``distribution`` is what a Monte Carlo study draws from: the
-    spec's distribution, or the uniform one over a band's bounds (None otherwise).
+    non-numeric values).  ``distribution`` is what a Monte Carlo study draws from (a
+    :class:`~.montecarlo.distributions.Distribution`), set by the study's design
+    (:func:`~.montecarlo.draws.build_montecarlo`); None in every other design.
     """
 
     key: str
@@ -67,7 +69,7 @@ class Parameter:
     nominal: Any
     levels: tuple[Any, ...]
     bounds: tuple[float, float] | None
-    distribution: Distribution | None = None
+    distribution: Any = None
 
     @property
     def numeric(self) -> bool:
@@ -136,8 +138,8 @@ def parse_spec(text: str) -> ParameterSpec:
         raise _fail(key or text, spec, "expected a scenario key section.key before '='")
     if not spec:
         raise _fail(key, spec, "empty SPEC (a list a,b,c, a range start:stop:count or ±N%)")
-    if is_distribution(spec):
-        return ParameterSpec(key, "distribution", spec, distribution=parse_distribution(key, spec))
+    if _DISTRIBUTION.match(spec):
+        return ParameterSpec(key, "distribution", spec)
     if spec[0] in "±+":
         m = _BAND.match(spec)
         if not m:
@@ -234,7 +236,7 @@ def resolve(spec: ParameterSpec, scenario: Scenario) -> Parameter:
                 spec.text,
                 f"a distribution needs a numeric key, the scenario has {nominal!r}",
             )
-        return Parameter(spec.key, spec, nominal, (), None, spec.distribution)
+        return Parameter(spec.key, spec, nominal, (), None)
     if spec.kind == "band":
         if not _is_number(nominal):
             raise _fail(
@@ -252,7 +254,7 @@ def resolve(spec: ParameterSpec, scenario: Scenario) -> Parameter:
         levels = tuple(_tidy(nominal * (1 + f * (2 * i / (n - 1) - 1))) for i in range(n))
         _distinct(spec, levels)
         lo, hi = sorted((_tidy(nominal * (1 - f)), _tidy(nominal * (1 + f))))
-        return Parameter(spec.key, spec, nominal, levels, (lo, hi), uniform(lo, hi))
+        return Parameter(spec.key, spec, nominal, levels, (lo, hi))
     values = spec.values
     for v in values:
         # one column per parameter: every level must be of the nominal value's kind

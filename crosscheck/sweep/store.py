@@ -10,10 +10,11 @@ Layout of a sweep directory::
                           hidden temporary file and renamed into place, so a killed sweep
                           leaves only whole parts; each carries the sweep's digest
     DIR/results.parquet   the parts consolidated: one row per (case, backend), sorted
+    DIR/results.csv       the same table as text, for a spreadsheet or a script
     DIR/summary.html, DIR/indices.csv, DIR/plots/*.png
                           the summary (:mod:`.summary`)
     DIR/statistics.csv, DIR/agreement.csv, DIR/correlations.csv, DIR/convergence.csv
-                          a Monte Carlo study's statistics (:mod:`.mcstats`)
+                          a Monte Carlo study's statistics (:mod:`.montecarlo.statistics`)
 
 ``--resume`` reads the parts, skips every (case, backend) pair already there (failed ones
 too: a failure is a result) and refuses a directory that holds a different sweep.
@@ -54,6 +55,7 @@ RESULT_TAIL = ("status", "error", "warnings", "wall_time", "worker")
 OUTPUT_FILES = (
     "design.parquet",
     "results.parquet",
+    "results.csv",
     "summary.html",
     "indices.csv",
     "statistics.csv",
@@ -143,6 +145,7 @@ class SweepStore:
         self.plots = self.dir / "plots"
         self.manifest_path = self.dir / "sweep.json"
         self.results_path = self.dir / "results.parquet"
+        self.csv_path = self.dir / "results.csv"
         self.design_path = self.dir / "design.parquet"
         self.digest: str | None = None  # of the sweep opened, which its parts carry
         self._seq = 0
@@ -376,5 +379,9 @@ class SweepStore:
                 data[column] = pd.Series(dtype=float if column in metrics else object)
         data = data[order + [c for c in data.columns if c not in order]]
         _atomic_parquet(data, self.results_path)
-        self.record_files([self.results_path])
+        try:
+            atomic_write_text(self.csv_path, data.to_csv(index=False))
+        except OSError as exc:
+            raise SweepWriteError(self.csv_path, exc) from None
+        self.record_files([self.results_path, self.csv_path])
         return data

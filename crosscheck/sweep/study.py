@@ -13,13 +13,13 @@ from pathlib import Path
 
 import pandas as pd
 
-from ..backends import REGISTRY
 from ..scenario import Scenario, ScenarioError
-from .design import Design, build_design
+from .design import Design, build_design, check_domain
 from .executor import Pool
 from .indices import index_warnings, indices_table
-from .outputs import METRICS, NEEDS_DESIGN, default_metrics
+from .outputs import default_metrics
 from .runner import SweepRun, run_sweep
+from .session import check_names, identity
 from .spec import parse_specs, resolve
 from .store import SweepStore
 from .summary import write_report
@@ -37,35 +37,6 @@ class Study:
     warnings: list[str]  # indices that cannot be trusted as they stand
 
 
-def check_names(
-    backends: Sequence[str], metrics: Sequence[str], scenario: Scenario | None = None
-) -> None:
-    """Unknown backend or metric names are one-line errors, and so is a metric of the design
-    point for a ``scenario`` without a [design] table."""
-    for b in backends:
-        if b not in REGISTRY:
-            raise ScenarioError(
-                "--backends", "backend", b, f"unknown backend (known: {', '.join(REGISTRY)})"
-            )
-    for m in metrics:
-        if m not in METRICS:
-            raise ScenarioError(
-                "--metrics", "metric", m, f"unknown metric (known: {', '.join(METRICS)})"
-            )
-    for m in metrics:
-        if scenario is not None and scenario.design is None and m in NEEDS_DESIGN:
-            raise ScenarioError(
-                "--metrics",
-                "metric",
-                m,
-                f"{scenario.source} has no [design] table (altitude, speed) to give it",
-            )
-    if not backends or not metrics:
-        raise ScenarioError(
-            "--backends", "backends", ",".join(backends), "give at least one backend and one metric"
-        )
-
-
 def make_design(
     scenario: Scenario,
     vary: Sequence[str],
@@ -74,20 +45,24 @@ def make_design(
     seed: int = 1,
     **montecarlo,
 ) -> Design:
-    """Parse the ``--vary`` texts against ``scenario`` and build the design
-    (``montecarlo``: ``sampling`` and ``block`` of a Monte Carlo design)."""
+    """Parse the ``--vary`` texts against ``scenario`` and build the design: the one place
+    that chooses the builder (``montecarlo``: ``sampling`` and ``block`` of a Monte Carlo
+    design, :mod:`.montecarlo.draws`).  Every value a case would take is checked against the
+    scenario's domain before anything runs (:func:`~.design.check_domain`)."""
     parameters = [resolve(spec, scenario) for spec in parse_specs(vary)]
-    design = build_design(method, parameters, samples, seed, **montecarlo)
     if method == "montecarlo":
-        from .draws import check_draws
+        from .montecarlo.draws import build_montecarlo, check_draws
 
+        design = build_montecarlo(parameters, samples, seed, **montecarlo)
         check_draws(design, scenario)
+        return design
+    if montecarlo:
+        raise ScenarioError(
+            "--sampling", "option", ", ".join(montecarlo), "only for --method montecarlo"
+        )
+    design = build_design(method, parameters, samples, seed)
+    check_domain(design, scenario, "choose levels inside the key's range")
     return design
-
-
-def identity(scenario: Scenario, design: Design, metrics: Sequence[str]) -> dict:
-    """What ``--resume`` requires to be unchanged: the scenario, the design, the metrics."""
-    return {"scenario": scenario.digest(), "metrics": list(metrics), **design.identity()}
 
 
 def run_study(

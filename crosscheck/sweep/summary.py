@@ -4,8 +4,7 @@ figures, failures), plus ``DIR/indices.csv``.  Reads only the sweep's own tables
 from __future__ import annotations
 
 import html
-import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -16,13 +15,21 @@ from ..trajectory import atomic_write_text
 from .design import Design
 from .indices import index_warnings, indices_table
 from .outputs import METRICS, STEADY_FRACTION
+from .page import (
+    figures_html,
+    metric_note,
+    outputs_table,
+    results_html,
+    runs_table,
+    sessions_table,
+    table,
+    unit_text,
+    write_page,
+)
 from .plots import all_plots
-from .units import parameter_unit
-from .worker import FAILED, NOT_APPLICABLE
 
-__all__ = ["failure_counts", "runs_table", "sessions_table", "page", "write_report"]
+__all__ = ["write_report"]
 
-MAX_FAILURES_SHOWN = 50
 _INDEX_TITLES = {
     "oat": "one at a time: each metric, in its unit, at each parameter's lowest and highest level",
     "morris": "Morris elementary effects: μ, μ* and σ in each metric's unit per full "
@@ -30,102 +37,6 @@ _INDEX_TITLES = {
     "sobol": "Sobol first-order S1 and total-order ST: dimensionless fractions of each "
     "metric's variance, in [0, 1] (95 % intervals)",
 }
-
-
-def failure_counts(results: pd.DataFrame) -> dict[str, tuple[int, int, int]]:
-    """backend → (runs, failed runs, runs not applicable)."""
-    out = {}
-    for backend, rows in results.groupby("backend", sort=True):
-        out[str(backend)] = (
-            len(rows),
-            int((rows["status"] == FAILED).sum()),
-            int((rows["status"] == NOT_APPLICABLE).sum()),
-        )
-    return out
-
-
-def runs_table(results: pd.DataFrame) -> str:
-    """Per backend: runs, failed, not applicable, ok."""
-    return _table(
-        pd.DataFrame(
-            [
-                {"backend": b, "runs": n, "failed": f, "not applicable": na, "ok": n - f - na}
-                for b, (n, f, na) in failure_counts(results).items()
-            ]
-        )
-    )
-
-
-def sessions_table(sessions: list[dict[str, Any]]) -> str:
-    """One row per session of a sweep: executor, counts, times and throughput."""
-    return _table(
-        pd.DataFrame(
-            [
-                {
-                    "session": i + 1,
-                    "executor": s.get("executor"),
-                    "workers": s.get("workers"),
-                    "runs computed": s.get("runs_computed"),
-                    "failed": s.get("failed"),
-                    "elapsed (s)": s.get("elapsed"),
-                    "start-up (s)": s.get("startup"),
-                    "runs/s": s.get("runs_per_second"),
-                    "runs/s after start-up": s.get("steady_runs_per_second"),
-                    "mean run wall time (s)": (s["run_time"] / s["runs_computed"])
-                    if s.get("runs_computed")
-                    else float("nan"),
-                }
-                for i, s in enumerate(sessions)
-            ]
-        )
-    )
-
-
-def page(title: str, parts: list[str]) -> str:
-    """A whole HTML page in the sweep's style."""
-    return (
-        f"<!doctype html><html><head><meta charset='utf-8'><title>{html.escape(title)}"
-        f"</title><style>{_STYLE}</style></head><body>{''.join(parts)}</body></html>\n"
-    )
-
-
-def _fmt(value: Any) -> str:
-    if isinstance(value, float):
-        return "–" if math.isnan(value) else f"{value:.6g}"
-    return html.escape(str(value))
-
-
-def _is_text(column: pd.Series) -> bool:
-    """A column of words (names, specs, errors), not of numbers: shown left-aligned."""
-    values = [v for v in column if not (isinstance(v, float) and math.isnan(v))]
-    return bool(values) and not all(
-        isinstance(v, int | float) and not isinstance(v, bool) for v in values
-    )
-
-
-def _table(frame: pd.DataFrame) -> str:
-    if frame.empty:
-        return "<p><em>none</em></p>"
-    text = [_is_text(frame[c]) for c in frame.columns]
-    cls = ['class="text"' if t else 'class="num"' for t in text]
-    head = "".join(
-        f"<th {k}>{html.escape(str(c))}</th>" for c, k in zip(frame.columns, cls, strict=True)
-    )
-    body = "".join(
-        "<tr>" + "".join(f"<td {k}>{_fmt(v)}</td>" for v, k in zip(row, cls, strict=True)) + "</tr>"
-        for row in frame.itertuples(index=False)
-    )
-    return f"<table><tr>{head}</tr>{body}</table>"
-
-
-_STYLE = """
-body { font-family: sans-serif; margin: 2em; max-width: 1300px; }
-table { border-collapse: collapse; font-size: 0.85em; margin: 0.5em 0 1.5em; }
-td, th { border: 1px solid #ccc; padding: 2px 6px; }
-.num { text-align: right; } .text { text-align: left; }
-th { background: #eee; } img { max-width: 100%; border: 1px solid #ddd; margin: 0.5em 0; }
-.bad { color: #a00; }
-"""
 
 
 def _meaning(metric: str, scenario: Scenario) -> str:
@@ -168,19 +79,18 @@ def write_report(
     )
     parts = [
         f"<h1>Sweep of {html.escape(scenario_name)}: {design.method}</h1>",
-        f"<p>{len(design.cases)} cases (case 0 is the nominal point) × {len(backends)} "
+        f"<p>{len(design.cases)} cases ({html.escape(design.count_text())}: case 0 is the "
+        f"nominal point) × {len(backends)} "
         f"backend(s): {html.escape(', '.join(backends))}; "
         + (f"{design.samples} base samples, seed {design.seed}. " if design.samples else "")
         + "</p>",
         "<h2>Parameters</h2>",
-        _table(
+        table(
             pd.DataFrame(
                 [
                     {
                         "key": p.key,
-                        "unit": {None: "", "1": "–"}.get(
-                            parameter_unit(p.key), parameter_unit(p.key)
-                        ),
+                        "unit": unit_text(p.key),
                         "spec": p.spec.text,
                         "nominal": p.nominal,
                         "levels": len(p.levels),
@@ -198,16 +108,10 @@ def write_report(
     if sessions:
         parts.append(sessions_table(sessions))
     parts.append("<h2>Metrics</h2>")
-    parts.append(
-        _table(
-            pd.DataFrame(
-                [
-                    {"metric": m, "meaning": _meaning(m, scenario), "unit": METRICS[m].unit}
-                    for m in metrics
-                ]
-            )
-        )
-    )
+    parts.append(outputs_table(metrics, lambda m: _meaning(m, scenario)))
+    note = metric_note(metrics, scenario)
+    if note:
+        parts.append(f'<p class="note">{html.escape(note)}</p>')
     parts.append(
         f"<p>t_steady: first time after deployment from which |dv_b/dt| stays below "
         f"{STEADY_FRACTION:g}·g; descent_range: x_b at the stop minus x_b at "
@@ -225,28 +129,7 @@ def write_report(
                 + "".join(f"<li>{html.escape(w)}</li>" for w in warnings)
                 + "</ul></div>"
             )
-        parts.append(_table(indices))
-    for fig in figures:
-        rel = fig.relative_to(directory).as_posix()
-        parts.append(f'<h3>{html.escape(fig.stem)}</h3><img src="{html.escape(rel)}">')
+        parts.append(table(indices))
+    parts += figures_html(directory, figures, note)
+    parts += results_html(results, design.keys, metrics)
     return write_page(directory, f"sweep {scenario_name}", parts, results, design.keys, record)
-
-
-def write_page(
-    directory: Path,
-    title: str,
-    parts: list[str],
-    results: pd.DataFrame,
-    keys: Sequence[str],
-    record: Callable[[list[Path]], None],
-) -> Path:
-    """``parts`` and the failures (case, backend, the varied keys, the error) as
-    ``directory/summary.html``, written atomically and passed to ``record``."""
-    failed = results[results["status"] == FAILED]
-    parts.append(f'<h2 class="{"bad" if len(failed) else ""}">Failures: {len(failed)}</h2>')
-    if len(failed):
-        parts.append(_table(failed[["case", "backend", *keys, "error"]].head(MAX_FAILURES_SHOWN)))
-    path = directory / "summary.html"
-    atomic_write_text(path, page(title, parts))
-    record([path])
-    return path

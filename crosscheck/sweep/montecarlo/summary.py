@@ -13,14 +13,23 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..scenario import Scenario
-from .mcstats import BOOTSTRAP_MIN_TAIL, CONF_LEVEL
-from .outputs import METRICS
-from .summary import _table, runs_table, sessions_table, write_page
-from .units import parameter_unit
-from .worker import FAILED, NOT_APPLICABLE
+from ...scenario import Scenario
+from ..outputs import METRICS
+from ..page import (
+    figures_html,
+    metric_note,
+    outputs_table,
+    results_html,
+    runs_table,
+    sessions_table,
+    table,
+    unit_text,
+    write_page,
+)
+from ..worker import FAILED, NOT_APPLICABLE
+from .statistics import BOOTSTRAP_MIN_TAIL, CONF_LEVEL, estimable_from
 
-__all__ = ["study_warnings", "write_montecarlo_report", "needed_cases"]
+__all__ = ["study_warnings", "write_montecarlo_report", "needed_cases", "interval_text"]
 
 
 def needed_cases(percentile: float, conf: float = CONF_LEVEL) -> tuple[int, int]:
@@ -36,6 +45,18 @@ def _num(value: float) -> str:
     if value is None or (isinstance(value, float) and math.isnan(value)):
         return "–"
     return f"{value:.6g}"
+
+
+def interval_text(row, number: Callable[[float], str] | None = None) -> str:
+    """``estimate [lower, upper]`` of one statistics row; for a percentile not estimable at
+    its n, that and the n it needs."""
+    number = number or _num
+    estimate = row["estimate"]
+    if isinstance(estimate, float) and math.isnan(estimate) and row["n"] >= 2:
+        q = row["percentile"]
+        if row["method"] == "order" and isinstance(q, float) and not math.isnan(q):
+            return f"not estimable at n = {int(row['n'])} (needs n ≥ {estimable_from(q / 100)})"
+    return f"{number(estimate)} [{number(row['lower'])}, {number(row['upper'])}]"
 
 
 def study_warnings(study, backends: Sequence[str]) -> list[str]:
@@ -63,7 +84,14 @@ def study_warnings(study, backends: Sequence[str]) -> list[str]:
         n = ", ".join(sorted({str(int(v)) for v in group["n"]}))
         names = ", ".join(group["output"])
         if group["method"].iloc[0] == "order":
-            open_up = group[~np.isfinite(group["upper"].to_numpy(dtype=float))]
+            unknown = group[group["estimate"].isna()]
+            if len(unknown):
+                out.append(
+                    f"{b}: {statistic} of {', '.join(unknown['output'])}: not estimable at "
+                    f"n = {n} (it needs n ≥ {estimable_from(q)}: below that its "
+                    f"{CONF_LEVEL:.0%} interval cannot hold the sample's estimate)"
+                )
+            open_up = group[np.isposinf(group["upper"].to_numpy(dtype=float))]
             if len(open_up):
                 need = needed_cases(100.0 * q)[1]
                 out.append(
@@ -90,11 +118,10 @@ def _parameters(design) -> pd.DataFrame:
     rows = []
     for p in design.parameters:
         x = draws[p.key].to_numpy(dtype=float)
-        unit = parameter_unit(p.key)
         rows.append(
             {
                 "key": p.key,
-                "unit": {None: "", "1": "–"}.get(unit, unit),
+                "unit": unit_text(p.key),
                 "spec": p.spec.text,
                 "distribution": p.distribution.text,
                 "nominal": p.nominal,
@@ -119,7 +146,7 @@ def _statistics(stats: pd.DataFrame, output: str) -> pd.DataFrame:
         if first["not_applicable"] and not first["n"]:
             row["note"] = "not applicable"
         for _, r in group.iterrows():
-            row[r["statistic"]] = f"{_num(r['estimate'])} [{_num(r['lower'])}, {_num(r['upper'])}]"
+            row[r["statistic"]] = interval_text(r)
         rows.append(row)
     return pd.DataFrame(rows)
 
@@ -128,10 +155,10 @@ def _correlations(corr: pd.DataFrame, backend: str) -> pd.DataFrame:
     mine = corr[corr["backend"] == backend]
     if mine.empty or mine["spearman"].isna().all():
         return pd.DataFrame()
-    table = mine.pivot_table(
+    wide = mine.pivot_table(
         index="output", columns="parameter", values="spearman", aggfunc="first", sort=False
     )
-    return table.reset_index()
+    return wide.reset_index()
 
 
 def write_montecarlo_report(
@@ -146,7 +173,7 @@ def write_montecarlo_report(
 ) -> Path:
     """Draw the figures and write ``summary.html``; returns its path.  Each file is written
     atomically and passed to ``record`` as soon as it is written."""
-    from .mcplots import montecarlo_plots
+    from .plots import montecarlo_plots
 
     directory = Path(directory)
     record = record or (lambda paths: None)
@@ -168,7 +195,8 @@ def write_montecarlo_report(
         "values): shown for reference, not a draw.  Intervals: "
         + (
             f"{CONF_LEVEL:.0%}, distribution-free from order statistics for the "
-            "percentiles, Student's t for the mean, asymptotic for the standard deviation"
+            "percentiles, Student's t for the mean, chi-square for the standard deviation "
+            "(exact for normal values)"
             if method != "bootstrap"
             else f"{CONF_LEVEL:.0%} bootstrap percentile intervals"
         )
@@ -196,21 +224,15 @@ def write_montecarlo_report(
             + "".join(f"<li>{html.escape(w)}</li>" for w in study.warnings)
             + "</ul></div>"
         )
-    parts += ["<h2>Parameters</h2>", _table(_parameters(design))]
+    parts += ["<h2>Parameters</h2>", table(_parameters(design))]
     parts += ["<h2>Runs</h2>", runs_table(study.results[study.results["case"] >= 1])]
     if sessions:
         parts.append(sessions_table(sessions))
     parts.append("<h2>Outputs</h2>")
-    parts.append(
-        _table(
-            pd.DataFrame(
-                [
-                    {"output": m, "meaning": METRICS[m].label, "unit": METRICS[m].unit}
-                    for m in metrics
-                ]
-            )
-        )
-    )
+    parts.append(outputs_table(metrics))
+    note = metric_note(metrics, scenario)
+    if note:
+        parts.append(f'<p class="note">{html.escape(note)}</p>')
     parts.append(
         "<h2>Statistics</h2><p>Each cell: the estimate [lower, upper] of its "
         f"{CONF_LEVEL:.0%} interval; p99.865 is the 99.865th percentile (the 3σ load).  "
@@ -218,7 +240,7 @@ def write_montecarlo_report(
     )
     for m in metrics:
         parts.append(f"<h3>{html.escape(m)} ({html.escape(METRICS[m].unit)})</h3>")
-        parts.append(_table(_statistics(study.statistics, m)))
+        parts.append(table(_statistics(study.statistics, m)))
     if not study.agreement.empty:
         parts.append(
             "<h2>Agreement of the backends</h2><p>The same draws through each backend: "
@@ -226,27 +248,25 @@ def write_montecarlo_report(
             "(their difference is below the estimate's own uncertainty at this number of "
             "cases).</p>"
         )
-        table = study.agreement.copy()
-        parts.append(_table(table))
+        parts.append(table(study.agreement))
     parts.append("<h2>Rank correlations (Spearman) of each output with each input</h2>")
     for b in backends:
-        table = _correlations(study.correlations, b)
-        if not table.empty:
-            parts += [f"<h3>{html.escape(b)}</h3>", _table(table)]
-    for fig in figures:
-        rel = fig.relative_to(directory).as_posix()
-        parts.append(f'<h3>{html.escape(fig.stem)}</h3><img src="{html.escape(rel)}">')
+        wide = _correlations(study.correlations, b)
+        if not wide.empty:
+            parts += [f"<h3>{html.escape(b)}</h3>", table(wide)]
+    parts += figures_html(directory, figures, note)
     res = study.results
     na = res[res["status"] == NOT_APPLICABLE]
     if len(na):
         parts.append("<h2>Not applicable</h2>")
         parts.append(
-            _table(
+            table(
                 na.groupby("backend", sort=True)
                 .agg(runs=("case", "size"), reason=("error", "first"))
                 .reset_index()
             )
         )
+    parts += results_html(res, design.keys, metrics)
     return write_page(
         directory, f"Monte Carlo {scenario.meta.name}", parts, res, design.keys, record
     )

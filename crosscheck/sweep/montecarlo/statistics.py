@@ -4,10 +4,19 @@ Per backend and output, over the drawn cases whose run is ``ok`` and whose value
 (case 0, the nominal point, is not a draw and is left out):
 
 - the mean, with Student's t interval x̄ ± t·s/√n (the central limit theorem);
-- the standard deviation s (n − 1 in the denominator), with the asymptotic, distribution-free
-  interval of s²: s² ± z·√((m₄ − s⁴(n − 3)/(n − 1))/n), m₄ the fourth central moment;
+- the standard deviation s (n − 1 in the denominator), with the chi-square interval
+  [s·√((n − 1)/χ²₀.₉₇₅), s·√((n − 1)/χ²₀.₀₂₅)] on n − 1 degrees of freedom: exact at every n
+  for normal values (the asymptotic interval of s², s² ± z·√(var s²), covers only about 85 %
+  at n = 10 and 90 % at n = 20); for values far from normal (a heavy tail) it is too narrow,
+  and ``--interval bootstrap`` resamples instead;
 - the percentiles :data:`PERCENTILES` (the 50th, 90th, 99th and 99.865th: the "3σ" load),
   estimated as numpy's default sample quantile (linear between order statistics).
+
+An interval always holds its estimate.  Where the distribution-free interval of a percentile
+cannot (a sample so small that its lower bound is the largest value while the estimate is
+interpolated below it: the 99.865th percentile at n ≤ 18, the 99th at n = 2), the percentile
+is not estimable at that n: estimate and bounds NaN, and :func:`estimable_from` gives the n
+it needs.  A bootstrap interval that falls on one side of its estimate is widened to it.
 
 The percentiles' intervals are, by default (``order``), distribution-free: [X₍ₗ₎, X₍ᵤ₎], the
 l-th and u-th smallest values, with l and u from the binomial distribution of the number of
@@ -44,9 +53,9 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from ..scenario import Scenario, ScenarioError
-from .outputs import METRICS, available
-from .status import NOT_APPLICABLE, OK
+from ...scenario import Scenario, ScenarioError
+from ..outputs import METRICS, available
+from ..status import NOT_APPLICABLE, OK
 
 __all__ = [
     "CONF_LEVEL",
@@ -60,6 +69,8 @@ __all__ = [
     "Until",
     "parse_until",
     "order_ranks",
+    "estimable",
+    "estimable_from",
     "describe",
     "sample_values",
     "statistics_table",
@@ -67,6 +78,7 @@ __all__ = [
     "correlation_table",
     "convergence_table",
     "stopping_point",
+    "progress_note",
 ]
 
 CONF_LEVEL = 0.95
@@ -109,14 +121,58 @@ def order_ranks(n: int, q: float, conf: float = CONF_LEVEL) -> tuple[int, int, f
     return low + 1, up + 1, coverage
 
 
+def _position(n: int, q: float) -> float:
+    """The 0-based position (n − 1)·q of numpy's default (linear) sample quantile."""
+    return (n - 1) * q
+
+
+def estimable(n: int, q: float, conf: float = CONF_LEVEL) -> bool:
+    """Whether the distribution-free interval of the q-quantile of n values holds the sample
+    quantile (numpy's linear one) for every sample: its lower rank l at most ⌊h⌋ + 1 and its
+    upper rank u at least ⌈h⌉ + 1, h = (n − 1)·q."""
+    if n < 2:
+        return False
+    lo_rank, hi_rank, _ = order_ranks(n, q, conf)
+    h = _position(n, q)
+    return lo_rank <= math.floor(h) + 1 and hi_rank >= math.ceil(h) + 1
+
+
+@functools.lru_cache(maxsize=256)
+def estimable_from(q: float, conf: float = CONF_LEVEL) -> int:
+    """The smallest n from which the q-quantile is :func:`estimable` at every larger n.
+
+    l ≤ ⌊h⌋ + 1 holds iff F(⌊h⌋ + 1) > α/2 and u ≥ ⌈h⌉ + 1 iff F(⌈h⌉ − 1) < 1 − α/2, F the
+    Bin(n, q) CDF; both hold once z²·n·q(1 − q) is well above 1 (the ranks' spread exceeds
+    one place), so n is searched up to 20/(q(1 − q)), vectorised."""
+    from scipy.stats import binom
+
+    a = (1.0 - conf) / 2.0
+    n = np.arange(2, int(20.0 / (q * (1.0 - q))) + 20)
+    h = (n - 1) * q
+    low_ok = binom.cdf(np.floor(h) + 1, n, q) > a
+    up_ok = binom.cdf(np.ceil(h) - 1, n, q) < 1.0 - a
+    bad = n[~(low_ok & up_ok)]
+    return int(bad.max()) + 1 if bad.size else 2
+
+
 def _quantile_interval(x: np.ndarray, q: float, conf: float) -> tuple[float, float, float]:
-    """(estimate, lower, upper) of the q-quantile of the sorted values ``x``."""
+    """(estimate, lower, upper) of the q-quantile of the sorted values ``x``; NaN where it is
+    not :func:`estimable` at this n (the interval would exclude its own estimate)."""
     n = len(x)
+    if not estimable(n, q, conf):
+        return math.nan, math.nan, math.nan
     est = float(np.quantile(x, q))
     lo_rank, hi_rank, _ = order_ranks(n, q, conf)
     lower = float(x[lo_rank - 1]) if lo_rank >= 1 else -math.inf
     upper = float(x[hi_rank - 1]) if hi_rank <= n else math.inf
     return est, lower, upper
+
+
+def _holding(estimate: float, lower: float, upper: float) -> tuple[float, float]:
+    """(lower, upper) widened, where needed, to hold ``estimate`` (NaN bounds stay NaN)."""
+    if math.isnan(lower) or math.isnan(upper) or math.isnan(estimate):
+        return lower, upper
+    return min(lower, estimate), max(upper, estimate)
 
 
 def _bootstrap(
@@ -160,24 +216,30 @@ def describe(
             _row(s, p, math.nan, math.nan, math.nan, "–") for s, p in zip(names, pct, strict=True)
         ]
     mean, sd = float(x.mean()), float(x.std(ddof=1))
-    z = float(stats.norm.ppf(0.5 + conf / 2))
     if interval == "bootstrap":
         boot = _bootstrap(x, percentiles, conf, rng or np.random.default_rng(0))
         rows = [
-            _row("mean", math.nan, mean, *boot["mean"], "bootstrap"),
-            _row("sd", math.nan, sd, *boot["sd"], "bootstrap"),
+            _row("mean", math.nan, mean, *_holding(mean, *boot["mean"]), "bootstrap"),
+            _row("sd", math.nan, sd, *_holding(sd, *boot["sd"]), "bootstrap"),
         ]
         for p in percentiles:
             est = float(np.quantile(x, p / 100.0))
-            rows.append(_row(stat_name(p), p, est, *boot[stat_name(p)], "bootstrap"))
+            bounds = _holding(est, *boot[stat_name(p)])
+            rows.append(_row(stat_name(p), p, est, *bounds, "bootstrap"))
         return rows
     half = float(stats.t.ppf(0.5 + conf / 2, n - 1)) * sd / math.sqrt(n)
-    m4 = float(np.mean((x - mean) ** 4))
-    var_s2 = max(0.0, (m4 - sd**4 * (n - 3) / (n - 1)) / n)
-    s2_lo, s2_hi = sd**2 - z * math.sqrt(var_s2), sd**2 + z * math.sqrt(var_s2)
+    a = (1.0 - conf) / 2.0
+    chi_hi, chi_lo = (float(stats.chi2.ppf(p, n - 1)) for p in (1.0 - a, a))
     rows = [
         _row("mean", math.nan, mean, mean - half, mean + half, "t"),
-        _row("sd", math.nan, sd, math.sqrt(max(0.0, s2_lo)), math.sqrt(s2_hi), "asymptotic"),
+        _row(
+            "sd",
+            math.nan,
+            sd,
+            sd * math.sqrt((n - 1) / chi_hi),
+            sd * math.sqrt((n - 1) / chi_lo),
+            "chi-square",
+        ),
     ]
     for p in percentiles:
         rows.append(_row(stat_name(p), p, *_quantile_interval(x, p / 100.0, conf), "order"))
@@ -254,7 +316,7 @@ def agreement_table(statistics: pd.DataFrame) -> pd.DataFrame:
     (max − min) and whether every backend's estimate lies inside every other's interval
     (``agree``), i.e. the backends are indistinguishable at this number of cases."""
     rows = []
-    given = statistics[statistics["n"] >= 2]
+    given = statistics[(statistics["n"] >= 2) & statistics["estimate"].notna()]
     for (output, statistic), group in given.groupby(["output", "statistic"], sort=False):
         if group["backend"].nunique() < 2:
             continue
@@ -409,6 +471,21 @@ def parse_until(text: str, scenario: Scenario) -> Until:
     return Until(output, percentile, half / 100.0 if relative else half, relative, text)
 
 
+def _interval_at(
+    values: np.ndarray, n: int, until: Until, interval: str, seed: int, backend: str
+) -> tuple[float, float, float] | None:
+    """(estimate, lower, upper) of the stopping percentile over the first ``n`` cases of one
+    backend's ``values``; None for fewer than two finite values."""
+    head = values[:n]
+    head = head[np.isfinite(head)]
+    if len(head) < 2:
+        return None
+    if interval == "order":
+        return _quantile_interval(np.sort(head), until.percentile / 100.0, CONF_LEVEL)
+    row = describe(head, [until.percentile], interval, rng=_rng(seed, backend, until.output, n))
+    return row[-1]["estimate"], row[-1]["lower"], row[-1]["upper"]
+
+
 def stopping_point(
     results: pd.DataFrame,
     backends: Sequence[str],
@@ -422,27 +499,16 @@ def stopping_point(
     criterion holds for every backend that gives the output over the first n cases; with the
     backends' (estimate, lower, upper, achieved) there.  None when it holds nowhere."""
     step = CHECK_EVERY[interval]
-    series = {b: sample_values(results, b, until.output).to_numpy() for b in backends}
-    series = {b: v for b, v in series.items() if np.isfinite(v).any()}
+    series = _series(results, backends, until)
     if not series:
         return None
-    q = until.percentile / 100.0
     for n in range(step * (after // step + 1), upto + 1, step):
         found: dict[str, dict[str, float]] = {}
         for b, values in series.items():
-            head = values[:n]
-            head = head[np.isfinite(head)]
-            if len(head) < 2:
+            got = _interval_at(values, n, until, interval, seed, b)
+            if got is None or not until.met(*got):
                 break
-            if interval == "order":
-                est, lo, hi = _quantile_interval(np.sort(head), q, CONF_LEVEL)
-            else:
-                row = describe(
-                    head, [until.percentile], interval, rng=_rng(seed, b, until.output, n)
-                )[-1]
-                est, lo, hi = row["estimate"], row["lower"], row["upper"]
-            if not until.met(est, lo, hi):
-                break
+            est, lo, hi = got
             found[b] = {
                 "estimate": est,
                 "lower": lo,
@@ -452,3 +518,38 @@ def stopping_point(
         else:
             return n, found
     return None
+
+
+def _series(results: pd.DataFrame, backends: Sequence[str], until: Until) -> dict:
+    series = {b: sample_values(results, b, until.output).to_numpy() for b in backends}
+    return {b: v for b, v in series.items() if np.isfinite(v).any()}
+
+
+def progress_note(
+    results: pd.DataFrame,
+    backends: Sequence[str],
+    until: Until,
+    interval: str,
+    seed: int,
+    n: int,
+    ceiling: int,
+) -> str:
+    """The stopping percentile's current half-width over the first ``n`` cases against its
+    target (the widest backend's), for a study's progress: ``p99.865 of opening_load:
+    half-width 4.1 % (target 2 %) at 400 cases of at most 100000``."""
+    widths = []
+    for b, values in _series(results, backends, until).items():
+        got = _interval_at(values, n, until, interval, seed, b)
+        if got is not None:
+            widths.append(until.achieved(*got))
+    known = [w for w in widths if math.isfinite(w)]
+    unit = "%" if until.relative else f" {METRICS[until.output].unit}"
+    scale = 100.0 if until.relative else 1.0
+    if known and len(known) == len(widths):
+        now = f"half-width {max(known) * scale:.3g}{unit}"
+    else:
+        now = "half-width not bounded yet"
+    return (
+        f"{stat_name(until.percentile)} of {until.output}: {now} (target "
+        f"{until.half_width * scale:g}{unit}) at {max(n, 0)} cases of at most {ceiling}"
+    )

@@ -33,9 +33,9 @@ from typing import Any
 
 import numpy as np
 
-from ..scenario import ScenarioError
+from ...scenario import ScenarioError
 
-__all__ = ["DISTRIBUTIONS", "Distribution", "is_distribution", "parse_distribution", "uniform"]
+__all__ = ["DISTRIBUTIONS", "Distribution", "parse_distribution", "uniform"]
 
 SOURCE = "--vary"
 #: name → the names of its parameters, in the order they are written
@@ -48,12 +48,6 @@ DISTRIBUTIONS: dict[str, tuple[str, ...]] = {
 }
 _OPTIONAL_LAST = {"truncnormal"}  # hi may be left out: no upper limit
 _CALL = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)\s*\((.*)\)$", re.DOTALL)
-_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*\s*\(")
-
-
-def is_distribution(spec: str) -> bool:
-    """Whether a ``--vary`` SPEC is written as a distribution, ``NAME(...)``."""
-    return bool(_NAME.match(spec.strip()))
 
 
 @dataclass(frozen=True)

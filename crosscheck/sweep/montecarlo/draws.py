@@ -38,9 +38,10 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..scenario import Scenario, ScenarioError
-from .design import DEFAULT_SAMPLES, Design, _check_size, _frame
-from .spec import SOURCE, Parameter
+from ...scenario import Scenario, ScenarioError
+from ..design import DEFAULT_SAMPLES, Design, cases_frame, check_domain, check_seed, check_size
+from ..spec import SOURCE, Parameter
+from .distributions import parse_distribution, uniform
 
 __all__ = [
     "SAMPLINGS",
@@ -147,9 +148,7 @@ def uniforms(
     return np.clip(u[:n], _TINY, 1.0 - _TINY)
 
 
-def _check_options(
-    parameters: Sequence[Parameter], samples: int, sampling: str, block: int | None
-) -> None:
+def _check_options(samples: int, sampling: str, block: int | None) -> None:
     if sampling not in SAMPLINGS:
         raise ScenarioError(
             "--sampling", "sampling", sampling, f"must be one of {', '.join(SAMPLINGS)}"
@@ -161,15 +160,22 @@ def _check_options(
             raise ScenarioError("--lhs-block", "block", block, "must be an integer ≥ 2")
     if isinstance(samples, bool) or not isinstance(samples, int) or samples < 2:
         raise ScenarioError("--samples", "samples", samples, "must be an integer ≥ 2")
-    for p in parameters:
-        if p.distribution is None:
-            raise ScenarioError(
-                SOURCE,
-                p.key,
-                p.spec.text,
-                "montecarlo needs a distribution, e.g. normal(0.062,0.002), "
-                "uniform(0.05,0.07) or a ±N% band (uniform over it)",
-            )
+
+
+def drawn(p: Parameter) -> Parameter:
+    """``p`` with the distribution a study draws it from: its spec's, or the uniform one over
+    a band's bounds; a list or a range is refused (one line)."""
+    if p.spec.kind == "distribution":
+        return dataclasses.replace(p, distribution=parse_distribution(p.key, p.spec.text))
+    if p.spec.kind == "band" and p.bounds is not None:
+        return dataclasses.replace(p, distribution=uniform(*p.bounds))
+    raise ScenarioError(
+        SOURCE,
+        p.key,
+        p.spec.text,
+        "montecarlo needs a distribution, e.g. normal(0.062,0.002), "
+        "uniform(0.05,0.07) or a ±N% band (uniform over it)",
+    )
 
 
 def build_montecarlo(
@@ -180,10 +186,11 @@ def build_montecarlo(
     block: int | None = None,
 ) -> MonteCarloDesign:
     """The nominal case and ``samples`` draws of every parameter (module docstring)."""
-    parameters = tuple(parameters)
     samples = DEFAULT_SAMPLES["montecarlo"] if samples is None else samples
-    _check_options(parameters, samples, sampling, block)
-    _check_size("montecarlo", parameters, samples)
+    check_seed(seed)
+    _check_options(samples, sampling, block)
+    parameters = tuple(drawn(p) for p in parameters)
+    check_size("montecarlo", parameters, samples)
     if sampling == "lhs" and block is None:
         block = samples
     columns = [
@@ -191,7 +198,7 @@ def build_montecarlo(
     ]
     rows = [tuple(p.nominal for p in parameters)]
     rows += list(zip(*(c.tolist() for c in columns), strict=True)) if parameters else []
-    cases = _frame(parameters, rows, ["nominal"] + ["sample"] * samples, [""] * (samples + 1))
+    cases = cases_frame(parameters, rows, ["nominal"] + ["sample"] * samples, [""] * (samples + 1))
     for p in parameters:  # a float column even where the nominal value is an integer
         cases[p.key] = cases[p.key].astype(float)
     return MonteCarloDesign("montecarlo", parameters, cases, samples, seed, None, sampling, block)
@@ -199,24 +206,10 @@ def build_montecarlo(
 
 def check_draws(design: MonteCarloDesign, scenario: Scenario) -> None:
     """Refuse draws the scenario cannot take (a negative area from a wide normal): the
-    smallest and the largest draw of each parameter must pass the scenario's validation."""
-    draws = design.draws()
-    for p in design.parameters:
-        values = draws[p.key].to_numpy(dtype=float)
-        if not len(values):
-            continue
-        if not np.isfinite(values).all():
-            raise ScenarioError(SOURCE, p.key, p.spec.text, "gives a draw that is not finite")
-        for value in (float(values.min()), float(values.max())):
-            try:
-                scenario.replace(**{p.key: value})
-            except ScenarioError as exc:
-                case = int(draws.index[np.argmax(values == value)])
-                raise ScenarioError(
-                    SOURCE,
-                    p.key,
-                    p.spec.text,
-                    f"draws {value:.6g} (case {case}), where the scenario's key "
-                    f"{exc.problem}; bound the distribution, e.g. truncnormal(mean,sd,lo,hi) "
-                    "or uniform(lo,hi)",
-                ) from None
+    design's domain check (:func:`~crosscheck.sweep.design.check_domain`), with the mend a
+    distribution needs."""
+    check_domain(
+        design,
+        scenario,
+        "bound the distribution, e.g. truncnormal(mean,sd,lo,hi) or uniform(lo,hi)",
+    )

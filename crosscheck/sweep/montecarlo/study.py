@@ -1,11 +1,11 @@
 """A Monte Carlo study (``crosscheck sweep --method montecarlo``) on the sweep's machinery.
 
 The draws (:mod:`.draws`) are made once, in this process, and stored in ``design.parquet``;
-the runs go through the sweep's runner (:func:`.runner.run_sweep`: any executor, part files,
-``--resume``); the statistics (:mod:`.mcstats`) and the page (:mod:`.mcsummary`) read only
+the runs go through the sweep's runner (:func:`..runner.run_sweep`: any executor, part files,
+``--resume``); the statistics (:mod:`.statistics`) and the page (:mod:`.summary`) read only
 the study's own tables.  With ``until`` the draws run in batches of ``batch`` cases, and
 after each batch the first n at which the criterion holds is looked for
-(:func:`.mcstats.stopping_point`); the estimate then rests on cases 1 … n whatever the batch
+(:func:`.statistics.stopping_point`); the estimate then rests on cases 1 … n whatever the batch
 size.  Cases a last batch ran beyond n stay in the parts (a later ``--resume`` with a tighter
 criterion uses them) but not in ``results.parquet`` or the statistics.
 
@@ -26,11 +26,16 @@ from typing import Any
 
 import pandas as pd
 
-from ..scenario import Scenario
-from ..trajectory import atomic_write_text
+from ...scenario import Scenario
+from ...trajectory import atomic_write_text
+from ..executor import Pool
+from ..outputs import montecarlo_metrics
+from ..progress import Progress
+from ..runner import SweepError, SweepRun, run_sweep
+from ..session import check_names, identity
+from ..store import SweepStore
 from .draws import MonteCarloDesign
-from .executor import Pool
-from .mcstats import (
+from .statistics import (
     DEFAULT_BATCH,
     INTERVALS,
     PERCENTILES,
@@ -38,13 +43,11 @@ from .mcstats import (
     agreement_table,
     convergence_table,
     correlation_table,
+    progress_note,
     sample_values,
     statistics_table,
     stopping_point,
 )
-from .outputs import montecarlo_metrics
-from .runner import SweepError, SweepRun, run_sweep
-from .store import SweepStore
 
 __all__ = ["MonteCarloStudy", "Stop", "run_montecarlo"]
 
@@ -133,10 +136,8 @@ def run_montecarlo(
 
     ``metrics`` None: :func:`~.outputs.montecarlo_metrics` of the scenario; the output of
     ``until`` is added when missing.  ``interval``: ``order`` or ``bootstrap``
-    (:mod:`.mcstats`).  ``chunk`` None: up to 10 cases per task.
+    (:mod:`.statistics`).  ``chunk`` None: up to 10 cases per task.
     """
-    from .study import check_names, identity
-
     if interval not in INTERVALS:
         raise ValueError(f"interval must be one of {', '.join(INTERVALS)}")
     backends = list(backends)
@@ -159,6 +160,9 @@ def run_montecarlo(
     runs: list[SweepRun] = []
     stop: Stop | None = None
     checked, previous = 0, None
+    # one bar for the study (not one per batch): its ceiling is every draw's run
+    mode = None if progress is None else "bar" if progress else "off"
+    bar = Progress(total, initial=before, desc="montecarlo", mode=mode)
     try:
         while True:
             done = _contiguous(store, backends, limit)
@@ -180,7 +184,11 @@ def run_montecarlo(
                 checked = done
                 if found is not None:
                     stop = Stop(until, True, found[0], found[1])
+                    bar.set_note(f"--until {until.text} met at {found[0]} cases")
                     break
+                bar.set_note(
+                    progress_note(results, backends, until, interval, design.seed, done, limit)
+                )
             if done >= limit:
                 break
             target = limit if until is None else min(limit, (max(done, 0) // batch + 1) * batch)
@@ -193,13 +201,14 @@ def run_montecarlo(
                     store,
                     pool,
                     chunk=size,
-                    progress=progress,
+                    progress=bar,
                     on_part=on_part,
                     timeout=timeout,
                     record=False,
                 )
             )
     finally:
+        bar.close()
         if runs:
             store.record_session(_combine(runs, total, before, pool).as_dict())
     cases = stop.cases if stop is not None else limit
@@ -237,8 +246,8 @@ def _finish(
     percentiles: Sequence[float],
     plots: bool,
 ) -> MonteCarloStudy:
-    from .mcstats import CHECK_EVERY
-    from .mcsummary import study_warnings, write_montecarlo_report
+    from .statistics import CHECK_EVERY
+    from .summary import study_warnings, write_montecarlo_report
 
     seed = design.seed
     statistics = statistics_table(results, backends, metrics, percentiles, interval, seed)

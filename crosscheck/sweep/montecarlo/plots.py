@@ -17,20 +17,12 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .mcstats import sample_values, stat_name
-from .outputs import METRICS
-from .plots import _grid, _legend, _save
-from .units import parameter_label
-from .worker import OK
+from ..figure import COLORS, axis_label, draw_all, legend, panels, save
+from ..units import parameter_label
+from ..worker import OK
+from .statistics import sample_values, stat_name
 
 __all__ = ["convergence", "distributions", "scatter", "montecarlo_plots"]
-
-COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown")
-
-
-def _label(output: str) -> str:
-    m = METRICS[output]
-    return f"{m.label} ({'–' if m.unit == '1' else m.unit})"
 
 
 def _given(results: pd.DataFrame, backends: Sequence[str], output: str) -> list[str]:
@@ -48,7 +40,7 @@ def convergence(
         return []
     shown = [o for o in outputs if (table["output"] == o).any()]
     statistics = ["mean", *(stat_name(p) for p in percentiles)]
-    fig, axes = _grid(len(shown) * len(statistics), len(statistics), w=3.6, h=2.7)
+    fig, axes = panels(len(shown) * len(statistics), len(statistics), w=3.6, h=2.7)
     for i, output in enumerate(shown):
         for j, statistic in enumerate(statistics):
             ax = axes[i * len(statistics) + j]
@@ -81,15 +73,15 @@ def convergence(
             ax.set_xscale("log")
             ax.set_title(f"{output}: {statistic}", fontsize=8)
             ax.set_xlabel("cases", fontsize=7)
-            ax.set_ylabel(_label(output), fontsize=7)
+            ax.set_ylabel(axis_label(output), fontsize=7)
             ax.tick_params(labelsize=7)
-    _legend(fig, axes)
+    legend(fig, axes)
     fig.suptitle(
         "convergence: each estimate and its 95 % interval (band) against the number of "
         "cases; where the interval has no upper bound yet, ▲ and its lower bound dashed",
         fontsize=9,
     )
-    return [_save(fig, out / "convergence.png")]
+    return [save(fig, out / "convergence.png")]
 
 
 def distributions(
@@ -102,7 +94,7 @@ def distributions(
     shown = [o for o in outputs if _given(results, backends, o)]
     if not shown:
         return []
-    fig, axes = _grid(2 * len(shown), 2, w=5.0, h=3.0)
+    fig, axes = panels(2 * len(shown), 2, w=5.0, h=3.0)
     nominal = results[results["case"].astype(int) == 0].set_index("backend")
     for i, output in enumerate(shown):
         hist, ecdf = axes[2 * i], axes[2 * i + 1]
@@ -130,17 +122,17 @@ def distributions(
             if b in nominal.index and np.isfinite(nominal.loc[b, output]):
                 for ax in (hist, ecdf):
                     ax.axvline(nominal.loc[b, output], color=color, ls="--", lw=0.8)
-        hist.set_xlabel(_label(output), fontsize=8)
+        hist.set_xlabel(axis_label(output), fontsize=8)
         hist.set_ylabel("probability density", fontsize=8)
-        ecdf.set_xlabel(_label(output), fontsize=8)
+        ecdf.set_xlabel(axis_label(output), fontsize=8)
         ecdf.set_ylabel("fraction of cases ≤ x", fontsize=8)
-    _legend(fig, axes[1::2])  # the CDF panels' lines
+    legend(fig, axes[1::2])  # the CDF panels' lines
     fig.suptitle(
         "histogram and empirical CDF of each output (dots: the percentiles; dashed: the "
         "nominal case)",
         fontsize=9,
     )
-    return [_save(fig, out / "distributions.png")]
+    return [save(fig, out / "distributions.png")]
 
 
 def scatter(
@@ -159,7 +151,7 @@ def scatter(
         & (results["case"].astype(int) >= 1)
         & (results["status"] == OK)
     ]
-    fig, axes = _grid(len(shown) * len(keys), len(keys), w=3.8, h=2.9)
+    fig, axes = panels(len(shown) * len(keys), len(keys), w=3.8, h=2.9)
     for i, output in enumerate(shown):
         for j, key in enumerate(keys):
             ax = axes[i * len(keys) + j]
@@ -176,14 +168,14 @@ def scatter(
                 title = "ρ: –"
             ax.set_title(title, fontsize=8)
             ax.set_xlabel(parameter_label(key), fontsize=7)
-            ax.set_ylabel(_label(output), fontsize=7)
+            ax.set_ylabel(axis_label(output), fontsize=7)
             ax.tick_params(labelsize=7)
     fig.suptitle(
         f"each output against each input ({backend}), Spearman's rank correlation ρ with its "
         "95 % interval",
         fontsize=9,
     )
-    return [_save(fig, out / f"scatter_{backend}.png")]
+    return [save(fig, out / f"scatter_{backend}.png")]
 
 
 def montecarlo_plots(
@@ -206,10 +198,4 @@ def montecarlo_plots(
                 study.results, study.correlations, study.design.keys, b, outputs, out
             )
         )
-    paths: list[Path] = []
-    for job in jobs:
-        written = job()
-        if record is not None and written:
-            record(written)
-        paths += written
-    return paths
+    return draw_all(jobs, record)
