@@ -202,11 +202,18 @@ def test_off_a_terminal_a_line_every_tenth_or_every_30_seconds():
     bar.update(1)
     clock.now = LINE_EVERY + 1
     bar.update(1, failed=1)
-    bar.set_note("p99 of v_stop: half-width 3% (target 2%)")
+    bar.close()  # nothing new since the last line: no repeat
     bar.close()
     lines = stream.getvalue().splitlines()
-    assert lines[0].startswith("sweep: 2/1000 runs (0 %), 1 failed, 31 s")
-    assert lines[-1].endswith("; p99 of v_stop: half-width 3% (target 2%)")
+    assert lines == ["sweep: 2/1000 runs (0 %), 1 failed, 31 s"], lines
+    stream, clock = io.StringIO(), _Clock()
+    bar = Progress(1000, stream=stream, clock=clock)
+    bar.update(3)
+    bar.set_note("p99 of v_stop: half-width 3% (target 2%)")
+    bar.close()  # the last count, with the note
+    assert stream.getvalue().splitlines() == [
+        "sweep: 3/1000 runs (0 %), 0 failed, 1 s; p99 of v_stop: half-width 3% (target 2%)"
+    ]
 
 
 def test_a_slow_backend_gets_the_expected_time_before_the_start():
@@ -306,12 +313,14 @@ def test_heat_map_cells_carry_their_values(tmp_path, monkeypatch):
     scenario = load_scenario(MODELS / "zhu_liu_2009.toml")
     specs = ["riser.length=1.0,1.2,1.4", "parachute.reference_area=0.05,0.06"]
     design = build_design("grid", [resolve(parse_spec(s), scenario) for s in specs])
-    values = np.arange(len(design.cases), dtype=float) * 10.5
+    # cells that differ in the fourth decimal of 18624: each must read apart from the others
+    values = 18624.0 + 0.05 * np.arange(len(design.cases), dtype=float)
     results = pd.DataFrame(
         {"case": design.cases.index, "backend": "lagrange", "peak_tension": values}
     ).assign(status="ok")
     drawn = []
     monkeypatch.setattr(plots, "save", lambda fig, path: drawn.append(fig) or path)
     plots.heatmap(design, results, "lagrange", ["peak_tension"], tmp_path)
-    texts = {t.get_text() for t in drawn[0].axes[0].texts}
-    assert {f"{v:.4g}" for v in values[1:]} <= texts, texts
+    texts = [t.get_text() for t in drawn[0].axes[0].texts]
+    assert len(set(texts)) == len(texts) == 6, texts
+    np.testing.assert_allclose(sorted(map(float, texts)), values[1:], atol=0.006)

@@ -236,7 +236,7 @@ def run(args) -> int:
         f"runs/s after the {r.startup:.1f} s start-up (workers, compilation)"
         + (f"; skipped {r.runs_before} finished" if r.runs_before else "")
     )
-    print(f"  {study.summary.parent / 'results.parquet'}, {study.summary}")
+    print(f"  {study.summary.parent / 'results.parquet'}, results.csv, {study.summary}")
     for line in study.warnings:
         print(f"warning: {line}", file=sys.stderr)
     if failed:
@@ -333,7 +333,10 @@ def _run_montecarlo(args, scenario) -> int:
             if row["statistic"] in ("mean", "p50", "p99.865"):
                 cells.append(f"{row['statistic']} {interval_text(row, '{:.6g}'.format)}")
         print(f"  {output} ({row['unit']}), {backend}: " + "; ".join(cells))
-    print(f"  {study.summary.parent / 'results.parquet'}, statistics.csv, {study.summary}")
+    print(
+        f"  {study.summary.parent / 'results.parquet'}, results.csv, statistics.csv, "
+        f"{study.summary}"
+    )
     for line in study.warnings:
         print(f"warning: {line}", file=sys.stderr)
     ok = len(res) - failed - na

@@ -143,6 +143,18 @@ def _ticks(set_ticks, labels: list[str], rotate: bool = False) -> None:
 MAX_LABELLED_CELLS = 400  # a heat map with more cells shows its colours only
 
 
+def _cell_format(values: np.ndarray) -> Callable[[float], str]:
+    """The format of a heat map's cells: two significant digits of their spread, so that
+    neighbouring cells read apart (18624.05 and 18624.30, not 1.862e+04 twice)."""
+    spread = float(np.ptp(values)) if values.size else 0.0
+    scale = float(np.max(np.abs(values))) if values.size else 0.0
+    if spread > 0 and scale < 1e7:
+        decimals = max(0, 1 - int(np.floor(np.log10(spread))))
+        if decimals <= 6:
+            return lambda v: f"{v:.{decimals}f}"
+    return lambda v: f"{v:.4g}"
+
+
 def _cell_values(ax, mesh, values: np.ndarray) -> None:
     """Write each cell's value in it (dark text on the light cells, light on the dark), so
     that the map reads as a table too; NaN cells stay empty."""
@@ -150,6 +162,7 @@ def _cell_values(ax, mesh, values: np.ndarray) -> None:
     if rows * cols > MAX_LABELLED_CELLS:
         return
     size = 7 if rows * cols <= 36 else 6 if rows * cols <= 100 else 5
+    text = _cell_format(values[np.isfinite(values)])
     for i in range(rows):
         for j in range(cols):
             v = values[i, j]
@@ -158,7 +171,7 @@ def _cell_values(ax, mesh, values: np.ndarray) -> None:
                 ax.text(
                     j + 0.5,
                     i + 0.5,
-                    f"{v:.4g}",
+                    text(v),
                     ha="center",
                     va="center",
                     fontsize=size,

@@ -104,6 +104,7 @@ class Progress:
         self._start = self._last = clock()
         self._tenth = self._tenths(self.done)
         self._bar = None
+        self._printed: tuple[int, str] | None = None  # the count and note last shown
         self._lock = threading.Lock()
         self._stop = threading.Event()
         if mode == "lines" and clock is time.monotonic:
@@ -137,6 +138,7 @@ class Progress:
         with self._lock:
             print(self.text(), file=self.stream, flush=True)
             self._last = self._clock()
+            self._printed = (self.done, self.note)
 
     def _tick(self) -> None:
         """Off a terminal: the line again after :data:`LINE_EVERY` s of silence."""
@@ -180,5 +182,6 @@ class Progress:
             self._bar = None
         elif self.mode == "lines":
             self._stop.set()
-            self._line()
+            if (self.done, self.note) != self._printed:  # the last count and note, once
+                self._line()
             self.mode = "closed"  # a second close prints nothing
