@@ -7,8 +7,9 @@
         [--samples N] [--sampling random|lhs] [--lhs-block N] [--seed S]
         [--until OUTPUT:PERCENTILE:HALFWIDTH] [--batch N] [--interval order|bootstrap] ...
 
-Writes DIR/results.parquet (one row per case and backend: parameters, metrics, status,
-error, wall time), DIR/summary.html with its figures in DIR/plots/, and DIR/indices.csv; a
+Writes DIR/results.parquet and DIR/results.csv (one row per case and backend: parameters,
+metrics, status, error, wall time), DIR/summary.html with its figures in DIR/plots/, and
+DIR/indices.csv; a
 Monte Carlo study DIR/statistics.csv and the other tables of :mod:`.montecarlo.study`.
 """
 

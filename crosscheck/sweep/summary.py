@@ -79,8 +79,8 @@ def write_report(
     )
     parts = [
         f"<h1>Sweep of {html.escape(scenario_name)}: {design.method}</h1>",
-        f"<p>{len(design.cases)} cases ({html.escape(design.count_text())}: case 0 is the "
-        f"nominal point) × {len(backends)} "
+        f"<p>{len(design.cases)} cases ({html.escape(design.count_text())}, case 0) × "
+        f"{len(backends)} "
         f"backend(s): {html.escape(', '.join(backends))}; "
         + (f"{design.samples} base samples, seed {design.seed}. " if design.samples else "")
         + "</p>",

@@ -10,8 +10,8 @@ size.  Cases a last batch ran beyond n stay in the parts (a later ``--resume`` w
 criterion uses them) but not in ``results.parquet`` or the statistics.
 
 Files, besides the sweep's (``sweep.json``, ``design.parquet``, ``parts/``):
-``results.parquet`` (one row per case and backend: case, role, backend, the draws, the
-outputs, status, error, warnings, wall time, worker), ``statistics.csv``,
+``results.parquet`` and ``results.csv`` (one row per case and backend: case, role, backend,
+the draws, the outputs, status, error, warnings, wall time, worker), ``statistics.csv``,
 ``agreement.csv`` (two or more backends), ``correlations.csv``, ``convergence.csv``,
 ``summary.html`` and ``plots/*.png``.
 """
