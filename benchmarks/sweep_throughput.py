@@ -2,6 +2,7 @@
 
     /work/venv/bin/python benchmarks/sweep_throughput.py [--method sobol|grid] [--workers N]
         [--executor processes|dask] [--out DIR]
+    /work/venv/bin/python benchmarks/sweep_throughput.py --costs [--backends a,b,...]
 
 ``sobol``: 6 parameters, N = 128 → 128·(6 + 2) = 1024 cases (+ the nominal case);
 ``grid``: 10 × 10 × 10 = 1000 cases (+ the nominal case).  The sweep goes through the same
@@ -11,6 +12,10 @@ compilation, once per worker), runs per second overall and after start-up, and t
 the sweep's steady throughput to ``workers`` × the serial throughput of one warmed-up
 process (1.0 = perfect scaling; below it: contention for the cores and the sweep's own
 overhead).  A benchmark, not a test: it reports figures, it does not pass or fail.
+
+``--costs``: one warmed-up run of each backend on the opening scenario in this process, as a
+ratio to the estimate ``crosscheck.sweep.progress.SECONDS_PER_RUN`` from which a study says
+its expected time (1.0: the estimate holds on this machine).
 """
 
 from __future__ import annotations
@@ -23,6 +28,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "models" / "zhu_liu_2009.toml"
+OPENING = ROOT / "models" / "zhu_liu_2009_opening.toml"
 
 DESIGNS = {
     "sobol": (
@@ -57,6 +63,33 @@ def serial_seconds_per_run(scenario, repeats: int = 5) -> float:
     return sorted(times)[len(times) // 2]
 
 
+def costs(backends: list[str]) -> int:
+    """Each backend's warmed-up run of the opening scenario against its estimate."""
+    from crosscheck.backends import get_backend
+    from crosscheck.scenario import load_scenario
+    from crosscheck.sweep.progress import SECONDS_PER_RUN
+
+    scenario = load_scenario(OPENING)
+    print(f"one run of {OPENING.name} per backend, after its preparation (compilation)")
+    for name in backends:
+        backend = get_backend(name)
+        try:
+            backend.run(scenario)  # prepare
+            t0 = time.perf_counter()
+            backend.run(scenario)
+            seconds = time.perf_counter() - t0
+        except Exception as exc:  # noqa: BLE001  (a benchmark reports, it does not stop)
+            print(f"  {name:12s} failed: {str(exc).splitlines()[0] if str(exc) else exc!r}")
+            continue
+        estimate = SECONDS_PER_RUN.get(name)
+        ratio = f"{seconds / estimate:.2f}" if estimate else "no estimate"
+        print(
+            f"  {name:12s} {seconds:7.2f} s a run; estimate {estimate or float('nan'):5.2f} s; "
+            f"measured / estimate = {ratio}"
+        )
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--method", choices=sorted(DESIGNS), default="sobol")
@@ -70,7 +103,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--no-serial", action="store_true", help="skip the serial reference (saves one compilation)"
     )
+    parser.add_argument(
+        "--costs",
+        action="store_true",
+        help="time one run of each backend against the sweep's per-backend estimate",
+    )
+    parser.add_argument("--backends", default=None, help="with --costs (default: all)")
     args = parser.parse_args(argv)
+    if args.costs:
+        from crosscheck.backends import REGISTRY
+
+        names = args.backends.split(",") if args.backends else list(REGISTRY)
+        return costs([n.strip() for n in names if n.strip()])
 
     from crosscheck.scenario import load_scenario
     from crosscheck.sweep import make_design, open_executor, run_study

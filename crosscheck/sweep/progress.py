@@ -33,15 +33,17 @@ __all__ = [
 
 LINE_EVERY = 30.0  # s: the longest silence off a terminal
 LINE_FRACTION = 0.10  # a line at every further tenth of the runs
-#: typical seconds of one run of the opening scenario (one core, compiled), by backend
+#: typical seconds of one run of the opening scenario (one core, compiled), by backend:
+#: ``benchmarks/sweep_throughput.py --costs`` on the shared development machine, scaled so
+#: that mujoco takes the 4 s it takes on a quiet one (the ratios between backends measured)
 SECONDS_PER_RUN: dict[str, float] = {
-    "lagrange": 0.15,
-    "symbolic": 0.3,
-    "newton": 0.3,
+    "lagrange": 0.2,
+    "symbolic": 5.0,
+    "newton": 0.1,
     "point-mass": 0.05,
-    "exudyn": 1.5,
-    "exudyn-tree": 1.5,
-    "pymunk": 1.0,
+    "exudyn": 2.0,
+    "exudyn-tree": 1.4,
+    "pymunk": 5.0,
     "mujoco": 4.0,
 }
 SLOW_RUN = 1.0  # s a run: a backend this slow gets the expected time said before the start
