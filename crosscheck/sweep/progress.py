@@ -170,13 +170,6 @@ class Progress:
         if self._bar is not None:
             self._bar.set_postfix_str(self._postfix())
 
-    def set_total(self, total: int) -> None:
-        """A new total (a study whose ceiling of draws is known only after a resume)."""
-        self.total = int(total)
-        if self._bar is not None:
-            self._bar.total = self.total
-            self._bar.refresh()
-
     def close(self) -> None:
         """The bar closed, or the last line printed (off a terminal)."""
         if self._bar is not None:
