@@ -1,11 +1,20 @@
-"""What a user waits for: the whole `crosscheck run` process against its own computing time.
+"""What a user waits for: each command's whole process against what it cannot do without.
 
-For lagrange, newton and point-mass on the paper's case, each command is run ``--repeat``
-times in fresh processes after one warm-up run (the first process after an installation, or
-after a change of the source, compiles and caches the kernels: its time is printed apart).
-The table gives, side by side in one run: the best whole-process time, the backend's own
-computing time (``wall_time`` in its JSON), the preparation time (loading the kernels), the
-overhead (process − computing) and the ratio process / computing.
+Three tables, from fresh processes, each command run ``--repeat`` times after one warm-up
+(the first process after an installation, or after a change of the source, compiles and
+caches the kernels: its time is printed apart with ``--first-run``):
+
+1. the small commands, ``crosscheck --version`` and ``crosscheck backends``, against
+   ``python -c "import numpy"`` (target: at most 1.5×);
+2. ``crosscheck run`` on the paper's case, its whole process against
+   ``python -c "import numba, scipy.integrate"``, the imports no run can do without
+   (target: at most 1.3×);
+3. for lagrange, newton and point-mass, the best whole-process time of a run, the backend's
+   own computing time (``wall_time`` in its JSON), the preparation time (loading the
+   kernels), the overhead (process − computing) and the ratio process / computing.
+
+The command and its yardstick run in turn (A B A B ...) and each ratio is the median of the
+pairs' ratios, so that a machine whose speed drifts during the call moves both alike.
 
     python benchmarks/cold_start.py [--backends lagrange,newton,point-mass] [--repeat 5]
         [--first-run]   # also measure the compiling first run, with a fresh numba cache
@@ -16,6 +25,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -43,6 +53,56 @@ def one_run(backend: str, out: Path, env: dict[str, str]) -> tuple[float, dict]:
     return elapsed, json.loads((out / f"{backend}.json").read_text())
 
 
+def whole_process(cmd: list[str], env: dict[str, str]) -> float:
+    """Seconds from the start of ``cmd`` to its exit (its output thrown away)."""
+    t0 = time.perf_counter()
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
+    return time.perf_counter() - t0
+
+
+def paired(
+    a: list[str], b: list[str], repeat: int, env: dict[str, str]
+) -> tuple[float, float, float]:
+    """Median seconds of ``a`` and of ``b``, and the median of the ratios a/b of pairs run in
+    turn, after one warm-up of each."""
+    whole_process(a, env), whole_process(b, env)
+    pairs = [(whole_process(a, env), whole_process(b, env)) for _ in range(repeat)]
+    return (
+        statistics.median(x for x, _ in pairs),
+        statistics.median(y for _, y in pairs),
+        statistics.median(x / y for x, y in pairs),
+    )
+
+
+def startup_table(repeat: int, out: Path, env: dict[str, str]) -> None:
+    crosscheck = [sys.executable, "-m", "crosscheck.cli"]
+    numpy = [sys.executable, "-c", "import numpy"]
+    engines = [sys.executable, "-c", "import numba, scipy.integrate"]
+    run = [*crosscheck, "run", str(PAPER), "--backend", "lagrange", "--out", str(out)]
+    rows = [
+        (
+            "crosscheck --version",
+            [*crosscheck, "--version"],
+            'python -c "import numpy"',
+            numpy,
+            1.5,
+        ),
+        ("crosscheck backends", [*crosscheck, "backends"], 'python -c "import numpy"', numpy, 1.5),
+        (
+            "crosscheck run (lagrange)",
+            run,
+            'python -c "import numba, scipy.integrate"',
+            engines,
+            1.3,
+        ),
+    ]
+    print(f"{'command':<26} {'s':>7}   {'against':<42} {'s':>7} {'ratio':>6} {'target':>7}")
+    for name, a, yardstick, b, target in rows:
+        ta, tb, ratio = paired(a, b, repeat, env)
+        print(f"{name:<26} {ta:7.3f}   {yardstick:<42} {tb:7.3f} {ratio:6.2f} {target:6.1f}×")
+    print()
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--backends", default="lagrange,newton,point-mass")
@@ -65,6 +125,7 @@ def main() -> None:
                 f"first runs (compiling {args.backends} into an empty cache): "
                 f"{time.perf_counter() - t0:.1f} s in all"
             )
+        startup_table(args.repeat, out, env)
         rows = []
         for b in args.backends.split(","):
             one_run(b, out, env)  # warm-up: the cache holds this revision's kernels

@@ -7,33 +7,33 @@ The public API, in five lines::
     trajectory = crosscheck.run(scenario, "lagrange")     # a Trajectory
     frame = trajectory.to_frame()                         # its pandas DataFrame
     crosscheck.compare(trajectory, crosscheck.run(scenario, "newton"))  # metrics per channel
+
+``import crosscheck`` loads nothing heavy: each name of the API is imported on first use (a
+module ``__getattr__``, as numpy and scipy do), so that ``crosscheck --version`` or
+``crosscheck backends`` start without numba, pandas or scipy.  numba's cache is pointed at
+its directory by the first module that defines a kernel (:mod:`crosscheck.physics`,
+:mod:`crosscheck.integrate`), not here.
 """
 
 from __future__ import annotations
 
-from importlib.metadata import PackageNotFoundError, version
+import sys
+import types
+from importlib import import_module
+from typing import TYPE_CHECKING
 
-from . import _numba_cache
+from ._version import __version__
 
-_numba_cache.configure()  # before any module that defines a cached kernel is imported
-
-try:
-    __version__ = version("crosscheck")
-except PackageNotFoundError:  # pragma: no cover - a source tree that was never installed
-    __version__ = "0+unknown"
-
-# the submodule crosscheck.compare is loaded here, before the function of the same name below
-# replaces it as the package's attribute (a later import finds it loaded and leaves that be)
-from . import compare as _comparison  # noqa: E402
-from .errors import (  # noqa: E402
-    BackendError,
-    CrosscheckError,
-    NotApplicableError,
-    ScenarioError,
-    UsageError,
-)
-from .scenario import Scenario, load_scenario  # noqa: E402
-from .trajectory import Trajectory  # noqa: E402
+if TYPE_CHECKING:  # for type checkers and editors; at run time __getattr__ imports them
+    from .errors import (
+        BackendError,
+        CrosscheckError,
+        NotApplicableError,
+        ScenarioError,
+        UsageError,
+    )
+    from .scenario import Scenario, load_scenario
+    from .trajectory import Trajectory
 
 __all__ = [
     "__version__",
@@ -50,6 +50,31 @@ __all__ = [
     "NotApplicableError",
 ]
 
+#: the names of the API that another module defines: name -> that module (imported on use)
+_LAZY = {
+    "load_scenario": ".scenario",
+    "Scenario": ".scenario",
+    "Trajectory": ".trajectory",
+    "CrosscheckError": ".errors",
+    "ScenarioError": ".errors",
+    "UsageError": ".errors",
+    "BackendError": ".errors",
+    "NotApplicableError": ".errors",
+}
+
+
+def __getattr__(name: str):
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(import_module(module, __name__), name)
+    globals()[name] = value  # found at once the next time
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
+
 
 def backend_names() -> list[str]:
     """The names of the registered backends."""
@@ -65,6 +90,7 @@ def run(scenario: Scenario | str, backend: str = "lagrange", **settings) -> Traj
     :class:`BackendError` on a numerical failure and :class:`ScenarioError` on a bad value.
     """
     from .backends import get_backend
+    from .scenario import Scenario, load_scenario
 
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario)
@@ -74,4 +100,20 @@ def run(scenario: Scenario | str, backend: str = "lagrange", **settings) -> Traj
 def compare(trajectory: Trajectory, reference: Trajectory):
     """Metrics of ``trajectory`` against ``reference`` on their common time grid, per channel
     (:func:`crosscheck.compare.compare`)."""
-    return _comparison.compare(trajectory, reference)
+    from .compare import compare as compare_trajectories
+
+    return compare_trajectories(trajectory, reference)
+
+
+class _Package(types.ModuleType):
+    """The package's module type: it keeps the function :func:`compare` as the attribute
+    ``crosscheck.compare`` when the submodule of the same name is imported later (the import
+    system binds every loaded submodule as an attribute of its package)."""
+
+    def __setattr__(self, name: str, value) -> None:
+        if name == "compare" and isinstance(value, types.ModuleType):
+            return  # the submodule stays reachable as sys.modules["crosscheck.compare"]
+        super().__setattr__(name, value)
+
+
+sys.modules[__name__].__class__ = _Package

@@ -13,7 +13,7 @@ The place, in order: ``$NUMBA_CACHE_DIR/crosscheck-<digest>`` when the user sets
 ``NUMBA_CACHE_DIR``; else ``__pycache__/numba-<digest>`` inside the installed package when it
 can be written; else the user's cache directory (``$XDG_CACHE_HOME`` or ``~/.cache``)
 ``/crosscheck/numba-<digest>``.  It must be set before any cached kernel is defined, which is
-why :mod:`crosscheck` calls :func:`configure` first.
+why the modules that define kernels import :mod:`crosscheck._kernel_cache` first.
 """
 
 from __future__ import annotations
@@ -64,7 +64,11 @@ def cache_directory(digest: str | None = None) -> Path:
 
 
 def configure() -> Path:
-    """Point numba's cache at :func:`cache_directory` (before any kernel is defined)."""
+    """Point numba's cache at :func:`cache_directory` (before any kernel is defined).
+
+    Called by :mod:`crosscheck._kernel_cache`, which the modules that define kernels import
+    first; not by ``import crosscheck``, so that a command without kernels loads no numba.
+    """
     from numba.core import config
 
     directory = cache_directory()

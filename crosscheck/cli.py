@@ -32,15 +32,31 @@ from .errors import (
 )
 from .options import add_overrides
 
-#: modules that add a subcommand: each has ``add_parser(subparsers)``, which registers its
-#: parser with ``set_defaults(handler=run)``; ``run(args) -> int`` may raise ScenarioError or
-#: UsageError for user mistakes.
-EXTENSIONS: list[str] = [
-    "crosscheck.calibrate",
-    "crosscheck.report.command",
-    "crosscheck.regression.command",
-    "crosscheck.sweep.command",
-]
+#: the subcommands that other modules add, name -> (module, the line ``crosscheck --help``
+#: shows).  Each module has ``add_parser(subparsers)``, which registers its parser with
+#: ``set_defaults(handler=run)``; ``run(args) -> int`` may raise ScenarioError or UsageError
+#: for user mistakes.  A module is imported only when its command is the one given (to run
+#: or to show its help): a command imports what it uses, and ``--version``, ``--help`` or
+#: ``backends`` never load what ``sweep`` needs.  (tests/test_startup.py checks each line
+#: against its module's own.)
+EXTENSIONS: dict[str, tuple[str, str]] = {
+    "calibrate": (
+        "crosscheck.calibrate",
+        "find the launch elevation that meets the design point",
+    ),
+    "report": (
+        "crosscheck.report.command",
+        "run every backend, compare them and write an HTML validation report",
+    ),
+    "regress": (
+        "crosscheck.regression.command",
+        "check runs against stored reference curves (or --update them)",
+    ),
+    "sweep": (
+        "crosscheck.sweep.command",
+        "parameter sensitivity sweep (grid, one-at-a-time, Morris, Sobol)",
+    ),
+}
 
 
 def _add_scenario(p: argparse.ArgumentParser) -> None:
@@ -50,14 +66,9 @@ def _add_scenario(p: argparse.ArgumentParser) -> None:
 
 def package_version() -> str:
     """The installed distribution's version (the source tree's when not installed)."""
-    from importlib import metadata
+    from ._version import __version__
 
-    try:
-        return metadata.version("crosscheck")
-    except metadata.PackageNotFoundError:
-        from . import __version__
-
-        return __version__
+    return __version__
 
 
 def positive_seconds(text: str) -> float:
@@ -71,7 +82,16 @@ def positive_seconds(text: str) -> float:
     return value
 
 
-def build_parser() -> argparse.ArgumentParser:
+def command_of(argv: Sequence[str]) -> str | None:
+    """The subcommand ``argv`` names: its first word that is not an option (the top level
+    has only ``--help`` and ``--version``, which take no value); None when there is none."""
+    return next((a for a in argv if not a.startswith("-")), None)
+
+
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The command line's parser: every built-in command in full, and the command of
+    :data:`EXTENSIONS` named ``command``; each other one is a stand-in that carries only its
+    name and help line, so that its module is not imported."""
     parser = argparse.ArgumentParser(
         prog="crosscheck",
         description="Multibody cross-check of a planar parachute-projectile system.",
@@ -125,15 +145,19 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--format", choices=("table", "json"), default="table")
 
-    for module in EXTENSIONS:
-        importlib.import_module(module).add_parser(sub)
+    for name, (module, line) in EXTENSIONS.items():
+        if name == command:
+            importlib.import_module(module).add_parser(sub)
+        else:
+            sub.add_parser(name, help=line, add_help=False)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the console script."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    words = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(command_of(words))
+    args = parser.parse_args(words)
     try:
         return args.handler(args) if hasattr(args, "handler") else COMMANDS[args.command](args)
     except (ScenarioError, UsageError) as exc:
@@ -334,16 +358,51 @@ def _print_run(trajectory, scenario, csv: Path, record: Path) -> None:
         print(f"  warning: {w}")
 
 
-def cmd_backends(args) -> int:
+def backend_catalog() -> list[dict[str, str]]:
+    """What ``crosscheck backends`` lists: each backend's name, description, capabilities,
+    apparent mass and integrator, in the registry's order.
+
+    Read from the registry once per version of the source (importing it imports every
+    backend's module, and with them numba, numpy and pandas) and kept beside the compiled
+    kernels, in the directory named by the source's digest; every later call reads that file
+    and imports none of them.  A cache that cannot be read or written is read again from
+    the registry.
+    """
+    from . import _numba_cache
+
+    path = _numba_cache.cache_directory() / "backends.pickle"
+    catalog = _numba_cache.load_derived(path)
+    if isinstance(catalog, list) and all(
+        isinstance(row, dict) and set(row) == set(CATALOG_FIELDS) for row in catalog
+    ):
+        return catalog
     from .backends import REGISTRY
 
-    width = max(len(n) for n in REGISTRY)
-    for name, cls in REGISTRY.items():
-        caps = cls.capabilities.names() or ["trajectory only"]
-        print(f"{name:<{width}}  {cls.description}")
+    catalog = [
+        {
+            "name": name,
+            "description": cls.description,
+            "capabilities": ", ".join(cls.capabilities.names() or ["trajectory only"]),
+            "apparent_mass": cls.capabilities.apparent_mass,
+            "integrator": cls.integrator,
+        }
+        for name, cls in REGISTRY.items()
+    ]
+    _numba_cache.store_derived(path, catalog)
+    return catalog
+
+
+CATALOG_FIELDS = ("name", "description", "capabilities", "apparent_mass", "integrator")
+
+
+def cmd_backends(args) -> int:
+    catalog = backend_catalog()
+    width = max(len(row["name"]) for row in catalog)
+    for row in catalog:
+        print(f"{row['name']:<{width}}  {row['description']}")
         print(
-            f"{'':<{width}}  capabilities: {', '.join(caps)}; apparent mass: "
-            f"{cls.capabilities.apparent_mass}; integrator: {cls.integrator}"
+            f"{'':<{width}}  capabilities: {row['capabilities']}; apparent mass: "
+            f"{row['apparent_mass']}; integrator: {row['integrator']}"
         )
     return EXIT_OK
 

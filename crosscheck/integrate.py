@@ -42,7 +42,7 @@ from numba import types as nbt
 from numba.core.registry import CPUDispatcher
 
 from . import _dop853_tables as _dc
-from . import deadline
+from . import _kernel_cache, deadline  # noqa: F401  (_kernel_cache: before the kernels below)
 from .errors import caused_by_interrupt
 
 N_STAGES = 12

@@ -37,7 +37,9 @@ LONGEST_FIRST = (
     "test_verification.py",  # 5
     "test_exudyn.py",  # 4
     "test_errata.py",  # 4
+    "test_startup.py",  # 3
     "test_architecture.py",  # 1.5
+    "test_layers.py",  # 0.5
     "test_derivation.py",  # 1.1
     "test_scenario.py",  # 0.8
     "test_mujoco.py",  # 0.5

@@ -53,7 +53,8 @@ from typing import Any, ClassVar
 import numpy as np
 import pandas as pd
 
-from .. import __version__, deadline
+from .. import deadline
+from .._version import __version__
 from ..errors import BackendError, NotApplicableError, ScenarioError
 from ..events import load_events
 from ..invariants import energy_balance, relative_energy_residual

@@ -19,6 +19,8 @@ never in physics.  One home for each formula:
 - :mod:`.switching`: segments between switching instants.
 """
 
+# first: numba's cache directory is set before any module below defines a cached kernel
+from .. import _kernel_cache  # noqa: F401
 from . import params
 from .apparent_mass import kirchhoff_terms, parachute_diameter
 from .atmosphere import density, isa_density

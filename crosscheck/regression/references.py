@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from .. import __version__
+from .._version import __version__
 from ..paths import PathError, child
 from ..scenario import Scenario
 from ..trajectory import Trajectory, atomic_write_text, to_jsonable

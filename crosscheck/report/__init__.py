@@ -12,7 +12,8 @@ The pipeline, one module per stage:
 - :mod:`.sections`: the records of the sections beyond the paper (docs/model.md §10): the
   canopy's opening, the elastic riser, the wind (each only for a scenario with its table);
 - :mod:`.figures`: the figures, embedded as PNG data URIs (one colour and line style per
-  backend throughout), and :mod:`.extension_figures`, those of the §10 sections;
+  backend throughout), :mod:`.extension_figures`, those of the §10 sections, and
+  :mod:`.all_figures`, all of them in the report's order;
 - :mod:`.softness`: the data of a constraint-softness study handed to the report (drawn in
   the convergence section only when given);
 - :mod:`.html`: header facts (date, git revision, versions), tables and the jinja2 page;

@@ -30,7 +30,8 @@ from ..scenario import load_scenario
 from ..summary import INSTANT_INFLATION, peak_tension_kind
 from ..trajectory import UNITS, atomic_write_text, to_jsonable
 from . import html, metrics, outdir, overview, sections
-from .figures import backend_styles, draw_all
+from .all_figures import draw_all
+from .figures import backend_styles
 from .runner import BackendResult, ErrataResult, run_all
 from .softness import SoftnessStudy
 
