@@ -246,80 +246,54 @@ def _load(args):
 def cmd_run(args) -> int:
     """``crosscheck run``: everything is checked before anything is computed or deleted.
 
-    Order: the backend, the tag, the scenario and its settings, the output directory (it
-    must be writable, and no output name may be a directory or a file that no earlier run
-    of crosscheck wrote, unless ``--force``); then the run; then the files.  A run that
-    fails removes the earlier run's table of the same name (crosscheck wrote it: its record
-    says so) and leaves a ``status: failed`` JSON.
+    Order: the backend, the tag, the scenario and its settings, the output files
+    (:class:`crosscheck.outputs.RunFiles`: the policy of which files a run may replace);
+    then the run; then the files.  A run that fails leaves a ``status: failed`` JSON and no
+    table of its name.
     """
-    from . import deadline, outputs
+    from . import deadline
     from .backends import BackendError
+    from .outputs import RunFiles, check_tag
     from .physics.deployment import deployment_state
-    from .trajectory import atomic_write_text, to_jsonable
 
     backend = _backend(args.backend)
-    tag = outputs.check_tag(args.tag)
+    check_tag(args.tag)
     scenario = _load(args)
     backend.settings_for(scenario)  # a bad setting is a usage error before anything runs
     deployment_state(scenario)  # so is a stop altitude above the deployment
-    out = outputs.prepare_dir(Path(args.out))
-    stem = outputs.run_stem(backend.name, tag)
-    paths = {s: out / f"{stem}{s}" for s in outputs.RUN_SUFFIXES}
-    earlier = outputs.earlier_run_files(out, stem, backend.name)
-    own = earlier or set()
-    wanted = [paths[".csv"], paths[".json"]] + ([paths[".parquet"]] if args.parquet else [])
-    outputs.refuse_non_files(paths.values())
-    if not args.force:
-        for path in wanted:
-            if path.exists() and path.name not in own:
-                raise UsageError(
-                    f"--out {out}: {path.name} exists and no earlier crosscheck run wrote it "
-                    f"(no {paths['.json'].name} record of it); refusing to replace it: "
-                    "choose another --out or --tag, or give --force"
-                )
+    files = RunFiles.plan(
+        Path(args.out), backend.name, args.tag, parquet=args.parquet, force=args.force
+    )
     record = {
         "file": str(Path(args.scenario).resolve()),
         "overrides": list(args.overrides),
-        "tag": tag,
+        "tag": args.tag,
         "timeout": args.timeout,
     }
     try:
         with deadline.limit(args.timeout):
             trajectory = backend.run(scenario)
     except BackendError as exc:
-        # never leave a plausible-looking table behind: the earlier run's goes too
-        outputs.remove_own(out, own - {paths[".json"].name})
-        failed = {
-            "backend": backend.name,
-            "status": "failed",
-            "error": str(exc),
-            "scenario": {
-                "name": scenario.meta.name,
-                "source": scenario.source,
-                "digest": scenario.digest(),
-                "overrides": list(args.overrides),
-            },
-            "run": record,
-            "outputs": [paths[".json"].name],
-        }
-        with outputs.writing(paths[".json"]):
-            atomic_write_text(paths[".json"], json.dumps(to_jsonable(failed), indent=2) + "\n")
+        files.write_failed(
+            {
+                "backend": backend.name,
+                "status": "failed",
+                "error": str(exc),
+                "scenario": {
+                    "name": scenario.meta.name,
+                    "source": scenario.source,
+                    "digest": scenario.digest(),
+                    "overrides": list(args.overrides),
+                },
+                "run": record,
+            }
+        )
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_FAILED
-    meta = trajectory.meta
-    meta["scenario"]["overrides"] = list(args.overrides)
-    meta["run"] = record
-    meta["outputs"] = [p.name for p in wanted]
-    # the JSON last: it is the record that vouches for the other files
-    with outputs.writing(paths[".csv"]):
-        trajectory.to_csv(paths[".csv"])
-    if args.parquet:
-        with outputs.writing(paths[".parquet"]):
-            trajectory.to_parquet(paths[".parquet"])
-    with outputs.writing(paths[".json"]):
-        trajectory.to_json(paths[".json"])
-    outputs.remove_own(out, own - {p.name for p in wanted})  # e.g. an earlier run's parquet
-    _print_run(trajectory, scenario, paths[".csv"], paths[".json"])
+    trajectory.meta["scenario"]["overrides"] = list(args.overrides)
+    trajectory.meta["run"] = record
+    files.write(trajectory)
+    _print_run(trajectory, scenario, files.csv, files.json)
     return EXIT_OK
 
 

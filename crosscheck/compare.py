@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
+from .errors import ComparisonError
 from .trajectory import Trajectory
 
 #: channels compared by default (``position`` is |Δr_b|)
@@ -39,10 +40,6 @@ DEFAULT_CHANNELS: tuple[str, ...] = (
 )
 METRICS: tuple[str, ...] = ("max_abs", "rms", "nrms", "theil")
 MIN_OVERLAP_POINTS = 5
-
-
-class ComparisonError(ValueError):
-    """The two curves cannot be compared (no overlap, too few points, missing columns)."""
 
 
 @dataclass(frozen=True)

@@ -2,6 +2,14 @@
 
 Every error here carries a one-line message meant for a user; the command line prints it
 without a traceback.  Subpackages raise these and never import the command line.
+
+What ends a command, and with which exit status, is said by the class: a
+:class:`UsageError` (and each of its kinds below: a scenario, an unknown backend, a file
+or directory the user gave that cannot be used) is a user's mistake, status 2; every other
+:class:`CrosscheckError` (a backend's failure, an output that cannot be written) status 1.
+So a module raises the error of its own subject and the command line needs no translation.
+The kinds also subclass the built-in error a library user would expect (``ValueError``,
+``KeyError``), and stay importable from the module that raises them.
 """
 
 from __future__ import annotations
@@ -16,6 +24,12 @@ __all__ = [
     "NotApplicableError",
     "TrajectoryError",
     "OutputError",
+    "UnknownBackendError",
+    "ComparisonError",
+    "ReferenceStoreError",
+    "SoftnessError",
+    "StoreError",
+    "ExecutorError",
     "MISSING",
     "EXIT_OK",
     "EXIT_FAILED",
@@ -70,6 +84,33 @@ class OutputError(CrosscheckError):
     A ``--out`` that cannot be written at all is found before anything runs and is a
     :class:`UsageError` instead.
     """
+
+
+class UnknownBackendError(UsageError, KeyError):
+    """A backend name that is not in the registry: the message lists the known ones."""
+
+    def __str__(self) -> str:  # a KeyError's own shows the message in quotes
+        return str(self.args[0])
+
+
+class ComparisonError(UsageError, ValueError):
+    """Two curves that cannot be compared (no overlap, too few points, missing columns)."""
+
+
+class ReferenceStoreError(UsageError, ValueError):
+    """A reference or tolerance file that cannot be used: one line naming the file."""
+
+
+class SoftnessError(UsageError, ValueError):
+    """The data of a constraint-softness study are malformed: the message names the key."""
+
+
+class StoreError(UsageError, ValueError):
+    """A sweep directory that does not fit the requested sweep (a user's mistake)."""
+
+
+class ExecutorError(UsageError, ValueError):
+    """An executor that cannot be started (a user's mistake: bad address, bad count)."""
 
 
 def caused_by_interrupt(exc: BaseException) -> bool:

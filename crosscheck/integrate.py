@@ -42,7 +42,8 @@ from numba import types as nbt
 from numba.core.registry import CPUDispatcher
 
 from . import _dop853_tables as _dc
-from . import _kernel_cache, deadline  # noqa: F401  (_kernel_cache: before the kernels below)
+from . import deadline
+from ._kernel_cache import CACHE_DIRECTORY  # noqa: F401  (numba's cache, before the kernels)
 from .errors import caused_by_interrupt
 
 N_STAGES = 12

@@ -8,9 +8,7 @@ and the exact stop state as the last row.
 from __future__ import annotations
 
 import json
-import math
 import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -19,6 +17,11 @@ import numpy as np
 import pandas as pd
 
 from .errors import TrajectoryError
+from .outputs import atomic_write_text, to_jsonable
+
+# the I/O helpers live in crosscheck.outputs; these names stay importable from here for the
+# modules that still import them so
+__all__ = ["COLUMNS", "Trajectory", "atomic_write_text", "to_jsonable"]
 
 COLUMNS: tuple[str, ...] = (
     "t",
@@ -122,7 +125,7 @@ class Trajectory:
     def to_csv(self, path: str | Path) -> Path:
         """Write the samples as CSV (atomically), full float precision."""
         path = Path(path)
-        _atomic_write(path, self.data.to_csv(index=False, float_format="%.17g"))
+        atomic_write_text(path, self.data.to_csv(index=False, float_format="%.17g"))
         return path
 
     def to_parquet(self, path: str | Path) -> Path:
@@ -135,7 +138,7 @@ class Trajectory:
     def to_json(self, path: str | Path) -> Path:
         """Write the metadata as JSON (atomically)."""
         path = Path(path)
-        _atomic_write(path, json.dumps(_jsonable(self.meta), indent=2, sort_keys=False) + "\n")
+        atomic_write_text(path, json.dumps(to_jsonable(self.meta), indent=2) + "\n")
         return path
 
     @classmethod
@@ -155,66 +158,3 @@ class Trajectory:
             side = path.with_suffix(".json")
             meta = json.loads(side.read_text()) if side.exists() else {}
         return cls(data=data, meta=meta)
-
-
-def _pid_alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
-
-
-def remove_stale_temporaries(path: Path) -> None:
-    """Remove the temporary files an earlier, killed write of ``path`` left behind.
-
-    Only our own: hidden siblings named ``.NAME.<pid>.<random>.tmp`` whose process is gone.
-    """
-    for tmp in path.parent.glob(f".{path.name}.*.tmp"):
-        parts = tmp.name[len(path.name) + 2 :].split(".")
-        if len(parts) == 3 and parts[0].isdigit() and not _pid_alive(int(parts[0])):
-            tmp.unlink(missing_ok=True)
-
-
-def _atomic_write(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    remove_stale_temporaries(path)
-    fd, tmp = tempfile.mkstemp(
-        dir=path.parent, prefix=f".{path.name}.{os.getpid()}.", suffix=".tmp"
-    )
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        os.chmod(tmp, 0o644)  # mkstemp makes 0600; results are for people and servers to read
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
-def _jsonable(value: Any) -> Any:
-    """Convert numpy scalars/arrays and non-finite floats for JSON (NaN → null)."""
-    if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return [_jsonable(v) for v in value.tolist()]
-    if isinstance(value, np.generic):
-        value = value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
-
-
-def atomic_write_text(path: str | Path, text: str) -> None:
-    """Write a text file so that no half-written file is ever left behind."""
-    _atomic_write(Path(path), text)
-
-
-def to_jsonable(value: Any) -> Any:
-    """Public form of the JSON conversion used for the run metadata."""
-    return _jsonable(value)

@@ -172,3 +172,32 @@ def test_the_test_order_names_every_test_file_once():
 
     files = sorted(p.name for p in Path(__file__).parent.glob("test_*.py"))
     assert sorted(LONGEST_FIRST) == files
+
+
+def test_every_exception_class_of_the_package_is_a_crosscheck_error():
+    """Each error the package defines subclasses CrosscheckError (the command line's one
+    catch, exit status by class): found by ast over every module, checked on the imported
+    class."""
+    import importlib
+    import inspect
+
+    from crosscheck.errors import CrosscheckError
+
+    root = Path(__file__).resolve().parents[1]
+    found = []
+    for path in sorted((root / "crosscheck").rglob("*.py")):
+        if "__pycache__" in path.parts:
+            continue
+        names = [
+            n.name for n in ast.walk(ast.parse(path.read_text())) if isinstance(n, ast.ClassDef)
+        ]
+        if not names:
+            continue
+        parts = list(path.relative_to(root).with_suffix("").parts)
+        module = importlib.import_module(".".join(parts[:-1] if parts[-1] == "__init__" else parts))
+        for name in names:
+            cls = getattr(module, name, None)
+            if inspect.isclass(cls) and issubclass(cls, BaseException):
+                found.append(cls)
+                assert issubclass(cls, CrosscheckError), f"{module.__name__}.{name}"
+    assert len(found) >= 15  # the reader saw them: errors.py's own, and those of the modules

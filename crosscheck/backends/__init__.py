@@ -6,6 +6,7 @@ module imports without them.
 
 from __future__ import annotations
 
+from ..errors import UnknownBackendError
 from .base import Backend, BackendError, Capability, RawSolution
 from .exudyn_backend import ExudynBackend
 from .exudyn_tree import ExudynTreeBackend
@@ -26,11 +27,6 @@ REGISTRY: dict[str, type[Backend]] = {
     NewtonBackend.name: NewtonBackend,
     PointMassBackend.name: PointMassBackend,
 }
-
-
-class UnknownBackendError(KeyError):
-    def __str__(self) -> str:
-        return str(self.args[0])
 
 
 def get_backend(name: str) -> Backend:

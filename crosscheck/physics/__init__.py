@@ -19,8 +19,9 @@ never in physics.  One home for each formula:
 - :mod:`.switching`: segments between switching instants.
 """
 
-# first: numba's cache directory is set before any module below defines a cached kernel
-from .. import _kernel_cache  # noqa: F401
+# first: importing crosscheck.integrate points numba's cache at this source's directory
+# (crosscheck._kernel_cache) before any module below defines a cached kernel
+from ..integrate import CACHE_DIRECTORY  # noqa: F401
 from . import params
 from .apparent_mass import kirchhoff_terms, parachute_diameter
 from .atmosphere import density, isa_density

@@ -14,15 +14,9 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 from ..errors import EXIT_FAILED, EXIT_OK
 from ..options import add_overrides
-
-if TYPE_CHECKING:
-    from ..scenario import Scenario
-    from .references import Reference
-    from .tolerance_file import ToleranceTable
 
 
 def add_parser(subparsers) -> None:
@@ -68,21 +62,28 @@ def add_parser(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..compare import ComparisonError
-    from ..errors import UsageError
-    from .references import ReferenceStoreError
+    from .session import check_all, plan, update_all
     from .tolerance_file import read_tolerances
 
     root = Path(args.reference)
     _refuse_space_separated(args)
-    try:
-        table = read_tolerances(root)
-        jobs = [_plan(path, root, args, table) for path in args.scenario]
-        if args.update:
-            return _update(jobs, root, table, args.overrides)
-        return _regress(jobs, table, args)
-    except (ReferenceStoreError, ComparisonError) as exc:
-        raise UsageError(str(exc)) from None
+    table = read_tolerances(root)  # a file that cannot be used is a UsageError by its class
+    names = _backend_names(args.backends)
+    jobs = [
+        plan(
+            path,
+            root,
+            table,
+            names,
+            overrides=args.overrides,
+            update=args.update,
+            force=args.force,
+        )
+        for path in args.scenario
+    ]
+    if args.update:
+        return _print_updates(update_all(jobs, root, table, args.overrides), jobs)
+    return _print_checks(check_all(jobs, table, args.overrides), args.verbose)
 
 
 def _refuse_space_separated(args: argparse.Namespace) -> None:
@@ -105,69 +106,6 @@ def _refuse_space_separated(args: argparse.Namespace) -> None:
             )
 
 
-def _checked_step(path: str, step: float | None, args, where: str) -> None:
-    """The output step a reference (or the tolerance file) imposes must give a valid run:
-    its mistake is named as the file's, before any backend runs."""
-    from ..scenario import ScenarioError
-    from .references import ReferenceStoreError
-
-    if any(o.split("=", 1)[0].strip() == "simulation.output_step" for o in args.overrides):
-        return  # the user's own --set wins, and is checked as theirs
-    try:
-        _scenario(path, step, args.overrides)
-    except ScenarioError as exc:
-        if exc.key != "simulation.output_step":
-            raise
-        raise ReferenceStoreError(f"{where}: output_step = {step!r}: {exc.problem}") from None
-
-
-def _plan(path: str, root: Path, args, table: ToleranceTable):
-    """(scenario path, scenario name, [(backend, reference or problem)]) for one scenario."""
-    from ..backends import UnknownBackendError, get_backend
-    from ..errors import UsageError
-    from ..scenario import load_scenario
-    from .references import Reference, ReferenceStoreError, read_reference, stored_backends
-
-    name = load_scenario(path, args.overrides).meta.name
-    if args.update:
-        _checked_step(path, table.output_step, args, f"{table.source}: settings")
-    names = _backend_names(args.backends) or stored_backends(root, name)
-    if not names:
-        hint = "give --backends" if args.update else "create them with --update --backends"
-        raise UsageError(f"no references for scenario {name!r} in {root / name} ({hint})")
-    stored, backends = stored_backends(root, name), []
-    for b in names:
-        try:
-            backend = get_backend(b)
-        except UnknownBackendError as exc:
-            raise UsageError(f"--backends: {exc}") from None
-        if args.update:
-            try:  # the old reference, to report the changes
-                old: Reference | str | None = read_reference(root, name, b)
-            except ReferenceStoreError as exc:
-                if b in stored and not args.force:
-                    # unreadable: it may be a hand-made one whose JSON is missing or broken
-                    raise UsageError(
-                        f"{exc}; --update would overwrite it: add --force to do so"
-                    ) from None
-                old = str(exc) if b in stored else None
-            if (
-                isinstance(old, Reference)
-                and "crosscheck_version" not in old.meta
-                and not args.force
-            ):
-                raise UsageError(
-                    f"{old.path}: not written by crosscheck (a hand-made or "
-                    "digitised reference?); --update would overwrite it: add "
-                    "--force to do so"
-                )
-        else:
-            old = read_reference(root, name, b)  # a bad reference stops here, before any run
-            _checked_step(path, old.output_step, args, str(old.path.with_suffix(".json")))
-        backends.append((backend, old))
-    return path, name, backends
-
-
 def _backend_names(given: list[str] | None) -> list[str]:
     """The names of a comma-separated ``--backends`` (one argument), in order, each once."""
     from ..errors import UsageError
@@ -181,119 +119,44 @@ def _backend_names(given: list[str] | None) -> list[str]:
     return list(dict.fromkeys(names))
 
 
-def _scenario(path: str, output_step: float | None, overrides: list[str]) -> Scenario:
-    from ..scenario import load_scenario
-
-    step = [f"simulation.output_step={output_step!r}"] if output_step else []
-    return load_scenario(path, [*step, *overrides])
+def _print_failure(outcome) -> None:
+    print(f"{outcome.scenario} / {outcome.backend}: FAIL, the run failed: {outcome.error}")
 
 
-def _execute(backend, scenario: Scenario):
-    from ..backends import BackendError
-
-    try:
-        return backend.run(scenario)
-    except BackendError as exc:
-        print(f"{scenario.meta.name} / {backend.name}: FAIL, the run failed: {exc}")
-        return None
-
-
-def _regress(jobs, table: ToleranceTable, args) -> int:
-    from .check import check_reference
-
+def _print_checks(outcomes, verbose: bool) -> int:
     failed = total = 0
-    for path, name, backends in jobs:
-        for backend, reference in backends:
-            total += 1
-            trajectory = _execute(backend, _scenario(path, reference.output_step, args.overrides))
-            if trajectory is None:
-                failed += 1
-                continue
-            verdict = check_reference(trajectory, reference, table, name)
-            if verdict.passed and not args.verbose:
-                print(verdict.summary())
-                for note in verdict.notes:
-                    print(f"  note: {note}")
-            else:
-                print(verdict.table())
-            failed += not verdict.passed
+    for outcome in outcomes:
+        total += 1
+        if outcome.error is not None:
+            _print_failure(outcome)
+            failed += 1
+            continue
+        verdict = outcome.verdict
+        if verdict.passed and not verbose:
+            print(verdict.summary())
+            for note in verdict.notes:
+                print(f"  note: {note}")
+        else:
+            print(verdict.table())
+        failed += not verdict.passed
     print(f"regress: {total - failed} passed, {failed} failed")
     return EXIT_FAILED if failed else EXIT_OK
 
 
-def _update(jobs, root: Path, table: ToleranceTable, overrides: list[str]) -> int:
-    from .references import write_reference
-
+def _print_updates(outcomes, jobs) -> int:
     failed = 0
-    for path, name, backends in jobs:
-        for backend, old in backends:
-            scenario = _scenario(path, table.output_step, overrides)
-            trajectory = _execute(backend, scenario)
-            if trajectory is None:
-                failed += 1
-                continue
-            declared = table.resolve(name, backend.name)
-            channels = list(
-                dict.fromkeys(
-                    c for d in declared for c in (("x_b", "y_b") if d == "position" else (d,))
-                )
-            )
-            new = write_reference(root, scenario, trajectory, channels)
-            print(
-                f"{name} / {backend.name}: wrote {new.path} ({len(new.frame)} rows, "
-                f"{len(new.channels)} channels, output step {new.output_step:g} s)"
-            )
-            for line in _changes(old, new, declared):
-                print(f"  {line}")
-    print(f"regress --update: {sum(len(b) for *_, b in jobs) - failed} written, {failed} failed")
-    return EXIT_FAILED if failed else EXIT_OK
-
-
-def _changes(old: Reference | str | None, new: Reference, declared) -> list[str]:
-    """What changed from ``old`` to ``new``: per channel max |Δ| and where, vs tolerance."""
-    from ..compare import ComparisonError, compare_frames
-
-    if old is None:
-        return ["new reference"]
-    if isinstance(old, str):
-        return [f"replaced an unusable reference: {old}"]
-    lines = []
-    for key, label in (("digest", "scenario digest"), ("engine", "engine")):
-        a = old.digest if key == "digest" else old.meta.get(key)
-        b = new.digest if key == "digest" else new.meta.get(key)
-        if a != b:
-            lines.append(f"{label}: {a} → {b}")
-    common = [c for c in new.channels if c in old.channels]
-    if {"x_b", "y_b"} <= set(common):
-        common.insert(0, "position")
-    gone = [c for c in old.channels if c not in new.channels]
-    added = [c for c in new.channels if c not in old.channels]
-    if gone or added:
-        lines.append(f"channels: removed {gone or 'none'}, added {added or 'none'}")
-    if not common:
-        return [*lines, "no channel in common with the old reference"]
-    try:
-        comparison = compare_frames(
-            new.frame, old.frame, name="new", reference_name="old", channels=common
-        )
-    except ComparisonError as exc:
-        return [*lines, f"not comparable with the old reference: {exc}"]
-    if old.frame["t"].iloc[-1] != new.frame["t"].iloc[-1] or len(old.frame) != len(new.frame):
-        lines.append(
-            f"span: {old.frame['t'].iloc[-1]:.6g} s ({len(old.frame)} rows) → "
-            f"{new.frame['t'].iloc[-1]:.6g} s ({len(new.frame)} rows)"
-        )
-    moved = [(c, m) for c, m in comparison.channels.items() if m.max_abs > 0]
-    if not moved:
-        return [*lines, "curves unchanged (max |Δ| = 0 in every channel)"]
-    small = []
-    for c, m in moved:
-        tol = declared.get(c, {}).get("max_abs")
-        if tol and m.max_abs < 0.01 * tol:
-            small.append(c)
+    for outcome in outcomes:
+        if outcome.error is not None:
+            _print_failure(outcome)
+            failed += 1
             continue
-        share = f" ({m.max_abs / tol:.3g} × its max_abs tolerance)" if tol else ""
-        lines.append(f"{c}: max |Δ| = {m.max_abs:.4g} at t = {m.t_worst:.3f} s{share}")
-    if small:
-        lines.append(f"moved by less than 1% of their max_abs tolerance: {', '.join(small)}")
-    return lines
+        new = outcome.written
+        print(
+            f"{outcome.scenario} / {outcome.backend}: wrote {new.path} ({len(new.frame)} rows, "
+            f"{len(new.channels)} channels, output step {new.output_step:g} s)"
+        )
+        for line in outcome.changes:
+            print(f"  {line}")
+    written = sum(len(job.backends) for job in jobs) - failed
+    print(f"regress --update: {written} written, {failed} failed")
+    return EXIT_FAILED if failed else EXIT_OK

@@ -30,9 +30,11 @@ import numpy as np
 import pandas as pd
 
 from .._version import __version__
+from ..errors import ReferenceStoreError
+from ..outputs import atomic_write_text, to_jsonable
 from ..paths import PathError, child
 from ..scenario import Scenario
-from ..trajectory import Trajectory, atomic_write_text, to_jsonable
+from ..trajectory import Trajectory
 
 FORMAT = 1
 FLOAT_FORMAT = "%.12g"  # channels: rounding ≈ 5e-8 m at 10 km, far below any tolerance
@@ -40,10 +42,6 @@ EXTENT_TIMES = ("t_start", "t_end")  # with "rows": the CSV's extent, checked wh
 EXTENT_RTOL = 1e-9  # relative to the recorded span (t is written in full precision)
 #: keys only ``regress --update`` writes: a reference with one of them must record its extent
 WRITTEN_BY_CROSSCHECK = ("format", "crosscheck_version")
-
-
-class ReferenceStoreError(ValueError):
-    """A reference or tolerance file that cannot be used: one line naming the file."""
 
 
 @dataclass(frozen=True)

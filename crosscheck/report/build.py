@@ -23,12 +23,12 @@ from typing import Any
 from markupsafe import Markup
 
 from ..compare import METRICS, Comparison
-from ..outputs import writing
+from ..outputs import atomic_write_text, to_jsonable, writing
 from ..physics import params as P
 from ..physics.deployment import deployment_state
 from ..scenario import load_scenario
 from ..summary import INSTANT_INFLATION, peak_tension_kind
-from ..trajectory import UNITS, atomic_write_text, to_jsonable
+from ..trajectory import UNITS
 from . import html, metrics, outdir, overview, sections
 from .all_figures import draw_all
 from .figures import backend_styles

@@ -31,8 +31,7 @@ from html.parser import HTMLParser
 from pathlib import Path
 
 from ..errors import UsageError
-from ..outputs import check_writable, refuse_non_files
-from ..trajectory import atomic_write_text
+from ..outputs import atomic_write_text, check_writable, refuse_non_files
 
 MANIFEST = "manifest.json"
 STAGING_PREFIX = ".crosscheck-staging-"

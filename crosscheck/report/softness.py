@@ -34,6 +34,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ..errors import SoftnessError
+
 POINT_KEYS = {
     "time_constant": "s",
     "timestep": "s",
@@ -41,10 +43,6 @@ POINT_KEYS = {
     "length_drift": "m",
 }
 STUDY_KEYS = ("backend", "reference", "scenario", "points")
-
-
-class SoftnessError(ValueError):
-    """The softness data are malformed: the message names the key."""
 
 
 @dataclass(frozen=True)

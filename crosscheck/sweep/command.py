@@ -24,7 +24,7 @@ from ..options import add_overrides
 from ..scenario import load_scenario
 from .design import DEFAULT_SAMPLES, METHODS
 from .draws import LHS_UNTIL_BLOCK, SAMPLINGS
-from .executor import EXECUTORS, ExecutorError, open_executor
+from .executor import EXECUTORS, open_executor
 from .mcstats import DEFAULT_BATCH, DEFAULT_UNTIL_SAMPLES, INTERVALS
 from .outputs import DEFAULT_METRICS, METRICS, MONTECARLO_METRICS, default_metrics
 
@@ -334,16 +334,13 @@ def _run_montecarlo(args, scenario) -> int:
 
 @contextlib.contextmanager
 def _study_errors(out: str):
-    """A study's errors as the command reports them: a directory or executor that does not
-    fit is a usage mistake (exit 2); a file that cannot be written once cases have run is one
-    line (exit 1) that keeps what was written.  (A task that failed as a whole is a
-    :class:`~crosscheck.sweep.runner.SweepError`, exit 1, by itself.)"""
-    from ..errors import UsageError
-    from .store import StoreError, SweepWriteError
+    """A study's errors as the command reports them: a file that cannot be written once cases
+    have run is one line (exit 1) that keeps what was written.  (A directory or executor that
+    does not fit is a usage mistake, exit 2, and a task that failed as a whole a
+    :class:`~crosscheck.sweep.runner.SweepError`, exit 1, each by its class.)"""
+    from .store import SweepWriteError
 
     try:
         yield
-    except (ExecutorError, StoreError) as exc:
-        raise UsageError(str(exc)) from None
     except OSError as exc:  # a summary, a plot or a table on a full disk, say
         raise SweepWriteError(exc.filename or out, exc) from None

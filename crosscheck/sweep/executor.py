@@ -25,16 +25,13 @@ from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 
+from ..errors import ExecutorError
 from ..processes import context, engines_of
 from .limits import MAX_WORKERS, WORKERS_VARIABLE, too_many
 
 __all__ = ["EXECUTORS", "ExecutorError", "Pool", "default_workers", "open_executor"]
 
 EXECUTORS = ("processes", "dask")
-
-
-class ExecutorError(ValueError):
-    """An executor that cannot be started (a user's mistake: bad address, bad count)."""
 
 
 @dataclass

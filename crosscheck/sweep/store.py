@@ -37,7 +37,7 @@ from typing import Any
 
 import pandas as pd
 
-from ..errors import OutputError
+from ..errors import OutputError, StoreError
 from ..trajectory import atomic_write_text, to_jsonable
 
 __all__ = [
@@ -62,10 +62,6 @@ OUTPUT_FILES = (
     "convergence.csv",
 )
 PART_KEY = b"crosscheck_sweep"  # parquet key-value metadata: the sweep's digest
-
-
-class StoreError(ValueError):
-    """A sweep directory that does not fit the requested sweep (a user's mistake)."""
 
 
 def identity_digest(identity: dict[str, Any]) -> str:
