@@ -300,7 +300,7 @@ def cmd_run(args) -> int:
 def _print_run(trajectory, scenario, csv: Path, record: Path) -> None:
     from .summary import LOAD_EVENTS, design_crossing, peak_tension_label
 
-    meta, ev = trajectory.meta, trajectory.meta["events"]
+    meta, ev = trajectory.meta, trajectory.events
     print(
         f"{meta['backend']}: {len(trajectory)} samples, t = {ev['deployment']['t']:.3f} … "
         f"{ev['stop']['t']:.3f} s → {csv}, {record.name}"

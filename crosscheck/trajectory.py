@@ -9,8 +9,10 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -84,8 +86,9 @@ class Trajectory:
     """Samples (a DataFrame with :data:`COLUMNS` first) plus metadata.
 
     ``meta`` holds at least: backend, engine (the engine and its version), settings,
-    wall_time, prepare_time, events,
-    warnings, scenario (name, source, digest), capabilities, status.
+    wall_time, prepare_time, events, invariants, warnings, scenario (name, source, digest),
+    capabilities, status: what the JSON record holds.  Read the events and the invariants
+    through :attr:`events` and :attr:`invariants`.
     """
 
     data: pd.DataFrame
@@ -110,6 +113,20 @@ class Trajectory:
     @property
     def backend(self) -> str:
         return str(self.meta.get("backend", "?"))
+
+    @property
+    def events(self) -> Mapping[str, Any]:
+        """The run's events by name (``deployment``, ``stop``, ``peak_tension``, the load
+        events, ``riser_switches``, ...; docs/model.md §8), each a record of its time and
+        state; empty for a table read without its JSON.  A read-only view of
+        ``meta["events"]``, which stays what the JSON holds."""
+        return MappingProxyType(self.meta.get("events") or {})
+
+    @property
+    def invariants(self) -> Mapping[str, float]:
+        """The run's invariant checks by name (``energy_residual_max_J``,
+        ``riser_drift_max_m``, ...); a read-only view of ``meta["invariants"]``."""
+        return MappingProxyType(self.meta.get("invariants") or {})
 
     @property
     def extras(self) -> list[str]:

@@ -40,6 +40,7 @@ LONGEST_FIRST = (
     "test_startup.py",  # 3
     "test_architecture.py",  # 1.5
     "test_layers.py",  # 0.5
+    "test_result_type.py",  # 0.2
     "test_derivation.py",  # 1.1
     "test_scenario.py",  # 0.8
     "test_mujoco.py",  # 0.5

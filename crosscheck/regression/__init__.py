@@ -9,7 +9,7 @@ The store (``reports/reference/`` in this project, any directory for a user)::
 
 :mod:`.references` reads and writes the store, :mod:`.check` turns a run and a reference into
 a verdict with a readable table, :mod:`.session` plans the checks, runs them or rewrites the
-references, and :mod:`.command` is ``crosscheck regress`` (its arguments and what it prints).  The pytest-facing
-API is :mod:`crosscheck.testing`.  Nothing is imported here, so that the command line
-registers ``regress`` without loading pandas.
+references, and :mod:`.command` is ``crosscheck regress`` (its arguments and what it
+prints).  The pytest-facing API is :mod:`crosscheck.testing`.  Nothing is imported here, so
+that the command line registers ``regress`` without loading pandas.
 """

@@ -262,9 +262,7 @@ def write_reference(
         "t_start": float(frame["t"].iloc[0]),
         "t_end": float(frame["t"].iloc[-1]),
         "settings": trajectory.meta.get("settings", {}),
-        "reached_stop": bool(
-            trajectory.meta.get("events", {}).get("stop", {}).get("reached_stop_altitude", True)
-        ),
+        "reached_stop": bool(trajectory.events.get("stop", {}).get("reached_stop_altitude", True)),
     }
     atomic_write_text(csv, written.to_csv(index=False, float_format=FLOAT_FORMAT))
     atomic_write_text(side, json.dumps(to_jsonable(meta), indent=2) + "\n")

@@ -81,7 +81,7 @@ def _events(pl: Plotter, ax, event: str, t0: float, label: str) -> None:
     one legend entry, in black."""
     shown = 0
     for name, tr in pl.ok.items():
-        ev = tr.meta.get("events", {}).get(event)
+        ev = tr.events.get(event)
         if not ev:
             continue
         ax.plot(
@@ -230,7 +230,7 @@ def riser(pl: Plotter, sec: Riser) -> None:
     _include(ax, [v for r in sec.rows for v in (r.snatch_load, r.opening_load) if v is not None])
     slack = False
     for name, tr in pl.ok.items():
-        for s in tr.meta.get("events", {}).get("riser_switches") or ():
+        for s in tr.events.get("riser_switches") or ():
             if lo <= s["t"] - td <= hi:
                 ax.axvline(
                     (s["t"] - td) * MS,
@@ -346,11 +346,11 @@ def _drift(pl: Plotter, sec: Wind, still_air) -> None:
     fig, axes = _mosaic([["x", "drift"]], 5.2)
     missing = pl._plot(axes["x"], "x_b")
     for name, tr in pl.ok.items():
-        dep = tr.meta["events"]["deployment"]["x_b"]
+        dep = tr.events["deployment"]["x_b"]
         axes["drift"].plot(tr.t, tr["x_b"] - dep, label=name, **pl._style(name))
     label = f"{sec.still_air_backend} without wind"
     if still_air is not None:
-        dep = still_air.meta["events"]["deployment"]["x_b"]
+        dep = still_air.events["deployment"]["x_b"]
         style = {"color": "black", "linestyle": (0, (4, 2)), "linewidth": 1.6}
         axes["x"].plot(still_air.t, still_air["x_b"], label=label, **style)
         axes["drift"].plot(still_air.t, still_air["x_b"] - dep, label=label, **style)

@@ -105,7 +105,7 @@ def _riser_length_m(cmp: Comparison, ref: Trajectory, tr: Trajectory) -> float:
 def _load_rel_peak(cmp: Comparison, ref: Trajectory, tr: Trajectory) -> float:
     """max over the reference's snatch and opening loads of |load − load_ref| / peak T_ref;
     KeyError naming what is missing."""
-    ref_events, events = ref.meta.get("events", {}), tr.meta.get("events", {})
+    ref_events, events = ref.events, tr.events
     loads = [e for e in LOAD_EVENTS if e in ref_events]
     if not loads:
         raise KeyError("load event")
@@ -234,9 +234,7 @@ def verdicts(
 def load_events_present(results: Mapping[str, BackendResult]) -> list[str]:
     """The load events of :data:`crosscheck.summary.LOAD_EVENTS` that some run recorded."""
     return [
-        e
-        for e in LOAD_EVENTS
-        if any(r.ok and e in r.trajectory.meta.get("events", {}) for r in results.values())
+        e for e in LOAD_EVENTS if any(r.ok and e in r.trajectory.events for r in results.values())
     ]
 
 
@@ -277,7 +275,7 @@ def events_table(results: Mapping[str, BackendResult], design=None) -> tuple[dic
     for name, res in results.items():
         if not res.ok:
             continue
-        ev = res.trajectory.meta["events"]
+        ev = res.trajectory.events
         pk, st = ev.get("peak_tension"), ev["stop"]
         row: dict[str, float | None] = {}
         if design is not None:
@@ -426,7 +424,7 @@ def invariants_table(results: Mapping[str, BackendResult]) -> dict[str, dict[str
     out = {}
     for name, res in results.items():
         if res.ok:
-            inv = res.trajectory.meta.get("invariants", {})
+            inv = res.trajectory.invariants
             out[name] = {k: inv.get(k) for k in INVARIANT_FIELDS}
             out[name]["warnings"] = list(res.trajectory.meta.get("warnings", []))
     return out

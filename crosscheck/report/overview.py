@@ -146,16 +146,12 @@ def key_facts(
                     "analytic",
                 )
             )
-    tname, ttr = _reference_or_first(
-        results, reference, has=lambda t: "peak_tension" in t.meta.get("events", {})
-    )
+    tname, ttr = _reference_or_first(results, reference, has=lambda t: "peak_tension" in t.events)
     if ttr is not None:
-        pk = ttr.meta["events"]["peak_tension"]
+        pk = ttr.events["peak_tension"]
         kind = peak_tension_kind(ttr, scenario)
         peaks = [
-            t.meta["events"]["peak_tension"]["tension"]
-            for t in ok.values()
-            if "peak_tension" in t.meta.get("events", {})
+            t.events["peak_tension"]["tension"] for t in ok.values() if "peak_tension" in t.events
         ]
         spread = _span(peaks, "N", 1)
         value = f"{pk['tension']:.1f} N at t = {pk['t']:.3f} s ({tname})"
@@ -175,17 +171,11 @@ def key_facts(
             note = f"it is the {' and the '.join(same)}; {spread}" if same else spread
             facts.append(Fact("peak riser tension", value, note))
     for event, meaning in LOAD_EVENTS.items():
-        lname, ltr = _reference_or_first(
-            results, reference, has=lambda t, e=event: e in t.meta.get("events", {})
-        )
+        lname, ltr = _reference_or_first(results, reference, has=lambda t, e=event: e in t.events)
         if ltr is None:
             continue
-        load = ltr.meta["events"][event]
-        loads = [
-            t.meta["events"][event]["tension"]
-            for t in ok.values()
-            if event in t.meta.get("events", {})
-        ]
+        load = ltr.events[event]
+        loads = [t.events[event]["tension"] for t in ok.values() if event in t.events]
         note = meaning
         if load.get("factor") is not None:
             note += f"; opening-load factor {load['factor']:.3g}"
@@ -199,8 +189,8 @@ def key_facts(
             )
         )
     stop = scenario.simulation.stop_altitude
-    ev = tr.meta["events"]["stop"]
-    xs = [t.meta["events"]["stop"]["x_b"] for t in ok.values()]
+    ev = tr.events["stop"]
+    xs = [t.events["stop"]["x_b"] for t in ok.values()]
     place = "landing point" if stop == 0.0 else f"stop point (y_b = {stop:g} m, not the ground)"
     facts.append(
         Fact(

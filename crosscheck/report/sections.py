@@ -75,7 +75,7 @@ def same_peak(peak: Mapping[str, float], event: Mapping[str, float], step: float
 
 def peak_is(tr, scenario) -> list[str]:
     """The load events (``snatch_load``, ``opening_load``) that the run's peak tension is."""
-    events = tr.meta.get("events", {})
+    events = tr.events
     peak = events.get("peak_tension")
     if not peak:
         return []
@@ -159,11 +159,11 @@ def opening(scenario, results: Mapping[str, BackendResult]) -> Opening | None:
     common = opening_factors(0.0, scenario, start, p)  # the conditions, not a load
     rows = []
     for name, res in results.items():
-        if not res.ok or "opening_load" not in res.trajectory.meta.get("events", {}):
+        if not res.ok or "opening_load" not in res.trajectory.events:
             continue
         tr = res.trajectory
-        ev = tr.meta["events"]["opening_load"]
-        peak = tr.meta["events"]["peak_tension"]
+        ev = tr.events["opening_load"]
+        peak = tr.events["peak_tension"]
         rows.append(
             OpeningRow(
                 backend=name,
@@ -179,7 +179,7 @@ def opening(scenario, results: Mapping[str, BackendResult]) -> Opening | None:
                 located="output samples" if _on_samples(tr, ev["t"]) else "fine series",
             )
         )
-    has = lambda tr: "opening_load" in tr.meta.get("events", {})  # noqa: E731
+    has = lambda tr: "opening_load" in tr.events  # noqa: E731
     return Opening(
         deploy_time=float(start.time),
         fill_time=float(common["fill_time"]),
@@ -283,7 +283,7 @@ def riser(scenario, results: Mapping[str, BackendResult]) -> Riser | None:
         d = tr.data["riser_length"].to_numpy(float)
         if not np.isfinite(d).any():
             continue
-        events = tr.meta.get("events", {})
+        events = tr.events
         i = int(np.nanargmax(d))
         switches = events.get("riser_switches")
         slack = [s["t"] for s in switches or () if s["state"] == "slack"]
@@ -405,7 +405,7 @@ def profile_text(wind) -> str:
 
 
 def _wind_row(name: str, tr) -> WindRow:
-    ev = tr.meta["events"]
+    ev = tr.events
     alpha = tr.data["alpha_p"].to_numpy(float) if "alpha_p" in tr.data else np.array([np.nan])
     return WindRow(
         backend=name,
@@ -452,9 +452,9 @@ def wind(scenario, results: Mapping[str, BackendResult], reference: str) -> Wind
         error = f"the reference backend {reference} did not run"
     elif ref.still_air is not None:
         still = _wind_row(reference, ref.still_air)
-        dep = ref.still_air.meta["events"]["deployment"]
+        dep = ref.still_air.events["deployment"]
         still_dep = (float(dep["x_b"]), float(dep["y_b"]))
-        dep = ref.trajectory.meta["events"]["deployment"]
+        dep = ref.trajectory.events["deployment"]
         wind_dep = (float(dep["x_b"]), float(dep["y_b"]))
     else:
         error = ref.still_air_error or "the still-air run was not made"
