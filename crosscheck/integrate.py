@@ -43,6 +43,7 @@ from numba.core.registry import CPUDispatcher
 
 from . import _dop853_tables as _dc
 from . import deadline
+from ._kernel_cache import CACHE_DIRECTORY  # noqa: F401  (numba's cache, before the kernels)
 from .errors import caused_by_interrupt
 
 N_STAGES = 12

@@ -30,10 +30,12 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from .. import __version__
+from .._version import __version__
+from ..errors import ReferenceStoreError
+from ..outputs import atomic_write_text, to_jsonable
 from ..paths import PathError, child
 from ..scenario import Scenario
-from ..trajectory import Trajectory, atomic_write_text, to_jsonable
+from ..trajectory import Trajectory
 
 FORMAT = 1
 FLOAT_FORMAT = "%.12g"  # channels: rounding ≈ 5e-8 m at 10 km, far below any tolerance
@@ -41,10 +43,6 @@ EXTENT_TIMES = ("t_start", "t_end")  # with "rows": the CSV's extent, checked wh
 EXTENT_RTOL = 1e-9  # relative to the recorded span (t is written in full precision)
 #: keys only ``regress --update`` writes: a reference with one of them must record its extent
 WRITTEN_BY_CROSSCHECK = ("format", "crosscheck_version")
-
-
-class ReferenceStoreError(ValueError):
-    """A reference or tolerance file that cannot be used: one line naming the file."""
 
 
 @dataclass(frozen=True)
@@ -271,9 +269,7 @@ def write_reference(
         "t_start": float(frame["t"].iloc[0]),
         "t_end": float(frame["t"].iloc[-1]),
         "settings": trajectory.meta.get("settings", {}),
-        "reached_stop": bool(
-            trajectory.meta.get("events", {}).get("stop", {}).get("reached_stop_altitude", True)
-        ),
+        "reached_stop": bool(trajectory.events.get("stop", {}).get("reached_stop_altitude", True)),
     }
     atomic_write_text(csv, written.to_csv(index=False, float_format=FLOAT_FORMAT))
     atomic_write_text(side, json.dumps(to_jsonable(meta), indent=2) + "\n")

@@ -23,14 +23,15 @@ from typing import Any
 from markupsafe import Markup
 
 from ..compare import METRICS, Comparison
-from ..outputs import writing
+from ..outputs import atomic_write_text, to_jsonable, writing
 from ..physics import params as P
 from ..physics.deployment import deployment_state
 from ..scenario import load_scenario
 from ..summary import INSTANT_INFLATION, peak_tension_kind
-from ..trajectory import UNITS, atomic_write_text, to_jsonable
+from ..trajectory import UNITS
 from . import html, metrics, outdir, overview, sections
-from .figures import backend_styles, draw_all
+from .all_figures import draw_all
+from .figures import backend_styles
 from .runner import BackendResult, ErrataResult, run_all
 from .softness import SoftnessStudy
 

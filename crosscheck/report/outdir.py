@@ -33,8 +33,7 @@ from pathlib import Path
 
 from ..errors import UsageError
 from ..locks import is_lock_file
-from ..outputs import check_writable, refuse_non_files
-from ..trajectory import atomic_write_text
+from ..outputs import atomic_write_text, check_writable, refuse_non_files
 
 MANIFEST = "manifest.json"
 STAGING_PREFIX = ".crosscheck-staging-"
