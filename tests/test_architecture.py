@@ -331,7 +331,8 @@ def test_every_exception_class_of_the_package_is_a_crosscheck_error():
         module = importlib.import_module(".".join(parts[:-1] if parts[-1] == "__init__" else parts))
         for name in names:
             cls = getattr(module, name, None)
-            if inspect.isclass(cls) and issubclass(cls, BaseException):
+            # an interruption (report's Terminated, a KeyboardInterrupt) is no error
+            if inspect.isclass(cls) and issubclass(cls, Exception):
                 found.append(cls)
                 assert issubclass(cls, CrosscheckError), f"{module.__name__}.{name}"
     assert len(found) >= 15  # the reader saw them: errors.py's own, and those of the modules

@@ -23,10 +23,6 @@ PACKAGE = ROOT / "crosscheck"
 #: imports that close a circle today and are known, each with the reason it stands; the
 #: test fails once one is gone, so that this list only shrinks
 KNOWN: dict[tuple[str, str], str] = {
-    ("crosscheck.sweep.design", "crosscheck.sweep.draws"): (
-        "the design dispatch moves to the study with the Monte Carlo package (issue 26 §3, "
-        "the sweep's reorganisation, done apart)"
-    ),
     ("crosscheck.backends.base", "crosscheck.backends"): (
         "check_solver_tables looks every [solver.NAME] table up in the registry at call "
         "time; the backends' reorganisation (issue 26 §1) gives it the registry instead"

@@ -375,7 +375,7 @@ def test_regress_update_records_its_set_and_regress_checks_it(tmp_path, capsys, 
     """The overrides of ``--update --set`` are recorded; a regress in which they are not in
     effect is one FAIL line that says so (exit 1), without a run; the same values, written
     otherwise, pass; further --set values are what-ifs."""
-    from crosscheck.regression import command
+    from crosscheck.regression import session
 
     root = _tolerances(tmp_path)
     base = ["regress", str(VERTICAL), "--reference", str(root), "--backends", "lagrange"]
@@ -384,7 +384,7 @@ def test_regress_update_records_its_set_and_regress_checks_it(tmp_path, capsys, 
     assert meta["scenario"]["overrides"] == [f"{AREA}=0.07"]
     capsys.readouterr()
     with monkeypatch.context() as m:
-        m.setattr(command, "_execute", lambda *a: pytest.fail("a run of another scenario"))
+        m.setattr(session, "_execute", lambda *a: pytest.fail("a run of another scenario"))
         assert main(base) == 1  # without the --set: the reference is of another scenario
         out = capsys.readouterr().out.splitlines()
         assert len(out) == 2 and out[1] == "regress: 0 passed, 1 failed", out
