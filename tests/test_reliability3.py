@@ -114,16 +114,21 @@ def test_a_second_montecarlo_study_into_the_same_out_is_refused_naming_the_first
     second is refused in one line that names the first's pid (exit 2), and the first's
     tables hold its own draws only."""
     out = tmp_path / "mc"
-    first = _crosscheck(*MC, "--samples", "200", "--seed", "11", "--out", out)
+    first = _crosscheck(*MC, "--samples", "40", "--seed", "11", "--out", out)
     try:
         lock = out / LOCK_NAME
         _wait_for(lambda: holder_of(lock).get("pid") == first.pid, "the first study's lock")
-        second = _crosscheck(*MC, "--samples", "200", "--seed", "12", "--out", out)
-        _, err = second.communicate()
+        # the first study is stopped while the second tries: it holds the lock however fast
+        # or slow the machine is (no race between the two)
+        os.kill(first.pid, signal.SIGSTOP)
+        try:
+            second = _crosscheck(*MC, "--samples", "40", "--seed", "12", "--out", out)
+            _, err = second.communicate()
+        finally:
+            os.kill(first.pid, signal.SIGCONT)
         assert second.returncode == 2, err
         line = _one_line(err, f"--out {out}", "in use", f"pid {first.pid}", "sweep")
         assert "--seed 11" in line  # the holder's command line
-        assert first.poll() is None, "the first study ended before the check: not a test"
         _, err = first.communicate()
         assert first.returncode == 0, err
     finally:
@@ -131,7 +136,7 @@ def test_a_second_montecarlo_study_into_the_same_out_is_refused_naming_the_first
         first.wait()
     results = pd.read_parquet(out / "results.parquet")
     design = pd.read_parquet(out / "design.parquet")
-    assert len(results) == len(design) == 201  # the draws and the nominal case, each once
+    assert len(results) == len(design) == 41  # the draws and the nominal case, each once
     merged = results.merge(design, on="case", suffixes=("", "_design"))
     assert (merged[AREA] == merged[f"{AREA}_design"]).all()  # every row is seed 11's draw
     assert json.loads((out / "sweep.json").read_text())["identity"]["seed"] == 11
