@@ -10,10 +10,20 @@ The same directory keeps what sympy derives (the ``symbolic`` backend's equation
 check's records): :func:`derived_file`, :func:`load_derived` and :func:`store_derived`.
 
 The place, in order: ``$NUMBA_CACHE_DIR/crosscheck-<digest>`` when the user sets
-``NUMBA_CACHE_DIR``; else ``__pycache__/numba-<digest>`` inside the installed package when it
-can be written; else the user's cache directory (``$XDG_CACHE_HOME`` or ``~/.cache``)
-``/crosscheck/numba-<digest>``.  It must be set before any cached kernel is defined, which is
-why :mod:`crosscheck` calls :func:`configure` first.
+``NUMBA_CACHE_DIR``; else the user's cache directory (``$XDG_CACHE_HOME`` or ``~/.cache``)
+``/crosscheck/numba-<digest>``; else, where that cannot be written, ``__pycache__/numba-<digest>``
+inside the package.  Not inside the package first: a reinstall of the same source
+(``uv pip install '.[test]'`` after ``uv pip install .``) replaces the installed package and
+its ``__pycache__`` with it, and the checkout's ``crosscheck/`` (which ``python -m pytest``
+imports) is another copy of the same source: both must find the kernels the other compiled.
+
+For the same reason the kernels are filed by their module's path *inside the package*
+(:class:`_SourceLocator`), not by its absolute path as numba's own locator does (which would
+give each copy of the source its own sub-directory): numba still checks each file's content
+(its stamp is a hash of the source file) and each function's bytecode.
+
+It must be set before any cached kernel is defined, which is why :mod:`crosscheck` calls
+:func:`configure` first.
 """
 
 from __future__ import annotations
@@ -56,11 +66,11 @@ def cache_directory(digest: str | None = None) -> Path:
     user = os.environ.get("NUMBA_CACHE_DIR")
     if user:
         return Path(user) / f"crosscheck-{digest}"
-    local = PACKAGE / "__pycache__" / f"numba-{digest}"
-    if _writable(local):
-        return local
     base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
-    return base / "crosscheck" / f"numba-{digest}"
+    home = base / "crosscheck" / f"numba-{digest}"
+    if _writable(home):
+        return home
+    return PACKAGE / "__pycache__" / f"numba-{digest}"  # no writable home (a build sandbox)
 
 
 def configure() -> Path:
@@ -69,7 +79,63 @@ def configure() -> Path:
 
     directory = cache_directory()
     config.CACHE_DIR = str(directory)
+    _use_source_locator(directory)
     return directory
+
+
+def kernel_directory(py_file: str | os.PathLike, root: Path) -> Path | None:
+    """Where numba files the kernels of the source file ``py_file`` inside the cache ``root``:
+    ``crosscheck/<its package directory>`` for a module of the package, ``generated`` for a
+    module written into the cache itself (``symbolic``'s equations); None for any other file
+    (numba's own locators then decide)."""
+    path = Path(py_file).resolve()
+    try:
+        return root / "crosscheck" / path.parent.relative_to(PACKAGE)
+    except ValueError:
+        pass
+    try:
+        path.relative_to(root.resolve())
+    except ValueError:
+        return None
+    return root / "generated"
+
+
+def _use_source_locator(root: Path) -> None:
+    """Put :class:`_SourceLocator` first among numba's cache locators (once per process)."""
+    from numba.core import caching
+
+    impl = getattr(caching, "CacheImpl", None) or caching._CacheImpl
+    impl._locator_classes = [
+        _source_locator(root),
+        *(c for c in impl._locator_classes if not getattr(c, "crosscheck_locator", False)),
+    ]
+
+
+def _source_locator(root: Path):
+    """The locator class for ``root``: numba's source-file-backed locator with the cache
+    path of :func:`kernel_directory` (numba's classes are imported here, with numba)."""
+    from numba.core.caching import _CacheLocator, _SourceFileBackedLocatorMixin
+
+    class _SourceLocator(_SourceFileBackedLocatorMixin, _CacheLocator):
+        """A crosscheck module's kernels, filed by the module's place in the package."""
+
+        crosscheck_locator = True
+
+        def __init__(self, py_func, py_file):
+            self._py_file = py_file
+            self._lineno = py_func.__code__.co_firstlineno
+            self._cache_path = str(kernel_directory(py_file, root))
+
+        def get_cache_path(self):
+            return self._cache_path
+
+        @classmethod
+        def from_function(cls, py_func, py_file):
+            if not os.path.exists(py_file) or kernel_directory(py_file, root) is None:
+                return None
+            return super().from_function(py_func, py_file)
+
+    return _SourceLocator
 
 
 def derived_file(stem: str, sympy_version: str) -> Path:

@@ -33,6 +33,7 @@ LONGEST_FIRST = (
     "test_pymunk.py",  # 7
     "test_cli.py",  # 6
     "test_integrate.py",  # 5
+    "test_usability.py",  # 5
     "test_calibrate.py",  # 5
     "test_verification.py",  # 5
     "test_exudyn.py",  # 4
