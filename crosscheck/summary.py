@@ -25,6 +25,28 @@ LOAD_EVENTS = {
 }
 
 
+#: what the difference between the computed opening-load factor and Pflanz's means (said beside
+#: both numbers in the report's summary and its opening section)
+PFLANZ_DIFFERENCE = (
+    "Pflanz's factor is that of a point mass on an inextensible riser, without the canopy's "
+    "apparent mass: the difference is what it leaves out (the apparent mass and the riser's "
+    "elasticity), not an error of either"
+)
+
+
+def recalibration_hint(scenario) -> str:
+    """What to do when a run misses the design point its ``# calibrated:`` values were made
+    for (a copied scenario with another mass, say): ``crosscheck calibrate FILE --write``;
+    ``--set`` values are not in the file, which is what ``calibrate`` calibrates."""
+    overridden = any(kind == "override" for kind, _ in scenario.provenance.values())
+    if overridden:
+        return (
+            "if the design point should hold, write the --set values into a copy of "
+            f"{scenario.source} and run `crosscheck calibrate COPY --write`"
+        )
+    return f"run `crosscheck calibrate {scenario.source} --write` if the design point should hold"
+
+
 def design_crossing(trajectory, altitude: float) -> dict[str, float] | None:
     """``{"t", "v_b"}`` at the first downward crossing of ``altitude`` by B's CM, or None.
 

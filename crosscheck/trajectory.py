@@ -120,9 +120,14 @@ class Trajectory:
         return self.data.copy()
 
     def to_csv(self, path: str | Path) -> Path:
-        """Write the samples as CSV (atomically), full float precision."""
+        """Write the samples as CSV (atomically), full float precision; the times on the output
+        grid as its decimals (``61.01``, not ``61.009999999999998``: :func:`time_strings`)."""
         path = Path(path)
-        _atomic_write(path, self.data.to_csv(index=False, float_format="%.17g"))
+        frame = self.data
+        if len(frame):
+            frame = frame.copy()
+            frame["t"] = time_strings(frame["t"].to_numpy(dtype=float))
+        _atomic_write(path, frame.to_csv(index=False, float_format="%.17g"))
         return path
 
     def to_parquet(self, path: str | Path) -> Path:
@@ -155,6 +160,37 @@ class Trajectory:
             side = path.with_suffix(".json")
             meta = json.loads(side.read_text()) if side.exists() else {}
         return cls(data=data, meta=meta)
+
+
+#: a time is on the output grid when it is this close to its rounded value, relative to the
+#: step (the grid's round-off is ~1e-14 s; an event's time is off it by a visible fraction)
+GRID_MATCH = 1e-7
+
+
+def time_strings(t: np.ndarray) -> list[str]:
+    """The times ``t`` (s) as written in a CSV: those on the output grid (the first time plus
+    multiples of the most common step) with the grid's decimals, the others (an event's, the
+    stop's) in the shortest form that reads back as the same float.
+
+    The grid's times carry the round-off of ``t0 + k·h`` (``61.009999999999998``); written
+    with the decimals of ``t0`` and ``h`` they read back within 1e-7 of a step of the value
+    computed, far inside any tolerance that compares curves.
+    """
+    t = np.asarray(t, dtype=float)
+    exact = [repr(float(x)) for x in t]
+    steps = np.diff(t)
+    steps = steps[steps > 0]
+    if not steps.size or not np.isfinite(t).all():
+        return exact
+    h = float(np.median(steps))
+    for digits in range(13):
+        if all(abs(round(v, digits) - v) <= GRID_MATCH * h for v in (h, float(t[0]))):
+            break
+    else:
+        return exact  # a grid whose step or start has no short decimal form
+    rounded = np.round(t, digits)
+    on = np.abs(t - rounded) <= GRID_MATCH * h
+    return [f"{r:.{digits}f}" if o else e for r, o, e in zip(rounded, on, exact, strict=True)]
 
 
 def _pid_alive(pid: int) -> bool:

@@ -202,6 +202,7 @@ def _regress(jobs, table: ToleranceTable, args) -> int:
     from .check import check_reference
 
     failed = total = 0
+    engines: dict[tuple[str, str], int] = {}  # (backend, "engine A → B") -> references
     for path, name, backends in jobs:
         for backend, reference in backends:
             total += 1
@@ -213,12 +214,43 @@ def _regress(jobs, table: ToleranceTable, args) -> int:
             if verdict.passed and not args.verbose:
                 print(verdict.summary())
                 for note in verdict.notes:
-                    print(f"  note: {note}")
+                    if note.startswith("engine "):  # the same for every reference: once, below
+                        engines[backend.name, note] = engines.get((backend.name, note), 0) + 1
+                    else:
+                        print(f"  note: {note}")
             else:
                 print(verdict.table())
             failed += not verdict.passed
+    for (backend, note), count in engines.items():
+        print(f"note: {backend}: {note} since {_references(count)} were written")
+    if args.backends is None:
+        for line in _skipped(jobs):
+            print(line)
     print(f"regress: {total - failed} passed, {failed} failed")
     return EXIT_FAILED if failed else EXIT_OK
+
+
+def _references(count: int) -> str:
+    return "the reference" if count == 1 else f"the {count} references"
+
+
+def _skipped(jobs) -> list[str]:
+    """One line per registered backend that has no reference for some of the scenarios (and
+    so was not checked there), naming them: without ``--backends``, ``regress`` checks only
+    the backends with a reference."""
+    from ..backends import REGISTRY
+
+    missing: dict[str, list[str]] = {}
+    for _, name, backends in jobs:
+        stored = {backend.name for backend, _ in backends}
+        for b in REGISTRY:
+            if b not in stored:
+                missing.setdefault(b, []).append(name)
+    lines = []
+    for b, names in missing.items():
+        where = f"all {len(jobs)} scenarios" if len(names) == len(jobs) > 1 else ", ".join(names)
+        lines.append(f"skipped, no reference: {b} ({where})")
+    return lines
 
 
 def _update(jobs, root: Path, table: ToleranceTable, overrides: list[str]) -> int:

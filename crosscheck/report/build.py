@@ -29,7 +29,7 @@ from ..physics.deployment import deployment_state
 from ..scenario import load_scenario
 from ..summary import INSTANT_INFLATION, peak_tension_kind
 from ..trajectory import UNITS, atomic_write_text, to_jsonable
-from . import html, metrics, outdir, overview, sections
+from . import html, index, metrics, modeldoc, outdir, overview, sections
 from .figures import backend_styles, draw_all
 from .runner import BackendResult, ErrataResult, run_all
 from .softness import SoftnessStudy
@@ -59,6 +59,8 @@ class ReportOptions:
     timeout: float | None = None  # s for all the runs together; None: no limit
     force: bool = False  # replace a report of another scenario
     softness: SoftnessStudy | None = None
+    #: the other scenarios of the same command, built beside this one under an index
+    companions: tuple = ()
 
 
 def default_out(scenario) -> Path:
@@ -412,19 +414,6 @@ def _metric_row(channel: str, m) -> dict[str, Any]:
     return row
 
 
-def model_doc_link(out: Path) -> str | None:
-    """A relative link from ``out`` to docs/model.md of the crosscheck sources (the checkout
-    the code runs from, else the current directory's), or None when neither has it."""
-    for root in (Path(__file__).resolve().parents[2], Path.cwd()):
-        doc = root / "docs" / "model.md"
-        if doc.is_file():
-            try:
-                return Path(os.path.relpath(doc, out.resolve())).as_posix()
-            except ValueError:  # another drive
-                return doc.as_uri()
-    return None
-
-
 def _context(options, scenario, c: Computed, doc, out: Path) -> dict[str, Any]:
     names, results = c.names, c.results
     cap_columns, cap_rows = html.capability_rows(names, results, scenario)
@@ -459,7 +448,10 @@ def _context(options, scenario, c: Computed, doc, out: Path) -> dict[str, Any]:
         "agreement_chart": Markup(overview.agreement_chart(c.agreements, styles)),
         "tiers": overview.TIERS,
         "attitude_note": c.attitude_note,
-        "model_doc": model_doc_link(out),
+        "model_doc": modeldoc.embedded(),  # embedded: a link would break in a mailed page
+        "design_loads": index.pointer(
+            scenario, options.companions, bool(_instant_peaks(results, scenario))
+        ),
         "parameters": html.parameter_rows(scenario),
         "cap_columns": cap_columns,
         "cap_rows": cap_rows,

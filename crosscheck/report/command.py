@@ -28,7 +28,12 @@ def add_parser(subparsers) -> None:
         "figures embedded), metrics.json, metrics.csv, each backend's trajectory CSV and "
         "JSON, and manifest.json (the scenario file, its digest and the report's files).",
     )
-    p.add_argument("scenario", help="scenario TOML file (see models/)")
+    p.add_argument(
+        "scenario",
+        nargs="+",
+        help="scenario TOML file(s) (see models/); with several, each report goes to "
+        "DIR/<scenario name> and DIR/index.html tables their design loads",
+    )
     add_overrides(p)
     p.add_argument(
         "--backends",
@@ -80,7 +85,8 @@ def add_parser(subparsers) -> None:
         default=None,
         metavar="DIR",
         help="output directory (default: out/report/<scenario name>); it must be absent, "
-        "empty or an earlier report of the same scenario",
+        "empty or an earlier report of the same scenario; with several scenarios, the "
+        "directory of the index and of one report directory each (default: out/report)",
     )
     p.add_argument(
         "--force",
@@ -182,7 +188,7 @@ def run(args: argparse.Namespace) -> int:
         except SoftnessError as exc:
             raise UsageError(f"--softness {exc}") from None
     options = ReportOptions(
-        scenario=args.scenario,
+        scenario=args.scenario[0],
         backends=tuple(dict.fromkeys(names)),
         overrides=tuple(args.overrides),
         reference=args.reference,
@@ -197,10 +203,19 @@ def run(args: argparse.Namespace) -> int:
         force=args.force,
         softness=softness,
     )
-    outcome = build_report(options)
-    print(f"report: {outcome.out / 'index.html'} ({outcome.wall_time:.1f} s)")
-    for failure in outcome.failures:
-        print(f"  FAIL {failure}", file=sys.stderr)
-    if args.check and not outcome.passed:
+    if len(args.scenario) > 1:
+        from .index import build_reports
+
+        outcomes, index = build_reports(options, args.scenario, args.out and Path(args.out))
+    else:
+        outcomes, index = [build_report(options)], None
+    for outcome in outcomes:
+        print(f"report: {outcome.out / 'index.html'} ({outcome.wall_time:.1f} s)")
+        for failure in outcome.failures:
+            print(f"  FAIL {failure}", file=sys.stderr)
+    if index is not None:
+        total = sum(o.wall_time for o in outcomes)
+        print(f"index: {index} ({len(outcomes)} reports, {total:.1f} s)")
+    if args.check and not all(o.passed for o in outcomes):
         return EXIT_FAILED
     return EXIT_OK

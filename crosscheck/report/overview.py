@@ -25,7 +25,14 @@ import numpy as np
 
 from ..compare import Comparison
 from ..physics import params as P
-from ..summary import INSTANT_INFLATION, LOAD_EVENTS, design_crossing, peak_tension_kind
+from ..summary import (
+    INSTANT_INFLATION,
+    LOAD_EVENTS,
+    PFLANZ_DIFFERENCE,
+    design_crossing,
+    peak_tension_kind,
+    recalibration_hint,
+)
 from .metrics import DesignPoint, terminal_speed
 from .runner import BackendResult
 from .sections import peak_is
@@ -132,7 +139,7 @@ def key_facts(
                 text = (
                     f"{keys} is marked calibrated, but this run misses {v:g} m/s by "
                     f"{miss:+.3g} m/s: the calibration was made for another model or other "
-                    f"settings; {note}"
+                    f"settings ({recalibration_hint(scenario)}); {note}"
                 )
                 facts.append(Fact(label, value, text))
             else:
@@ -190,7 +197,7 @@ def key_facts(
         if load.get("factor") is not None:
             note += f"; opening-load factor {load['factor']:.3g}"
             if load.get("pflanz_factor") is not None:
-                note += f" (Pflanz's estimate {load['pflanz_factor']:.3g})"
+                note += f" (Pflanz's estimate {load['pflanz_factor']:.3g}: {PFLANZ_DIFFERENCE})"
         facts.append(
             Fact(
                 event.replace("_", " "),

@@ -1,0 +1,246 @@
+"""Several scenarios in one ``crosscheck report``, and the index page of their design loads.
+
+``crosscheck report A.toml B.toml ...`` writes each scenario's report into
+``DIR/<scenario name>`` (``DIR``: ``--out``, default ``out/report``) and ``DIR/index.html``:
+one table with each report's verdict, the speed at the design altitude and the design loads —
+the peak riser tension and what it is, the opening load (with an inflation model) and the
+snatch load (with an elastic riser) — each linked to its report.  The numbers are those of
+each report's summary (its ``metrics.json``), never computed again.
+
+Every scenario is read and every output directory checked before anything runs; a report
+that was built is kept when a later one fails.  ``DIR/index.html`` is replaced only when an
+earlier index wrote it (:data:`MARK`), never a user's file or a report's own page.
+
+A scenario whose peak tension is the instant-inflation value (no ``[inflation]`` table)
+has no opening load; :func:`pointer` gives its summary the one line that says where the
+design loads of the same system are.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+import tomllib
+from dataclasses import dataclass
+from datetime import datetime
+from pathlib import Path
+from typing import Any
+
+from markupsafe import Markup, escape
+
+#: the mark of an index page this module wrote (only such a page is replaced)
+MARK = '<meta name="generator" content="crosscheck report index">'
+DEFAULT_ROOT = Path("out") / "report"
+
+
+@dataclass(frozen=True)
+class Companion:
+    """Another scenario of the same command, built beside this one under the index."""
+
+    name: str
+    file: str
+    inflation: bool
+    elastic: bool
+
+
+@dataclass(frozen=True)
+class Planned:
+    file: str
+    scenario: Any  # crosscheck.scenario.Scenario
+
+    @property
+    def name(self) -> str:
+        return self.scenario.meta.name
+
+
+def plan(files, overrides) -> list[Planned]:
+    """Each scenario read and validated (ScenarioError for the first bad one); UsageError
+    when two have the same name (their reports would share a directory)."""
+    from ..errors import UsageError
+    from ..physics.deployment import deployment_state
+    from ..scenario import load_scenario
+
+    planned, seen = [], {}
+    for file in files:
+        scenario = load_scenario(file, overrides)
+        deployment_state(scenario)  # its mistake before any report runs
+        name = scenario.meta.name
+        if name in seen:
+            raise UsageError(
+                f"{file}: meta.name = {name!r} is also the name of {seen[name]}: their "
+                f"reports would share DIR/{name}; give each scenario its own name"
+            )
+        seen[name] = file
+        planned.append(Planned(file, scenario))
+    return planned
+
+
+def companions(planned: list[Planned], own: Planned) -> tuple[Companion, ...]:
+    return tuple(_companion(p.name, p.file, p.scenario) for p in planned if p is not own)
+
+
+def _companion(name: str, file: str, scenario) -> Companion:
+    return Companion(name, file, scenario.inflation is not None, scenario.riser.model == "elastic")
+
+
+def check_index(root: Path) -> None:
+    """Refuse (UsageError) a ``root/index.html`` that an index of this module did not write."""
+    from ..errors import UsageError
+
+    index = root / "index.html"
+    if not index.exists() and not index.is_symlink():
+        return
+    try:
+        ours = index.is_file() and MARK in index.read_text(encoding="utf-8", errors="replace")
+    except OSError:
+        ours = False
+    if not ours:
+        raise UsageError(
+            f"--out {root}: holds index.html, which no crosscheck report index wrote; "
+            "refusing to replace it, choose another directory"
+        )
+
+
+def build_reports(options, files, root: Path | None) -> tuple[list, Path]:
+    """Build the report of each scenario file into ``root/<name>``, then the index; returns
+    the outcomes (:class:`~.build.ReportOutcome`) and the index's path.  ``options``: a
+    :class:`~.build.ReportOptions` whose ``scenario`` and ``out`` are replaced per file."""
+    from . import outdir
+    from .build import build_report, report_files
+
+    root = DEFAULT_ROOT if root is None else root
+    outdir.refuse_current_directory(root)
+    planned = plan(files, options.overrides)
+    check_index(root)
+    names = list(dict.fromkeys([options.reference, *options.backends]))
+    for p in planned:  # every directory checked before the first report runs
+        still_air = options.reference if p.scenario.wind is not None else None
+        out = root / p.name
+        outdir.check_out(
+            out, outdir.identity(p.scenario, p.file), report_files(names, still_air), options.force
+        )
+    t0 = time.perf_counter()
+    outcomes = []
+    for p in planned:
+        each = dataclasses.replace(
+            options, scenario=p.file, out=str(root / p.name), companions=companions(planned, p)
+        )
+        outcomes.append(build_report(each))
+    index = write_index(root, planned, time.perf_counter() - t0)
+    return outcomes, index
+
+
+# ----------------------------------------------------------------------------- the page
+def _fact(facts: list[dict], start: str) -> dict | None:
+    return next((f for f in facts if f["label"].startswith(start)), None)
+
+
+def entry(root: Path, planned: Planned) -> dict[str, Any]:
+    """One row of the index, from the report's metrics.json."""
+    from ..summary import INSTANT_INFLATION
+
+    out = root / planned.name
+    doc = json.loads((out / "metrics.json").read_text(encoding="utf-8"))
+    facts = doc["summary"]["facts"]
+    scenario = planned.scenario
+    peak = _fact(facts, "peak riser tension")
+    if peak is not None:
+        first = peak["note"].split(";")[0]
+        what = INSTANT_INFLATION if peak["kind"] == "model artefact" else first
+        peak = {"value": peak["value"], "what": what, "kind": peak["kind"]}
+    opening = _fact(facts, "opening load")
+    snatch = _fact(facts, "snatch load")
+    factor = None
+    if opening is not None and "opening-load factor" in opening["note"]:
+        factor = opening["note"].split("opening-load factor", 1)[1].split("(")[0].strip()
+    return {
+        "name": planned.name,
+        "href": f"{planned.name}/index.html",
+        "file": planned.file,
+        "description": scenario.meta.description,
+        "passed": doc["check"]["passed"],
+        "failures": len(doc["check"]["failures"]),
+        "design": _fact(facts, "speed at the design altitude"),
+        "peak": peak,
+        "opening": None if opening is None else {"value": opening["value"], "factor": factor},
+        "snatch": None if snatch is None else {"value": snatch["value"]},
+        "no_opening": None
+        if scenario.inflation is not None
+        else "no [inflation] table: the canopy is taken as open at deployment",
+        "no_snatch": None
+        if scenario.riser.model == "elastic"
+        else "a rigid riser: no line stretch, no snatch",
+        "wall_time": doc["wall_time_total"],
+        "generated": doc["generated"],
+    }
+
+
+def write_index(root: Path, planned: list[Planned], wall: float) -> Path:
+    """Write ``root/index.html`` (atomically) from the reports' metrics.json."""
+    from ..trajectory import atomic_write_text
+    from . import html
+
+    rows = [entry(root, p) for p in planned]
+    page = (
+        html._environment()
+        .get_template("index.html.j2")
+        .render(
+            mark=Markup(MARK),
+            rows=rows,
+            generated=datetime.now().astimezone().isoformat(timespec="seconds"),
+            versions=html.versions(),
+            revision=html.git_revision(),
+            wall=wall,
+        )
+    )
+    index = root / "index.html"
+    atomic_write_text(index, page)
+    return index
+
+
+# ----------------------------------------------------------------------------- the pointer
+def pointer(scenario, companions_: tuple[Companion, ...], instant: bool) -> Markup | None:
+    """The summary's one line for a case whose peak tension is the instant-inflation value
+    (``instant``): where the design loads of the same system are — the report of a scenario
+    of the same command with an ``[inflation]`` table (linked, with the index), else such a
+    scenario file beside this one (named, with the command that builds both).  None when
+    the case has its own opening load or no such scenario is known."""
+    if not instant or scenario.inflation is not None:
+        return None
+    built = [c for c in companions_ if c.inflation]
+    if built:
+        c = max(built, key=lambda c: c.elastic)  # the one with the snatch too, if any
+        what = "with the canopy's inflation" + (" and an elastic riser" if c.elastic else "")
+        loads = "opening and snatch loads" if c.elastic else "opening load"
+        return Markup(
+            f"This case has no opening load. The design loads of the same system {what} — "
+            f'its {loads} — are in the report of <a href="../{escape(c.name)}/index.html">'
+            f"{escape(c.name)}</a> (<code>{escape(c.file)}</code>), tabled beside this "
+            'case\'s in <a href="../index.html">the index</a>.'
+        )
+    sibling = _sibling_with_inflation(Path(scenario.source))
+    if sibling is None:
+        return None
+    file, elastic = sibling
+    what = "with the canopy's inflation" + (" and an elastic riser" if elastic else "")
+    return Markup(
+        f"This case has no opening load. The design loads of the same system {what} come "
+        f"from <code>{escape(file)}</code>: <code>crosscheck report {escape(scenario.source)} "
+        f"{escape(file)}</code> builds both reports and an index that tables their loads."
+    )
+
+
+def _sibling_with_inflation(path: Path) -> tuple[str, bool] | None:
+    """A scenario file beside ``path`` named ``<its stem>_*.toml`` with an ``[inflation]``
+    table (the one with an elastic riser first): (its path, whether the riser is elastic)."""
+    found = []
+    for other in sorted(path.parent.glob(f"{path.stem}_*.toml")):
+        try:
+            data = tomllib.loads(other.read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+            continue
+        if isinstance(data.get("inflation"), dict):
+            riser = data.get("riser") if isinstance(data.get("riser"), dict) else {}
+            found.append((str(other), riser.get("model") == "elastic"))
+    return max(found, key=lambda f: f[1]) if found else None
