@@ -118,14 +118,16 @@ def screenshot(binary: str, page: Path, png: Path, width: int, height: int) -> l
 
 
 def pages(given: list[str]) -> list[Path]:
-    if not given:
-        root = Path("out") / "report"
-        found = [root / "index.html"] if (root / "index.html").is_file() else []
-        return found + sorted(root.glob("*/index.html"))
+    """The pages to look at: a directory gives its index.html and those of the reports in
+    it (a report index's directory); default: out/report."""
     out = []
-    for g in given:
+    for g in given or [str(Path("out") / "report")]:
         p = Path(g)
-        out.append(p / "index.html" if p.is_dir() else p)
+        if p.is_dir():
+            out += [q for q in [p / "index.html"] if q.is_file()]
+            out += sorted(p.glob("*/index.html"))
+        else:
+            out.append(p)
     return out
 
 
@@ -145,8 +147,8 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{page}: not found", file=sys.stderr)
             continue
         name = page.parent.name if page.name == "index.html" else page.stem
-        if page.parent.resolve() == (Path("out") / "report").resolve():
-            name = "index"
+        if not (page.parent / "manifest.json").is_file():  # a report index, not a report
+            name = f"{name}-index"
         result = layout(binary, page, args.width)
         height = min(result["height"] + 20, 32000)
         tiles = screenshot(binary, page, out / f"{name}.png", args.width, height)

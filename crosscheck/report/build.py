@@ -448,7 +448,8 @@ def _context(options, scenario, c: Computed, doc, out: Path) -> dict[str, Any]:
         "agreement_chart": Markup(overview.agreement_chart(c.agreements, styles)),
         "tiers": overview.TIERS,
         "attitude_note": c.attitude_note,
-        "model_doc": modeldoc.embedded(),  # embedded: a link would break in a mailed page
+        # the sections it cites, embedded: a link would break in a mailed page
+        "model_doc": modeldoc.embedded(modeldoc.cited(scenario)),
         "design_loads": index.pointer(
             scenario, options.companions, bool(_instant_peaks(results, scenario))
         ),

@@ -161,7 +161,7 @@ def entry(root: Path, planned: Planned) -> dict[str, Any]:
         "description": scenario.meta.description,
         "passed": doc["check"]["passed"],
         "failures": len(doc["check"]["failures"]),
-        "design": _fact(facts, "speed at the design altitude"),
+        "design": _design(facts),
         "peak": peak,
         "opening": None if opening is None else {"value": opening["value"], "factor": factor},
         "snatch": None if snatch is None else {"value": snatch["value"]},
@@ -174,6 +174,18 @@ def entry(root: Path, planned: Planned) -> dict[str, Any]:
         "wall_time": doc["wall_time_total"],
         "generated": doc["generated"],
     }
+
+
+def _design(facts: list[dict]) -> dict | None:
+    """The speed at the design altitude: its value and what it is ("imposed" by a
+    calibration, a "result", or "not reached" and why)."""
+    fact = _fact(facts, "speed at")
+    if fact is None:
+        return None
+    kind = "imposed by calibration" if fact["kind"] == "imposed" else fact["kind"]
+    value = fact["note"] if fact["kind"] == "not reached" else fact["value"]
+    label = fact["label"].replace("speed at the design altitude", "at")
+    return {"value": value, "kind": kind, "css": fact["kind"].replace(" ", "-"), "at": label}
 
 
 def write_index(root: Path, planned: list[Planned], wall: float) -> Path:

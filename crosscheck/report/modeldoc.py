@@ -1,11 +1,11 @@
-"""docs/model.md embedded in the report, so that the sections it cites travel with the page.
+"""docs/model.md's sections embedded in the report, so that those it cites travel with the page.
 
 A link to docs/model.md relative to the report breaks as soon as the page is mailed or
-copied; the report therefore carries the document itself, as its last section, and cites its
-sections by anchors (``#model-10.1``).  The document is read from the crosscheck sources the
-code runs from (a checkout), else from the current directory's ``docs/model.md`` (an
-installed package run from its checkout); where neither has it, the report names it without
-a link.
+copied; the report therefore carries the sections it cites (:func:`cited`) as its last
+section, and links them by anchors (``#model-10.1``).  The document is read from the
+crosscheck sources the code runs from (a checkout), else from the current directory's
+``docs/model.md`` (an installed package run from its checkout); where neither has it, the
+report names it without a link.
 
 docs/model.md is plain Markdown: headings, paragraphs, bullet lists, indented blocks of
 formulas, ``code``, **bold** and *italics*: :func:`to_html` renders that much and escapes
@@ -38,6 +38,11 @@ class ModelDoc:
     path: Path
     sections: frozenset[str]
 
+    @property
+    def numbers(self) -> list[str]:
+        """The sections embedded, in the document's order."""
+        return sorted(self.sections, key=lambda n: tuple(int(p) for p in n.split(".")))
+
     def href(self, section: str | None = None) -> str:
         """The anchor of ``section`` ("10.1"), or of the document when None or absent."""
         return f"#model-{section}" if section in self.sections else "#model"
@@ -52,8 +57,24 @@ def find() -> Path | None:
     return None
 
 
-def embedded() -> ModelDoc | None:
-    """The document to embed, or None when it is not found (or cannot be read)."""
+def cited(scenario) -> tuple[str, ...]:
+    """The sections a report of ``scenario`` cites: §2 (the kinetic energy) and §11 (the
+    errata), and §10 with the subsections of the tables the scenario has."""
+    extensions = [
+        number
+        for number, present in (
+            ("10.1", scenario.inflation is not None),
+            ("10.2", scenario.riser.model == "elastic"),
+            ("10.3", scenario.wind is not None),
+        )
+        if present
+    ]
+    return ("2", *(["10", *extensions] if extensions else []), "11")
+
+
+def embedded(sections: tuple[str, ...]) -> ModelDoc | None:
+    """The ``sections`` of the document ("10.1": its own text, up to the next numbered
+    heading), in its order; None when it is not found (or cannot be read)."""
     path = find()
     if path is None:
         return None
@@ -61,8 +82,22 @@ def embedded() -> ModelDoc | None:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError):
         return None
-    body, sections = to_html(text)
-    return ModelDoc(Markup(body), path, frozenset(sections))
+    chosen = [body for number, body in split(text) if number in sections]
+    body, found = to_html("\n\n".join(chosen))
+    return ModelDoc(Markup(body), path, frozenset(found))
+
+
+def split(text: str) -> list[tuple[str | None, str]]:
+    """The document cut at its numbered headings ("## §10 ...", "### §10.1 ..."): (number,
+    text from that heading to the next); the text before the first has the number None."""
+    parts: list[tuple[str | None, list[str]]] = [(None, [])]
+    for line in text.split("\n"):
+        heading = _HEADING.match(line)
+        number = _SECTION.match(heading.group(2).strip()) if heading else None
+        if number:
+            parts.append((number.group(1), []))
+        parts[-1][1].append(line)
+    return [(number, "\n".join(lines)) for number, lines in parts]
 
 
 def _inline(text: str) -> str:
