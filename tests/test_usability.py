@@ -186,6 +186,9 @@ def test_the_report_embeds_the_model_sections_it_cites(first_reports):
     assert 'href="#model-10.2"' in page and 'id="model-10.2"' in page
     assert 'id="model"' in page
     assert 'model.md"' not in page  # no link to the file itself (it breaks in a mailed page)
+    paper = (root / "zhu_liu_2009" / "index.html").read_text()
+    assert 'id="model-11"' in paper and 'href="#model-11"' in paper  # the errata it cites
+    assert 'id="model-10"' not in paper  # only the sections this report cites
 
 
 def test_the_opening_load_factor_is_explained_beside_pflanz(first_reports):
