@@ -36,11 +36,14 @@ CHECK = """
     return name + ' "' + text.slice(0, 70) + '"';
   };
   const found = [];
+  const reported = new Set();  // the outermost element only, not each of its descendants
   for (const el of document.body.querySelectorAll('*')) {
     const r = el.getBoundingClientRect();
     if (r.width === 0) continue;
     const style = getComputedStyle(el);
+    if (el.parentElement && reported.has(el.parentElement)) { reported.add(el); continue; }
     if (r.right > width + 1 && !el.closest('.wide, .chart, pre')) {
+      reported.add(el);
       found.push({kind: 'beyond the page', element: describe(el), right: Math.round(r.right)});
     } else if (['auto', 'scroll'].includes(style.overflowX)
                && el.scrollWidth > el.clientWidth + 1) {
