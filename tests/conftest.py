@@ -22,6 +22,7 @@ VERIFICATION = MODELS / "verification"
 #: order changes no result.
 LONGEST_FIRST = (
     "test_agreement.py",  # 30
+    "test_usability.py",  # ≈ 30, estimated: two reports and two fresh processes
     "test_extensions.py",  # 28
     "test_report.py",  # 26
     "test_report_extensions.py",  # 24
@@ -33,7 +34,6 @@ LONGEST_FIRST = (
     "test_pymunk.py",  # 7
     "test_cli.py",  # 6
     "test_integrate.py",  # 5
-    "test_usability.py",  # 5
     "test_calibrate.py",  # 5
     "test_verification.py",  # 5
     "test_exudyn.py",  # 4
