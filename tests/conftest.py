@@ -23,6 +23,7 @@ VERIFICATION = MODELS / "verification"
 LONGEST_FIRST = (
     "test_reliability3.py",  # 220 with -n 0 on a loaded machine: real processes, kill -9
     "test_agreement.py",  # 30
+    "test_usability.py",  # ≈ 30, estimated: two reports and two fresh processes
     "test_extensions.py",  # 28
     "test_report.py",  # 26
     "test_report_extensions.py",  # 24

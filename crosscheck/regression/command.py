@@ -75,7 +75,7 @@ def run(args: argparse.Namespace) -> int:
             jobs = _plan_all(args, root, table, names)
             return _print_updates(update_all(jobs, root, table, args.overrides), jobs)
     jobs = _plan_all(args, root, table, names)
-    return _print_checks(check_all(jobs, table, args.overrides), args.verbose)
+    return _print_checks(check_all(jobs, table, args.overrides), args.verbose, jobs, bool(names))
 
 
 def _plan_all(args: argparse.Namespace, root: Path, table, names: list[str]):
@@ -132,8 +132,9 @@ def _print_failure(outcome) -> None:
     print(f"{outcome.scenario} / {outcome.backend}: FAIL, the run failed: {outcome.error}")
 
 
-def _print_checks(outcomes, verbose: bool) -> int:
+def _print_checks(outcomes, verbose: bool, jobs, chosen: bool) -> int:
     failed = total = 0
+    engines: dict[tuple[str, str], int] = {}  # (backend, "engine A → B") -> references
     for outcome in outcomes:
         total += 1
         if outcome.refused is not None:
@@ -148,12 +149,44 @@ def _print_checks(outcomes, verbose: bool) -> int:
         if verdict.passed and not verbose:
             print(verdict.summary())
             for note in verdict.notes:
-                print(f"  note: {note}")
+                if note.startswith("engine "):  # the same for every reference: once, below
+                    key = (outcome.backend, note)
+                    engines[key] = engines.get(key, 0) + 1
+                else:
+                    print(f"  note: {note}")
         else:
             print(verdict.table())
         failed += not verdict.passed
+    for (backend, note), count in engines.items():
+        print(f"note: {backend}: {note} since {_references(count)} were written")
+    if not chosen:
+        for line in _skipped(jobs):
+            print(line)
     print(f"regress: {total - failed} passed, {failed} failed")
     return EXIT_FAILED if failed else EXIT_OK
+
+
+def _references(count: int) -> str:
+    return "the reference" if count == 1 else f"the {count} references"
+
+
+def _skipped(jobs) -> list[str]:
+    """One line per registered backend that has no reference for some of the scenarios (and
+    so was not checked there), naming them: without ``--backends``, ``regress`` checks only
+    the backends with a reference."""
+    from ..backends import REGISTRY
+
+    missing: dict[str, list[str]] = {}
+    for job in jobs:
+        stored = {backend.name for backend, _ in job.backends}
+        for b in REGISTRY:
+            if b not in stored:
+                missing.setdefault(b, []).append(job.name)
+    lines = []
+    for b, names in missing.items():
+        where = f"all {len(jobs)} scenarios" if len(names) == len(jobs) > 1 else ", ".join(names)
+        lines.append(f"skipped, no reference: {b} ({where})")
+    return lines
 
 
 def _print_updates(outcomes, jobs) -> int:
