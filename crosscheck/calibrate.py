@@ -203,7 +203,7 @@ def record_launch_angle(path: Path, angle_deg: float, comment: str) -> None:
 
     The file is replaced atomically; every other line is kept byte for byte.
     """
-    from .trajectory import atomic_write_text
+    from .outputs import atomic_write_text
 
     text = path.read_text(encoding="utf-8")
     lines = text.splitlines(keepends=True)
@@ -315,8 +315,8 @@ def run(args: argparse.Namespace) -> int:
 
 def _write(path: Path, scenario, result: Calibration, backend_name: str) -> int:
     """Record the elevation, then read the file back: it must be the scenario calibrated."""
+    from .outputs import atomic_write_text
     from .scenario import load_scenario
-    from .trajectory import atomic_write_text
 
     original = path.read_text(encoding="utf-8")
     problem = "it reads back as another scenario"

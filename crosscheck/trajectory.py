@@ -21,9 +21,7 @@ import pandas as pd
 from .errors import TrajectoryError
 from .outputs import atomic_write_text, to_jsonable
 
-# the I/O helpers live in crosscheck.outputs; these names stay importable from here for the
-# modules that still import them so
-__all__ = ["COLUMNS", "Trajectory", "atomic_write_text", "to_jsonable"]
+__all__ = ["COLUMNS", "Trajectory"]
 
 COLUMNS: tuple[str, ...] = (
     "t",

@@ -438,7 +438,7 @@ def test_every_scalar_key_gives_one_line_or_a_sound_run(path, key, tmp_path, cap
 def test_a_killed_write_leaves_no_temporary_file_for_long(tmp_path):
     """A write killed half-way leaves .NAME.<pid>.<x>.tmp; the next write removes it (only
     ours: a file of a live process, or another name, stays)."""
-    from crosscheck.trajectory import atomic_write_text
+    from crosscheck.outputs import atomic_write_text
 
     target = tmp_path / "lagrange.json"
     dead = subprocess.run(

@@ -199,7 +199,7 @@ def _compiled(path: Path, source: str):
     import importlib.util
     import sys
 
-    from ..trajectory import atomic_write_text
+    from ..outputs import atomic_write_text
 
     name = f"crosscheck_generated_{path.stem.replace('-', '_').replace('.', '_')}"
     try:

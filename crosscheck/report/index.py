@@ -190,7 +190,7 @@ def _design(facts: list[dict]) -> dict | None:
 
 def write_index(root: Path, planned: list[Planned], wall: float) -> Path:
     """Write ``root/index.html`` (atomically) from the reports' metrics.json."""
-    from ..trajectory import atomic_write_text
+    from ..outputs import atomic_write_text
     from . import html
 
     rows = [entry(root, p) for p in planned]

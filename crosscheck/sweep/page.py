@@ -12,7 +12,7 @@ from typing import Any
 
 import pandas as pd
 
-from ..trajectory import atomic_write_text
+from ..outputs import atomic_write_text
 from .outputs import METRICS
 from .status import FAILED, NOT_APPLICABLE
 from .units import parameter_unit

@@ -39,7 +39,7 @@ from typing import Any
 import pandas as pd
 
 from ..errors import OutputError, StoreError
-from ..trajectory import atomic_write_text, to_jsonable
+from ..outputs import atomic_write_text, to_jsonable
 
 __all__ = [
     "SweepStore",

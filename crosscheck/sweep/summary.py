@@ -10,8 +10,8 @@ from typing import Any
 
 import pandas as pd
 
+from ..outputs import atomic_write_text
 from ..scenario import Scenario
-from ..trajectory import atomic_write_text
 from .design import Design
 from .indices import index_warnings, indices_table
 from .outputs import METRICS, STEADY_FRACTION

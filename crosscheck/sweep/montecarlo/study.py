@@ -26,8 +26,8 @@ from typing import Any
 
 import pandas as pd
 
+from ...outputs import atomic_write_text
 from ...scenario import Scenario
-from ...trajectory import atomic_write_text
 from ..executor import Pool
 from ..outputs import montecarlo_metrics
 from ..progress import Progress
