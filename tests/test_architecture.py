@@ -54,7 +54,9 @@ PHYSICS_ONLY = {
 
 
 @pytest.mark.parametrize(
-    "path", sorted((PHYSICS.parent / "backends").glob("*.py")), ids=lambda p: p.name
+    "path",
+    sorted((PHYSICS.parent / "backends").rglob("*.py")),
+    ids=lambda p: str(p.relative_to(PHYSICS.parent / "backends")),
 )
 def test_no_backend_writes_a_formula_of_the_physics_itself(path):
     """A backend reads the masses and lengths it builds its bodies from, never a load,

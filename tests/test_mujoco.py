@@ -50,7 +50,7 @@ def _differences(tr, ref):
 
 
 def _model(scenario, **settings):
-    from crosscheck.backends.mujoco_model import MujocoModel
+    from crosscheck.backends.mujoco.model import MujocoModel
 
     backend = get_backend("mujoco")
     s = backend.settings_for(scenario, **settings)
@@ -220,7 +220,7 @@ def test_bad_settings_are_one_line(setting, value, words):
 
 def test_a_stiff_riser_gets_a_step_that_resolves_it():
     """The step is at most max_riser_phase_step/ω for the elastic riser's axial mode."""
-    from crosscheck.backends.mujoco_backend import largest_step
+    from crosscheck.backends.mujoco.backend import largest_step
 
     s = load_scenario(VERIFICATION / "stiffness_ladder.toml", ["riser.stiffness=1e6"])
     _, p = prepare(s)

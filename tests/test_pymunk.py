@@ -20,8 +20,8 @@ import pandas as pd
 import pytest
 
 from crosscheck.backends import BackendError, Capability, get_backend
-from crosscheck.backends import pymunk_backend as backend_module
-from crosscheck.backends import pymunk_bodies as bodies
+from crosscheck.backends.pymunk import backend as backend_module
+from crosscheck.backends.pymunk import bodies
 from crosscheck.physics import params as P
 from crosscheck.physics.deployment import deployment_state, prepare
 from crosscheck.physics.riser import axial_frequency

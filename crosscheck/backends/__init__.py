@@ -7,13 +7,13 @@ module imports without them.
 from __future__ import annotations
 
 from .base import Backend, BackendError, Capability, RawSolution
-from .exudyn_backend import ExudynBackend
-from .exudyn_tree import ExudynTreeBackend
+from .exudyn.backend import ExudynBackend
+from .exudyn.tree import ExudynTreeBackend
 from .lagrange import LagrangeBackend
-from .mujoco_backend import MujocoBackend
+from .mujoco.backend import MujocoBackend
 from .newton import NewtonBackend
 from .point_mass import PointMassBackend
-from .pymunk_backend import PymunkBackend
+from .pymunk.backend import PymunkBackend
 from .symbolic import SymbolicBackend
 
 REGISTRY: dict[str, type[Backend]] = {

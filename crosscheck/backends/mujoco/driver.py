@@ -1,7 +1,8 @@
 """The step loop of the ``mujoco`` backend: fixed steps to the stop, samples on step ends.
 
-As :mod:`.exudyn_driver` does for Exudyn: the step is output_step / k (k the smallest whole
-number with a step not above the largest allowed), so that every sample at t_d + i·output_step
+As :mod:`crosscheck.backends.exudyn.driver` does for Exudyn: the step is output_step / k
+(k the smallest whole number with a step not above the largest allowed), so that every sample
+at t_d + i·output_step
 is a step end; a time breakpoint of the physics (the end of the filling, a gust's start and
 end: :func:`~crosscheck.physics.params.time_breakpoints`) splits the step it falls in, so
 that a step boundary lies on it; the elastic riser's taut/slack switches are located by
@@ -26,13 +27,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .. import deadline
-from ..errors import BackendError
-from ..events import opening_window
-from ..physics import params as P
-from ..physics.riser import closing_on_each_other, switch_value, taut_at
-from ..physics.switching import segment_parameters
-from .interpolation import cubic_hermite, hermite_root
+from ... import deadline
+from ...errors import BackendError
+from ...events import opening_window
+from ...physics import params as P
+from ...physics.riser import closing_on_each_other, switch_value, taut_at
+from ...physics.switching import segment_parameters
+from ..interpolation import cubic_hermite, hermite_root
 
 STOP_TOLERANCE = 1e-9  # m: the last row's B altitude against stop_altitude
 SWITCH_TIME_TOLERANCE = 1e-13  # s: the located riser switch's bracket
@@ -203,7 +204,7 @@ class _Run:
 
 def closing_threshold(p: np.ndarray) -> float:
     """The length below which the bodies close on each other, m (10⁻³ lc)."""
-    from ..physics.riser import MIN_LENGTH_FRACTION
+    from ...physics.riser import MIN_LENGTH_FRACTION
 
     return MIN_LENGTH_FRACTION * p[P.LC]
 

@@ -19,7 +19,7 @@ apparent-mass Kirchhoff terms (the inflation's ∂M_a/∂t, the wind's), mapped 
 coordinates by virtual work, and the elastic riser's force −T on d from its law (force user
 function).  No constraints, so Exudyn's explicit solvers apply: RK44 (default), RK67, or
 DOPRI5 with step-size control (its samples are interpolated within a step).  The stepping,
-the samples, the located riser switches and the exact stop are in :mod:`.exudyn_driver`.
+the samples, the located riser switches and the exact stop are in :mod:`.driver`.
 
 Riser tension as in MODEL.md §4: T = −(mb a_b − F_b)·e(φc), with a_b from q̈ = M⁻¹ f of
 the sample's own state (Exudyn's mass matrix and right-hand side); the component along
@@ -35,10 +35,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..physics import params as P
-from ..tolerances import ENERGY_RESIDUAL_LIMIT
-from .base import Backend, BackendSettings, Capability, RawSolution
-from .exudyn_driver import (
+from ...physics import params as P
+from ...tolerances import ENERGY_RESIDUAL_LIMIT
+from ..base import Backend, BackendSettings, Capability, RawSolution
+from .driver import (
     Driver,
     Limits,
     energy_ceiling,
@@ -46,14 +46,14 @@ from .exudyn_driver import (
     import_exudyn,
     simulation_settings,
 )
-from .exudyn_kernels import (
+from .kernels import (
     tree_apparent_mass,
     tree_forces_of,
     tree_forces_of6,
     tree_probe,
     tree_riser_force,
 )
-from .exudyn_steps import Resolution
+from .steps import Resolution
 
 INTEGRATORS = ("RK44", "RK67", "DOPRI5")
 # the fixed-step methods' stability limits on the imaginary axis, |λ|h of an undamped mode

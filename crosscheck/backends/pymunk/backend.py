@@ -8,7 +8,7 @@ slack riser shows as T < 0 instead of being hidden.  The elastic riser (§10.2) 
 its force is applied by the bodies' callbacks (below).  Gravity (0, −g) is the space's;
 ``space.damping = 1.0`` is no damping in pymunk's convention (the fraction of velocity kept
 after 1 s).  pymunk's angles are counter-clockwise: ``body.angle`` = ϑ = −φ.  The engine side
-(callbacks, the step plan) is :mod:`crosscheck.backends.pymunk_bodies`.
+(callbacks, the step plan) is :mod:`crosscheck.backends.pymunk.bodies`.
 
 Time stepping.  One ``space.step(h)`` is Chipmunk's semi-implicit Euler: x_k = x_{k−1} +
 h v_{k−1}; then each body's velocity callback applies its loads, evaluated at the new
@@ -132,25 +132,25 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import deadline
-from ..errors import BackendError, ScenarioError
-from ..events import opening_window
-from ..physics import params as P
-from ..physics.apparent_mass import current_apparent_mass, inertial_matrix, kirchhoff_from
-from ..physics.energy import power
-from ..physics.geometry import minimal_from_maximal
-from ..physics.loads import parachute_loads, projectile_loads
-from ..physics.riser import (
+from ... import deadline
+from ...errors import BackendError, ScenarioError
+from ...events import opening_window
+from ...physics import params as P
+from ...physics.apparent_mass import current_apparent_mass, inertial_matrix, kirchhoff_from
+from ...physics.energy import power
+from ...physics.geometry import minimal_from_maximal
+from ...physics.loads import parachute_loads, projectile_loads
+from ...physics.riser import (
     axial_frequency,
     closing_on_each_other,
     elastic_tension,
     switch_value,
     taut_at,
 )
-from ..physics.wind import wind
-from ..tolerances import DRIFT_LIMIT, ENERGY_RESIDUAL_LIMIT
-from .base import Backend, BackendSettings, Capability, RawSolution
-from .pymunk_bodies import (
+from ...physics.wind import wind
+from ...tolerances import DRIFT_LIMIT, ENERGY_RESIDUAL_LIMIT
+from ..base import Backend, BackendSettings, Capability, RawSolution
+from .bodies import (
     StepPlan,
     advance,
     axial_stability_limit,

@@ -27,11 +27,11 @@ import math
 import numpy as np
 from numba import njit
 
-from ..physics import params as P
-from ..physics.apparent_mass import current_apparent_mass, inertial_matrix
-from ..physics.energy import jacobi, power
-from ..physics.loads import parachute_forces, parachute_loads, projectile_loads
-from ..physics.riser import elastic_tension, switch_value, tension_from_projectile
+from ...physics import params as P
+from ...physics.apparent_mass import current_apparent_mass, inertial_matrix
+from ...physics.energy import jacobi, power
+from ...physics.loads import parachute_forces, parachute_loads, projectile_loads
+from ...physics.riser import elastic_tension, switch_value, tension_from_projectile
 
 PROBE_SIZE = 14  # the entries of a probe, see :func:`body_probe`
 

@@ -67,11 +67,11 @@ import threading
 import numpy as np
 from numba import njit
 
-from ..physics import params as P
-from ..physics.apparent_mass import current_apparent_mass
-from ..physics.energy import power_from
-from ..physics.loads import parachute_dynamics, projectile_loads
-from ..physics.riser import elastic_tension
+from ...physics import params as P
+from ...physics.apparent_mass import current_apparent_mass
+from ...physics.energy import power_from
+from ...physics.loads import parachute_dynamics, projectile_loads
+from ...physics.riser import elastic_tension
 
 RESTART_ITERATIONS = 4  # evaluations of the first stage after a restart (fixed point)
 # P's armature is renewed when a11 or a66 has moved by more than this fraction of P's mass or

@@ -1,7 +1,7 @@
 """The pymunk backend's engine side: its step plan, the bodies' load callbacks, the riser.
 
 The scheme, the apparent-mass approximation and their errors are described in
-:mod:`crosscheck.backends.pymunk_backend`; this module holds the code that pymunk calls
+:mod:`crosscheck.backends.pymunk.backend`; this module holds the code that pymunk calls
 back at every step.  pymunk itself is imported by the backend and handed in, so that the
 registry imports without it.  Angles here are pymunk's (counter-clockwise, ϑ = −φ); the
 shared physics takes the clockwise φ.
@@ -15,11 +15,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..physics import params as P
-from ..physics.apparent_mass import current_apparent_mass, inertial_matrix, kirchhoff_from
-from ..physics.loads import parachute_loads, projectile_loads
-from ..physics.riser import damping_ratio, elastic_tension
-from ..physics.wind import wind
+from ...physics import params as P
+from ...physics.apparent_mass import current_apparent_mass, inertial_matrix, kirchhoff_from
+from ...physics.loads import parachute_loads, projectile_loads
+from ...physics.riser import damping_ratio, elastic_tension
+from ...physics.wind import wind
 
 LOAD_TIME = 0.5  # the loads' explicit time: the step's end less this fraction of it (midpoint)
 SNAP = 1e-9  # a breakpoint within this fraction of a step of a step end is that step end

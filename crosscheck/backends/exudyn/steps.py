@@ -17,10 +17,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..events import opening_window
-from ..physics import params as P
-from ..physics.riser import axial_frequency, reduced_mass
-from .base import FINE_SAMPLES
+from ...events import opening_window
+from ...physics import params as P
+from ...physics.riser import axial_frequency, reduced_mass
+from ..base import FINE_SAMPLES
 
 MARK_MERGE = 0.25  # a fine-series time closer than this (in fine spacings) to another mark goes
 SAMPLE, FINE, BREAK, END = 1, 2, 4, 8  # kinds of mark (bits)

@@ -1,7 +1,7 @@
 """The driver shared by ``exudyn`` and ``exudyn-tree``: one Exudyn system stepped to the stop.
 
 A descent is a sequence of *runs*: one Exudyn ``SolveSystem`` each, of equal fixed steps
-between two *marks* (:class:`~.exudyn_steps.StepPlan`).  The marks are the output samples,
+between two *marks* (:class:`~.steps.StepPlan`).  The marks are the output samples,
 the times of the fine series over the opening (:func:`crosscheck.events.opening_window`, on
 the same grid as the adaptive backends' :func:`~crosscheck.backends.base.opening_series`),
 and the times at which the right-hand side jumps or kinks
@@ -39,22 +39,22 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..physics import params as P
-from ..physics.riser import MIN_LENGTH_FRACTION, taut_at
-from ..physics.switching import segment_parameters
-from .base import BackendError
-from .exudyn_steps import (
+from ...physics import params as P
+from ...physics.riser import MIN_LENGTH_FRACTION, taut_at
+from ...physics.switching import segment_parameters
+from ..base import BackendError
+from ..interpolation import cubic_hermite, hermite_root, quintic_hermite
+from .steps import (
     BREAK,
     FINE,
     MARK_TOLERANCE,
     SAMPLE,
     StepPlan,
 )
-from .interpolation import cubic_hermite, hermite_root, quintic_hermite
 
 STOP_TOLERANCE = 1e-9  # m: the last row's B altitude against stop_altitude
 SWITCH_TOLERANCE = 1e-12  # s (relative to max(1, |t|)): a riser switch's bracket at the end
-# a probe's entries (exudyn_kernels.PROBE_SIZE)
+# a probe's entries (kernels.PROBE_SIZE)
 Y, VY, SPEED, ENERGY, DRIFT, FINITE, D, D_DOT, G, POWER = range(10)
 
 
@@ -199,7 +199,7 @@ class Driver:
 
     ``model`` has ``mbs``; ``p_run``, the parameter array its user functions read (set per
     run); ``p``, the packed parameters with every switch on AUTO (for samples);
-    ``probe(t, q, v)`` (:func:`~.exudyn_kernels.body_probe`'s tuple, with ``p_run``);
+    ``probe(t, q, v)`` (:func:`~.kernels.body_probe`'s tuple, with ``p_run``);
     ``sample(t, q, v) -> row`` at the system's current state and, for adaptive steps,
     ``sample_state(t, q, v, a) -> row``; ``tension_column``, the row's tension.
     """

@@ -22,10 +22,10 @@ body nodes (Kirchhoff's form of T, MODEL.md §2, §10.1, §10.3):
 
 Every user function gets Exudyn's time t (the scenario's clock) and passes it on.  Exudyn's
 rotation coordinate ϑ is counter-clockwise, the model's φ clockwise: ϑ = −φ (the kernels in
-:mod:`.exudyn_kernels` convert).
+:mod:`.kernels` convert).
 
 The integrator is Exudyn's implicit generalized-α (index 3 with the rigid riser): its
-explicit solvers reject constraints.  Fixed steps: :mod:`.exudyn_driver` puts step ends on
+explicit solvers reject constraints.  Fixed steps: :mod:`.driver` puts step ends on
 the samples, the fine series over the opening and the breakpoints, locates the riser's
 switches inside a step and the exact stop; it is shared with ``exudyn-tree``.
 """
@@ -37,12 +37,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import BackendError
-from ..physics import params as P
-from ..physics.geometry import minimal_from_maximal
-from ..tolerances import DRIFT_LIMIT, ENERGY_RESIDUAL_LIMIT
-from .base import Backend, BackendSettings, Capability, RawSolution
-from .exudyn_driver import (
+from ...errors import BackendError
+from ...physics import params as P
+from ...physics.geometry import minimal_from_maximal
+from ...tolerances import DRIFT_LIMIT, ENERGY_RESIDUAL_LIMIT
+from ..base import Backend, BackendSettings, Capability, RawSolution
+from .driver import (
     Driver,
     Limits,
     energy_ceiling,
@@ -50,7 +50,7 @@ from .exudyn_driver import (
     import_exudyn,
     simulation_settings,
 )
-from .exudyn_kernels import (
+from .kernels import (
     body_apparent_mass,
     body_forces,
     body_forces_of,
@@ -59,7 +59,7 @@ from .exudyn_kernels import (
     body_tension,
     riser_law,
 )
-from .exudyn_steps import Resolution
+from .steps import Resolution
 
 RISERS = ("distance", "revolute")
 

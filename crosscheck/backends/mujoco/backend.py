@@ -2,8 +2,8 @@
 
 MODEL.md §6.  The model (bodies on planar joints, the riser tendon, the loads through
 ``mjcb_passive`` at every RK4 stage, the apparent mass as armature plus a corrected remainder)
-is described in :mod:`.mujoco_model`; the step loop (samples on step ends, breakpoints, the
-located riser switches, the exact stop, the loud failures) in :mod:`.mujoco_driver`.
+is described in :mod:`.model`; the step loop (samples on step ends, breakpoints, the
+located riser switches, the exact stop, the loud failures) in :mod:`.driver`.
 
 What MuJoCo's soft constraint does to the riser.  The equality's force is not a Lagrange
 multiplier: with impedance d (``solimp``) and the exact diagonal A of J M⁻¹ Jᵀ, it makes the
@@ -29,15 +29,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..physics import params as P
-from ..physics.apparent_mass import current_apparent_mass
-from ..physics.geometry import minimal_from_maximal
-from ..physics.loads import parachute_dynamics, projectile_loads
-from ..physics.riser import axial_frequency
-from ..tolerances import DRIFT_LIMIT, ENERGY_RESIDUAL_LIMIT
-from .base import Backend, BackendSettings, Capability, RawSolution
-from .mujoco_driver import descend
-from .mujoco_model import W_COLUMNS, MujocoModel, import_mujoco, stage_forces
+from ...physics import params as P
+from ...physics.apparent_mass import current_apparent_mass
+from ...physics.geometry import minimal_from_maximal
+from ...physics.loads import parachute_dynamics, projectile_loads
+from ...physics.riser import axial_frequency
+from ...tolerances import DRIFT_LIMIT, ENERGY_RESIDUAL_LIMIT
+from ..base import Backend, BackendSettings, Capability, RawSolution
+from .driver import descend
+from .model import W_COLUMNS, MujocoModel, import_mujoco, stage_forces
 
 INTEGRATORS = ("RK4", "Euler", "implicitfast")
 MIN_IMPEDANCE, MAX_IMPEDANCE = 1e-4, 0.9999  # MuJoCo clamps solimp to this range

@@ -1,0 +1,1 @@
+"""The ``exudyn`` and ``exudyn-tree`` backends: their models, the shared driver, the kernels."""

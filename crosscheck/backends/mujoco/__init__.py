@@ -1,0 +1,1 @@
+"""The ``mujoco`` backend: the MuJoCo model, its step loop, the backend."""

@@ -1,0 +1,1 @@
+"""The ``pymunk`` backend: the bodies' callbacks and the backend."""
