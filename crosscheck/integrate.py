@@ -44,6 +44,8 @@ from numba.core.registry import CPUDispatcher
 from . import _dop853_tables as _dc
 from . import deadline
 from .errors import caused_by_interrupt
+from .locator import MAX_ITERATIONS as MAX_LOCATOR_ITERATIONS
+from .locator import illinois_point, illinois_update
 
 N_STAGES = 12
 _A = np.ascontiguousarray(_dc.A[:N_STAGES, :N_STAGES])
@@ -56,6 +58,7 @@ _A_EXTRA = np.ascontiguousarray(_dc.A[N_STAGES + 1 :])
 _C_EXTRA = np.ascontiguousarray(_dc.C[N_STAGES + 1 :])
 
 TERMINAL, RECORD, SWITCH = 0, 1, 2
+LOCATOR_RTOL = 1e-14  # an event's bracket on the interpolant, relative to max(1, |t|)
 
 STATUS_OK = 0  # reached the terminal event
 STATUS_MAX_TIME = 1  # reached t_end without the terminal event
@@ -244,30 +247,22 @@ def _dense_coefficients(fun, p, t_old, h, y_old, y_new, f_new, K, F, ytmp):
             F[3 + r, m] = h * acc
 
 
+_illinois_point = njit(cache=True)(illinois_point)
+_illinois_update = njit(cache=True)(illinois_update)
+
+
 @njit(cache=True)
 def _locate(events, p, F, y_old, t_old, h, k, g_old, g_new, strict):
     """The first crossing of event k in (t_old, t_old + h] by the Illinois method on the
-    interpolant: g > 0 → g ≤ 0, or with ``strict`` g ≥ 0 → g < 0."""
+    interpolant (:mod:`crosscheck.locator`): g > 0 → g ≤ 0, or with ``strict`` g ≥ 0 → g < 0."""
     a, b, fa, fb = t_old, t_old + h, g_old, g_new
     side = 0
-    for _ in range(200):
-        if b - a <= 1e-14 * max(1.0, abs(b)):
+    for _ in range(MAX_LOCATOR_ITERATIONS):
+        c = _illinois_point(a, b, fa, fb, LOCATOR_RTOL)
+        if np.isnan(c):
             break
-        c = (a * fb - b * fa) / (fb - fa) if fb != fa else 0.5 * (a + b)
-        if not (a < c < b):
-            c = 0.5 * (a + b)
         fc = events(c, _interpolate(F, y_old, t_old, h, c), p)[k]
-        before = fc >= 0.0 if strict else fc > 0.0
-        if before:
-            a, fa = c, fc
-            if side == -1:
-                fb *= 0.5
-            side = -1
-        else:
-            b, fb = c, fc
-            if side == 1:
-                fa *= 0.5
-            side = 1
+        a, b, fa, fb, side = _illinois_update(a, b, fa, fb, side, c, fc, strict)
     return b
 
 

@@ -36,6 +36,7 @@ LONGEST_FIRST = (
     "test_calibrate.py",  # 5
     "test_verification.py",  # 5
     "test_exudyn.py",  # 4
+    "test_stepping.py",  # 3
     "test_errata.py",  # 4
     "test_architecture.py",  # 1.5
     "test_derivation.py",  # 1.1

@@ -18,9 +18,9 @@ import numpy as np
 import pytest
 
 from crosscheck.backends import REGISTRY, BackendError, Capability, get_backend
+from crosscheck.backends import stepping as S
 from crosscheck.backends.exudyn import backend as E
 from crosscheck.backends.exudyn import kernels as K
-from crosscheck.backends.exudyn import steps as S
 from crosscheck.backends.exudyn import tree as X
 from crosscheck.backends.interpolation import quintic_hermite
 from crosscheck.backends.lagrange import accelerations as lagrange_accelerations

@@ -264,7 +264,7 @@ def test_the_opening_window_is_stepped_finer_with_a_step_end_at_the_fill_time():
     h_window, h_after = plan.step_sizes()
     assert h_after == pytest.approx(1e-3) and h_window <= p[P.FILL_TIME] / 300
     steps = []
-    for t, dt, _, _ in plan:
+    for t, dt, _, _, _ in plan:
         steps.append((t, dt))
         if t > start.time + 0.05:
             break
@@ -284,7 +284,7 @@ def test_a_gust_starts_and_ends_on_a_step_end(start_time, split):
     plan, _, _ = _plan(MODELS / "zhu_liu_2009_wind.toml", [f"wind.gust.start_time={start_time}"])
     gust = (start_time, start_time + 2.0)
     ends, sizes = [], []
-    for t, dt, _, _ in plan:
+    for t, dt, _, _, _ in plan:
         ends.append(t)
         sizes.append(dt)
         if t > gust[1] + 0.01:

@@ -42,6 +42,7 @@ from ...physics import params as P
 from ...physics.geometry import minimal_from_maximal
 from ...tolerances import DRIFT_LIMIT, ENERGY_RESIDUAL_LIMIT
 from ..base import Backend, BackendSettings, Capability, RawSolution
+from ..stepping import Resolution
 from .driver import (
     Driver,
     Limits,
@@ -59,7 +60,6 @@ from .kernels import (
     body_tension,
     riser_law,
 )
-from .steps import Resolution
 
 RISERS = ("distance", "revolute")
 

@@ -1,7 +1,8 @@
 """The driver shared by ``exudyn`` and ``exudyn-tree``: one Exudyn system stepped to the stop.
 
 A descent is a sequence of *runs*: one Exudyn ``SolveSystem`` each, of equal fixed steps
-between two *marks* (:class:`~.steps.StepPlan`).  The marks are the output samples,
+between two *marks* (:class:`~crosscheck.backends.stepping.StepPlan`).  The marks are the
+output samples,
 the times of the fine series over the opening (:func:`crosscheck.events.opening_window`, on
 the same grid as the adaptive backends' :func:`~crosscheck.backends.base.opening_series`),
 and the times at which the right-hand side jumps or kinks
@@ -17,10 +18,12 @@ Events inside a step are located, not stepped over:
 
 - the elastic riser's taut/slack switch (a sign change of
   :func:`~crosscheck.physics.riser.switch_value` against the run's mode): the step is redone
-  from its start with lengths found by the Illinois method (to 1e-12 s), the run ends there,
+  from its start with lengths found by the Illinois method (to 1e-12 s,
+  :func:`crosscheck.backends.stepping.locate_switch`), the run ends there,
   and the next one starts in the other mode (``riser_switches``).  So a fixed-step method
   makes no first-order error at a transition: each step sees one branch of the law;
-- the stop altitude (the crossing step redone with its length solved for by Newton);
+- the stop altitude (the crossing step redone with its length solved for by Newton,
+  :func:`crosscheck.backends.stepping.land`);
 - the design altitude (the root of the step's cubic Hermite interpolant).
 
 After every step: the state must be finite, the Jacobi function h must stay below what the
@@ -44,16 +47,19 @@ from ...physics.riser import MIN_LENGTH_FRACTION, taut_at
 from ...physics.switching import segment_parameters
 from ..base import BackendError
 from ..interpolation import cubic_hermite, hermite_root, quintic_hermite
-from .steps import (
+from ..stepping import (
     BREAK,
     FINE,
     MARK_TOLERANCE,
     SAMPLE,
+    SWITCH_RTOL,
+    Probe,
     StepPlan,
+    land,
+    locate_switch,
 )
 
-STOP_TOLERANCE = 1e-9  # m: the last row's B altitude against stop_altitude
-SWITCH_TOLERANCE = 1e-12  # s (relative to max(1, |t|)): a riser switch's bracket at the end
+SWITCH_TOLERANCE = SWITCH_RTOL  # s (relative to max(1, |t|)): two switches this close chatter
 # a probe's entries (kernels.PROBE_SIZE)
 Y, VY, SPEED, ENERGY, DRIFT, FINITE, D, D_DOT, G, POWER = range(10)
 
@@ -192,6 +198,31 @@ def simulation_settings(exu, solver_type):
     ss.solution.sensors.writePeriod = 1e30
     ss.show.statistics = False
     return ss
+
+
+class _Redo:
+    """The driver as the stepping layer's engine (:class:`~..stepping.FixedStepEngine`):
+    a snapshot is a step end, and every advance a fresh step from the current one
+    (:meth:`Driver.step_from`)."""
+
+    def __init__(self, driver: Driver, at: _Step):
+        self.driver, self.at = driver, at
+
+    def snapshot(self) -> _Step:
+        return self.at
+
+    def restore(self, snap: _Step) -> None:
+        self.at = snap
+
+    def advance(self, h: float) -> None:
+        self.at = self.driver.step_from(self.at, h)
+
+    @staticmethod
+    def probe_of(step: _Step) -> Probe:
+        return Probe(step.t, step.probe[Y], step.probe[VY], step.probe[G])
+
+    def probe(self) -> Probe:
+        return self.probe_of(self.at)
 
 
 class Driver:
@@ -508,62 +539,24 @@ class Driver:
                 self.stats[key] = self.stats.get(key, 0) + int(value)
 
     def _locate_switch(self, prev: _Step, cross: _Step) -> tuple[_Step, bool]:
-        """(the state just past the riser's switch inside the step prev → cross, True): Illinois
-        on the step length, each trial a fresh step from ``prev``; ``prev`` itself when the run
-        started on the switch; (the step redone, False) when a fresh start shows no switch.
-        The system is left in the returned state."""
-        g0 = prev.probe[G]
-        if g0 == 0.0 or (g0 <= 0.0 if self.taut else g0 > 0.0):
-            return prev, True  # the run started on the switch itself
-        h = cross.t - prev.t
-        xtol = SWITCH_TOLERANCE * max(1.0, abs(prev.t))
-        a, fa = 0.0, g0
-        b_step = last = self.step_from(prev, h)
-        b, fb = h, b_step.probe[G]
-        if (fb > 0.0) == (fa > 0.0):
-            return b_step, False  # redone from a fresh start, the step shows no switch
-        side = 0
-        for _ in range(200):
-            if b - a <= xtol:
-                break
-            c = b - fb * (b - a) / (fb - fa)
-            if not a < c < b:
-                c = 0.5 * (a + b)
-            last = self.step_from(prev, c)
-            fc = last.probe[G]
-            if (fc > 0.0) == (fb > 0.0):
-                b, fb, b_step = c, fc, last
-                if side == -1:
-                    fa *= 0.5
-                side = -1
-            else:
-                a, fa = c, fc
-                if side == 1:
-                    fb *= 0.5
-                side = 1
-        if last is not b_step:
-            b_step = self.step_from(prev, b)
-        return b_step, True
+        """(the state just past the riser's switch inside the step prev → cross, True):
+        :func:`~crosscheck.backends.stepping.locate_switch`, each trial a fresh step from
+        ``prev``; ``prev`` itself when the run started on the switch; (the step redone,
+        False) when a fresh start shows no switch.  The system is left in the returned
+        state."""
+        redo = _Redo(self, prev)
+        t = locate_switch(redo, prev, cross.t - prev.t, self.taut)
+        if t is None:
+            return redo.at, False  # redone from a fresh start, the step shows no switch
+        return redo.at, True
 
     def _stop_step(self, prev: _Step, cross: _Step) -> tuple[_Step, int]:
         """The stop state: the crossing step repeated from its start with length τ,
-        y_b(τ) = stop (Newton's method with dy_b/dτ = ẏ_b(τ), from the cubic's root)."""
+        y_b(τ) = stop (:func:`~crosscheck.backends.stepping.land`)."""
+        redo = _Redo(self, prev)
         stop = self.sim.stop_altitude
-        h = cross.t - prev.t
-        tau = hermite_root(prev.y, prev.probe[VY], cross.y, cross.probe[VY], h, stop)
-        end = cross
-        for iteration in range(1, 11):
-            tau = min(max(tau, 1e-6 * h), 1.5 * h)
-            end = self.step_from(prev, tau)
-            if abs(end.y - stop) <= STOP_TOLERANCE:
-                return end, iteration
-            if end.probe[VY] >= 0.0 or not math.isfinite(end.y):
-                break
-            tau -= (end.y - stop) / end.probe[VY]
-        raise BackendError(
-            f"{self.name}: could not place the last step on the stop altitude "
-            f"{stop:g} m (B's CM at {end.y:.9g} m)"
-        )
+        iterations = land(redo, prev, redo.probe_of(prev), redo.probe_of(cross), stop, self.name)
+        return redo.at, iterations
 
     # ------------------------------------------------------------------ the whole descent
     def descend(self) -> Descent:

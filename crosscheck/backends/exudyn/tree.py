@@ -30,7 +30,6 @@ B's Newton equation against it.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -38,6 +37,7 @@ import numpy as np
 from ...physics import params as P
 from ...tolerances import ENERGY_RESIDUAL_LIMIT
 from ..base import Backend, BackendSettings, Capability, RawSolution
+from ..stepping import RK4, RK67, Resolution, require_stable_step, stable_step
 from .driver import (
     Driver,
     Limits,
@@ -53,13 +53,12 @@ from .kernels import (
     tree_probe,
     tree_riser_force,
 )
-from .steps import Resolution
 
 INTEGRATORS = ("RK44", "RK67", "DOPRI5")
-# the fixed-step methods' stability limits on the imaginary axis, |λ|h of an undamped mode
-# (measured on Exudyn's solvers: RK44 at its theoretical 2√2; RK67 is weakly unstable there,
-# an undamped oscillator grows by half in 200 steps at |λ|h = 1.2)
-STABILITY = {"RK44": 2.0 * math.sqrt(2.0), "RK67": 1.2}
+# the fixed-step methods' stability regions (measured on Exudyn's solvers: RK44 at its
+# theoretical 2√2 on the imaginary axis; RK67 is weakly unstable there, an undamped
+# oscillator grows by half in 200 steps at |λ|h = 1.2)
+STABILITY = {"RK44": RK4, "RK67": RK67}
 
 
 def to_model_coordinates(q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -104,8 +103,12 @@ class ExudynTreeSettings(BackendSettings):
     fine series' times are step ends there as well); with an elastic riser the step is at most
     2π/(ω·``riser_steps_per_period``) (ω = √(k/μ), the axial mode) until ``riser_decay``
     time constants 2μ/c of its damping after the opening window (for the whole descent
-    without damping), and at most ``stability_fraction`` of the method's stability limit
-    (|λ|h = 2.83 for RK44) over ω everywhere: the cost grows as √k, the run stays stable.
+    without damping), and everywhere at most ``stability_fraction`` of the method's stable
+    step for the riser's axial mode, from both its rates, √(k/μ) and the damper's c/μ
+    (:func:`crosscheck.backends.stepping.stable_step`: |λ|h = 2.83 for RK44 undamped, 2.79
+    for a heavy damper): the cost grows as √k, or as c, and the run stays stable.  A riser
+    whose stable step is below 1 µs is refused up front (one line naming its stiffness and
+    damping).
     """
 
     integrator: str = "RK44"
@@ -303,6 +306,9 @@ class ExudynTreeBackend(Backend):
         if adaptive:  # DOPRI5 controls its own step, up to step_size
             resolution = Resolution(coarse=settings.step_size)
         else:
+            method = STABILITY[settings.integrator]
+            stable = stable_step(p, method, settings.stability_fraction)
+            require_stable_step(self.name, p, stable, method)
             resolution = Resolution.of(
                 start.time,
                 p,
@@ -311,7 +317,7 @@ class ExudynTreeBackend(Backend):
                 settings.opening_step,
                 settings.riser_steps_per_period,
                 settings.riser_decay,
-                stable=settings.stability_fraction * STABILITY[settings.integrator],
+                stable_step=stable,
             )
         run = Driver(
             self.name,

@@ -36,6 +36,7 @@ from ...physics.loads import parachute_dynamics, projectile_loads
 from ...physics.riser import axial_frequency
 from ...tolerances import DRIFT_LIMIT, ENERGY_RESIDUAL_LIMIT
 from ..base import Backend, BackendSettings, Capability, RawSolution
+from ..stepping import RK4, SYMPLECTIC_EULER, require_stable_step, stable_step
 from .driver import descend
 from .model import W_COLUMNS, MujocoModel, import_mujoco, stage_forces
 
@@ -50,7 +51,11 @@ class MujocoSettings(BackendSettings):
     ``timestep`` is the largest step (s): the step used is output_step / k with k the
     smallest whole number that does not exceed it (every sample a step end), and for an
     elastic riser also not above ``max_riser_phase_step`` / ω, ω = √(k/μ) the riser's axial
-    frequency.  ``solref_timeconst`` (s) and ``solref_dampratio`` are the rigid riser's
+    frequency, nor above ``stability_fraction`` of the integrator's stable step for the
+    riser's axial mode from both its rates, √(k/μ) and the damper's c/μ
+    (:func:`crosscheck.backends.stepping.stable_step`; RK4's region, or semi-implicit Euler's
+    for the first-order integrators).  A riser whose stable step is below 1 µs is refused up
+    front in one line.  ``solref_timeconst`` (s) and ``solref_dampratio`` are the rigid riser's
     ``solref``; it must be at least twice the timestep (MuJoCo's refsafe would otherwise
     raise it silently).  ``solimp`` is the impedance d of ``solimp = (d, d, 0.001, 0.5, 2)``.
     ``exact_diagonal`` sets MuJoCo's ``diagexact`` flag (the impedance from the exact
@@ -66,6 +71,7 @@ class MujocoSettings(BackendSettings):
     solimp: float = 0.9999
     exact_diagonal: bool = True
     max_riser_phase_step: float = 0.2  # rad: h·ω of the elastic riser's axial mode
+    stability_fraction: float = 0.5  # of the integrator's stable step for the axial mode
     max_drift: float = DRIFT_LIMIT["mujoco"]
     max_energy_residual: float = ENERGY_RESIDUAL_LIMIT["mujoco"]
     step_field = "timestep"
@@ -84,17 +90,24 @@ class MujocoSettings(BackendSettings):
             return problem
         if not self.solref_timeconst >= 2.0 * self.timestep * (1.0 - 1e-12):
             return "solref_timeconst", "must be at least 2·timestep (MuJoCo's refsafe limit)"
+        if not 0.0 < self.stability_fraction < 1.0:
+            return "stability_fraction", "must lie in (0, 1)"
         if not MIN_IMPEDANCE <= self.solimp <= MAX_IMPEDANCE:
             return "solimp", f"must lie in [{MIN_IMPEDANCE:g}, {MAX_IMPEDANCE:g}] (MuJoCo's range)"
         return None
 
 
-def largest_step(p: np.ndarray, settings: MujocoSettings) -> float:
+def largest_step(p: np.ndarray, settings: MujocoSettings, name: str = "mujoco") -> float:
     """The largest step allowed, s: ``timestep``, and for the elastic riser also
-    ``max_riser_phase_step``/ω with ω = √(k/μ), μ = mp mb/(mp + mb)."""
+    ``max_riser_phase_step``/ω with ω = √(k/μ), μ = mp mb/(mp + mb), and the integrator's
+    stable step (:func:`~crosscheck.backends.stepping.stable_step`; refused below 1 µs)."""
     step = settings.timestep
     if p[P.ELASTIC] != 0.0:
         step = min(step, settings.max_riser_phase_step / axial_frequency(p))
+        method = RK4 if settings.integrator == "RK4" else SYMPLECTIC_EULER
+        stable = stable_step(p, method, settings.stability_fraction)
+        require_stable_step(name, p, stable, method)
+        step = min(step, stable)
     return step
 
 
@@ -136,7 +149,7 @@ class MujocoBackend(Backend):
 
     def _solve(self, scenario, start, p, settings) -> RawSolution:
         mujoco = import_mujoco()
-        step = largest_step(p, settings)
+        step = largest_step(p, settings, self.name)
         model = MujocoModel(mujoco, start, p.copy(), settings, step)
         run = descend(self.name, model, start, p, scenario.simulation, step, settings.max_drift)
         rows = run.rows

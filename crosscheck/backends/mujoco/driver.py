@@ -1,16 +1,18 @@
 """The step loop of the ``mujoco`` backend: fixed steps to the stop, samples on step ends.
 
-As :mod:`crosscheck.backends.exudyn.driver` does for Exudyn: the step is output_step / k
-(k the smallest whole number with a step not above the largest allowed), so that every sample
-at t_d + i·output_step
-is a step end; a time breakpoint of the physics (the end of the filling, a gust's start and
-end: :func:`~crosscheck.physics.params.time_breakpoints`) splits the step it falls in, so
-that a step boundary lies on it; the elastic riser's taut/slack switches are located by
-repeating the step from its start with its length solved for (regula falsi on the shared
-switching function :func:`~crosscheck.physics.riser.switch_value`), and the segment after it
-runs in the new mode; the last step lands on the stop altitude exactly (the crossing step is
-repeated from its start with its length found by Newton's method on y_b(τ) = stop, starting
-from the root of the step's cubic Hermite interpolant).  After a breakpoint or a switch the
+The steps are the stepping layer's (:mod:`crosscheck.backends.stepping`, a split
+:class:`~crosscheck.backends.stepping.StepPlan`): output_step / k (k the smallest whole
+number with a step not above the largest allowed), so that every sample at
+t_d + i·output_step is a step end; a time breakpoint of the physics (the end of the filling,
+a gust's start and end: :func:`~crosscheck.physics.params.time_breakpoints`) splits the step
+it falls in, so that a step boundary lies on it; the elastic riser's taut/slack switches are
+located by repeating the step from its start with its length solved for
+(:func:`~crosscheck.backends.stepping.locate_switch`, Illinois on the shared switching
+function :func:`~crosscheck.physics.riser.switch_value`), and the segment after it runs in
+the new mode; the last step lands on the stop altitude exactly
+(:func:`~crosscheck.backends.stepping.land`: the crossing step repeated from its start with
+its length found by Newton's method on y_b(τ) = stop, starting from the root of the step's
+cubic Hermite interpolant).  After a breakpoint or a switch the
 physics is told the new segment's side (``INFLATION_PHASE``, ``RISER_MODE``), so every
 evaluation inside a step uses one smooth branch and RK4 keeps its order.
 
@@ -34,17 +36,11 @@ from ...physics import params as P
 from ...physics.riser import closing_on_each_other, switch_value, taut_at
 from ...physics.switching import segment_parameters
 from ..interpolation import cubic_hermite, hermite_root
+from ..stepping import Probe, Resolution, StepPlan, land, locate_switch, steps_per_interval
 
-STOP_TOLERANCE = 1e-9  # m: the last row's B altitude against stop_altitude
-SWITCH_TIME_TOLERANCE = 1e-13  # s: the located riser switch's bracket
 MAX_SPEED = 1.0e4  # m/s: beyond this the solution has diverged (the descent starts near 300)
 MAX_RATE = 1.0e4  # rad/s: likewise for the angular rates
 DEADLINE_EVERY = 500  # steps between deadline checks
-
-
-def steps_per_output(step: float, output_step: float) -> int:
-    """The smallest k with output_step / k ≤ step."""
-    return max(1, math.ceil(output_step / step * (1.0 - 1e-12)))
 
 
 @dataclass
@@ -69,8 +65,7 @@ class _Run:
         self.name, self.model, self.p = name, model, p
         self.pp = model.p  # the array the kernels read: the segment's switches are set in it
         self.t0, self.sim = start.time, simulation
-        self.k_out = steps_per_output(step, simulation.output_step)
-        self.h = simulation.output_step / self.k_out
+        self.h = simulation.output_step / steps_per_interval(simulation.output_step, step)
         self.max_drift = max_drift
         self.elastic = p[P.ELASTIC] != 0.0
         self.taut = bool(taut_at(start.d, start.d_dot, p)) if self.elastic else None
@@ -145,52 +140,23 @@ class _Run:
         g = switch_value(*riser, self.p)
         return g <= 0.0 if self.taut else g > 0.0
 
-    # ------------------------------------------------------------------ located steps
-    def step_to(self, snap, tau: float, t_end: float) -> None:
+    # ------------------------------------------------------------------ the engine
+    # (the stepping layer's FixedStepEngine: the locators redo a step from its start)
+    def snapshot(self):
+        return self.model.snapshot()
+
+    def restore(self, snap) -> None:
         self.model.restore(snap)
-        self.model.advance(tau, t_end)
+
+    def advance(self, h: float) -> None:
+        t = self.model.d.time
+        self.model.advance(h, t + h)
         self.repeats += 1
 
-    def locate_switch(self, snap, t: float, h: float) -> float:
-        """The riser's switching instant inside the step (t, t + h]: the model is left there,
-        on the far side of it (the switching function has changed sign)."""
-        lo, hi = 0.0, h
-        g_lo = 1.0 if self.taut else -1.0  # the segment's side (g may start at 0)
-        g_hi = switch_value(*self.model.riser(), self.p)
-        side = 1.0 if self.taut else -1.0
-        for _ in range(100):
-            if hi - lo <= SWITCH_TIME_TOLERANCE:
-                break
-            # regula falsi, kept inside the bracket
-            tau = hi - g_hi * (hi - lo) / (g_hi - g_lo) if g_hi != g_lo else 0.5 * (lo + hi)
-            tau = min(max(tau, lo + 0.01 * (hi - lo)), hi - 0.01 * (hi - lo))
-            self.step_to(snap, tau, t + tau)
-            g = switch_value(*self.model.riser(), self.p)
-            if g * side > 0.0:
-                lo, g_lo = tau, g
-            else:
-                hi, g_hi = tau, g
-        self.step_to(snap, hi, t + hi)
-        return t + hi
-
-    def locate_stop(self, snap, prev, t: float, h: float) -> None:
-        """Repeat the crossing step with the length that puts B's CM on the stop altitude."""
-        stop = self.sim.stop_altitude
+    def probe(self) -> Probe:
         s = self.model.state()
-        tau = hermite_root(prev[4], prev[10], s[4], s[10], h, stop)
-        for _ in range(10):
-            tau = min(max(tau, 1e-6 * h), 1.5 * h)
-            self.step_to(snap, tau, t + tau)
-            s = self.model.state()
-            if abs(s[4] - stop) <= STOP_TOLERANCE:
-                return
-            if s[10] >= 0.0 or not math.isfinite(s[4]):
-                break
-            tau -= (s[4] - stop) / s[10]
-        raise BackendError(
-            f"{self.name}: could not place the last step on the stop altitude "
-            f"{stop:g} m (B's CM at {s[4]:.9g} m)"
-        )
+        g = switch_value(*self.model.riser(), self.p) if self.elastic else 0.0
+        return Probe(self.model.d.time, s[4], s[10], g)
 
     def design_crossing(self, prev, s, t: float, h: float) -> None:
         level = self.p[P.DESIGN_ALTITUDE]
@@ -223,60 +189,61 @@ def descend(name, model, start, p, simulation, step: float, max_drift: float) ->
     ``step`` is the largest step (s).  Returns the rows at t_d + i·output_step and the stop.
     """
     run = _Run(name, model, start, p, simulation, step, max_drift)
-    t0, h0, k_out = run.t0, run.h, run.k_out
-    t_max = t0 + simulation.max_time
-    n_grid = math.floor(simulation.max_time / h0 * (1.0 + 1e-12))
+    t0, h0 = run.t0, run.h
+    plan = StepPlan(t0, simulation, Resolution(coarse=step), p, False, split_breakpoints=True)
     tol = 1e-9 * h0
-    breaks = [b for b in P.time_breakpoints(p) if t0 + tol < b < t_max - tol]
     run.segment(t0)
     model.install()
     try:
         model.settle()
         run.row(t0)
         run.record_fine()
-        j, t, reached = 0, t0, False
+        t, reached = t0, False
         prev, prev_riser = model.state(), model.riser()
-        while j < n_grid or t < t_max - tol:
-            if run.steps % DEADLINE_EVERY == 0:
-                deadline.check()
-            t_grid = t0 + (j + 1) * h0 if j < n_grid else t_max
-            t_end, at_break = t_grid, False
-            for b in breaks:  # a breakpoint on the grid ends its step; inside, it splits it
-                if t + tol < b <= t_grid + tol:
-                    t_end, at_break = min(b, t_grid) if b < t_grid - tol else t_grid, True
-                    break
-            snap = model.snapshot()
-            model.advance(t_end - t, t_end)
-            run.steps += 1
-            s, riser = run.check(prev_riser, t_end - t)
-            new_segment = at_break
-            if run.elastic and run.switched(riser):
-                t_end = run.locate_switch(snap, t, t_end - t)
-                new_segment = True
-                run.taut = not run.taut
-                run.switches.append({"t": t_end, "state": "taut" if run.taut else "slack"})
+        for planned in plan:
+            t_next = planned.t
+            while t < t_next:  # one step; after a located switch, the rest of it
+                if run.steps % DEADLINE_EVERY == 0:
+                    deadline.check()
+                t_end = t_next
+                snap = model.snapshot()
+                model.advance(t_end - t, t_end)
+                run.steps += 1
                 s, riser = run.check(prev_riser, t_end - t)
-            if s[4] <= simulation.stop_altitude:
-                run.locate_stop(snap, prev, t, t_end - t)
-                s, _ = run.check(prev_riser, model.d.time - t)
-                run.design_crossing(prev, s, t, model.d.time - t)
+                new_segment = planned.at_break
+                if run.elastic and run.switched(riser):
+                    t_switch = locate_switch(run, snap, t_end - t, run.taut)
+                    if t_switch is not None and t_switch <= t:
+                        raise BackendError(
+                            f"{name}: the riser chatters between taut and slack at t = {t:.6g} s"
+                        )
+                    if t_switch is not None:
+                        t_end, new_segment = t_switch, True
+                        run.taut = not run.taut
+                        run.switches.append({"t": t_end, "state": "taut" if run.taut else "slack"})
+                    s, riser = run.check(prev_riser, t_end - t)
+                if s[4] <= simulation.stop_altitude:
+                    a, b = Probe(t, prev[4], prev[10]), Probe(t_end, s[4], s[10])
+                    land(run, snap, a, b, simulation.stop_altitude, name)
+                    s, _ = run.check(prev_riser, model.d.time - t)
+                    run.design_crossing(prev, s, t, model.d.time - t)
+                    run.record_fine()
+                    run.row(model.d.time)
+                    reached = True
+                    break
+                run.design_crossing(prev, s, t, t_end - t)
+                # the fine series takes the left limit at a switching instant: the opening
+                # load peaks at the end of the filling, where the inflation's force drops to 0
                 run.record_fine()
-                run.row(model.d.time)
-                reached = True
+                if new_segment:  # a breakpoint or a switch: the next segment starts here
+                    run.segment(t_end)
+                    model.restart = True
+                    model.settle()
+                t, prev, prev_riser = t_end, s, riser
+            if reached:
                 break
-            run.design_crossing(prev, s, t, t_end - t)
-            # the fine series takes the left limit at a switching instant: the opening load
-            # peaks at the end of the filling, where the inflation's force drops to 0
-            run.record_fine()
-            if new_segment:  # a breakpoint or a switch: the next segment starts here
-                run.segment(t_end)
-                model.restart = True
-                model.settle()
-            t, prev, prev_riser = t_end, s, riser
-            if t == t_grid and j < n_grid:
-                j += 1
-                if j % k_out == 0:
-                    run.row(t0 + (j // k_out) * simulation.output_step)
+            if planned.sample > 0:
+                run.row(t0 + planned.sample * simulation.output_step)
         if not reached and run.rows[-1][0] < t - tol:
             run.row(t)
     finally:

@@ -134,7 +134,6 @@ import numpy as np
 
 from ... import deadline
 from ...errors import BackendError, ScenarioError
-from ...events import opening_window
 from ...physics import params as P
 from ...physics.apparent_mass import current_apparent_mass, inertial_matrix, kirchhoff_from
 from ...physics.energy import power
@@ -150,8 +149,15 @@ from ...physics.riser import (
 from ...physics.wind import wind
 from ...tolerances import DRIFT_LIMIT, ENERGY_RESIDUAL_LIMIT
 from ..base import Backend, BackendSettings, Capability, RawSolution
-from .bodies import (
+from ..stepping import (
+    SYMPLECTIC_EULER,
+    Resolution,
     StepPlan,
+    linear_crossing,
+    require_stable_step,
+    steps_per_interval,
+)
+from .bodies import (
     advance,
     axial_stability_limit,
     build,
@@ -208,11 +214,12 @@ class PymunkSettings(BackendSettings):
 
 
 def steps_per_sample(step: float, output_step: float) -> int:
-    """The number of fixed steps per output step; 0 when ``step`` does not divide it.  A
-    step at least as long as the output step gives 1 (the run steps at the output step)."""
-    n = round(output_step / step)
-    if n < 1:
+    """The number of fixed steps per output step; 0 when ``step`` does not divide it (to
+    1e-9).  A step at least twice the output step gives 1 (the run steps at the output
+    step)."""
+    if step >= 2.0 * output_step:
         return 1
+    n = steps_per_interval(output_step, step * (1.0 + 1e-9))
     return n if abs(n * step - output_step) <= 1e-9 * output_step else 0
 
 
@@ -222,7 +229,9 @@ def _ceil(x: float) -> int:
 
 
 def plan_steps(scenario, start, p: np.ndarray, settings: PymunkSettings) -> StepPlan:
-    """The run's steps (see the module docstring: Time stepping)."""
+    """The run's steps (see the module docstring: Time stepping): a split
+    :class:`~crosscheck.backends.stepping.StepPlan` of ``after`` steps per output interval,
+    ``window`` over the opening window's intervals."""
     sim = scenario.simulation
     dt_out = sim.output_step
     per_output = steps_per_sample(settings.step_size, dt_out)
@@ -236,27 +245,15 @@ def plan_steps(scenario, start, p: np.ndarray, settings: PymunkSettings) -> Step
     h = dt_out / per_output
     omega, limit = axial_frequency(p), axial_stability_limit(p)
     after = per_output * _ceil(h * omega / (settings.axial_fraction * limit))
-    window, in_window = after, 0
+    require_stable_step("pymunk", p, dt_out / after, SYMPLECTIC_EULER)
+    window = after
     if p[P.INFLATION] != 0.0 or p[P.ELASTIC] != 0.0:
-        in_window = _ceil(min(sim.max_time, opening_window(p)) / dt_out)
         refine = _ceil(h * omega / settings.opening_axial_phase)
         if p[P.INFLATION] != 0.0:
             refine = max(refine, _ceil(h * settings.fill_steps / p[P.FILL_TIME]))
         window = max(after, per_output * refine)
-    intervals = int(math.floor(sim.max_time / dt_out + 1e-9))
-    tail = window if intervals < in_window else after
-    rest = sim.max_time - intervals * dt_out
-    t_end = start.time + sim.max_time
-    return StepPlan(
-        t0=start.time,
-        output_step=dt_out,
-        intervals=intervals,
-        tail_steps=int(math.floor(rest / (dt_out / tail) + 1e-9)),
-        window_intervals=in_window,
-        window_steps=window,
-        steps=after,
-        breakpoints=tuple(b for b in P.time_breakpoints(p) if b < t_end),
-    )
+    resolution = Resolution(coarse=dt_out / after, opening=dt_out / window)
+    return StepPlan(start.time, sim, resolution, p, False, split_breakpoints=True)
 
 
 def _end_power(t: float, s, tension: float, d: float, d_dot: float, p) -> float:
@@ -369,7 +366,7 @@ class PymunkBackend(Backend):
         taut = bool(taut_at(start.d, start.d_dot, p)) if elastic else True
         switch_prev, switches = switch_value(d_prev, d_dot_prev, p) if elastic else 0.0, []
         events, reached, work, k, t, sample = {}, False, 0.0, 0, t0, 0
-        for t, dt, sample, regular in plan:
+        for t, dt, sample, regular, _ in plan:
             k += 1
             if k % 1000 == 0:
                 deadline.check()
@@ -389,9 +386,12 @@ class PymunkBackend(Backend):
                 state_tension.append(tk)
                 value = switch_value(d, d_dot, p)
                 if (value > 0.0) != taut and value != 0.0 and len(switches) < MAX_SWITCHES:
-                    w = switch_prev / (switch_prev - value) if switch_prev != value else 1.0
+                    # g moves linearly within the step (the positions do): the run's side
+                    # first, so the locator is handed g taut and −g slack
+                    sign = 1.0 if taut else -1.0
+                    at = linear_crossing(t - dt, dt, sign * switch_prev, sign * value, not taut)
                     taut = value > 0.0
-                    switches.append({"t": t - dt + w * dt, "state": "taut" if taut else "slack"})
+                    switches.append({"t": at, "state": "taut" if taut else "slack"})
                 switch_prev = value
             else:
                 ex, ey, length = self._riser(s, lp, lb)
@@ -423,15 +423,17 @@ class PymunkBackend(Backend):
             work_prev, work = work, work + 0.5 * dt * (power_prev + power_k)
             power_prev = power_k
             if "design_altitude" not in events and prev[7] > design >= s[7]:
-                w = (prev[7] - design) / (prev[7] - s[7])
+                at = linear_crossing(t - dt, dt, prev[7] - design, s[7] - design)
+                w = (at - (t - dt)) / dt
                 events["design_altitude"] = {
-                    "t": t - dt + w * dt,
+                    "t": at,
                     "v_b": math.hypot(*_lerp(prev[9:11], s[9:11], w)),
                 }
             if s[7] <= stop:  # B's CM moves linearly within the step: interpolate exactly
-                w = (prev[7] - stop) / (prev[7] - s[7])
+                at = linear_crossing(t - dt, dt, prev[7] - stop, s[7] - stop)
+                w = (at - (t - dt)) / dt
                 rows.append(_lerp(prev, s, w))
-                row_t.append(t - dt + w * dt)
+                row_t.append(at)
                 row_step.append(k)
                 row_work.append(work_prev + w * (work - work_prev))
                 reached = True

@@ -1,4 +1,4 @@
-"""The pymunk backend's engine side: its step plan, the bodies' load callbacks, the riser.
+"""The pymunk backend's engine side: its stability limit, the bodies' load callbacks, the riser.
 
 The scheme, the apparent-mass approximation and their errors are described in
 :mod:`crosscheck.backends.pymunk.backend`; this module holds the code that pymunk calls
@@ -10,8 +10,6 @@ shared physics takes the clockwise φ.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -20,76 +18,20 @@ from ...physics.apparent_mass import current_apparent_mass, inertial_matrix, kir
 from ...physics.loads import parachute_loads, projectile_loads
 from ...physics.riser import damping_ratio, elastic_tension
 from ...physics.wind import wind
+from ..stepping import symplectic_euler_limit
 
 LOAD_TIME = 0.5  # the loads' explicit time: the step's end less this fraction of it (midpoint)
-SNAP = 1e-9  # a breakpoint within this fraction of a step of a step end is that step end
 
 
 # ----------------------------------------------------------------------------- the steps
-@dataclass(frozen=True)
-class StepPlan:
-    """The run's fixed steps: whole output intervals of ``window_steps`` steps each over the
-    opening window, of ``steps`` after it, and ``tail_steps`` after the last whole interval
-    when ``max_time`` is not on the output grid; each breakpoint splits the step it falls in.
-    """
-
-    t0: float  # s, deployment on the scenario's clock
-    output_step: float  # s
-    intervals: int  # whole output intervals within max_time
-    tail_steps: int  # steps of the last, partial interval
-    window_intervals: int  # output intervals of the opening window (0: none)
-    window_steps: int  # steps per output interval in the opening window
-    steps: int  # steps per output interval after it
-    breakpoints: tuple[float, ...]  # s, sorted, after t0
-
-    def step_sizes(self) -> tuple[float, float]:
-        """(step in the opening window, step after it), s."""
-        return self.output_step / self.window_steps, self.output_step / self.steps
-
-    def __iter__(self) -> Iterator[tuple[float, float, int, bool]]:
-        """(t, dt, sample, regular) for every step: its end on the scenario's clock, its size,
-        the output sample it ends on (−1: none), and whether it is a regular step (False for
-        the first step, where the step size changes, and for a step that ends on or starts
-        from a breakpoint)."""
-        pending = list(self.breakpoints)
-        t_prev, dt_prev, after_break = self.t0, math.nan, False
-        for j in range(self.intervals + (1 if self.tail_steps else 0)):
-            n = self.window_steps if j < self.window_intervals else self.steps
-            h = self.output_step / n
-            start = self.t0 + j * self.output_step
-            for i in range(1, (n if j < self.intervals else self.tail_steps) + 1):
-                whole = i == n
-                t = self.t0 + (j + 1) * self.output_step if whole else start + i * h
-                split = False
-                while pending and pending[0] < t - SNAP * h:  # inside this step: split it
-                    b = pending.pop(0)
-                    if b > t_prev + SNAP * h:
-                        yield b, b - t_prev, -1, False
-                        t_prev, split = b, True
-                on_break = bool(pending) and pending[0] <= t + SNAP * h
-                if on_break:
-                    b = pending.pop(0)
-                    t = t if whole else b  # a sample keeps its time (within 1e-9 of a step)
-                irregular = split or on_break
-                dt = t - t_prev if irregular else h
-                regular = not (irregular or after_break) and dt == dt_prev
-                yield t, dt, j + 1 if whole else -1, regular
-                t_prev, dt_prev, after_break = t, dt, irregular
-
-
 def axial_stability_limit(p: np.ndarray) -> float:
     """The largest stable ω h of the scheme for the riser's axial mode: 2(√(1 + ζ²) − ζ),
-    ζ = c/(2√(kμ)) its damping ratio (the damper acts on the step's old velocity).
-
-    x_k = x_{k−1} + h v_{k−1}, v_k = v_{k−1} − h(ω² x_k + 2ζω v_{k−1}): the amplification
-    matrix has determinant 1 − 2ζωh and trace 2 − (ωh)² − 2ζωh; both eigenvalues lie in the
-    unit circle while (ωh)² + 4ζ(ωh) < 4.  2 for an undamped riser, 1.81 at ζ = 0.1, 1.24 at
-    ζ = 0.5.
-    """
+    ζ = c/(2√(kμ)) its damping ratio (the damper acts on the step's old velocity): the
+    stepping layer's :func:`~crosscheck.backends.stepping.symplectic_euler_limit`, from both
+    the mode's rates (about 1/ζ for a heavy damper: h < 2μ/c)."""
     if p[P.ELASTIC] == 0.0:
         return math.inf
-    zeta = damping_ratio(p)
-    return 2.0 * (math.sqrt(1.0 + zeta * zeta) - zeta)
+    return symplectic_euler_limit(damping_ratio(p))
 
 
 # ----------------------------------------------------------------------------- the riser

@@ -1,0 +1,239 @@
+"""The fixed-step layer of the engines (crosscheck/backends/stepping.py) and its one locator
+(crosscheck/locator.py): the step plan, the located events, the step's length from both of
+the riser's rates (issue 26 §1, issue 32 item 3)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from crosscheck.backends import get_backend
+from crosscheck.backends import stepping as S
+from crosscheck.errors import NotApplicableError
+from crosscheck.locator import illinois
+from crosscheck.physics import params as P
+from crosscheck.physics.deployment import prepare
+from crosscheck.physics.riser import axial_frequency, reduced_mass
+from crosscheck.scenario import load_scenario
+from crosscheck.tolerances import EXTENSION_AGREEMENT
+
+from .conftest import MODELS, PAPER
+
+OPENING = MODELS / "zhu_liu_2009_opening.toml"
+HEAVY_DAMPER = ["riser.damping=2000", "simulation.max_time=0.3", "simulation.output_step=0.001"]
+
+
+# ------------------------------------------------------------------------------ the locator
+def test_the_locator_brackets_a_crossing_to_its_tolerance_from_either_side():
+    root = math.acos(0.3)
+
+    def f(t):
+        return math.cos(t) - 0.3
+
+    b = illinois(f, 0.0, 2.0, f(0.0), f(2.0), False, 1e-14)
+    assert f(b) <= 0.0 and 0.0 <= b - root <= 1e-14 * 2
+    # strict: before is g ≥ 0 (a trial point on g = 0 is before), after g < 0
+    b = illinois(f, 0.0, 2.0, f(0.0), f(2.0), True, 1e-14)
+    assert f(b) < 0.0 and 0.0 <= b - root <= 1e-14 * 2
+
+
+def test_the_locator_converges_superlinearly():
+    """Illinois's order 3^(1/3) ≈ 1.44: a smooth root to 1e-14 in a dozen evaluations, where
+    bisection would take 47."""
+    calls = []
+
+    def f(t):
+        calls.append(t)
+        return 3.0 - math.exp(t)
+
+    b = illinois(f, 0.0, 2.0, f(0.0), f(2.0), False, 1e-14)
+    assert b == pytest.approx(math.log(3.0), abs=3e-14)
+    assert len(calls) - 2 <= 14
+
+
+class _Oscillator:
+    """A damped oscillator x'' + 2ζωx' + ω²x = 0 stepped by the classical RK4 (a real
+    integrator, in the stepping layer's FixedStepEngine protocol), g = x."""
+
+    def __init__(self, omega=3.0, zeta=0.1):
+        self.a = np.array([[0.0, 1.0], [-(omega**2), -2.0 * zeta * omega]])
+        self.t, self.y, self.steps = 0.0, np.array([1.0, 0.0]), 0
+
+    def snapshot(self):
+        return self.t, self.y.copy()
+
+    def restore(self, snap):
+        self.t, self.y = snap[0], snap[1].copy()
+
+    def advance(self, h):
+        a, y = self.a, self.y
+        k1 = a @ y
+        k2 = a @ (y + 0.5 * h * k1)
+        k3 = a @ (y + 0.5 * h * k2)
+        k4 = a @ (y + h * k3)
+        self.y = y + h * (k1 + 2 * k2 + 2 * k3 + k4) / 6.0
+        self.t += h
+        self.steps += 1
+
+    def probe(self):
+        return S.Probe(self.t, self.y[0], self.y[1], self.y[0])
+
+
+def _first_zero(h):
+    """The located first zero of x(t) of the RK4 oscillator at fixed step h."""
+    engine = _Oscillator()
+    while True:
+        snap = engine.snapshot()
+        engine.advance(h)
+        if engine.probe().g <= 0.0:
+            return S.locate_switch(engine, snap, h, taut=True), engine
+
+
+def test_a_located_switch_has_the_engines_own_order_not_an_interpolants():
+    """The switch is found on fresh steps of the engine's own method from the step's start,
+    so its time converges with RK4's fourth order (a linear interpolation of g within the
+    step would be second order), and the engine is left on its far side."""
+    omega, zeta = 3.0, 0.1
+    wd = omega * math.sqrt(1 - zeta**2)
+    exact = (math.pi / 2 + math.atan(zeta / math.sqrt(1 - zeta**2))) / wd  # x = 0
+    errors = []
+    for h in (0.2, 0.1, 0.05):
+        t, engine = _first_zero(h)
+        assert engine.probe().t == t and engine.probe().g <= 0.0
+        errors.append(abs(t - exact))
+    orders = [math.log2(errors[i] / errors[i + 1]) for i in range(2)]
+    assert min(orders) > 3.5, orders
+
+
+def test_a_run_that_starts_on_the_switch_gives_its_start():
+    engine = _Oscillator()
+    engine.y = np.array([0.0, -1.0])  # g = 0 at the start
+    snap = engine.snapshot()
+    engine.advance(0.1)
+    assert S.locate_switch(engine, snap, 0.1, taut=True) == 0.0
+
+
+def test_the_stop_lands_on_its_level_by_newton_on_the_step():
+    engine = _Oscillator(zeta=0.0)
+    h = 0.3
+    snap = engine.snapshot()
+    start = engine.probe()
+    engine.advance(h)
+    end = engine.probe()
+    level = 0.5 * (start.y + end.y)
+    iterations = S.land(engine, snap, start, end, level, "test")
+    assert abs(engine.probe().y - level) <= S.STOP_TOLERANCE and 1 <= iterations <= 10
+
+
+def test_a_linear_crossing_is_the_straight_lines_root():
+    assert S.linear_crossing(61.0, 1e-3, 2.0, -6.0) == pytest.approx(61.00025, abs=1e-13)
+
+
+# ---------------------------------------------------------------------------- the step plan
+def test_the_plan_steps_whole_intervals_to_the_clocks_rounding():
+    """At t ≈ 93 s an output interval t0 + (j+1)·dt − (t0 + j·dt) is 0.01 + 3e-15 s: it still
+    takes its 4 planned steps of 2.5 ms, not 5 (the rounding of the clock, not a longer
+    interval)."""
+    scenario = load_scenario(PAPER)
+    start, p = prepare(scenario)
+    plan = S.StepPlan(start.time, scenario.simulation, S.Resolution(coarse=2.5e-3), p, False)
+    k = plan.kinds
+    whole = (k[:-1] & S.SAMPLE != 0) & (k[1:] & S.SAMPLE != 0) & ((k[:-1] | k[1:]) & S.BREAK == 0)
+    assert whole.sum() > 50000 and set(plan.steps[whole].tolist()) == {4}
+
+
+def test_a_split_plan_keeps_its_steps_and_splits_the_one_a_breakpoint_falls_in():
+    scenario = load_scenario(MODELS / "zhu_liu_2009_wind.toml", ["wind.gust.start_time=66.0004"])
+    start, p = prepare(scenario)
+    plan = S.StepPlan(
+        start.time, scenario.simulation, S.Resolution(coarse=1e-3), p, False, split_breakpoints=True
+    )
+    steps = []
+    for step in plan:
+        steps.append(step)
+        if step.t > 66.01:
+            break
+    ends = np.array([s.t for s in steps])
+    gust = int(np.argmin(np.abs(ends - 66.0004)))
+    assert ends[gust] == pytest.approx(66.0004, abs=1e-12) and steps[gust].at_break
+    assert steps[gust].dt + steps[gust + 1].dt == pytest.approx(1e-3, rel=1e-9)
+    others = [s.dt for i, s in enumerate(steps) if i not in (gust, gust + 1)]
+    assert np.allclose(others, 1e-3, rtol=1e-9)
+    samples = [s for s in steps if s.sample > 0]
+    assert all(s.t == start.time + s.sample * scenario.simulation.output_step for s in samples)
+
+
+# -------------------------------------------------------------------------- the step's length
+def test_rk4s_reach_on_its_axes():
+    assert S.RK4.reach(math.pi / 2) == 2.0 * math.sqrt(2.0)
+    assert S.RK4.reach(math.pi) == pytest.approx(2.785293563405, rel=1e-9)
+    assert S.RK4.reach(2 * math.pi / 3) == pytest.approx(2.6225, rel=1e-3)  # inside the disk
+
+
+def _rk4_radius(p, h):
+    """The spectral radius of RK4's amplification matrix for the riser's axial mode at step
+    h: μẍ + cẋ + kx = 0 as a first-order system."""
+    mu = reduced_mass(p)
+    a = np.array([[0.0, 1.0], [-p[P.RISER_K] / mu, -p[P.RISER_C] / mu]]) * h
+    m = np.eye(2) + a + a @ a / 2 + a @ a @ a / 6 + a @ a @ a @ a / 24
+    return max(abs(np.linalg.eigvals(m)))
+
+
+@pytest.mark.parametrize("damping", [0.0, 17.0, 100.0, 2000.0, 2e4])
+def test_the_rk4_step_is_stable_for_both_rates_of_the_damped_riser(damping):
+    """The chosen step (fraction 1: the limit itself) keeps RK4's amplification of the axial
+    mode within the unit circle, whatever the damping; 5 % longer is beyond it once the
+    damper sets the limit (above critical damping).  The step follows √(k/μ) undamped and
+    c/μ for a heavy damper."""
+    _, p = prepare(load_scenario(OPENING, [f"riser.damping={damping}"]))
+    h = S.stable_step(p, S.RK4, 1.0)
+    assert _rk4_radius(p, h) <= 1.0 + 1e-9
+    omega = axial_frequency(p)
+    if damping == 0.0:
+        assert h == 2.0 * math.sqrt(2.0) / omega
+    if damping >= 2000.0:
+        assert _rk4_radius(p, 1.05 * h) > 1.0
+        assert h * damping / reduced_mass(p) == pytest.approx(2.785, rel=0.01)
+
+
+def test_semi_implicit_euler_keeps_its_closed_form_limit():
+    _, p = prepare(load_scenario(OPENING, ["riser.damping=2000"]))
+    zeta = 2000.0 / (2 * math.sqrt(p[P.RISER_K] * reduced_mass(p)))
+    h = S.stable_step(p, S.SYMPLECTIC_EULER, 1.0)
+    assert h * axial_frequency(p) == pytest.approx(2 * (math.sqrt(1 + zeta**2) - zeta))
+
+
+# ------------------------------------------------------------- issue 32 item 3: the engines
+@pytest.fixture(scope="module")
+def heavy_damper_reference():
+    return get_backend("lagrange").run(load_scenario(OPENING, HEAVY_DAMPER))
+
+
+@pytest.mark.parametrize("name", ["mujoco", "exudyn-tree"])
+def test_a_heavily_damped_riser_runs_and_agrees_with_lagrange(name, heavy_damper_reference):
+    """riser.damping = 2000 on the opening scenario (h·c/μ was 4.5 for mujoco, beyond RK4's
+    2.785: "diverged"; exudyn-tree "runaway solution"): the step now follows the damper's
+    rate too, the run finishes, and its peak tension (c·Δv at deployment, 20 kN) and B's
+    position agree with lagrange within the engine's extension tier."""
+    ref = heavy_damper_reference
+    tr = get_backend(name).run(load_scenario(OPENING, HEAVY_DAMPER))
+    tol = EXTENSION_AGREEMENT["zhu_liu_2009_opening"][name]["tension_rel_peak"]
+    peak = np.max(ref["tension"])
+    assert peak > 1.5e4
+    assert abs(np.max(tr["tension"]) - peak) <= tol * peak
+    n = min(len(tr), len(ref))
+    position = np.hypot(tr["x_b"][:n] - ref["x_b"][:n], tr["y_b"][:n] - ref["y_b"][:n])
+    assert position.max() <= EXTENSION_AGREEMENT["zhu_liu_2009_opening"][name]["position_m"]
+
+
+@pytest.mark.parametrize("name", ["mujoco", "exudyn-tree", "pymunk"])
+def test_a_riser_beyond_an_explicit_engines_reach_is_refused_in_one_line(name):
+    """riser.damping = 1e7 (the schema's maximum) would need steps of 2e-8 s: refused up
+    front, naming the damping and the engine's least step."""
+    scenario = load_scenario(OPENING, ["riser.damping=1e7", "simulation.max_time=0.05"])
+    with pytest.raises(NotApplicableError) as info:
+        get_backend(name).run(scenario)
+    message = str(info.value)
+    assert "\n" not in message and "riser.damping = 1e+07" in message and "1e-06 s" in message
