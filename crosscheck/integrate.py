@@ -3,7 +3,8 @@
 The stepping, error control and dense output follow scipy's ``DOP853`` (same Butcher tables,
 :mod:`crosscheck._dop853_tables`) but the loop runs inside numba, so no Python is executed per
 step.  Output is sampled on a fixed grid from the 7th-order interpolant, and events are
-located on the same interpolant to ~1e-13 s.
+located on the same interpolant to ~1e-13 s by the one locator of every backend (the Illinois
+method of :mod:`crosscheck.locator`, its two steps compiled here).
 
 A backend's right-hand side ``fun(t, y, p, out)`` writes dy/dt into ``out`` (no allocation
 per call) and ``events(t, y, p) -> g`` returns the event values; both are numba-jitted

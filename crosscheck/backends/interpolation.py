@@ -1,21 +1,8 @@
 """Interpolation within a fixed step, for the drivers of the fixed-step engines (Exudyn,
-MuJoCo): the stop altitude, the design crossing and samples inside a step."""
+MuJoCo) and their stepping layer: the stop altitude's first guess, the design crossing, the
+closest approach and samples inside a step."""
 
 from __future__ import annotations
-
-
-def hermite_root(y0, v0, y1, v1, h, level):
-    """τ ∈ [0, h] where the cubic Hermite interpolant of (y, ẏ) on a step reaches ``level``."""
-    tau = h * (y0 - level) / (y0 - y1) if y0 != y1 else 0.5 * h
-    for _ in range(20):
-        y, dy = cubic_hermite(tau, h, y0, v0, y1, v1)
-        if dy == 0.0:
-            break
-        step = (y - level) / dy
-        tau = min(max(tau - step, 0.0), h)
-        if abs(step) < 1e-15 * h:
-            break
-    return tau
 
 
 def cubic_hermite(tau, h, y0, v0, y1, v1):

@@ -20,8 +20,9 @@ its solver's calls.
 - Events between two step ends, located on the engine's own solution: the riser's taut/slack
   switch (:func:`locate_switch`, the one Illinois locator :func:`crosscheck.locator.illinois`
   over fresh steps from the step's start) and the stop altitude (:func:`land`, Newton's method
-  on the step's length).  The design altitude's crossing is the root of the step's cubic
-  Hermite interpolant (:func:`~crosscheck.backends.interpolation.hermite_root`).
+  on the step's length, started from the interpolant's crossing).  The design altitude's
+  crossing (:func:`design_crossing`) is the same locator's on the step's cubic Hermite
+  interpolant of B's altitude, which is all it needs (an event, not a state to go on from).
 
 An engine gives the locators the small protocol :class:`FixedStepEngine`: take and restore a
 snapshot, advance by h, read the probed quantities (:class:`Probe`).  A located event is as
@@ -44,7 +45,7 @@ from ..locator import illinois
 from ..physics import params as P
 from ..physics.riser import axial_frequency, damping_ratio, reduced_mass
 from .base import FINE_SAMPLES
-from .interpolation import hermite_root
+from .interpolation import cubic_hermite
 
 MARK_MERGE = 0.25  # a fine-series time closer than this (in fine spacings) to another mark goes
 SAMPLE, FINE, BREAK, END = 1, 2, 4, 8  # kinds of mark (bits)
@@ -52,6 +53,7 @@ MARK_TOLERANCE = 1e-3  # steps: the largest distance of a fixed step's end from 
 SNAP = 1e-9  # steps: a breakpoint this close to a step end is that step end (split plans)
 STOP_TOLERANCE = 1e-9  # m: the last row's B altitude against stop_altitude
 SWITCH_RTOL = 1e-12  # a located riser switch's bracket, relative to max(1, |t|) (s)
+INTERPOLANT_RTOL = 1e-14  # a crossing of an interpolant (cheap to evaluate): as integrate's
 
 
 def steps_per_interval(length: float, step: float) -> int:
@@ -391,9 +393,10 @@ def land(engine: FixedStepEngine, snap, start: Probe, end: Probe, level: float, 
     """Put the last step's end on the stop altitude: the crossing step from ``snap``
     (``start``, to ``end``) repeated with its length τ solved for by Newton's method on
     y_b(τ) = ``level`` (dy_b/dτ = ẏ_b(τ)), from the root of the step's cubic Hermite
-    interpolant.  The engine is left there; returns the number of steps taken."""
+    interpolant (:func:`hermite_crossing`).  The engine is left there; returns the number of
+    steps taken."""
     h = end.t - start.t
-    tau = hermite_root(start.y, start.vy, end.y, end.vy, h, level)
+    tau = hermite_crossing(start, end, level) - start.t
     y = end.y
     for iteration in range(1, 11):
         tau = min(max(tau, 1e-6 * h), 1.5 * h)
@@ -410,6 +413,31 @@ def land(engine: FixedStepEngine, snap, start: Probe, end: Probe, level: float, 
         f"{name}: could not place the last step on the stop altitude "
         f"{level:g} m (B's CM at {y:.9g} m)"
     )
+
+
+def hermite_crossing(start: Probe, end: Probe, level: float) -> float:
+    """When B's altitude crosses ``level`` downward inside the step ``start`` → ``end``, on
+    the step's cubic Hermite interpolant of (y, ẏ) (by the one locator); the step's end when
+    it does not cross."""
+    t0, h = start.t, end.t - start.t
+
+    def f(c: float) -> float:
+        return cubic_hermite(c - t0, h, start.y, start.vy, end.y, end.vy)[0] - level
+
+    if not start.y - level > 0.0 >= end.y - level:
+        return end.t
+    return illinois(f, t0, end.t, start.y - level, end.y - level, False, INTERPOLANT_RTOL)
+
+
+def design_crossing(start: Probe, end: Probe, speeds: tuple[float, float], level: float):
+    """The design altitude's event inside the step ``start`` → ``end``, or None when B's
+    altitude does not cross ``level`` there: {"t": the crossing (:func:`hermite_crossing`),
+    "v_b": B's speed interpolated linearly between ``speeds`` (at the step's ends)}."""
+    if not start.y > level >= end.y:
+        return None
+    t = hermite_crossing(start, end, level)
+    w = (t - start.t) / (end.t - start.t)
+    return {"t": t, "v_b": (1 - w) * speeds[0] + w * speeds[1]}
 
 
 def linear_crossing(t0: float, h: float, g0: float, g1: float, strict: bool = False) -> float:

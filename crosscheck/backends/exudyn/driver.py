@@ -24,7 +24,8 @@ Events inside a step are located, not stepped over:
   makes no first-order error at a transition: each step sees one branch of the law;
 - the stop altitude (the crossing step redone with its length solved for by Newton,
   :func:`crosscheck.backends.stepping.land`);
-- the design altitude (the root of the step's cubic Hermite interpolant).
+- the design altitude (the crossing of the step's cubic Hermite interpolant,
+  :func:`crosscheck.backends.stepping.design_crossing`).
 
 After every step: the state must be finite, the Jacobi function h must stay below what the
 deployment's energy allows (a runaway), a rigid riser's drift below its limit, and the riser
@@ -46,7 +47,7 @@ from ...physics import params as P
 from ...physics.riser import MIN_LENGTH_FRACTION, taut_at
 from ...physics.switching import segment_parameters
 from ..base import BackendError
-from ..interpolation import cubic_hermite, hermite_root, quintic_hermite
+from ..interpolation import cubic_hermite, quintic_hermite
 from ..stepping import (
     BREAK,
     FINE,
@@ -55,6 +56,7 @@ from ..stepping import (
     SWITCH_RTOL,
     Probe,
     StepPlan,
+    design_crossing,
     land,
     locate_switch,
 )
@@ -392,16 +394,13 @@ class Driver:
         return g <= 0.0 if self.taut else g > 0.0
 
     def _design(self, prev: _Step, here: _Step) -> None:
-        """The design altitude's crossing inside the step prev → here (the cubic's root)."""
-        design, st = self.model.p[P.DESIGN_ALTITUDE], self.st
-        if st.design is None and prev.y > design >= here.y:
-            h = here.t - prev.t
-            tau = hermite_root(prev.y, prev.probe[VY], here.y, here.probe[VY], h, design)
-            w = tau / h
-            st.design = {
-                "t": prev.t + tau,
-                "v_b": (1 - w) * prev.probe[SPEED] + w * here.probe[SPEED],
-            }
+        """The design altitude's crossing inside the step prev → here
+        (:func:`~crosscheck.backends.stepping.design_crossing`)."""
+        if self.st.design is None:
+            speeds = prev.probe[SPEED], here.probe[SPEED]
+            self.st.design = design_crossing(
+                _Redo.probe_of(prev), _Redo.probe_of(here), speeds, self.model.p[P.DESIGN_ALTITUDE]
+            )
 
     # ------------------------------------------------------------------ the post-step function
     def _post(self, mbs, t) -> bool:

@@ -35,8 +35,16 @@ from ...events import opening_window
 from ...physics import params as P
 from ...physics.riser import closing_on_each_other, switch_value, taut_at
 from ...physics.switching import segment_parameters
-from ..interpolation import cubic_hermite, hermite_root
-from ..stepping import Probe, Resolution, StepPlan, land, locate_switch, steps_per_interval
+from ..interpolation import cubic_hermite
+from ..stepping import (
+    Probe,
+    Resolution,
+    StepPlan,
+    design_crossing,
+    land,
+    locate_switch,
+    steps_per_interval,
+)
 
 MAX_SPEED = 1.0e4  # m/s: beyond this the solution has diverged (the descent starts near 300)
 MAX_RATE = 1.0e4  # rad/s: likewise for the angular rates
@@ -159,13 +167,15 @@ class _Run:
         return Probe(self.model.d.time, s[4], s[10], g)
 
     def design_crossing(self, prev, s, t: float, h: float) -> None:
-        level = self.p[P.DESIGN_ALTITUDE]
-        if "design_altitude" in self.events or not (prev[4] > level >= s[4]):
+        """The design altitude's event inside the step from state ``prev`` at t to ``s``
+        (:func:`~crosscheck.backends.stepping.design_crossing`)."""
+        if "design_altitude" in self.events:
             return
-        tau = hermite_root(prev[4], prev[10], s[4], s[10], h, level)
-        w = tau / h
-        v0, v1 = math.hypot(prev[9], prev[10]), math.hypot(s[9], s[10])
-        self.events["design_altitude"] = {"t": t + tau, "v_b": (1 - w) * v0 + w * v1}
+        speeds = math.hypot(prev[9], prev[10]), math.hypot(s[9], s[10])
+        a, b = Probe(t, prev[4], prev[10]), Probe(t + h, s[4], s[10])
+        event = design_crossing(a, b, speeds, self.p[P.DESIGN_ALTITUDE])
+        if event is not None:
+            self.events["design_altitude"] = event
 
 
 def closing_threshold(p: np.ndarray) -> float:
