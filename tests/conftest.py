@@ -40,6 +40,7 @@ LONGEST_FIRST = (
     "test_verification.py",  # 5
     "test_exudyn.py",  # 4
     "test_loads_events.py",  # 3
+    "test_stepping.py",  # 3
     "test_errata.py",  # 4
     "test_startup.py",  # 3
     "test_architecture.py",  # 1.5
