@@ -296,9 +296,9 @@ def test_a_bad_softness_file_is_one_line_before_anything_runs(
 def test_a_bad_tolerance_file_is_one_line_before_anything_runs(
     content, tmp_path, capsys, monkeypatch
 ):
-    from crosscheck.regression import command
+    from crosscheck.regression import session
 
-    monkeypatch.setattr(command, "_execute", lambda *a: pytest.fail("a backend ran"))
+    monkeypatch.setattr(session, "_execute", lambda *a: pytest.fail("a backend ran"))
     root = tmp_path / "ref"
     root.mkdir()
     if content is not None:

@@ -149,7 +149,7 @@ def test_one_command_builds_both_reports_and_an_index_of_their_design_loads(firs
 
 
 def test_the_paper_case_points_to_the_opening_case_loads(first_reports, tmp_path):
-    from crosscheck.report.index import pointer
+    from crosscheck.report.companions import pointer
     from crosscheck.scenario import load_scenario
 
     root, _ = first_reports

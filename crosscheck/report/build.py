@@ -29,7 +29,7 @@ from ..physics.deployment import deployment_state
 from ..scenario import load_scenario
 from ..summary import INSTANT_INFLATION, peak_tension_kind
 from ..trajectory import UNITS
-from . import html, index, metrics, modeldoc, outdir, overview, sections
+from . import companions, html, metrics, modeldoc, outdir, overview, sections
 from .all_figures import draw_all
 from .figures import backend_styles
 from .runner import BackendResult, ErrataResult, run_all
@@ -451,7 +451,7 @@ def _context(options, scenario, c: Computed, doc, out: Path) -> dict[str, Any]:
         "attitude_note": c.attitude_note,
         # the sections it cites, embedded: a link would break in a mailed page
         "model_doc": modeldoc.embedded(modeldoc.cited(scenario)),
-        "design_loads": index.pointer(
+        "design_loads": companions.pointer(
             scenario, options.companions, bool(_instant_peaks(results, scenario))
         ),
         "parameters": html.parameter_rows(scenario),
