@@ -67,6 +67,7 @@ class Flight:
     launch_angle_deg: float
     launch_altitude: float
     deploy_time: float
+    azimuth_deg: float | None = None  # ψ0, the line of fire (spatial only; default 0)
 
 
 @dataclass(frozen=True)
@@ -78,6 +79,12 @@ class Deployment:
     y: float
     vx: float
     vy: float
+    # the spatial model's (MODEL.md §11.4), None in a planar scenario; default 0
+    z: float | None = None
+    vz: float | None = None
+    azimuth_deg: float | None = None  # the line of fire without [flight]
+    omega_p: tuple[float, ...] | None = None  # P's angular velocity, rad/s, world axes
+    omega_b: tuple[float, ...] | None = None  # B's, added to its spin
 
 
 @dataclass(frozen=True)
@@ -90,6 +97,8 @@ class Projectile:
     drag_coefficient: float
     lift_slope_per_rad: float
     moment_slope_per_rad: float
+    axial_inertia: float | None = None  # about the axis, kg m² (spatial only, required there)
+    spin_rate: float | None = None  # about the axis at deployment, rad/s (spatial; default 0)
 
 
 @dataclass(frozen=True)
@@ -110,6 +119,7 @@ class Parachute:
     cp_offset: float  # Lp: centre of pressure behind the CM, m
     apparent_mass: ApparentMass
     apparent_mass_weight: bool  # the eq. 24 weight term of the apparent mass
+    axial_inertia: float | None = None  # about the axis, kg m² (spatial only, required there)
 
 
 @dataclass(frozen=True)
@@ -153,6 +163,7 @@ class Gust:
     duration: float  # s
     amplitude_x: float | None = None  # m/s (default 0)
     amplitude_y: float | None = None  # m/s (default 0)
+    amplitude_z: float | None = None  # m/s (spatial only; default 0)
 
 
 @dataclass(frozen=True)
@@ -166,6 +177,7 @@ class Wind:
     altitudes: tuple[float, ...] | None = None  # m, strictly increasing (table)
     speeds: tuple[float, ...] | None = None  # m/s (table)
     gust: Gust | None = None
+    direction_deg: float | None = None  # blows toward h(direction) (spatial only; default 0)
 
 
 @dataclass(frozen=True)
@@ -181,6 +193,11 @@ class Simulation:
     max_time: float  # longest descent, s after deployment
     output_step: float
     stop_altitude: float = 0.0
+    model: str | None = None  # "planar" (also when None: §1–§10) | "spatial" (MODEL.md §11)
+
+    @property
+    def spatial(self) -> bool:
+        return self.model == "spatial"
 
 
 @dataclass(frozen=True)
@@ -288,6 +305,8 @@ SPEED = Num(-1e4, 1e4)  # m/s, a velocity component
 ALTITUDE = Num(-1e4, 1e5)  # m
 TIME = Num(0.0, 1e4)  # s on the scenario's clock
 DURATION = Num(0.0, 1e5, lo_open=True)  # s
+AZIMUTH = Num(-360.0, 360.0)  # deg: a full turn either way names every direction
+RATE = Num(-1e4, 1e4)  # rad/s, an angular velocity component
 
 # Each table: key -> (kind, rule).  kind: "float" | "floats" | "str" | "bool"; rule: a
 # :class:`Num`, a tuple of allowed strings, or None.  Required unless in _OPTIONAL.
@@ -306,6 +325,7 @@ _SCHEMA: dict[str, dict[str, tuple[str, Any]]] = {
         "launch_angle_deg": ("float", Num(-90.0, 90.0)),
         "launch_altitude": ("float", ALTITUDE),
         "deploy_time": ("float", Num(0.0, 1e4, lo_open=True)),
+        "azimuth_deg": ("float", AZIMUTH),
     },
     "deployment": {
         "time": ("float", TIME),
@@ -313,6 +333,11 @@ _SCHEMA: dict[str, dict[str, tuple[str, Any]]] = {
         "y": ("float", ALTITUDE),
         "vx": ("float", SPEED),
         "vy": ("float", SPEED),
+        "z": ("float", Num(-1e7, 1e7)),
+        "vz": ("float", SPEED),
+        "azimuth_deg": ("float", AZIMUTH),
+        "omega_p": ("floats", RATE),
+        "omega_b": ("floats", RATE),
     },
     "projectile": {
         "mass": ("float", POSITIVE_MASS),
@@ -323,6 +348,8 @@ _SCHEMA: dict[str, dict[str, tuple[str, Any]]] = {
         "drag_coefficient": ("float", COEFFICIENT),
         "lift_slope_per_rad": ("float", SLOPE),
         "moment_slope_per_rad": ("float", SLOPE),
+        "axial_inertia": ("float", POSITIVE_INERTIA),
+        "spin_rate": ("float", RATE),
     },
     "parachute": {
         "mass": ("float", POSITIVE_MASS),
@@ -335,6 +362,7 @@ _SCHEMA: dict[str, dict[str, tuple[str, Any]]] = {
         "normal_force_slope_per_deg": ("float", Num(0.0, 10.0)),
         "cp_offset": ("float", Num(0.0, 1e3)),
         "apparent_mass_weight": ("bool", None),
+        "axial_inertia": ("float", POSITIVE_INERTIA),
     },
     "parachute.apparent_mass": {
         "k11": ("float", COEFFICIENT),
@@ -361,12 +389,14 @@ _SCHEMA: dict[str, dict[str, tuple[str, Any]]] = {
         "exponent": ("float", Num(0.0, 10.0)),
         "altitudes": ("floats", ALTITUDE),
         "speeds": ("floats", SPEED),
+        "direction_deg": ("float", AZIMUTH),
     },
     "wind.gust": {
         "start_time": ("float", Num(0.0, 1e5)),
         "duration": ("float", DURATION),
         "amplitude_x": ("float", SPEED),
         "amplitude_y": ("float", SPEED),
+        "amplitude_z": ("float", SPEED),
     },
     "design": {
         "altitude": ("float", ALTITUDE),
@@ -376,8 +406,23 @@ _SCHEMA: dict[str, dict[str, tuple[str, Any]]] = {
         "stop_altitude": ("float", ALTITUDE),
         "max_time": ("float", DURATION),
         "output_step": ("float", Num(0.0, 1e3, lo_open=True)),
+        "model": ("str", ("planar", "spatial")),
     },
 }
+#: the spatial model's keys (MODEL.md §11.4): an error in a planar scenario, whatever the value
+_SPATIAL_KEYS = (
+    ("flight", "azimuth_deg"),
+    ("deployment", "z"),
+    ("deployment", "vz"),
+    ("deployment", "azimuth_deg"),
+    ("deployment", "omega_p"),
+    ("deployment", "omega_b"),
+    ("projectile", "axial_inertia"),
+    ("projectile", "spin_rate"),
+    ("parachute", "axial_inertia"),
+    ("wind", "direction_deg"),
+    ("wind.gust", "amplitude_z"),
+)
 _OPTIONAL = {
     "meta.description",
     "meta.source",
@@ -396,6 +441,8 @@ _OPTIONAL = {
     "wind.speeds",
     "wind.gust.amplitude_x",
     "wind.gust.amplitude_y",
+    "simulation.model",
+    *(f"{section}.{key}" for section, key in _SPATIAL_KEYS),
 }
 _TOP = {
     "meta",
@@ -583,6 +630,55 @@ def _wind(data: Mapping[str, Any], source: str) -> Wind | None:
     return Wind(gust=gust, **t)
 
 
+def _given(data: Mapping[str, Any], section: str, key: str) -> tuple[bool, Any]:
+    """(present, value) of ``section.key`` in the raw tables."""
+    node: Any = data
+    for part in section.split("."):
+        if not isinstance(node, Mapping) or part not in node:
+            return False, None
+        node = node[part]
+    if not isinstance(node, Mapping) or key not in node:
+        return False, None
+    return True, node[key]
+
+
+def _check_spatial(
+    data: Mapping[str, Any], source: str, projectile: Projectile, parachute: Parachute
+) -> None:
+    """The spatial model's rules (MODEL.md §11.4): its keys only with ``model = "spatial"``;
+    there both axial inertias, 0 < I_ax ≤ 2J, and angular velocities of three components."""
+    spatial = _given(data, "simulation", "model")[1] == "spatial"
+    if not spatial:
+        for section, key in _SPATIAL_KEYS:
+            present, value = _given(data, section, key)
+            if present:
+                raise ScenarioError(
+                    source,
+                    f"{section}.{key}",
+                    value,
+                    'is a spatial key: it needs simulation.model = "spatial"',
+                )
+        return
+    for section, body in (("projectile", projectile), ("parachute", parachute)):
+        key = f"{section}.axial_inertia"
+        if body.axial_inertia is None:
+            raise ScenarioError(source, key, _MISSING, 'required when simulation.model = "spatial"')
+        if body.axial_inertia > 2.0 * body.inertia:
+            raise ScenarioError(
+                source,
+                key,
+                body.axial_inertia,
+                f"must not exceed 2 × {section}.inertia = {2.0 * body.inertia:g} kg m² "
+                "(the rigid-body limit of an axisymmetric body)",
+            )
+    for key in ("omega_p", "omega_b"):
+        present, value = _given(data, "deployment", key)
+        if present and len(value) != 3:
+            raise ScenarioError(
+                source, f"deployment.{key}", value, "expected 3 components (rad/s, world axes)"
+            )
+
+
 def scenario_from_dict(
     data: Mapping[str, Any],
     source: str = "<dict>",
@@ -626,6 +722,7 @@ def scenario_from_dict(
     wind = _wind(data, source)
     design = Design(**_table(data, "design", source)) if "design" in data else None
     simulation = Simulation(**_table(data, "simulation", source))
+    _check_spatial(data, source, projectile, parachute)
     if simulation.output_step > simulation.max_time:
         raise ScenarioError(
             source,
@@ -650,7 +747,13 @@ def scenario_from_dict(
             simulation.stop_altitude,
             f"must be below the deployment altitude {deployment.y:g} m ([deployment] y)",
         )
-    if deployment is not None and deployment.vx == 0.0 and deployment.vy == 0.0 and wind is None:
+    if (
+        deployment is not None
+        and deployment.vx == 0.0
+        and deployment.vy == 0.0
+        and not deployment.vz
+        and wind is None
+    ):
         raise ScenarioError(
             source,
             "deployment.vx",

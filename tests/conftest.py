@@ -37,6 +37,8 @@ LONGEST_FIRST = (
     "test_verification.py",  # 5
     "test_exudyn.py",  # 4
     "test_loads_events.py",  # 3
+    "test_spatial_physics.py",  # 3
+    "test_spatial_scenario.py",  # 1
     "test_errata.py",  # 4
     "test_architecture.py",  # 1.5
     "test_derivation.py",  # 1.1

@@ -78,6 +78,7 @@ class Capability(enum.Flag):
     INFLATION = enum.auto()  # canopy inflation, [inflation] (MODEL.md §10.1)
     ELASTIC_RISER = enum.auto()  # the tension-only elastic riser, riser.model = "elastic"
     WIND = enum.auto()  # wind profiles and gusts, [wind] (MODEL.md §10.3)
+    SPATIAL = enum.auto()  # the spatial model, simulation.model = "spatial" (MODEL.md §11)
 
     @property
     def apparent_mass(self) -> str:
@@ -101,6 +102,8 @@ def required_capabilities(scenario: Scenario) -> Capability:
         need |= Capability.ELASTIC_RISER
     if scenario.wind is not None:
         need |= Capability.WIND
+    if scenario.simulation.spatial:
+        need |= Capability.SPATIAL
     return need
 
 
@@ -108,6 +111,8 @@ _FEATURE_TEXT = {
     Capability.INFLATION: "canopy inflation ([inflation])",
     Capability.ELASTIC_RISER: 'an elastic riser (riser.model = "elastic")',
     Capability.WIND: "wind ([wind])",
+    Capability.SPATIAL: 'the spatial model (simulation.model = "spatial"; it needs the SPATIAL '
+    "capability)",
 }
 
 SLACK_TOLERANCE = 1e-6  # a tension below −1e-6 of the system's weight is a slack riser

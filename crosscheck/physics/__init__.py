@@ -17,6 +17,16 @@ never in physics.  One home for each formula:
 - :mod:`.geometry`: the chain's geometry, attitude and the output channels;
 - :mod:`.deployment`: the ballistic phase and the state at line stretch;
 - :mod:`.switching`: segments between switching instants.
+
+The spatial model (MODEL.md §11), each formula in vector form, calling the planar modules'
+scalar laws:
+
+- :mod:`.frames`: vectors, rotations and unit quaternions, the planar embedding;
+- :mod:`.spatial_wind`: w(r, t) with the profile's direction and the gust's cross component;
+- :mod:`.spatial_apparent_mass`: M_a, I_a, their rates, the Munk moment, the Kirchhoff terms;
+- :mod:`.spatial_loads`: the total angle of attack and the loads in vector form;
+- :mod:`.spatial_riser`: the ball-joint riser (rigid and elastic, tension-only);
+- :mod:`.spatial_deployment`: the 3-D ballistic phase and the state at line stretch.
 """
 
 from . import params
@@ -35,6 +45,10 @@ from .loads import (
     projectile_loads,
 )
 from .riser import elastic_tension, tension_from_projectile
+from .spatial_apparent_mass import kirchhoff_terms3, munk_moment
+from .spatial_deployment import SpatialDeploymentState, spatial_deployment_state, spatial_prepare
+from .spatial_loads import parachute_forces3, parachute_loads3, projectile_loads3
+from .spatial_riser import elastic_riser_loads, tension_from_projectile3
 from .wind import relative_velocity, wind
 
 __all__ = [
@@ -62,6 +76,16 @@ __all__ = [
     "projectile_loads",
     "elastic_tension",
     "tension_from_projectile",
+    "kirchhoff_terms3",
+    "munk_moment",
+    "SpatialDeploymentState",
+    "spatial_deployment_state",
+    "spatial_prepare",
+    "parachute_forces3",
+    "parachute_loads3",
+    "projectile_loads3",
+    "elastic_riser_loads",
+    "tension_from_projectile3",
     "relative_velocity",
     "wind",
 ]

@@ -4,8 +4,11 @@ The indices are module constants so that numba folds them at compile time.  Noth
 does I/O; :func:`pack` is the only place that reads the scenario's physical values for the
 kernels, so every backend sees exactly the same numbers.
 
-Layout: the fixed slots below (``N_PARAMS`` of them, the wind table's at the end), then any
-slots a backend appends for its own numerical settings (``newton``'s Baumgarte gains).
+Layout: the fixed slots below (``N_PARAMS`` of them: the planar ones, the wind table's, then
+the spatial model's of MODEL.md §11), then any slots a backend appends for its own numerical
+settings (``newton``'s Baumgarte gains).  A planar scenario leaves the spatial slots at their
+planar values (azimuths 0, no z gust), so that the spatial kernels of a planar scenario are
+the planar system embedded in z = 0.
 Switches that an integrator sets per segment (``INFLATION_PHASE``, ``RISER_MODE``) are
 ``AUTO`` (−1) in a packed array: then the physics decides by the time or the state, which is
 the right-continuous rule of MODEL.md §10 for samples; an integrator that restarts at a
@@ -69,7 +72,15 @@ GUST_AY = 44
 WIND_TABLE_N = 45  # points in the table profile
 WIND_TABLE = 46  # altitudes, then speeds: 2 · WIND_TABLE_MAX slots
 WIND_TABLE_MAX = 256
-N_PARAMS = WIND_TABLE + 2 * WIND_TABLE_MAX
+# the spatial model (MODEL.md §11), after the wind table
+SPATIAL = WIND_TABLE + 2 * WIND_TABLE_MAX  # 1.0 for simulation.model = "spatial"
+AZIMUTH = SPATIAL + 1  # the line of fire's azimuth ψ, rad: d̂ = h(ψ) (§11.3's apparent-mass weight)
+IAX_P = SPATIAL + 2  # P's axial inertia, kg m²
+IAX_B = SPATIAL + 3  # B's axial inertia, kg m²
+SPIN_RATE = SPATIAL + 4  # B's spin about its axis at deployment, rad/s
+WIND_DIRECTION = SPATIAL + 5  # the profile blows toward h(direction), rad
+GUST_AZ = SPATIAL + 6  # m/s
+N_PARAMS = SPATIAL + 7
 
 AUTO = -1.0
 FILLING, FULL = 0.0, 1.0
@@ -129,7 +140,22 @@ def pack(scenario) -> np.ndarray:
             p[GUST] = 1.0
             p[GUST_START], p[GUST_DURATION] = g.start_time, g.duration
             p[GUST_AX], p[GUST_AY] = g.amplitude_x or 0.0, g.amplitude_y or 0.0
+            p[GUST_AZ] = g.amplitude_z or 0.0
+        p[WIND_DIRECTION] = math.radians(w.direction_deg or 0.0)
+    _pack_spatial(s, p)
     return p
+
+
+def _pack_spatial(s, p: np.ndarray) -> None:
+    """The spatial slots (MODEL.md §11.4): the line of fire's azimuth (``[flight]
+    azimuth_deg``, else ``[deployment] azimuth_deg``), the axial inertias and the spin.  A
+    planar scenario has none of these keys and keeps the zeros."""
+    p[SPATIAL] = 1.0 if s.simulation.spatial else 0.0
+    source = s.flight if s.flight is not None else s.deployment
+    p[AZIMUTH] = math.radians(source.azimuth_deg or 0.0)
+    p[IAX_P] = s.parachute.axial_inertia or 0.0
+    p[IAX_B] = s.projectile.axial_inertia or 0.0
+    p[SPIN_RATE] = s.projectile.spin_rate or 0.0
 
 
 def time_breakpoints(p: np.ndarray) -> list[float]:

@@ -53,14 +53,22 @@ def _profile(y: float, p):
 @njit(cache=True)
 def gust(t: float, p):
     """(g_x, g_y, ∂g_x/∂t, ∂g_y/∂t) of the gust at time t (zero outside it)."""
+    shape, rate = gust_shape(t, p)
+    return shape * p[P.GUST_AX], shape * p[P.GUST_AY], rate * p[P.GUST_AX], rate * p[P.GUST_AY]
+
+
+@njit(cache=True)
+def gust_shape(t: float, p):
+    """(½(1 − cos(2π(t − t_g)/T_g)), its time derivative, 1/s): the gust's profile, which
+    multiplies each amplitude (zero outside the gust and without one)."""
     if p[P.GUST] == 0.0:
-        return 0.0, 0.0, 0.0, 0.0
+        return 0.0, 0.0
     x = (t - p[P.GUST_START]) / p[P.GUST_DURATION]
     if x < 0.0 or x > 1.0:
-        return 0.0, 0.0, 0.0, 0.0
+        return 0.0, 0.0
     shape = 0.5 * (1.0 - math.cos(2.0 * math.pi * x))
     rate = math.pi * math.sin(2.0 * math.pi * x) / p[P.GUST_DURATION]
-    return shape * p[P.GUST_AX], shape * p[P.GUST_AY], rate * p[P.GUST_AX], rate * p[P.GUST_AY]
+    return shape, rate
 
 
 @njit(cache=True)

@@ -1,0 +1,141 @@
+"""The parachute's apparent mass in three dimensions (MODEL.md §11.2): the tensors, their
+rates, the Munk moment and the relative-flow (Kirchhoff) terms.
+
+The coefficients a11, a22, a66 and their inflation rates are :mod:`.apparent_mass`'s (the
+current area, the frozen density); only their arrangement in world axes is new:
+
+- M_a = a11·e eᵀ + a22·(I − e eᵀ): translation, along the axis e and across it;
+- I_a = a66·(I − e eᵀ): rotation about the transverse axes (none about the axis);
+- the entrained air's kinetic energy T_a = ½ uᵀ M_a u + ½ ω_pᵀ I_a ω_p, u = v_p − w(r_p, t).
+
+Kirchhoff's equations of this T_a, the parachute's own inertia left to the formulation:
+
+- translation: (mp I + M_a) v̇_p = F − Ṁ_a u + M_a (∂w/∂y ẏ_p + ∂w/∂t) − (uᵀ M_a ∂w/∂y) ŷ,
+  Ṁ_a = (a11 − a22)(ė eᵀ + e ėᵀ) + ȧ11 e eᵀ + ȧ22 (I − e eᵀ), ė = ω_p × e;
+- rotation: (I_p + I_a) ω̇_p = M − ω_p × (I_p ω_p) − ȧ66 ω_⊥ + a66 (e·ω_p)(ω_p × e)
+  + (a11 − a22)(u·e)(e × u), ω_⊥ = ω_p − (e·ω_p) e.  The last term is the Munk moment
+  −u × (M_a u); the one before it, −ω_p × (I_a ω_p), is the rotating tensor's own.
+
+In the plane (e = (cos φ, −sin φ, 0), ω_p = −φ̇ ẑ, u_z = 0) these are §2's and §10's terms:
+M_a's xy block is :func:`~crosscheck.physics.apparent_mass.inertial_matrix`, the force is
+:func:`~crosscheck.physics.apparent_mass.kirchhoff_from`'s and the moment's z component its
+counter-clockwise mz.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .apparent_mass import current_apparent_mass
+from .frames import cross, dot
+from .spatial_wind import wind3
+
+
+@njit(cache=True)
+def _transverse_projector(e):
+    """I − e eᵀ."""
+    out = -np.outer(e, e)
+    for i in range(3):
+        out[i, i] += 1.0
+    return out
+
+
+@njit(cache=True)
+def translational_tensor(e, a11: float, a22: float):
+    """M_a = a11 e eᵀ + a22 (I − e eᵀ), kg, in world axes."""
+    return a11 * np.outer(e, e) + a22 * _transverse_projector(e)
+
+
+@njit(cache=True)
+def rotational_tensor(e, a66: float):
+    """I_a = a66 (I − e eᵀ), kg m², in world axes (no apparent inertia about the axis)."""
+    return a66 * _transverse_projector(e)
+
+
+@njit(cache=True)
+def translational_rate(e, omega, a11: float, a22: float, d11: float, d22: float):
+    """Ṁ_a = (a11 − a22)(ė eᵀ + e ėᵀ) + ȧ11 e eᵀ + ȧ22 (I − e eᵀ), ė = ω × e, kg/s."""
+    e_dot = cross(omega, e)
+    return (
+        (a11 - a22) * (np.outer(e_dot, e) + np.outer(e, e_dot))
+        + d11 * np.outer(e, e)
+        + d22 * _transverse_projector(e)
+    )
+
+
+@njit(cache=True)
+def rotational_rate(e, omega, a66: float, d66: float):
+    """İ_a = −a66 (ė eᵀ + e ėᵀ) + ȧ66 (I − e eᵀ), ė = ω × e, kg m²/s."""
+    e_dot = cross(omega, e)
+    return -a66 * (np.outer(e_dot, e) + np.outer(e, e_dot)) + d66 * _transverse_projector(e)
+
+
+@njit(cache=True)
+def munk_moment(u, e, a11: float, a22: float):
+    """The Munk moment −u × (M_a u) = (a11 − a22)(u·e)(e × u), N m, of the relative flow u.
+
+    It turns the axis toward u when a11 > a22 (the drogue's k11 > k22) and away from it
+    otherwise; it is ∂T_a/∂θ of a rotation of e at fixed u, and has no component along e.
+    """
+    return (a11 - a22) * dot(u, e) * cross(e, u)
+
+
+@njit(cache=True)
+def kirchhoff_from3(v, u, e, omega, a11, a22, a66, d11, d22, d66, dw_dy, dw_dt):
+    """The apparent mass's force and moment on P from their ingredients: (force, moment).
+
+    ``v`` is P's CM velocity (only ẏ_p enters), ``u`` = v − w, ``e`` the axis, ``omega`` the
+    angular velocity (world axes); the coefficients and their inflation rates; the wind's
+    gradients.  See :func:`kirchhoff_terms3`.
+    """
+    ue = dot(u, e)
+    e_dot = cross(omega, e)
+    # −Ṁ_a u with Ṁ_a u = (a11 − a22)(ė (e·u) + e (ė·u)) + ȧ11 e (e·u) + ȧ22 (u − e (e·u))
+    force = -((a11 - a22) * (ue * e_dot + dot(e_dot, u) * e) + d11 * ue * e + d22 * (u - ue * e))
+    if dw_dy[0] != 0.0 or dw_dy[2] != 0.0 or dot(dw_dt, dw_dt) != 0.0:
+        mu = a11 * ue * e + a22 * (u - ue * e)  # M_a u
+        acc = dw_dy * v[1] + dw_dt  # ∂w/∂y ẏ + ∂w/∂t
+        acc_e = dot(acc, e)
+        force = force + a11 * acc_e * e + a22 * (acc - acc_e * e)
+        force[1] -= dot(mu, dw_dy)
+    we = dot(omega, e)
+    omega_perp = omega - we * e
+    moment = munk_moment(u, e, a11, a22) - d66 * omega_perp + a66 * we * e_dot
+    return force, moment
+
+
+@njit(cache=True)
+def kirchhoff_terms3(t: float, r, v, e, omega, p):
+    """The apparent mass of the parachute as a maximal-coordinate formulation needs it.
+
+    Returns (M_a, I_a, force, moment): the tensors (world axes) to add to P's mass matrix and
+    inertia, and the force and moment to add to its equations (see the module's docstring:
+    the moment holds the Munk moment, the inflation's −ȧ66 ω_⊥ and the rotating I_a's
+    −ω × (I_a ω); P's own −ω × (I_p ω) is the formulation's).  ``r``, ``v``: P's CM position
+    and velocity; ``e`` its axis; ``omega`` its angular velocity.
+    """
+    a11, a22, a66, d11, d22, d66 = current_apparent_mass(t, r[1], p)
+    w, dw_dy, dw_dt = wind3(r, t, p)
+    force, moment = kirchhoff_from3(v, v - w, e, omega, a11, a22, a66, d11, d22, d66, dw_dy, dw_dt)
+    return translational_tensor(e, a11, a22), rotational_tensor(e, a66), force, moment
+
+
+@njit(cache=True)
+def apparent_kinetic_energy(u, e, omega, a11: float, a22: float, a66: float) -> float:
+    """T_a = ½ uᵀ M_a u + ½ ωᵀ I_a ω, J."""
+    ue, we = dot(u, e), dot(omega, e)
+    return 0.5 * (a11 * ue * ue + a22 * (dot(u, u) - ue * ue) + a66 * (dot(omega, omega) - we * we))
+
+
+@njit(cache=True)
+def apparent_time_rate(u, e, omega, a11, a22, d11, d22, d66, dw_dt) -> float:
+    """∂T_a/∂t at fixed (r, v, e, ω), W: ½ uᵀ(ȧ11 e eᵀ + ȧ22 (I − e eᵀ))u + ½ ȧ66 |ω_⊥|²
+    − (M_a u)·∂w/∂t (MODEL.md §11.7)."""
+    ue, we = dot(u, e), dot(omega, e)
+    mu_w = a11 * ue * dot(dw_dt, e) + a22 * (dot(u, dw_dt) - ue * dot(dw_dt, e))
+    return (
+        0.5 * (d11 * ue * ue + d22 * (dot(u, u) - ue * ue))
+        + 0.5 * d66 * (dot(omega, omega) - we * we)
+        - mu_w
+    )
