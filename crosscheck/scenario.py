@@ -2,9 +2,11 @@
 
 Nothing is silently defaulted except the keys documented as optional: ``stop_altitude`` = 0,
 the meta text, the §10 keys ``riser.model`` (rigid), ``riser.stretch_speed`` and the gust
-amplitudes (0); ``parachute.apparent_mass_weight`` is required.  Every number is finite and
-within wide physical bounds.  Every problem is a :class:`ScenarioError` naming the file (or
-``--set``), the key and the value.
+amplitudes (0); ``parachute.apparent_mass_weight`` is required.  ``simulation.model`` is
+"planar" unless given; the spatial model's keys (MODEL.md §11.4) are errors in a planar
+scenario, and in a spatial one default to 0 except the two ``axial_inertia``, which are
+required.  Every number is finite and within wide physical bounds.  Every problem is a
+:class:`ScenarioError` naming the file (or ``--set``), the key and the value.
 
 Provenance: a value in a scenario file may carry a trailing comment
 ``# paper: <where>`` or ``# assumed: <reason>``.  :func:`load_scenario` keeps these so that
