@@ -18,6 +18,8 @@ from crosscheck.scenario import ScenarioError, load_scenario, scenario_from_dict
 from .conftest import MODELS, PAPER, VERIFICATION
 
 WIND = MODELS / "zhu_liu_2009_wind.toml"
+CROSSWIND = MODELS / "zhu_liu_2009_crosswind.toml"
+SPATIAL_MODELS = {"zhu_liu_2009_crosswind"}  # the committed spatial scenarios
 #: the paper's case made spatial: the keys of MODEL.md §11.4 after the line each follows
 SPATIAL_EDITS = (
     ("deploy_time = 61.0", "azimuth_deg = 30.0"),
@@ -57,9 +59,13 @@ def _one_line_exit_2(path, tmp_path, capsys, *words):
     ids=lambda p: p.stem,
 )
 def test_every_planar_scenario_is_unchanged(path):
-    """No committed scenario is spatial; its dict (and so its digest) has none of the new keys,
-    and the packed spatial slots are zero: the planar physics reads exactly what it read."""
+    """No committed scenario but the spatial ones is spatial; a planar one's dict (and so its
+    digest) has none of the new keys, and the packed spatial slots are zero: the planar physics
+    reads exactly what it read."""
     s = load_scenario(path)
+    if path.stem in SPATIAL_MODELS:
+        assert s.simulation.spatial
+        return
     assert not s.simulation.spatial and s.simulation.model is None
     data = s.to_dict()
     assert "model" not in data["simulation"]
@@ -79,6 +85,26 @@ def test_every_planar_scenario_is_unchanged(path):
 
 
 # ----------------------------------------------------------------------------- spatial keys
+def test_the_crosswind_case_is_the_paper_case_made_spatial(paper):
+    """models/zhu_liu_2009_crosswind.toml: the paper's case with a power wind across the line
+    of fire, a spinning projectile and no apparent-mass weight (docs/model.md §12)."""
+    s = load_scenario(CROSSWIND)
+    assert s.simulation.spatial and not s.parachute.apparent_mass_weight
+    assert s.wind.profile == "power" and s.wind.direction_deg - (s.flight.azimuth_deg or 0) == 90
+    assert 2 * math.pi <= s.projectile.spin_rate <= 5 * 2 * math.pi  # a few rev/s
+    for key in ("projectile.axial_inertia", "projectile.spin_rate", "parachute.axial_inertia"):
+        assert s.provenance[key][0] == "assumed" and s.provenance[key][1], key
+    same = ("projectile", "parachute", "flight", "environment", "riser")
+    for section in same:
+        mine, theirs = s.to_dict()[section], paper.to_dict()[section]
+        for key in set(mine) - {"axial_inertia", "spin_rate", "azimuth_deg"}:
+            if key != "apparent_mass_weight":
+                assert mine[key] == theirs[key], f"{section}.{key}"
+    start = spatial_deployment_state(s)
+    assert start.r_b[2] > 100.0  # the crosswind has carried the shell off the plane of fire
+    assert np.allclose(start.omega_b @ F.body_axis(start.q_b), s.projectile.spin_rate)
+
+
 def test_a_spatial_scenario_loads_and_packs_its_keys(tmp_path):
     text = _spatial_text(WIND) + "\n"
     text = text.replace("exponent = 0.143", "exponent = 0.143\ndirection_deg = 90.0", 1)
@@ -272,3 +298,17 @@ def test_the_report_shows_a_spatial_scenario_as_not_applicable(tmp_path):
     path = _write(tmp_path, _spatial_text())
     result = _run_backend(str(path), [], "newton", False)
     assert result.status == NOT_APPLICABLE and "SPATIAL" in result.error
+
+
+def test_regress_skips_a_scenario_no_backend_can_run(tmp_path, capsys):
+    """``regress models/zhu_liu_2009_*.toml`` takes in the crosswind case, which no backend can
+    run yet and which has no references: it is said and skipped, not a usage error; a planar
+    scenario without references still is one."""
+    reference = str(MODELS.parent / "reports" / "reference")
+    assert main(["regress", str(CROSSWIND), "--reference", reference]) == 0
+    out = capsys.readouterr().out
+    assert "zhu_liu_2009_crosswind: skipped, no backend can run it" in out
+    assert "regress: 0 passed, 0 failed" in out
+    planar = _write(tmp_path, PAPER.read_text().replace('name = "zhu_liu_2009"', 'name = "x1"'))
+    assert main(["regress", str(planar), "--reference", reference]) == 2
+    assert "no references for scenario 'x1'" in capsys.readouterr().err

@@ -132,6 +132,11 @@ def _plan(path: str, root: Path, args, table: ToleranceTable):
     if args.update:
         _checked_step(path, table.output_step, args, f"{table.source}: settings")
     names = _backend_names(args.backends) or stored_backends(root, name)
+    if not names and not args.update and not _runnable(load_scenario(path, args.overrides)):
+        # a scenario no backend can represent yet (a spatial one before its backends) has no
+        # references to hold: said, not an error
+        print(f"{name}: skipped, no backend can run it (each lacks a capability it needs)")
+        return path, name, []
     if not names:
         hint = "give --backends" if args.update else "create them with --update --backends"
         raise UsageError(f"no references for scenario {name!r} in {root / name} ({hint})")
@@ -166,6 +171,15 @@ def _plan(path: str, root: Path, args, table: ToleranceTable):
             _checked_step(path, old.output_step, args, str(old.path.with_suffix(".json")))
         backends.append((backend, old))
     return path, name, backends
+
+
+def _runnable(scenario: Scenario) -> bool:
+    """Whether some backend of the registry has every capability ``scenario`` needs."""
+    from ..backends import REGISTRY
+    from ..backends.base import required_capabilities
+
+    need = required_capabilities(scenario)
+    return any(need in cls.capabilities for cls in REGISTRY.values())
 
 
 def _backend_names(given: list[str] | None) -> list[str]:
