@@ -225,6 +225,39 @@ def test_the_spatial_ballistic_phase_in_the_plane_is_the_planar_one(paper, base)
     assert np.max(np.abs(spatial.v[-1, :2] - [planar.vx[-1], planar.vy[-1]])) < 1e-8
 
 
+def test_the_spatial_apparent_energy_in_the_plane_is_the_planar_one(full):
+    for t, y, vx, vy, phi, dphi in _planar_states(12):
+        r, v, e = F.vec(0.0, y, 0.0), F.vec(vx, vy, 0.0), F.planar_axis(phi)
+        spatial = SA.apparent_energy3(t, r, v, e, F.vec(0.0, 0.0, -dphi), full)
+        planar = am.apparent_energy(t, y, vx, vy, phi, dphi, full)
+        scale = am.current_apparent_mass(t, y, full)[0] * (vx * vx + vy * vy + 1e3)
+        for a, b in zip(spatial, planar, strict=True):
+            _close(a, b, scale=scale)
+
+
+def test_the_apparent_energy_rate_is_the_time_derivative_at_a_fixed_state(full):
+    """∂T_a/∂t of the inflation and the gust, at fixed (r, v, e, ω), against a central
+    difference of T_a(t) = ½ uᵀ M_a u + ½ ωᵀ I_a ω with u = v − w(r, t)."""
+    p = full.copy()
+    p[P.GUST_AZ], p[P.WIND_DIRECTION] = 2.5, 0.8
+    rng = np.random.default_rng(13)
+    h = 1e-6
+    for _ in range(40):
+        t = 61.0 + rng.uniform(0.2, 3.8)  # filling and inside the gust
+        r = F.vec(0.0, rng.uniform(300.0, 4000.0), 0.0)
+        e = rng.normal(size=3)
+        e /= np.linalg.norm(e)
+        v, omega = rng.normal(size=3) * 60.0, rng.normal(size=3) * 3.0
+
+        def energy(tt, r=r, v=v, e=e, omega=omega):
+            a11, a22, a66, _, _, _ = am.current_apparent_mass(tt, r[1], p)
+            return SA.apparent_kinetic_energy(v - SW.wind3(r, tt, p)[0], e, omega, a11, a22, a66)
+
+        _, dT_dt, _ = SA.apparent_energy3(t, r, v, e, omega, p)
+        fd = (energy(t + h) - energy(t - h)) / (2 * h)
+        assert dT_dt == pytest.approx(fd, rel=1e-6, abs=1e-6 * energy(t))
+
+
 # ----------------------------------------------------------------------------- Munk moment
 def test_the_munk_moment_has_its_closed_form_sign_and_magnitude():
     """e = x̂, u = U (cos α, sin α, 0): −u × (M_a u) = (a11 − a22) U² cos α sin α ẑ, which turns

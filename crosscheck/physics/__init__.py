@@ -23,7 +23,8 @@ scalar laws:
 
 - :mod:`.frames`: vectors, rotations and unit quaternions, the planar embedding;
 - :mod:`.spatial_wind`: w(r, t) with the profile's direction and the gust's cross component;
-- :mod:`.spatial_apparent_mass`: M_a, I_a, their rates, the Munk moment, the Kirchhoff terms;
+- :mod:`.spatial_apparent_mass`: M_a, I_a, their rates, the Munk moment, the Kirchhoff terms
+  and the energy terms;
 - :mod:`.spatial_loads`: the total angle of attack and the loads in vector form;
 - :mod:`.spatial_riser`: the ball-joint riser (rigid and elastic, tension-only);
 - :mod:`.spatial_deployment`: the 3-D ballistic phase and the state at line stretch.

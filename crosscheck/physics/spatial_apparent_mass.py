@@ -27,7 +27,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .apparent_mass import current_apparent_mass
+from .apparent_mass import apparent_mass, current_apparent_mass, scaled_apparent_mass
+from .atmosphere import density, density_gradient
 from .frames import cross, dot
 from .spatial_wind import wind3
 
@@ -139,3 +140,30 @@ def apparent_time_rate(u, e, omega, a11, a22, d11, d22, d66, dw_dt) -> float:
         + 0.5 * d66 * (dot(omega, omega) - we * we)
         - mu_w
     )
+
+
+@njit(cache=True)
+def apparent_energy3(t: float, r, v, e, omega, p):
+    """The apparent mass's part of the energy balance at P's state, in three dimensions.
+
+    Returns (h_a, dT_dt, frozen), J, W, W, as the planar
+    :func:`~crosscheck.physics.apparent_mass.apparent_energy`:
+
+    - h_a = ½ vᵀ M_a v − ½ wᵀ M_a w + ½ ωᵀ I_a ω, the entrained air's part of the Jacobi
+      function h = Σ (v·∂T/∂v + ω·∂T/∂ω) − T + V (= T_a in still air);
+    - dT_dt = ∂T_a/∂t at fixed (r, v, e, ω): :func:`apparent_time_rate`;
+    - frozen = (ρ̇/ρ)·h_a, ρ̇ = ρ'(y)·ẏ: the frozen density's rate of change of h.
+    """
+    rho = density(r[1], p)
+    a11, a22, a66 = apparent_mass(rho, p)
+    a11, a22, a66, d11, d22, d66 = scaled_apparent_mass(a11, a22, a66, t, p)
+    w, _, dw_dt = wind3(r, t, p)
+    ve, we, oe = dot(v, e), dot(w, e), dot(omega, e)
+    h_a = 0.5 * (
+        a11 * (ve * ve - we * we)
+        + a22 * ((dot(v, v) - ve * ve) - (dot(w, w) - we * we))
+        + a66 * (dot(omega, omega) - oe * oe)
+    )
+    dT_dt = apparent_time_rate(v - w, e, omega, a11, a22, d11, d22, d66, dw_dt)
+    rate = density_gradient(r[1], p) * v[1] / rho if rho > 0.0 else 0.0
+    return h_a, dT_dt, rate * h_a
