@@ -124,6 +124,19 @@ def test_the_spatial_loads_in_the_plane_are_the_planar_loads(which, base, full):
         assert force[2] == 0.0 and moment[0] == 0.0 and moment[1] == 0.0
 
 
+@pytest.mark.parametrize("which", ["paper", "everything_on"])
+def test_the_spatial_point_mass_law_in_the_plane_is_the_planar_one(which, base, full):
+    p = base if which == "paper" else full
+    for t, y, vx, vy, _, _ in _planar_states(14):
+        a, power = SL.point_mass_acceleration3(
+            t, F.vec(0.0, y, 0.0), F.vec(vx, vy, 0.0), 12.15, 0.05, p
+        )
+        ax, ay, planar_power = L.point_mass_acceleration(t, y, vx, vy, 12.15, 0.05, p)
+        _close(a[:2], [ax, ay])
+        assert a[2] == 0.0
+        _close(power, planar_power)
+
+
 def test_the_spatial_apparent_mass_in_the_plane_is_the_planar_one(full):
     for t, y, vx, vy, phi, dphi in _planar_states(2):
         r, v, e = F.vec(0.0, y, 0.0), F.vec(vx, vy, 0.0), F.planar_axis(phi)
@@ -181,6 +194,9 @@ def test_the_ball_joint_riser_in_the_plane_is_the_planar_riser(base):
         # the planar moment of a pull +T e(φc) at C about P's CM: lp e(φp) × T e(φc), ccw
         planar_mp = p[P.LP] * tension * math.sin(phi_p - phi_c)
         _close(m_p[2], planar_mp, scale=max(abs(tension), 1.0))
+        # and of −T e(φc) at A about B's CM: (−lb e(φb)) × (−T e(φc))
+        planar_mb = p[P.LB] * tension * math.sin(phi_b - phi_c)
+        _close(m_b[2], planar_mb, scale=max(abs(tension), 1.0))
         # the rigid riser's tension from B's Newton equation
         a_b, f_bx = rng.uniform(-100, 100, 2), rng.uniform(-500, 500, 2)
         planar = R.tension_from_projectile(12.0, *a_b, *f_bx, phi_c)
@@ -443,6 +459,24 @@ def test_the_elastic_riser_is_tension_only(base):
     assert tension == pytest.approx(2e4 * 0.01 + 30.0 * 1.0, rel=1e-9)
     assert f_p[0] == pytest.approx(tension) and f_b[0] == -f_p[0]
     assert not m_p.any() and not m_b.any()  # the pull along both axes: no moment
+
+
+def test_the_riser_exerts_no_net_moment_on_the_system(spatial_p):
+    """The pair of pulls ±T ê acts along the line C A, so the riser's loads on P and B, with
+    their moments, sum to no force and no moment about any point: the system's angular
+    momentum is the loads' business alone."""
+    rng = np.random.default_rng(15)
+    for _ in range(100):
+        t, r_p, v_p, e_p, w_p = _random_spatial(rng)
+        _, _, v_b, e_b, w_b = _random_spatial(rng)
+        r_b = r_p + 1.5 * e_p + rng.normal(size=3) * 0.3
+        tension, _, _, f_p, m_p, f_b, m_b = SR.elastic_riser_loads(
+            r_p, e_p, v_p, w_p, r_b, e_b, v_b, w_b, spatial_p
+        )
+        assert tension != 0.0 and np.all(f_p + f_b == 0.0)  # TAUT: the law, whatever its sign
+        total = np.cross(r_p, f_p) + m_p + np.cross(r_b, f_b) + m_b
+        scale = abs(tension) * (np.linalg.norm(r_p) + np.linalg.norm(r_b))
+        assert np.linalg.norm(total) <= 1e-13 * scale
 
 
 def test_the_massless_riser_carries_no_transverse_force():
