@@ -274,6 +274,57 @@ def test_the_apparent_energy_rate_is_the_time_derivative_at_a_fixed_state(full):
         assert dT_dt == pytest.approx(fd, rel=1e-6, abs=1e-6 * energy(t))
 
 
+def test_the_spatial_energy_balance_in_the_plane_is_the_planar_one(full):
+    from crosscheck.physics import energy as E
+    from crosscheck.physics import spatial_energy as SE
+
+    p = full.copy()
+    p[P.ELASTIC], p[P.RISER_K], p[P.RISER_C], p[P.RISER_MODE] = 1.0, 2e4, 30.0, P.AUTO
+    p[P.IAX_P], p[P.IAX_B] = 0.002, 0.03  # unused in the plane: no spin
+    rng = np.random.default_rng(16)
+    for t, y, vx, vy, phi, dphi in _planar_states(17, 50):
+        xb, yb, vxb, vyb, phib, dphib, d, d_dot = rng.uniform(-3, 3, 8)
+        yb += y - 1.5
+        d = 1.0 + 0.01 * d
+        loads = rng.normal(size=6) * 100.0
+        h = SE.jacobi3(
+            t, F.vec(0.0, y, 0.0), F.vec(vx, vy, 0.0), F.planar_axis(phi),
+            F.vec(0.0, 0.0, -dphi), F.vec(xb, yb, 0.0), F.vec(vxb, vyb, 0.0),
+            F.planar_axis(phib), F.vec(0.0, 0.0, -dphib), d, p,
+        )  # fmt: skip
+        planar = E.jacobi(t, 0.0, y, vx, vy, phi, dphi, xb, yb, vxb, vyb, phib, dphib, d, p)
+        _close(h, planar)
+        tension = R.elastic_tension(d, d_dot, p)
+        rate = SE.power3(
+            t, F.vec(0.0, y, 0.0), F.vec(vx, vy, 0.0), F.planar_axis(phi),
+            F.vec(0.0, 0.0, -dphi), F.vec(*loads[:2], 0.0), F.vec(0.0, 0.0, loads[2]),
+            F.vec(vxb, vyb, 0.0), F.vec(0.0, 0.0, -dphib), F.vec(*loads[3:5], 0.0),
+            F.vec(0.0, 0.0, loads[5]), tension, d, d_dot, p,
+        )  # fmt: skip
+        planar = E.power(
+            t, y, vx, vy, phi, dphi, *loads[:3], vxb, vyb, dphib, *loads[3:], tension, d, d_dot, p
+        )
+        _close(rate, planar, scale=np.abs(loads).max() * 300.0 + abs(planar))
+
+
+def test_a_spinning_body_keeps_its_rotational_energy_split():
+    """½ωᵀIω of the axisymmetric inertia: the spin's ½ I_ax (ω·e)² plus the transverse
+    ½ J |ω_⊥|², against the body-axes diag(I_ax, J, J) of a random orientation."""
+    from crosscheck.physics import spatial_energy as SE
+
+    rng = np.random.default_rng(18)
+    for _ in range(20):
+        q = rng.normal(size=4)
+        q /= np.linalg.norm(q)
+        rot = F.rotation_matrix(q)
+        omega = rng.normal(size=3) * 10.0
+        inertia = rot @ np.diag([0.03, 0.058, 0.058]) @ rot.T
+        expected = 0.5 * omega @ inertia @ omega
+        assert SE.rotational_energy(omega, F.body_axis(q), 0.03, 0.058) == pytest.approx(
+            expected, rel=1e-13
+        )
+
+
 # ----------------------------------------------------------------------------- Munk moment
 def test_the_munk_moment_has_its_closed_form_sign_and_magnitude():
     """e = x̂, u = U (cos α, sin α, 0): −u × (M_a u) = (a11 − a22) U² cos α sin α ẑ, which turns

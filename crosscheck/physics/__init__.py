@@ -27,6 +27,7 @@ scalar laws:
   and the energy terms;
 - :mod:`.spatial_loads`: the total angle of attack and the loads in vector form;
 - :mod:`.spatial_riser`: the ball-joint riser (rigid and elastic, tension-only);
+- :mod:`.spatial_energy`: the Jacobi function in three dimensions and its rate;
 - :mod:`.spatial_deployment`: the 3-D ballistic phase and the state at line stretch.
 """
 
