@@ -12,7 +12,7 @@ import pytest
 from crosscheck.cli import main
 from crosscheck.physics import frames as F
 from crosscheck.physics import params as P
-from crosscheck.physics.spatial_deployment import spatial_deployment_state
+from crosscheck.physics.spatial_deployment import spatial_deployment_state, spatial_prepare
 from crosscheck.scenario import ScenarioError, load_scenario, scenario_from_dict
 
 from .conftest import MODELS, PAPER, VERIFICATION
@@ -100,8 +100,10 @@ def test_the_crosswind_case_is_the_paper_case_made_spatial(paper):
         for key in set(mine) - {"axial_inertia", "spin_rate", "azimuth_deg"}:
             if key != "apparent_mass_weight":
                 assert mine[key] == theirs[key], f"{section}.{key}"
-    start = spatial_deployment_state(s)
+    start, p = spatial_prepare(s)
     assert start.r_b[2] > 100.0  # the crosswind has carried the shell off the plane of fire
+    assert p[P.DEPLOY_TIME] == start.time == 61.0 and p[P.SPATIAL] == 1.0
+    assert p[P.WIND_DIRECTION] == math.radians(90.0) and p[P.AM_WEIGHT] == 0.0
     assert np.allclose(start.omega_b @ F.body_axis(start.q_b), s.projectile.spin_rate)
 
 

@@ -22,6 +22,7 @@ from numba import njit
 
 from ..integrate import RECORD, solve, specialize
 from . import params as P
+from .deployment import BALLISTIC_SAMPLE, with_deployment
 from .frames import axis_frame, horizontal, quaternion_from_matrix
 from .spatial_loads import point_mass_acceleration3
 from .spatial_wind import relative_velocity3
@@ -92,8 +93,6 @@ def spatial_ballistic_path(
     flight, p: np.ndarray, t_end: float | None = None, rtol: float = 1e-12, atol: float = 1e-9
 ) -> SpatialBallisticPath:
     """Integrate the ballistic phase m0 v̇ = −½ρ|u|² CD0 S0 û − m0 g ŷ, u = v − w, in 3-D."""
-    from .deployment import BALLISTIC_SAMPLE
-
     pb = np.concatenate((p, [flight.mass, flight.drag_coefficient * flight.reference_area]))
     s0 = np.concatenate(([0.0, flight.launch_altitude, 0.0], launch_velocity(flight, p)))
     t_end = flight.deploy_time if t_end is None else t_end
@@ -199,8 +198,6 @@ def spatial_deployment_state(scenario, p: np.ndarray | None = None) -> SpatialDe
 def spatial_prepare(scenario) -> tuple[SpatialDeploymentState, np.ndarray]:
     """The spatial deployment state and the packed parameters completed there (t_d, t_f),
     as :func:`~crosscheck.physics.deployment.prepare` for the plane."""
-    from .deployment import with_deployment
-
     p = P.pack(scenario)
     start = spatial_deployment_state(scenario, p)
     return start, with_deployment(p, scenario, start.time, start.airspeed)
