@@ -75,6 +75,9 @@ def run(args: argparse.Namespace) -> int:
             jobs = _plan_all(args, root, table, names)
             return _print_updates(update_all(jobs, root, table, args.overrides), jobs)
     jobs = _plan_all(args, root, table, names)
+    for job in jobs:
+        if job.skipped:
+            print(f"{job.name}: skipped, {job.skipped}")
     return _print_checks(check_all(jobs, table, args.overrides), args.verbose, jobs, bool(names))
 
 
@@ -177,6 +180,7 @@ def _skipped(jobs) -> list[str]:
     from ..backends import REGISTRY
 
     missing: dict[str, list[str]] = {}
+    jobs = [job for job in jobs if job.skipped is None]  # said apart
     for job in jobs:
         stored = {backend.name for backend, _ in job.backends}
         for b in REGISTRY:

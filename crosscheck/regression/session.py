@@ -27,6 +27,8 @@ class Job:
     path: str
     name: str
     backends: list[tuple[Any, Reference | str | None]] = field(default_factory=list)
+    #: why the scenario is not checked at all (no backend can represent it yet), else None
+    skipped: str | None = None
 
 
 @dataclass(frozen=True)
@@ -81,6 +83,10 @@ def plan(
     if update:
         _checked_step(path, table.output_step, overrides, f"{table.source}: settings")
     names = list(names) or stored_backends(root, name)
+    if not names and not update and not _runnable(load_scenario(path, list(overrides))):
+        # a scenario no backend can represent yet (a spatial one before its backends) has no
+        # references to hold: said, not an error
+        return Job(path, name, skipped="no backend can run it (each lacks a capability it needs)")
     if not names:
         hint = "give --backends" if update else "create them with --update --backends"
         raise UsageError(f"no references for scenario {name!r} in {root / name} ({hint})")
@@ -117,6 +123,15 @@ def plan(
             _checked_step(path, old.output_step, overrides, str(old.path.with_suffix(".json")))
         backends.append((backend, old))
     return Job(path, name, backends)
+
+
+def _runnable(scenario: Scenario) -> bool:
+    """Whether some backend of the registry has every capability ``scenario`` needs."""
+    from ..backends import REGISTRY
+    from ..backends.base import required_capabilities
+
+    need = required_capabilities(scenario)
+    return any(need in cls.capabilities for cls in REGISTRY.values())
 
 
 def scenario_for(path: str, output_step: float | None, overrides: Sequence[str]) -> Scenario:
