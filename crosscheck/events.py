@@ -192,5 +192,5 @@ def design_crossing(trajectory, altitude: float) -> dict[str, float] | None:
     event = (trajectory.meta.get("events") or {}).get("design_altitude")
     if event and float(event.get("altitude", np.nan)) == float(altitude):
         return {"t": float(event["t"]), "v_b": float(event["v_b"])}
-    t, y, v = (trajectory.data[c].to_numpy(dtype=float) for c in ("t", "y_b", "v_b"))
+    t, y, v = (np.asarray(trajectory[c], dtype=float) for c in ("t", "y_b", "v_b"))
     return crossing(t, y, v, altitude)

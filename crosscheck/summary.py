@@ -76,7 +76,7 @@ def peak_tension_kind(trajectory, scenario) -> str | None:
         return KELVIN_VOIGT_JUMP
     if "instant_inflation" in peak:  # the backend's own record says what the peak is
         return INSTANT_INFLATION if peak["instant_inflation"] else ""
-    first = float(trajectory.data["t"].iloc[0])
+    first = float(trajectory.t[0])
     if getattr(scenario, "inflation", None) is None and float(peak["t"]) <= first:
         return INSTANT_INFLATION
     return ""

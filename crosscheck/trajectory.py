@@ -10,16 +10,17 @@ from __future__ import annotations
 import json
 import os
 from collections.abc import Mapping
-from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
 
 from .errors import TrajectoryError
 from .outputs import atomic_write_text, to_jsonable
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 __all__ = ["COLUMNS", "Trajectory"]
 
@@ -79,9 +80,13 @@ UNITS = {
 }
 
 
-@dataclass(frozen=True)
 class Trajectory:
-    """Samples (a DataFrame with :data:`COLUMNS` first) plus metadata.
+    """Samples (columns by name, :data:`COLUMNS` first) plus metadata.
+
+    ``data`` is given as a DataFrame or as a mapping of column names to arrays (what a run
+    builds: its samples need no pandas until a reader asks for :attr:`data`, the DataFrame,
+    which is then made once).  Columns are read with ``trajectory["x_b"]``, the CSV is
+    written by :meth:`to_csv` without pandas, so that ``crosscheck run`` imports none.
 
     ``meta`` holds at least: backend, engine (the engine and its version), settings,
     wall_time, prepare_time, events, invariants, warnings, scenario (name, source, digest),
@@ -89,24 +94,64 @@ class Trajectory:
     through :attr:`events` and :attr:`invariants`.
     """
 
-    data: pd.DataFrame
-    meta: dict[str, Any] = field(default_factory=dict)
+    __slots__ = ("_columns", "_frame", "meta")
 
-    def __post_init__(self):
-        missing = [c for c in COLUMNS if c not in self.data.columns]
+    def __init__(self, data: pd.DataFrame | Mapping[str, Any], meta: dict[str, Any] | None = None):
+        if isinstance(data, Mapping):
+            names = [str(c) for c in data]
+        else:
+            names = [str(c) for c in data.columns]
+        missing = [c for c in COLUMNS if c not in names]
         if missing:
             raise TrajectoryError(f"trajectory lacks columns: {', '.join(missing)}")
-        order = list(COLUMNS) + [c for c in self.data.columns if c not in COLUMNS]
-        if list(self.data.columns) != order:
-            object.__setattr__(self, "data", self.data[order])
+        order = list(COLUMNS) + [c for c in names if c not in COLUMNS]
+        if isinstance(data, Mapping):
+            columns = {c: np.asarray(data[c]) for c in order}
+            if len({len(v) for v in columns.values()}) > 1:
+                raise TrajectoryError("trajectory columns differ in length")
+            frame = None
+        else:
+            columns = None
+            frame = data if names == order else data[order]
+        object.__setattr__(self, "_columns", columns)
+        object.__setattr__(self, "_frame", frame)
+        object.__setattr__(self, "meta", {} if meta is None else meta)
+
+    def __setattr__(self, name, value):
+        raise AttributeError(f"a Trajectory is immutable: cannot set {name!r}")
+
+    def __reduce__(self):  # pickled to and from worker processes: through __init__
+        data = self._frame if self._frame is not None else self._columns
+        return (type(self), (data, self.meta))
+
+    def __repr__(self) -> str:
+        return f"Trajectory({self.backend!r}, {len(self)} samples)"
 
     # -- access
+    @property
+    def data(self) -> pd.DataFrame:
+        """The samples as a DataFrame (made on first use from the columns a run gave)."""
+        if self._frame is None:
+            import pandas as pd
+
+            object.__setattr__(self, "_frame", pd.DataFrame(self._columns, copy=False))
+        return self._frame
+
+    @property
+    def columns(self) -> list[str]:
+        """The column names, :data:`COLUMNS` first."""
+        if self._frame is not None:
+            return [str(c) for c in self._frame.columns]
+        return list(self._columns)
+
     def __getitem__(self, column: str) -> np.ndarray:
-        return self.data[column].to_numpy()
+        if self._frame is not None:
+            return self._frame[column].to_numpy()
+        return self._columns[column]
 
     @property
     def t(self) -> np.ndarray:
-        return self.data["t"].to_numpy()
+        return self["t"]
 
     @property
     def backend(self) -> str:
@@ -128,24 +173,22 @@ class Trajectory:
 
     @property
     def extras(self) -> list[str]:
-        return [c for c in self.data.columns if c not in COLUMNS]
+        return [c for c in self.columns if c not in COLUMNS]
 
     def __len__(self) -> int:
-        return len(self.data)
+        return len(self["t"])
 
     # -- export
     def to_frame(self) -> pd.DataFrame:
         return self.data.copy()
 
     def to_csv(self, path: str | Path) -> Path:
-        """Write the samples as CSV (atomically), full float precision; the times on the output
-        grid as its decimals (``61.01``, not ``61.009999999999998``: :func:`time_strings`)."""
+        """Write the samples as CSV (atomically), full float precision (``%.17g``, as pandas'
+        ``to_csv(float_format="%.17g")`` writes them, NaN as an empty field); the times on the
+        output grid as its decimals (``61.01``, not ``61.009999999999998``:
+        :func:`time_strings`)."""
         path = Path(path)
-        frame = self.data
-        if len(frame):
-            frame = frame.copy()
-            frame["t"] = time_strings(frame["t"].to_numpy(dtype=float))
-        atomic_write_text(path, frame.to_csv(index=False, float_format="%.17g"))
+        atomic_write_text(path, csv_text(self))
         return path
 
     def to_parquet(self, path: str | Path) -> Path:
@@ -164,6 +207,8 @@ class Trajectory:
     @classmethod
     def from_csv(cls, path: str | Path, meta: dict[str, Any] | None = None) -> Trajectory:
         """Read a trajectory CSV; the metadata come from the sidecar ``.json`` when present."""
+        import pandas as pd
+
         path = Path(path)
         try:
             data = pd.read_csv(path)
@@ -178,6 +223,37 @@ class Trajectory:
             side = path.with_suffix(".json")
             meta = json.loads(side.read_text()) if side.exists() else {}
         return cls(data=data, meta=meta)
+
+
+def _field_strings(values: np.ndarray) -> list[str]:
+    """One column's CSV fields, as pandas writes them with ``float_format="%.17g"``."""
+    kind = values.dtype.kind
+    if kind == "f":
+        return ["" if v != v else f"{v:.17g}" for v in values.tolist()]
+    if kind in "iub":
+        return [str(v) for v in values.tolist()]
+    return ["" if v is None or (isinstance(v, float) and v != v) else str(v) for v in values]
+
+
+def csv_text(trajectory: Trajectory) -> str:
+    """The CSV of ``trajectory``'s samples (a header line, then one line per sample), with
+    the csv module's minimal quoting (pandas' default)."""
+    import csv
+    import io
+
+    names = trajectory.columns
+    fields = []
+    for name in names:
+        values = trajectory[name]
+        if name == "t" and len(values):
+            fields.append(time_strings(np.asarray(values, dtype=float)))
+        else:
+            fields.append(_field_strings(np.asarray(values)))
+    out = io.StringIO()
+    writer = csv.writer(out, lineterminator="\n")
+    writer.writerow(names)
+    writer.writerows(zip(*fields, strict=True))
+    return out.getvalue()
 
 
 #: a time is on the output grid when it is this close to its rounded value, relative to the

@@ -54,3 +54,65 @@ def test_the_converted_readers_do_not_index_meta_for_events_or_invariants(path):
     # build.py writes the record's invariants into the report's JSON: that is the record
     allowed = 1 if path.endswith("report/build.py") else 0
     assert len(found) <= allowed, f"{path}: {found}"
+
+
+# ----------------------------------------------------------------------------- columns, no pandas
+def _columns(n=5, seed=0):
+    rng = np.random.default_rng(seed)
+    cols = {c: rng.normal(size=n) * 10.0 ** rng.integers(-8, 8) for c in COLUMNS}
+    cols["t"] = 61.0 + 0.01 * np.arange(n)
+    cols["tension"][1] = np.nan  # a backend without a tension writes empty fields
+    cols["tension"][2] = -0.0
+    cols["energy"] = np.full(n, np.inf)
+    return cols
+
+
+def test_a_trajectory_of_columns_writes_the_csv_pandas_writes(tmp_path):
+    """The CSV written from the columns (no pandas) is, byte for byte, what pandas writes with
+    ``float_format="%.17g"`` and the output grid's times, and reads back to the same floats."""
+    from crosscheck.trajectory import time_strings
+
+    cols = _columns()
+    t = Trajectory(cols, {"backend": "x"})
+    path = t.to_csv(tmp_path / "x.csv")
+    frame = pd.DataFrame(cols)
+    frame["t"] = time_strings(frame["t"].to_numpy())
+    assert path.read_text() == frame.to_csv(index=False, float_format="%.17g")
+    back = Trajectory.from_csv(path)
+    for c in t.columns:
+        np.testing.assert_array_equal(back[c], t[c])
+
+
+def test_a_trajectory_of_columns_and_of_a_frame_are_the_same(tmp_path):
+    import pickle
+
+    cols = _columns(seed=1)
+    a, b = Trajectory(cols, {"backend": "a"}), Trajectory(pd.DataFrame(cols), {"backend": "a"})
+    assert a.columns == b.columns == [*COLUMNS, "energy"] and a.extras == ["energy"]
+    assert len(a) == len(b) == 5
+    for c in a.columns:
+        np.testing.assert_array_equal(a[c], b[c])
+    pd.testing.assert_frame_equal(a.data, b.data)
+    c = pickle.loads(pickle.dumps(a))  # to and from the report's worker processes
+    assert c.meta == a.meta and c.columns == a.columns
+    with pytest.raises(AttributeError):
+        a.meta = {}
+    with pytest.raises(Exception, match="lacks columns: tension"):
+        Trajectory({k: v for k, v in cols.items() if k != "tension"})
+
+
+def test_a_run_imports_no_pandas():
+    """``crosscheck run`` builds its table from columns and writes the CSV itself: pandas
+    (0.4 s of a process that computes for 0.1 s) is not imported."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, tempfile\n"
+        "from crosscheck.cli import main\n"
+        f"main(['run', {str(ROOT / 'models' / 'zhu_liu_2009.toml')!r}, "
+        "'--out', tempfile.mkdtemp()])\n"
+        "print('pandas' in sys.modules, file=sys.stderr)\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
+    assert done.stderr.strip().splitlines()[-1] == "False", done.stderr

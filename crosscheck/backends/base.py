@@ -51,7 +51,6 @@ from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 import numpy as np
-import pandas as pd
 
 from .. import deadline
 from .._version import __version__
@@ -356,10 +355,8 @@ class Backend(ABC):
             invariants["slack_samples"] = int(
                 np.sum(columns["tension"] < -SLACK_TOLERANCE * scenario_weight(scenario))
             )
-        data = pd.DataFrame({c: columns[c] for c in COLUMNS})
-        for extra, values in columns.items():
-            if extra not in COLUMNS:
-                data[extra] = values
+        data = {c: columns[c] for c in COLUMNS}  # the columns, no DataFrame (Trajectory)
+        data.update((c, v) for c, v in columns.items() if c not in COLUMNS)
         meta = {
             "backend": self.name,
             "description": self.description,
