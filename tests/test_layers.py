@@ -22,12 +22,7 @@ PACKAGE = ROOT / "crosscheck"
 
 #: imports that close a circle today and are known, each with the reason it stands; the
 #: test fails once one is gone, so that this list only shrinks
-KNOWN: dict[tuple[str, str], str] = {
-    ("crosscheck.backends.base", "crosscheck.backends"): (
-        "check_solver_tables looks every [solver.NAME] table up in the registry at call "
-        "time; the backends' reorganisation (issue 26 §1) gives it the registry instead"
-    ),
-}
+KNOWN: dict[tuple[str, str], str] = {}
 
 
 def module_name(path: Path, root: Path) -> str:

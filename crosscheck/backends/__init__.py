@@ -1,4 +1,4 @@
-"""The backend registry: an explicit dict from name to class.
+"""The backend registry: an explicit dict from name to class (``base.REGISTRY``, filled here).
 
 Heavy engines (exudyn, pymunk, mujoco, sympy) are imported inside their backend's methods, so this
 module imports without them.
@@ -7,7 +7,7 @@ module imports without them.
 from __future__ import annotations
 
 from ..errors import UnknownBackendError
-from .base import Backend, BackendError, Capability, RawSolution
+from .base import REGISTRY, Backend, BackendError, Capability, RawSolution
 from .exudyn.backend import ExudynBackend
 from .exudyn.tree import ExudynTreeBackend
 from .lagrange import LagrangeBackend
@@ -17,16 +17,19 @@ from .point_mass import PointMassBackend
 from .pymunk.backend import PymunkBackend
 from .symbolic import SymbolicBackend
 
-REGISTRY: dict[str, type[Backend]] = {
-    LagrangeBackend.name: LagrangeBackend,
-    ExudynBackend.name: ExudynBackend,
-    ExudynTreeBackend.name: ExudynTreeBackend,
-    PymunkBackend.name: PymunkBackend,
-    MujocoBackend.name: MujocoBackend,
-    SymbolicBackend.name: SymbolicBackend,
-    NewtonBackend.name: NewtonBackend,
-    PointMassBackend.name: PointMassBackend,
-}
+# the one registry object, base.REGISTRY, filled here with every backend
+REGISTRY.update(
+    {
+        LagrangeBackend.name: LagrangeBackend,
+        ExudynBackend.name: ExudynBackend,
+        ExudynTreeBackend.name: ExudynTreeBackend,
+        PymunkBackend.name: PymunkBackend,
+        MujocoBackend.name: MujocoBackend,
+        SymbolicBackend.name: SymbolicBackend,
+        NewtonBackend.name: NewtonBackend,
+        PointMassBackend.name: PointMassBackend,
+    }
+)
 
 
 def get_backend(name: str) -> Backend:

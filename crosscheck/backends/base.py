@@ -553,10 +553,14 @@ class Backend(ABC):
 
 
 # ---------------------------------------------------------------------------------- settings
+#: the registry, name -> class: defined here, where every backend checks a scenario's
+#: ``[solver.NAME]`` tables against it, and filled by :mod:`crosscheck.backends` (which
+#: imports the backends), so that this module imports nothing above it
+REGISTRY: dict[str, type[Backend]] = {}
+
+
 def check_solver_tables(scenario: Scenario) -> None:
     """Every ``[solver.NAME]`` table names a backend and only its settings, with good values."""
-    from . import REGISTRY
-
     for name, table in scenario.solver.items():
         if name not in REGISTRY:
             raise ScenarioError(
