@@ -84,6 +84,22 @@ def _ballistic_events(t, y, p):
 BALLISTIC = specialize(_ballistic_rhs, _ballistic_events)
 
 
+def integrate_ballistic(rhs, s0, flight, pb, t_end, rtol, atol):
+    """The ballistic phase's solution from the launch state ``s0`` to ``t_end`` (default: the
+    deployment time), sampled every :data:`BALLISTIC_SAMPLE` s with the exact end state last;
+    planar (:data:`BALLISTIC`) or spatial, by ``rhs``.  A failed integration is a
+    BackendError naming the time."""
+    t_end = flight.deploy_time if t_end is None else t_end
+    sol = solve(rhs, s0, 0.0, t_end, BALLISTIC_SAMPLE, pb, kinds=(RECORD,), rtol=rtol, atol=atol)
+    if sol.failed:
+        from ..errors import BackendError
+
+        raise BackendError(
+            f"ballistic phase: integration failed near t = {sol.t[-1]:.6g} s: {sol.message}"
+        )
+    return sol
+
+
 def ballistic_path(
     flight, p: np.ndarray, t_end: float | None = None, rtol: float = 1e-12, atol: float = 1e-9
 ) -> BallisticPath:
@@ -102,16 +118,7 @@ def ballistic_path(
             flight.launch_speed * math.sin(th),
         ]
     )
-    t_end = flight.deploy_time if t_end is None else t_end
-    sol = solve(
-        BALLISTIC, s0, 0.0, t_end, BALLISTIC_SAMPLE, pb, kinds=(RECORD,), rtol=rtol, atol=atol
-    )
-    if sol.failed:
-        from ..errors import BackendError
-
-        raise BackendError(
-            f"ballistic phase: integration failed near t = {sol.t[-1]:.6g} s: {sol.message}"
-        )
+    sol = integrate_ballistic(BALLISTIC, s0, flight, pb, t_end, rtol, atol)
     y = sol.y
     return BallisticPath(t=sol.t, x=y[:, 0], y=y[:, 1], vx=y[:, 2], vy=y[:, 3])
 

@@ -20,9 +20,9 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from ..integrate import RECORD, solve, specialize
+from ..integrate import specialize
 from . import params as P
-from .deployment import BALLISTIC_SAMPLE, with_deployment
+from .deployment import integrate_ballistic, with_deployment
 from .frames import axis_frame, horizontal, quaternion_from_matrix
 from .spatial_loads import point_mass_acceleration3
 from .spatial_wind import relative_velocity3
@@ -95,16 +95,7 @@ def spatial_ballistic_path(
     """Integrate the ballistic phase m0 v̇ = −½ρ|u|² CD0 S0 û − m0 g ŷ, u = v − w, in 3-D."""
     pb = np.concatenate((p, [flight.mass, flight.drag_coefficient * flight.reference_area]))
     s0 = np.concatenate(([0.0, flight.launch_altitude, 0.0], launch_velocity(flight, p)))
-    t_end = flight.deploy_time if t_end is None else t_end
-    sol = solve(
-        BALLISTIC3, s0, 0.0, t_end, BALLISTIC_SAMPLE, pb, kinds=(RECORD,), rtol=rtol, atol=atol
-    )
-    if sol.failed:
-        from ..errors import BackendError
-
-        raise BackendError(
-            f"ballistic phase: integration failed near t = {sol.t[-1]:.6g} s: {sol.message}"
-        )
+    sol = integrate_ballistic(BALLISTIC3, s0, flight, pb, t_end, rtol, atol)
     return SpatialBallisticPath(t=sol.t, r=sol.y[:, 0:3], v=sol.y[:, 3:6])
 
 
