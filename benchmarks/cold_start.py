@@ -8,7 +8,9 @@ caches the kernels: its time is printed apart with ``--first-run``):
    ``python -c "import numpy"`` (target: at most 1.5×);
 2. ``crosscheck run`` on the paper's case, its whole process against
    ``python -c "import numba, scipy.integrate"``, the imports no run can do without
-   (target: at most 1.3×);
+   (target: at most 1.3×), and against numba's floor: the same imports plus one cached
+   ``@njit`` kernel loaded and called, which every process that computes with numba pays
+   (numba sets up its CPU target and typing registries at the first kernel it loads);
 3. for lagrange, newton and point-mass, the best whole-process time of a run, the backend's
    own computing time (``wall_time`` in its JSON), the preparation time (loading the
    kernels), the overhead (process − computing) and the ratio process / computing.
@@ -74,11 +76,28 @@ def paired(
     )
 
 
+#: the floor of a process that computes with numba: the yardstick's imports and one cached kernel
+FLOOR = """
+import numba, scipy.integrate
+import numpy as np
+from numba import njit
+
+@njit(cache=True)
+def f(x):
+    return np.sum(x * x)
+
+f(np.arange(3.0))
+"""
+
+
 def startup_table(repeat: int, out: Path, env: dict[str, str]) -> None:
     crosscheck = [sys.executable, "-m", "crosscheck.cli"]
     numpy = [sys.executable, "-c", "import numpy"]
     engines = [sys.executable, "-c", "import numba, scipy.integrate"]
     run = [*crosscheck, "run", str(PAPER), "--backend", "lagrange", "--out", str(out)]
+    floor_file = out / "numba_floor.py"  # a file, so that numba can cache its kernel
+    floor_file.write_text(FLOOR)
+    floor = [sys.executable, str(floor_file)]
     rows = [
         (
             "crosscheck --version",
@@ -95,11 +114,20 @@ def startup_table(repeat: int, out: Path, env: dict[str, str]) -> None:
             engines,
             1.3,
         ),
+        ("numba's floor", floor, 'python -c "import numba, scipy.integrate"', engines, None),
+        (
+            "crosscheck run (lagrange)",
+            run,
+            "numba's floor (imports + one cached kernel)",
+            floor,
+            None,
+        ),
     ]
-    print(f"{'command':<26} {'s':>7}   {'against':<42} {'s':>7} {'ratio':>6} {'target':>7}")
+    print(f"{'command':<26} {'s':>7}   {'against':<44} {'s':>7} {'ratio':>6} {'target':>7}")
     for name, a, yardstick, b, target in rows:
         ta, tb, ratio = paired(a, b, repeat, env)
-        print(f"{name:<26} {ta:7.3f}   {yardstick:<42} {tb:7.3f} {ratio:6.2f} {target:6.1f}×")
+        aim = f"{target:6.1f}×" if target else "      –"
+        print(f"{name:<26} {ta:7.3f}   {yardstick:<44} {tb:7.3f} {ratio:6.2f} {aim}")
     print()
 
 
