@@ -141,6 +141,19 @@ def _series(frame: pd.DataFrame, channel: str) -> np.ndarray | None:
     return None
 
 
+def distinct_times(frame: pd.DataFrame) -> pd.DataFrame:
+    """The table with one row per time: where an event's row repeats a time (a
+    right-continuous switch written beside the sample, or two times the CSV's decimals make
+    equal), the last row, the state after it; a table whose times decrease is left as it is
+    (and refused by the caller).  The one place the comparison drops event rows."""
+    t = frame["t"].to_numpy(dtype=float)
+    step = np.diff(t)
+    if not np.any(step == 0.0) or np.any(step < 0.0):
+        return frame
+    keep = np.append(step > 0.0, True)
+    return frame.loc[keep]
+
+
 def compare_frames(
     other: pd.DataFrame,
     reference: pd.DataFrame,
@@ -157,6 +170,8 @@ def compare_frames(
     for label, frame in (("reference", reference), (name, other)):
         if "t" not in frame:
             raise ComparisonError(f"{label}: no 't' column")
+    reference, other = distinct_times(reference), distinct_times(other)
+    for label, frame in (("reference", reference), (name, other)):
         t = frame["t"].to_numpy(dtype=float)
         if t.size < 2 or not np.all(np.diff(t) > 0):
             raise ComparisonError(f"{label}: 't' must increase strictly")

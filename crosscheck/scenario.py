@@ -181,6 +181,9 @@ class Simulation:
     max_time: float  # longest descent, s after deployment
     output_step: float
     stop_altitude: float = 0.0
+    #: "resolved" (None: the default) or "uniform": the table's rows over the opening
+    #: (:func:`crosscheck.backends.base.resolved_step`)
+    output_grid: str | None = None
 
 
 @dataclass(frozen=True)
@@ -387,6 +390,7 @@ _SCHEMA: dict[str, dict[str, tuple[str, Any]]] = {
         "stop_altitude": ("float", ALTITUDE),
         "max_time": ("float", DURATION),
         "output_step": ("float", Num(0.0, 1e3, lo_open=True)),
+        "output_grid": ("str", ("resolved", "uniform")),
     },
 }
 _OPTIONAL = {
@@ -394,6 +398,7 @@ _OPTIONAL = {
     "meta.source",
     "environment.density",
     "simulation.stop_altitude",
+    "simulation.output_grid",
     "riser.model",
     "riser.stiffness",
     "riser.damping",

@@ -35,6 +35,7 @@ LONGEST_FIRST = (
     "test_symbolic.py",  # 8
     "test_pymunk.py",  # 7
     "test_cli.py",  # 6
+    "test_event_rows.py",  # ≈ 6: every backend on the opening scenario once
     "test_integrate.py",  # 5
     "test_calibrate.py",  # 5
     "test_verification.py",  # 5

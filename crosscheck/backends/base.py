@@ -47,6 +47,7 @@ import math
 import platform
 import time
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
@@ -56,7 +57,7 @@ import pandas as pd
 from .. import deadline
 from .._version import __version__
 from ..errors import BackendError, NotApplicableError, ScenarioError
-from ..events import crossing, load_events
+from ..events import crossing, load_events, opening_factors
 from ..invariants import energy_balance, relative_energy_residual
 from ..physics import params as P
 from ..physics.atmosphere import ISA_MAX_ALTITUDE, ISA_MIN_ALTITUDE
@@ -169,7 +170,11 @@ class RawSolution:
     ``{"design_altitude": {"t": ..., "v_b": ...}}``, ``{"riser_switches": [{"t": ...,
     "state": "slack"}, ...]}``.  ``fine`` (optional) holds the tension on a fine time grid
     over the opening (:func:`crosscheck.events.opening_window`), from which the load events
-    are located.
+    are located.  ``rows_at`` (optional) gives the backend's state at other times than the
+    samples: ``rows_at(t_end, step)`` returns ``channels`` as above for the same descent
+    sampled every ``step`` from deployment, its last row the state at ``t_end`` (right-
+    continuous); :func:`add_rows` makes the table's rows at the events and over the opening
+    from it.  A backend without it keeps its samples, and the JSON says so.
     """
 
     channels: dict[str, np.ndarray]
@@ -178,6 +183,7 @@ class RawSolution:
     events: dict[str, dict[str, float]] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
     fine: dict[str, np.ndarray] | None = None  # {"t", "tension"}: the opening window, finely
+    rows_at: Callable[[float, float], dict[str, np.ndarray]] | None = None
 
 
 def solution_to_raw(name: str, sol, closing_event: int | None = None) -> RawSolution:
@@ -246,6 +252,20 @@ def opening_series(
     return {"t": t, "tension": tension}
 
 
+def rows_from_runs(run, channels_of) -> Callable[[float, float], dict[str, np.ndarray]]:
+    """:attr:`RawSolution.rows_at` for an adaptive backend: its solver run again from
+    deployment to ``t_end`` (``run(t_end, dt_out)`` as in :func:`opening_series`), its
+    samples made channels by ``channels_of(solution)``; loud when the run fails."""
+
+    def rows_at(t_end: float, step: float) -> dict[str, np.ndarray]:
+        sol = run(t_end, step)
+        if sol.failed:
+            raise BackendError(f"the run to {t_end:.9g} s for the table's rows failed")
+        return channels_of(sol)
+
+    return rows_at
+
+
 def switch_events(sol, p: np.ndarray, riser_event: int) -> list[dict[str, Any]]:
     """The riser's taut/slack switches of an integrator ``Solution``, in order (at most 1000).
 
@@ -262,6 +282,250 @@ def switch_events(sol, p: np.ndarray, riser_event: int) -> list[dict[str, Any]]:
             taut = not taut
             out.append({"t": float(t), "state": "taut" if taut else "slack"})
     return out[:1000]
+
+
+# ------------------------------------------------------------------------- the table's rows
+OUTPUT_GRIDS = ("resolved", "uniform")
+RESOLVED_SAMPLES = 20  # rows per half-period of the riser's axial mode and per fill time
+MAX_SWITCH_ROWS = 100  # the riser's taut/slack switches that get rows of their own
+
+
+def output_grid(scenario: Scenario) -> str:
+    """``simulation.output_grid``: "resolved" (the default) or "uniform"."""
+    return getattr(scenario.simulation, "output_grid", None) or "resolved"
+
+
+def resolved_step(p: np.ndarray, output_step: float) -> float | None:
+    """The table's step over the opening window (:func:`~crosscheck.events.opening_window`):
+    :data:`RESOLVED_SAMPLES` rows per half-period of the elastic riser's axial mode and per
+    fill time, whichever is shorter; None where neither is active or ``output_step`` is
+    already finer."""
+    from ..physics.riser import axial_mode
+
+    scales = []
+    if p[P.ELASTIC] != 0.0 and p[P.RISER_K] > 0.0:
+        scales.append(axial_mode(p).half_period)
+    if p[P.INFLATION] != 0.0:
+        scales.append(float(p[P.FILL_TIME]))
+    if not scales:
+        return None
+    step = min(scales) / RESOLVED_SAMPLES
+    return step if step < output_step else None
+
+
+#: an extra row closer than this (s) to a row of the table is that row (the same instant
+#: on two grids, t0 + k·h computed two ways); far below any event's spacing
+SAME_INSTANT = 1e-9
+
+
+def near(t: np.ndarray, when: float) -> int | None:
+    """Index of the row of the sorted times ``t`` within :data:`SAME_INSTANT` of ``when``."""
+    i = int(np.searchsorted(t, when))
+    if i < len(t) and t[i] == when:
+        return i
+    for j in (i - 1, i):
+        if 0 <= j < len(t) and abs(t[j] - when) <= SAME_INSTANT:
+            return j
+    return None
+
+
+def merge_rows(
+    channels: dict[str, Any], extra: dict[str, Any], exact: bool = False
+) -> dict[str, Any]:
+    """``channels`` with the rows of ``extra`` (the same keys) whose times it lacks (by
+    :data:`SAME_INSTANT`; by equality with ``exact``, for a left limit one ulp before a
+    switch), sorted by time."""
+    t = np.asarray(channels["t"], dtype=float)
+    te = np.asarray(extra["t"], dtype=float)
+    _, first = np.unique(te, return_index=True)
+    take = np.zeros(len(te), dtype=bool)
+    take[first] = True
+    i = np.clip(np.searchsorted(t, te), 1, len(t) - 1)
+    gap = np.minimum(np.abs(t[i - 1] - te), np.abs(t[i] - te))
+    take &= ~np.isin(te, t) if exact else gap > SAME_INSTANT
+    if not take.any():
+        return channels
+    missing = [k for k in channels if k not in extra]
+    if missing:
+        raise BackendError(f"extra rows lack the channels {', '.join(missing)}")
+    order = np.argsort(np.concatenate((t, te[take])), kind="stable")
+    out = {}
+    for key, values in channels.items():
+        both = np.concatenate((np.asarray(values), np.asarray(extra[key])[take]), axis=0)
+        out[key] = both[order]
+    return out
+
+
+class EventRows:
+    """The table's rows beyond the output samples, for a backend that gives its state at
+    any time (:attr:`RawSolution.rows_at`): over the opening window at
+    :func:`resolved_step` (``simulation.output_grid = "resolved"``), and one row at each
+    event (the end of the filling and its left limit, the design altitude, the riser's
+    switches, the located snatch, opening and peak loads), right-continuous; then the
+    ``event`` column naming the rows and the JSON's ``output`` record saying what the
+    table holds.  The load events' tensions are then their rows' (the model's tension at
+    the located instant), so that the largest tension of the table is the reported load.
+    """
+
+    def __init__(self, raw: RawSolution, scenario: Scenario, start, p: np.ndarray, grid: str):
+        self.raw, self.scenario, self.start, self.p, self.grid = raw, scenario, start, p, grid
+        self.t0 = float(start.time)
+        self.step = resolved_step(p, scenario.simulation.output_step)
+        self.window: tuple[float, float] | None = None
+        self.named: dict[str, float] = {}  # event name -> its row's time
+        self.missing: list[str] = []  # events the table has no row for
+
+    @property
+    def t_stop(self) -> float:
+        return float(np.asarray(self.raw.channels["t"])[-1])
+
+    def _add(self, t_end: float, step: float, last_only: bool, exact: bool = False) -> bool:
+        rows = self.raw.rows_at(t_end, step)
+        if not len(rows["t"]) or float(rows["t"][-1]) != t_end:
+            return False
+        if last_only:
+            rows = {k: np.asarray(v)[-1:] for k, v in rows.items()}
+        self.raw.channels = merge_rows(self.raw.channels, rows, exact)
+        return True
+
+    def _at(self, name: str, t: float, exact: bool = False) -> bool:
+        """A row at ``t`` for the event ``name`` (False: none could be made)."""
+        if not self.t0 < t < self.t_stop:
+            if t in (self.t0, self.t_stop):
+                self.named[name] = t
+                return False
+            self.missing.append(name)
+            return False
+        have = np.asarray(self.raw.channels["t"], dtype=float)
+        j = near(have, t) if not exact else (int(np.argmax(have == t)) if t in have else None)
+        if j is not None:  # a row at that instant already
+            self.named[name] = float(have[j])
+            return False
+        if self.raw.rows_at is None or not self._add(t, t - self.t0, True, exact):
+            self.missing.append(name)
+            return False
+        self.named[name] = t
+        return True
+
+    def add_opening(self) -> None:
+        """The resolved rows of the opening window and the rows at the end of the filling."""
+        p = self.p
+        if self.raw.rows_at is None:
+            return
+        if self.grid == "resolved" and self.step is not None:
+            from ..events import opening_window
+
+            end = min(self.t0 + opening_window(p), self.t_stop)
+            if end > self.t0 and self._add(end, self.step, last_only=False):
+                self.window = (self.t0, end)
+        if p[P.INFLATION] != 0.0:
+            t_fill = self.t0 + float(p[P.FILL_TIME])
+            self._at("end_of_fill", t_fill)
+            left = float(np.nextafter(t_fill, -math.inf))  # the filling's law still holds
+            self._at("end_of_fill_left_limit", left, exact=True)
+
+    def add_events(self, events: dict[str, Any]) -> bool:
+        """Rows at the located events; True when rows were added.  With an elastic riser
+        the longest riser is one: ``longest_riser`` in ``events``, at the vertex of the
+        parabola through the longest row and its neighbours (:func:`~crosscheck.events.refined`),
+        where ḋ = 0 between rows."""
+        added = False
+        ch = self.raw.channels
+        if self.scenario.riser.elastic and "riser_length" in ch and self.raw.rows_at is not None:
+            from ..events import refined
+
+            t, d = np.asarray(ch["t"], dtype=float), np.asarray(ch["riser_length"], dtype=float)
+            t_long, _ = refined(t, d, int(np.argmax(d)), tuple(P.time_breakpoints(self.p)))
+            events["longest_riser"] = {"t": t_long}
+            added |= self._at("longest_riser", t_long)
+        if "design_altitude" in events:
+            added |= self._at("design_altitude", float(events["design_altitude"]["t"]))
+        switches = events.get("riser_switches") or []
+        for s in switches[:MAX_SWITCH_ROWS]:
+            added |= self._at(f"riser_{s['state']}", float(s["t"]))
+        if len(switches) > MAX_SWITCH_ROWS:
+            self.missing.append(f"riser switches after the first {MAX_SWITCH_ROWS}")
+        for name in ("snatch_load", "opening_load", "peak_tension"):
+            if name in events:
+                added |= self._at(name, float(events[name]["t"]))
+        return added
+
+    def finish(self, events: dict[str, Any], columns: dict[str, np.ndarray], tension: bool):
+        """The ``event`` column into ``columns``, the load events' tensions from their rows,
+        and the JSON's ``output`` record."""
+        t = columns["t"]
+        if self.raw.rows_at is not None and tension:
+            T = columns["tension"]
+            for name in ("snatch_load", "opening_load"):
+                if name in events and name in self.named:
+                    i = near(t, self.named[name])
+                    events[name]["tension"] = float(T[i])
+                    if name == "opening_load":
+                        events[name].update(
+                            opening_factors(float(T[i]), self.scenario, self.start, self.p)
+                        )
+            if "longest_riser" in events and "riser_length" in columns:
+                i = int(np.argmax(columns["riser_length"]))
+                events["longest_riser"] = {
+                    "t": float(t[i]),
+                    "riser_length": float(columns["riser_length"][i]),
+                }
+                self._largest("longest_riser", float(t[i]))
+            if "peak_tension" in events:
+                i = int(np.argmax(T))
+                events["peak_tension"].update(t=float(t[i]), tension=float(T[i]))
+                self._largest("peak_tension", float(t[i]))
+        self.named["deployment"] = float(t[0])
+        self.named["stop"] = float(t[-1])
+        if self.scenario.riser.elastic:
+            from ..physics.riser import taut_at
+
+            if taut_at(self.p[P.LC], self.p[P.STRETCH_SPEED], self.p):
+                self.named["line_stretch"] = float(t[0])
+        labels = [[] for _ in range(len(t))]
+        for name, when in sorted(self.named.items(), key=lambda kv: kv[1]):
+            i = near(t, when)
+            if i is not None:
+                labels[i].append(name)
+            elif name not in self.missing:
+                self.missing.append(name)
+        columns["event"] = np.array([";".join(sorted(x)) for x in labels], dtype=object)
+        return self._record()
+
+    def _largest(self, name: str, t: float) -> None:
+        """The event ``name`` at the table's largest row, time ``t``; where it was located
+        elsewhere (a parabola's vertex on a coarse grid that a row beats), that row stays in
+        the table as ``<name>_located``."""
+        located = self.named.get(name)
+        if located is not None and abs(located - t) > SAME_INSTANT:
+            self.named[f"{name}_located"] = located
+        self.named[name] = t
+
+    def _record(self) -> dict[str, Any]:
+        h = self.scenario.simulation.output_step
+        out: dict[str, Any] = {"grid": self.grid, "output_step": h}
+        if self.window is not None:
+            out["resolved_step"] = self.step
+            out["resolved_window"] = list(self.window)
+            out["note"] = (
+                f"rows every {self.step:.4g} s over the opening window "
+                f"{self.window[0]:.6g}…{self.window[1]:.6g} s ({RESOLVED_SAMPLES} per "
+                f"half-period of the riser's axial mode and per fill time, whichever is "
+                f"shorter), every {h:g} s elsewhere, and a row at each event (the event column)"
+            )
+        elif self.raw.rows_at is None:
+            out["grid"] = "uniform"
+            out["note"] = (
+                "this backend gives its state only at its output samples: the table is the "
+                f"uniform {h:g} s grid, and the load events, located on its fine series of "
+                "the opening window, may lie between rows"
+            )
+        else:
+            out["note"] = f"rows every {h:g} s, and a row at each event (the event column)"
+        out["event_rows"] = sorted(self.named)
+        if self.missing:
+            out["events_without_rows"] = sorted(set(self.missing))
+        return out
 
 
 class Backend(ABC):
@@ -339,12 +603,23 @@ class Backend(ABC):
                     raise
                 raise BackendError(f"{self.name}: {exc}") from None
             wall = time.perf_counter() - t1
+        grid = output_grid(scenario)
+        rows = EventRows(raw, scenario, start, p, grid)
+        samples = dataclasses.replace(raw, channels=dict(raw.channels))
+        rows.add_opening()
         columns = self._columns(raw, p, scenario)
         self._check_finite(columns)
+        # the events are located on the output samples and the fine series, as without the
+        # extra rows (which come from other runs of the solver: interleaved with the
+        # samples, their round-off would make false local peaks)
+        events = self._events(scenario, start, self._columns(samples, p, scenario), raw, p)
+        if rows.add_events(events):  # the events' own rows: the table again with them
+            columns = self._columns(raw, p, scenario)
+            self._check_finite(columns)
         warnings = list(raw.warnings)
         columns.update(energy_balance(columns, p, scenario))
         self._check_limits(columns, settings, scenario)
-        events = self._events(scenario, start, columns, raw, p)
+        output = rows.finish(events, columns, Capability.RISER_TENSION in self.capabilities)
         warnings += self._warnings(scenario, columns, raw)
         invariants = self._invariants(columns)
         if Capability.RISER_TENSION in self.capabilities:
@@ -368,6 +643,7 @@ class Backend(ABC):
             "prepare_time": t1 - t0,
             "stats": raw.stats,
             "events": events,
+            "output": output,
             "invariants": invariants,
             "warnings": warnings,
             "scenario": {

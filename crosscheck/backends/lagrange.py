@@ -48,6 +48,7 @@ from .base import (
     BackendSettings,
     Capability,
     opening_series,
+    rows_from_runs,
     solution_to_raw,
     switch_events,
 )
@@ -342,19 +343,22 @@ class LagrangeBackend(Backend):
         )
         if p[P.ELASTIC] != 0.0:
             raw.events["riser_switches"] = switch_events(sol, p, RISER_EVENT)
-        forces = riser_forces(sol.t, sol.y, p)
-        raw.channels.update(
-            {
-                "t": sol.t,
-                "q": sol.y[:, :n],
-                "dq": sol.y[:, n : 2 * n],
-                "work": sol.y[:, 2 * n],
+
+        def channels_of(s):
+            forces = riser_forces(s.t, s.y, p)
+            return {
+                "t": s.t,
+                "q": s.y[:, :n],
+                "dq": s.y[:, n : 2 * n],
+                "work": s.y[:, 2 * n],
                 "tension": forces[:, 0],
                 "transverse_force": forces[:, 1],
                 "riser_length": forces[:, 2],
                 "riser_rate": forces[:, 3],
             }
-        )
+
+        raw.channels.update(channels_of(sol))
+        raw.rows_at = rows_from_runs(run, channels_of)
         if "design_altitude" in raw.events:
             e = sol.event_y[1]
             _, _, vx, vy = projectile_state(e[:n], e[n : 2 * n], p)

@@ -38,6 +38,7 @@ from .base import (
     BackendSettings,
     Capability,
     opening_series,
+    rows_from_runs,
     solution_to_raw,
     switch_events,
 )
@@ -334,24 +335,25 @@ class NewtonBackend(Backend):
         )
         if p[P.ELASTIC] != 0.0:
             raw.events["riser_switches"] = switch_events(sol, p, RISER_EVENT)
-        ys = sol.y
-        qq, dqq, length, rate = minimal_from_maximal(
-            ys[:, 0:2],
-            ys[:, 2],
-            ys[:, 3:5],
-            ys[:, 5],
-            ys[:, 6:8],
-            ys[:, 8],
-            ys[:, 9:11],
-            ys[:, 11],
-            p,
-        )
-        raw.channels.update(
-            {
-                "t": sol.t,
+
+        def channels_of(s):
+            ys = s.y
+            qq, dqq, length, rate = minimal_from_maximal(
+                ys[:, 0:2],
+                ys[:, 2],
+                ys[:, 3:5],
+                ys[:, 5],
+                ys[:, 6:8],
+                ys[:, 8],
+                ys[:, 9:11],
+                ys[:, 11],
+                p,
+            )
+            return {
+                "t": s.t,
                 "q": qq,
                 "dq": dqq,
-                "tension": tensions(sol.t, ys, pp),
+                "tension": tensions(s.t, ys, pp),
                 "riser_length": length,
                 "riser_rate": rate,
                 "work": ys[:, 12],
@@ -360,7 +362,9 @@ class NewtonBackend(Backend):
                 "vx_b": ys[:, 9],
                 "vy_b": ys[:, 10],
             }
-        )
+
+        raw.channels.update(channels_of(sol))
+        raw.rows_at = rows_from_runs(run, channels_of)
         if "design_altitude" in raw.events:
             e = sol.event_y[1]
             raw.events["design_altitude"]["v_b"] = math.hypot(e[9], e[10])

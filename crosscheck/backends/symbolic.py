@@ -311,14 +311,31 @@ class SymbolicBackend(Backend):
         t_end = last.t1
         reached = "stop" in events
         n = eq.n
-        t_grid = t0 + np.arange(int((t_end - t0) / sim.output_step) + 2) * sim.output_step
-        t_out = np.append(t_grid[t_grid < t_end], t_end)
-        ys = sample(segments, t_out)
-        ys[0] = initial_state(start, p)
         pa = auto(p)  # samples: right-continuous, the physics decides by time and state
-        forces = np.array([riser_force(tt, y, pa, eq) for tt, y in zip(t_out, ys, strict=True)])
-        if not np.all(np.isfinite(forces)):
-            raise BackendError(f"{self.name}: the riser force is not finite")
+
+        def rows_at(t_last: float, step: float) -> dict[str, np.ndarray]:
+            """The channels every ``step`` from deployment to ``t_last``, from the dense
+            output (:attr:`~crosscheck.backends.base.RawSolution.rows_at`)."""
+            t_grid = t0 + np.arange(int((t_last - t0) / step) + 2) * step
+            t_out = np.append(t_grid[t_grid < t_last], t_last)
+            ys = sample(segments, t_out)
+            ys[0] = initial_state(start, p)
+            forces = np.array([riser_force(tt, y, pa, eq) for tt, y in zip(t_out, ys, strict=True)])
+            if not np.all(np.isfinite(forces)):
+                raise BackendError(f"{self.name}: the riser force is not finite")
+            channels = {
+                "t": t_out,
+                "q": ys[:, :n],
+                "dq": ys[:, n : 2 * n],
+                "work": ys[:, 2 * n],
+                "tension": forces[:, 0],
+                "transverse_force": forces[:, 1],
+            }
+            if eq.elastic:
+                channels["riser_length"] = ys[:, 5]
+                channels["riser_rate"] = ys[:, n + 5]
+            return channels
+
         raw_events = {}
         if "design" in events:
             t_d, y_d = events["design"]
@@ -326,19 +343,9 @@ class SymbolicBackend(Backend):
             raw_events["design_altitude"] = {"t": t_d, "v_b": math.hypot(vx, vy)}
         if eq.elastic:
             raw_events["riser_switches"] = events["riser_switches"][:1000]
-        channels = {
-            "t": t_out,
-            "q": ys[:, :n],
-            "dq": ys[:, n : 2 * n],
-            "work": ys[:, 2 * n],
-            "tension": forces[:, 0],
-            "transverse_force": forces[:, 1],
-        }
-        if eq.elastic:
-            channels["riser_length"] = ys[:, 5]
-            channels["riser_rate"] = ys[:, n + 5]
         return RawSolution(
-            channels=channels,
+            channels=rows_at(t_end, sim.output_step),
+            rows_at=rows_at,
             reached_stop=reached,
             stats=events["stats"],
             events=raw_events,

@@ -181,13 +181,19 @@ def opening(pl: Plotter, sec: Opening) -> None:
 
 
 def _opening_caption(sec: Opening) -> str:
+    from ..backends.base import RESOLVED_SAMPLES
+
     step = sec.output_step
     inside = sec.samples_in_fill
     text = (
         f"Left: the filling; right: the opening window that the backends resolve finely. "
-        f"The lines join the output samples, one every {step * MS:g} ms ({1 / step:g} Hz), "
-        f"marked as dots: {inside} of them fall{'s' if inside == 1 else ''} inside the "
-        f"{sec.fill_time * MS:.3g} ms filling, so the lines do not resolve it and show no "
+        f"The lines join each backend's rows, marked as dots: one every {step * MS:g} ms "
+        f"({1 / step:g} Hz), and over the opening window, where the backend's table is "
+        f"resolved (its JSON's output.grid), {RESOLVED_SAMPLES} rows per fill time and per "
+        "half-period of the riser's axial mode, with a row at each event (the table's event "
+        "column): those lines resolve the filling and hold the loads. A backend on the uniform "
+        f"grid has {inside} sample{'' if inside == 1 else 's'} inside the "
+        f"{sec.fill_time * MS:.3g} ms filling: its line does not resolve it and shows no "
         "load between the dots. The hollow stars are each backend's opening load as it located it, "
         "one size per backend, nested so that coinciding ones stay visible "
         "(on its fine series of the opening window, or on the samples: the table says which); "
@@ -243,12 +249,18 @@ def riser(pl: Plotter, sec: Riser) -> None:
     ax.set_xlabel(TAU)
     ax.set_ylabel(LABELS["tension"])
     ax.set_title("riser tension during the snatch and the opening")
+    from ..backends.base import RESOLVED_SAMPLES
+
     text = (
         f"Top: the riser's stretch d − l_c (from the riser_length column) over the whole "
         f"descent and over the opening window; bottom: the tension over the opening window. "
-        f"The lines join the output samples, one every {sec.output_step * MS:g} ms, marked "
-        f"as dots; the snatch's half-period π/ω is {sec.half_period * MS:.3g} ms, so they do "
-        "not resolve it. The hollow triangles (snatch loads) and stars (opening loads) are each "
+        f"The lines join each backend's rows, marked as dots: one every "
+        f"{sec.output_step * MS:g} ms, and, where the backend's table is resolved (its JSON's "
+        f"output.grid), {RESOLVED_SAMPLES} rows per half-period π/ω = "
+        f"{sec.half_period * MS:.3g} ms over the opening window, with a row at each event "
+        "(the snatch, the longest riser, the opening peak): those lines resolve the snatch; "
+        f"a backend on the uniform grid's {sec.output_step * MS:g} ms samples do not. "
+        "The hollow triangles (snatch loads) and stars (opening loads) are each "
         "backend's events, located on its fine series of the opening window where it gives one, "
         "one size per backend, nested so that coinciding events stay visible."
     )

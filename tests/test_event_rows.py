@@ -1,0 +1,135 @@
+"""The table a user post-processes holds the design loads (issue 30 item 1).
+
+Every run's table has the instants that matter as rows of their own, named in its ``event``
+column, and is written finely over the opening window: the largest tension of the CSV is the
+reported snatch load, and its longest riser the reported one.  A backend that cannot give a
+state between its samples says so in the JSON's ``output`` record.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+OPENING = ROOT / "models" / "zhu_liu_2009_opening.toml"
+
+
+@pytest.fixture(scope="module")
+def opening():
+    from crosscheck.scenario import load_scenario
+
+    return load_scenario(OPENING)
+
+
+def _tension_backends():
+    from crosscheck.backends import REGISTRY, Capability
+
+    return [
+        name
+        for name, cls in REGISTRY.items()
+        if Capability.RISER_TENSION in cls.capabilities
+        and Capability.ELASTIC_RISER in cls.capabilities
+        and Capability.INFLATION in cls.capabilities
+    ]
+
+
+@pytest.fixture(scope="module")
+def opening_runs(opening, tmp_path_factory):
+    """Each backend's run of the opening scenario, written as CSV and JSON and read back."""
+    from crosscheck.backends import REGISTRY
+    from crosscheck.trajectory import Trajectory
+
+    out = tmp_path_factory.mktemp("opening")
+    runs = {}
+    for name in _tension_backends():
+        tr = REGISTRY[name]().run(opening)
+        tr.to_csv(out / f"{name}.csv")
+        tr.to_json(out / f"{name}.json")
+        runs[name] = (tr, Trajectory.from_csv(out / f"{name}.csv"))
+    return runs
+
+
+@pytest.mark.parametrize("name", _tension_backends())
+def test_the_csv_holds_the_snatch_load_and_the_longest_riser(opening, opening_runs, name):
+    tr, back = opening_runs[name]
+    output = back.meta["output"]
+    snatch = back.events["snatch_load"]["tension"]
+    data = back.data
+    if "snatch_load" in output.get("events_without_rows", ()):
+        # the fixed-step engines: said in the JSON, and the table is the uniform grid
+        assert output["grid"] == "uniform"
+        assert "between rows" in output["note"]
+        pytest.skip(f"{name} gives no state between its samples (its JSON says so)")
+    assert output["grid"] == "resolved"
+    # the reported load is the table's largest tension, to the digits printed (and exactly)
+    assert f"{data['tension'].max():.1f}" == f"{snatch:.1f}"
+    assert data["tension"].max() == pytest.approx(snatch, rel=1e-15)
+    assert back.events["peak_tension"]["tension"] == pytest.approx(data["tension"].max(), 1e-15)
+    longest = back.events["longest_riser"]
+    assert data["riser_length"].max() == pytest.approx(longest["riser_length"], rel=1e-15)
+    # the rows that name the events sit at the events' times
+    named = data[data["event"].fillna("") != ""]
+    for event in ("snatch_load", "opening_load", "design_altitude", "end_of_fill"):
+        row = named[named["event"].str.split(";").apply(lambda names, e=event: e in names)]
+        assert len(row) == 1, event
+        if event in back.events:
+            assert float(row["t"].iloc[0]) == back.events[event]["t"]
+    assert (data["event"].fillna("") == "").sum() > 0.9 * len(data)  # ordinary rows: empty
+    # the table resolves the snatch: 20 rows per half-period over the opening window
+    from crosscheck.physics.deployment import prepare
+    from crosscheck.physics.riser import axial_mode
+
+    _, p = prepare(opening)
+    step = output["resolved_step"]
+    assert step <= axial_mode(p).half_period / 20 * (1 + 1e-12)
+    t = data["t"].to_numpy(float)
+    lo, hi = output["resolved_window"]
+    inside = np.diff(t[(t >= lo) & (t <= hi)])
+    assert inside.max() <= step * (1 + 1e-9)
+    assert np.all(np.diff(t) > 0)  # the times increase strictly (a left limit is one ulp before)
+
+
+def test_a_uniform_grid_on_request_keeps_the_event_rows(opening):
+    """``simulation.output_grid = "uniform"``: output_step everywhere, the events' rows kept."""
+    from crosscheck.backends import REGISTRY
+
+    tr = REGISTRY["lagrange"]().run(opening.replace(**{"simulation.output_grid": "uniform"}))
+    output = tr.meta["output"]
+    assert output["grid"] == "uniform" and "resolved_step" not in output
+    t = tr.data["t"].to_numpy(float)
+    ordinary = t[tr.data["event"] == ""]
+    assert np.allclose(np.diff(ordinary[:-1]), opening.simulation.output_step, rtol=1e-9)
+    assert tr.data["tension"].max() == tr.events["snatch_load"]["tension"]
+
+
+def test_a_bad_output_grid_is_one_clear_error(opening):
+    from crosscheck.errors import ScenarioError
+
+    with pytest.raises(ScenarioError, match="simulation.output_grid.*resolved, uniform"):
+        opening.replace(**{"simulation.output_grid": "fine"})
+
+
+def test_the_comparison_takes_one_row_per_time():
+    """A repeated time (a right-continuous event's row beside a sample) compares as the row
+    after; the grid stays the reference's."""
+    import pandas as pd
+
+    from crosscheck.compare import compare_frames, distinct_times
+
+    t = np.linspace(0.0, 1.0, 11)
+    ref = pd.DataFrame({"t": t, "x_b": t, "y_b": 2 * t})
+    other = pd.DataFrame(
+        {
+            "t": np.insert(t, 5, t[5]),
+            "x_b": np.insert(t, 5, 99.0),
+            "y_b": np.insert(2 * t, 5, 99.0),
+            "event": [""] * 5 + ["riser_slack"] + [""] * 6,
+        }
+    )
+    assert len(distinct_times(other)) == 11
+    assert distinct_times(other)["x_b"].iloc[5] == t[5]  # the row after: the last one
+    result = compare_frames(other, ref, channels=["x_b", "y_b"])
+    assert result.channels["x_b"].max_abs == 0.0
