@@ -395,11 +395,14 @@ EXTENSION_AGREEMENT = MappingProxyType(
                 "riser_length_m": 2e-6,
                 "load_rel_peak": 1e-5,
             },
+            # the snatch 1.4e-8 since issue 30: lagrange's is the model's tension at the
+            # located instant (its table's row), exudyn-tree's the parabola's vertex on its fine
+            # series, which lies 4.6e-5 N below it
             "exudyn-tree": {  # measured: 1.3e-7 m, 9.7e-7, 4.9e-8 m, 1.0e-10 (snatch 4.1e-11)
                 "position_m": 5e-7,
                 "tension_rel_peak": 3e-6,
                 "riser_length_m": 2e-7,
-                "load_rel_peak": 1e-9,
+                "load_rel_peak": 3e-8,
             },
             # pymunk at its defaults (1 ms after the opening window, ω h = 0.58 for k = 5e4):
             # measured 0.064 m, 1.7e-3, 7.7e-5 m, snatch and opening loads 2.2e-4, 8.8e-5

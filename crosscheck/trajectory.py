@@ -133,6 +133,25 @@ class Trajectory:
     def __len__(self) -> int:
         return len(self.data)
 
+    def on_grid(self, step: float | None = None) -> Trajectory:
+        """The rows on the output grid only: deployment + k·``step`` (default: the JSON's
+        ``output.output_step``, else the most common step) and the stop, without the rows the
+        table holds at events and over the opening (docs/model.md §7).  For comparing two
+        tables row by row."""
+        t = self.data["t"].to_numpy(dtype=float)
+        if len(t) < 3:
+            return self
+        if step is None:
+            step = (self.meta.get("output") or {}).get("output_step")
+        if step is None:
+            step = float(np.median(np.diff(t)))
+        k = (t - t[0]) / step
+        keep = np.abs(k - np.round(k)) <= GRID_MATCH * 100
+        keep[-1] = True
+        if keep.all():
+            return self
+        return Trajectory(data=self.data.loc[keep].reset_index(drop=True), meta=self.meta)
+
     # -- export
     def to_frame(self) -> pd.DataFrame:
         return self.data.copy()
@@ -144,7 +163,8 @@ class Trajectory:
         frame = self.data
         if len(frame):
             frame = frame.copy()
-            frame["t"] = time_strings(frame["t"].to_numpy(dtype=float))
+            step = (self.meta.get("output") or {}).get("output_step")
+            frame["t"] = time_strings(frame["t"].to_numpy(dtype=float), step)
         atomic_write_text(path, frame.to_csv(index=False, float_format="%.17g"))
         return path
 
@@ -185,10 +205,11 @@ class Trajectory:
 GRID_MATCH = 1e-7
 
 
-def time_strings(t: np.ndarray) -> list[str]:
+def time_strings(t: np.ndarray, step: float | None = None) -> list[str]:
     """The times ``t`` (s) as written in a CSV: those on the output grid (the first time plus
-    multiples of the most common step) with the grid's decimals, the others (an event's, the
-    stop's) in the shortest form that reads back as the same float.
+    multiples of ``step``, the JSON's ``output.output_step``; without it the most common step)
+    with the grid's decimals, the others (an event's, the stop's, the resolved rows over the
+    opening) in the shortest form that reads back as the same float.
 
     The grid's times carry the round-off of ``t0 + k·h`` (``61.009999999999998``); written
     with the decimals of ``t0`` and ``h`` they read back within 1e-7 of a step of the value
@@ -200,7 +221,7 @@ def time_strings(t: np.ndarray) -> list[str]:
     steps = steps[steps > 0]
     if not steps.size or not np.isfinite(t).all():
         return exact
-    h = float(np.median(steps))
+    h = float(step) if step else float(np.median(steps))
     for digits in range(13):
         if all(abs(round(v, digits) - v) <= GRID_MATCH * h for v in (h, float(t[0]))):
             break

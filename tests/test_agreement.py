@@ -24,6 +24,7 @@ def newton_paper(paper):
 
 
 def _differences(a, b):
+    a, b = a.on_grid(), b.on_grid()  # row by row: the output grid (no event rows)
     n = min(len(a), len(b)) - 1  # the last rows are the two stops, at slightly other times
     assert np.allclose(a.t[:n], b.t[:n], rtol=0, atol=1e-9)
     pos = np.hypot(a["x_b"][:n] - b["x_b"][:n], a["y_b"][:n] - b["y_b"][:n])
@@ -71,6 +72,7 @@ def test_agreement_on_the_extended_paper_cases(case, backend):
     tol = EXTENSION_AGREEMENT[case][backend]
     ref = _extension_run(case, "lagrange", rtol=1e-12, atol=1e-12)
     tr = _extension_run(case, backend)
+    tr, ref = tr.on_grid(), ref.on_grid()  # row by row: the output grid (no event rows)
     n = min(len(tr), len(ref)) - 1
     assert np.allclose(tr.t[:n], ref.t[:n], rtol=0, atol=1e-9)
     pos = np.hypot(tr["x_b"][:n] - ref["x_b"][:n], tr["y_b"][:n] - ref["y_b"][:n])
@@ -179,7 +181,7 @@ def test_read_only_columns_give_the_same_balance_and_no_second_compilation(lagra
 
 
 def test_stop_is_exact_and_samples_on_the_grid(lagrange_paper, newton_paper, paper):
-    for tr in (lagrange_paper, newton_paper):
+    for tr in (lagrange_paper.on_grid(), newton_paper.on_grid()):
         assert tr["y_b"][-1] == pytest.approx(paper.simulation.stop_altitude, abs=1e-9)
         k = np.round((tr.t[:-1] - tr.t[0]) / paper.simulation.output_step)
         assert np.allclose(tr.t[:-1], tr.t[0] + k * paper.simulation.output_step, atol=1e-12)

@@ -11,6 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -133,3 +134,26 @@ def test_the_comparison_takes_one_row_per_time():
     assert distinct_times(other)["x_b"].iloc[5] == t[5]  # the row after: the last one
     result = compare_frames(other, ref, channels=["x_b", "y_b"])
     assert result.channels["x_b"].max_abs == 0.0
+
+
+def test_a_short_runs_csv_keeps_every_rows_time(tmp_path):
+    """The resolved rows outnumber the output samples of a short descent: the CSV still
+    writes only the output grid's times with its decimals, so that the end of the filling and
+    its left limit, one ulp apart, read back as two increasing times."""
+    from crosscheck.backends import REGISTRY
+    from crosscheck.scenario import load_scenario
+
+    scenario = load_scenario(
+        ROOT / "models" / "zhu_liu_2009_inflation.toml", ["simulation.stop_altitude=1300"]
+    )
+    tr = REGISTRY["lagrange"]().run(scenario)
+    assert np.median(np.diff(tr.t)) < scenario.simulation.output_step  # mostly resolved rows
+    back = pd.read_csv(tr.to_csv(tmp_path / "lagrange.csv"), float_precision="round_trip")
+    assert np.array_equal(back["t"].to_numpy(float), tr.t)
+    assert np.all(np.diff(back["t"]) > 0)
+    names = back["event"].fillna("")
+    left = back[names.str.contains("end_of_fill_left_limit")]
+    right = back[names.str.split(";").apply(lambda n: "end_of_fill" in n)]
+    assert float(left["t"].iloc[0]) < float(right["t"].iloc[0])
+    assert "opening_load" in left["event"].iloc[0]  # the rigid riser's: the left limit
+    assert float(left["tension"].iloc[0]) == back["tension"].max()

@@ -145,7 +145,7 @@ def _recompute(other: pd.DataFrame, ref: pd.DataFrame, channels) -> dict[str, di
     """Metrics of ``other`` against ``ref`` on ref's times inside the overlap."""
     lo, hi = max(other.t.iloc[0], ref.t.iloc[0]), min(other.t.iloc[-1], ref.t.iloc[-1])
     r = ref[(ref.t >= lo) & (ref.t <= hi)]
-    at = {c: np.interp(r.t, other.t, other[c]) for c in other.columns}
+    at = {c: np.interp(r.t, other.t, other[c]) for c in other.columns if c != "event"}
     out = {}
     for c in channels:
         if c == "position":

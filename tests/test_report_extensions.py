@@ -237,11 +237,15 @@ def test_the_opening_table_is_the_events(inflation):
         )
         assert ev["factor_difference"] == pytest.approx(ev["factor"] - ev["pflanz_factor"])
         # a 3.6 ms filling falls between two 100 Hz samples: the load is found on the fine
-        # series, above every output sample, and the page says so
+        # series, and the table has its row (docs/model.md §7), the largest tension of the
+        # table, and the page says so
         samples = pd.read_csv(out / f"{name}.csv")
-        assert row[8] == "fine series"
-        assert not np.any(np.isclose(samples.t, ev["t"], rtol=0, atol=1e-9))
-        assert ev["tension"] > samples.tension.max()
+        assert row[8] == "fine series (its own row)"
+        at = samples[np.abs(samples.t - ev["t"]) <= 1e-12]  # the left limit and t_f itself
+        at = at[at.event.fillna("").str.split(";").apply(lambda names: "opening_load" in names)]
+        assert len(at) == 1
+        assert at.tension.iloc[0] == pytest.approx(ev["tension"], rel=1e-15)
+        assert ev["tension"] == pytest.approx(samples.tension.max(), rel=1e-15)
         assert row[10] == "opening load"  # the peak of the descent is the opening load
     spread = doc["sections"]["opening"]["spread"]["tension"]
     loads = [_events(out, n)["opening_load"]["tension"] for n in ("lagrange", "newton")]
@@ -249,7 +253,9 @@ def test_the_opening_table_is_the_events(inflation):
     sec = doc["sections"]["opening"]
     assert sec["samples_in_fill"] == 0 and sec["fill_time"] < 0.01
     text = _text(out)
-    assert "one every 10 ms (100 Hz)" in text and "do not resolve it" in text
+    # the lines of a resolved table hold the filling; a uniform grid's do not (issue 30)
+    assert "one every 10 ms (100 Hz)" in text and "resolve the filling" in text
+    assert "does not resolve it" in text
     assert "No opening load: point-mass (has no riser tension)" in text
 
 

@@ -419,8 +419,13 @@ class EventRows:
             if end > self.t0 and self._add(end, self.step, last_only=False):
                 self.window = (self.t0, end)
         if p[P.INFLATION] != 0.0:
-            t_fill = self.t0 + float(p[P.FILL_TIME])
-            self._at("end_of_fill", t_fill)
+            # the first time the physics takes as filled (τ = t − t_d ≥ t_f, in floating
+            # point: t_d + t_f may round below), and the one before it, the left limit
+            t_d, t_f = float(p[P.DEPLOY_TIME]), float(p[P.FILL_TIME])
+            t_fill = t_d + t_f
+            while t_fill - t_d < t_f:
+                t_fill = float(np.nextafter(t_fill, math.inf))
+            self._at("end_of_fill", t_fill, exact=True)  # a row of its own: the right limit
             left = float(np.nextafter(t_fill, -math.inf))  # the filling's law still holds
             self._at("end_of_fill_left_limit", left, exact=True)
 
@@ -458,7 +463,10 @@ class EventRows:
             T = columns["tension"]
             for name in ("snatch_load", "opening_load"):
                 if name in events and name in self.named:
-                    i = near(t, self.named[name])
+                    i = self._peak_row(t, T, near(t, self.named[name]))
+                    if abs(t[i] - self.named[name]) > SAME_INSTANT:  # a row beats the vertex
+                        events[name]["t"] = float(t[i])
+                        self._largest(name, float(t[i]))
                     events[name]["tension"] = float(T[i])
                     if name == "opening_load":
                         events[name].update(
@@ -491,6 +499,21 @@ class EventRows:
                 self.missing.append(name)
         columns["event"] = np.array([";".join(sorted(x)) for x in labels], dtype=object)
         return self._record()
+
+    def _peak_row(self, t: np.ndarray, T: np.ndarray, i: int) -> int:
+        """The largest row near row ``i``, a load event's (within two spacings of the finer of
+        the fine series and the resolved rows, on either side): where the table's rows are
+        finer than the fine series the peak was located on, a row may beat its vertex."""
+        fine = self.raw.fine
+        spacing = self.scenario.simulation.output_step
+        if fine is not None and len(fine["t"]) > 1:
+            spacing = float(np.median(np.diff(fine["t"])))
+        if self.step is not None and self.window is not None:
+            spacing = max(spacing, self.step)
+        lo = int(np.searchsorted(t, t[i] - 2.0 * spacing))
+        hi = int(np.searchsorted(t, t[i] + 2.0 * spacing, side="right"))
+        j = lo + int(np.argmax(T[lo:hi]))
+        return j if T[j] > T[i] else i
 
     def _largest(self, name: str, t: float) -> None:
         """The event ``name`` at the table's largest row, time ``t``; where it was located

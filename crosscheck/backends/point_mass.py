@@ -24,7 +24,7 @@ from ..physics.loads import drag_area, point_mass_acceleration
 from ..physics.switching import configurator
 from ..physics.wind import relative_velocity
 from ..tolerances import ENERGY_RESIDUAL_LIMIT
-from .base import Backend, BackendSettings, Capability, solution_to_raw
+from .base import Backend, BackendSettings, Capability, rows_from_runs, solution_to_raw
 
 EVENT_KINDS = (TERMINAL, RECORD)  # stop, design altitude (B's CM)
 
@@ -107,33 +107,35 @@ class PointMassBackend(Backend):
         m = mp + mb
         y0 = self._initial(start, p)
         sim = scenario.simulation
-        sol = solve(
-            KERNEL,
-            y0,
-            start.time,
-            start.time + sim.max_time,
-            sim.output_step,
-            p,
-            kinds=EVENT_KINDS,
-            rtol=settings.rtol,
-            atol=settings.atol,
-            breakpoints=P.time_breakpoints(p),
-            configure=configurator(None, -1),
-        )
-        raw = solution_to_raw(self.name, sol)
-        ys = sol.y
-        v = np.hypot(ys[:, 2], ys[:, 3])
-        e = _directions(sol.t, ys, p)
-        ux, uy = e[:, 0], e[:, 1]
-        ahead = mp / m * (p[P.LP] + p[P.LC] + p[P.LB])
-        behind = mb / m * (p[P.LP] + p[P.LC] + p[P.LB])
-        theta = np.arctan2(ys[:, 3], ys[:, 2])
-        raw.channels.update(
-            {
+
+        def run(t_end, dt_out):
+            return solve(
+                KERNEL,
+                y0,
+                start.time,
+                t_end,
+                dt_out,
+                p,
+                kinds=EVENT_KINDS,
+                rtol=settings.rtol,
+                atol=settings.atol,
+                breakpoints=P.time_breakpoints(p),
+                configure=configurator(None, -1),
+            )
+
+        def channels_of(s):
+            ys = s.y
+            v = np.hypot(ys[:, 2], ys[:, 3])
+            e = _directions(s.t, ys, p)
+            ux, uy = e[:, 0], e[:, 1]
+            ahead = mp / m * (p[P.LP] + p[P.LC] + p[P.LB])
+            behind = mb / m * (p[P.LP] + p[P.LC] + p[P.LB])
+            theta = np.arctan2(ys[:, 3], ys[:, 2])
+            return {
                 # the point mass's own energy balance: E = ½ m v² + m g y, W = ∫ drag·v dt
                 "energy": 0.5 * m * v * v + m * p[P.G] * ys[:, 1],
                 "work": ys[:, 4],
-                "t": sol.t,
+                "t": s.t,
                 "x_b": ys[:, 0] + ahead * ux,
                 "y_b": ys[:, 1] + ahead * uy,
                 "x_p": ys[:, 0] - behind * ux,
@@ -147,7 +149,11 @@ class PointMassBackend(Backend):
                 "theta_b": theta,
                 "theta_p": theta,
             }
-        )
+
+        sol = run(start.time + sim.max_time, sim.output_step)
+        raw = solution_to_raw(self.name, sol)
+        raw.channels.update(channels_of(sol))
+        raw.rows_at = rows_from_runs(run, channels_of)
         if "design_altitude" in raw.events:
             e = sol.event_y[1]
             raw.events["design_altitude"]["v_b"] = math.hypot(e[2], e[3])

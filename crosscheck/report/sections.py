@@ -67,6 +67,17 @@ def _on_samples(tr, t: float) -> bool:
     return bool(np.any(np.abs(tr.data["t"].to_numpy(float) - t) <= SAMPLE_TIME_MATCH))
 
 
+def _located(tr, t: float) -> str:
+    """Where a backend located its opening load: "fine series (its own row)" where the table
+    has the event's row (docs/model.md §7), else on the "output samples" or the "fine
+    series" between them."""
+    if "event" in tr.data and _on_samples(tr, t):
+        names = tr.data["event"].fillna("").astype(str)
+        if names.str.contains("opening_load").any():
+            return "fine series (its own row)"
+    return "output samples" if _on_samples(tr, t) else "fine series"
+
+
 def same_peak(peak: Mapping[str, float], event: Mapping[str, float], step: float) -> bool:
     """Whether the ``peak_tension`` record and a load event are the same peak: within one
     output ``step`` (s) and :data:`SAME_PEAK_REL` of the tension."""
@@ -178,7 +189,7 @@ def opening(scenario, results: Mapping[str, BackendResult]) -> Opening | None:
                 peak_tension=float(peak["tension"]),
                 t_peak_tension=float(peak["t"]),
                 peak_note=_peak_note(tr, scenario),
-                located="output samples" if _on_samples(tr, ev["t"]) else "fine series",
+                located=_located(tr, ev["t"]),
             )
         )
     has = lambda tr: "opening_load" in tr.events  # noqa: E731
