@@ -64,7 +64,7 @@ def test_the_csv_holds_the_snatch_load_and_the_longest_riser(opening, opening_ru
         assert output["grid"] == "uniform"
         assert "between rows" in output["note"]
         pytest.skip(f"{name} gives no state between its samples (its JSON says so)")
-    assert output["grid"] == "resolved"
+    assert output["grid"] == "resolved" and output["rows_time"] >= 0.0
     # the reported load is the table's largest tension, to the digits printed (and exactly)
     assert f"{data['tension'].max():.1f}" == f"{snatch:.1f}"
     assert data["tension"].max() == pytest.approx(snatch, rel=1e-15)

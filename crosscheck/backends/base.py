@@ -629,6 +629,7 @@ class Backend(ABC):
         grid = output_grid(scenario)
         rows = EventRows(raw, scenario, start, p, grid)
         samples = dataclasses.replace(raw, channels=dict(raw.channels))
+        t_rows = time.perf_counter()
         rows.add_opening()
         columns = self._columns(raw, p, scenario)
         self._check_finite(columns)
@@ -639,10 +640,12 @@ class Backend(ABC):
         if rows.add_events(events):  # the events' own rows: the table again with them
             columns = self._columns(raw, p, scenario)
             self._check_finite(columns)
+        rows_time = time.perf_counter() - t_rows  # the solver's runs for the extra rows
         warnings = list(raw.warnings)
         columns.update(energy_balance(columns, p, scenario))
         self._check_limits(columns, settings, scenario)
         output = rows.finish(events, columns, Capability.RISER_TENSION in self.capabilities)
+        output["rows_time"] = rows_time  # s, beside wall_time (which is the descent's alone)
         warnings += self._warnings(scenario, columns, raw)
         invariants = self._invariants(columns)
         if Capability.RISER_TENSION in self.capabilities:
