@@ -195,6 +195,9 @@ class Simulation:
     max_time: float  # longest descent, s after deployment
     output_step: float
     stop_altitude: float = 0.0
+    #: "resolved" (None: the default) or "uniform": the table's rows over the opening
+    #: (:func:`crosscheck.backends.base.resolved_step`)
+    output_grid: str | None = None
     model: str | None = None  # "planar" (also when None: §1–§10) | "spatial" (MODEL.md §11)
 
     @property
@@ -420,6 +423,7 @@ _SCHEMA: dict[str, dict[str, tuple[str, Any]]] = {
         "max_time": ("float", DURATION),
         "output_step": ("float", Num(0.0, 1e3, lo_open=True)),
         "model": ("str", ("planar", "spatial")),
+        "output_grid": ("str", ("resolved", "uniform")),
     },
 }
 #: the spatial model's keys (MODEL.md §11.4): an error in a planar scenario, whatever the value
@@ -441,6 +445,7 @@ _OPTIONAL = {
     "meta.source",
     "environment.density",
     "simulation.stop_altitude",
+    "simulation.output_grid",
     "riser.model",
     "riser.stiffness",
     "riser.damping",
