@@ -191,7 +191,15 @@ class Trajectory:
         if step is None:
             step = float(np.median(np.diff(t)))
         k = (t - t[0]) / step
-        keep = np.abs(k - np.round(k)) <= GRID_MATCH * 100
+        index = np.round(k)
+        off = np.abs(k - index)
+        near = np.flatnonzero(off <= GRID_MATCH * 100)
+        # one row per grid time, the closest: an event a few ns after a grid time (a riser
+        # that is taut 2e-8 s after deployment) is no second row of that time
+        near = near[np.lexsort((off[near], index[near]))]
+        first = np.r_[True, index[near][1:] != index[near][:-1]]
+        keep = np.zeros(len(t), dtype=bool)
+        keep[near[first]] = True
         keep[-1] = True
         if keep.all():
             return self

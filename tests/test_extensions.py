@@ -128,14 +128,16 @@ def test_the_stiff_riser_tends_to_the_rigid_one(backend):
     _applicable(backend, "stiffness_ladder")
     tol = _tol(backend, "ladder_rigid_tension")
     s = scenario("stiffness_ladder")
-    rigid = get_backend(backend).run(rigid_counterpart(s))
+    rigid = get_backend(backend).run(rigid_counterpart(s)).on_grid()
     mu = s.parachute.mass * s.projectile.mass / (s.parachute.mass + s.projectile.mass)
     errors = []
     for k in (1e3, 1e4, 1e5, 1e6, 1e7):
         omega = math.sqrt(k / mu)
-        tr = get_backend(backend).run(
-            s.replace(**{"riser.stiffness": k, "riser.damping": 2 * 0.5 * math.sqrt(k * mu)})
-        )
+        tr = (
+            get_backend(backend)
+            .run(s.replace(**{"riser.stiffness": k, "riser.damping": 2 * 0.5 * math.sqrt(k * mu)}))
+            .on_grid()
+        )  # the output grid, which the rigid run's rows are
         n = min(len(tr), len(rigid)) - 1
         late = tr.t[:n] - tr.t[0] > 10 / (0.5 * omega)
         diff = np.abs(tr["tension"][:n] - rigid["tension"][:n])[late]

@@ -330,7 +330,7 @@ def test_a_1e6_riser_runs_stable_and_follows_lagrange():
     """1e6 N/m (ω = 2600 rad/s): the 1 ms default step would be unstable (ω h = 2.6 > 1.81);
     the plan's 0.33 ms is not.  A coarser opening window than the default keeps this short."""
     scenario = _stiff()
-    ref = get_backend("lagrange").run(scenario, rtol=1e-12, atol=1e-12)
+    ref = get_backend("lagrange").run(scenario, rtol=1e-12, atol=1e-12).on_grid()
     tr = get_backend("pymunk").run(scenario, opening_axial_phase=0.05)
     assert tr.meta["stats"]["step_size"] == pytest.approx(1e-3 / 3)
     n = min(len(tr), len(ref))

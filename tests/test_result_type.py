@@ -116,3 +116,14 @@ def test_a_run_imports_no_pandas():
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
     assert done.stderr.strip().splitlines()[-1] == "False", done.stderr
+
+
+def test_the_output_grid_has_one_row_per_grid_time():
+    """An event row a few ns after a grid time (the riser taut 2e-8 s after deployment) is
+    not kept beside that grid time's own row: one row per grid time, and the stop."""
+    t = np.array([61.0, 61.0 + 2e-8, 61.005, 61.01, 61.02, 61.025])
+    cols = {c: np.arange(len(t), dtype=float) for c in COLUMNS}
+    cols["t"] = t
+    grid = Trajectory(cols, {"output": {"output_step": 0.01}}).on_grid()
+    np.testing.assert_array_equal(grid.t, [61.0, 61.01, 61.02, 61.025])
+    np.testing.assert_array_equal(grid["x_b"], [0.0, 3.0, 4.0, 5.0])

@@ -284,6 +284,7 @@ def test_the_derivation_is_kept_for_the_next_process(tmp_path, monkeypatch):
 
 def _agreement(sym, lag):
     """(position m, tension of the peak, riser length m) over the common output rows."""
+    sym, lag = sym.on_grid(), lag.on_grid()  # the rows of the output grid, which both have
     n = min(len(sym), len(lag)) - 1
     np.testing.assert_allclose(sym.t[:n], lag.t[:n], rtol=0, atol=1e-9)
     rows = np.r_[np.arange(n), -1]
@@ -365,8 +366,10 @@ def test_design_point_event_is_exact():
     ev, ref = sym.meta["events"]["design_altitude"], lag.meta["events"]["design_altitude"]
     assert ev["t"] == pytest.approx(ref["t"], abs=TOL["event_time_s"])
     assert ev["v_b"] == pytest.approx(ref["v_b"], abs=TOL["event_speed"])
-    i = int(np.argmax(sym["y_b"] <= 1000.0))  # first sample at or below 1000 m
-    assert sym.t[i - 1] < ev["t"] <= sym.t[i]
+    grid = sym.on_grid()  # the event has a row of its own; between two samples of the grid
+    i = int(np.argmax(grid["y_b"] <= 1000.0))  # first sample at or below 1000 m
+    assert grid.t[i - 1] < ev["t"] <= grid.t[i]
+    assert ev["t"] in sym.t  # and its own row in the table
 
 
 def test_a_closing_riser_is_one_line():
