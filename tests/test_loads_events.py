@@ -181,3 +181,20 @@ def test_the_design_crossing_is_one_function_with_one_convention():
     tr.meta["events"]["design_altitude"] = {"altitude": 1000.0, "t": 1.49, "v_b": 87.1}
     assert events.design_crossing(tr, 1000.0) == {"t": 1.49, "v_b": 87.1}
     assert events.design_crossing(tr, 1050.0) == {"t": 0.625, "v_b": 88.75}
+
+
+def test_the_reports_opening_section_says_why_a_run_has_no_opening_load():
+    """A run whose opening window holds no peak is listed under the opening section with
+    that reason and the window, not as a backend without a riser tension."""
+    from crosscheck.report.runner import BackendResult
+    from crosscheck.report.sections import opening
+
+    scenario = load_scenario(OPENING, ["riser.stiffness=1e4"])
+    t, tension, start, p = _synthetic(scenario, lambda tau: 100.0 * np.exp(-tau / 0.01))
+    ev = events.load_events(t, tension, scenario, start, p)
+    assert "opening_load" not in ev
+    tr = Trajectory(pd.DataFrame({c: [0.0, 1.0] for c in COLUMNS}), {"events": ev})
+    section = opening(scenario, {"lagrange": BackendResult("lagrange", "ok", trajectory=tr)})
+    ((name, why),) = section.absent
+    assert name == "lagrange" and "no opening peak in the opening window" in why
+    assert "snatch's first pulse lasts past" in why and "riser tension" not in why

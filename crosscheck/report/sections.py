@@ -48,9 +48,11 @@ def spread(rows: Sequence[Any], keys: Sequence[str]) -> dict[str, dict[str, floa
     return out
 
 
-def _absent(results: Mapping[str, BackendResult], has) -> list[tuple[str, str]]:
+def _absent(
+    results: Mapping[str, BackendResult], has, why=lambda tr: "has no riser tension"
+) -> list[tuple[str, str]]:
     """(backend, why) of the backends that have no row: not applicable, failed, or lacking
-    the quantity (``has(trajectory)`` false)."""
+    the quantity (``has(trajectory)`` false; ``why(trajectory)`` says why)."""
     out = []
     for name, res in results.items():
         if res.not_applicable:
@@ -58,8 +60,20 @@ def _absent(results: Mapping[str, BackendResult], has) -> list[tuple[str, str]]:
         elif not res.ok:
             out.append((name, "failed to run"))
         elif not has(res.trajectory):
-            out.append((name, "has no riser tension"))
+            out.append((name, why(res.trajectory)))
     return out
+
+
+def _no_opening_load(tr) -> str:
+    """Why a run has no opening load: its record of the opening window without a peak, else
+    (a backend without a tension) that it has no riser tension."""
+    none = tr.events.get("no_opening_load")
+    if not none:
+        return "has no riser tension"
+    return (
+        f"no opening peak in the opening window t = {none['window_start']:.3f} … "
+        f"{none['window_end']:.3f} s ({none['reason']})"
+    )
 
 
 def _on_samples(tr, t: float) -> bool:
@@ -207,7 +221,7 @@ def opening(scenario, results: Mapping[str, BackendResult]) -> Opening | None:
         output_step=float(scenario.simulation.output_step),
         rows=tuple(rows),
         spread=spread(rows, OPENING_SPREAD),
-        absent=tuple(_absent(results, has)),
+        absent=tuple(_absent(results, has, _no_opening_load)),
     )
 
 

@@ -184,7 +184,7 @@ METRICS: dict[str, Metric] = {
         ),
         Metric(
             "snatch_load",
-            "snatch load (first peak after line stretch)",
+            "snatch load (the largest tension of the snatch, line stretch to its first trough)",
             "N",
             lambda tr, sc: _event(tr, "snatch_load", "tension"),
             "elastic riser",
