@@ -33,7 +33,8 @@ bracket (:data:`SWITCH_RTOL`).
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
+from bisect import bisect_right
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import NamedTuple, Protocol
 
@@ -449,6 +450,88 @@ def linear_crossing(t0: float, h: float, g0: float, g1: float, strict: bool = Fa
         return g0 + (c - t0) / h * (g1 - g0)
 
     return illinois(f, t0, t0 + h, g0, g1, strict, SWITCH_RTOL)
+
+
+# ----------------------------------------------------------------------- the table's rows
+class RowEngine(FixedStepEngine, Protocol):
+    """What :class:`Checkpoints` needs of an engine beyond the locators' protocol."""
+
+    def resume(self, snap: object, t: float) -> None:
+        """Back to a snapshot kept by :class:`Checkpoints`, in the mode (the inflation's
+        phase, the riser's side) of a step from it toward t."""
+
+    def row(self, t: float) -> np.ndarray:
+        """The engine's raw row of the current state, labelled t (its samples' layout)."""
+
+
+#: a requested row this close to a kept state (in its step's lengths) is that state's row:
+#: a step of a few ulps would divide by nothing (an index-3 multiplier goes as 1/h²)
+ROW_SNAP = 1e-6
+
+
+class Checkpoints:
+    """States of a fixed-step descent kept while it runs, from which the engine's own state
+    at any later requested time is made (:attr:`~crosscheck.backends.base.RawSolution.rows_at`,
+    issue 30: the table's rows at the events and, finely, over the opening).
+
+    Kept are every step end up to ``until`` (the opening window's end, where the resolved
+    rows and the loads' peaks are), the first step end at least ``spacing`` after the last
+    kept one elsewhere, and every state a segment starts from (a breakpoint, a riser switch:
+    ``force``), each with its raw row.  Two states kept at the same time (a breakpoint's
+    left and right limits) are kept in that order.  A row at t is the kept state's row when
+    t is (within :data:`ROW_SNAP` steps of) the last kept time at or before t, else the
+    engine resumed there, in its mode, advanced by the fewest equal steps not longer than
+    ``step_at`` there: a state of the engine's own scheme, as accurate as its steps (one
+    step, usually shorter than the run's, inside the opening window)."""
+
+    def __init__(self, until: float, spacing: float, step_at: Callable[[float], float]):
+        self.until, self.spacing, self.step_at = until, spacing, step_at
+        self.times: list[float] = []
+        self.snaps: list[object] = []
+        self.rows: list[np.ndarray] = []
+        self.resumed_steps = 0
+
+    def wants(self, t: float, force: bool = False) -> bool:
+        """Whether the state at t is kept (see the class docstring)."""
+        if not self.times or force or t <= self.until:
+            return True
+        return t >= self.times[-1] + self.spacing * (1.0 - 1e-9)
+
+    def add(self, t: float, snap: object, row: np.ndarray) -> None:
+        """Keep the state ``snap`` at t with its raw row (t not before the last one kept)."""
+        if self.times and t < self.times[-1]:
+            raise BackendError(f"a state kept at t = {t:.9g} s before the last one")
+        self.times.append(t)
+        self.snaps.append(snap)
+        self.rows.append(np.asarray(row, dtype=float))
+
+    def rows_at(self, engine: RowEngine, t_end: float, step: float) -> np.ndarray:
+        """The raw rows at t_d + k·step before ``t_end`` and at ``t_end`` (the contract of
+        :attr:`~crosscheck.backends.base.RawSolution.rows_at`), t_d the first kept time."""
+        if not self.times:
+            raise BackendError("no state was kept for the table's rows")
+        t0 = self.times[0]
+        n = max(0, math.ceil((t_end - t0) / step * (1.0 - 1e-12)))
+        times = [*(t0 + k * step for k in range(n)), t_end]
+        return np.array([self.row_at(engine, t) for t in times])
+
+    def row_at(self, engine: RowEngine, t: float) -> np.ndarray:
+        """The raw row at t (see the class docstring)."""
+        i = bisect_right(self.times, t) - 1
+        if i < 0:
+            raise BackendError(f"no kept state at or before t = {t:.9g} s")
+        t_kept = self.times[i]
+        h = self.step_at(t_kept)
+        if t - t_kept <= ROW_SNAP * h:
+            row = self.rows[i].copy()
+            row[0] = t
+            return row
+        engine.resume(self.snaps[i], t)
+        n = steps_per_interval(t - t_kept, h)
+        for k in range(1, n + 1):
+            engine.advance((t - t_kept) / n if k < n else t - engine.probe().t)
+        self.resumed_steps += n
+        return np.asarray(engine.row(t), dtype=float)
 
 
 # ---------------------------------------------------------------------- the step's length

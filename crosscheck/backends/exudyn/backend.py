@@ -364,38 +364,43 @@ class ExudynBackend(Backend):
             resolution,
             limits,
         ).descend()
-        rows = run.rows
-        rows[:, 1] += model.x_origin  # x_p, x_b on the scenario's axes
-        rows[:, 4] += model.x_origin
-        vp, vb = rows[:, 7:9], rows[:, 10:12]
-        q, dq, length, rate = minimal_from_maximal(
-            rows[:, 1:3],
-            -rows[:, 3],
-            rows[:, 4:6],
-            -rows[:, 6],
-            vp,
-            -rows[:, 9],
-            vb,
-            -rows[:, 12],
-            p,
-        )
-        channels = {
-            "t": rows[:, 0],
-            "q": q,
-            "dq": dq,
-            "tension": rows[:, 13],
-            "riser_length": length,
-            "riser_rate": rate,
-            "work": rows[:, 14],
-            "x_b": rows[:, 4],
-            "y_b": rows[:, 5],
-            "vx_b": vb[:, 0],
-            "vy_b": vb[:, 1],
-        }
+        x0 = model.x_origin
+
+        def channels_of(rows: np.ndarray) -> dict[str, np.ndarray]:
+            rows = rows.copy()
+            rows[:, 1] += x0  # x_p, x_b on the scenario's axes
+            rows[:, 4] += x0
+            vp, vb = rows[:, 7:9], rows[:, 10:12]
+            q, dq, length, rate = minimal_from_maximal(
+                rows[:, 1:3],
+                -rows[:, 3],
+                rows[:, 4:6],
+                -rows[:, 6],
+                vp,
+                -rows[:, 9],
+                vb,
+                -rows[:, 12],
+                p,
+            )
+            return {
+                "t": rows[:, 0],
+                "q": q,
+                "dq": dq,
+                "tension": rows[:, 13],
+                "riser_length": length,
+                "riser_rate": rate,
+                "work": rows[:, 14],
+                "x_b": rows[:, 4],
+                "y_b": rows[:, 5],
+                "vx_b": vb[:, 0],
+                "vy_b": vb[:, 1],
+            }
+
         return RawSolution(
-            channels=channels,
+            channels=channels_of(run.rows),
             reached_stop=run.reached_stop,
             stats=run.stats,
             events=run.events,
             fine=run.fine,
+            rows_at=lambda t_end, step: channels_of(run.rows_at(t_end, step)),
         )

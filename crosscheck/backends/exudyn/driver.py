@@ -39,6 +39,7 @@ on adaptive ones) from :func:`crosscheck.physics.energy.power`.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -54,6 +55,7 @@ from ..stepping import (
     MARK_TOLERANCE,
     SAMPLE,
     SWITCH_RTOL,
+    Checkpoints,
     Probe,
     StepPlan,
     design_crossing,
@@ -149,6 +151,9 @@ class Descent:
     stats: dict
     events: dict
     fine: dict | None = None
+    #: rows_at(t_end, step) -> raw rows as ``rows`` at t_d + k·step and t_end (the engine's
+    #: state there, :class:`~crosscheck.backends.stepping.Checkpoints`)
+    rows_at: Callable[[float, float], np.ndarray] | None = None
 
 
 @dataclass
@@ -227,6 +232,19 @@ class _Redo:
         return self.probe_of(self.at)
 
 
+class _Rows(_Redo):
+    """The driver as :class:`~..stepping.Checkpoints`' engine after the descent: a kept
+    state is (step end, the riser's side); resumed, the run's parameters are its segment's."""
+
+    def resume(self, snap: tuple[_Step, bool | None], t: float) -> None:
+        self.at, taut = snap
+        self.driver.taut = taut
+        self.driver._configure(self.at.t, t)
+
+    def row(self, t: float) -> np.ndarray:
+        return self.driver.raw_row(t, self.at)
+
+
 class Driver:
     """Steps an assembled model from deployment to the stop (see the module docstring).
 
@@ -252,6 +270,7 @@ class Driver:
         self.stats: dict = {"solver_steps": 0}
         self._solver = solver_class()
         self._single = solver_class()
+        self.kept = Checkpoints(self.plan.fine_until, simulation.output_step, self.plan.step_at)
 
     # ------------------------------------------------------------------ bookkeeping
     def _tol(self, h: float) -> float:
@@ -266,6 +285,26 @@ class Driver:
         row = self.model.sample(t, step.q, step.v)
         self.rows.append(np.concatenate(([t], row, [step.work])))
         return row
+
+    def raw_row(self, t: float, step: _Step) -> np.ndarray:
+        """A row as :meth:`_emit` writes it, of the system's current state (``step``'s)."""
+        return np.concatenate(([t], self.model.sample(t, step.q, step.v), [step.work]))
+
+    def _keep(self, step: _Step, h: float, force: bool = False) -> None:
+        """Keep the step end for the table's rows (:class:`~..stepping.Checkpoints`), at
+        its mark's time when it is on one (as its sample is written)."""
+        t = step.t
+        if not self.kept.wants(t, force):
+            return
+        times, tol = self.plan.times, self._tol(h)
+        i = int(np.searchsorted(times, t))
+        for k in (i - 1, i):
+            if 0 <= k < len(times) and abs(times[k] - t) <= tol:
+                t = float(times[k])
+                break
+        if self.kept.times and t < self.kept.times[-1]:
+            t = self.kept.times[-1]
+        self.kept.add(t, (step, self.taut), self.raw_row(t, step))
 
     def _emit_interpolated(self, a: _Step, b: _Step, t_until: float) -> None:
         """Samples and fine-series times strictly inside (a.t, t_until), interpolated."""
@@ -431,6 +470,7 @@ class Driver:
             if self.adaptive and not self.rows:
                 self._first_marks(here)  # deployment: the first sample
             self._marks_at(here, self.h_run, run_start=True)
+            self._keep(here, self.h_run, force=True)  # a segment's start (right-continuous)
             return True
         prev = st.prev
         if t <= prev.t:
@@ -456,6 +496,7 @@ class Driver:
         if self.adaptive:
             self._emit_interpolated(prev, here, t)
         self._marks_at(here, self.h_run, run_start=False)
+        self._keep(here, self.h_run)
         st.prev = here
         return True
 
@@ -636,8 +677,19 @@ class Driver:
         if st.fine_t:
             fine = {"t": np.array(st.fine_t), "tension": np.array(st.fine_tension)}
         return Descent(
-            rows=np.array(self.rows), reached_stop=reached, stats=stats, events=events, fine=fine
+            rows=np.array(self.rows),
+            reached_stop=reached,
+            stats=stats,
+            events=events,
+            fine=fine,
+            rows_at=self.rows_at,
         )
+
+    def rows_at(self, t_end: float, step: float) -> np.ndarray:
+        """Raw rows at t_d + k·step and t_end, the engine's state resumed from the kept
+        step ends (:meth:`~..stepping.Checkpoints.rows_at`)."""
+        with _Quiet(self.exu):
+            return self.kept.rows_at(_Rows(self, None), t_end, step)
 
 
 def _failure_reason(solver, why: str, mbs=None) -> str:

@@ -330,22 +330,27 @@ class ExudynTreeBackend(Backend):
             resolution,
             limits,
         ).descend()
-        rows, n = run.rows, model.n
-        q, dq = to_model_coordinates(rows[:, 1 : 1 + n], rows[:, 1 + n : 1 + 2 * n])
-        channels = {
-            "t": rows[:, 0],
-            "q": q,
-            "dq": dq,
-            "tension": rows[:, 1 + 2 * n],
-            "transverse_force": rows[:, 2 + 2 * n],
-            "work": rows[:, 3 + 2 * n],
-        }
-        if n == 6:
-            channels["riser_length"], channels["riser_rate"] = q[:, 5], dq[:, 5]
+        n = model.n
+
+        def channels_of(rows: np.ndarray) -> dict[str, np.ndarray]:
+            q, dq = to_model_coordinates(rows[:, 1 : 1 + n], rows[:, 1 + n : 1 + 2 * n])
+            channels = {
+                "t": rows[:, 0],
+                "q": q,
+                "dq": dq,
+                "tension": rows[:, 1 + 2 * n],
+                "transverse_force": rows[:, 2 + 2 * n],
+                "work": rows[:, 3 + 2 * n],
+            }
+            if n == 6:
+                channels["riser_length"], channels["riser_rate"] = q[:, 5], dq[:, 5]
+            return channels
+
         return RawSolution(
-            channels=channels,
+            channels=channels_of(run.rows),
             reached_stop=run.reached_stop,
             stats=run.stats,
             events=run.events,
             fine=run.fine,
+            rows_at=lambda t_end, step: channels_of(run.rows_at(t_end, step)),
         )
