@@ -3,7 +3,9 @@
 Every run's table has the instants that matter as rows of their own, named in its ``event``
 column, and is written finely over the opening window: the largest tension of the CSV is the
 reported snatch load, and its longest riser the reported one.  A backend that cannot give a
-state between its samples says so in the JSON's ``output`` record.
+state between its samples says so in the JSON's ``output`` record; every backend here does
+(the fixed-step engines resume their own kept states, :class:`~crosscheck.backends.stepping.
+Checkpoints`).
 """
 
 from __future__ import annotations
@@ -59,11 +61,8 @@ def test_the_csv_holds_the_snatch_load_and_the_longest_riser(opening, opening_ru
     output = back.meta["output"]
     snatch = back.events["snatch_load"]["tension"]
     data = back.data
-    if "snatch_load" in output.get("events_without_rows", ()):
-        # the fixed-step engines: said in the JSON, and the table is the uniform grid
-        assert output["grid"] == "uniform"
-        assert "between rows" in output["note"]
-        pytest.skip(f"{name} gives no state between its samples (its JSON says so)")
+    # every backend, the fixed-step engines too, gives its state between its samples
+    assert "events_without_rows" not in output, output.get("events_without_rows")
     assert output["grid"] == "resolved" and output["rows_time"] >= 0.0
     # the reported load is the table's largest tension, to the digits printed (and exactly)
     assert f"{data['tension'].max():.1f}" == f"{snatch:.1f}"

@@ -152,33 +152,36 @@ class MujocoBackend(Backend):
         step = largest_step(p, settings, self.name)
         model = MujocoModel(mujoco, start, p.copy(), settings, step)
         run = descend(self.name, model, start, p, scenario.simulation, step, settings.max_drift)
-        rows = run.rows
-        s = rows[:, 1:13]
-        q, dq, length, rate = minimal_from_maximal(
-            s[:, 0:2], s[:, 2], s[:, 3:5], s[:, 5], s[:, 6:8], s[:, 8], s[:, 9:11], s[:, 11], p
-        )
-        channels = {
-            "t": rows[:, 0],
-            "q": q,
-            "dq": dq,
-            "x_b": s[:, 3],
-            "y_b": s[:, 4],
-            "vx_b": s[:, 9],
-            "vy_b": s[:, 10],
-            "tension": rows[:, 13],
-            "work": rows[:, 14],
-            "riser_length": length,
-            "riser_rate": rate,
-        }
+
+        def channels_of(rows: np.ndarray) -> dict[str, np.ndarray]:
+            s = rows[:, 1:13]
+            q, dq, length, rate = minimal_from_maximal(
+                s[:, 0:2], s[:, 2], s[:, 3:5], s[:, 5], s[:, 6:8], s[:, 8], s[:, 9:11], s[:, 11], p
+            )
+            return {
+                "t": rows[:, 0],
+                "q": q,
+                "dq": dq,
+                "x_b": s[:, 3],
+                "y_b": s[:, 4],
+                "vx_b": s[:, 9],
+                "vy_b": s[:, 10],
+                "tension": rows[:, 13],
+                "work": rows[:, 14],
+                "riser_length": length,
+                "riser_rate": rate,
+            }
+
         stats = dict(run.stats)
         stats["engine_step"] = float(step)
         events = dict(run.events)
         if p[P.ELASTIC] != 0.0:
             events["riser_switches"] = run.switches[:1000]
         return RawSolution(
-            channels=channels,
+            channels=channels_of(run.rows),
             reached_stop=run.reached_stop,
             stats=stats,
             events=events,
             fine=run.fine,
+            rows_at=lambda t_end, step: channels_of(run.rows_at(t_end, step)),
         )

@@ -25,6 +25,7 @@ step, or at a closest approach inside one, from the step's cubic Hermite interpo
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -37,6 +38,7 @@ from ...physics.riser import closing_on_each_other, switch_value, taut_at
 from ...physics.switching import segment_parameters
 from ..interpolation import cubic_hermite
 from ..stepping import (
+    Checkpoints,
     Probe,
     Resolution,
     StepPlan,
@@ -64,6 +66,9 @@ class Descent:
     events: dict
     fine: dict | None = None
     switches: list = field(default_factory=list)
+    #: rows_at(t_end, step) -> raw rows as ``rows`` at t_d + k·step and t_end (the engine's
+    #: state there, :class:`~crosscheck.backends.stepping.Checkpoints`)
+    rows_at: Callable[[float, float], np.ndarray] | None = None
 
 
 class _Run:
@@ -90,10 +95,26 @@ class _Run:
         """Tell the physics which side of each switch the segment starting at t is on."""
         self.pp[:] = segment_parameters(self.p, t, self.taut)
 
-    def row(self, t_row: float) -> None:
+    def row(self, t_row: float) -> np.ndarray:
+        """The raw row of the current (settled) state, labelled ``t_row``."""
         m = self.model
         d, d_dot = m.riser()
-        self.rows.append(np.concatenate(([t_row], m.state(), [m.tension(), m.work, d, d_dot])))
+        return np.concatenate(([t_row], m.state(), [m.tension(), m.work, d, d_dot]))
+
+    def emit(self, t_row: float) -> None:
+        self.rows.append(self.row(t_row))
+
+    def keep(self, kept: Checkpoints, force: bool = False) -> None:
+        """Keep the current state for the table's rows (with the riser's side)."""
+        t = self.model.d.time
+        if kept.wants(t, force):
+            kept.add(t, (self.model.snapshot(), self.taut), self.row(t))
+
+    def resume(self, snap, t: float) -> None:
+        """Back to a kept state, in its segment's mode (:class:`~..stepping.Checkpoints`)."""
+        state, self.taut = snap
+        self.segment(state[0])
+        self.model.restore(state)
 
     def record_fine(self) -> None:
         t = self.model.d.time
@@ -202,11 +223,13 @@ def descend(name, model, start, p, simulation, step: float, max_drift: float) ->
     t0, h0 = run.t0, run.h
     plan = StepPlan(t0, simulation, Resolution(coarse=step), p, False, split_breakpoints=True)
     tol = 1e-9 * h0
+    kept = Checkpoints(run.window, simulation.output_step, plan.step_at)
     run.segment(t0)
     model.install()
     try:
         model.settle()
-        run.row(t0)
+        run.emit(t0)
+        run.keep(kept, force=True)
         run.record_fine()
         t, reached = t0, False
         prev, prev_riser = model.state(), model.riser()
@@ -238,24 +261,26 @@ def descend(name, model, start, p, simulation, step: float, max_drift: float) ->
                     s, _ = run.check(prev_riser, model.d.time - t)
                     run.design_crossing(prev, s, t, model.d.time - t)
                     run.record_fine()
-                    run.row(model.d.time)
+                    run.emit(model.d.time)
                     reached = True
                     break
                 run.design_crossing(prev, s, t, t_end - t)
                 # the fine series takes the left limit at a switching instant: the opening
                 # load peaks at the end of the filling, where the inflation's force drops to 0
                 run.record_fine()
+                run.keep(kept)  # a breakpoint's left limit, before the new segment's
                 if new_segment:  # a breakpoint or a switch: the next segment starts here
                     run.segment(t_end)
                     model.restart = True
                     model.settle()
+                    run.keep(kept, force=True)
                 t, prev, prev_riser = t_end, s, riser
             if reached:
                 break
             if planned.sample > 0:
-                run.row(t0 + planned.sample * simulation.output_step)
+                run.emit(t0 + planned.sample * simulation.output_step)
         if not reached and run.rows[-1][0] < t - tol:
-            run.row(t)
+            run.emit(t)
     finally:
         model.uninstall()
     stats = {
@@ -269,6 +294,14 @@ def descend(name, model, start, p, simulation, step: float, max_drift: float) ->
     fine = None
     if run.fine_t:
         fine = {"t": np.array(run.fine_t), "tension": np.array(run.fine_T)}
+
+    def rows_at(t_end: float, step: float) -> np.ndarray:
+        model.install()
+        try:
+            return kept.rows_at(run, t_end, step)
+        finally:
+            model.uninstall()
+
     return Descent(
         rows=np.array(run.rows),
         reached_stop=reached,
@@ -276,4 +309,5 @@ def descend(name, model, start, p, simulation, step: float, max_drift: float) ->
         events=run.events,
         fine=fine,
         switches=run.switches,
+        rows_at=rows_at,
     )

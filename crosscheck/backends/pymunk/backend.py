@@ -151,6 +151,8 @@ from ...tolerances import DRIFT_LIMIT, ENERGY_RESIDUAL_LIMIT
 from ..base import Backend, BackendSettings, Capability, RawSolution
 from ..stepping import (
     SYMPLECTIC_EULER,
+    Checkpoints,
+    Probe,
     Resolution,
     StepPlan,
     linear_crossing,
@@ -267,6 +269,56 @@ def _end_power(t: float, s, tension: float, d: float, d_dot: float, p) -> float:
     )  # fmt: skip
 
 
+class _Engine:
+    """The space as :class:`~crosscheck.backends.stepping.Checkpoints`' engine after the
+    descent: a kept state is (t, the state tuple, the loads' last start velocity and step for
+    the end velocity's extrapolation, W, the power there); a step is the run's
+    (:func:`~.bodies.advance`), its work the trapezoid."""
+
+    def __init__(self, space, par, pro, loads, riser, p, passes: int):
+        self.space, self.par, self.pro, self.loads, self.riser = space, par, pro, loads, riser
+        self.p, self.passes = p, passes
+        self.snap = None
+
+    def snapshot(self):
+        return self.snap
+
+    def restore(self, snap) -> None:
+        self.snap = snap
+        t, s, v_before, dt_before, _, _ = snap
+        par, pro = self.par, self.pro
+        par.position, par.angle, par.velocity, par.angular_velocity = s[0:2], s[2], s[3:5], s[5]
+        pro.position, pro.angle = s[6:8], s[8]
+        pro.velocity, pro.angular_velocity = s[9:11], s[11]
+        self.loads.t, self.loads.v_before, self.loads.dt_before = t, v_before, dt_before
+
+    def resume(self, snap, t: float) -> None:
+        self.restore(snap)
+
+    def advance(self, h: float) -> None:
+        t0, s0, _, _, work, power0 = self.snap
+        t = t0 + h
+        advance(self.space, self.par, self.pro, self.loads, self.riser, t, h, self.passes, s0)
+        s = read(self.par, self.pro)
+        p = self.p
+        if self.riser is not None:
+            d, d_dot, _, _ = riser_state(s, p[P.LP], p[P.LB])
+            tension = elastic_tension(d, d_dot, p)
+        else:
+            d, d_dot, tension = p[P.LC], 0.0, 0.0
+        power_k = _end_power(t, s, tension, d, d_dot, p)
+        work += 0.5 * h * (power0 + power_k)
+        self.snap = (t, s, self.loads.v_before, self.loads.dt_before, work, power_k)
+
+    def probe(self) -> Probe:
+        t, s = self.snap[0], self.snap[1]
+        return Probe(t, s[7], s[10])
+
+    def row(self, t: float) -> np.ndarray:
+        _, s, _, _, work, _ = self.snap
+        return np.array((t, *s, work))
+
+
 def _lerp(a, b, w: float) -> tuple[float, ...]:
     return tuple(x + w * (y - x) for x, y in zip(a, b, strict=True))
 
@@ -366,7 +418,10 @@ class PymunkBackend(Backend):
         taut = bool(taut_at(start.d, start.d_dot, p)) if elastic else True
         switch_prev, switches = switch_value(d_prev, d_dot_prev, p) if elastic else 0.0, []
         events, reached, work, k, t, sample = {}, False, 0.0, 0, t0, 0
-        for t, dt, sample, regular, _ in plan:
+        engine = _Engine(space, par, pro, loads, riser, p, settings.apparent_mass_passes)
+        kept = Checkpoints(window_end, sim.output_step, plan.step_at)
+        kept.add(t0, (t0, prev, None, math.nan, 0.0, power_prev), (t0, *prev, 0.0))
+        for t, dt, sample, regular, at_break in plan:
             k += 1
             if k % 1000 == 0:
                 deadline.check()
@@ -443,6 +498,9 @@ class PymunkBackend(Backend):
                 row_t.append(t)
                 row_step.append(k)
                 row_work.append(work)
+            if kept.wants(t, at_break):
+                snap = (t, s, loads.v_before, loads.dt_before, work, power_k)
+                kept.add(t, snap, (t, *s, work))
             prev = s
         if not reached and sample <= 0 and k > 0:  # max_time off the output grid
             rows.append(s)
@@ -481,6 +539,18 @@ class PymunkBackend(Backend):
             stats,
             plan.breakpoints,
         )
+        step_arrays = np.array(step_end), np.array(step_dt), np.array(tension)
+
+        def rows_at(t_end: float, step: float) -> dict[str, np.ndarray]:
+            rows = kept.rows_at(engine, t_end, step)
+            t_rows = rows[:, 0]
+            at_step = np.searchsorted(step_arrays[0], t_rows) + 1  # the step they fall in
+            return self._raw(
+                rows[:, 1:13], t_rows, at_step, rows[:, 13], *step_arrays, p, reached, {}, {},
+                plan.breakpoints,
+            ).channels  # fmt: skip
+
+        raw.rows_at = rows_at
         if plan.window_intervals:
             raw.fine = self._fine(
                 raw, np.array(step_end), np.array(step_dt), tension, state_tension, window_end
