@@ -382,7 +382,8 @@ def extended_reference(case: str):
 def test_extended_short_descent_agrees_with_lagrange(case, name, settings):
     """Inflation, the elastic riser's snatch, a gust: positions, tension, riser length and the
     snatch and opening loads (on the fine series over the opening) against lagrange."""
-    tr, ref = extended_run(case, name, settings), extended_reference(case).on_grid()
+    # the output grid: the rows the two tables share (both hold event rows besides)
+    tr, ref = extended_run(case, name, settings).on_grid(), extended_reference(case).on_grid()
     n = len(ref.data) - 1
     assert len(tr.data) == len(ref.data) and np.allclose(tr.t[:n], ref.t[:n], rtol=0, atol=1e-12)
     pos = np.hypot(tr["x_b"][:n] - ref["x_b"][:n], tr["y_b"][:n] - ref["y_b"][:n])
@@ -458,8 +459,8 @@ def test_a_stiff_riser_stays_stable_and_accurate(name):
         MODELS / "zhu_liu_2009_opening.toml",
         ["simulation.stop_altitude=1480", "riser.stiffness=1e6"],
     )
-    tr = get_backend(name).run(s)
-    # the output grid: the rows it shares with the engine's
+    tr = get_backend(name).run(s).on_grid()
+    # the output grid: the rows the two tables share
     ref = get_backend("lagrange").run(s, rtol=1e-12, atol=1e-12).on_grid()
     n = len(ref.data) - 1
     peak = ref.meta["events"]["peak_tension"]["tension"]
@@ -499,8 +500,8 @@ def test_a_very_stiff_riser_switch_next_to_a_mark():
     s = base.replace(
         **{"riser.stiffness": k, "riser.damping": r.damping / math.sqrt(r.stiffness) * math.sqrt(k)}
     )
-    tr = get_backend("exudyn").run(s)
-    # the output grid: the rows it shares with the engine's
+    tr = get_backend("exudyn").run(s).on_grid()
+    # the output grid: the rows the two tables share
     ref = get_backend("lagrange").run(s, rtol=1e-12, atol=1e-12).on_grid()
     n = len(ref.data) - 1
     assert len(tr.data) == len(ref.data)

@@ -331,7 +331,7 @@ def test_a_1e6_riser_runs_stable_and_follows_lagrange():
     the plan's 0.33 ms is not.  A coarser opening window than the default keeps this short."""
     scenario = _stiff()
     ref = get_backend("lagrange").run(scenario, rtol=1e-12, atol=1e-12).on_grid()
-    tr = get_backend("pymunk").run(scenario, opening_axial_phase=0.05)
+    tr = get_backend("pymunk").run(scenario, opening_axial_phase=0.05).on_grid()
     assert tr.meta["stats"]["step_size"] == pytest.approx(1e-3 / 3)
     n = min(len(tr), len(ref))
     after = tr.t[:n] > tr.meta["stats"]["opening_window_end"]

@@ -218,7 +218,7 @@ def test_a_heavily_damped_riser_runs_and_agrees_with_lagrange(name, heavy_damper
     rate too, the run finishes, and its peak tension (c·Δv at deployment, 20 kN) and B's
     position agree with lagrange within the engine's extension tier."""
     ref = heavy_damper_reference.on_grid()  # the output grid, the rows the engine has
-    tr = get_backend(name).run(load_scenario(OPENING, HEAVY_DAMPER))
+    tr = get_backend(name).run(load_scenario(OPENING, HEAVY_DAMPER)).on_grid()
     tol = EXTENSION_AGREEMENT["zhu_liu_2009_opening"][name]["tension_rel_peak"]
     peak = np.max(ref["tension"])
     assert peak > 1.5e4

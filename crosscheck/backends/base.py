@@ -423,12 +423,10 @@ class EventRows:
             if end > self.t0 and self._add(end, self.step, last_only=False):
                 self.window = (self.t0, end)
         if p[P.INFLATION] != 0.0:
-            # the first time the physics takes as filled (τ = t − t_d ≥ t_f, in floating
-            # point: t_d + t_f may round below), and the one before it, the left limit
-            t_d, t_f = float(p[P.DEPLOY_TIME]), float(p[P.FILL_TIME])
-            t_fill = t_d + t_f
-            while t_fill - t_d < t_f:
-                t_fill = float(np.nextafter(t_fill, math.inf))
+            from ..physics.inflation import filled_from
+
+            # the first time the physics takes as filled, and the one before it, the left limit
+            t_fill = filled_from(p)
             self._at("end_of_fill", t_fill, exact=True)  # a row of its own: the right limit
             left = float(np.nextafter(t_fill, -math.inf))  # the filling's law still holds
             self._at("end_of_fill_left_limit", left, exact=True)

@@ -44,6 +44,7 @@ from ..errors import BackendError, NotApplicableError
 from ..events import opening_window
 from ..locator import illinois
 from ..physics import params as P
+from ..physics.inflation import filled_from
 from ..physics.riser import axial_frequency, damping_ratio, reduced_mass
 from .base import FINE_SAMPLES
 from .interpolation import cubic_hermite
@@ -482,11 +483,26 @@ class Checkpoints:
     t is (within :data:`ROW_SNAP` steps of) the last kept time at or before t, else the
     engine resumed there, in its mode, advanced by the fewest equal steps not longer than
     ``step_at`` there: a state of the engine's own scheme, as accurate as its steps (one
-    step, usually shorter than the run's, inside the opening window)."""
+    step, usually shorter than the run's, inside the opening window).
 
-    def __init__(self, until: float, spacing: float, step_at: Callable[[float], float]):
+    The second state kept at an instant (a segment's start, the right limit) holds from the
+    first time the physics itself takes as the new segment's: at the end of the filling that
+    may be a float after the breakpoint t_d + t_f (:func:`~crosscheck.physics.inflation.
+    filled_from`), so that a row at the breakpoint itself is the filling's left limit."""
+
+    def __init__(
+        self,
+        until: float,
+        spacing: float,
+        step_at: Callable[[float], float],
+        p: np.ndarray | None = None,
+    ):
         self.until, self.spacing, self.step_at = until, spacing, step_at
+        inflation = p is not None and p[P.INFLATION] != 0.0
+        self.fill_break = float(p[P.DEPLOY_TIME] + p[P.FILL_TIME]) if inflation else math.nan
+        self.filled = filled_from(p) if inflation else math.nan
         self.times: list[float] = []
+        self.since: list[float] = []  # from when each kept state holds (its time, but above)
         self.snaps: list[object] = []
         self.rows: list[np.ndarray] = []
         self.resumed_steps = 0
@@ -501,7 +517,11 @@ class Checkpoints:
         """Keep the state ``snap`` at t with its raw row (t not before the last one kept)."""
         if self.times and t < self.times[-1]:
             raise BackendError(f"a state kept at t = {t:.9g} s before the last one")
+        since = t
+        if self.times and t == self.times[-1] and t == self.fill_break:
+            since = self.filled  # the right limit at the end of the filling
         self.times.append(t)
+        self.since.append(since)
         self.snaps.append(snap)
         self.rows.append(np.asarray(row, dtype=float))
 
@@ -517,7 +537,7 @@ class Checkpoints:
 
     def row_at(self, engine: RowEngine, t: float) -> np.ndarray:
         """The raw row at t (see the class docstring)."""
-        i = bisect_right(self.times, t) - 1
+        i = bisect_right(self.since, t) - 1
         if i < 0:
             raise BackendError(f"no kept state at or before t = {t:.9g} s")
         t_kept = self.times[i]

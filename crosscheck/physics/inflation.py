@@ -50,6 +50,20 @@ def opening_end(p) -> float:
     return p[P.DEPLOY_TIME] + (p[P.FILL_TIME] if p[P.INFLATION] != 0.0 else 0.0)
 
 
+def filled_from(p) -> float:
+    """The first time (s, scenario clock) from t_d + t_f on that :func:`area_fraction` with
+    the phase AUTO takes as full: τ = t − t_d ≥ t_f in floating point, which t_d + t_f may
+    round below (then t_d + t_f, the breakpoint, is still the filling's and a later float the
+    first filled one); +inf without inflation."""
+    if p[P.INFLATION] == 0.0:
+        return math.inf
+    t_d, t_f = float(p[P.DEPLOY_TIME]), float(p[P.FILL_TIME])
+    t = t_d + t_f
+    while t - t_d < t_f:
+        t = math.nextafter(t, math.inf)
+    return t
+
+
 @njit(cache=True)
 def canopy_diameter(area: float) -> float:
     """The diameter √(4S/π) of a canopy of area S, m: the reference diameter dp of the full

@@ -270,7 +270,9 @@ class Driver:
         self.stats: dict = {"solver_steps": 0}
         self._solver = solver_class()
         self._single = solver_class()
-        self.kept = Checkpoints(self.plan.fine_until, simulation.output_step, self.plan.step_at)
+        self.kept = Checkpoints(
+            self.plan.fine_until, simulation.output_step, self.plan.step_at, model.p
+        )
 
     # ------------------------------------------------------------------ bookkeeping
     def _tol(self, h: float) -> float:

@@ -223,7 +223,7 @@ def descend(name, model, start, p, simulation, step: float, max_drift: float) ->
     t0, h0 = run.t0, run.h
     plan = StepPlan(t0, simulation, Resolution(coarse=step), p, False, split_breakpoints=True)
     tol = 1e-9 * h0
-    kept = Checkpoints(run.window, simulation.output_step, plan.step_at)
+    kept = Checkpoints(run.window, simulation.output_step, plan.step_at, p)
     run.segment(t0)
     model.install()
     try:

@@ -138,6 +138,7 @@ from ...physics import params as P
 from ...physics.apparent_mass import current_apparent_mass, inertial_matrix, kirchhoff_from
 from ...physics.energy import power
 from ...physics.geometry import minimal_from_maximal
+from ...physics.inflation import filled_from
 from ...physics.loads import parachute_loads, projectile_loads
 from ...physics.riser import (
     axial_frequency,
@@ -420,6 +421,11 @@ class PymunkBackend(Backend):
         events, reached, work, k, t, sample = {}, False, 0.0, 0, t0, 0
         engine = _Engine(space, par, pro, loads, riser, p, settings.apparent_mass_passes)
         kept = Checkpoints(window_end, sim.output_step, plan.step_at)
+        # the tension's spans (rigid riser): the filling's ends where the physics takes the
+        # canopy as full, a float after t_d + t_f when that rounds below (a row at t_d + t_f
+        # is the filling's left limit, as the physics has it)
+        fill_end = P.time_breakpoints(p)[0] if p[P.INFLATION] != 0.0 else math.nan
+        breaks = tuple(filled_from(p) if b == fill_end else b for b in plan.breakpoints)
         kept.add(t0, (t0, prev, None, math.nan, 0.0, power_prev), (t0, *prev, 0.0))
         for t, dt, sample, regular, at_break in plan:
             k += 1
@@ -537,7 +543,7 @@ class PymunkBackend(Backend):
             reached,
             events,
             stats,
-            plan.breakpoints,
+            breaks,
         )
         step_arrays = np.array(step_end), np.array(step_dt), np.array(tension)
 
@@ -547,7 +553,7 @@ class PymunkBackend(Backend):
             at_step = np.searchsorted(step_arrays[0], t_rows) + 1  # the step they fall in
             return self._raw(
                 rows[:, 1:13], t_rows, at_step, rows[:, 13], *step_arrays, p, reached, {}, {},
-                plan.breakpoints,
+                breaks,
             ).channels  # fmt: skip
 
         raw.rows_at = rows_at
