@@ -80,6 +80,13 @@ class _Oscillator:
     def probe(self):
         return S.Probe(self.t, self.y[0], self.y[1], self.y[0])
 
+    # the table's rows (stepping.RowEngine)
+    def resume(self, snap, t):
+        self.restore(snap)
+
+    def row(self, t):
+        return np.array([t, *self.y])
+
 
 def _first_zero(h):
     """The located first zero of x(t) of the RK4 oscillator at fixed step h."""
@@ -125,6 +132,83 @@ def test_the_stop_lands_on_its_level_by_newton_on_the_step():
     level = 0.5 * (start.y + end.y)
     iterations = S.land(engine, snap, start, end, level, "test")
     assert abs(engine.probe().y - level) <= S.STOP_TOLERANCE and 1 <= iterations <= 10
+
+
+def _kept_run(h, t_end, until, spacing, p=None):
+    """The RK4 oscillator stepped at h to t_end, its states kept as an engine's are."""
+    engine, kept = _Oscillator(), S.Checkpoints(until, spacing, lambda t: h, p)
+    states = {}
+    for k in range(round(t_end / h) + 1):
+        if k:
+            engine.advance(h)
+        states[engine.t] = engine.y.copy()
+        if kept.wants(engine.t):
+            kept.add(engine.t, engine.snapshot(), engine.row(engine.t))
+    return engine, kept, states
+
+
+def test_kept_states_give_the_engines_own_state_at_any_time():
+    """Issue 30: a row between step ends is one step of the engine's own method from the
+    last kept state (not an interpolant), a row at a step end is the run's state, and
+    beyond the window the engine is stepped on from a state kept every ``spacing``."""
+    h = 0.1
+    engine, kept, states = _kept_run(h, 2.0, until=1.0, spacing=0.5)
+    assert len(kept.times) == 11 + 2  # every step end to 1.0, then 1.5 and 2.0
+    rows = kept.rows_at(engine, 0.95, 0.05)
+    assert len(rows) == 20 and rows[-1][0] == 0.95
+    assert np.allclose(rows[1:, 0] - rows[:-1, 0], 0.05, rtol=0, atol=1e-15)
+    times = sorted(states)
+    for row in rows:
+        t = row[0]
+        before = max(x for x in times if x <= t)
+        check = _Oscillator()
+        check.t, check.y = before, states[before].copy()
+        if t - before > S.ROW_SNAP * h:
+            check.advance(t - before)
+        assert np.array_equal(row[1:], check.y), t  # the engine's own step, exactly
+    omega, zeta = 3.0, 0.1
+    wd = omega * math.sqrt(1 - zeta**2)
+
+    def exact(t):
+        return math.exp(-zeta * omega * t) * (
+            math.cos(wd * t) + zeta * omega / wd * math.sin(wd * t)
+        )
+
+    assert max(abs(r[1] - exact(r[0])) for r in rows) < 1e-4  # RK4's error at h = 0.1
+    late = kept.row_at(engine, 1.73)  # from the state kept at 1.5, in 3 equal steps
+    t_kept = kept.times[-2]  # 1.5, to the clock's rounding
+    assert t_kept == pytest.approx(1.5, abs=1e-12)
+    check = _Oscillator()
+    check.t, check.y = t_kept, states[t_kept].copy()
+    for _ in range(3):
+        check.advance((1.73 - t_kept) / 3)
+    assert late[1:] == pytest.approx(check.y, rel=1e-14)
+    run_error = max(abs(states[t][0] - exact(t)) for t in times if 1.6 < t < 1.9)
+    assert abs(late[1] - exact(1.73)) < 1.5 * run_error  # as accurate as the run itself
+    assert kept.row_at(engine, t_kept)[1:].tolist() == states[t_kept].tolist()
+
+
+def test_a_segments_start_holds_from_where_the_physics_takes_it():
+    """Two states kept at the end of the filling (the run's end, the next segment's start):
+    a row at t_d + t_f is the filling's (where the physics still fills, τ < t_f in floating
+    point) and one at the first filled time the next segment's."""
+    from crosscheck.physics.inflation import area_fraction, filled_from
+
+    _, p = prepare(load_scenario(OPENING))
+    t_d, t_f = p[P.DEPLOY_TIME], p[P.FILL_TIME]
+    b, filled = t_d + t_f, filled_from(p)
+    assert filled >= b and filled - t_d >= t_f and np.nextafter(filled, -np.inf) - t_d < t_f
+    auto = p.copy()
+    auto[P.INFLATION_PHASE] = P.AUTO
+    assert area_fraction(filled, auto)[1] == 0.0 and area_fraction(b, auto)[1] > 0.0  # here
+    kept = S.Checkpoints(math.inf, 1.0, lambda t: 1e-3, p)
+    engine = _Oscillator()
+    left, right = (b, np.array([1.0, 0.0])), (b, np.array([1.0, -5.0]))
+    kept.add(b - 1e-3, (b - 1e-3, np.array([1.0, 0.0])), engine.row(b - 1e-3))
+    for snap in (left, right):
+        kept.add(b, snap, np.array([b, *snap[1]]))
+    assert kept.row_at(engine, b)[2] == 0.0  # the left limit
+    assert kept.row_at(engine, filled)[2] == -5.0  # the right limit
 
 
 def test_a_linear_crossing_is_the_straight_lines_root():
