@@ -168,8 +168,9 @@ def test_galilean_invariance(backend):
     tol = _tol(backend, "galilean_position_m")
     s = scenario("galilean_wind")
     still, w0 = galilean_counterpart(s)
-    windy = run_case(backend, "galilean_wind")
-    calm = get_backend(backend).run(still)
+    # the output grid: the rows both tables have (their event rows differ)
+    windy = run_case(backend, "galilean_wind").on_grid()
+    calm = get_backend(backend).run(still).on_grid()
     n = min(len(windy), len(calm)) - 1
     t = windy.t[:n]
     assert np.allclose(t, calm.t[:n], rtol=0, atol=1e-9)

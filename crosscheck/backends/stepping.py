@@ -540,13 +540,13 @@ class Checkpoints:
         i = bisect_right(self.since, t) - 1
         if i < 0:
             raise BackendError(f"no kept state at or before t = {t:.9g} s")
-        t_kept = self.times[i]
-        h = self.step_at(t_kept)
+        h = self.step_at(self.times[i])
+        engine.resume(self.snaps[i], t)
+        t_kept = engine.probe().t  # the state's own time (a kept time may be its mark's)
         if t - t_kept <= ROW_SNAP * h:
             row = self.rows[i].copy()
             row[0] = t
             return row
-        engine.resume(self.snaps[i], t)
         n = steps_per_interval(t - t_kept, h)
         for k in range(1, n + 1):
             engine.advance((t - t_kept) / n if k < n else t - engine.probe().t)
