@@ -28,6 +28,12 @@ An engine gives the locators the small protocol :class:`FixedStepEngine`: take a
 snapshot, advance by h, read the probed quantities (:class:`Probe`).  A located event is as
 accurate as the engine's own step of length τ (no interpolation error), to the locator's
 bracket (:data:`SWITCH_RTOL`).
+
+- The table's rows between the samples (issue 30: a row at each event, the opening written
+  finely, :class:`~crosscheck.backends.base.EventRows`): :class:`Checkpoints` keeps states
+  while the engine runs and, afterwards, steps the engine on from the last one before each
+  requested time (:class:`RowEngine`: the protocol, with ``resume`` in the kept state's
+  mode and ``row``), which makes every fixed-step engine's ``RawSolution.rows_at``.
 """
 
 from __future__ import annotations

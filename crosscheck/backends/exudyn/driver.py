@@ -27,6 +27,10 @@ Events inside a step are located, not stepped over:
 - the design altitude (the crossing of the step's cubic Hermite interpolant,
   :func:`crosscheck.backends.stepping.design_crossing`).
 
+The step ends over the opening window, one an output step elsewhere, and every run's start
+are kept (:class:`~crosscheck.backends.stepping.Checkpoints`): :meth:`Driver.rows_at` steps
+on from them to the table's event rows and resolved rows after the descent.
+
 After every step: the state must be finite, the Jacobi function h must stay below what the
 deployment's energy allows (a runaway), a rigid riser's drift below its limit, and the riser
 must not close (d < 1e-3·lc, looked for inside the step too: d = |A − C| of two bodies has a

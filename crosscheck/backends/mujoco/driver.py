@@ -16,6 +16,10 @@ cubic Hermite interpolant).  After a breakpoint or a switch the
 physics is told the new segment's side (``INFLATION_PHASE``, ``RISER_MODE``), so every
 evaluation inside a step uses one smooth branch and RK4 keeps its order.
 
+The states the table's extra rows start from are kept as the loop runs (every step end over
+the opening window, one an output step elsewhere, both sides of a segment's start:
+:class:`~crosscheck.backends.stepping.Checkpoints`); ``Descent.rows_at`` steps on from them.
+
 Loud failures (one-line :class:`~crosscheck.errors.BackendError`): a state that is not finite,
 a speed above 10 km/s or an angular rate above 10⁴ rad/s (divergence), a rigid riser's drift
 beyond ``max_drift``, the elastic riser's bodies closing on each other (d < 10⁻³ lc after a

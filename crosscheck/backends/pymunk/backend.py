@@ -122,7 +122,10 @@ Outputs.  ``work``: :func:`crosscheck.physics.energy.power` at every step's end,
 by the trapezoidal rule over the steps (the energy balance's W; a 100 Hz sample quadrature
 would miss the few-millisecond opening).  :attr:`RawSolution.fine`: the tension at every step
 of the opening window (the rigid riser's step averages at their midpoints, the elastic law
-at the step ends), from which the load events are located.
+at the step ends), from which the load events are located.  ``rows_at``: the state at any
+time, the space stepped on from a state kept as the run went
+(:class:`~crosscheck.backends.stepping.Checkpoints`; the rigid riser's tension there is the
+step series interpolated as above).
 """
 
 from __future__ import annotations
