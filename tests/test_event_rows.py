@@ -92,11 +92,14 @@ def test_the_csv_holds_the_snatch_load_and_the_longest_riser(opening, opening_ru
     assert np.all(np.diff(t) > 0)  # the times increase strictly (a left limit is one ulp before)
 
 
-def test_a_uniform_grid_on_request_keeps_the_event_rows(opening):
-    """``simulation.output_grid = "uniform"``: output_step everywhere, the events' rows kept."""
+@pytest.mark.parametrize("name", ["lagrange", "exudyn", "pymunk"])
+def test_a_uniform_grid_on_request_keeps_the_event_rows(opening, name):
+    """``simulation.output_grid = "uniform"``: output_step everywhere, the events' rows kept
+    (an adaptive backend's and two fixed-step engines', one of them with its tension
+    interpolated between its steps)."""
     from crosscheck.backends import REGISTRY
 
-    tr = REGISTRY["lagrange"]().run(opening.replace(**{"simulation.output_grid": "uniform"}))
+    tr = REGISTRY[name]().run(opening.replace(**{"simulation.output_grid": "uniform"}))
     output = tr.meta["output"]
     assert output["grid"] == "uniform" and "resolved_step" not in output
     t = tr.data["t"].to_numpy(float)
@@ -135,19 +138,22 @@ def test_the_comparison_takes_one_row_per_time():
     assert result.channels["x_b"].max_abs == 0.0
 
 
-def test_a_short_runs_csv_keeps_every_rows_time(tmp_path):
+@pytest.mark.parametrize("name", ["lagrange", "exudyn", "exudyn-tree", "mujoco", "pymunk"])
+def test_a_short_runs_csv_keeps_every_rows_time(tmp_path, name):
     """The resolved rows outnumber the output samples of a short descent: the CSV still
     writes only the output grid's times with its decimals, so that the end of the filling and
-    its left limit, one ulp apart, read back as two increasing times."""
+    its left limit, one ulp apart, read back as two increasing times; the left limit's row
+    holds the rigid riser's opening load (t_d + t_f is still the filling's in floating point:
+    on a fixed-step engine the run's end there, not the next segment's start)."""
     from crosscheck.backends import REGISTRY
     from crosscheck.scenario import load_scenario
 
     scenario = load_scenario(
         ROOT / "models" / "zhu_liu_2009_inflation.toml", ["simulation.stop_altitude=1300"]
     )
-    tr = REGISTRY["lagrange"]().run(scenario)
+    tr = REGISTRY[name]().run(scenario)
     assert np.median(np.diff(tr.t)) < scenario.simulation.output_step  # mostly resolved rows
-    back = pd.read_csv(tr.to_csv(tmp_path / "lagrange.csv"), float_precision="round_trip")
+    back = pd.read_csv(tr.to_csv(tmp_path / f"{name}.csv"), float_precision="round_trip")
     assert np.array_equal(back["t"].to_numpy(float), tr.t)
     assert np.all(np.diff(back["t"]) > 0)
     names = back["event"].fillna("")

@@ -674,6 +674,7 @@ class Driver:
             "runs": st.runs,
             "max_sample_time_offset": st.offset,
             "max_step_drift": st.drift,
+            "kept_states": len(self.kept.times),  # for the table's rows (Checkpoints)
         }
         events = {"design_altitude": st.design} if st.design else {}
         if self.elastic:

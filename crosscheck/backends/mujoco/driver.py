@@ -292,6 +292,7 @@ def descend(name, model, start, p, simulation, step: float, max_drift: float) ->
         "step": h0,
         "repeated_steps": run.repeats,
         "set_const_calls": model.set_const_calls,
+        "kept_states": len(kept.times),  # for the table's rows (Checkpoints)
     }
     if not run.elastic:
         stats["riser_drift_max_m"] = run.drift

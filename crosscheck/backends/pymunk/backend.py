@@ -523,6 +523,7 @@ class PymunkBackend(Backend):
             "opening_step": h_window if plan.window_intervals else None,
             "opening_window_end": window_end if plan.window_intervals else None,
             "apparent_mass_passes": most_passes,
+            "kept_states": len(kept.times),  # for the table's rows (Checkpoints)
         }
         if elastic:
             stats["axial_frequency_rad_s"] = axial_frequency(p)
