@@ -142,8 +142,9 @@ def _kept_run(h, t_end, until, spacing, p=None):
         if k:
             engine.advance(h)
         states[engine.t] = engine.y.copy()
-        if kept.wants(engine.t):
-            kept.add(engine.t, engine.snapshot(), engine.row(engine.t))
+        if kept.wants(engine.t):  # a row only where the engines keep one (the first)
+            row = engine.row(engine.t) if kept.wants_row() else None
+            kept.add(engine.t, engine.snapshot(), row)
     return engine, kept, states
 
 
@@ -165,7 +166,9 @@ def test_kept_states_give_the_engines_own_state_at_any_time():
         check.t, check.y = before, states[before].copy()
         if t - before > S.ROW_SNAP * h:
             check.advance(t - before)
-        assert np.array_equal(row[1:], check.y), t  # the engine's own step, exactly
+            assert np.array_equal(row[1:], check.y), t  # the engine's own step, exactly
+        else:  # on a step end: that step again, from the state before
+            assert row[1:] == pytest.approx(check.y, rel=1e-13, abs=1e-15), t
     omega, zeta = 3.0, 0.1
     wd = omega * math.sqrt(1 - zeta**2)
 
@@ -185,7 +188,7 @@ def test_kept_states_give_the_engines_own_state_at_any_time():
     assert late[1:] == pytest.approx(check.y, rel=1e-14)
     run_error = max(abs(states[t][0] - exact(t)) for t in times if 1.6 < t < 1.9)
     assert abs(late[1] - exact(1.73)) < 1.5 * run_error  # as accurate as the run itself
-    assert kept.row_at(engine, t_kept)[1:].tolist() == states[t_kept].tolist()
+    assert kept.row_at(engine, t_kept)[1:] == pytest.approx(states[t_kept], rel=1e-13)
 
 
 def test_a_segments_start_holds_from_where_the_physics_takes_it():
@@ -201,13 +204,18 @@ def test_a_segments_start_holds_from_where_the_physics_takes_it():
     auto = p.copy()
     auto[P.INFLATION_PHASE] = P.AUTO
     assert area_fraction(filled, auto)[1] == 0.0 and area_fraction(b, auto)[1] > 0.0  # here
-    kept = S.Checkpoints(math.inf, 1.0, lambda t: 1e-3, p)
+    h = 1e-3
+    kept = S.Checkpoints(math.inf, 1.0, lambda t: h, p)
     engine = _Oscillator()
-    left, right = (b, np.array([1.0, 0.0])), (b, np.array([1.0, -5.0]))
-    kept.add(b - 1e-3, (b - 1e-3, np.array([1.0, 0.0])), engine.row(b - 1e-3))
-    for snap in (left, right):
-        kept.add(b, snap, np.array([b, *snap[1]]))
-    assert kept.row_at(engine, b)[2] == 0.0  # the left limit
+    before = (b - h, np.array([1.0, 0.0]))
+    kept.add(b - h, before, engine.row(b - h))
+    engine.restore(before)
+    engine.advance(h)  # the run's step to the breakpoint: its end is the left limit
+    left = engine.snapshot()
+    kept.add(b, left)  # an ordinary step end: no row of its own (as the engines keep it)
+    right = (b, np.array([left[1][0], -5.0]))  # the next segment's start: its own row
+    kept.add(b, right, np.array([b, *right[1]]))
+    assert kept.row_at(engine, b)[1:] == pytest.approx(left[1], rel=1e-12)  # the left limit
     assert kept.row_at(engine, filled)[2] == -5.0  # the right limit
 
 

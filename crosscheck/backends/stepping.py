@@ -484,12 +484,15 @@ class Checkpoints:
     Kept are every step end up to ``until`` (the opening window's end, where the resolved
     rows and the loads' peaks are), the first step end at least ``spacing`` after the last
     kept one elsewhere, and every state a segment starts from (a breakpoint, a riser switch:
-    ``force``), each with its raw row.  Two states kept at the same time (a breakpoint's
-    left and right limits) are kept in that order.  A row at t is the kept state's row when
-    t is (within :data:`ROW_SNAP` steps of) the last kept time at or before t, else the
-    engine resumed there, in its mode, advanced by the fewest equal steps not longer than
-    ``step_at`` there: a state of the engine's own scheme, as accurate as its steps (one
-    step, usually shorter than the run's, inside the opening window).
+    ``force``).  Two states kept at the same time (a breakpoint's left and right limits) are
+    kept in that order.  A row at t is the engine resumed at the last kept state at or before
+    t, in its mode, and advanced by the fewest equal steps not longer than ``step_at`` there:
+    a state of the engine's own scheme, as accurate as its steps (one step, usually shorter
+    than the run's, inside the opening window).  At a kept time (within :data:`ROW_SNAP`
+    steps) it is the state's own row, which the first state and a segment's start keep
+    (:meth:`wants_row`: the right limit, which no step reaches); for any other kept state the
+    step that ended there is taken again from the state before, so that the run keeps no
+    row per step (a row can cost a solve: the constraint's force, the accelerations).
 
     The second state kept at an instant (a segment's start, the right limit) holds from the
     first time the physics itself takes as the new segment's: at the end of the filling that
@@ -519,8 +522,15 @@ class Checkpoints:
             return True
         return t >= self.times[-1] + self.spacing * (1.0 - 1e-9)
 
-    def add(self, t: float, snap: object, row: np.ndarray) -> None:
-        """Keep the state ``snap`` at t with its raw row (t not before the last one kept)."""
+    def wants_row(self, force: bool = False) -> bool:
+        """Whether a state kept now needs its row (the first one, a segment's start)."""
+        return force or not self.times
+
+    def add(self, t: float, snap: object, row: np.ndarray | None = None) -> None:
+        """Keep the state ``snap`` at t (not before the last one kept), with its raw row
+        where :meth:`wants_row`."""
+        if row is None and not self.times:
+            raise BackendError("the first state kept for the table's rows needs its row")
         if self.times and t < self.times[-1]:
             raise BackendError(f"a state kept at t = {t:.9g} s before the last one")
         since = t
@@ -529,7 +539,7 @@ class Checkpoints:
         self.times.append(t)
         self.since.append(since)
         self.snaps.append(snap)
-        self.rows.append(np.asarray(row, dtype=float))
+        self.rows.append(None if row is None else np.asarray(row, dtype=float))
 
     def rows_at(self, engine: RowEngine, t_end: float, step: float) -> np.ndarray:
         """The raw rows at t_d + k·step before ``t_end`` and at ``t_end`` (the contract of
@@ -550,9 +560,14 @@ class Checkpoints:
         engine.resume(self.snaps[i], t)
         t_kept = engine.probe().t  # the state's own time (a kept time may be its mark's)
         if t - t_kept <= ROW_SNAP * h:
-            row = self.rows[i].copy()
-            row[0] = t
-            return row
+            if self.rows[i] is not None:
+                row = self.rows[i].copy()
+                row[0] = t
+                return row
+            i -= 1  # the step that ended here, again from the state before
+            h = self.step_at(self.times[i])
+            engine.resume(self.snaps[i], t)
+            t_kept = engine.probe().t
         n = steps_per_interval(t - t_kept, h)
         for k in range(1, n + 1):
             engine.advance((t - t_kept) / n if k < n else t - engine.probe().t)

@@ -310,7 +310,8 @@ class Driver:
                 break
         if self.kept.times and t < self.kept.times[-1]:
             t = self.kept.times[-1]
-        self.kept.add(t, (step, self.taut), self.raw_row(t, step))
+        row = self.raw_row(t, step) if self.kept.wants_row(force) else None
+        self.kept.add(t, (step, self.taut), row)
 
     def _emit_interpolated(self, a: _Step, b: _Step, t_until: float) -> None:
         """Samples and fine-series times strictly inside (a.t, t_until), interpolated."""

@@ -112,7 +112,8 @@ class _Run:
         """Keep the current state for the table's rows (with the riser's side)."""
         t = self.model.d.time
         if kept.wants(t, force):
-            kept.add(t, (self.model.snapshot(), self.taut), self.row(t))
+            row = self.row(t) if kept.wants_row(force) else None
+            kept.add(t, (self.model.snapshot(), self.taut), row)
 
     def resume(self, snap, t: float) -> None:
         """Back to a kept state, in its segment's mode (:class:`~..stepping.Checkpoints`)."""

@@ -509,7 +509,7 @@ class PymunkBackend(Backend):
                 row_work.append(work)
             if kept.wants(t, at_break):
                 snap = (t, s, loads.v_before, loads.dt_before, work, power_k)
-                kept.add(t, snap, (t, *s, work))
+                kept.add(t, snap, (t, *s, work) if kept.wants_row(at_break) else None)
             prev = s
         if not reached and sample <= 0 and k > 0:  # max_time off the output grid
             rows.append(s)
