@@ -554,7 +554,8 @@ class PymunkBackend(Backend):
         def rows_at(t_end: float, step: float) -> dict[str, np.ndarray]:
             rows = kept.rows_at(engine, t_end, step)
             t_rows = rows[:, 0]
-            at_step = np.searchsorted(step_arrays[0], t_rows) + 1  # the step they fall in
+            # the step each row falls in (1-based, as a sample's: the one that ends there)
+            at_step = np.minimum(np.searchsorted(step_arrays[0], t_rows) + 1, len(step_arrays[0]))
             return self._raw(
                 rows[:, 1:13], t_rows, at_step, rows[:, 13], *step_arrays, p, reached, {}, {},
                 breaks,
