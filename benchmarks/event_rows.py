@@ -6,8 +6,10 @@ fixed-step engines keep states while they run (``stepping.Checkpoints``) and ste
 them afterwards.  For each backend on the opening scenario this prints, best of ``--repeat``:
 
 - ``descent``: the run's ``wall_time`` (the descent alone, with the states kept);
-- ``keeping``: for a fixed-step engine, the share of that the keeping costs (the descent
-  timed again through ``_solve`` with only the deployment state kept);
+- ``keeping``: for a fixed-step engine, the share of that the keeping costs (the time spent
+  in the keeping calls during the run: ``Checkpoints.wants``/``add`` and the engines' own
+  keep helpers, outermost calls only; timing two whole descents against each other drowns
+  a few per cent in the machine's load);
 - ``rows``: ``output.rows_time`` (the extra rows, outside ``wall_time``), as a ratio to the
   descent;
 - the CSV's largest tension against the reported snatch load, and the table's length.
@@ -25,28 +27,52 @@ import numpy as np
 
 from crosscheck.backends import REGISTRY, get_backend
 from crosscheck.backends import stepping as S
-from crosscheck.physics.deployment import prepare
 from crosscheck.scenario import load_scenario
 
 OPENING = Path(__file__).resolve().parents[1] / "models" / "zhu_liu_2009_opening.toml"
 FIXED_STEP = ("exudyn", "exudyn-tree", "mujoco", "pymunk")
 
 
-def descent_time(backend, scenario, keep: bool) -> float:
-    """The descent alone (``_solve``, as ``Backend.run`` times it), with or without the
-    states kept for the table's rows."""
-    settings = backend.settings_for(scenario)
-    start, p = prepare(scenario)
-    backend.prepare(scenario, start, p, settings)
-    wants = S.Checkpoints.wants
-    if not keep:
-        S.Checkpoints.wants = lambda self, t, force=False: not self.times
-    try:
-        t0 = time.perf_counter()
-        backend._solve(scenario, start, p, settings)
-        return time.perf_counter() - t0
-    finally:
-        S.Checkpoints.wants = wants
+class KeepTimer:
+    """Time spent in the keeping calls while installed (outermost calls only)."""
+
+    def __init__(self):
+        from crosscheck.backends.exudyn import driver as exudyn_driver
+        from crosscheck.backends.mujoco import driver as mujoco_driver
+
+        self.targets = [
+            (S.Checkpoints, "wants"),
+            (S.Checkpoints, "add"),
+            (exudyn_driver.Driver, "_keep"),
+            (mujoco_driver._Run, "keep"),
+        ]
+        self.total, self.depth, self.saved = 0.0, 0, []
+
+    def _wrap(self, fn):
+        def timed(*args, **kwargs):
+            self.depth += 1
+            t0 = time.perf_counter()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                self.depth -= 1
+                if self.depth == 0:
+                    self.total += time.perf_counter() - t0
+
+        return timed
+
+    def __enter__(self):
+        self.total = 0.0
+        for cls, name in self.targets:
+            fn = getattr(cls, name)
+            self.saved.append((cls, name, fn))
+            setattr(cls, name, self._wrap(fn))
+        return self
+
+    def __exit__(self, *exc):
+        for cls, name, fn in self.saved:
+            setattr(cls, name, fn)
+        self.saved.clear()
 
 
 def main() -> None:
@@ -67,20 +93,17 @@ def main() -> None:
         if not scenario.riser.elastic and name == "point-mass":
             continue
         try:
-            runs = [backend.run(scenario) for _ in range(args.repeat)]
+            runs, shares = [], []
+            for _ in range(args.repeat):
+                with KeepTimer() as timer:
+                    runs.append(backend.run(scenario))
+                shares.append(timer.total / runs[-1].meta["wall_time"])
         except Exception as exc:  # noqa: BLE001 - a benchmark reports and goes on
             print(f"{name:<12} {exc}")
             continue
         wall = min(r.meta["wall_time"] for r in runs)
         rows = min(r.meta["output"].get("rows_time", 0.0) for r in runs)
-        keeping = ""
-        if name in FIXED_STEP:
-            pairs = [  # interleaved, so that a change of the machine's load hits both
-                (descent_time(backend, scenario, True), descent_time(backend, scenario, False))
-                for _ in range(args.repeat)
-            ]
-            with_keep, without = (min(x) for x in zip(*pairs, strict=True))
-            keeping = f"{(with_keep - without) / with_keep:+.1%}"
+        keeping = f"{min(shares):.1%}" if name in FIXED_STEP else ""
         tr = runs[-1]
         snatch = tr.meta["events"].get("snatch_load", {}).get("tension", np.nan)
         peak = float(np.max(tr["tension"])) if "tension" in tr.data else np.nan
