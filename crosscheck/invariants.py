@@ -18,6 +18,8 @@ from numba import njit
 from .physics import params as P
 from .physics.energy import jacobi, power
 from .physics.loads import parachute_loads, projectile_loads
+from .physics.spatial_energy import jacobi3, power3
+from .physics.spatial_loads import parachute_loads3, projectile_loads3
 from .physics.switching import auto
 
 
@@ -141,6 +143,99 @@ def cumulative(y: np.ndarray, t: np.ndarray) -> np.ndarray:
         out[1:uniform] = cumulative_trapezoid(y[:uniform], x=t[:uniform])
     if uniform < len(t):
         out[-1] = out[-2] + 0.5 * (y[-1] + y[-2]) * (t[-1] - t[-2])
+    return out
+
+
+@njit(cache=True)
+def _energy_and_power3(t, r_p, v_p, e_p, w_p, r_b, v_b, e_b, w_b, d, d_dot, tension, p):
+    n = t.shape[0]
+    h, rate = np.empty(n), np.empty(n)
+    for i in range(n):
+        h[i] = jacobi3(
+            t[i], r_p[i], v_p[i], e_p[i], w_p[i], r_b[i], v_b[i], e_b[i], w_b[i], d[i], p
+        )
+        f_p, m_p = parachute_loads3(t[i], r_p[i], v_p[i], e_p[i], p)
+        f_b, m_b = projectile_loads3(t[i], r_b[i], v_b[i], e_b[i], p)
+        rate[i] = power3(
+            t[i],
+            r_p[i],
+            v_p[i],
+            e_p[i],
+            w_p[i],
+            f_p,
+            m_p,
+            v_b[i],
+            w_b[i],
+            f_b,
+            m_b,
+            tension[i],
+            d[i],
+            d_dot[i],
+            p,
+        )
+    return h, rate
+
+
+def _vectors(columns: dict[str, np.ndarray], *names: str) -> np.ndarray:
+    """(n, 3): the columns ``names`` side by side, contiguous floats."""
+    return _array(np.column_stack([columns[c] for c in names]))
+
+
+def spatial_energy_balance(columns: dict[str, np.ndarray], p: np.ndarray) -> dict[str, np.ndarray]:
+    """:func:`energy_balance` of a spatial run (MODEL.md §11.7): the Jacobi function h of
+    :func:`~crosscheck.physics.spatial_energy.jacobi3` and W = ∫ power3 dt (or the backend's
+    own ``work``) from the MODEL.md §11.5 columns; {} without attitude unless the backend gave
+    its own ``energy`` and ``work``.  W from the samples is :func:`piecewise_work`'s."""
+    t = columns["t"]
+    energy, work = columns.get("energy"), columns.get("work")
+    if energy is None or work is None:
+        if np.all(np.isnan(columns["ex_p"])):
+            return {}
+        n = len(t)
+        d = columns.get("riser_length", np.full(n, p[P.LC]))
+        d_dot = columns.get("riser_rate", np.zeros(n))
+        h, rate = _energy_and_power3(
+            _array(t),
+            _vectors(columns, "x_p", "y_p", "z_p"),
+            _vectors(columns, "vx_p", "vy_p", "vz_p"),
+            _vectors(columns, "ex_p", "ey_p", "ez_p"),
+            _vectors(columns, "omega_x_p", "omega_y_p", "omega_z_p"),
+            _vectors(columns, "x_b", "y_b", "z_b"),
+            _vectors(columns, "vx_b", "vy_b", "vz_b"),
+            _vectors(columns, "ex_b", "ey_b", "ez_b"),
+            _vectors(columns, "omega_x_b", "omega_y_b", "omega_z_b"),
+            _array(d),
+            _array(d_dot),
+            _array(np.nan_to_num(columns["tension"])),
+            auto(p),
+        )
+        energy = h if energy is None else energy
+        work = piecewise_work(rate, t) if work is None else work
+    return {"energy": energy, "work": work, "energy_residual": energy - energy[0] - work}
+
+
+def piecewise_work(rate: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """∫ rate dt from t[0] at every row of a table whose spacing changes (the output grid, the
+    finer rows over the opening, rows at events, a left limit an ulp before a switch):
+    Simpson on each run of equally spaced rows, the trapezoid on a run of one interval, so
+    that no Simpson panel spans two spacings (or a jump between rows an ulp apart)."""
+    from scipy.integrate import cumulative_simpson
+
+    t = np.asarray(t, dtype=float)
+    rate = np.asarray(rate, dtype=float)
+    out = np.zeros(len(t))
+    if len(t) < 2:
+        return out
+    dt = np.diff(t)
+    cuts = np.flatnonzero(~np.isclose(dt[1:], dt[:-1], rtol=1e-6, atol=0.0)) + 1
+    starts = np.concatenate(([0], cuts))
+    ends = np.concatenate((cuts, [len(dt)]))  # interval runs [start, end): rows start..end
+    for a, b in zip(starts, ends, strict=True):
+        if b - a >= 2:
+            seg = cumulative_simpson(rate[a : b + 1], x=t[a : b + 1])
+        else:
+            seg = 0.5 * (rate[a + 1 : b + 1] + rate[a:b]) * dt[a:b]
+        out[a + 1 : b + 1] = out[a] + seg
     return out
 
 

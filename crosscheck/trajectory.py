@@ -22,7 +22,7 @@ from .outputs import atomic_write_text, to_jsonable
 if TYPE_CHECKING:
     import pandas as pd
 
-__all__ = ["COLUMNS", "Trajectory"]
+__all__ = ["COLUMNS", "SPATIAL_COLUMNS", "Trajectory"]
 
 COLUMNS: tuple[str, ...] = (
     "t",
@@ -47,6 +47,39 @@ COLUMNS: tuple[str, ...] = (
     "alpha_b",
     "alpha_p",
     "tension",
+)
+#: the columns of a spatial run (MODEL.md §11.5), in that order: §7's first eleven meanings,
+#: then the out-of-plane coordinates, the axes e_p, e_c (the riser's direction), e_b and the
+#: angular velocities, all in world axes
+SPATIAL_COLUMNS: tuple[str, ...] = (
+    "t",
+    "x_p",
+    "y_p",
+    "x_b",
+    "y_b",
+    "vx_b",
+    "vy_b",
+    "v_b",
+    "v_p",
+    "tension",
+    "riser_length",
+    "phi_p",
+    "phi_c",
+    "phi_b",
+    "alpha_p",
+    "alpha_b",
+    "z_p",
+    "z_b",
+    "vx_p",
+    "vy_p",
+    "vz_p",
+    "vz_b",
+    *(f"e{axis}_{body}" for body in ("p", "c", "b") for axis in "xyz"),
+    *(f"omega_{axis}_{body}" for body in ("p", "b") for axis in "xyz"),
+)
+#: a spatial run's attitude columns (the planar :data:`ATTITUDE_COLUMNS`' counterpart)
+SPATIAL_ATTITUDE_COLUMNS = tuple(
+    c for c in SPATIAL_COLUMNS if c.startswith(("phi_", "alpha_", "e", "omega_"))
 )
 ATTITUDE_COLUMNS = ("phi_p", "phi_c", "phi_b", "dphi_p", "dphi_c", "dphi_b", "alpha_b", "alpha_p")
 #: the extra columns of MODEL.md §10: the riser's length d and its rate (every backend with a
@@ -77,11 +110,30 @@ UNITS = {
     "riser_rate": "m/s",
     "wind_x": "m/s",
     "wind_y": "m/s",
+    "wind_z": "m/s",
+    **{c: "m" for c in ("z_p", "z_b")},
+    **{c: "m/s" for c in ("vx_p", "vy_p", "vz_p", "vz_b")},
+    **{f"e{a}_{b}": "1" for b in ("p", "c", "b") for a in "xyz"},
+    **{f"omega_{a}_{b}": "rad/s" for b in ("p", "b") for a in "xyz"},
 }
 
 
+def base_columns(names, meta: Mapping[str, Any] | None = None) -> tuple[str, ...]:
+    """The fixed columns of a table: :data:`SPATIAL_COLUMNS` for a spatial run (its JSON says
+    ``"model": "spatial"``, or, read without one, it has every spatial column and none of
+    §7's planar-only ones), else :data:`COLUMNS`."""
+    model = (meta or {}).get("model")
+    if model is not None:
+        return SPATIAL_COLUMNS if model == "spatial" else COLUMNS
+    names = set(names)
+    if set(SPATIAL_COLUMNS) <= names and "dx_p" not in names:
+        return SPATIAL_COLUMNS
+    return COLUMNS
+
+
 class Trajectory:
-    """Samples (columns by name, :data:`COLUMNS` first) plus metadata.
+    """Samples (columns by name, :data:`COLUMNS` first, or :data:`SPATIAL_COLUMNS` for a
+    spatial run: :func:`base_columns`) plus metadata.
 
     ``data`` is given as a DataFrame or as a mapping of column names to arrays (what a run
     builds: its samples need no pandas until a reader asks for :attr:`data`, the DataFrame,
@@ -101,10 +153,11 @@ class Trajectory:
             names = [str(c) for c in data]
         else:
             names = [str(c) for c in data.columns]
-        missing = [c for c in COLUMNS if c not in names]
+        fixed = base_columns(names, meta)
+        missing = [c for c in fixed if c not in names]
         if missing:
             raise TrajectoryError(f"trajectory lacks columns: {', '.join(missing)}")
-        order = list(COLUMNS) + [c for c in names if c not in COLUMNS]
+        order = list(fixed) + [c for c in names if c not in fixed]
         if isinstance(data, Mapping):
             columns = {c: np.asarray(data[c]) for c in order}
             if len({len(v) for v in columns.values()}) > 1:
@@ -172,8 +225,14 @@ class Trajectory:
         return MappingProxyType(self.meta.get("invariants") or {})
 
     @property
+    def model(self) -> str:
+        """ "spatial" or "planar": which fixed columns the table has (:func:`base_columns`)."""
+        return "spatial" if base_columns(self.columns, self.meta) is SPATIAL_COLUMNS else "planar"
+
+    @property
     def extras(self) -> list[str]:
-        return [c for c in self.columns if c not in COLUMNS]
+        fixed = base_columns(self.columns, self.meta)
+        return [c for c in self.columns if c not in fixed]
 
     def __len__(self) -> int:
         return len(self["t"])

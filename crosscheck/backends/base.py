@@ -57,13 +57,21 @@ from .. import deadline
 from .._version import __version__
 from ..errors import BackendError, NotApplicableError, ScenarioError
 from ..events import crossing, load_events, opening_factors
-from ..invariants import energy_balance, relative_energy_residual
+from ..invariants import energy_balance, relative_energy_residual, spatial_energy_balance
 from ..physics import params as P
 from ..physics.atmosphere import ISA_MAX_ALTITUDE, ISA_MIN_ALTITUDE
 from ..physics.deployment import DeploymentState, prepare
 from ..physics.geometry import derived_channels, flight_channels, wind_channels
+from ..physics.spatial_deployment import spatial_prepare
 from ..scenario import Scenario
-from ..trajectory import ATTITUDE_COLUMNS, COLUMNS, Trajectory
+from ..trajectory import (
+    ATTITUDE_COLUMNS,
+    COLUMNS,
+    SPATIAL_ATTITUDE_COLUMNS,
+    SPATIAL_COLUMNS,
+    Trajectory,
+)
+from .spatial_columns import deployment_record, spatial_columns
 
 
 class Capability(enum.Flag):
@@ -618,7 +626,8 @@ class Backend(ABC):
         """
         settings = self.settings_for(scenario, **settings_overrides)
         self.check_applicable(scenario)
-        start, p = prepare(scenario)
+        spatial = scenario.simulation.spatial  # MODEL.md §11: the same steps, other columns
+        start, p = spatial_prepare(scenario) if spatial else prepare(scenario)
         with deadline.limit(timeout):
             t0 = time.perf_counter()
             self.prepare(scenario, start, p, settings)
@@ -646,7 +655,10 @@ class Backend(ABC):
             self._check_finite(columns)
         rows_time = time.perf_counter() - t_rows  # the solver's runs for the extra rows
         warnings = list(raw.warnings)
-        columns.update(energy_balance(columns, p, scenario))
+        if spatial:
+            columns.update(spatial_energy_balance(columns, p))
+        else:
+            columns.update(energy_balance(columns, p, scenario))
         self._check_limits(columns, settings, scenario)
         output = rows.finish(events, columns, Capability.RISER_TENSION in self.capabilities)
         output["rows_time"] = rows_time  # s, beside wall_time (which is the descent's alone)
@@ -656,10 +668,12 @@ class Backend(ABC):
             invariants["slack_samples"] = int(
                 np.sum(columns["tension"] < -SLACK_TOLERANCE * scenario_weight(scenario))
             )
-        data = {c: columns[c] for c in COLUMNS}  # the columns, no DataFrame (Trajectory)
-        data.update((c, v) for c, v in columns.items() if c not in COLUMNS)
+        fixed = SPATIAL_COLUMNS if spatial else COLUMNS
+        data = {c: columns[c] for c in fixed}  # the columns, no DataFrame (Trajectory)
+        data.update((c, v) for c, v in columns.items() if c not in fixed)
         meta = {
             "backend": self.name,
+            **({"model": "spatial"} if spatial else {}),  # a planar run's JSON is unchanged
             "description": self.description,
             "status": "ok",
             "engine": self.engine_version(),
@@ -691,6 +705,14 @@ class Backend(ABC):
     def _columns(
         self, raw: RawSolution, p: np.ndarray, scenario: Scenario
     ) -> dict[str, np.ndarray]:
+        if scenario.simulation.spatial:
+            return spatial_columns(
+                raw.channels,
+                p,
+                scenario,
+                Capability.RISER_TENSION in self.capabilities,
+                Capability.CONSTRAINT_DRIFT in self.capabilities,
+            )
         ch = dict(raw.channels)
         t = np.asarray(ch.pop("t"), dtype=float)
         out: dict[str, np.ndarray] = {"t": t}
@@ -731,9 +753,12 @@ class Backend(ABC):
         return out
 
     def _check_finite(self, columns: dict[str, np.ndarray]) -> None:
+        spatial = "z_b" in columns  # MODEL.md §11.5's columns
         required = ["t", "x_b", "y_b", "vx_b", "vy_b", "v_b"]
+        if spatial:
+            required += ["z_b", "vz_b"]
         if Capability.ATTITUDE in self.capabilities:
-            required += list(ATTITUDE_COLUMNS)
+            required += list(SPATIAL_ATTITUDE_COLUMNS if spatial else ATTITUDE_COLUMNS)
         if Capability.RISER_TENSION in self.capabilities:
             required.append("tension")
         for c in required:
@@ -780,19 +805,24 @@ class Backend(ABC):
         p: np.ndarray,
     ) -> dict[str, Any]:
         t, y, v = columns["t"], columns["y_b"], columns["v_b"]
-        events: dict[str, Any] = {
-            "deployment": {
+        if scenario.simulation.spatial:
+            deployment = deployment_record(start)
+        else:
+            deployment = {
                 "t": start.time,
                 "x_b": start.x_b,
                 "y_b": start.y_b,
                 "v_b": math.hypot(start.vx, start.vy),
                 "airspeed": start.airspeed,
                 "flight_path_angle_deg": math.degrees(start.flight_path_angle),
-            },
+            }
+        events: dict[str, Any] = {
+            "deployment": deployment,
             "stop": {
                 "t": float(t[-1]),
                 "x_b": float(columns["x_b"][-1]),
                 "y_b": float(y[-1]),
+                **({"z_b": float(columns["z_b"][-1])} if "z_b" in columns else {}),
                 "v_b": float(v[-1]),
                 "reached_stop_altitude": bool(raw.reached_stop),
             },

@@ -6,7 +6,8 @@ the air (:func:`~crosscheck.physics.loads.point_mass_acceleration`,
 :func:`~crosscheck.physics.loads.drag_area`).  No attitude, no tension, no apparent mass,
 and no riser: an elastic-riser scenario is not applicable.  For the output, B's CM is placed
 ahead of the combined CM along its velocity relative to the air, at the distance the
-straight chain puts it (mp/(mp+mb)·(lp + lc + lb)), and P's CM behind it.
+straight chain puts it (mp/(mp+mb)·(lp + lc + lb)), and P's CM behind it.  A spatial scenario
+runs the same model in three dimensions (:mod:`.point_mass_spatial`).
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from ..physics.switching import configurator
 from ..physics.wind import relative_velocity
 from ..tolerances import ENERGY_RESIDUAL_LIMIT
 from .base import Backend, BackendSettings, Capability, rows_from_runs, solution_to_raw
+from .point_mass_spatial import precompile3, solve3
 
 EVENT_KINDS = (TERMINAL, RECORD)  # stop, design altitude (B's CM)
 
@@ -84,7 +86,7 @@ class PointMassSettings(BackendSettings):
 class PointMassBackend(Backend):
     name = "point-mass"
     description = "the paper's simplified Newton model: one point mass, summed drag"
-    capabilities = Capability.INFLATION | Capability.WIND
+    capabilities = Capability.INFLATION | Capability.WIND | Capability.SPATIAL
     integrator = "DOP853 (compiled)"
     Settings = PointMassSettings
 
@@ -100,9 +102,14 @@ class PointMassBackend(Backend):
         return np.array([xc, yc, start.vx, start.vy, 0.0])
 
     def prepare(self, scenario, start, p, settings):
+        if scenario.simulation.spatial:
+            precompile3(start, p)
+            return
         precompile(KERNEL, self._initial(start, p), start.time, p, EVENT_KINDS)
 
     def _solve(self, scenario, start, p, settings):
+        if scenario.simulation.spatial:
+            return solve3(self.name, scenario, start, p, settings)
         mp, mb = p[P.MP], p[P.MB]
         m = mp + mb
         y0 = self._initial(start, p)

@@ -61,6 +61,12 @@ class SpatialDeploymentState:
     airspeed: float
 
     @property
+    def y_b(self) -> float:
+        """B's CM altitude at deployment, m (as the planar state's ``y_b``: the density of the
+        opening-load factor is taken there)."""
+        return float(self.r_b[1])
+
+    @property
     def axis(self) -> np.ndarray:
         """û_d: the common direction of every axis at deployment."""
         return (self.r_b - self.r_p) / np.linalg.norm(self.r_b - self.r_p)
