@@ -335,7 +335,8 @@ def _print_run(trajectory, scenario, csv: Path, record: Path) -> None:
         print(f"  {label} {pk['tension']:.1f} N at t = {pk['t']:.3f} s")
     for line in load_event_lines(trajectory):
         print(f"  {line}")
-    print(f"  stop at x_b = {ev['stop']['x_b']:.2f} m, v_b = {ev['stop']['v_b']:.3f} m/s")
+    cross = f", z_b = {ev['stop']['z_b']:.2f} m" if "z_b" in ev["stop"] else ""  # spatial
+    print(f"  stop at x_b = {ev['stop']['x_b']:.2f} m{cross}, v_b = {ev['stop']['v_b']:.3f} m/s")
     for w in meta["warnings"]:
         print(f"  warning: {w}")
 

@@ -9,7 +9,9 @@ linearly onto the reference's sample times inside the overlap):
 - ``theil``: Theil's inequality coefficient √mean (a − r)² / (√mean a² + √mean r²), 0 for
   identical curves and 1 for the worst possible agreement.
 
-``position`` is a derived channel: the distance |r_b − r_b,ref| of B's CM.
+``position`` is a derived channel: the distance |r_b − r_b,ref| of B's CM (in three
+dimensions when both tables have ``z_b``: two spatial runs, MODEL.md §11.5; a spatial and a
+planar run are compared in the plane's x_b, y_b, on the columns they share).
 """
 
 from __future__ import annotations
@@ -189,15 +191,29 @@ def compare_frames(
             dx = np.interp(grid, t_oth, parts[0][0]) - parts[0][1][on_ref]
             dy = np.interp(grid, t_oth, parts[1][0]) - parts[1][1][on_ref]
             dist = np.hypot(dx, dy)
+            za, zr = _series(other, "z_b"), _series(reference, "z_b")
+            dz = zs = None
+            if za is not None and zr is not None:  # two spatial runs: |Δr_b| in 3-D
+                zs = zr[on_ref]
+                dz = np.interp(grid, t_oth, za) - zs
+                dist = np.sqrt(dx * dx + dy * dy + dz * dz)
             if np.isfinite(dist).sum() >= MIN_OVERLAP_POINTS:
                 xr, yr = parts[0][1][on_ref], parts[1][1][on_ref]
                 span = float(np.hypot(np.ptp(xr), np.ptp(yr)))
+                if zs is not None:
+                    span = float(np.sqrt(np.ptp(xr) ** 2 + np.ptp(yr) ** 2 + np.ptp(zs) ** 2))
                 m = channel_metrics(channel, grid, dist, np.zeros_like(dist), scale=span)
                 # Theil's U of the two paths as 2-D curves
-                denom = float(
-                    np.sqrt(np.mean(xr**2 + yr**2))
-                    + np.sqrt(np.mean((xr + dx) ** 2 + (yr + dy) ** 2))
-                )
+                if zs is None:
+                    denom = float(
+                        np.sqrt(np.mean(xr**2 + yr**2))
+                        + np.sqrt(np.mean((xr + dx) ** 2 + (yr + dy) ** 2))
+                    )
+                else:
+                    denom = float(
+                        np.sqrt(np.mean(xr**2 + yr**2 + zs**2))
+                        + np.sqrt(np.mean((xr + dx) ** 2 + (yr + dy) ** 2 + (zs + dz) ** 2))
+                    )
                 out[channel] = ChannelMetrics(
                     channel,
                     m.max_abs,

@@ -272,18 +272,20 @@ def test_an_angular_velocity_has_three_components(tmp_path, capsys):
 
 
 # ----------------------------------------------------------------------------- capability
-def test_no_backend_has_the_spatial_capability_and_each_refuses_in_one_line(tmp_path):
-    """Every backend refuses a spatial scenario before anything runs, through the capability
-    path (NotApplicableError: the report shows it as not applicable), naming itself and the
-    SPATIAL capability."""
+def test_every_backend_without_the_spatial_capability_refuses_in_one_line(tmp_path):
+    """Every backend without SPATIAL (lagrange and pymunk by design, MODEL.md §11.6) refuses a
+    spatial scenario before anything runs, through the capability path (NotApplicableError:
+    the report shows it as not applicable), naming itself and the SPATIAL capability."""
     from crosscheck.backends import REGISTRY, Capability
     from crosscheck.errors import NotApplicableError
 
     s = load_scenario(_write(tmp_path, _spatial_text()))
-    for name, cls in REGISTRY.items():
-        assert Capability.SPATIAL not in cls.capabilities
+    planar_only = [n for n, cls in REGISTRY.items() if Capability.SPATIAL not in cls.capabilities]
+    assert {"lagrange", "pymunk"} <= set(planar_only)
+    assert "point-mass" not in planar_only  # MODEL.md §11.6: the point mass in 3-D
+    for name in planar_only:
         with pytest.raises(NotApplicableError) as info:
-            cls().run(s)
+            REGISTRY[name]().run(s)
         message = str(info.value)
         assert message.startswith(f"{name}: ") and "SPATIAL capability" in message, message
         assert "\n" not in message
@@ -294,23 +296,49 @@ def test_no_backend_has_the_spatial_capability_and_each_refuses_in_one_line(tmp_
     assert Capability.SPATIAL not in required_capabilities(load_scenario(PAPER))
 
 
+@pytest.mark.parametrize("backend", ["lagrange", "pymunk"])
+def test_a_planar_backend_refuses_a_spatial_run_in_one_line_from_the_cli(backend, tmp_path, capsys):
+    path = _write(tmp_path, _spatial_text())
+    # exit 1, as any backend that cannot run a scenario (2 is a bad scenario or usage)
+    assert main(["run", str(path), "--backend", backend, "--out", str(tmp_path / "o")]) == 1
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err, err
+    assert err.startswith(f"error: {backend}: ") and "SPATIAL" in err, err
+
+
 def test_the_report_shows_a_spatial_scenario_as_not_applicable(tmp_path):
     from crosscheck.report.runner import NOT_APPLICABLE, _run_backend
 
     path = _write(tmp_path, _spatial_text())
-    result = _run_backend(str(path), [], "newton", False)
+    result = _run_backend(str(path), [], "lagrange", False)
     assert result.status == NOT_APPLICABLE and "SPATIAL" in result.error
 
 
 def test_regress_skips_a_scenario_no_backend_can_run(tmp_path, capsys):
-    """``regress models/zhu_liu_2009_*.toml`` takes in the crosswind case, which no backend can
-    run yet and which has no references: it is said and skipped, not a usage error; a planar
-    scenario without references still is one."""
+    """A spatial scenario no backend can run (here an elastic riser, which point-mass lacks,
+    before newton and symbolic have SPATIAL) with no references is said and skipped, not a
+    usage error; a planar scenario without references still is one.  The crosswind case is
+    checked against its point-mass reference, and the planar backends, which cannot run it,
+    are not listed as lacking a reference."""
+    from crosscheck.backends import REGISTRY, Capability
+    from crosscheck.backends.base import required_capabilities
+
     reference = str(MODELS.parent / "reports" / "reference")
+    edits = (*SPATIAL_EDITS, ("length = 1.0", 'model = "elastic"\nstiffness = 5e4\ndamping = 20.0'))
+    text = _spatial_text(edits=edits).replace('name = "zhu_liu_2009"', 'name = "x0"')
+    elastic = _write(tmp_path, text, "elastic.toml")
+    need = required_capabilities(load_scenario(elastic))
+    if not any(need in cls.capabilities for cls in REGISTRY.values()):
+        assert main(["regress", str(elastic), "--reference", reference]) == 0
+        out = capsys.readouterr().out
+        assert "x0: skipped, no backend can run it" in out
+        assert "regress: 0 passed, 0 failed" in out
     assert main(["regress", str(CROSSWIND), "--reference", reference]) == 0
     out = capsys.readouterr().out
-    assert "zhu_liu_2009_crosswind: skipped, no backend can run it" in out
-    assert "regress: 0 passed, 0 failed" in out
+    assert "zhu_liu_2009_crosswind / point-mass: pass" in out
+    planar_only = [n for n, c in REGISTRY.items() if Capability.SPATIAL not in c.capabilities]
+    for name in planar_only:
+        assert f"no reference: {name} " not in out, out
     planar = _write(tmp_path, PAPER.read_text().replace('name = "zhu_liu_2009"', 'name = "x1"'))
     assert main(["regress", str(planar), "--reference", reference]) == 2
     assert "no references for scenario 'x1'" in capsys.readouterr().err

@@ -205,6 +205,8 @@ def _numeric(frame: pd.DataFrame, tolerances: Mapping[str, object], side: str) -
         needed += ["x_b", "y_b"] if c == "position" else [c]
     needed = list(dict.fromkeys(needed))
     absent = [c for c in needed if c not in frame.columns]
+    if "position" in tolerances and "z_b" in frame.columns and "z_b" not in needed:
+        needed.append("z_b")  # a spatial table: |Δr_b| in 3-D against another spatial one
     if absent:
         raise ComparisonError(f"{side}: missing columns: {', '.join(absent)}")
     try:

@@ -184,7 +184,7 @@ def _skipped(jobs) -> list[str]:
     for job in jobs:
         stored = {backend.name for backend, _ in job.backends}
         for b in REGISTRY:
-            if b not in stored:
+            if b not in stored and b not in job.not_applicable:
                 missing.setdefault(b, []).append(job.name)
     lines = []
     for b, names in missing.items():

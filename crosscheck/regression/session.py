@@ -29,6 +29,8 @@ class Job:
     backends: list[tuple[Any, Reference | str | None]] = field(default_factory=list)
     #: why the scenario is not checked at all (no backend can represent it yet), else None
     skipped: str | None = None
+    #: the registered backends that cannot represent it (a planar one on a spatial scenario)
+    not_applicable: frozenset[str] = frozenset()
 
 
 @dataclass(frozen=True)
@@ -79,11 +81,12 @@ def plan(
     from ..scenario import load_scenario
     from .references import Reference, ReferenceStoreError, read_reference, stored_backends
 
-    name = load_scenario(path, list(overrides)).meta.name
+    loaded = load_scenario(path, list(overrides))
+    name = loaded.meta.name
     if update:
         _checked_step(path, table.output_step, overrides, f"{table.source}: settings")
     names = list(names) or stored_backends(root, name)
-    if not names and not update and not _runnable(load_scenario(path, list(overrides))):
+    if not names and not update and not _runnable(loaded):
         # a scenario no backend can represent yet (a spatial one before its backends) has no
         # references to hold: said, not an error
         return Job(path, name, skipped="no backend can run it (each lacks a capability it needs)")
@@ -122,7 +125,28 @@ def plan(
             old = read_reference(root, name, b)  # a bad reference stops here, before any run
             _checked_step(path, old.output_step, overrides, str(old.path.with_suffix(".json")))
         backends.append((backend, old))
-    return Job(path, name, backends)
+    return Job(path, name, backends, not_applicable=_not_applicable(loaded))
+
+
+def _not_applicable(scenario: Scenario) -> frozenset[str]:
+    """The registered backends that lack a capability ``scenario`` needs."""
+    from ..backends import REGISTRY
+    from ..backends.base import required_capabilities
+
+    need = required_capabilities(scenario)
+    return frozenset(name for name, cls in REGISTRY.items() if need not in cls.capabilities)
+
+
+def other_model(run) -> set[str]:
+    """The fixed columns only the other model has (a planar run has no ``z_b``, a spatial
+    one no ``theta_b``, MODEL.md §11.5): a tolerance declared for one of them is not stored
+    for a run of this model."""
+    from ..trajectory import COLUMNS, SPATIAL_COLUMNS
+
+    own, other = (
+        (SPATIAL_COLUMNS, COLUMNS) if run.model == "spatial" else (COLUMNS, SPATIAL_COLUMNS)
+    )
+    return set(other) - set(own)
 
 
 def _runnable(scenario: Scenario) -> bool:
@@ -222,6 +246,7 @@ def update_all(
                     c for d in declared for c in (("x_b", "y_b") if d == "position" else (d,))
                 )
             )
+            channels = [c for c in channels if c in run.columns or c not in other_model(run)]
             with writing(f"the reference of {job.name} / {backend.name} in {root}"):
                 new = write_reference(root, scenario, run, channels, overrides)
             yield Outcome(

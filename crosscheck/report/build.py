@@ -26,6 +26,7 @@ from ..compare import METRICS, Comparison
 from ..outputs import atomic_write_text, to_jsonable, writing
 from ..physics import params as P
 from ..physics.deployment import deployment_state
+from ..physics.spatial_deployment import spatial_deployment_state
 from ..scenario import load_scenario
 from ..summary import INSTANT_INFLATION, peak_tension_kind
 from ..trajectory import UNITS
@@ -50,6 +51,9 @@ class ReportOptions:
     backends: tuple[str, ...]
     overrides: tuple[str, ...] = ()
     reference: str = "lagrange"
+    #: False when ``reference`` is the default, which gives way to a backend that can run
+    #: the scenario where it cannot (:func:`default_reference`: a spatial scenario)
+    reference_chosen: bool = True
     curves: tuple[str, ...] = ()
     convergence: bool = False
     out: str | None = None
@@ -62,6 +66,33 @@ class ReportOptions:
     softness: SoftnessStudy | None = None
     #: the other scenarios of the same command, built beside this one under an index
     companions: tuple = ()
+
+
+def default_reference(scenario, names) -> str | None:
+    """The backend a report compares with when none was chosen and the default cannot run
+    ``scenario``: the first of ``names`` (then of the registry) that can, preferring one with
+    attitude and the exact apparent mass; None when none can."""
+    from ..backends import REGISTRY, Capability
+    from ..backends.base import required_capabilities
+
+    need = required_capabilities(scenario)
+    able = [n for n in dict.fromkeys([*names, *REGISTRY]) if need in REGISTRY[n].capabilities]
+    full = Capability.ATTITUDE | Capability.APPARENT_MASS_EXACT
+    return next((n for n in able if full in REGISTRY[n].capabilities), able[0] if able else None)
+
+
+def with_reference(options: ReportOptions, scenario) -> ReportOptions:
+    """``options`` with the default reference replaced by :func:`default_reference` where it
+    cannot run ``scenario`` (a chosen ``--reference`` is kept, and shown not applicable)."""
+    from ..backends import REGISTRY
+    from ..backends.base import required_capabilities
+
+    if options.reference_chosen:
+        return options
+    if required_capabilities(scenario) in REGISTRY[options.reference].capabilities:
+        return options
+    other = default_reference(scenario, options.backends)
+    return options if other is None else dataclasses.replace(options, reference=other)
 
 
 def default_out(scenario) -> Path:
@@ -104,7 +135,9 @@ def build_report(options: ReportOptions) -> ReportOutcome:
     """
     t0 = time.perf_counter()
     scenario = load_scenario(options.scenario, options.overrides)
-    deployment_state(scenario)  # the backends would each fail on it: one error instead
+    options = with_reference(options, scenario)
+    # the backends would each fail on a bad deployment state: one error instead
+    (spatial_deployment_state if scenario.simulation.spatial else deployment_state)(scenario)
     out = Path(options.out) if options.out else default_out(scenario)
     names = list(options.backends)
     if options.reference not in names:

@@ -50,10 +50,11 @@ def add_parser(subparsers) -> None:
         "--reference",
         "--reference-backend",
         dest="reference",
-        default="lagrange",
+        default=None,
         metavar="NAME",
         help="the backend the others are compared with (default: lagrange, the derived "
-        "eq. 12); added to --backends when not there",
+        "eq. 12; for a scenario it cannot run, a spatial one, the first backend that can); "
+        "added to --backends when not there",
     )
     p.add_argument(
         "--reference-curve",
@@ -221,6 +222,9 @@ def run(args: argparse.Namespace) -> int:
         names = [n.strip() for n in args.backends.split(",") if n.strip()]
         if not names:
             raise UsageError("--backends: no backend named")
+    chosen = args.reference is not None
+    if not chosen:
+        args.reference = "lagrange"
     for option, name in [*(("--backends", n) for n in names), ("--reference", args.reference)]:
         if name not in REGISTRY:
             raise UsageError(f"{option}: unknown backend {name!r} (known: {', '.join(REGISTRY)})")
@@ -253,6 +257,7 @@ def run(args: argparse.Namespace) -> int:
         backends=tuple(dict.fromkeys(names)),
         overrides=tuple(args.overrides),
         reference=args.reference,
+        reference_chosen=chosen,
         curves=tuple(args.curves),
         convergence=args.convergence,
         out=args.out,

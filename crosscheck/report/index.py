@@ -95,15 +95,16 @@ def build_reports(options, files, root: Path | None) -> tuple[list, Path]:
     the outcomes (:class:`~.build.ReportOutcome`) and the index's path.  ``options``: a
     :class:`~.build.ReportOptions` whose ``scenario`` and ``out`` are replaced per file."""
     from . import outdir
-    from .build import build_report, report_files
+    from .build import build_report, report_files, with_reference
 
     root = DEFAULT_ROOT if root is None else root
     outdir.refuse_current_directory(root)
     planned = plan(files, options.overrides)
     check_index(root)
-    names = list(dict.fromkeys([options.reference, *options.backends]))
     for p in planned:  # every directory checked before the first report runs
-        still_air = options.reference if p.scenario.wind is not None else None
+        chosen = with_reference(options, p.scenario)
+        names = list(dict.fromkeys([chosen.reference, *options.backends]))
+        still_air = chosen.reference if p.scenario.wind is not None else None
         out = root / p.name
         outdir.check_out(
             out, outdir.identity(p.scenario, p.file), report_files(names, still_air), options.force
