@@ -15,6 +15,10 @@ tolerance, time of the worst deviation) when a check fails, and with a one-line 
 the reference cannot be used (missing or corrupt file, missing columns, too short an
 overlap): never a pass.  pytest shows the message as the failure.
 
+For the spatial model's checks (MODEL.md §11.7) two scenario helpers:
+:func:`spatial_twin` (a planar scenario run with ``model = "spatial"``: the planar embedding)
+and :func:`rotated_about_vertical` (every azimuth plus Δψ: the azimuth covariance).
+
 Why not pytest-regressions' ``dataframe_regression``: it compares row by row on identical
 shapes, with one rtol/atol per column; a reference curve here may be sampled at other times
 or over part of the span and is checked per metric on the overlap, which is what
@@ -23,6 +27,7 @@ or over part of the span and is checked per metric on the overlap, which is what
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -32,9 +37,15 @@ from .compare import ComparisonError
 from .regression.check import RegressionVerdict, check_frame, check_reference
 from .regression.references import ReferenceStoreError, read_reference
 from .regression.tolerance_file import DEFAULT_MIN_OVERLAP, normalise, read_tolerances
+from .scenario import Scenario
 from .trajectory import Trajectory, TrajectoryError
 
-__all__ = ["assert_trajectory_matches", "assert_matches_reference"]
+__all__ = [
+    "assert_trajectory_matches",
+    "assert_matches_reference",
+    "spatial_twin",
+    "rotated_about_vertical",
+]
 
 
 def assert_trajectory_matches(
@@ -105,3 +116,60 @@ def _frame(value: Trajectory | pd.DataFrame | str | Path, role: str) -> tuple[pd
         raise ReferenceStoreError(f"{path}: not found") from None
     except (OSError, UnicodeDecodeError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
         raise ReferenceStoreError(f"{path}: corrupt CSV ({str(exc).strip()})") from None
+
+
+# ------------------------------------------------------------------- spatial scenario helpers
+def spatial_twin(scenario: Scenario, axial_fraction: float = 1.0) -> Scenario:
+    """``scenario`` (planar) as a spatial scenario of the same case: ``simulation.model =
+    "spatial"`` and each body's ``axial_inertia`` = ``axial_fraction`` × its transverse
+    ``inertia`` (0 < fraction ≤ 2; with no spin and nothing out of the plane the axial inertia
+    plays no part, MODEL.md §11.7's planar embedding)."""
+    if scenario.simulation.spatial:
+        raise ValueError(f"{scenario.meta.name} is spatial already")
+    return scenario.replace(
+        **{
+            "simulation.model": "spatial",
+            "projectile.axial_inertia": axial_fraction * scenario.projectile.inertia,
+            "parachute.axial_inertia": axial_fraction * scenario.parachute.inertia,
+        }
+    )
+
+
+def rotated_about_vertical(scenario: Scenario, dpsi_deg: float) -> Scenario:
+    """A spatial ``scenario`` with Δψ (degrees) added to every azimuth, MODEL.md §11.7:
+    ``flight.azimuth_deg`` or ``deployment.azimuth_deg``, ``wind.direction_deg``, and the
+    rotation (x, z) → (x cos Δψ − z sin Δψ, x sin Δψ + z cos Δψ) of a given deployment
+    position and velocity, of ``omega_p`` and ``omega_b``, and of the gust's (A_x, A_z).  The
+    run of the result is the run of ``scenario`` rotated the same way about the vertical."""
+    import numpy as np
+
+    from .physics.frames import rotate_about_vertical
+
+    if not scenario.simulation.spatial:
+        raise ValueError(f"{scenario.meta.name} is planar: rotate its spatial_twin")
+    dpsi = math.radians(dpsi_deg)
+
+    def turned(x: float, y: float, z: float) -> list[float]:
+        return [float(c) for c in rotate_about_vertical(np.array([x, y, z]), dpsi)]
+
+    out: dict[str, object] = {}
+    if scenario.flight is not None:
+        out["flight.azimuth_deg"] = (scenario.flight.azimuth_deg or 0.0) + dpsi_deg
+    else:
+        dep = scenario.deployment
+        out["deployment.azimuth_deg"] = (dep.azimuth_deg or 0.0) + dpsi_deg
+        x, _, z = turned(dep.x, dep.y, dep.z or 0.0)
+        vx, _, vz = turned(dep.vx, dep.vy, dep.vz or 0.0)
+        out.update({"deployment.x": x, "deployment.z": z, "deployment.vx": vx, "deployment.vz": vz})
+        for key in ("omega_p", "omega_b"):
+            value = getattr(dep, key)
+            if value is not None:
+                out[f"deployment.{key}"] = turned(*value)
+    wind = scenario.wind
+    if wind is not None:
+        out["wind.direction_deg"] = (wind.direction_deg or 0.0) + dpsi_deg
+        if wind.gust is not None:
+            g = wind.gust
+            ax, _, az = turned(g.amplitude_x or 0.0, 0.0, g.amplitude_z or 0.0)
+            out.update({"wind.gust.amplitude_x": ax, "wind.gust.amplitude_z": az})
+    return scenario.replace(**out)

@@ -289,6 +289,29 @@ def galilean_counterpart(scenario):
     return scenario_from_dict(data, scenario.source), w.speed
 
 
+def galilean_counterpart3(scenario):
+    """:func:`galilean_counterpart` of a spatial scenario (MODEL.md §11.7): the constant wind
+    w0 = speed·h(direction) may blow across the line of fire; the still-air scenario deploys
+    with the velocity minus w0.  Returns (still-air scenario, w0 as a 3-vector, m/s)."""
+    import math
+
+    import numpy as np
+
+    w = scenario.wind
+    if w is None or w.profile != "constant" or w.gust is not None or scenario.deployment is None:
+        raise ValueError("the Galilean check needs a constant wind, no gust and a [deployment]")
+    chi = math.radians(w.direction_deg or 0.0)
+    w0 = np.array([w.speed * math.cos(chi), 0.0, w.speed * math.sin(chi)])
+    data = scenario.to_dict()
+    data.pop("wind")
+    data["deployment"]["vx"] -= w0[0]
+    data["deployment"]["vz"] = (scenario.deployment.vz or 0.0) - w0[2]
+    data["meta"]["name"] = scenario.meta.name + "_still"
+    from .scenario import scenario_from_dict
+
+    return scenario_from_dict(data, scenario.source), w0
+
+
 def rigid_counterpart(scenario):
     """The same scenario with the rigid riser (for the convergence of the elastic one)."""
     data = scenario.to_dict()

@@ -28,6 +28,7 @@ LONGEST_FIRST = (
     "test_report.py",  # 26
     "test_report_extensions.py",  # 24
     "test_regression.py",  # 23
+    "test_spatial_checks.py",  # 20 with point-mass alone; more as newton and symbolic join
     "test_montecarlo.py",  # 17
     "test_sweep.py",  # 16
     "test_sweep_review.py",  # 8

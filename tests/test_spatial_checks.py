@@ -1,0 +1,384 @@
+"""The generic checks of the spatial model (MODEL.md §11.5, §11.7, issue 27), for every
+registered backend with the SPATIAL capability: newton and symbolic are covered by the same
+tests once they have it.
+
+- the §11.5 channels in their order, in the table, the CSV and back;
+- the planar embedding: a planar scenario run with ``model = "spatial"`` gives the planar
+  run's x_b, y_b, tension and riser_length, with z ≡ 0 (a representative subset of models/
+  and models/verification/, to keep the time modest);
+- azimuth covariance: every azimuth + Δψ rotates the run about the vertical;
+- Galilean in three dimensions: a constant wind across the line of fire;
+- bad input: one line, exit 2, naming the key and value; nothing computed is lost when a
+  spatial case fails inside a sweep.
+
+Each check's tolerances per backend are declared below (a backend without a row takes the
+``default`` one; the embedding's default is the backend's planar agreement tier,
+:data:`crosscheck.tolerances.AGREEMENT`, as the issue defines it).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from crosscheck.backends import REGISTRY, Capability, get_backend
+from crosscheck.backends.base import required_capabilities
+from crosscheck.cli import main
+from crosscheck.physics.frames import rotate_about_vertical
+from crosscheck.scenario import load_scenario
+from crosscheck.testing import rotated_about_vertical, spatial_twin
+from crosscheck.tolerances import AGREEMENT
+from crosscheck.trajectory import COLUMNS, SPATIAL_COLUMNS, Trajectory
+from crosscheck.verification import galilean_counterpart3
+
+from .conftest import MODELS, PAPER, VERIFICATION
+
+SPATIAL_BACKENDS = [n for n, c in REGISTRY.items() if Capability.SPATIAL in c.capabilities]
+CROSSWIND = MODELS / "zhu_liu_2009_crosswind.toml"
+SHORT = ["simulation.stop_altitude=1300"]  # ≈ 2.5 s of descent, through the transient
+
+# ------------------------------------------------------------------------- the tolerances
+#: planar embedding: max |Δ| of B's CM (m), of the tension relative to its peak, of the
+#: riser's length (m), and max |z| of both CMs (m)
+EMBEDDING = {
+    "default": {"riser_length_m": 1e-6, "z_m": 1e-9},
+    # the same formulation in both: the ballistic phase is integrated in 3-D (DOP853 on six
+    # states instead of four, another error norm), which moves the deployment point by
+    # 2e-10 m in still air and 3.5e-7 m in the wind case (61 s of flight, 1.9e-11 of the
+    # range); the descents then agree to 1e-9 m of that offset
+    "point-mass": {"position_m": 1e-6},
+}
+#: azimuth covariance: max |r_b' − R r_b| (m), |ΔT| relative to the peak, |Δα_t| (rad)
+COVARIANCE = {
+    "default": {"position_m": 1e-9, "tension_rel_peak": 1e-9, "alpha_rad": 1e-9},
+}
+#: Galilean: max |r_b − (r_b,still + w0 (t − t_d))| (m), |ΔT| relative to the peak
+GALILEAN = {
+    "default": {"position_m": 1e-8, "tension_rel_peak": 1e-9},
+}
+
+
+def tolerance(table: dict, backend: str, check: str) -> float:
+    """The row of ``backend`` (else the default row) for ``check``; the embedding's position
+    and tension default to the backend's planar agreement tier."""
+    row = {**table["default"], **table.get(backend, {})}
+    if check not in row and table is EMBEDDING:
+        return AGREEMENT[backend][check]
+    return row[check]
+
+
+def _needs(backend: str, scenario) -> None:
+    need = required_capabilities(scenario)
+    if need not in REGISTRY[backend].capabilities:
+        pytest.skip(f"{backend} cannot represent {scenario.meta.name} (not applicable)")
+
+
+def _gridded(tr: Trajectory) -> Trajectory:
+    return tr.on_grid(tr.meta["output"]["output_step"])
+
+
+def _common(a: Trajectory, b: Trajectory) -> tuple[np.ndarray, np.ndarray]:
+    """Indices of the rows of the output grid that both tables have (the stop row apart)."""
+    ta, tb = np.round(a.t[:-1], 9), np.round(b.t[:-1], 9)
+    common, ia, ib = np.intersect1d(ta, tb, return_indices=True)
+    assert len(common) > 10, "the runs share too few rows"
+    return ia, ib
+
+
+def _peak(tr: Trajectory) -> float:
+    return max(float(np.max(np.abs(tr["tension"]))), 1e-300)
+
+
+@pytest.fixture(scope="module")
+def crosswind_runs():
+    """Each spatial backend on the crosswind case, stopped at 1300 m."""
+    s = load_scenario(CROSSWIND, SHORT)
+    return {b: get_backend(b).run(s) for b in SPATIAL_BACKENDS}
+
+
+def test_point_mass_is_spatial_and_the_planar_formulations_are_not():
+    """MODEL.md §11.6: lagrange (eq. 12) and pymunk (a 2-D engine) are planar."""
+    assert "point-mass" in SPATIAL_BACKENDS
+    assert "lagrange" not in SPATIAL_BACKENDS and "pymunk" not in SPATIAL_BACKENDS
+
+
+# ------------------------------------------------------------------------- channel order
+@pytest.mark.parametrize("backend", SPATIAL_BACKENDS)
+def test_a_spatial_run_writes_the_channels_of_section_11_5_in_order(
+    backend, crosswind_runs, tmp_path
+):
+    tr = crosswind_runs[backend]
+    caps = REGISTRY[backend].capabilities
+    assert tr.meta["model"] == "spatial" and tr.model == "spatial"
+    assert tr.columns[: len(SPATIAL_COLUMNS)] == list(SPATIAL_COLUMNS)
+    planar_only = set(COLUMNS) - set(SPATIAL_COLUMNS)  # dx_p, dphi_*, theta_*: not written
+    assert not planar_only & set(tr.columns)
+    assert "z_b" in tr.meta["events"]["stop"]
+    # what the backend claims is finite, what it lacks is empty
+    attitude = [c for c in SPATIAL_COLUMNS if c.startswith(("phi_", "alpha_", "e", "omega_"))]
+    for c in ("x_b", "y_b", "z_b", "vx_b", "vy_b", "vz_b", "v_b", "x_p", "z_p", "v_p"):
+        assert np.isfinite(tr[c]).all(), c
+    for c in attitude:
+        assert np.isfinite(tr[c]).all() == (Capability.ATTITUDE in caps), c
+    assert np.isfinite(tr["tension"]).all() == (Capability.RISER_TENSION in caps)
+    # v_b is B's inertial speed, as in §7; the crosswind carries the bodies off the plane
+    v = np.sqrt(tr["vx_b"] ** 2 + tr["vy_b"] ** 2 + tr["vz_b"] ** 2)
+    assert np.allclose(tr["v_b"], v, rtol=1e-14, atol=0)
+    assert np.all(np.abs(tr["z_b"]) > 100.0)
+    if Capability.ATTITUDE in caps:
+        for body in ("p", "c", "b"):
+            e = np.column_stack([tr[f"e{a}_{body}"] for a in "xyz"])
+            assert np.allclose(np.linalg.norm(e, axis=1), 1.0, atol=1e-12)
+            assert np.allclose(tr[f"phi_{body}"], np.arctan2(-e[:, 1], e[:, 0]), atol=1e-15)
+        for body in ("p", "b"):
+            alpha = tr[f"alpha_{body}"]
+            assert np.all((alpha >= 0.0) & (alpha <= math.pi)), body
+    # the CSV holds the same order and reads back as a spatial table, with or without JSON
+    path = tr.to_csv(tmp_path / f"{backend}.csv")
+    header = path.read_text().splitlines()[0].split(",")
+    assert header[: len(SPATIAL_COLUMNS)] == list(SPATIAL_COLUMNS)
+    back = Trajectory.from_csv(path, meta={})
+    assert back.model == "spatial" and back.columns == tr.columns
+
+
+# ------------------------------------------------------------------------- planar embedding
+EMBEDDED = {
+    # (file, overrides): the paper's case, its wind and opening variants stopped at the design
+    # altitude's neighbourhood, and verification cases that hold each physics of §10
+    "zhu_liu_2009": (PAPER, ["simulation.stop_altitude=1000"]),
+    "zhu_liu_2009_wind": (MODELS / "zhu_liu_2009_wind.toml", ["simulation.stop_altitude=1000"]),
+    "zhu_liu_2009_opening": (MODELS / "zhu_liu_2009_opening.toml", SHORT),
+    "steady_descent": (VERIFICATION / "steady_descent.toml", []),
+    "tumbling_apparent_mass": (VERIFICATION / "tumbling_apparent_mass.toml", []),
+    "galilean_wind": (VERIFICATION / "galilean_wind.toml", []),
+}
+
+
+@pytest.mark.parametrize("case", sorted(EMBEDDED))
+@pytest.mark.parametrize("backend", SPATIAL_BACKENDS)
+def test_a_planar_scenario_run_as_spatial_reproduces_the_planar_run(backend, case):
+    """MODEL.md §11.7: x_b, y_b, tension and riser_length of the planar run, z ≡ 0."""
+    path, overrides = EMBEDDED[case]
+    planar = load_scenario(path, overrides)
+    _needs(backend, planar)
+    twin = spatial_twin(planar)
+    b = get_backend(backend)
+    flat, spatial = _gridded(b.run(planar)), _gridded(b.run(twin))
+    i, j = _common(flat, spatial)
+    position = np.hypot(flat["x_b"][i] - spatial["x_b"][j], flat["y_b"][i] - spatial["y_b"][j])
+    assert position.max() <= tolerance(EMBEDDING, backend, "position_m"), position.max()
+    assert abs(spatial.t[-1] - flat.t[-1]) < 1e-6  # the same stop
+    z = max(np.max(np.abs(spatial["z_b"])), np.max(np.abs(spatial["z_p"])))
+    assert z <= tolerance(EMBEDDING, backend, "z_m"), z
+    assert np.max(np.abs(spatial["vz_b"])) <= tolerance(EMBEDDING, backend, "z_m")
+    if Capability.RISER_TENSION in b.capabilities:
+        dT = np.max(np.abs(flat["tension"][i] - spatial["tension"][j])) / _peak(flat)
+        assert dT <= tolerance(EMBEDDING, backend, "tension_rel_peak"), dT
+        dd = np.max(np.abs(flat["riser_length"][i] - spatial["riser_length"][j]))
+        assert dd <= tolerance(EMBEDDING, backend, "riser_length_m"), dd
+    if Capability.ATTITUDE in b.capabilities:  # the planar angles, and |α| as α_t
+        for c in ("phi_p", "phi_c", "phi_b"):
+            d = np.angle(np.exp(1j * (flat[c][i] - spatial[c][j])))
+            assert np.max(np.abs(d)) <= 1e3 * tolerance(EMBEDDING, backend, "z_m"), c
+        for c in ("alpha_p", "alpha_b"):
+            d = np.abs(np.abs(flat[c][i]) - spatial[c][j])
+            assert np.max(d) <= 1e3 * tolerance(EMBEDDING, backend, "z_m"), c
+    for name in ("design_altitude",):  # the same events
+        if name in flat.events:
+            assert abs(flat.events[name]["t"] - spatial.events[name]["t"]) < 1e-6
+
+
+# ------------------------------------------------------------------------- azimuth covariance
+def _given_spatial_case():
+    """A spatial descent with every azimuth in play: a given deployment state off the plane,
+    angular velocities, spin, a wind whose direction is not the line of fire and a gust
+    with a cross component (constant density: the check is geometric)."""
+    planar = load_scenario(VERIFICATION / "galilean_wind.toml")
+    return spatial_twin(planar).replace(
+        **{
+            "deployment.z": 40.0,
+            "deployment.vz": -25.0,
+            "deployment.azimuth_deg": 10.0,
+            "deployment.omega_p": [0.3, -0.2, 0.5],
+            "deployment.omega_b": [0.1, 0.4, -0.2],
+            "projectile.spin_rate": 12.0,
+            "wind.direction_deg": 70.0,
+            "wind.gust.start_time": 61.2,
+            "wind.gust.duration": 0.5,
+            "wind.gust.amplitude_x": 3.0,
+            "wind.gust.amplitude_y": -1.0,
+            "wind.gust.amplitude_z": 2.0,
+        }
+    )
+
+
+def given_at_deployment(scenario):
+    """``scenario`` with its [flight] replaced by the [deployment] state it reaches (B's CM
+    at t_d, the line of fire kept): the descent alone.  The ballistic phase's covariance is
+    the integrator's (its error norm is per component, so a rotated flight is another
+    sequence of steps: 1.4e-7 m after 61 s), checked apart in test_spatial_scenario.py."""
+    from crosscheck.physics.spatial_deployment import spatial_deployment_state
+    from crosscheck.scenario import scenario_from_dict
+
+    start = spatial_deployment_state(scenario)
+    data = scenario.to_dict()
+    flight = data.pop("flight")
+    (x, y, z), (vx, vy, vz) = start.r_b.tolist(), start.v_b.tolist()
+    data["deployment"] = {"time": start.time, "x": x, "y": y, "z": z, "vx": vx, "vy": vy}
+    data["deployment"].update(vz=vz, azimuth_deg=flight.get("azimuth_deg", 0.0))
+    return scenario_from_dict(data, scenario.source)
+
+
+COVARIANT = {
+    "crosswind": lambda: given_at_deployment(load_scenario(CROSSWIND, SHORT)),
+    "given_state_gust": _given_spatial_case,
+}
+
+
+@pytest.mark.parametrize("case", sorted(COVARIANT))
+@pytest.mark.parametrize("backend", SPATIAL_BACKENDS)
+def test_rotating_every_azimuth_rotates_the_run(backend, case):
+    """MODEL.md §11.7: Δψ added to every azimuth rotates the run about the vertical."""
+    scenario = COVARIANT[case]()
+    _needs(backend, scenario)
+    dpsi = 37.0
+    b = get_backend(backend)
+    base, turned = (
+        _gridded(b.run(scenario)),
+        _gridded(b.run(rotated_about_vertical(scenario, dpsi))),
+    )
+    i, j = _common(base, turned)
+    worst = 0.0
+    for body in ("b", "p"):
+        r = np.column_stack([base[f"{c}_{body}"][i] for c in "xyz"])
+        expected = rotate_about_vertical(r, math.radians(dpsi))
+        got = np.column_stack([turned[f"{c}_{body}"][j] for c in "xyz"])
+        worst = max(worst, float(np.max(np.linalg.norm(got - expected, axis=1))))
+    assert worst <= tolerance(COVARIANCE, backend, "position_m"), worst
+    if Capability.RISER_TENSION in b.capabilities:
+        dT = np.max(np.abs(base["tension"][i] - turned["tension"][j])) / _peak(base)
+        assert dT <= tolerance(COVARIANCE, backend, "tension_rel_peak"), dT
+    if Capability.ATTITUDE in b.capabilities:
+        for c in ("alpha_p", "alpha_b"):
+            d = np.max(np.abs(base[c][i] - turned[c][j]))
+            assert d <= tolerance(COVARIANCE, backend, "alpha_rad"), (c, d)
+    # the rotation is not the identity: the run did turn
+    assert np.max(np.abs(base["z_b"][i] - turned["z_b"][j])) > 1.0
+
+
+# ------------------------------------------------------------------------- Galilean in 3-D
+@pytest.mark.parametrize("backend", SPATIAL_BACKENDS)
+def test_a_constant_crosswind_is_the_still_air_run_carried_by_the_wind(backend):
+    """MODEL.md §11.7, §10.3: a constant wind at 90° to the line of fire; the still-air run
+    from the deployment velocity minus w0, carried by w0 (t − t_d), with the same tension."""
+    planar = load_scenario(VERIFICATION / "galilean_wind.toml")
+    windy = spatial_twin(planar).replace(**{"wind.direction_deg": 90.0})
+    _needs(backend, windy)
+    still, w0 = galilean_counterpart3(windy)
+    assert w0[0] == pytest.approx(0.0, abs=1e-12) and w0[2] == pytest.approx(12.0)
+    b = get_backend(backend)
+    a, s = _gridded(b.run(windy)), _gridded(b.run(still))
+    i, j = _common(a, s)
+    t_d = float(windy.deployment.time)
+    worst = 0.0
+    for body in ("b", "p"):
+        r = np.column_stack([a[f"{c}_{body}"][i] for c in "xyz"])
+        carried = np.column_stack([s[f"{c}_{body}"][j] for c in "xyz"])
+        carried = carried + np.outer(s.t[j] - t_d, w0)
+        worst = max(worst, float(np.max(np.linalg.norm(r - carried, axis=1))))
+    assert worst <= tolerance(GALILEAN, backend, "position_m"), worst
+    assert np.max(np.abs(s["z_b"])) > 5.0  # the two runs differ: across the line of fire
+    if Capability.RISER_TENSION in b.capabilities:
+        dT = np.max(np.abs(a["tension"][i] - s["tension"][j])) / _peak(s)
+        assert dT <= tolerance(GALILEAN, backend, "tension_rel_peak"), dT
+
+
+# ------------------------------------------------------------------------- bad input
+BAD = [
+    ("projectile.axial_inertia", "0.0", "must be positive"),
+    ("parachute.axial_inertia", "-0.001", "must be positive"),
+    ("flight.azimuth_deg", "nan", "must be finite"),
+    ("projectile.spin_rate", "inf", "must be finite"),
+    ("wind.direction_deg", "-inf", "must be finite"),
+]
+
+
+@pytest.mark.parametrize(("key", "value", "word"), BAD)
+@pytest.mark.parametrize("backend", SPATIAL_BACKENDS)
+def test_bad_spatial_input_is_one_line_and_exit_2_with_a_spatial_backend(
+    backend, key, value, word, tmp_path, capsys
+):
+    """Issue 27's bad input, with a backend that would run the scenario: one line, exit 2,
+    naming the key and the value, before anything runs."""
+    args = ["run", str(CROSSWIND), "--backend", backend, "--out", str(tmp_path / "o")]
+    assert main([*args, "--set", f"{key}={value}"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err, err
+    assert key in err and value in err.lower() and word in err, err
+
+
+@pytest.mark.parametrize("backend", SPATIAL_BACKENDS)
+def test_a_spatial_key_in_a_planar_scenario_is_one_line_for_a_spatial_backend(
+    backend, tmp_path, capsys
+):
+    args = ["run", str(PAPER), "--backend", backend, "--out", str(tmp_path / "o")]
+    assert main([*args, "--set", "flight.azimuth_deg=15"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "flight.azimuth_deg" in err, err
+    assert 'needs simulation.model = "spatial"' in err, err
+
+
+@pytest.mark.parametrize("backend", SPATIAL_BACKENDS)
+def test_a_vertical_deployment_velocity_runs_and_zero_airspeed_is_one_line(
+    backend, tmp_path, capsys
+):
+    """§11.4 orients a vertical deployment velocity by the line of fire: it runs (and stays
+    vertical, in still air); only zero airspeed, which no axis can follow, is refused."""
+    planar = load_scenario(VERIFICATION / "steady_descent.toml")
+    _needs(backend, spatial_twin(planar))
+    vertical = spatial_twin(planar).replace(
+        **{"deployment.vx": 0.0, "deployment.vy": -30.0, "deployment.azimuth_deg": 25.0}
+    )
+    tr = get_backend(backend).run(vertical)
+    assert np.max(np.abs(tr["x_b"] - tr["x_b"][0])) < 1e-9
+    assert np.max(np.abs(tr["z_b"])) < 1e-9
+    path = tmp_path / "still.toml"
+    text = (VERIFICATION / "steady_descent.toml").read_text()
+    path.write_text(text)
+    args = ["run", str(path), "--backend", backend, "--out", str(tmp_path / "o")]
+    overrides = [
+        "simulation.model=spatial",
+        f"projectile.axial_inertia={planar.projectile.inertia}",
+        f"parachute.axial_inertia={planar.parachute.inertia}",
+        "deployment.vx=0",
+        "deployment.vy=0",
+    ]
+    assert main([*args, *(x for o in overrides for x in ("--set", o))]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "zero airspeed" in err, err
+
+
+@pytest.mark.parametrize("backend", SPATIAL_BACKENDS)
+def test_a_spatial_case_failing_inside_a_sweep_loses_nothing_computed(backend, tmp_path):
+    """A spatial case that fails (an energy-balance limit no run can meet) is a failed row with
+    its one-line error; the other cases' rows are all there, with their numbers."""
+    from crosscheck.sweep import make_design, open_executor, run_study
+
+    scenario = load_scenario(CROSSWIND, SHORT)
+    key = f"solver.{backend}.max_energy_residual"
+    design = make_design(scenario, ["projectile.spin_rate=5,20", f"{key}=1e-300,1"], "oat")
+    with open_executor("processes", workers=1) as pool:
+        study = run_study(scenario, design, tmp_path, pool, backends=(backend,), progress=False)
+    res = study.results.set_index("case")
+    assert len(res) == len(design.cases)
+    bad = res[res[key] == 1e-300]
+    good = res.drop(bad.index)
+    assert len(bad) >= 1 and (bad["status"] == "failed").all()
+    for error in bad["error"]:
+        assert "energy balance" in error and "\n" not in error, error
+    assert len(good) >= 2 and (good["status"] == "ok").all()
+    for c in ("descent_range", "landing_x"):
+        assert good[c].notna().all(), c
+    assert study.run.failed == len(bad)
