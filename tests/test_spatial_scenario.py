@@ -19,7 +19,9 @@ from .conftest import MODELS, PAPER, VERIFICATION
 
 WIND = MODELS / "zhu_liu_2009_wind.toml"
 CROSSWIND = MODELS / "zhu_liu_2009_crosswind.toml"
-SPATIAL_MODELS = {"zhu_liu_2009_crosswind"}  # the committed spatial scenarios
+CROSSWIND_OPENING = MODELS / "zhu_liu_2009_crosswind_opening.toml"
+#: the committed spatial scenarios
+SPATIAL_MODELS = {"zhu_liu_2009_crosswind", "zhu_liu_2009_crosswind_opening"}
 #: the paper's case made spatial: the keys of MODEL.md §11.4 after the line each follows
 SPATIAL_EDITS = (
     ("deploy_time = 61.0", "azimuth_deg = 30.0"),
@@ -105,6 +107,24 @@ def test_the_crosswind_case_is_the_paper_case_made_spatial(paper):
     assert p[P.DEPLOY_TIME] == start.time == 61.0 and p[P.SPATIAL] == 1.0
     assert p[P.WIND_DIRECTION] == math.radians(90.0) and p[P.AM_WEIGHT] == 0.0
     assert np.allclose(start.omega_b @ F.body_axis(start.q_b), s.projectile.spin_rate)
+
+
+def test_the_crosswind_opening_case_is_the_crosswind_case_with_the_opening():
+    """models/zhu_liu_2009_crosswind_opening.toml: the crosswind case's every table, and the
+    elastic riser and inflation of zhu_liu_2009_opening.toml, each value with its reason."""
+    s = load_scenario(CROSSWIND_OPENING)
+    crosswind = load_scenario(CROSSWIND).to_dict()
+    opening = load_scenario(MODELS / "zhu_liu_2009_opening.toml").to_dict()
+    data = s.to_dict()
+    assert s.simulation.spatial and s.riser.elastic and s.inflation is not None
+    for section in ("environment", "flight", "projectile", "parachute", "wind", "design"):
+        assert data[section] == crosswind[section], section
+    assert data["simulation"] == crosswind["simulation"]
+    assert data["riser"] == opening["riser"] and data["inflation"] == opening["inflation"]
+    for key in data["riser"]:
+        assert s.provenance[f"riser.{key}"][1], key
+    for key in data["inflation"]:
+        assert s.provenance[f"inflation.{key}"][1], key
 
 
 def test_a_spatial_scenario_loads_and_packs_its_keys(tmp_path):
