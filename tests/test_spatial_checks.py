@@ -43,6 +43,8 @@ SHORT = ["simulation.stop_altitude=1300"]  # ≈ 2.5 s of descent, through the t
 #: planar embedding: max |Δ| of B's CM (m), of the tension relative to its peak, of the
 #: riser's length (m), and max |z| of both CMs (m)
 EMBEDDING = {
+    # newton (measured, the worst case): 3.5e-7 m (the wind case's ballistic phase, below),
+    # else 3.3e-10 m; tension 2.9e-9 of the peak (tumbling), riser 4.4e-11 m, z exactly 0
     "default": {"riser_length_m": 1e-6, "z_m": 1e-9},
     # the same formulation in both: the ballistic phase is integrated in 3-D (DOP853 on six
     # states instead of four, another error norm), which moves the deployment point by
@@ -52,10 +54,16 @@ EMBEDDING = {
 }
 #: azimuth covariance: max |r_b' − R r_b| (m), |ΔT| relative to the peak, |Δα_t| (rad)
 COVARIANCE = {
+    # the issue's 1e-9 m for the exact formulations; newton: 7.9e-11 m, 2.5e-12 of the peak
     "default": {"position_m": 1e-9, "tension_rel_peak": 1e-9, "alpha_rad": 1e-9},
+    # rtol 1e-11 and a per-component error norm: the rotated run takes other steps
+    # (measured 6.0e-10 m)
+    "point-mass": {"position_m": 3e-9},
 }
 #: Galilean: max |r_b − (r_b,still + w0 (t − t_d))| (m), |ΔT| relative to the peak
 GALILEAN = {
+    # as the planar check's (tolerances.EXTENSION_VERIFICATION); newton 5.4e-11 m and 1.4e-12
+    # of the peak, point-mass 4.2e-10 m
     "default": {"position_m": 1e-8, "tension_rel_peak": 1e-9},
 }
 
