@@ -23,7 +23,10 @@ How to add a backend (the contract; ``tests/test_architecture.py`` checks what i
    the apparent mass and its Kirchhoff terms, the atmosphere, wind, inflation and the riser law
    come from :mod:`crosscheck.physics`; a backend writes no formula of the physics itself.
    Samples lie at ``t_d + k·output_step``, and the exact stop state is the last row.  A
-   numerical failure raises :class:`~crosscheck.errors.BackendError` with one line.
+   numerical failure raises :class:`~crosscheck.errors.BackendError` with one line.  With
+   the ``SPATIAL`` capability, a spatial scenario (``scenario.simulation.spatial``) comes
+   with a :class:`~crosscheck.physics.spatial_deployment.SpatialDeploymentState` and its
+   packed parameters (``spatial_prepare``), and the channels are :mod:`.spatial_columns`'.
 3. Optionally ``prepare`` (compilation, derivation: excluded from ``wall_time``, reported as
    ``prepare_time``) and ``engine_version``.  Heavy engines are imported inside the methods,
    so that the registry imports without them; ``engine_modules`` names them, for the server
@@ -187,6 +190,10 @@ class RawSolution:
     sampled every ``step`` from deployment, its last row the state at ``t_end`` (right-
     continuous); :func:`add_rows` makes the table's rows at the events and over the opening
     from it.  A backend without it keeps its samples, and the JSON says so.
+
+    A spatial scenario's channels (world-axis positions, velocities, unit quaternions and
+    angular velocities of both bodies) are listed in :mod:`.spatial_columns`, which makes
+    the MODEL.md §11.5 columns from them; everything else above holds as it is.
     """
 
     channels: dict[str, np.ndarray]
