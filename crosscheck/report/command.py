@@ -232,9 +232,17 @@ def run(args: argparse.Namespace) -> int:
         from .outdir import refuse_current_directory
 
         refuse_current_directory(Path(args.out))
-    if args.backends is not None and args.reference not in names:
+    reference = args.reference
+    if not chosen and args.backends is not None and len(args.scenario) == 1:
+        from ..scenario import load_scenario
+        from .build import with_reference
+
+        scenario = load_scenario(args.scenario[0], args.overrides)
+        stand_in = ReportOptions(args.scenario[0], tuple(names), reference_chosen=False)
+        reference = with_reference(stand_in, scenario).reference  # a spatial one: another
+    if args.backends is not None and reference not in names:
         print(
-            f"note: the reference backend {args.reference} is not in --backends: it is "
+            f"note: the reference backend {reference} is not in --backends: it is "
             "added, the others are compared with it (choose another with --reference NAME)",
             file=sys.stderr,
         )

@@ -203,7 +203,9 @@ def key_facts(
     facts.append(
         Fact(
             place,
-            f"x_b = {ev['x_b']:.2f} m at t = {ev['t']:.3f} s{by}",
+            f"x_b = {ev['x_b']:.2f} m"
+            + (f", z_b = {ev['z_b']:.2f} m" if "z_b" in ev else "")  # a spatial run's
+            + f" at t = {ev['t']:.3f} s{by}",
             _span(xs, "m", 2),
         )
     )
@@ -234,9 +236,13 @@ def wind_fact(wind) -> Fact | None:
     stop point with the wind minus without it; None where there is no still-air run."""
     if wind is None or wind.landing_shift is None:
         return None
+    cross = wind.cross_shift  # a spatial run's drift across the line of fire
+    shift = f"Δx_b = {wind.landing_shift:+.2f} m"
+    if cross is not None:
+        shift += f", Δz_b = {cross:+.2f} m (across the plane of fire)"
     return Fact(
         "drift caused by the wind",
-        f"Δx_b = {wind.landing_shift:+.2f} m at the stop ({wind.still_air_backend})",
+        f"{shift} at the stop ({wind.still_air_backend})",
         "the stop point with the wind minus that of the same scenario without its [wind] "
         "table (ballistic phase included); measured from each run's own deployment point, "
         f"the descent travels {wind.drift_shift:+.2f} m further with the wind (over "

@@ -361,6 +361,8 @@ class WindRow:
     t_stop: float
     drift: float  # x_b at the stop − x_b at deployment
     alpha_p_max_deg: float | None
+    z_stop: float | None = None  # a spatial run's cross-range stop point, m
+    cross_drift: float | None = None  # z_b at the stop − z_b at deployment (spatial), m
 
 
 @dataclass(frozen=True)
@@ -393,6 +395,15 @@ class Wind:
         return None if row is None else row.x_stop - self.still_air.x_stop
 
     @property
+    def cross_shift(self) -> float | None:
+        """z_b at the stop with the wind − without it, m: a spatial run's cross-range drift
+        (None for a planar one)."""
+        if self.still_air is None or self.still_air.z_stop is None:
+            return None
+        row = next((r for r in self.rows if r.backend == self.still_air_backend), None)
+        return None if row is None or row.z_stop is None else row.z_stop - self.still_air.z_stop
+
+    @property
     def drift_shift(self) -> float | None:
         """The drift since deployment with the wind − without it, m."""
         if self.still_air is None:
@@ -413,6 +424,7 @@ class Wind:
         d.update(
             landing_shift=self.landing_shift,
             drift_shift=self.drift_shift,
+            **({"cross_shift": self.cross_shift} if self.cross_shift is not None else {}),
             descent_times=self.descent_times,
         )
         return d
@@ -446,6 +458,10 @@ def _wind_row(name: str, tr) -> WindRow:
         drift=float(ev["stop"]["x_b"] - ev["deployment"]["x_b"]),
         alpha_p_max_deg=float(np.degrees(np.nanmax(np.abs(alpha))))
         if np.isfinite(alpha).any()
+        else None,
+        z_stop=float(ev["stop"]["z_b"]) if "z_b" in ev["stop"] else None,
+        cross_drift=float(ev["stop"]["z_b"] - ev["deployment"]["z_b"])
+        if "z_b" in ev["stop"] and "z_b" in ev["deployment"]
         else None,
     )
 
