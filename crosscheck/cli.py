@@ -94,7 +94,8 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     name and help line, so that its module is not imported."""
     parser = argparse.ArgumentParser(
         prog="crosscheck",
-        description="Multibody cross-check of a planar parachute-projectile system.",
+        description="Multibody cross-check of a parachute-projectile system, in the plane of "
+        "fire or in three dimensions.",
     )
     parser.add_argument("--version", action="version", version=f"crosscheck {package_version()}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")

@@ -390,3 +390,38 @@ def test_a_spatial_case_failing_inside_a_sweep_loses_nothing_computed(backend, t
     for c in ("descent_range", "landing_x"):
         assert good[c].notna().all(), c
     assert study.run.failed == len(bad)
+
+
+# ------------------------------------------------------------------------- comparison
+@pytest.mark.parametrize("backend", SPATIAL_BACKENDS)
+def test_a_spatial_and_a_planar_run_compare_on_the_columns_they_share(backend, crosswind_runs):
+    """The planar paper case against its crosswind twin: the shared channels are compared
+    (``position`` in the plane), the planar-only (θ) and spatial-only ones are left out."""
+    from crosscheck.compare import compare
+
+    planar = get_backend(backend).run(load_scenario(PAPER, SHORT))
+    c = compare(crosswind_runs[backend], planar)
+    assert {"position", "x_b", "y_b", "v_b", "v_p"} <= set(c.channels)
+    assert "theta_b" not in c.channels and "z_b" not in c.channels
+    spatial = crosswind_runs[backend]
+    t_other, t_ref = spatial.t[:-1], planar.t[:-1]  # the stop rows apart, on the overlap
+    on = (t_ref >= t_other[0]) & (t_ref <= t_other[-1])
+    dx = np.interp(t_ref[on], t_other, spatial["x_b"][:-1]) - planar["x_b"][:-1][on]
+    assert c.channels["x_b"].max_abs == pytest.approx(np.max(np.abs(dx)), rel=1e-9)
+
+
+def test_position_is_the_distance_in_three_dimensions_between_two_spatial_tables():
+    import pandas as pd
+
+    from crosscheck.compare import compare_frames
+
+    t = np.linspace(0.0, 1.0, 11)
+    ref = pd.DataFrame({"t": t, "x_b": t, "y_b": -t, "z_b": 0.0 * t})
+    other = ref.assign(x_b=t + 3.0, z_b=4.0 + 0.0 * t)
+    assert compare_frames(other, ref, channels=["position"]).metric(
+        "position", "max_abs"
+    ) == pytest.approx(5.0)
+    flat = ref.drop(columns="z_b")  # against a planar table: the plane's distance
+    assert compare_frames(other, flat, channels=["position"]).metric(
+        "position", "max_abs"
+    ) == pytest.approx(3.0)
