@@ -425,3 +425,70 @@ def test_position_is_the_distance_in_three_dimensions_between_two_spatial_tables
     assert compare_frames(other, flat, channels=["position"]).metric(
         "position", "max_abs"
     ) == pytest.approx(3.0)
+
+
+# ------------------------------------------------------------------------- the base's columns
+def test_the_spatial_columns_and_energy_of_a_planar_run_are_the_planar_ones():
+    """A planar run's states written as a spatial backend's raw channels (quaternions of the
+    planar angles, ω = −φ̇ ẑ) give, through the base's spatial path, the planar angles, |α|,
+    the riser's length and the planar Jacobi energy; the work integrated from the rows closes
+    the balance as the planar run's own integrated work does, to the sampling's accuracy."""
+    from crosscheck.backends.spatial_columns import spatial_columns
+    from crosscheck.invariants import spatial_energy_balance
+    from crosscheck.physics.frames import planar_quaternion
+    from crosscheck.physics.spatial_deployment import spatial_prepare
+
+    planar = load_scenario(PAPER, SHORT)
+    a = get_backend("newton").run(planar)
+    n = len(a)
+    zero = np.zeros(n)
+
+    def vec(x, y):
+        return np.column_stack((a[x], a[y], zero))
+
+    channels = {
+        "t": a.t,
+        "r_p": vec("x_p", "y_p"),
+        "v_p": vec("dx_p", "dy_p"),
+        "r_b": vec("x_b", "y_b"),
+        "v_b": vec("vx_b", "vy_b"),
+        "q_p": np.array([planar_quaternion(phi) for phi in a["phi_p"]]),
+        "q_b": np.array([planar_quaternion(phi) for phi in a["phi_b"]]),
+        "omega_p": np.column_stack((zero, zero, -a["dphi_p"])),
+        "omega_b": np.column_stack((zero, zero, -a["dphi_b"])),
+        "tension": a["tension"],
+        "quaternion_drift": zero,  # an extra: kept after the §11.5 columns
+    }
+    twin = spatial_twin(planar)
+    _, p = spatial_prepare(twin)
+    columns = spatial_columns(channels, p, twin, riser=True, drift=True)
+    assert list(columns)[: len(SPATIAL_COLUMNS)] == list(SPATIAL_COLUMNS)
+    assert "quaternion_drift" in list(columns)[len(SPATIAL_COLUMNS) :]
+    for c in ("phi_p", "phi_c", "phi_b"):
+        assert np.max(np.abs(np.angle(np.exp(1j * (columns[c] - a[c]))))) < 1e-12, c
+    for c in ("alpha_p", "alpha_b"):
+        assert np.max(np.abs(columns[c] - np.abs(a[c]))) < 1e-12, c
+    assert np.max(np.abs(columns["riser_length"] - 1.0)) < 1e-9
+    assert np.max(np.abs(columns["riser_drift"])) < 1e-9
+    balance = spatial_energy_balance(columns, p)
+    scale = abs(a["energy"][0])
+    assert np.max(np.abs(balance["energy"] - a["energy"])) < 1e-12 * scale
+    # the work from the rows (Simpson per run of equal spacing) against the planar run's
+    # integrated work: its residual is the sampling's, far below any backend's limit
+    residual = np.max(np.abs(balance["energy_residual"])) / scale
+    assert residual < 1e-7, residual
+
+
+def test_the_work_from_the_rows_is_integrated_piecewise():
+    """Simpson on each run of equal spacing, the trapezoid on a lone interval: exact for a
+    cubic on any such table, whose rows an ulp apart (a left limit) break no panel."""
+    from crosscheck.invariants import piecewise_work
+
+    t = np.concatenate((np.arange(0.0, 1.0, 0.1), np.arange(1.0, 1.2, 0.004), [1.2, 1.23]))
+    t = np.insert(t, 14, np.nextafter(t[14], -np.inf))  # a left limit one ulp before a row
+    t = np.unique(t)
+    rate = 3.0 * t**2
+    work = piecewise_work(rate, t)
+    assert np.max(np.abs(work - t**3)) < 1e-4  # the trapezoid's lone intervals
+    smooth = piecewise_work(3.0 * np.arange(0.0, 1.0001, 0.1) ** 2, np.arange(0.0, 1.0001, 0.1))
+    assert np.max(np.abs(smooth - np.arange(0.0, 1.0001, 0.1) ** 3)) < 1e-13
