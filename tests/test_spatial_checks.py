@@ -492,3 +492,32 @@ def test_the_work_from_the_rows_is_integrated_piecewise():
     assert np.max(np.abs(work - t**3)) < 1e-4  # the trapezoid's lone intervals
     smooth = piecewise_work(3.0 * np.arange(0.0, 1.0001, 0.1) ** 2, np.arange(0.0, 1.0001, 0.1))
     assert np.max(np.abs(smooth - np.arange(0.0, 1.0001, 0.1) ** 3)) < 1e-13
+
+
+# ------------------------------------------------------------------------- the commands
+def test_run_and_report_on_the_crosswind_case(tmp_path, capsys):
+    """``crosscheck run`` with each spatial backend and ``crosscheck report`` with every
+    registered one: the spatial backends run and are compared (with z_b, and with a spatial
+    reference backend by default), the planar ones are shown as not applicable."""
+    import json
+
+    short = ["--set", "simulation.stop_altitude=1300"]
+    for backend in SPATIAL_BACKENDS:
+        out = tmp_path / "run"
+        assert main(["run", str(CROSSWIND), *short, "--backend", backend, "--out", str(out)]) == 0
+        assert "z_b = " in capsys.readouterr().out
+        header = (out / f"{backend}.csv").read_text().splitlines()[0].split(",")
+        assert header[: len(SPATIAL_COLUMNS)] == list(SPATIAL_COLUMNS)
+        assert json.loads((out / f"{backend}.json").read_text())["model"] == "spatial"
+    report = tmp_path / "report"
+    args = ["report", str(CROSSWIND), *short, "--out", str(report), "--jobs", "1"]
+    assert main([*args, "--no-errata", "--no-progress", "--check"]) == 0
+    doc = json.loads((report / "metrics.json").read_text())
+    assert doc["reference_backend"] in SPATIAL_BACKENDS
+    for name, entry in doc["backends"].items():
+        if name in SPATIAL_BACKENDS:
+            assert entry["status"] == "ok", (name, entry["error"])
+            if name != doc["reference_backend"]:
+                assert "z_b" in entry["metrics"] and "position" in entry["metrics"]
+        else:
+            assert entry["status"] == "not applicable", name

@@ -52,8 +52,11 @@ from .runner import NOT_APPLICABLE, BackendResult
 def compared_channels(scenario) -> tuple[str, ...]:
     """The channels compared with the reference: :data:`crosscheck.compare.DEFAULT_CHANNELS`,
     and ``riser_length`` when the scenario's riser is elastic (its length is then a
-    coordinate of the motion, not a constant or a constraint's drift)."""
+    coordinate of the motion, not a constant or a constraint's drift); a spatial scenario's
+    cross-range ``z_b`` too (``position`` is then the distance in three dimensions)."""
     extra = ("riser_length",) if scenario is not None and scenario.riser.elastic else ()
+    if scenario is not None and scenario.simulation.spatial:
+        extra = ("z_b", *extra)
     return (*DEFAULT_CHANNELS, *extra)
 
 
