@@ -521,3 +521,14 @@ def test_run_and_report_on_the_crosswind_case(tmp_path, capsys):
                 assert "z_b" in entry["metrics"] and "position" in entry["metrics"]
         else:
             assert entry["status"] == "not applicable", name
+
+
+def test_a_sweep_of_a_spatial_scenario_with_no_spatial_backend_is_one_line(tmp_path, capsys):
+    """Without a backend that runs it, every case would be "not applicable": said before
+    anything runs, with the backends that can (``sweep`` defaults to lagrange)."""
+    args = ["sweep", str(CROSSWIND), "--vary", "projectile.spin_rate=5,20"]
+    assert main([*args, "--out", str(tmp_path / "s")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "none runs a spatial scenario" in err, err
+    for name in SPATIAL_BACKENDS:
+        assert name in err

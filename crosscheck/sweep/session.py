@@ -41,6 +41,18 @@ def check_names(
         raise ScenarioError(
             "--backends", "backends", ",".join(backends), "give at least one backend and one metric"
         )
+    if scenario is not None and scenario.simulation.spatial:
+        from ..backends.base import Capability
+
+        able = [n for n, cls in REGISTRY.items() if Capability.SPATIAL in cls.capabilities]
+        if not any(b in able for b in backends):  # every row would be "not applicable"
+            raise ScenarioError(
+                "--backends",
+                "backends",
+                ",".join(backends),
+                f'none runs a spatial scenario (simulation.model = "spatial"); those that do: '
+                f"{', '.join(able) or 'none yet'}",
+            )
 
 
 def identity(scenario: Scenario, design: Design, metrics: Sequence[str]) -> dict:
