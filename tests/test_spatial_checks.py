@@ -532,3 +532,18 @@ def test_a_sweep_of_a_spatial_scenario_with_no_spatial_backend_is_one_line(tmp_p
     assert len(err.splitlines()) == 1 and "none runs a spatial scenario" in err, err
     for name in SPATIAL_BACKENDS:
         assert name in err
+
+
+@pytest.mark.parametrize("backend", SPATIAL_BACKENDS)
+def test_the_wind_columns_are_the_wind_at_the_canopy(backend, crosswind_runs):
+    """wind_x, wind_y, wind_z: w(r_p, t) of physics.spatial_wind, across the line of fire."""
+    from crosscheck.physics import params as P
+    from crosscheck.physics.spatial_wind import wind3
+
+    tr = crosswind_runs[backend]
+    p = P.pack(load_scenario(CROSSWIND))
+    for i in (0, len(tr) // 2, len(tr) - 1):
+        r = np.array([tr["x_p"][i], tr["y_p"][i], tr["z_p"][i]])
+        w, _, _ = wind3(r, float(tr.t[i]), p)
+        assert [tr["wind_x"][i], tr["wind_y"][i], tr["wind_z"][i]] == list(w)
+    assert np.all(tr["wind_z"] > 0.0) and np.max(np.abs(tr["wind_x"])) < 1e-12
