@@ -547,3 +547,14 @@ def test_the_wind_columns_are_the_wind_at_the_canopy(backend, crosswind_runs):
         w, _, _ = wind3(r, float(tr.t[i]), p)
         assert [tr["wind_x"][i], tr["wind_y"][i], tr["wind_z"][i]] == list(w)
     assert np.all(tr["wind_z"] > 0.0) and np.max(np.abs(tr["wind_x"])) < 1e-12
+
+
+def test_a_report_points_to_the_opening_case_of_its_own_model():
+    """The paper case's summary names zhu_liu_2009_opening.toml, not its crosswind twin's
+    opening; the crosswind case's names zhu_liu_2009_crosswind_opening.toml."""
+    from crosscheck.report.companions import pointer
+
+    paper = str(pointer(load_scenario(PAPER), (), instant=True))
+    assert "zhu_liu_2009_opening.toml" in paper and "crosswind" not in paper
+    crosswind = str(pointer(load_scenario(CROSSWIND), (), instant=True))
+    assert "zhu_liu_2009_crosswind_opening.toml" in crosswind

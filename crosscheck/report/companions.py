@@ -48,7 +48,7 @@ def pointer(scenario, companions_: tuple[Companion, ...], instant: bool) -> Mark
             f"{escape(c.name)}</a> (<code>{escape(c.file)}</code>), tabled beside this "
             'case\'s in <a href="../index.html">the index</a>.'
         )
-    sibling = _sibling_with_inflation(Path(scenario.source))
+    sibling = _sibling_with_inflation(Path(scenario.source), scenario.simulation.spatial)
     if sibling is None:
         return None
     file, elastic = sibling
@@ -60,15 +60,19 @@ def pointer(scenario, companions_: tuple[Companion, ...], instant: bool) -> Mark
     )
 
 
-def _sibling_with_inflation(path: Path) -> tuple[str, bool] | None:
+def _sibling_with_inflation(path: Path, spatial: bool = False) -> tuple[str, bool] | None:
     """A scenario file beside ``path`` named ``<its stem>_*.toml`` with an ``[inflation]``
-    table (the one with an elastic riser first): (its path, whether the riser is elastic)."""
+    table (the one with an elastic riser first), of the same model (planar or ``spatial``):
+    (its path, whether the riser is elastic)."""
     found = []
     for other in sorted(path.parent.glob(f"{path.stem}_*.toml")):
         try:
             data = tomllib.loads(other.read_text(encoding="utf-8"))
         except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
             continue
+        simulation = data.get("simulation") if isinstance(data.get("simulation"), dict) else {}
+        if (simulation.get("model") == "spatial") != spatial:
+            continue  # the paper case's loads are not its crosswind twin's
         if isinstance(data.get("inflation"), dict):
             riser = data.get("riser") if isinstance(data.get("riser"), dict) else {}
             found.append((str(other), riser.get("model") == "elastic"))
