@@ -94,7 +94,8 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     name and help line, so that its module is not imported."""
     parser = argparse.ArgumentParser(
         prog="crosscheck",
-        description="Multibody cross-check of a planar parachute-projectile system.",
+        description="Multibody cross-check of a parachute-projectile system, in the plane of "
+        "fire or in three dimensions.",
     )
     parser.add_argument("--version", action="version", version=f"crosscheck {package_version()}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -335,7 +336,8 @@ def _print_run(trajectory, scenario, csv: Path, record: Path) -> None:
         print(f"  {label} {pk['tension']:.1f} N at t = {pk['t']:.3f} s")
     for line in load_event_lines(trajectory):
         print(f"  {line}")
-    print(f"  stop at x_b = {ev['stop']['x_b']:.2f} m, v_b = {ev['stop']['v_b']:.3f} m/s")
+    cross = f", z_b = {ev['stop']['z_b']:.2f} m" if "z_b" in ev["stop"] else ""  # spatial
+    print(f"  stop at x_b = {ev['stop']['x_b']:.2f} m{cross}, v_b = {ev['stop']['v_b']:.3f} m/s")
     for w in meta["warnings"]:
         print(f"  warning: {w}")
 

@@ -23,7 +23,10 @@ How to add a backend (the contract; ``tests/test_architecture.py`` checks what i
    the apparent mass and its Kirchhoff terms, the atmosphere, wind, inflation and the riser law
    come from :mod:`crosscheck.physics`; a backend writes no formula of the physics itself.
    Samples lie at ``t_d + k·output_step``, and the exact stop state is the last row.  A
-   numerical failure raises :class:`~crosscheck.errors.BackendError` with one line.
+   numerical failure raises :class:`~crosscheck.errors.BackendError` with one line.  With
+   the ``SPATIAL`` capability, a spatial scenario (``scenario.simulation.spatial``) comes
+   with a :class:`~crosscheck.physics.spatial_deployment.SpatialDeploymentState` and its
+   packed parameters (``spatial_prepare``), and the channels are :mod:`.spatial_columns`'.
 3. Optionally ``prepare`` (compilation, derivation: excluded from ``wall_time``, reported as
    ``prepare_time``) and ``engine_version``.  Heavy engines are imported inside the methods,
    so that the registry imports without them; ``engine_modules`` names them, for the server
@@ -57,13 +60,21 @@ from .. import deadline
 from .._version import __version__
 from ..errors import BackendError, NotApplicableError, ScenarioError
 from ..events import crossing, load_events, opening_factors
-from ..invariants import energy_balance, relative_energy_residual
+from ..invariants import energy_balance, relative_energy_residual, spatial_energy_balance
 from ..physics import params as P
 from ..physics.atmosphere import ISA_MAX_ALTITUDE, ISA_MIN_ALTITUDE
 from ..physics.deployment import DeploymentState, prepare
 from ..physics.geometry import derived_channels, flight_channels, wind_channels
+from ..physics.spatial_deployment import spatial_prepare
 from ..scenario import Scenario
-from ..trajectory import ATTITUDE_COLUMNS, COLUMNS, Trajectory
+from ..trajectory import (
+    ATTITUDE_COLUMNS,
+    COLUMNS,
+    SPATIAL_ATTITUDE_COLUMNS,
+    SPATIAL_COLUMNS,
+    Trajectory,
+)
+from .spatial_columns import deployment_record, spatial_columns
 
 
 class Capability(enum.Flag):
@@ -179,6 +190,10 @@ class RawSolution:
     sampled every ``step`` from deployment, its last row the state at ``t_end`` (right-
     continuous); :func:`add_rows` makes the table's rows at the events and over the opening
     from it.  A backend without it keeps its samples, and the JSON says so.
+
+    A spatial scenario's channels (world-axis positions, velocities, unit quaternions and
+    angular velocities of both bodies) are listed in :mod:`.spatial_columns`, which makes
+    the MODEL.md §11.5 columns from them; everything else above holds as it is.
     """
 
     channels: dict[str, np.ndarray]
@@ -616,7 +631,8 @@ class Backend(ABC):
         """
         settings = self.settings_for(scenario, **settings_overrides)
         self.check_applicable(scenario)
-        start, p = prepare(scenario)
+        spatial = scenario.simulation.spatial  # MODEL.md §11: the same steps, other columns
+        start, p = spatial_prepare(scenario) if spatial else prepare(scenario)
         with deadline.limit(timeout):
             t0 = time.perf_counter()
             self.prepare(scenario, start, p, settings)
@@ -644,7 +660,10 @@ class Backend(ABC):
             self._check_finite(columns)
         rows_time = time.perf_counter() - t_rows  # the solver's runs for the extra rows
         warnings = list(raw.warnings)
-        columns.update(energy_balance(columns, p, scenario))
+        if spatial:
+            columns.update(spatial_energy_balance(columns, p))
+        else:
+            columns.update(energy_balance(columns, p, scenario))
         self._check_limits(columns, settings, scenario)
         output = rows.finish(events, columns, Capability.RISER_TENSION in self.capabilities)
         output["rows_time"] = rows_time  # s, beside wall_time (which is the descent's alone)
@@ -654,10 +673,12 @@ class Backend(ABC):
             invariants["slack_samples"] = int(
                 np.sum(columns["tension"] < -SLACK_TOLERANCE * scenario_weight(scenario))
             )
-        data = {c: columns[c] for c in COLUMNS}  # the columns, no DataFrame (Trajectory)
-        data.update((c, v) for c, v in columns.items() if c not in COLUMNS)
+        fixed = SPATIAL_COLUMNS if spatial else COLUMNS
+        data = {c: columns[c] for c in fixed}  # the columns, no DataFrame (Trajectory)
+        data.update((c, v) for c, v in columns.items() if c not in fixed)
         meta = {
             "backend": self.name,
+            **({"model": "spatial"} if spatial else {}),  # a planar run's JSON is unchanged
             "description": self.description,
             "status": "ok",
             "engine": self.engine_version(),
@@ -689,6 +710,14 @@ class Backend(ABC):
     def _columns(
         self, raw: RawSolution, p: np.ndarray, scenario: Scenario
     ) -> dict[str, np.ndarray]:
+        if scenario.simulation.spatial:
+            return spatial_columns(
+                raw.channels,
+                p,
+                scenario,
+                Capability.RISER_TENSION in self.capabilities,
+                Capability.CONSTRAINT_DRIFT in self.capabilities,
+            )
         ch = dict(raw.channels)
         t = np.asarray(ch.pop("t"), dtype=float)
         out: dict[str, np.ndarray] = {"t": t}
@@ -729,9 +758,12 @@ class Backend(ABC):
         return out
 
     def _check_finite(self, columns: dict[str, np.ndarray]) -> None:
+        spatial = "z_b" in columns  # MODEL.md §11.5's columns
         required = ["t", "x_b", "y_b", "vx_b", "vy_b", "v_b"]
+        if spatial:
+            required += ["z_b", "vz_b"]
         if Capability.ATTITUDE in self.capabilities:
-            required += list(ATTITUDE_COLUMNS)
+            required += list(SPATIAL_ATTITUDE_COLUMNS if spatial else ATTITUDE_COLUMNS)
         if Capability.RISER_TENSION in self.capabilities:
             required.append("tension")
         for c in required:
@@ -778,19 +810,24 @@ class Backend(ABC):
         p: np.ndarray,
     ) -> dict[str, Any]:
         t, y, v = columns["t"], columns["y_b"], columns["v_b"]
-        events: dict[str, Any] = {
-            "deployment": {
+        if scenario.simulation.spatial:
+            deployment = deployment_record(start)
+        else:
+            deployment = {
                 "t": start.time,
                 "x_b": start.x_b,
                 "y_b": start.y_b,
                 "v_b": math.hypot(start.vx, start.vy),
                 "airspeed": start.airspeed,
                 "flight_path_angle_deg": math.degrees(start.flight_path_angle),
-            },
+            }
+        events: dict[str, Any] = {
+            "deployment": deployment,
             "stop": {
                 "t": float(t[-1]),
                 "x_b": float(columns["x_b"][-1]),
                 "y_b": float(y[-1]),
+                **({"z_b": float(columns["z_b"][-1])} if "z_b" in columns else {}),
                 "v_b": float(v[-1]),
                 "reached_stop_altitude": bool(raw.reached_stop),
             },

@@ -50,10 +50,11 @@ def add_parser(subparsers) -> None:
         "--reference",
         "--reference-backend",
         dest="reference",
-        default="lagrange",
+        default=None,
         metavar="NAME",
         help="the backend the others are compared with (default: lagrange, the derived "
-        "eq. 12); added to --backends when not there",
+        "eq. 12; for a scenario it cannot run, a spatial one, the first backend that can); "
+        "added to --backends when not there",
     )
     p.add_argument(
         "--reference-curve",
@@ -221,6 +222,9 @@ def run(args: argparse.Namespace) -> int:
         names = [n.strip() for n in args.backends.split(",") if n.strip()]
         if not names:
             raise UsageError("--backends: no backend named")
+    chosen = args.reference is not None
+    if not chosen:
+        args.reference = "lagrange"
     for option, name in [*(("--backends", n) for n in names), ("--reference", args.reference)]:
         if name not in REGISTRY:
             raise UsageError(f"{option}: unknown backend {name!r} (known: {', '.join(REGISTRY)})")
@@ -228,9 +232,17 @@ def run(args: argparse.Namespace) -> int:
         from .outdir import refuse_current_directory
 
         refuse_current_directory(Path(args.out))
-    if args.backends is not None and args.reference not in names:
+    reference = args.reference
+    if not chosen and args.backends is not None and len(args.scenario) == 1:
+        from ..scenario import load_scenario
+        from .build import with_reference
+
+        scenario = load_scenario(args.scenario[0], args.overrides)
+        stand_in = ReportOptions(args.scenario[0], tuple(names), reference_chosen=False)
+        reference = with_reference(stand_in, scenario).reference  # a spatial one: another
+    if args.backends is not None and reference not in names:
         print(
-            f"note: the reference backend {args.reference} is not in --backends: it is "
+            f"note: the reference backend {reference} is not in --backends: it is "
             "added, the others are compared with it (choose another with --reference NAME)",
             file=sys.stderr,
         )
@@ -253,6 +265,7 @@ def run(args: argparse.Namespace) -> int:
         backends=tuple(dict.fromkeys(names)),
         overrides=tuple(args.overrides),
         reference=args.reference,
+        reference_chosen=chosen,
         curves=tuple(args.curves),
         convergence=args.convergence,
         out=args.out,
