@@ -79,8 +79,8 @@ def equations_for3(p: np.ndarray) -> SpatialEquations:
 
 
 def constants3(p: np.ndarray) -> tuple[float, ...]:
-    """(mp, Jp, Iax_p, mb, Jb, Iax_b, lp, lc, lb, g): the order of the equations' ``c``."""
-    keys = (P.MP, P.JP, P.IAX_P, P.MB, P.JB, P.IAX_B, P.LP, P.LC, P.LB, P.G)
+    """(mp, Jp, Iax_p, mb, Jb, Iax_b, lp, lc, lb, g, ψ): the order of the equations' ``c``."""
+    keys = (P.MP, P.JP, P.IAX_P, P.MB, P.JB, P.IAX_B, P.LP, P.LC, P.LB, P.G, P.AZIMUTH)
     return tuple(float(p[i]) for i in keys)
 
 
@@ -205,17 +205,21 @@ def initial_state3(start, p: np.ndarray, eq: SpatialEquations) -> np.ndarray:
     chord = (start.r_b - p[P.LB] * e_b) - (start.r_p + p[P.LP] * e_p)
     d = float(np.linalg.norm(chord))
     e_c = chord / d
-    a_c = math.atan2(e_c[1], e_c[0])
-    b_c = math.atan2(-e_c[2], math.hypot(e_c[0], e_c[1]))
+    # the angles are the line of fire's frame F's: R_F = rotation about y by −ψ
+    cos_psi, sin_psi = math.cos(p[P.AZIMUTH]), math.sin(p[P.AZIMUTH])
+    r_f = np.array([[cos_psi, 0.0, -sin_psi], [0.0, 1.0, 0.0], [sin_psi, 0.0, cos_psi]])
+    f_c = r_f.T @ e_c
+    a_c = math.atan2(f_c[1], f_c[0])
+    b_c = math.atan2(-f_c[2], math.hypot(f_c[0], f_c[1]))
     v_a = start.v_b - p[P.LB] * cross(start.omega_b, e_b)
     v_c = start.v_p + p[P.LP] * cross(start.omega_p, e_p)
     d_dot = float((v_a - v_c) @ e_c)
-    e_c_dot = (v_a - v_c - d_dot * e_c) / d
+    e_c_dot = r_f.T @ ((v_a - v_c - d_dot * e_c) / d)
     da = e_c_dot @ np.array([-math.sin(a_c), math.cos(a_c), 0.0]) / math.cos(b_c)
     db = e_c_dot @ np.array(
         [-math.sin(b_c) * math.cos(a_c), -math.sin(b_c) * math.sin(a_c), -math.cos(b_c)]
     )
-    q = [*start.r_b, *_angles(r_b), a_c, b_c, *_angles(r_p)]
+    q = [*start.r_b, *_angles(r_f.T @ r_b), a_c, b_c, *_angles(r_f.T @ r_p)]
     u = [*start.v_b, *(r_b.T @ start.omega_b), da, db, *(r_p.T @ start.omega_p)]
     if eq.elastic:
         q.append(d)
@@ -223,19 +227,24 @@ def initial_state3(start, p: np.ndarray, eq: SpatialEquations) -> np.ndarray:
     y = np.array([*q, *u, 0.0])
     kin = kinematics3(eq, y, constants3(p))
     scale = max(1.0, float(np.linalg.norm(start.v_p)))
-    if np.linalg.norm(kin[24:27] - start.v_p) > 1e-9 * scale:
+    size = max(1.0, float(np.linalg.norm(start.r_p)))
+    if (
+        np.linalg.norm(kin[21:24] - start.r_p) > 1e-12 * size
+        or np.linalg.norm(kin[24:27] - start.v_p) > 1e-9 * scale
+    ):
         raise BackendError(
-            "symbolic: the deployment state is not consistent with the riser: P's velocity "
-            f"{start.v_p} is not the one its joints give, {kin[24:27]}"
+            "symbolic: the deployment state is not consistent with the riser: P's CM at "
+            f"{start.r_p} with {start.v_p} m/s is not where its joints put it, {kin[21:27]}"
         )
     return y
 
 
 def _tilt_error(t: float, k: int, angle: float) -> BackendError:
     return BackendError(
-        f"symbolic: {TILT_NAMES[k]} tilts {math.degrees(abs(angle)):.4g}° out of the vertical "
-        f"plane of its azimuth at t = {t:.6g} s, beyond {MAX_TILT_DEG:g}°: the spatial model's "
-        "body-fixed angles are singular at 90° (an axis along ±z); run it with newton"
+        f"symbolic: {TILT_NAMES[k]} comes within {90.0 - math.degrees(abs(angle)):.3g}° of "
+        f"the horizontal normal to the line of fire at t = {t:.6g} s, where the spatial "
+        f"model's body-fixed angles are singular; it stops {90.0 - MAX_TILT_DEG:g}° before "
+        "(newton has no such limit)"
     )
 
 

@@ -4,14 +4,17 @@ MODEL.md §11.1, §11.2, §11.6.  ``KanesMethod`` builds the system from its par
 minimal coordinates, independently of ``newton``'s Newton–Euler equations:
 
 - the inertial frame N (x downrange, y up, z = x × y);
-- q (rigid riser, 11): B's CM position (x_b, y_b, z_b); B's attitude as body-fixed angles
-  (a_b, b_b, c_b), the rotation about N.z by a_b, then about the new y by b_b, then about
-  the new x (the body's axis) by c_b, so that e_b = (cos b cos a, cos b sin a, −sin b); the
-  riser's direction ê by the same first two angles (a_c, b_c); P's attitude (a_p, b_p, c_p)
-  as B's.  The elastic riser adds its length d (12).  In the plane a = −φ, b = c = 0: the
-  frames are §1's exactly.  The sequence is singular where cos b = 0 (an axis along ±z,
-  horizontal across the line of fire), far from a descent's axes; the backend refuses to
-  come within :data:`MAX_TILT_DEG` of it;
+- q (rigid riser, 11): B's CM position (x_b, y_b, z_b, world axes); B's attitude as
+  body-fixed angles (a_b, b_b, c_b) from the line of fire's frame F (F.x = h(ψ) the line of
+  fire, F.y = N.y, F.z = F.x × F.y): the rotation about F.z by a_b, then about the new y by
+  b_b, then about the new x (the body's axis) by c_b, so that e_b = (cos b cos a,
+  cos b sin a, −sin b) in F's axes; the riser's direction ê by the same first two angles
+  (a_c, b_c); P's attitude (a_p, b_p, c_p) as B's.  The elastic riser adds its length d
+  (12).  In the plane (ψ = 0) a = −φ, b = c = 0: the frames are §1's exactly.  The
+  sequence is singular where cos b = 0 (an axis along ±F.z, horizontal and square to the
+  line of fire), far from a descent's axes; the backend refuses to come within
+  90° − :data:`MAX_TILT_DEG` of it.  Measured from the line of fire, the angles rotate
+  with the scenario's azimuth (MODEL.md §11.7's covariance);
 - the generalized speeds u: B's CM velocity (world components), B's angular velocity in B's
   axes (ω_b·e_b, the spin, is u[3]), the riser angles' rates, P's angular velocity in P's
   axes, and ḋ; the kinematic differential equations q̇ = K(q)·u are sympy's;
@@ -42,12 +45,12 @@ import numpy as np
 from .._numba_cache import derived_file, load_derived, store_derived
 from .symbolic_model import _compiled
 
-N_CONSTANTS = 10  # (mp, Jp, Iax_p, mb, Jb, Iax_b, lp, lc, lb, g)
+N_CONSTANTS = 11  # (mp, Jp, Iax_p, mb, Jb, Iax_b, lp, lc, lb, g, ψ)
 N_LOADS = 13  # F_p (3), M_p (3), F_b (3), M_b (3), T
 N_KINEMATICS = 33  # R_b (9, row by row), R_p (9), ê (3), r_p (3), v_p (3), ω_b (3), ω_p (3)
-#: the tilt |b| of an axis (B's, the riser's, P's) out of the plane its first angle turns it
-#: in, beyond which the run stops: at |b| = 90° the angles are singular (the axis along ±z);
-#: up to 80° the kinematic equations amplify round-off by at most 1/cos 80° = 5.8
+#: the tilt |b| of an axis (B's, the riser's, P's) out of the vertical plane of the line of
+#: fire, beyond which the run stops: at |b| = 90° the angles are singular (the axis along
+#: ±F.z); up to 80° the kinematic equations amplify round-off by at most 1/cos 80° = 5.8
 MAX_TILT_DEG = 80.0
 #: the tilt angles' places in q: B's, the riser's, P's
 TILT_INDEX = (4, 7, 9)
@@ -58,7 +61,8 @@ TILT_NAMES = ("the projectile's axis", "the riser", "the parachute's axis")
 class SpatialEquations:
     """Kane's equations of one configuration, as numba-compiled functions printed from
     sympy's expressions; ``n`` coordinates and as many speeds; ``c`` is the tuple
-    (mp, Jp, Iax_p, mb, Jb, Iax_b, lp, lc, lb, g), SI units.  Each writes into ``out``:
+    (mp, Jp, Iax_p, mb, Jb, Iax_b, lp, lc, lb, g, ψ), SI units, ψ the line of fire's
+    azimuth (rad).  Each writes into ``out``:
 
     - ``kinematics(q, u, c, out)``: :data:`N_KINEMATICS` numbers, R_b and R_p (body → world,
       row by row), ê, r_p, v_p, ω_b and ω_p (world axes);
@@ -223,13 +227,17 @@ def _derive(elastic: bool) -> dict:
     n = len(q)
     t = dynamicsymbols._t
     consts = sp.symbols("m_p J_p Iax_p m_b J_b Iax_b l_p l_c l_b g", positive=True)
-    mp, jp, iap, mb, jb, iab, lp, lc, lb, g = consts
+    psi = sp.Symbol("psi", real=True)
+    consts = (*consts, psi)
+    mp, jp, iap, mb, jb, iab, lp, lc, lb, g, _ = consts
     loads = sp.symbols("F_px F_py F_pz M_px M_py M_pz F_bx F_by F_bz M_bx M_by M_bz T", real=True)
 
     frame_n = ReferenceFrame("N")
-    frame_b = frame_n.orientnew("B", "Body", (q[3], q[4], q[5]), "ZYX")
-    frame_c = frame_n.orientnew("C", "Body", (q[6], q[7], 0), "ZYX")
-    frame_p = frame_n.orientnew("P", "Body", (q[8], q[9], q[10]), "ZYX")
+    # the angles are measured from the line of fire's frame F: F.x = h(ψ), F.y = N.y
+    frame_f = frame_n.orientnew("F", "Axis", (-psi, frame_n.y))
+    frame_b = frame_f.orientnew("B", "Body", (q[3], q[4], q[5]), "ZYX")
+    frame_c = frame_f.orientnew("C", "Body", (q[6], q[7], 0), "ZYX")
+    frame_p = frame_f.orientnew("P", "Body", (q[8], q[9], q[10]), "ZYX")
     # the kinematic differential equations: u are B's and P's angular velocities in their
     # own axes, the other speeds the coordinates' rates
     kd = [q[i].diff(t) - u[i] for i in (0, 1, 2, 6, 7)]
