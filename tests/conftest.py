@@ -43,6 +43,7 @@ LONGEST_FIRST = (
     "test_loads_events.py",  # 3
     "test_stepping.py",  # 3
     "test_spatial_physics.py",  # 3
+    "test_newton_spatial.py",  # ≈ 60, estimated: three runs without numba
     "test_spatial_scenario.py",  # 1
     "test_errata.py",  # 4
     "test_startup.py",  # 3

@@ -32,7 +32,7 @@ from ..physics.geometry import minimal_from_maximal
 from ..physics.loads import parachute_dynamics, projectile_loads
 from ..physics.riser import closing_on_each_other, elastic_tension, switch_value
 from ..physics.switching import configurator
-from ..tolerances import DRIFT_LIMIT, ENERGY_RESIDUAL_LIMIT
+from ..tolerances import DRIFT_LIMIT, ENERGY_RESIDUAL_LIMIT, QUATERNION_DRIFT_LIMIT
 from .base import (
     Backend,
     BackendSettings,
@@ -42,6 +42,7 @@ from .base import (
     solution_to_raw,
     switch_events,
 )
+from .newton_spatial import solve_spatial, spatial_prepare_kernel
 
 ZETA_OMEGA, OMEGA2 = P.N_PARAMS, P.N_PARAMS + 1  # Baumgarte gains, after the packed physics
 # stop, design altitude, riser taut/slack, closing, closest approach (d·ḋ from < 0 to > 0)
@@ -222,15 +223,23 @@ class NewtonSettings(BackendSettings):
     baumgarte_zeta: float = 1.0  # critically damped
     max_energy_residual: float = ENERGY_RESIDUAL_LIMIT["newton"]
     max_drift: float = DRIFT_LIMIT["newton"]  # m, | |A − C| − lc | of the rigid riser
+    # the spatial model's unit quaternions (MODEL.md §11.1): the rate (1/s) at which the norm
+    # is pulled back to 1, and the largest | |q| − 1 | before a run fails
+    quaternion_gain: float = 20.0
+    max_quaternion_drift: float = QUATERNION_DRIFT_LIMIT["newton"]
 
     def validate(self):
-        problem = self.check_tolerances() or self.check_positive("max_step", "max_drift")
+        problem = self.check_tolerances() or self.check_positive(
+            "max_step", "max_drift", "max_quaternion_drift"
+        )
         if problem:
             return problem
         if self.baumgarte_omega < 0 or self.baumgarte_zeta < 0:
             return "baumgarte_omega", "stabilization gains must not be negative"
         if self.baumgarte_omega > 1e4:
             return "baumgarte_omega", "must not exceed 1e4 rad/s"
+        if not 0.0 <= self.quaternion_gain <= 1e4:
+            return "quaternion_gain", "must lie in [0, 1e4] 1/s"
         return None
 
 
@@ -248,6 +257,7 @@ class NewtonBackend(Backend):
         | Capability.INFLATION
         | Capability.ELASTIC_RISER
         | Capability.WIND
+        | Capability.SPATIAL
     )
     integrator = "DOP853 (compiled) with Baumgarte-stabilized acceleration constraint"
     Settings = NewtonSettings
@@ -288,11 +298,16 @@ class NewtonBackend(Backend):
         return y0, pp
 
     def prepare(self, scenario, start, p, settings):
+        if scenario.simulation.spatial:
+            spatial_prepare_kernel(start, p, settings)
+            return
         y0, pp = self._setup(start, p, settings)
         precompile(KERNEL, y0, start.time, pp, EVENT_KINDS)
         tensions(np.array([start.time]), y0[None, :], pp)
 
     def _solve(self, scenario, start, p, settings):
+        if scenario.simulation.spatial:
+            return solve_spatial(self.name, scenario, start, p, settings)
         y0, pp = self._setup(start, p, settings)
         sim = scenario.simulation
 

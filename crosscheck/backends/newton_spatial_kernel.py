@@ -1,0 +1,234 @@
+"""The compiled right-hand side of ``newton`` in three dimensions (MODEL.md §11.2, §11.6).
+
+State (27): r_p, v_p, q_p, ω_p, r_b, v_b, q_b, ω_b, W: P's and B's CM position and velocity,
+unit quaternion (w, x, y, z; body → world) and angular velocity (world axes), and the work W
+of the non-conservative loads.  Every load, tensor and Kirchhoff term comes from the shared
+spatial physics; this module writes the mechanics only:
+
+- P: (mp I + M_a) v̇_p = F + K + T ê − mp g ŷ and (I_p + I_a) ω̇_p = M + K_M − ω_p × (I_p ω_p)
+  + lp e_p × T ê, with K, K_M the apparent mass's Kirchhoff force and moment
+  (:func:`~crosscheck.physics.spatial_apparent_mass.kirchhoff_terms3`: the Munk moment,
+  −ȧ66 ω_⊥ and −ω_p × (I_a ω_p)).  With P's own gyroscopic term the moment is MODEL.md
+  §11.2's −ȧ66 ω_⊥ − (I_ax − J − a66)(e·ω_p)(ω_p × e) − u × (M_a u).
+- B, a plain rigid body: mb v̇_b = F_b − T ê − mb g ŷ, I_b ω̇_b = M_b − ω_b × (I_b ω_b)
+  + (−lb e_b) × (−T ê).
+- q̇ = ½ (0, ω) ⊗ q − γ (|q|² − 1) q: the second term (γ = ``p[QUATERNION_GAIN]``) pulls the
+  norm back to 1 without touching the rotation, as Baumgarte's terms pull the riser back to
+  its length; the physics uses q/|q|.
+- Rigid riser: T from the acceleration-level constraint g̈ + 2ζω ġ + ω² g = 0,
+  g = ½(|A − C|² − lc²); both bodies' accelerations are affine in T (a = a⁰ + T a¹), so T is
+  one division.  Elastic riser: T from the tension-only law of d = |A − C| and ḋ.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from ..integrate import RECORD, SWITCH, TERMINAL, specialize
+from ..physics import params as P
+from ..physics.frames import body_axis, cross, dot, quaternion_rate
+from ..physics.riser import closing_on_each_other, switch_value
+from ..physics.spatial_apparent_mass import kirchhoff_terms3
+from ..physics.spatial_body import body_inertia, gyroscopic_moment, point_acceleration, solve3
+from ..physics.spatial_energy import power3
+from ..physics.spatial_loads import parachute_loads3, projectile_loads3
+from ..physics.spatial_riser import elastic_riser_loads, riser_geometry, riser_pull
+
+# the state's layout
+R_P, V_P, Q_P, W_P, R_B, V_B, Q_B, W_B, WORK = 0, 3, 6, 10, 13, 16, 19, 23, 26
+N_STATE = 27
+# after the packed physics: the Baumgarte gains 2ζω and ω², and the quaternions' norm gain γ
+ZETA_OMEGA, OMEGA2, QUATERNION_GAIN = P.N_PARAMS, P.N_PARAMS + 1, P.N_PARAMS + 2
+# stop, design altitude, riser taut/slack, closing, closest approach (d·ḋ from < 0 to > 0)
+EVENT_KINDS = (TERMINAL, RECORD, SWITCH, TERMINAL, SWITCH)
+RISER_EVENT, CLOSING_EVENT, APPROACH_EVENT = 2, 3, 4
+
+
+@njit(cache=True)
+def _axes(y):
+    """(e_p, e_b): the bodies' axes of the normalised quaternions."""
+    return body_axis(y[Q_P : Q_P + 4]), body_axis(y[Q_B : Q_B + 4])
+
+
+@njit(cache=True)
+def riser_state(y, p):
+    """(d, ḋ, ê) of the state ``y``."""
+    e_p, e_b = _axes(y)
+    return riser_geometry(
+        y[R_P : R_P + 3],
+        e_p,
+        y[V_P : V_P + 3],
+        y[W_P : W_P + 3],
+        y[R_B : R_B + 3],
+        e_b,
+        y[V_B : V_B + 3],
+        y[W_B : W_B + 3],
+        p,
+    )
+
+
+@njit(cache=True)
+def _responses(t, y, p, e_p, e_b, e_c):
+    """The bodies' accelerations without the riser and per unit tension.
+
+    Returns (base, unit, loads): ``base`` and ``unit`` are (a_p, α_p, a_b, α_b) at T = 0 and
+    their change per newton of tension; ``loads`` = (f_p, m_p, f_b, m_b) the external loads
+    without weight, for the energy balance.
+    """
+    r_p, v_p, w_p = y[R_P : R_P + 3], y[V_P : V_P + 3], y[W_P : W_P + 3]
+    r_b, v_b, w_b = y[R_B : R_B + 3], y[V_B : V_B + 3], y[W_B : W_B + 3]
+    f_p, m_p = parachute_loads3(t, r_p, v_p, e_p, p)
+    m_a, i_a, k_force, k_moment = kirchhoff_terms3(t, r_p, v_p, e_p, w_p, p)
+    f_b, m_b = projectile_loads3(t, r_b, v_b, e_b, p)
+    mp, mb, g = p[P.MP], p[P.MB], p[P.G]
+    mass_p = m_a.copy()
+    for i in range(3):
+        mass_p[i, i] += mp
+    inertia_p = body_inertia(e_p, p[P.IAX_P], p[P.JP]) + i_a
+    inertia_b = body_inertia(e_b, p[P.IAX_B], p[P.JB])
+    force_p = f_p + k_force
+    force_p[1] -= mp * g
+    force_b = f_b.copy()
+    force_b[1] -= mb * g
+    moment_p = m_p + k_moment + gyroscopic_moment(w_p, e_p, p[P.IAX_P], p[P.JP])
+    moment_b = m_b + gyroscopic_moment(w_b, e_b, p[P.IAX_B], p[P.JB])
+    base = (
+        solve3(mass_p, force_p),
+        solve3(inertia_p, moment_p),
+        force_b / mb,
+        solve3(inertia_b, moment_b),
+    )
+    uf_p, um_p, uf_b, um_b = riser_pull(1.0, e_c, e_p, e_b, p)
+    unit = (solve3(mass_p, uf_p), solve3(inertia_p, um_p), uf_b / mb, solve3(inertia_b, um_b))
+    return base, unit, (f_p, m_p, f_b, m_b)
+
+
+@njit(cache=True)
+def _constraint(y, acc, p, e_p, e_b):
+    """g̈ + 2ζω ġ + ω² g of the rigid riser for the accelerations ``acc`` = (a_p, α_p, a_b, α_b)."""
+    lp, lb = p[P.LP], p[P.LB]
+    w_p, w_b = y[W_P : W_P + 3], y[W_B : W_B + 3]
+    arm_p, arm_b = lp * e_p, -lb * e_b
+    chord = (y[R_B : R_B + 3] + arm_b) - (y[R_P : R_P + 3] + arm_p)
+    a_c = point_acceleration(acc[0], acc[1], w_p, arm_p)
+    a_a = point_acceleration(acc[2], acc[3], w_b, arm_b)
+    # v_A − v_C: its part along ê is ḋ; the rest is the chord's turning
+    v_rel = (y[V_B : V_B + 3] + cross(w_b, arm_b)) - (y[V_P : V_P + 3] + cross(w_p, arm_p))
+    gap = 0.5 * (dot(chord, chord) - p[P.LC] ** 2)
+    rate = dot(chord, v_rel)
+    second = dot(v_rel, v_rel) + dot(chord, a_a - a_c)
+    return second + p[ZETA_OMEGA] * rate + p[OMEGA2] * gap
+
+
+@njit(cache=True)
+def solve_tension(t, y, p):
+    """(tension, (a_p, α_p, a_b, α_b), dh/dt): the riser's tension (the stabilized
+    constraint's, or the elastic law's), the bodies' accelerations and the energy balance's
+    rate (:func:`~crosscheck.physics.spatial_energy.power3`)."""
+    e_p, e_b = _axes(y)
+    r_p, v_p, w_p = y[R_P : R_P + 3], y[V_P : V_P + 3], y[W_P : W_P + 3]
+    r_b, v_b, w_b = y[R_B : R_B + 3], y[V_B : V_B + 3], y[W_B : W_B + 3]
+    if p[P.ELASTIC] != 0.0:
+        tension, d, d_dot, _, _, _, _ = elastic_riser_loads(
+            r_p, e_p, v_p, w_p, r_b, e_b, v_b, w_b, p
+        )
+        _, _, e_c = riser_state(y, p)
+        base, unit, loads = _responses(t, y, p, e_p, e_b, e_c)
+    else:
+        d, d_dot, e_c = riser_state(y, p)
+        base, unit, loads = _responses(t, y, p, e_p, e_b, e_c)
+        r0 = _constraint(y, base, p, e_p, e_b)
+        r1 = _constraint(
+            y,
+            (base[0] + unit[0], base[1] + unit[1], base[2] + unit[2], base[3] + unit[3]),
+            p,
+            e_p,
+            e_b,
+        )
+        tension = -r0 / (r1 - r0)  # the residual is affine in T
+    acc = (
+        base[0] + tension * unit[0],
+        base[1] + tension * unit[1],
+        base[2] + tension * unit[2],
+        base[3] + tension * unit[3],
+    )
+    f_p, m_p, f_b, m_b = loads
+    dh = power3(t, r_p, v_p, e_p, w_p, f_p, m_p, v_b, w_b, f_b, m_b, tension, d, d_dot, p)
+    return tension, acc, dh
+
+
+@njit(cache=True)
+def dot4(a, b) -> float:
+    """a·b of two quaternions."""
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3]
+
+
+@njit(cache=True)
+def _quaternion_rate(q, omega, gain):
+    """½ (0, ω) ⊗ q − γ (|q|² − 1) q."""
+    return quaternion_rate(q, omega) - gain * (dot4(q, q) - 1.0) * q
+
+
+@njit(cache=True)
+def rhs(t, y, p, out):
+    _, acc, dh = solve_tension(t, y, p)
+    gain = p[QUATERNION_GAIN]
+    qp = _quaternion_rate(y[Q_P : Q_P + 4], y[W_P : W_P + 3], gain)
+    qb = _quaternion_rate(y[Q_B : Q_B + 4], y[W_B : W_B + 3], gain)
+    for i in range(3):
+        out[R_P + i] = y[V_P + i]
+        out[V_P + i] = acc[0][i]
+        out[W_P + i] = acc[1][i]
+        out[R_B + i] = y[V_B + i]
+        out[V_B + i] = acc[2][i]
+        out[W_B + i] = acc[3][i]
+    for i in range(4):
+        out[Q_P + i] = qp[i]
+        out[Q_B + i] = qb[i]
+    out[WORK] = dh
+
+
+@njit(cache=True)
+def events(t, y, p):
+    g = np.empty(5)
+    g[2] = g[3] = g[4] = 1.0  # the rigid riser's: never crossed
+    g[0] = y[R_B + 1] - p[P.STOP_ALTITUDE]
+    g[1] = y[R_B + 1] - p[P.DESIGN_ALTITUDE]
+    if p[P.ELASTIC] != 0.0:
+        d, d_dot, _ = riser_state(y, p)
+        value = switch_value(d, d_dot, p)
+        g[2] = value if p[P.RISER_MODE] == P.TAUT else -value
+        g[3] = d - 1e-3 * p[P.LC] if not closing_on_each_other(d, p) else -1.0
+        # d = |A − C| cannot go negative: bodies that pass through each other show only as a
+        # minimum of d, which a step can straddle; stop at every minimum and look there
+        g[4] = -d * d_dot
+    return g
+
+
+@njit(cache=True)
+def tensions(ts, ys, p):
+    """The tension at each sample (the law's own, as the right-hand side evaluates it)."""
+    out = np.empty(ys.shape[0])
+    for i in range(ys.shape[0]):
+        out[i], _, _ = solve_tension(ts[i], ys[i], p)
+    return out
+
+
+@njit(cache=True)
+def riser_of_samples(ys, p):
+    """(d, ḋ) at each sample."""
+    d = np.empty(ys.shape[0])
+    d_dot = np.empty(ys.shape[0])
+    for i in range(ys.shape[0]):
+        d[i], d_dot[i], _ = riser_state(ys[i], p)
+    return d, d_dot
+
+
+KERNEL = specialize(rhs, events)
+
+
+def riser_of(y: np.ndarray, p: np.ndarray) -> tuple[float, float]:
+    """(d, ḋ) of one state: the switching configurator's reader."""
+    d, d_dot, _ = riser_state(y, p)
+    return d, d_dot

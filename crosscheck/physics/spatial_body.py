@@ -1,0 +1,51 @@
+"""The axisymmetric rigid body of the spatial model (MODEL.md §11.1, §11.2): its inertia in
+world axes, its gyroscopic moment, the acceleration of a point on it, and the solve of an
+axisymmetric tensor.
+
+Both bodies are axisymmetric about their axis e (body x̂ in world axes): I = I_ax e eᵀ +
+J (I − e eᵀ), and so are the parachute's apparent-mass tensors M_a and I_a (MODEL.md §11.2).
+A tensor of that form, along·e eᵀ + across·(I − e eᵀ), is inverted along and across the axis.
+No I/O here.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .frames import cross, dot
+
+
+@njit(cache=True)
+def body_inertia(e, axial: float, transverse: float):
+    """I = I_ax e eᵀ + J (I − e eᵀ), kg m², in world axes, of a body with axis ``e``."""
+    out = (axial - transverse) * np.outer(e, e)
+    for i in range(3):
+        out[i, i] += transverse
+    return out
+
+
+@njit(cache=True)
+def gyroscopic_moment(omega, e, axial: float, transverse: float):
+    """−ω × (I ω) = −(I_ax − J)(e·ω)(ω × e), N m: the rigid body's own term of Euler's
+    equation I ω̇ = M − ω × (I ω) written in world axes (I ω̇ = d(I ω)/dt − İ ω)."""
+    return -(axial - transverse) * dot(e, omega) * cross(omega, e)
+
+
+@njit(cache=True)
+def point_acceleration(a, alpha, omega, arm):
+    """a + α × r + ω × (ω × r), m/s²: the acceleration of the point at ``arm`` = r from the CM
+    of a body whose CM accelerates with ``a``, rotating with ``omega``, ``alpha`` = ω̇."""
+    return a + cross(alpha, arm) + cross(omega, cross(omega, arm))
+
+
+@njit(cache=True)
+def solve3(m, b):
+    """x with m x = b for a 3×3 matrix (Cramer's rule: the bodies' mass and inertia tensors,
+    symmetric and positive definite)."""
+    c0 = cross(m[1], m[2])
+    det = dot(m[0], c0)
+    c1 = cross(m[2], m[0])
+    c2 = cross(m[0], m[1])
+    # the rows of the inverse's transpose are c0, c1, c2 over det: x = (c0 b0 + c1 b1 + c2 b2)/det
+    return (c0 * b[0] + c1 * b[1] + c2 * b[2]) / det
