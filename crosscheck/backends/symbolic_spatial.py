@@ -57,7 +57,7 @@ from ..physics.spatial_riser import tension_from_projectile3
 from ..physics.spatial_wind import relative_velocity3
 from ..physics.switching import auto, configurator
 from .base import FINE_SAMPLES, RawSolution
-from .symbolic import _accelerations
+from .symbolic_numerics import _accelerations, _Segment, sample
 from .symbolic_spatial_model import (
     MAX_TILT_DEG,
     N_KINEMATICS,
@@ -308,8 +308,6 @@ def integrate3(eq: SpatialEquations, p: np.ndarray, y0: np.ndarray, t0: float, m
     :func:`crosscheck.backends.symbolic.integrate` does in the plane."""
     from scipy.integrate import solve_ivp
 
-    from .symbolic import _Segment
-
     n = eq.n
     for k, index in enumerate(TILT_INDEX):
         if math.cos(y0[index]) <= math.cos(math.radians(MAX_TILT_DEG)):
@@ -424,8 +422,6 @@ def channels3(eq: SpatialEquations, p: np.ndarray, t_out: np.ndarray, ys: np.nda
 
 def solve_spatial(scenario, start, p: np.ndarray, settings) -> RawSolution:
     """The spatial descent of ``scenario`` from ``start`` (a ``SpatialDeploymentState``)."""
-    from .symbolic import sample
-
     eq = equations_for3(p)
     sim = scenario.simulation
     t0 = float(start.time)
@@ -471,8 +467,6 @@ def prepare_spatial(start, p: np.ndarray) -> None:
 def _opening_series3(segments, eq, p, t0: float, max_time: float):
     """The tension at :data:`FINE_SAMPLES` steps over the opening window (None without
     inflation or an elastic riser), with the left limit at the end of the filling."""
-    from .symbolic import sample
-
     if p[P.INFLATION] == 0.0 and p[P.ELASTIC] == 0.0:
         return None
     window = min(max_time, opening_window(p))
