@@ -34,7 +34,7 @@ LONGEST_FIRST = (
     "test_sweep_review.py",  # 8
     "test_reliability.py",  # 10
     "test_symbolic.py",  # 8
-    "test_symbolic_spatial.py",  # ≈ 40, estimated: 3 planar embeddings, a fresh process
+    "test_symbolic_spatial.py",  # 34 with -n 0, cached kernels: 3 embeddings, newton twice
     "test_pymunk.py",  # 7
     "test_cli.py",  # 6
     "test_event_rows.py",  # ≈ 6: every backend on the opening scenario once

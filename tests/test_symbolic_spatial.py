@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from crosscheck.backends import get_backend
-from crosscheck.backends.base import Capability
+from crosscheck.backends.base import required_capabilities
 from crosscheck.errors import BackendError
 from crosscheck.scenario import load_scenario
 from crosscheck.tolerances import AGREEMENT
@@ -219,14 +219,15 @@ def test_a_second_process_loads_the_derivation_instead_of_deriving_it():
 
 
 # ----------------------------------------------------------------------------- newton
-def test_newton_against_symbolic_on_the_crosswind_case():
-    """The two exact formulations, maximal and minimal coordinates, on the crosswind case:
-    1e-6 m and 1e-6 of the peak tension over the whole descent (runs as soon as newton has
-    the SPATIAL capability)."""
+@pytest.mark.parametrize("path", [CROSSWIND, MODELS / "zhu_liu_2009_crosswind_opening.toml"])
+def test_newton_against_symbolic_on_the_crosswind_case(path):
+    """The two exact formulations, maximal and minimal coordinates, on the crosswind case
+    (and its variant with the elastic riser and the inflation): 1e-6 m and 1e-6 of the peak
+    tension over the whole descent (runs as soon as newton has the SPATIAL capability)."""
     newton = get_backend("newton")
-    if Capability.SPATIAL not in newton.capabilities:
-        pytest.skip("newton has no spatial model yet")
-    s = load_scenario(CROSSWIND)
+    s = load_scenario(path)
+    if required_capabilities(s) not in newton.capabilities:
+        pytest.skip("newton cannot run this spatial case yet")
     a = _columns(newton.run(s).on_grid())
     b = _columns(get_backend("symbolic").run(s).on_grid())
     assert len(a["t"]) == len(b["t"])
