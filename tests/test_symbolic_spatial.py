@@ -124,6 +124,42 @@ def test_no_air_with_spin_and_transverse_rates_conserves_energy_and_angular_mome
     assert np.max(np.linalg.norm(momentum - momentum[0], axis=1)) < 1e-9 * size
 
 
+def test_the_entrained_air_conserves_energy_and_horizontal_momentum_in_three_dimensions():
+    """No aerodynamic loads, the apparent mass on at constant density, the canopy tumbling out
+    of the plane: the Jacobi energy T + T_a + V (``energy``, the shared jacobi3 of the
+    columns) is conserved to 1e-9 of the initial kinetic energy, and the horizontal momentum
+    of bodies and air, mp·v_p + M_a·v_p + mb·v_b (x and z), to 1e-9 of its size: the air's
+    inertia (M_a, I_a through the partial velocities) and its Kirchhoff terms are one
+    conservative whole."""
+    from crosscheck.physics import params as P
+    from crosscheck.physics.apparent_mass import apparent_mass
+    from crosscheck.physics.atmosphere import density
+
+    s = load_scenario(
+        TUMBLING,
+        (*SPATIAL, "deployment.vz=-8", "deployment.omega_p=[1.0, 2.0, -4.0]"),
+    )
+    tr = get_backend("symbolic").run(s)
+    c = _columns(tr)
+    assert np.ptp(c["ez_p"]) > 0.1  # the canopy's axis leaves the plane
+    p = P.pack(s)
+    a11, a22, _ = apparent_mass(density(0.0, p), p)
+    e = np.stack([c["ex_p"], c["ey_p"], c["ez_p"]], axis=1)
+    v_p = np.stack([c["vx_p"], c["vy_p"], c["vz_p"]], axis=1)
+    v_b = np.stack([c["vx_b"], c["vy_b"], c["vz_b"]], axis=1)
+    along = np.sum(e * v_p, axis=1)[:, None]
+    air = a11 * along * e + a22 * (v_p - along * e)  # M_a v_p, still air
+    momentum = s.parachute.mass * v_p + air + s.projectile.mass * v_b
+    kinetic = 0.5 * (
+        s.parachute.mass * np.sum(v_p**2, axis=1) + s.projectile.mass * np.sum(v_b**2, axis=1)
+    )
+    assert np.max(np.abs(c["energy"] - c["energy"][0])) < 1e-9 * kinetic[0]
+    for k in (0, 2):
+        size = np.max(np.abs(momentum[:, k]))
+        assert size > 1.0
+        assert np.max(np.abs(momentum[:, k] - momentum[0, k])) < 1e-9 * size, k
+
+
 def test_the_spin_about_each_axis_is_constant_with_every_load_on():
     """MODEL.md §11.3: no load has a moment about a body's axis, so ω·e is constant: ω_b·e_b
     relative to itself, ω_p·e_p relative to max |ω_p|, to 1e-9, with every load on (the
