@@ -32,6 +32,8 @@ SPATIAL = (
     "parachute.axial_inertia=0.002",
     "projectile.axial_inertia=0.0324",
 )
+#: a slow deployment (10 m/s, 5 m/s up): the bodies' kinetic energy does not dwarf the air's
+SLOW = ("deployment.vx=10", "deployment.vy=5")
 NO_AIR = (
     "parachute.apparent_mass.k11=0",
     "parachute.apparent_mass.k22=0",
@@ -137,7 +139,7 @@ def test_the_entrained_air_conserves_energy_and_horizontal_momentum_in_three_dim
 
     s = load_scenario(
         TUMBLING,
-        (*SPATIAL, "deployment.vz=-8", "deployment.omega_p=[1.0, 2.0, -4.0]"),
+        (*SPATIAL, *SLOW, "deployment.vz=-4", "deployment.omega_p=[1.0, 2.0, -4.0]"),
     )
     tr = get_backend("symbolic").run(s)
     c = _columns(tr)
