@@ -4,10 +4,11 @@
 the bodies (diag(I_ax, J, J) in body axes), the points (C on P, A on B) and the loads as
 symbols (forces at the CMs with the weights, torques on the body frames, the elastic
 riser's pull at C and A); 11 coordinates for the rigid riser, 12 for the elastic one.  The
-attitudes are body-fixed z–y–x angles, singular where an axis lies along ±z; the run stops
-with a one-line :class:`~crosscheck.errors.BackendError` naming the body when one comes
-within 10° of it (:data:`~.symbolic_spatial_model.MAX_TILT_DEG`), and the paper's
-crosswind case stays within some 20° of the plane.
+attitudes are body-fixed z–y–x angles from the line of fire's frame F, singular where an
+axis lies along ±F.z (horizontal, square to the line of fire); the run stops with a
+one-line :class:`~crosscheck.errors.BackendError` naming the body when one comes within 10°
+of it (:data:`~.symbolic_spatial_model.MAX_TILT_DEG`), and the paper's crosswind case
+keeps every axis within 6° of the vertical plane of fire.
 
 The physics is the shared one, called at run time, and only it:
 
@@ -118,20 +119,32 @@ def _loads3(t, y, kin, p):
 @njit(cache=True)
 def _with_apparent_mass(mf, n, partials, m_a, i_a, r_p):
     """M and f (``mf``) with the entrained air's generalized inertia: M + V_pᵀ M_a V_p +
-    W_pᵀ I_a W_p and f − V_pᵀ M_a a_p0 (W_p = R_p on P's speeds 8–10)."""
+    W_pᵀ I_a W_p and f − V_pᵀ M_a a_p0 (W_p = R_p on P's speeds 8–10).  Written as loops:
+    numba's ``@`` calls BLAS, whose overhead is most of the time at 3 × 11."""
     out = mf.copy()
-    v = partials[: 3 * n].copy().reshape((3, n))
-    a0 = partials[3 * n :]
-    mv = m_a @ v
-    ma0 = m_a @ a0
+    mv = np.zeros((3, n))  # M_a V_p
+    ma0 = np.zeros(3)  # M_a a_p0
+    for i in range(3):
+        for k in range(3):
+            for j in range(n):
+                mv[i, j] += m_a[i, k] * partials[k * n + j]
+            ma0[i] += m_a[i, k] * partials[3 * n + k]
     for i in range(n):
         for j in range(n):
-            out[i * n + j] += v[0, i] * mv[0, j] + v[1, i] * mv[1, j] + v[2, i] * mv[2, j]
-        out[n * n + i] -= v[0, i] * ma0[0] + v[1, i] * ma0[1] + v[2, i] * ma0[2]
-    rotational = r_p.T @ i_a @ r_p
-    for i in range(3):
+            total = 0.0
+            for k in range(3):
+                total += partials[k * n + i] * mv[k, j]
+            out[i * n + j] += total
+        out[n * n + i] -= (
+            partials[i] * ma0[0] + partials[n + i] * ma0[1] + partials[2 * n + i] * ma0[2]
+        )
+    for i in range(3):  # R_pᵀ I_a R_p on P's three speeds
         for j in range(3):
-            out[(8 + i) * n + 8 + j] += rotational[i, j]
+            total = 0.0
+            for k in range(3):
+                for m in range(3):
+                    total += r_p[k, i] * i_a[k, m] * r_p[m, j]
+            out[(8 + i) * n + 8 + j] += total
     return out
 
 
