@@ -43,6 +43,8 @@ SHORT = ["simulation.stop_altitude=1300"]  # ≈ 2.5 s of descent, through the t
 #: planar embedding: max |Δ| of B's CM (m), of the tension relative to its peak, of the
 #: riser's length (m), and max |z| of both CMs (m)
 EMBEDDING = {
+    # newton (measured, the worst case): 3.5e-7 m (the wind case's ballistic phase, below),
+    # else 3.3e-10 m; tension 2.9e-9 of the peak (tumbling), riser 4.4e-11 m, z exactly 0
     "default": {"riser_length_m": 1e-6, "z_m": 1e-9},
     # the same formulation in both: the ballistic phase is integrated in 3-D (DOP853 on six
     # states instead of four, another error norm), which moves the deployment point by
@@ -52,10 +54,16 @@ EMBEDDING = {
 }
 #: azimuth covariance: max |r_b' − R r_b| (m), |ΔT| relative to the peak, |Δα_t| (rad)
 COVARIANCE = {
+    # the issue's 1e-9 m for the exact formulations; newton: 7.9e-11 m, 2.5e-12 of the peak
     "default": {"position_m": 1e-9, "tension_rel_peak": 1e-9, "alpha_rad": 1e-9},
+    # rtol 1e-11 and a per-component error norm: the rotated run takes other steps
+    # (measured 6.0e-10 m)
+    "point-mass": {"position_m": 3e-9},
 }
 #: Galilean: max |r_b − (r_b,still + w0 (t − t_d))| (m), |ΔT| relative to the peak
 GALILEAN = {
+    # as the planar check's (tolerances.EXTENSION_VERIFICATION); newton 5.4e-11 m and 1.4e-12
+    # of the peak, point-mass 4.2e-10 m
     "default": {"position_m": 1e-8, "tension_rel_peak": 1e-9},
 }
 
@@ -382,3 +390,145 @@ def test_a_spatial_case_failing_inside_a_sweep_loses_nothing_computed(backend, t
     for c in ("descent_range", "landing_x"):
         assert good[c].notna().all(), c
     assert study.run.failed == len(bad)
+
+
+# ------------------------------------------------------------------------- comparison
+@pytest.mark.parametrize("backend", SPATIAL_BACKENDS)
+def test_a_spatial_and_a_planar_run_compare_on_the_columns_they_share(backend, crosswind_runs):
+    """The planar paper case against its crosswind twin: the shared channels are compared
+    (``position`` in the plane), the planar-only (θ) and spatial-only ones are left out."""
+    from crosscheck.compare import compare
+
+    planar = get_backend(backend).run(load_scenario(PAPER, SHORT))
+    c = compare(crosswind_runs[backend], planar)
+    assert {"position", "x_b", "y_b", "v_b", "v_p"} <= set(c.channels)
+    assert "theta_b" not in c.channels and "z_b" not in c.channels
+    spatial = crosswind_runs[backend]
+    t_other, t_ref = spatial.t[:-1], planar.t[:-1]  # the stop rows apart, on the overlap
+    on = (t_ref >= t_other[0]) & (t_ref <= t_other[-1])
+    dx = np.interp(t_ref[on], t_other, spatial["x_b"][:-1]) - planar["x_b"][:-1][on]
+    assert c.channels["x_b"].max_abs == pytest.approx(np.max(np.abs(dx)), rel=1e-9)
+
+
+def test_position_is_the_distance_in_three_dimensions_between_two_spatial_tables():
+    import pandas as pd
+
+    from crosscheck.compare import compare_frames
+
+    t = np.linspace(0.0, 1.0, 11)
+    ref = pd.DataFrame({"t": t, "x_b": t, "y_b": -t, "z_b": 0.0 * t})
+    other = ref.assign(x_b=t + 3.0, z_b=4.0 + 0.0 * t)
+    assert compare_frames(other, ref, channels=["position"]).metric(
+        "position", "max_abs"
+    ) == pytest.approx(5.0)
+    flat = ref.drop(columns="z_b")  # against a planar table: the plane's distance
+    assert compare_frames(other, flat, channels=["position"]).metric(
+        "position", "max_abs"
+    ) == pytest.approx(3.0)
+
+
+# ------------------------------------------------------------------------- the base's columns
+def test_the_spatial_columns_and_energy_of_a_planar_run_are_the_planar_ones():
+    """A planar run's states written as a spatial backend's raw channels (quaternions of the
+    planar angles, ω = −φ̇ ẑ) give, through the base's spatial path, the planar angles, |α|,
+    the riser's length and the planar Jacobi energy; the work integrated from the rows closes
+    the balance as the planar run's own integrated work does, to the sampling's accuracy."""
+    from crosscheck.backends.spatial_columns import spatial_columns
+    from crosscheck.invariants import spatial_energy_balance
+    from crosscheck.physics.frames import planar_quaternion
+    from crosscheck.physics.spatial_deployment import spatial_prepare
+
+    planar = load_scenario(PAPER, SHORT)
+    a = get_backend("newton").run(planar)
+    n = len(a)
+    zero = np.zeros(n)
+
+    def vec(x, y):
+        return np.column_stack((a[x], a[y], zero))
+
+    channels = {
+        "t": a.t,
+        "r_p": vec("x_p", "y_p"),
+        "v_p": vec("dx_p", "dy_p"),
+        "r_b": vec("x_b", "y_b"),
+        "v_b": vec("vx_b", "vy_b"),
+        "q_p": np.array([planar_quaternion(phi) for phi in a["phi_p"]]),
+        "q_b": np.array([planar_quaternion(phi) for phi in a["phi_b"]]),
+        "omega_p": np.column_stack((zero, zero, -a["dphi_p"])),
+        "omega_b": np.column_stack((zero, zero, -a["dphi_b"])),
+        "tension": a["tension"],
+        "quaternion_drift": zero,  # an extra: kept after the §11.5 columns
+    }
+    twin = spatial_twin(planar)
+    _, p = spatial_prepare(twin)
+    columns = spatial_columns(channels, p, twin, riser=True, drift=True)
+    assert list(columns)[: len(SPATIAL_COLUMNS)] == list(SPATIAL_COLUMNS)
+    assert "quaternion_drift" in list(columns)[len(SPATIAL_COLUMNS) :]
+    for c in ("phi_p", "phi_c", "phi_b"):
+        assert np.max(np.abs(np.angle(np.exp(1j * (columns[c] - a[c]))))) < 1e-12, c
+    for c in ("alpha_p", "alpha_b"):
+        assert np.max(np.abs(columns[c] - np.abs(a[c]))) < 1e-12, c
+    assert np.max(np.abs(columns["riser_length"] - 1.0)) < 1e-9
+    assert np.max(np.abs(columns["riser_drift"])) < 1e-9
+    balance = spatial_energy_balance(columns, p)
+    scale = abs(a["energy"][0])
+    assert np.max(np.abs(balance["energy"] - a["energy"])) < 1e-12 * scale
+    # the work from the rows (Simpson per run of equal spacing) against the planar run's
+    # integrated work: its residual is the sampling's, far below any backend's limit
+    residual = np.max(np.abs(balance["energy_residual"])) / scale
+    assert residual < 1e-7, residual
+
+
+def test_the_work_from_the_rows_is_integrated_piecewise():
+    """Simpson on each run of equal spacing, the trapezoid on a lone interval: exact for a
+    cubic on any such table, whose rows an ulp apart (a left limit) break no panel."""
+    from crosscheck.invariants import piecewise_work
+
+    t = np.concatenate((np.arange(0.0, 1.0, 0.1), np.arange(1.0, 1.2, 0.004), [1.2, 1.23]))
+    t = np.insert(t, 14, np.nextafter(t[14], -np.inf))  # a left limit one ulp before a row
+    t = np.unique(t)
+    rate = 3.0 * t**2
+    work = piecewise_work(rate, t)
+    assert np.max(np.abs(work - t**3)) < 1e-4  # the trapezoid's lone intervals
+    smooth = piecewise_work(3.0 * np.arange(0.0, 1.0001, 0.1) ** 2, np.arange(0.0, 1.0001, 0.1))
+    assert np.max(np.abs(smooth - np.arange(0.0, 1.0001, 0.1) ** 3)) < 1e-13
+
+
+# ------------------------------------------------------------------------- the commands
+def test_run_and_report_on_the_crosswind_case(tmp_path, capsys):
+    """``crosscheck run`` with each spatial backend and ``crosscheck report`` with every
+    registered one: the spatial backends run and are compared (with z_b, and with a spatial
+    reference backend by default), the planar ones are shown as not applicable."""
+    import json
+
+    short = ["--set", "simulation.stop_altitude=1300"]
+    for backend in SPATIAL_BACKENDS:
+        out = tmp_path / "run"
+        assert main(["run", str(CROSSWIND), *short, "--backend", backend, "--out", str(out)]) == 0
+        assert "z_b = " in capsys.readouterr().out
+        header = (out / f"{backend}.csv").read_text().splitlines()[0].split(",")
+        assert header[: len(SPATIAL_COLUMNS)] == list(SPATIAL_COLUMNS)
+        assert json.loads((out / f"{backend}.json").read_text())["model"] == "spatial"
+    report = tmp_path / "report"
+    args = ["report", str(CROSSWIND), *short, "--out", str(report), "--jobs", "1"]
+    assert main([*args, "--no-errata", "--no-progress", "--check"]) == 0
+    doc = json.loads((report / "metrics.json").read_text())
+    assert doc["reference_backend"] in SPATIAL_BACKENDS
+    for name, entry in doc["backends"].items():
+        if name in SPATIAL_BACKENDS:
+            assert entry["status"] == "ok", (name, entry["error"])
+            if name != doc["reference_backend"]:
+                assert "z_b" in entry["metrics"] and "position" in entry["metrics"]
+        else:
+            assert entry["status"] == "not applicable", name
+
+
+def test_a_sweep_of_a_spatial_scenario_with_no_spatial_backend_is_one_line(tmp_path, capsys):
+    """Without a backend that runs it, every case would be "not applicable": said before
+    anything runs, with the backends that can (``sweep`` defaults to lagrange)."""
+    args = ["sweep", str(CROSSWIND), "--vary", "projectile.spin_rate=5,20"]
+    assert main([*args, "--out", str(tmp_path / "s")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "none runs a spatial scenario" in err, err
+    for name in SPATIAL_BACKENDS:
+        assert name in err
