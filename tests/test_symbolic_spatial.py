@@ -82,15 +82,22 @@ def _inertia(axis: np.ndarray, axial: float, transverse: float) -> np.ndarray:
     return axial * outer + transverse * (np.eye(3) - outer)
 
 
-def test_no_air_with_spin_and_transverse_rates_conserves_energy_and_angular_momentum():
+ELASTIC = ("riser.model=elastic", "riser.stiffness=1e4", "riser.damping=0", "riser.stretch_speed=2")
+
+
+@pytest.mark.parametrize("riser", [(), ELASTIC], ids=["rigid", "elastic"])
+def test_no_air_with_spin_and_transverse_rates_conserves_energy_and_angular_momentum(riser):
     """No aerodynamic loads, no apparent mass, the bodies spinning and tumbling out of the
     plane: the energy (relative to the initial kinetic energy) and the angular momentum about
-    the system's CM (relative to its initial size) are conserved to 1e-9 (MODEL.md §11.7)."""
+    the system's CM (relative to its initial size) are conserved to 1e-9 (MODEL.md §11.7);
+    with the rigid riser's 11 coordinates and the undamped elastic riser's 12 (its strain
+    energy in the balance, taut and slack)."""
     s = load_scenario(
         TUMBLING,
         (
             *SPATIAL,
             *NO_AIR,
+            *riser,
             "deployment.vz=5",
             "deployment.omega_p=[0.5, -0.4, 2.0]",
             "deployment.omega_b=[0.3, 0.2, -1.0]",
@@ -98,6 +105,10 @@ def test_no_air_with_spin_and_transverse_rates_conserves_energy_and_angular_mome
         ),
     )
     c = _columns(get_backend("symbolic").run(s))
+    stretch = np.maximum(c["riser_length"] - s.riser.length, 0.0)
+    strain = 0.5 * (s.riser.stiffness or 0.0) * stretch**2
+    if riser:
+        assert np.max(stretch) > 1e-3 and np.min(stretch) == 0.0  # taut and slack
     assert np.max(np.abs(c["z_b"])) > 1.0  # out of the plane, and tumbling:
     assert np.ptp(c["ez_p"]) > 0.1 and np.ptp(c["ez_c"]) > 0.1
     mp, mb, g = s.parachute.mass, s.projectile.mass, s.environment.g
@@ -119,7 +130,7 @@ def test_no_air_with_spin_and_transverse_rates_conserves_energy_and_angular_mome
     kinetic = sum(
         0.5 * m * np.sum(v * v, axis=1) + 0.5 * np.sum(w * h, axis=1) for m, _, v, w, h in bodies
     )
-    energy = kinetic + g * sum(m * r[:, 1] for m, r, _, _, _ in bodies)
+    energy = kinetic + g * sum(m * r[:, 1] for m, r, _, _, _ in bodies) + strain
     assert np.max(np.abs(energy - energy[0])) < 1e-9 * kinetic[0]
     size = np.linalg.norm(momentum[0])
     assert size > 0.1
