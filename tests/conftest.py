@@ -34,6 +34,7 @@ LONGEST_FIRST = (
     "test_sweep_review.py",  # 8
     "test_reliability.py",  # 10
     "test_symbolic.py",  # 8
+    "test_symbolic_spatial.py",  # 34 with -n 0, cached kernels: 3 embeddings, newton twice
     "test_pymunk.py",  # 7
     "test_cli.py",  # 6
     "test_event_rows.py",  # ≈ 6: every backend on the opening scenario once
@@ -44,6 +45,7 @@ LONGEST_FIRST = (
     "test_loads_events.py",  # 3
     "test_stepping.py",  # 3
     "test_spatial_physics.py",  # 3
+    "test_newton_spatial.py",  # ≈ 60, estimated: three runs without numba
     "test_spatial_scenario.py",  # 1
     "test_errata.py",  # 4
     "test_startup.py",  # 3
