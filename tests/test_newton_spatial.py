@@ -33,6 +33,7 @@ from crosscheck.physics.spatial_body import (
 )
 from crosscheck.physics.spatial_deployment import spatial_prepare
 from crosscheck.physics.spatial_energy import jacobi3
+from crosscheck.physics.spatial_wind import wind3
 from crosscheck.scenario import load_scenario
 from crosscheck.tolerances import AGREEMENT
 
@@ -89,9 +90,9 @@ GUSTY_INFLATION = (
 
 
 @functools.cache
-def spatial_run(path, overrides=(), omega_p=None, **settings):
-    """(raw channels, packed parameters) of the spatial solver on a scenario (``overrides``
-    as pairs, a vector as a tuple)."""
+def spatial_raw(path, overrides=(), omega_p=None, **settings):
+    """(RawSolution, packed parameters) of the spatial solver on a scenario (``overrides`` as
+    pairs, a vector as a tuple; ``omega_p`` replaces P's angular velocity at deployment)."""
     pairs = [(key, list(v) if isinstance(v, tuple) else v) for key, v in overrides]
     scenario = load_scenario(path, pairs)
     backend = get_backend("newton")
@@ -100,7 +101,13 @@ def spatial_run(path, overrides=(), omega_p=None, **settings):
     if omega_p is not None:
         start = dataclasses.replace(start, omega_p=np.array(omega_p, dtype=float))
     spatial_prepare_kernel(start, p, chosen)
-    return solve_spatial("newton", scenario, start, p, chosen).channels, p
+    return solve_spatial("newton", scenario, start, p, chosen), p
+
+
+def spatial_run(path, overrides=(), omega_p=None, **settings):
+    """(raw channels, packed parameters): see :func:`spatial_raw`."""
+    raw, p = spatial_raw(path, overrides, omega_p, **settings)
+    return raw.channels, p
 
 
 def axes(q: np.ndarray) -> np.ndarray:
@@ -240,6 +247,22 @@ def test_a_quaternion_drift_beyond_its_limit_fails_the_run_in_one_line():
     assert "\n" not in str(info.value)
 
 
+def test_a_body_flying_backwards_along_its_axis_is_found():
+    """α_t = π exactly (MODEL.md §11.3): the sample is found, for the run's one-line error."""
+    import crosscheck.backends.newton_spatial_kernel as K
+
+    _, p = spatial_run(CROSSWIND)
+    y = np.zeros(K.N_STATE)
+    y[K.Q_P], y[K.Q_B + 3] = 1.0, 1.0  # P along +x; B turned by π about z: e_b = −x̂
+    y[K.R_P + 1] = y[K.R_B + 1] = 5.0
+    w, _, _ = wind3(y[K.R_B : K.R_B + 3], 0.0, p)  # the crosswind: u = v − w along ±x̂
+    y[K.V_P : K.V_P + 3] = y[K.V_B : K.V_B + 3] = w + np.array([30.0, 0.0, 0.0])
+    ys = np.stack([y, y])
+    ys[0, K.Q_B + 3], ys[0, K.Q_B] = 0.0, 1.0  # the first sample flies forwards
+    assert K.backwards_at(np.zeros(2), ys, p) == 1
+    assert K.backwards_at(np.zeros(1), ys[:1], p) == -1
+
+
 # ------------------------------------------------------------------------------- invariants
 def test_no_air_conserves_energy_and_angular_momentum():
     """MODEL.md §11.7: spinning and tumbling without air, to 1e-9."""
@@ -305,13 +328,15 @@ PLANAR_CASES = [
 @pytest.mark.parametrize("path", PLANAR_CASES, ids=lambda path: path.stem)
 def test_a_planar_case_run_spatially_reproduces_planar_newton(path):
     """MODEL.md §11.7's planar embedding, within newton's planar agreement tier."""
-    c, _ = spatial_run(path, SPATIAL)
+    raw, _ = spatial_raw(path, SPATIAL)
+    c = raw.channels
     scenario = load_scenario(path)
     backend = get_backend("newton")
     chosen = backend.settings_for(scenario)
     start, p = prepare(scenario)
     backend.prepare(scenario, start, p, chosen)
-    planar = backend._solve(scenario, start, p, chosen).channels
+    planar_raw = backend._solve(scenario, start, p, chosen)
+    planar = planar_raw.channels
     n = min(len(planar["t"]), len(c["t"])) - 1  # the grid's rows (the stops differ)
     assert np.allclose(planar["t"][:n], c["t"][:n], rtol=0, atol=1e-9)
     position = max(
@@ -326,6 +351,34 @@ def test_a_planar_case_run_spatially_reproduces_planar_newton(path):
     assert tension < tier["tension_rel_peak"]
     assert length < tier["position_m"]
     assert np.all(c["r_b"][:, 2] == 0.0) and np.all(c["r_p"][:, 2] == 0.0)
+    # the elastic riser's taut/slack switches, located as in the plane
+    switches = planar_raw.events.get("riser_switches", [])
+    assert [e["state"] for e in raw.events.get("riser_switches", [])] == [
+        e["state"] for e in switches
+    ]
+    for ours, theirs in zip(raw.events.get("riser_switches", []), switches, strict=True):
+        assert abs(ours["t"] - theirs["t"]) < 1e-9
+    if path.stem == "snatch":
+        assert switches  # the snatch goes slack
+
+
+def test_backend_run_gives_the_spatial_columns_and_closes_its_balance():
+    """Through ``Backend.run``: the §11.5 columns in order, then the extras; the base's energy
+    balance of the solver's work and the rigid riser's drift within newton's limits."""
+    from crosscheck.trajectory import SPATIAL_COLUMNS
+
+    tr = get_backend("newton").run(load_scenario(CROSSWIND))
+    columns = list(tr.data.columns)
+    assert columns[: len(SPATIAL_COLUMNS)] == list(SPATIAL_COLUMNS)
+    assert "quaternion_drift" in columns[len(SPATIAL_COLUMNS) :]
+    inv = tr.meta["invariants"]
+    print(
+        f"run: energy {inv['energy_residual_relative']:.2g}, drift {inv['riser_drift_max_m']:.2g}"
+    )
+    assert inv["energy_residual_relative"] < 1e-9
+    assert inv["riser_drift_max_m"] < 1e-9
+    assert tr.meta["events"]["stop"]["reached_stop_altitude"]
+    assert tr.meta["events"]["design_altitude"]["v_b"] > 0.0
 
 
 # ------------------------------------------------------------------------------- mutations

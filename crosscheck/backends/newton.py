@@ -13,6 +13,9 @@ and its Kirchhoff terms come from the shared physics
   are affine in T, so T follows from one scalar equation.
 - Elastic riser: no constraint; T is the riser law of the current length d = |A − C| and
   its rate (MODEL.md §10.2), and the switching events (taut/slack) restart the integration.
+
+A spatial scenario (``simulation.model = "spatial"``, MODEL.md §11) goes to
+:mod:`.newton_spatial`: the same mechanics in three dimensions, with unit quaternions.
 """
 
 from __future__ import annotations

@@ -54,6 +54,7 @@ def spatial_prepare_kernel(start, p: np.ndarray, settings) -> None:
     precompile(K.KERNEL, y0, start.time, pp, K.EVENT_KINDS)
     K.tensions(np.array([start.time]), y0[None, :], pp)
     K.riser_of_samples(y0[None, :], pp)
+    K.backwards_at(np.array([start.time]), y0[None, :], pp)
 
 
 def _norms(quaternions: np.ndarray) -> np.ndarray:
@@ -89,7 +90,8 @@ def solve_spatial(name: str, scenario, start, p: np.ndarray, settings) -> RawSol
     parameters ``p`` until the stop altitude or ``max_time``.
 
     Raises :class:`BackendError` (one line) when the integration fails, the bodies close on
-    each other, or a quaternion's norm drifts beyond ``settings.max_quaternion_drift``.
+    each other, a quaternion's norm drifts beyond ``settings.max_quaternion_drift``, or a
+    sample has a body flying backwards along its axis (α_t = π).
     """
     y0, pp = spatial_setup(start, p, settings)
     sim = scenario.simulation
@@ -146,6 +148,12 @@ def solve_spatial(name: str, scenario, start, p: np.ndarray, settings) -> RawSol
             f"max_quaternion_drift {settings.max_quaternion_drift:g}: tighten solver.{name}"
         )
     raw.stats["quaternion_drift_max"] = worst
+    backwards = K.backwards_at(sol.t, sol.y, pp)
+    if backwards >= 0:
+        raise BackendError(
+            f"{name}: a body flies backwards along its axis at t = {sol.t[backwards]:.6g} s "
+            "(total angle of attack 180°, where the normal force has no direction)"
+        )
     raw.rows_at = rows_from_runs(run, channels_of)
     if "design_altitude" in raw.events:
         v = sol.event_y[1][K.V_B : K.V_B + 3]

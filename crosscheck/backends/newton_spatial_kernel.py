@@ -32,8 +32,9 @@ from ..physics.riser import closing_on_each_other, switch_value
 from ..physics.spatial_apparent_mass import kirchhoff_terms3
 from ..physics.spatial_body import body_inertia, gyroscopic_moment, point_acceleration, solve3
 from ..physics.spatial_energy import power3
-from ..physics.spatial_loads import parachute_loads3, projectile_loads3
+from ..physics.spatial_loads import flying_backwards, parachute_loads3, projectile_loads3
 from ..physics.spatial_riser import elastic_riser_loads, riser_geometry, riser_pull
+from ..physics.spatial_wind import relative_velocity3
 
 # the state's layout
 R_P, V_P, Q_P, W_P, R_B, V_B, Q_B, W_B, WORK = 0, 3, 6, 10, 13, 16, 19, 23, 26
@@ -223,6 +224,20 @@ def riser_of_samples(ys, p):
     for i in range(ys.shape[0]):
         d[i], d_dot[i], _ = riser_state(ys[i], p)
     return d, d_dot
+
+
+@njit(cache=True)
+def backwards_at(ts, ys, p) -> int:
+    """The first sample where a body flies backwards along its axis (α_t = π exactly, where
+    the normal force's direction is undefined: MODEL.md §11.3), or −1."""
+    for i in range(ys.shape[0]):
+        y = ys[i]
+        e_p, e_b = _axes(y)
+        u_p = relative_velocity3(y[V_P : V_P + 3], y[R_P : R_P + 3], ts[i], p)
+        u_b = relative_velocity3(y[V_B : V_B + 3], y[R_B : R_B + 3], ts[i], p)
+        if flying_backwards(u_p, e_p) or flying_backwards(u_b, e_b):
+            return i
+    return -1
 
 
 KERNEL = specialize(rhs, events)
