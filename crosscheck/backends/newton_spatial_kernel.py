@@ -16,8 +16,9 @@ spatial physics; this module writes the mechanics only:
   norm back to 1 without touching the rotation, as Baumgarte's terms pull the riser back to
   its length; the physics uses q/|q|.
 - Rigid riser: T from the acceleration-level constraint g̈ + 2ζω ġ + ω² g = 0,
-  g = ½(|A − C|² − lc²); both bodies' accelerations are affine in T (a = a⁰ + T a¹), so T is
-  one division.  Elastic riser: T from the tension-only law of d = |A − C| and ḋ.
+  g = ½(|A − C|² − lc²); both bodies' accelerations are affine in T (a = a⁰ + T a¹), so is
+  the residual, and T is one division.  Elastic riser: T from the tension-only law of
+  d = |A − C| and ḋ.
 """
 
 from __future__ import annotations
@@ -30,7 +31,13 @@ from ..physics import params as P
 from ..physics.frames import body_axis, cross, dot, quaternion_rate
 from ..physics.riser import closing_on_each_other, switch_value
 from ..physics.spatial_apparent_mass import kirchhoff_terms3
-from ..physics.spatial_body import body_inertia, gyroscopic_moment, point_acceleration, solve3
+from ..physics.spatial_body import (
+    apply3,
+    body_inertia,
+    gyroscopic_moment,
+    inverse3,
+    point_acceleration,
+)
 from ..physics.spatial_energy import power3
 from ..physics.spatial_loads import flying_backwards, parachute_loads3, projectile_loads3
 from ..physics.spatial_riser import elastic_riser_loads, riser_geometry, riser_pull
@@ -83,43 +90,57 @@ def _responses(t, y, p, e_p, e_b, e_c):
     m_a, i_a, k_force, k_moment = kirchhoff_terms3(t, r_p, v_p, e_p, w_p, p)
     f_b, m_b = projectile_loads3(t, r_b, v_b, e_b, p)
     mp, mb, g = p[P.MP], p[P.MB], p[P.G]
-    mass_p = m_a.copy()
+    inertia_p = body_inertia(e_p, p[P.IAX_P], p[P.JP])
     for i in range(3):
-        mass_p[i, i] += mp
-    inertia_p = body_inertia(e_p, p[P.IAX_P], p[P.JP]) + i_a
-    inertia_b = body_inertia(e_b, p[P.IAX_B], p[P.JB])
-    force_p = f_p + k_force
+        m_a[i, i] += mp  # mp I + M_a
+        for j in range(3):
+            inertia_p[i, j] += i_a[i, j]  # I_p + I_a
+    inv_mass_p, inv_inertia_p = inverse3(m_a), inverse3(inertia_p)
+    inv_inertia_b = inverse3(body_inertia(e_b, p[P.IAX_B], p[P.JB]))
+    gyro_p = gyroscopic_moment(w_p, e_p, p[P.IAX_P], p[P.JP])
+    gyro_b = gyroscopic_moment(w_b, e_b, p[P.IAX_B], p[P.JB])
+    force_p, moment_p, force_b, moment_b = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
+    for i in range(3):
+        force_p[i] = f_p[i] + k_force[i]
+        moment_p[i] = m_p[i] + k_moment[i] + gyro_p[i]
+        force_b[i] = f_b[i] / mb
+        moment_b[i] = m_b[i] + gyro_b[i]
     force_p[1] -= mp * g
-    force_b = f_b.copy()
-    force_b[1] -= mb * g
-    moment_p = m_p + k_moment + gyroscopic_moment(w_p, e_p, p[P.IAX_P], p[P.JP])
-    moment_b = m_b + gyroscopic_moment(w_b, e_b, p[P.IAX_B], p[P.JB])
+    force_b[1] -= g
     base = (
-        solve3(mass_p, force_p),
-        solve3(inertia_p, moment_p),
-        force_b / mb,
-        solve3(inertia_b, moment_b),
+        apply3(inv_mass_p, force_p),
+        apply3(inv_inertia_p, moment_p),
+        force_b,
+        apply3(inv_inertia_b, moment_b),
     )
     uf_p, um_p, uf_b, um_b = riser_pull(1.0, e_c, e_p, e_b, p)
-    unit = (solve3(mass_p, uf_p), solve3(inertia_p, um_p), uf_b / mb, solve3(inertia_b, um_b))
+    unit = (
+        apply3(inv_mass_p, uf_p),
+        apply3(inv_inertia_p, um_p),
+        uf_b / mb,
+        apply3(inv_inertia_b, um_b),
+    )
     return base, unit, (f_p, m_p, f_b, m_b)
 
 
 @njit(cache=True)
-def _constraint(y, acc, p, e_p, e_b):
-    """g̈ + 2ζω ġ + ω² g of the rigid riser for the accelerations ``acc`` = (a_p, α_p, a_b, α_b)."""
+def _constraint(y, base, unit, p, e_p, e_b):
+    """(r0, r1): g̈ + 2ζω ġ + ω² g of the rigid riser, r0 + T r1, for the accelerations
+    ``base`` + T ``unit`` (each (a_p, α_p, a_b, α_b))."""
     lp, lb = p[P.LP], p[P.LB]
     w_p, w_b = y[W_P : W_P + 3], y[W_B : W_B + 3]
     arm_p, arm_b = lp * e_p, -lb * e_b
     chord = (y[R_B : R_B + 3] + arm_b) - (y[R_P : R_P + 3] + arm_p)
-    a_c = point_acceleration(acc[0], acc[1], w_p, arm_p)
-    a_a = point_acceleration(acc[2], acc[3], w_b, arm_b)
+    a_c = point_acceleration(base[0], base[1], w_p, arm_p)
+    a_a = point_acceleration(base[2], base[3], w_b, arm_b)
     # v_A − v_C: its part along ê is ḋ; the rest is the chord's turning
     v_rel = (y[V_B : V_B + 3] + cross(w_b, arm_b)) - (y[V_P : V_P + 3] + cross(w_p, arm_p))
     gap = 0.5 * (dot(chord, chord) - p[P.LC] ** 2)
     rate = dot(chord, v_rel)
     second = dot(v_rel, v_rel) + dot(chord, a_a - a_c)
-    return second + p[ZETA_OMEGA] * rate + p[OMEGA2] * gap
+    # per unit tension the joints' accelerations have no velocity terms: a + α × r
+    slope = dot(chord, (unit[2] + cross(unit[3], arm_b)) - (unit[0] + cross(unit[1], arm_p)))
+    return second + p[ZETA_OMEGA] * rate + p[OMEGA2] * gap, slope
 
 
 @njit(cache=True)
@@ -139,15 +160,8 @@ def solve_tension(t, y, p):
     else:
         d, d_dot, e_c = riser_state(y, p)
         base, unit, loads = _responses(t, y, p, e_p, e_b, e_c)
-        r0 = _constraint(y, base, p, e_p, e_b)
-        r1 = _constraint(
-            y,
-            (base[0] + unit[0], base[1] + unit[1], base[2] + unit[2], base[3] + unit[3]),
-            p,
-            e_p,
-            e_b,
-        )
-        tension = -r0 / (r1 - r0)  # the residual is affine in T
+        r0, r1 = _constraint(y, base, unit, p, e_p, e_b)
+        tension = -r0 / r1  # the residual is affine in T
     acc = (
         base[0] + tension * unit[0],
         base[1] + tension * unit[1],

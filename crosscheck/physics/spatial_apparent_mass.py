@@ -43,15 +43,27 @@ def _transverse_projector(e):
 
 
 @njit(cache=True)
+def _axisymmetric(e, along: float, across: float):
+    """along·e eᵀ + across·(I − e eᵀ), written element by element (one array: the tensors are
+    built at every evaluation of a right-hand side)."""
+    out = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            ee = e[i] * e[j]
+            out[i, j] = along * ee + across * ((1.0 if i == j else 0.0) - ee)
+    return out
+
+
+@njit(cache=True)
 def translational_tensor(e, a11: float, a22: float):
     """M_a = a11 e eᵀ + a22 (I − e eᵀ), kg, in world axes."""
-    return a11 * np.outer(e, e) + a22 * _transverse_projector(e)
+    return _axisymmetric(e, a11, a22)
 
 
 @njit(cache=True)
 def rotational_tensor(e, a66: float):
     """I_a = a66 (I − e eᵀ), kg m², in world axes (no apparent inertia about the axis)."""
-    return a66 * _transverse_projector(e)
+    return _axisymmetric(e, 0.0, a66)
 
 
 @njit(cache=True)
@@ -92,17 +104,29 @@ def kirchhoff_from3(v, u, e, omega, a11, a22, a66, d11, d22, d66, dw_dy, dw_dt):
     """
     ue = dot(u, e)
     e_dot = cross(omega, e)
-    # −Ṁ_a u with Ṁ_a u = (a11 − a22)(ė (e·u) + e (ė·u)) + ȧ11 e (e·u) + ȧ22 (u − e (e·u))
-    force = -((a11 - a22) * (ue * e_dot + dot(e_dot, u) * e) + d11 * ue * e + d22 * (u - ue * e))
-    if dw_dy[0] != 0.0 or dw_dy[2] != 0.0 or dot(dw_dt, dw_dt) != 0.0:
-        mu = a11 * ue * e + a22 * (u - ue * e)  # M_a u
+    ed_u = dot(e_dot, u)
+    we = dot(omega, e)
+    munk = munk_moment(u, e, a11, a22)
+    gusty = dw_dy[0] != 0.0 or dw_dy[2] != 0.0 or dot(dw_dt, dw_dt) != 0.0
+    if gusty:
         acc = dw_dy * v[1] + dw_dt  # ∂w/∂y ẏ + ∂w/∂t
         acc_e = dot(acc, e)
-        force = force + a11 * acc_e * e + a22 * (acc - acc_e * e)
-        force[1] -= dot(mu, dw_dy)
-    we = dot(omega, e)
-    omega_perp = omega - we * e
-    moment = munk_moment(u, e, a11, a22) - d66 * omega_perp + a66 * we * e_dot
+        mu_shear = 0.0  # (M_a u)·∂w/∂y, M_a u = a11 e (e·u) + a22 (u − e (e·u))
+        for i in range(3):
+            mu_shear += (a11 * ue * e[i] + a22 * (u[i] - ue * e[i])) * dw_dy[i]
+    force, moment = np.empty(3), np.empty(3)
+    # element by element (two arrays: this runs at every evaluation of a right-hand side)
+    for i in range(3):
+        # −Ṁ_a u with Ṁ_a u = (a11 − a22)(ė (e·u) + e (ė·u)) + ȧ11 e (e·u) + ȧ22 (u − e (e·u))
+        force[i] = -(
+            (a11 - a22) * (ue * e_dot[i] + ed_u * e[i]) + d11 * ue * e[i] + d22 * (u[i] - ue * e[i])
+        )
+        if gusty:
+            force[i] = force[i] + a11 * acc_e * e[i] + a22 * (acc[i] - acc_e * e[i])
+        # the Munk moment, −ȧ66 ω_⊥ and −ω × (I_a ω) = a66 (e·ω)(ω × e)
+        moment[i] = munk[i] - d66 * (omega[i] - we * e[i]) + a66 * we * e_dot[i]
+    if gusty:
+        force[1] -= mu_shear  # (M_a u)·∂w/∂y along ŷ
     return force, moment
 
 

@@ -19,8 +19,11 @@ from .frames import cross, dot
 @njit(cache=True)
 def body_inertia(e, axial: float, transverse: float):
     """I = I_ax e eᵀ + J (I − e eᵀ), kg m², in world axes, of a body with axis ``e``."""
-    out = (axial - transverse) * np.outer(e, e)
+    out = np.empty((3, 3))
+    k = axial - transverse
     for i in range(3):
+        for j in range(3):
+            out[i, j] = k * e[i] * e[j]
         out[i, i] += transverse
     return out
 
@@ -37,6 +40,34 @@ def point_acceleration(a, alpha, omega, arm):
     """a + α × r + ω × (ω × r), m/s²: the acceleration of the point at ``arm`` = r from the CM
     of a body whose CM accelerates with ``a``, rotating with ``omega``, ``alpha`` = ω̇."""
     return a + cross(alpha, arm) + cross(omega, cross(omega, arm))
+
+
+@njit(cache=True)
+def inverse3(m):
+    """m⁻¹ of a 3×3 matrix (its cofactors over the determinant), for several solves with the
+    same mass or inertia tensor."""
+    c00 = m[1, 1] * m[2, 2] - m[1, 2] * m[2, 1]
+    c01 = m[1, 2] * m[2, 0] - m[1, 0] * m[2, 2]
+    c02 = m[1, 0] * m[2, 1] - m[1, 1] * m[2, 0]
+    det = m[0, 0] * c00 + m[0, 1] * c01 + m[0, 2] * c02
+    out = np.empty((3, 3))
+    out[0, 0], out[1, 0], out[2, 0] = c00 / det, c01 / det, c02 / det
+    out[0, 1] = (m[0, 2] * m[2, 1] - m[0, 1] * m[2, 2]) / det
+    out[1, 1] = (m[0, 0] * m[2, 2] - m[0, 2] * m[2, 0]) / det
+    out[2, 1] = (m[0, 1] * m[2, 0] - m[0, 0] * m[2, 1]) / det
+    out[0, 2] = (m[0, 1] * m[1, 2] - m[0, 2] * m[1, 1]) / det
+    out[1, 2] = (m[0, 2] * m[1, 0] - m[0, 0] * m[1, 2]) / det
+    out[2, 2] = (m[0, 0] * m[1, 1] - m[0, 1] * m[1, 0]) / det
+    return out
+
+
+@njit(cache=True)
+def apply3(m, b):
+    """m b for a 3×3 matrix and a 3-vector."""
+    out = np.empty(3)
+    for i in range(3):
+        out[i] = m[i, 0] * b[0] + m[i, 1] * b[1] + m[i, 2] * b[2]
+    return out
 
 
 @njit(cache=True)

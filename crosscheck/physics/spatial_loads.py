@@ -112,8 +112,9 @@ def parachute_loads3(t: float, r, v, e, p):
     """
     u = relative_velocity3(v, r, t, p)
     force, moment = parachute_aero3(u, e, density(r[1], p), area_fraction(t, p)[0] * p[P.SP], p)
-    a11, a22, _, _, _, _ = current_apparent_mass(t, r[1], p)
-    force[1] += apparent_mass_weight3(e, a11, a22, p)
+    if p[P.AM_WEIGHT] != 0.0:  # (the apparent mass only where the term is asked for)
+        a11, a22, _, _, _, _ = current_apparent_mass(t, r[1], p)
+        force[1] += apparent_mass_weight3(e, a11, a22, p)
     return force, moment
 
 
