@@ -109,7 +109,12 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
         "--tag: give each variant of a run its own tag (or --out) to keep them apart.",
     )
     _add_scenario(p)
-    p.add_argument("--backend", default="lagrange", help="backend name (see `crosscheck backends`)")
+    p.add_argument(
+        "--backend",
+        default=None,
+        help="backend name (see `crosscheck backends`; default: lagrange, or newton for a "
+        'scenario with [simulation] model = "spatial", which lagrange cannot run)',
+    )
     p.add_argument("--out", default="out", help="output directory (default: out)")
     p.add_argument(
         "--tag",
@@ -249,6 +254,8 @@ def cmd_run(args) -> int:
     of the same backend and tag into the same directory is refused while this one runs."""
     from . import locks, outputs
 
+    if args.backend is None:  # the paper's formulation, or newton where it cannot run
+        args.backend = "newton" if _load(args).simulation.spatial else "lagrange"
     stem = outputs.run_stem(_backend(args.backend).name, outputs.check_tag(args.tag))
     with locks.hold(Path(args.out), name=stem):
         return _run(args)
@@ -266,12 +273,14 @@ def _run(args) -> int:
     from .backends import BackendError
     from .outputs import RunFiles, check_tag
     from .physics.deployment import deployment_state
+    from .physics.spatial_deployment import spatial_deployment_state
 
     backend = _backend(args.backend)
     check_tag(args.tag)
     scenario = _load(args)
     backend.settings_for(scenario)  # a bad setting is a usage error before anything runs
-    deployment_state(scenario)  # so is a stop altitude above the deployment
+    # so is a stop altitude above the deployment
+    (spatial_deployment_state if scenario.simulation.spatial else deployment_state)(scenario)
     files = RunFiles.plan(
         Path(args.out), backend.name, args.tag, parquet=args.parquet, force=args.force
     )

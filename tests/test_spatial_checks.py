@@ -523,6 +523,23 @@ def test_run_and_report_on_the_crosswind_case(tmp_path, capsys):
             assert entry["status"] == "not applicable", name
 
 
+def test_run_without_a_backend_takes_newton_for_a_spatial_scenario(tmp_path, capsys):
+    """``crosscheck run`` defaults to lagrange, which cannot run the spatial model: a spatial
+    scenario gets newton instead of a 'not applicable'; a planar one still gets lagrange; the
+    stop altitude is checked against the spatial deployment before anything runs."""
+    short = ["--set", "simulation.stop_altitude=1450"]
+    assert main(["run", str(CROSSWIND), *short, "--out", str(tmp_path / "s")]) == 0
+    assert sorted(p.name for p in (tmp_path / "s").iterdir()) == ["newton.csv", "newton.json"]
+    assert main(["run", str(PAPER), *short, "--out", str(tmp_path / "p")]) == 0
+    assert sorted(p.name for p in (tmp_path / "p").iterdir()) == ["lagrange.csv", "lagrange.json"]
+    capsys.readouterr()
+    high = ["--set", "simulation.stop_altitude=5000"]
+    assert main(["run", str(CROSSWIND), *high, "--out", str(tmp_path / "h")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "simulation.stop_altitude = 5000" in err, err
+    assert not (tmp_path / "h").exists() or not any((tmp_path / "h").iterdir())
+
+
 def test_a_sweep_of_a_spatial_scenario_with_no_spatial_backend_is_one_line(tmp_path, capsys):
     """Without a backend that runs it, every case would be "not applicable": said before
     anything runs, with the backends that can (``sweep`` defaults to lagrange)."""
