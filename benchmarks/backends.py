@@ -11,7 +11,8 @@ capability: the paper's case run with ``model = "spatial"`` and the crosswind ca
 planar lagrange on the planar counterpart (the paper's case; for the crosswind case its file
 folded into the plane: the spatial keys left out, so the same wind blows along the line of
 fire and the projectile does not spin), and the other spatial backends as ratios to spatial
-newton.  Their accuracy is |Δr_b| in three dimensions against spatial newton at rtol = 1e-13.
+newton.  Their accuracy is |Δr_b| in three dimensions against spatial newton at rtol = 1e-12
+(at 1e-13 its steps reach the rounding of the state and the run does not end in minutes).
 
     python benchmarks/backends.py [--backends lagrange,symbolic,...] [--repeat 3] [--rtol 1e-10]
 """
@@ -102,7 +103,7 @@ def spatial_rows(names: list[str], repeat: int) -> None:
         walls = {}
         for name in ("newton", "lagrange"):
             walls[name], _ = timed(get_backend(name), planar, repeat)
-        ref = get_backend("newton").run(scenario, rtol=1e-13, atol=1e-13).on_grid()
+        ref = get_backend("newton").run(scenario, rtol=1e-12, atol=1e-12).on_grid()
         newton3 = None
         for name in ["newton", *(n for n in spatial if n != "newton")]:
             try:
@@ -139,7 +140,11 @@ def main() -> None:
         help="common tolerance for the adaptive backends (rtol = atol)",
     )
     ap.add_argument("--scenario", default=str(PAPER))
+    ap.add_argument("--spatial-only", action="store_true", help="only the spatial rows")
     args = ap.parse_args()
+    if args.spatial_only:
+        spatial_rows(args.backends.split(","), args.repeat)
+        return
     scenario = load_scenario(args.scenario)
     ref = get_backend("lagrange").run(scenario, rtol=1e-13, atol=1e-13)
     peak = float(np.max(ref["tension"]))
