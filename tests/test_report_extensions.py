@@ -448,3 +448,22 @@ def test_reference_curves_may_hold_the_new_columns(tmp_path):
     pd.DataFrame({"t": t, "riser_length": 1.0 + 0 * t, "wind_x": 0 * t}).to_csv(curve, index=False)
     assert list(read_curve(curve).columns) == ["t", "riser_length", "wind_x"]
     assert math.isclose(read_curve(curve).riser_length.iloc[0], 1.0)
+
+
+def test_the_fixed_step_engines_pass_their_declared_tiers_in_the_report(tmp_path):
+    """The report judges the agreement on the output grid, as tests/test_agreement.py measures
+    the declared tiers: every table holds rows at its own events and over the resolved
+    opening, at times the reference's rows do not share, and interpolating one backend's
+    straight lines against the other's resolved fill gave exudyn 9e-4 of the peak tension on
+    the inflation case (its tier 3e-5) and mujoco 3.8e-5 (1e-5) with nothing wrong."""
+    out = tmp_path / "r"
+    args = ["report", str(MODELS / "zhu_liu_2009_inflation.toml"), *SHORT]
+    args += ["--backends", "lagrange,exudyn,mujoco", "--no-errata", "--no-progress"]
+    assert main([*args, "--out", str(out), "--check"]) == 0
+    doc = json.loads((out / "metrics.json").read_text())
+    for name in ("exudyn", "mujoco"):
+        checks = {c["metric"]: c for c in doc["backends"][name]["verdict"]["checks"]}
+        assert {"position_m", "tension_rel_peak", "load_rel_peak"} <= set(checks), name
+        assert all(c["passed"] for c in checks.values()), (name, checks)
+        # not vacuous: the comparison is on the grid, not on one row
+        assert doc["backends"][name]["metrics"]["tension"]["n"] > 100

@@ -72,6 +72,12 @@ def reference_comparisons(
     """Each successful backend (the reference included) against the reference backend, on
     ``channels`` (default: :data:`~crosscheck.compare.DEFAULT_CHANNELS`) where both have them.
 
+    Both tables on their output grid (:meth:`~crosscheck.trajectory.Trajectory.on_grid`), as
+    the agreement tests measure the declared tiers: the rows a table holds at its own events
+    and over its resolved opening lie at other times in each backend, and the comparison would
+    interpolate one backend's straight lines against the other's resolved peak.  The loads at
+    those rows are compared as loads (``load_rel_peak``).
+
     A value is the :class:`Comparison`, or the error text when it cannot be compared.
     """
     ref = results.get(reference)
@@ -88,7 +94,7 @@ def reference_comparisons(
             if _has_channel(res.trajectory, c) and _has_channel(ref.trajectory, c)
         ]
         try:
-            out[name] = compare(res.trajectory, ref.trajectory, both)
+            out[name] = compare(res.trajectory.on_grid(), ref.trajectory.on_grid(), both)
         except ComparisonError as exc:
             out[name] = str(exc)
     return out
@@ -122,7 +128,7 @@ def _load_rel_peak(cmp: Comparison, ref: Trajectory, tr: Trajectory) -> float:
 VERDICT_METRICS: dict[
     str, tuple[str, str, Callable[[Comparison, Trajectory, Trajectory], float]]
 ] = {
-    "position_m": ("max |r_b − r_b,ref| over the descent", "m", _position_m),
+    "position_m": ("max |r_b − r_b,ref| over the descent, on the output grid", "m", _position_m),
     "tension_rel_peak": ("max |T − T_ref| / max T_ref", "–", _tension_rel_peak),
     "riser_length_m": ("max |d − d_ref|, the elastic riser's length", "m", _riser_length_m),
     "load_rel_peak": (
