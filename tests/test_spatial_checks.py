@@ -24,7 +24,7 @@ import numpy as np
 import pytest
 
 from crosscheck.backends import REGISTRY, Capability, get_backend
-from crosscheck.backends.base import required_capabilities
+from crosscheck.backends.base import required_capabilities, scenario_weight
 from crosscheck.cli import main
 from crosscheck.physics.frames import rotate_about_vertical
 from crosscheck.scenario import load_scenario
@@ -153,15 +153,23 @@ def test_a_spatial_run_writes_the_channels_of_section_11_5_in_order(
 
 # ------------------------------------------------------------------------- planar embedding
 EMBEDDED = {
-    # (file, overrides): the paper's case, its wind and opening variants stopped at the design
-    # altitude's neighbourhood, and verification cases that hold each physics of §10
+    # (file, overrides): every planar scenario of models/ and models/verification/ (MODEL.md
+    # §11.7); the paper's case and its variants stopped near the design altitude
     "zhu_liu_2009": (PAPER, ["simulation.stop_altitude=1000"]),
     "zhu_liu_2009_wind": (MODELS / "zhu_liu_2009_wind.toml", ["simulation.stop_altitude=1000"]),
+    "zhu_liu_2009_inflation": (MODELS / "zhu_liu_2009_inflation.toml", SHORT),
     "zhu_liu_2009_opening": (MODELS / "zhu_liu_2009_opening.toml", SHORT),
-    "steady_descent": (VERIFICATION / "steady_descent.toml", []),
-    "tumbling_apparent_mass": (VERIFICATION / "tumbling_apparent_mass.toml", []),
-    "galilean_wind": (VERIFICATION / "galilean_wind.toml", []),
+    **{p.stem: (p, []) for p in sorted(VERIFICATION.glob("*.toml"))},
 }
+
+
+def test_the_embedding_covers_every_planar_scenario():
+    planar = {
+        p.stem
+        for p in [*MODELS.glob("*.toml"), *VERIFICATION.glob("*.toml")]
+        if not load_scenario(p).simulation.spatial
+    }
+    assert planar == set(EMBEDDED)
 
 
 @pytest.mark.parametrize("case", sorted(EMBEDDED))
@@ -182,7 +190,10 @@ def test_a_planar_scenario_run_as_spatial_reproduces_the_planar_run(backend, cas
     assert z <= tolerance(EMBEDDING, backend, "z_m"), z
     assert np.max(np.abs(spatial["vz_b"])) <= tolerance(EMBEDDING, backend, "z_m")
     if Capability.RISER_TENSION in b.capabilities:
-        dT = np.max(np.abs(flat["tension"][i] - spatial["tension"][j])) / _peak(flat)
+        # relative to the peak, or to the weight where the tension is round-off (in vacuum
+        # the riser carries nothing, and 1e-12 N against 3e-12 N is no disagreement)
+        scale = max(_peak(flat), scenario_weight(planar))
+        dT = np.max(np.abs(flat["tension"][i] - spatial["tension"][j])) / scale
         assert dT <= tolerance(EMBEDDING, backend, "tension_rel_peak"), dT
         dd = np.max(np.abs(flat["riser_length"][i] - spatial["riser_length"][j]))
         assert dd <= tolerance(EMBEDDING, backend, "riser_length_m"), dd
