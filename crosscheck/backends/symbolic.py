@@ -42,28 +42,27 @@ from numba import njit
 
 from .. import deadline
 from ..errors import BackendError
-from ..events import opening_window
 from ..physics import params as P
 from ..physics.apparent_mass import current_apparent_mass
 from ..physics.energy import power
 from ..physics.loads import parachute_loads, projectile_loads
 from ..physics.riser import (
     MIN_LENGTH_FRACTION,
-    closing_on_each_other,
     elastic_tension,
     switch_value,
     tension_from_projectile,
 )
-from ..physics.switching import auto, configurator
+from ..physics.switching import auto
 from ..physics.wind import wind
 from ..tolerances import ENERGY_RESIDUAL_LIMIT
-from .base import FINE_SAMPLES, Backend, BackendSettings, Capability, RawSolution
+from .base import Backend, BackendSettings, Capability, RawSolution
 from .symbolic_model import SymbolicEquations, equations
-from .symbolic_numerics import _accelerations, _Segment, sample
-
-START, BREAKPOINT = -1, -2  # causes of a segment's start, besides the riser's event
-STOP_EVENT, DESIGN_EVENT, RISER_EVENT, CLOSING_EVENT = 0, 1, 2, 3
-MAX_SEGMENTS = 10_000  # more riser switches than this is chattering
+from .symbolic_numerics import (
+    _accelerations,
+    integrate_segments,
+    opening_series,
+    sample,
+)
 
 
 def configuration(p: np.ndarray) -> tuple[bool, bool]:
@@ -393,110 +392,19 @@ def _events(eq: SymbolicEquations, p: np.ndarray) -> list:
     return out
 
 
-def _closing_error(t: float) -> BackendError:
-    return BackendError(
-        f"symbolic: the riser's length fell below 1e-3 of its unstretched length at "
-        f"t = {t:.6g} s: the bodies close on each other"
-    )
-
-
 def integrate(
     eq: SymbolicEquations, p: np.ndarray, y0: np.ndarray, t0: float, max_time: float, settings
 ):
-    """Integrate from (t0, y0) to the stop altitude or t0 + max_time, segment by segment.
-
-    A segment ends at a time breakpoint (:func:`~crosscheck.physics.params.time_breakpoints`)
-    or at the riser's taut/slack event; the next one starts there with its switches set by
-    :func:`~crosscheck.physics.switching.configurator`.  Returns the segments and a dict of
-    what happened: ``stop`` and ``design`` ((t, y) of the events), ``riser_switches``
-    ([{"t", "state"}]) and ``stats``.
-    """
-    from scipy.integrate import solve_ivp
-
-    t_end = t0 + max_time
-    stops = [b for b in P.time_breakpoints(p) if t0 < b < t_end] + [t_end]
-    configure = configurator(
-        (lambda y, _p: (float(y[5]), float(y[eq.n + 5]))) if eq.elastic else None, RISER_EVENT
-    )
-    segments: list[_Segment] = []
-    stats = {"steps": 0, "function_evaluations": 0, "segments": 0, "switches": 0}
-    info = {"riser_switches": [], "stats": stats}
-    t, y, cause, seg_p = t0, np.asarray(y0, dtype=float), START, p
-    while True:
-        seg_p = configure(seg_p, t, y, cause)
-        if eq.elastic and closing_on_each_other(y[5], seg_p):
-            raise _closing_error(t)
-        seg_end = next(b for b in stops if b > t)
-        try:
-            sol = solve_ivp(
-                _right_hand_side(eq, seg_p),
-                (t, seg_end),
-                y,
-                method="DOP853",
-                rtol=settings.rtol,
-                atol=settings.atol,
-                max_step=settings.max_step,
-                dense_output=True,
-                events=_events(eq, seg_p),
-            )
-        except (np.linalg.LinAlgError, ValueError, ZeroDivisionError) as exc:
-            raise BackendError(f"symbolic: integration failed: {exc}") from None
-        stats["steps"] += len(sol.t) - 1
-        stats["function_evaluations"] += int(sol.nfev)
-        stats["segments"] += 1
-        if sol.status < 0 or not np.all(np.isfinite(sol.y)):
-            raise BackendError(
-                f"symbolic: integration failed near t = {sol.t[-1]:.6g} s: {sol.message}"
-            )
-        if "design" not in info and len(sol.t_events[DESIGN_EVENT]):
-            info["design"] = (float(sol.t_events[DESIGN_EVENT][0]), sol.y_events[DESIGN_EVENT][0])
-        segments.append(_Segment(t0=t, t1=float(sol.t[-1]), sol=sol.sol, p=seg_p))
-        t, y = float(sol.t[-1]), sol.y[:, -1].copy()
-        if sol.status == 1:  # a terminal event: which one ended the segment
-            fired = [k for k, te in enumerate(sol.t_events) if k != DESIGN_EVENT and len(te)]
-            k = min(fired, key=lambda k: sol.t_events[k][0])
-            t, y = float(sol.t_events[k][0]), sol.y_events[k][0].copy()
-            segments[-1].t1 = t
-            if k == STOP_EVENT:
-                info["stop"] = (t, y)
-                break
-            if k == CLOSING_EVENT:
-                raise _closing_error(t)
-            cause = RISER_EVENT
-            taut = seg_p[P.RISER_MODE] != P.TAUT
-            info["riser_switches"].append({"t": t, "state": "taut" if taut else "slack"})
-            stats["switches"] += 1
-            if len(segments) > MAX_SEGMENTS:
-                raise BackendError(
-                    f"symbolic: more than {MAX_SEGMENTS} riser switches by t = {t:.6g} s "
-                    f"(chattering)"
-                )
-            continue
-        if t >= t_end:
-            break
-        cause = BREAKPOINT
-    return segments, info
+    """Integrate from (t0, y0) to the stop altitude or t0 + max_time, segment by segment
+    (:func:`~crosscheck.backends.symbolic_numerics.integrate_segments`; the elastic riser's
+    length is q[5])."""
+    riser_of = (lambda y: (float(y[5]), float(y[eq.n + 5]))) if eq.elastic else None
+    return integrate_segments(
+        lambda q: _right_hand_side(eq, q), lambda q: _events(eq, q), riser_of, p, y0, t0,
+        max_time, settings,
+    )  # fmt: skip
 
 
 def _opening_series(segments, eq, p, t0: float, max_time: float):
-    """:attr:`RawSolution.fine`: the tension at :data:`FINE_SAMPLES` steps over the opening
-    window, from the dense output (None without inflation or an elastic riser)."""
-    if p[P.INFLATION] == 0.0 and p[P.ELASTIC] == 0.0:
-        return None
-    window = min(max_time, opening_window(p))
-    ts = t0 + np.arange(FINE_SAMPLES + 1) * (window / FINE_SAMPLES)
-    ts = ts[ts <= segments[-1].t1]
-    pa = auto(p)
-    ys = sample(segments, ts)
-    tension = [riser_force(t, y, pa, eq)[0] for t, y in zip(ts, ys, strict=True)]
-    t_fill = t0 + p[P.FILL_TIME] if p[P.INFLATION] != 0.0 else math.inf
-    if t_fill < ts[-1]:
-        # the left limit at the end of the filling, where the tension is largest and drops
-        filling = pa.copy()
-        filling[P.INFLATION_PHASE] = P.FILLING
-        seg = next(g for g in segments if g.t0 < t_fill <= g.t1)
-        left = riser_force(t_fill, seg.sol(t_fill), filling, eq)[0]
-        i = int(np.searchsorted(ts, t_fill))
-        ts = np.insert(ts, i, np.nextafter(t_fill, -math.inf))
-        tension.insert(i, left)
-    return {"t": ts, "tension": np.array(tension)}
+    """:attr:`RawSolution.fine` (:func:`~.symbolic_numerics.opening_series`)."""
+    return opening_series(segments, lambda t, y, q: riser_force(t, y, q, eq)[0], p, t0, max_time)

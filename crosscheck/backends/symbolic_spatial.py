@@ -42,12 +42,10 @@ from numba import njit
 
 from .. import deadline
 from ..errors import BackendError
-from ..events import opening_window
 from ..physics import params as P
 from ..physics.frames import quaternion_from_matrix
 from ..physics.riser import (
     MIN_LENGTH_FRACTION,
-    closing_on_each_other,
     elastic_tension,
     switch_value,
 )
@@ -56,9 +54,14 @@ from ..physics.spatial_energy import power3
 from ..physics.spatial_loads import flying_backwards, parachute_loads3, projectile_loads3
 from ..physics.spatial_riser import tension_from_projectile3
 from ..physics.spatial_wind import relative_velocity3
-from ..physics.switching import auto, configurator
-from .base import FINE_SAMPLES, RawSolution
-from .symbolic_numerics import _accelerations, _Segment, sample
+from ..physics.switching import auto
+from .base import RawSolution
+from .symbolic_numerics import (
+    _accelerations,
+    integrate_segments,
+    opening_series,
+    sample,
+)
 from .symbolic_spatial_model import (
     MAX_TILT_DEG,
     N_KINEMATICS,
@@ -68,10 +71,7 @@ from .symbolic_spatial_model import (
     spatial_equations,
 )
 
-START, BREAKPOINT = -1, -2
-STOP_EVENT, DESIGN_EVENT, RISER_EVENT, CLOSING_EVENT = 0, 1, 2, 3
-TILT_EVENTS = (4, 5, 6)
-MAX_SEGMENTS = 10_000
+TILT_EVENTS = (4, 5, 6)  # after symbolic_numerics' four events
 OK, NOT_FINITE, P_BACKWARDS, B_BACKWARDS = 0, 1, 2, 3
 
 
@@ -317,88 +317,24 @@ def _events3(eq: SpatialEquations, p: np.ndarray) -> list:
 
 
 def integrate3(eq: SpatialEquations, p: np.ndarray, y0: np.ndarray, t0: float, max_time, settings):
-    """Integrate from (t0, y0) to the stop altitude or t0 + max_time, segment by segment, as
-    :func:`crosscheck.backends.symbolic.integrate` does in the plane."""
-    from scipy.integrate import solve_ivp
-
+    """Integrate from (t0, y0) to the stop altitude or t0 + max_time, segment by segment
+    (:func:`~crosscheck.backends.symbolic_numerics.integrate_segments`, as in the plane),
+    refusing an attitude that comes near the angles' singularity (at the start and at the
+    tilt events)."""
     n = eq.n
     for k, index in enumerate(TILT_INDEX):
         if math.cos(y0[index]) <= math.cos(math.radians(MAX_TILT_DEG)):
             raise _tilt_error(t0, k, y0[index])
-    t_end = t0 + max_time
-    stops = [b for b in P.time_breakpoints(p) if t0 < b < t_end] + [t_end]
-    configure = configurator(
-        (lambda y, _p: (float(y[n - 1]), float(y[2 * n - 1]))) if eq.elastic else None,
-        RISER_EVENT,
-    )
-    segments = []
-    stats = {"steps": 0, "function_evaluations": 0, "segments": 0, "switches": 0}
-    info = {"riser_switches": [], "stats": stats}
-    t, y, cause, seg_p = t0, np.asarray(y0, dtype=float), START, p
-    while True:
-        seg_p = configure(seg_p, t, y, cause)
-        if eq.elastic and closing_on_each_other(y[n - 1], seg_p):
-            raise _closing_error(t)
-        seg_end = next(b for b in stops if b > t)
-        try:
-            sol = solve_ivp(
-                _right_hand_side3(eq, seg_p),
-                (t, seg_end),
-                y,
-                method="DOP853",
-                rtol=settings.rtol,
-                atol=settings.atol,
-                max_step=settings.max_step,
-                dense_output=True,
-                events=_events3(eq, seg_p),
-            )
-        except (np.linalg.LinAlgError, ValueError, ZeroDivisionError) as exc:
-            raise BackendError(f"symbolic: integration failed: {exc}") from None
-        stats["steps"] += len(sol.t) - 1
-        stats["function_evaluations"] += int(sol.nfev)
-        stats["segments"] += 1
-        if sol.status < 0 or not np.all(np.isfinite(sol.y)):
-            raise BackendError(
-                f"symbolic: integration failed near t = {sol.t[-1]:.6g} s: {sol.message}"
-            )
-        if "design" not in info and len(sol.t_events[DESIGN_EVENT]):
-            info["design"] = (float(sol.t_events[DESIGN_EVENT][0]), sol.y_events[DESIGN_EVENT][0])
-        segments.append(_Segment(t0=t, t1=float(sol.t[-1]), sol=sol.sol, p=seg_p))
-        t, y = float(sol.t[-1]), sol.y[:, -1].copy()
-        if sol.status == 1:
-            fired = [k for k, te in enumerate(sol.t_events) if k != DESIGN_EVENT and len(te)]
-            k = min(fired, key=lambda k: sol.t_events[k][0])
-            t, y = float(sol.t_events[k][0]), sol.y_events[k][0].copy()
-            segments[-1].t1 = t
-            if k == STOP_EVENT:
-                info["stop"] = (t, y)
-                break
-            if k == CLOSING_EVENT:
-                raise _closing_error(t)
-            if k in TILT_EVENTS:
-                j = TILT_EVENTS.index(k)
-                raise _tilt_error(t, j, y[TILT_INDEX[j]])
-            cause = RISER_EVENT
-            taut = seg_p[P.RISER_MODE] != P.TAUT
-            info["riser_switches"].append({"t": t, "state": "taut" if taut else "slack"})
-            stats["switches"] += 1
-            if len(segments) > MAX_SEGMENTS:
-                raise BackendError(
-                    f"symbolic: more than {MAX_SEGMENTS} riser switches by t = {t:.6g} s "
-                    f"(chattering)"
-                )
-            continue
-        if t >= t_end:
-            break
-        cause = BREAKPOINT
-    return segments, info
 
+    def tilted(k, t, y):
+        j = TILT_EVENTS.index(k)
+        raise _tilt_error(t, j, y[TILT_INDEX[j]])
 
-def _closing_error(t: float) -> BackendError:
-    return BackendError(
-        f"symbolic: the riser's length fell below 1e-3 of its unstretched length at "
-        f"t = {t:.6g} s: the bodies close on each other"
-    )
+    riser_of = (lambda y: (float(y[n - 1]), float(y[2 * n - 1]))) if eq.elastic else None
+    return integrate_segments(
+        lambda q: _right_hand_side3(eq, q), lambda q: _events3(eq, q), riser_of, p, y0, t0,
+        max_time, settings, other_event=tilted,
+    )  # fmt: skip
 
 
 def channels3(eq: SpatialEquations, p: np.ndarray, t_out: np.ndarray, ys: np.ndarray) -> dict:
@@ -478,24 +414,8 @@ def prepare_spatial(start, p: np.ndarray) -> None:
 
 
 def _opening_series3(segments, eq, p, t0: float, max_time: float):
-    """The tension at :data:`FINE_SAMPLES` steps over the opening window (None without
-    inflation or an elastic riser), with the left limit at the end of the filling."""
-    if p[P.INFLATION] == 0.0 and p[P.ELASTIC] == 0.0:
-        return None
-    window = min(max_time, opening_window(p))
-    ts = t0 + np.arange(FINE_SAMPLES + 1) * (window / FINE_SAMPLES)
-    ts = ts[ts <= segments[-1].t1]
-    pa = auto(p)
+    """:attr:`RawSolution.fine` (:func:`~.symbolic_numerics.opening_series`)."""
     c = constants3(p)
-    ys = sample(segments, ts)
-    tension = [riser_force3(t, y, pa, eq, c)[0] for t, y in zip(ts, ys, strict=True)]
-    t_fill = t0 + p[P.FILL_TIME] if p[P.INFLATION] != 0.0 else math.inf
-    if t_fill < ts[-1]:
-        filling = pa.copy()
-        filling[P.INFLATION_PHASE] = P.FILLING
-        seg = next(g for g in segments if g.t0 < t_fill <= g.t1)
-        left = riser_force3(t_fill, seg.sol(t_fill), filling, eq, c)[0]
-        i = int(np.searchsorted(ts, t_fill))
-        ts = np.insert(ts, i, np.nextafter(t_fill, -math.inf))
-        tension.insert(i, left)
-    return {"t": ts, "tension": np.array(tension)}
+    return opening_series(
+        segments, lambda t, y, q: riser_force3(t, y, q, eq, c)[0], p, t0, max_time
+    )
