@@ -28,20 +28,16 @@ from numba import njit
 
 from ..integrate import RECORD, SWITCH, TERMINAL, specialize
 from ..physics import params as P
+from ..physics.apparent_mass import apparent_mass_at
+from ..physics.atmosphere import density
 from ..physics.frames import body_axis, cross, dot, quaternion_rate
 from ..physics.riser import closing_on_each_other, switch_value
-from ..physics.spatial_apparent_mass import kirchhoff_terms3
-from ..physics.spatial_body import (
-    apply3,
-    body_inertia,
-    gyroscopic_moment,
-    inverse3,
-    point_acceleration,
-)
-from ..physics.spatial_energy import power3
-from ..physics.spatial_loads import flying_backwards, parachute_loads3, projectile_loads3
+from ..physics.spatial_apparent_mass import apparent_energy3_from, kirchhoff_from3
+from ..physics.spatial_body import gyroscopic_moment, point_acceleration, solve_axisymmetric
+from ..physics.spatial_energy import power3_from
+from ..physics.spatial_loads import flying_backwards, parachute_loads3_from, projectile_aero3
 from ..physics.spatial_riser import elastic_riser_loads, riser_geometry, riser_pull
-from ..physics.spatial_wind import relative_velocity3
+from ..physics.spatial_wind import relative_velocity3, wind3
 
 # the state's layout
 R_P, V_P, Q_P, W_P, R_B, V_B, Q_B, W_B, WORK = 0, 3, 6, 10, 13, 16, 19, 23, 26
@@ -80,23 +76,30 @@ def riser_state(y, p):
 def _responses(t, y, p, e_p, e_b, e_c):
     """The bodies' accelerations without the riser and per unit tension.
 
-    Returns (base, unit, loads): ``base`` and ``unit`` are (a_p, α_p, a_b, α_b) at T = 0 and
-    their change per newton of tension; ``loads`` = (f_p, m_p, f_b, m_b) the external loads
-    without weight, for the energy balance.
+    Returns (base, unit, loads, rates): ``base`` and ``unit`` are (a_p, α_p, a_b, α_b) at
+    T = 0 and their change per newton of tension; ``loads`` = (f_p, m_p, f_b, m_b) the
+    external loads without weight, and ``rates`` = (∂T_a/∂t, frozen) the apparent mass's
+    terms, for the energy balance.  The density and the wind at each CM are evaluated once.
     """
     r_p, v_p, w_p = y[R_P : R_P + 3], y[V_P : V_P + 3], y[W_P : W_P + 3]
     r_b, v_b, w_b = y[R_B : R_B + 3], y[V_B : V_B + 3], y[W_B : W_B + 3]
-    f_p, m_p = parachute_loads3(t, r_p, v_p, e_p, p)
-    m_a, i_a, k_force, k_moment = kirchhoff_terms3(t, r_p, v_p, e_p, w_p, p)
-    f_b, m_b = projectile_loads3(t, r_b, v_b, e_b, p)
+    rho_p = density(r_p[1], p)
+    wind_p, dw_dy, dw_dt = wind3(r_p, t, p)
+    u_p = v_p - wind_p
+    coefficients = apparent_mass_at(t, rho_p, p)
+    a11, a22, a66, d11, d22, d66 = coefficients
+    f_p, m_p = parachute_loads3_from(t, u_p, e_p, rho_p, p)
+    k_force, k_moment = kirchhoff_from3(
+        v_p, u_p, e_p, w_p, a11, a22, a66, d11, d22, d66, dw_dy, dw_dt
+    )
+    _, dT_dt, frozen = apparent_energy3_from(
+        r_p[1], v_p, e_p, w_p, rho_p, coefficients, wind_p, dw_dt, p
+    )
+    f_b, m_b = projectile_aero3(v_b - wind3(r_b, t, p)[0], e_b, density(r_b[1], p), p)
     mp, mb, g = p[P.MP], p[P.MB], p[P.G]
-    inertia_p = body_inertia(e_p, p[P.IAX_P], p[P.JP])
-    for i in range(3):
-        m_a[i, i] += mp  # mp I + M_a
-        for j in range(3):
-            inertia_p[i, j] += i_a[i, j]  # I_p + I_a
-    inv_mass_p, inv_inertia_p = inverse3(m_a), inverse3(inertia_p)
-    inv_inertia_b = inverse3(body_inertia(e_b, p[P.IAX_B], p[P.JB]))
+    # mp I + M_a and I_p + I_a are axisymmetric about e_p, B's inertia about e_b
+    mass_along, mass_across = mp + a11, mp + a22
+    inertia_along, inertia_across = p[P.IAX_P], p[P.JP] + a66
     gyro_p = gyroscopic_moment(w_p, e_p, p[P.IAX_P], p[P.JP])
     gyro_b = gyroscopic_moment(w_b, e_b, p[P.IAX_B], p[P.JB])
     force_p, moment_p, force_b, moment_b = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
@@ -108,19 +111,19 @@ def _responses(t, y, p, e_p, e_b, e_c):
     force_p[1] -= mp * g
     force_b[1] -= g
     base = (
-        apply3(inv_mass_p, force_p),
-        apply3(inv_inertia_p, moment_p),
+        solve_axisymmetric(e_p, mass_along, mass_across, force_p),
+        solve_axisymmetric(e_p, inertia_along, inertia_across, moment_p),
         force_b,
-        apply3(inv_inertia_b, moment_b),
+        solve_axisymmetric(e_b, p[P.IAX_B], p[P.JB], moment_b),
     )
     uf_p, um_p, uf_b, um_b = riser_pull(1.0, e_c, e_p, e_b, p)
     unit = (
-        apply3(inv_mass_p, uf_p),
-        apply3(inv_inertia_p, um_p),
+        solve_axisymmetric(e_p, mass_along, mass_across, uf_p),
+        solve_axisymmetric(e_p, inertia_along, inertia_across, um_p),
         uf_b / mb,
-        apply3(inv_inertia_b, um_b),
+        solve_axisymmetric(e_b, p[P.IAX_B], p[P.JB], um_b),
     )
-    return base, unit, (f_p, m_p, f_b, m_b)
+    return base, unit, (f_p, m_p, f_b, m_b), (dT_dt, frozen)
 
 
 @njit(cache=True)
@@ -156,10 +159,10 @@ def solve_tension(t, y, p):
             r_p, e_p, v_p, w_p, r_b, e_b, v_b, w_b, p
         )
         _, _, e_c = riser_state(y, p)
-        base, unit, loads = _responses(t, y, p, e_p, e_b, e_c)
+        base, unit, loads, rates = _responses(t, y, p, e_p, e_b, e_c)
     else:
         d, d_dot, e_c = riser_state(y, p)
-        base, unit, loads = _responses(t, y, p, e_p, e_b, e_c)
+        base, unit, loads, rates = _responses(t, y, p, e_p, e_b, e_c)
         r0, r1 = _constraint(y, base, unit, p, e_p, e_b)
         tension = -r0 / r1  # the residual is affine in T
     acc = (
@@ -169,7 +172,9 @@ def solve_tension(t, y, p):
         base[3] + tension * unit[3],
     )
     f_p, m_p, f_b, m_b = loads
-    dh = power3(t, r_p, v_p, e_p, w_p, f_p, m_p, v_b, w_b, f_b, m_b, tension, d, d_dot, p)
+    dh = power3_from(
+        v_p, w_p, f_p, m_p, v_b, w_b, f_b, m_b, tension, d, d_dot, rates[0], rates[1], p
+    )
     return tension, acc, dh
 
 

@@ -74,7 +74,15 @@ def current_apparent_mass(t: float, y: float, p):
     The current area's apparent mass (∝ s^1.5, s^1.5, s^2.5) at the density there, and its
     rate from the inflation alone (the density's rate is neglected).
     """
-    a11, a22, a66 = apparent_mass(density(y, p), p)
+    return apparent_mass_at(t, density(y, p), p)
+
+
+@njit(cache=True)
+def apparent_mass_at(t: float, rho: float, p):
+    """(a11, a22, a66, ȧ11, ȧ22, ȧ66) at time t and the density ``rho`` at P's CM: the
+    current area's apparent mass of :func:`current_apparent_mass`, for a formulation that
+    has the density already."""
+    a11, a22, a66 = apparent_mass(rho, p)
     return scaled_apparent_mass(a11, a22, a66, t, p)
 
 

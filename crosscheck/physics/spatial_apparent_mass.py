@@ -27,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .apparent_mass import apparent_mass, current_apparent_mass, scaled_apparent_mass
+from .apparent_mass import apparent_mass_at, current_apparent_mass
 from .atmosphere import density, density_gradient
 from .frames import cross, dot
 from .spatial_wind import wind3
@@ -179,9 +179,17 @@ def apparent_energy3(t: float, r, v, e, omega, p):
     - frozen = (ρ̇/ρ)·h_a, ρ̇ = ρ'(y)·ẏ: the frozen density's rate of change of h.
     """
     rho = density(r[1], p)
-    a11, a22, a66 = apparent_mass(rho, p)
-    a11, a22, a66, d11, d22, d66 = scaled_apparent_mass(a11, a22, a66, t, p)
     w, _, dw_dt = wind3(r, t, p)
+    return apparent_energy3_from(r[1], v, e, omega, rho, apparent_mass_at(t, rho, p), w, dw_dt, p)
+
+
+@njit(cache=True)
+def apparent_energy3_from(y: float, v, e, omega, rho: float, coefficients, w, dw_dt, p):
+    """:func:`apparent_energy3` of what a formulation has already: P's altitude ``y``, the
+    density ``rho`` there, the current apparent mass ``coefficients`` = (a11, a22, a66, ȧ11,
+    ȧ22, ȧ66) (:func:`~crosscheck.physics.apparent_mass.apparent_mass_at`) and the wind ``w``
+    and ∂w/∂t at P's CM.  Returns (h_a, dT_dt, frozen)."""
+    a11, a22, a66, d11, d22, d66 = coefficients
     ve, we, oe = dot(v, e), dot(w, e), dot(omega, e)
     h_a = 0.5 * (
         a11 * (ve * ve - we * we)
@@ -189,5 +197,5 @@ def apparent_energy3(t: float, r, v, e, omega, p):
         + a66 * (dot(omega, omega) - oe * oe)
     )
     dT_dt = apparent_time_rate(v - w, e, omega, a11, a22, d11, d22, d66, dw_dt)
-    rate = density_gradient(r[1], p) * v[1] / rho if rho > 0.0 else 0.0
+    rate = density_gradient(y, p) * v[1] / rho if rho > 0.0 else 0.0
     return h_a, dT_dt, rate * h_a

@@ -43,6 +43,18 @@ def point_acceleration(a, alpha, omega, arm):
 
 
 @njit(cache=True)
+def solve_axisymmetric(e, along: float, across: float, b):
+    """x with (along·e eᵀ + across·(I − e eᵀ)) x = b: b's part along the unit axis ``e`` over
+    ``along`` and the rest over ``across`` (the bodies' and the apparent mass's tensors)."""
+    be = dot(b, e)
+    k = be / along - be / across
+    out = np.empty(3)
+    for i in range(3):
+        out[i] = k * e[i] + b[i] / across
+    return out
+
+
+@njit(cache=True)
 def inverse3(m):
     """m⁻¹ of a 3×3 matrix (its cofactors over the determinant), for several solves with the
     same mass or inertia tensor."""

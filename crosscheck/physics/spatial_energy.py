@@ -52,5 +52,17 @@ def power3(
     riser's damping power (0 for the rigid riser).
     """
     _, dT_dt, frozen = apparent_energy3(t, r_p, v_p, e_p, omega_p, p)
+    return power3_from(
+        v_p, omega_p, f_p, m_p, v_b, omega_b, f_b, m_b, tension, d, d_dot, dT_dt, frozen, p
+    )
+
+
+@njit(cache=True)
+def power3_from(
+    v_p, omega_p, f_p, m_p, v_b, omega_b, f_b, m_b, tension, d, d_dot, dT_dt, frozen, p
+) -> float:
+    """:func:`power3` of the apparent mass's ∂T_a/∂t ``dT_dt`` and ``frozen`` term
+    (:func:`~crosscheck.physics.spatial_apparent_mass.apparent_energy3_from`), for a
+    formulation that has them already."""
     loads = dot(f_p, v_p) + dot(m_p, omega_p) + dot(f_b, v_b) + dot(m_b, omega_b)
     return loads + dissipated_power(tension, d, d_dot, p) - dT_dt + frozen

@@ -29,7 +29,7 @@ import math
 from numba import njit
 
 from . import params as P
-from .apparent_mass import current_apparent_mass
+from .apparent_mass import apparent_mass_at
 from .atmosphere import density
 from .frames import cross, dot, horizontal, norm, vec
 from .inflation import area_fraction
@@ -110,10 +110,16 @@ def parachute_loads3(t: float, r, v, e, p):
     The aerodynamic load on the current area with the air-relative velocity, and the
     apparent-mass weight.  ``r``, ``v``: P's CM position and velocity; ``e`` its axis.
     """
-    u = relative_velocity3(v, r, t, p)
-    force, moment = parachute_aero3(u, e, density(r[1], p), area_fraction(t, p)[0] * p[P.SP], p)
+    return parachute_loads3_from(t, relative_velocity3(v, r, t, p), e, density(r[1], p), p)
+
+
+@njit(cache=True)
+def parachute_loads3_from(t: float, u, e, rho: float, p):
+    """:func:`parachute_loads3` of the air-relative velocity ``u`` and the density ``rho``
+    at P's CM, for a formulation that has them already: (force, moment)."""
+    force, moment = parachute_aero3(u, e, rho, area_fraction(t, p)[0] * p[P.SP], p)
     if p[P.AM_WEIGHT] != 0.0:  # (the apparent mass only where the term is asked for)
-        a11, a22, _, _, _, _ = current_apparent_mass(t, r[1], p)
+        a11, a22, _, _, _, _ = apparent_mass_at(t, rho, p)
         force[1] += apparent_mass_weight3(e, a11, a22, p)
     return force, moment
 
