@@ -427,7 +427,7 @@ def test_the_energy_catches_a_flipped_munk_moment():
 
 def test_the_energy_catches_a_dropped_rotational_apparent_inertia():
     body = """
-        SA.rotational_tensor = lambda e, a66: np.zeros((3, 3))
+        SA.rotational_axes = lambda a66: (0.0, 0.0)
     """
     err = _mutated(body, APPARENT, case=TUMBLING_APPARENT, check="conserved_energy")
     print("mutated", err)

@@ -30,9 +30,9 @@ from ..integrate import RECORD, SWITCH, TERMINAL, specialize
 from ..physics import params as P
 from ..physics.apparent_mass import apparent_mass_at
 from ..physics.atmosphere import density
-from ..physics.frames import body_axis, cross, dot, quaternion_rate
+from ..physics.frames import body_axis, cross, quaternion_rate
 from ..physics.riser import closing_on_each_other, switch_value
-from ..physics.spatial_apparent_mass import apparent_energy3_from, kirchhoff_from3
+from ..physics.spatial_apparent_mass import apparent_energy3_from, kirchhoff_terms3_from
 from ..physics.spatial_body import gyroscopic_moment, point_acceleration, solve_axisymmetric
 from ..physics.spatial_energy import power3_from
 from ..physics.spatial_loads import flying_backwards, parachute_loads3_from, projectile_aero3
@@ -87,10 +87,9 @@ def _responses(t, y, p, e_p, e_b, e_c):
     wind_p, dw_dy, dw_dt = wind3(r_p, t, p)
     u_p = v_p - wind_p
     coefficients = apparent_mass_at(t, rho_p, p)
-    a11, a22, a66, d11, d22, d66 = coefficients
     f_p, m_p = parachute_loads3_from(t, u_p, e_p, rho_p, p)
-    k_force, k_moment = kirchhoff_from3(
-        v_p, u_p, e_p, w_p, a11, a22, a66, d11, d22, d66, dw_dy, dw_dt
+    m_axes, i_axes, k_force, k_moment = kirchhoff_terms3_from(
+        v_p, u_p, e_p, w_p, coefficients, dw_dy, dw_dt
     )
     _, dT_dt, frozen = apparent_energy3_from(
         r_p[1], v_p, e_p, w_p, rho_p, coefficients, wind_p, dw_dt, p
@@ -98,8 +97,8 @@ def _responses(t, y, p, e_p, e_b, e_c):
     f_b, m_b = projectile_aero3(v_b - wind3(r_b, t, p)[0], e_b, density(r_b[1], p), p)
     mp, mb, g = p[P.MP], p[P.MB], p[P.G]
     # mp I + M_a and I_p + I_a are axisymmetric about e_p, B's inertia about e_b
-    mass_along, mass_across = mp + a11, mp + a22
-    inertia_along, inertia_across = p[P.IAX_P], p[P.JP] + a66
+    mass_along, mass_across = mp + m_axes[0], mp + m_axes[1]
+    inertia_along, inertia_across = p[P.IAX_P] + i_axes[0], p[P.JP] + i_axes[1]
     gyro_p = gyroscopic_moment(w_p, e_p, p[P.IAX_P], p[P.JP])
     gyro_b = gyroscopic_moment(w_b, e_b, p[P.IAX_B], p[P.JB])
     force_p, moment_p, force_b, moment_b = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
@@ -133,16 +132,21 @@ def _constraint(y, base, unit, p, e_p, e_b):
     lp, lb = p[P.LP], p[P.LB]
     w_p, w_b = y[W_P : W_P + 3], y[W_B : W_B + 3]
     arm_p, arm_b = lp * e_p, -lb * e_b
-    chord = (y[R_B : R_B + 3] + arm_b) - (y[R_P : R_P + 3] + arm_p)
     a_c = point_acceleration(base[0], base[1], w_p, arm_p)
     a_a = point_acceleration(base[2], base[3], w_b, arm_b)
-    # v_A − v_C: its part along ê is ḋ; the rest is the chord's turning
-    v_rel = (y[V_B : V_B + 3] + cross(w_b, arm_b)) - (y[V_P : V_P + 3] + cross(w_p, arm_p))
-    gap = 0.5 * (dot(chord, chord) - p[P.LC] ** 2)
-    rate = dot(chord, v_rel)
-    second = dot(v_rel, v_rel) + dot(chord, a_a - a_c)
+    turn_p, turn_b = cross(w_p, arm_p), cross(w_b, arm_b)
     # per unit tension the joints' accelerations have no velocity terms: a + α × r
-    slope = dot(chord, (unit[2] + cross(unit[3], arm_b)) - (unit[0] + cross(unit[1], arm_p)))
+    unit_p, unit_b = cross(unit[1], arm_p), cross(unit[3], arm_b)
+    gap = rate = second = slope = 0.0
+    for i in range(3):
+        chord = (y[R_B + i] + arm_b[i]) - (y[R_P + i] + arm_p[i])
+        # v_A − v_C: its part along ê is ḋ; the rest is the chord's turning
+        v_rel = (y[V_B + i] + turn_b[i]) - (y[V_P + i] + turn_p[i])
+        gap += chord * chord
+        rate += chord * v_rel
+        second += v_rel * v_rel + chord * (a_a[i] - a_c[i])
+        slope += chord * ((unit[2][i] + unit_b[i]) - (unit[0][i] + unit_p[i]))
+    gap = 0.5 * (gap - p[P.LC] ** 2)
     return second + p[ZETA_OMEGA] * rate + p[OMEGA2] * gap, slope
 
 
@@ -165,12 +169,10 @@ def solve_tension(t, y, p):
         base, unit, loads, rates = _responses(t, y, p, e_p, e_b, e_c)
         r0, r1 = _constraint(y, base, unit, p, e_p, e_b)
         tension = -r0 / r1  # the residual is affine in T
-    acc = (
-        base[0] + tension * unit[0],
-        base[1] + tension * unit[1],
-        base[2] + tension * unit[2],
-        base[3] + tension * unit[3],
-    )
+    for k in range(4):  # base + T unit, in place
+        for i in range(3):
+            base[k][i] += tension * unit[k][i]
+    acc = base
     f_p, m_p, f_b, m_b = loads
     dh = power3_from(
         v_p, w_p, f_p, m_p, v_b, w_b, f_b, m_b, tension, d, d_dot, rates[0], rates[1], p

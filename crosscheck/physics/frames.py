@@ -93,8 +93,12 @@ def rotation_matrix(q):
 
 @njit(cache=True)
 def body_axis(q):
-    """e = R·x̂, the body's axis in world axes, of a unit quaternion."""
-    return rotation_matrix(q)[:, 0].copy()
+    """e = R·x̂, the body's axis in world axes, of a unit quaternion: the first column of
+    :func:`rotation_matrix`, written alone (this runs at every evaluation of a right-hand
+    side)."""
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    s = 2.0 / (w * w + x * x + y * y + z * z)
+    return vec(1.0 - s * (y * y + z * z), s * (x * y + w * z), s * (x * z - w * y))
 
 
 @njit(cache=True)

@@ -55,15 +55,29 @@ def _axisymmetric(e, along: float, across: float):
 
 
 @njit(cache=True)
+def translational_axes(a11: float, a22: float):
+    """(along, across) of M_a = along·e eᵀ + across·(I − e eᵀ): (a11, a22), kg."""
+    return a11, a22
+
+
+@njit(cache=True)
+def rotational_axes(a66: float):
+    """(along, across) of I_a: (0, a66), kg m² (no apparent inertia about the axis)."""
+    return 0.0, a66
+
+
+@njit(cache=True)
 def translational_tensor(e, a11: float, a22: float):
     """M_a = a11 e eᵀ + a22 (I − e eᵀ), kg, in world axes."""
-    return _axisymmetric(e, a11, a22)
+    along, across = translational_axes(a11, a22)
+    return _axisymmetric(e, along, across)
 
 
 @njit(cache=True)
 def rotational_tensor(e, a66: float):
     """I_a = a66 (I − e eᵀ), kg m², in world axes (no apparent inertia about the axis)."""
-    return _axisymmetric(e, 0.0, a66)
+    along, across = rotational_axes(a66)
+    return _axisymmetric(e, along, across)
 
 
 @njit(cache=True)
@@ -140,10 +154,26 @@ def kirchhoff_terms3(t: float, r, v, e, omega, p):
     −ω × (I_a ω); P's own −ω × (I_p ω) is the formulation's).  ``r``, ``v``: P's CM position
     and velocity; ``e`` its axis; ``omega`` its angular velocity.
     """
-    a11, a22, a66, d11, d22, d66 = current_apparent_mass(t, r[1], p)
     w, dw_dy, dw_dt = wind3(r, t, p)
-    force, moment = kirchhoff_from3(v, v - w, e, omega, a11, a22, a66, d11, d22, d66, dw_dy, dw_dt)
-    return translational_tensor(e, a11, a22), rotational_tensor(e, a66), force, moment
+    m_axes, i_axes, force, moment = kirchhoff_terms3_from(
+        v, v - w, e, omega, current_apparent_mass(t, r[1], p), dw_dy, dw_dt
+    )
+    m_a = _axisymmetric(e, m_axes[0], m_axes[1])
+    return m_a, _axisymmetric(e, i_axes[0], i_axes[1]), force, moment
+
+
+@njit(cache=True)
+def kirchhoff_terms3_from(v, u, e, omega, coefficients, dw_dy, dw_dt):
+    """:func:`kirchhoff_terms3` of what a formulation has already, with the tensors as their
+    (along, across) pairs about the axis (:func:`translational_axes`, :func:`rotational_axes`).
+
+    ``u`` = v − w at P's CM; ``coefficients`` = (a11, a22, a66, ȧ11, ȧ22, ȧ66)
+    (:func:`~crosscheck.physics.apparent_mass.apparent_mass_at`); the wind's gradients.
+    Returns ((M_a along, across), (I_a along, across), force, moment).
+    """
+    a11, a22, a66, d11, d22, d66 = coefficients
+    force, moment = kirchhoff_from3(v, u, e, omega, a11, a22, a66, d11, d22, d66, dw_dy, dw_dt)
+    return translational_axes(a11, a22), rotational_axes(a66), force, moment
 
 
 @njit(cache=True)

@@ -39,7 +39,16 @@ def gyroscopic_moment(omega, e, axial: float, transverse: float):
 def point_acceleration(a, alpha, omega, arm):
     """a + α × r + ω × (ω × r), m/s²: the acceleration of the point at ``arm`` = r from the CM
     of a body whose CM accelerates with ``a``, rotating with ``omega``, ``alpha`` = ω̇."""
-    return a + cross(alpha, arm) + cross(omega, cross(omega, arm))
+    c = cross(omega, arm)
+    ox, oy, oz = omega[0], omega[1], omega[2]
+    ax, ay, az = alpha[0], alpha[1], alpha[2]
+    rx, ry, rz = arm[0], arm[1], arm[2]
+    c[0], c[1], c[2] = (
+        a[0] + (ay * rz - az * ry) + (oy * c[2] - oz * c[1]),
+        a[1] + (az * rx - ax * rz) + (oz * c[0] - ox * c[2]),
+        a[2] + (ax * ry - ay * rx) + (ox * c[1] - oy * c[0]),
+    )
+    return c
 
 
 @njit(cache=True)

@@ -8,6 +8,7 @@ Kelvin–Voigt law of the elastic riser, T = 0 when slack.  No I/O here.
 
 from __future__ import annotations
 
+import numpy as np
 from numba import njit
 
 from . import params as P
@@ -23,14 +24,17 @@ def riser_geometry(r_p, e_p, v_p, omega_p, r_b, e_b, v_b, omega_b, p):
     joints' velocities are v_C = v_p + ω_p × lp e_p and v_A = v_b − ω_b × lb e_b.
     """
     lp, lb = p[P.LP], p[P.LB]
-    c = r_p + lp * e_p
-    a = r_b - lb * e_b
-    v_c = v_p + lp * cross(omega_p, e_p)
-    v_a = v_b - lb * cross(omega_b, e_b)
-    chord = a - c
+    # element by element (one array: this runs at every evaluation of a right-hand side)
+    chord = np.empty(3)  # a − c, a = r_b − lb e_b, c = r_p + lp e_p
+    for i in range(3):
+        chord[i] = (r_b[i] - lb * e_b[i]) - (r_p[i] + lp * e_p[i])
     d = norm(chord)
-    e_c = chord / d
-    return d, dot(v_a - v_c, e_c), e_c
+    w_c, w_a = cross(omega_p, e_p), cross(omega_b, e_b)
+    rate = 0.0  # (v_a − v_c)·ê, v_c = v_p + lp ω_p × e_p, v_a = v_b − lb ω_b × e_b
+    for i in range(3):
+        chord[i] = chord[i] / d
+        rate += ((v_b[i] - lb * w_a[i]) - (v_p[i] + lp * w_c[i])) * chord[i]
+    return d, rate, chord
 
 
 @njit(cache=True)
