@@ -187,17 +187,20 @@ def dot4(a, b) -> float:
 
 
 @njit(cache=True)
-def _quaternion_rate(q, omega, gain):
-    """½ (0, ω) ⊗ q − γ (|q|² − 1) q."""
-    return quaternion_rate(q, omega) - gain * (dot4(q, q) - 1.0) * q
+def _quaternion_rate(q, omega, gain, out, at):
+    """½ (0, ω) ⊗ q − γ (|q|² − 1) q, written to out[at : at + 4]."""
+    rate = quaternion_rate(q, omega)
+    k = gain * (dot4(q, q) - 1.0)
+    for i in range(4):
+        out[at + i] = rate[i] - k * q[i]
 
 
 @njit(cache=True)
 def rhs(t, y, p, out):
     _, acc, dh = solve_tension(t, y, p)
     gain = p[QUATERNION_GAIN]
-    qp = _quaternion_rate(y[Q_P : Q_P + 4], y[W_P : W_P + 3], gain)
-    qb = _quaternion_rate(y[Q_B : Q_B + 4], y[W_B : W_B + 3], gain)
+    _quaternion_rate(y[Q_P : Q_P + 4], y[W_P : W_P + 3], gain, out, Q_P)
+    _quaternion_rate(y[Q_B : Q_B + 4], y[W_B : W_B + 3], gain, out, Q_B)
     for i in range(3):
         out[R_P + i] = y[V_P + i]
         out[V_P + i] = acc[0][i]
@@ -205,9 +208,6 @@ def rhs(t, y, p, out):
         out[R_B + i] = y[V_B + i]
         out[V_B + i] = acc[2][i]
         out[W_B + i] = acc[3][i]
-    for i in range(4):
-        out[Q_P + i] = qp[i]
-        out[Q_B + i] = qb[i]
     out[WORK] = dh
 
 

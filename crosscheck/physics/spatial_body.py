@@ -32,7 +32,11 @@ def body_inertia(e, axial: float, transverse: float):
 def gyroscopic_moment(omega, e, axial: float, transverse: float):
     """−ω × (I ω) = −(I_ax − J)(e·ω)(ω × e), N m: the rigid body's own term of Euler's
     equation I ω̇ = M − ω × (I ω) written in world axes (I ω̇ = d(I ω)/dt − İ ω)."""
-    return -(axial - transverse) * dot(e, omega) * cross(omega, e)
+    k = -(axial - transverse) * dot(e, omega)
+    out = cross(omega, e)
+    for i in range(3):
+        out[i] = k * out[i]
+    return out
 
 
 @njit(cache=True)

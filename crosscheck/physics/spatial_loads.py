@@ -48,8 +48,8 @@ def total_angle_of_attack(u, e):
     speed = norm(u)
     if speed == 0.0:
         return 0.0, 1.0
-    c = cross(e, u)
-    s = norm(c) / speed  # |e × û| = sin α_t
+    cx, cy, cz = e[1] * u[2] - e[2] * u[1], e[2] * u[0] - e[0] * u[2], e[0] * u[1] - e[1] * u[0]
+    s = math.sqrt(cx * cx + cy * cy + cz * cz) / speed  # |e × û| = sin α_t
     alpha = math.atan2(s, dot(e, u) / speed)
     if s == 0.0:
         return alpha, 1.0 if alpha == 0.0 else 0.0
@@ -73,10 +73,18 @@ def parachute_aero3(u, e, rho: float, area: float, p):
     qs = dynamic_pressure(rho, speed2) * area
     _, kappa = total_angle_of_attack(u, e)
     speed = math.sqrt(speed2)
-    u_hat = u / speed
-    normal = -qs * p[P.CNP_PER_DEG] * DEG_PER_RAD * kappa * (u_hat - dot(e, u_hat) * e)
-    force = -qs * p[P.CTP] * e + normal
-    return force, -p[P.CP_OFFSET] * cross(e, normal)
+    # element by element (two arrays: this runs at every evaluation of a right-hand side)
+    ux, uy, uz = u[0] / speed, u[1] / speed, u[2] / speed  # û
+    eu = e[0] * ux + e[1] * uy + e[2] * uz
+    k = -qs * p[P.CNP_PER_DEG] * DEG_PER_RAD * kappa
+    nx, ny, nz = k * (ux - eu * e[0]), k * (uy - eu * e[1]), k * (uz - eu * e[2])  # normal
+    t = -qs * p[P.CTP]
+    force = vec(t * e[0] + nx, t * e[1] + ny, t * e[2] + nz)
+    arm = -p[P.CP_OFFSET]
+    moment = vec(
+        arm * (e[1] * nz - e[2] * ny), arm * (e[2] * nx - e[0] * nz), arm * (e[0] * ny - e[1] * nx)
+    )
+    return force, moment
 
 
 @njit(cache=True)
@@ -87,10 +95,22 @@ def projectile_aero3(u, e, rho: float, p):
         return vec(0.0, 0.0, 0.0), vec(0.0, 0.0, 0.0)
     qs = dynamic_pressure(rho, speed2) * p[P.SB]
     _, kappa = total_angle_of_attack(u, e)
-    u_hat = u / math.sqrt(speed2)
-    lift = qs * p[P.CLB_PER_RAD] * kappa * (e - dot(u_hat, e) * u_hat)
-    force = -qs * p[P.CDB] * u_hat + lift
-    return force, qs * p[P.DB] * p[P.CMB_PER_RAD] * kappa * cross(u_hat, e)
+    speed = math.sqrt(speed2)
+    # element by element (two arrays: this runs at every evaluation of a right-hand side)
+    ux, uy, uz = u[0] / speed, u[1] / speed, u[2] / speed  # û
+    ue = ux * e[0] + uy * e[1] + uz * e[2]
+    k = qs * p[P.CLB_PER_RAD] * kappa
+    drag = -qs * p[P.CDB]
+    force = vec(
+        drag * ux + k * (e[0] - ue * ux),
+        drag * uy + k * (e[1] - ue * uy),
+        drag * uz + k * (e[2] - ue * uz),
+    )
+    m = qs * p[P.DB] * p[P.CMB_PER_RAD] * kappa
+    moment = vec(  # m (û × e)
+        m * (uy * e[2] - uz * e[1]), m * (uz * e[0] - ux * e[2]), m * (ux * e[1] - uy * e[0])
+    )
+    return force, moment
 
 
 @njit(cache=True)

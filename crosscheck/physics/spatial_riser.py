@@ -44,7 +44,11 @@ def riser_pull(tension: float, e_c, e_p, e_b, p):
     has a component along its body's axis (the lever arm is along it)."""
     f_p = tension * e_c
     f_b = -f_p
-    return f_p, p[P.LP] * cross(e_p, f_p), f_b, -p[P.LB] * cross(e_b, f_b)
+    m_p, m_b = cross(e_p, f_p), cross(e_b, f_b)
+    lp, lb = p[P.LP], -p[P.LB]
+    for i in range(3):
+        m_p[i], m_b[i] = lp * m_p[i], lb * m_b[i]
+    return f_p, m_p, f_b, m_b
 
 
 @njit(cache=True)
