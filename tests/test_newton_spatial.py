@@ -439,7 +439,7 @@ def test_the_energy_balance_catches_a_dropped_gust_term():
     body = """
         real = SA.kirchhoff_from3
         def mutated(v, u, e, omega, a11, a22, a66, d11, d22, d66, dw_dy, dw_dt):
-            return real(v, u, e, omega, a11, a22, a66, d11, d22, d66, dw_dy, 0.0 * dw_dt)
+            return real(v, u, e, omega, a11, a22, a66, d11, d22, d66, dw_dy, np.zeros(3))
         SA.kirchhoff_from3 = mutated
     """
     err = _mutated(body, (*SHORT, *GUSTY_INFLATION[3:]))

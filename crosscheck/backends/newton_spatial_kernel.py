@@ -30,14 +30,14 @@ from ..integrate import RECORD, SWITCH, TERMINAL, specialize
 from ..physics import params as P
 from ..physics.apparent_mass import apparent_mass_at
 from ..physics.atmosphere import density
-from ..physics.frames import body_axis, cross, quaternion_rate
+from ..physics.frames import body_axis, cross3, quaternion_rate, vec
 from ..physics.riser import closing_on_each_other, switch_value
 from ..physics.spatial_apparent_mass import apparent_energy3_from, kirchhoff_terms3_from
 from ..physics.spatial_body import gyroscopic_moment, point_acceleration, solve_axisymmetric
 from ..physics.spatial_energy import power3_from
 from ..physics.spatial_loads import flying_backwards, parachute_loads3_from, projectile_aero3
 from ..physics.spatial_riser import elastic_riser_loads, riser_geometry, riser_pull
-from ..physics.spatial_wind import relative_velocity3, wind3
+from ..physics.spatial_wind import relative_velocity3, wind3_tuples
 
 # the state's layout
 R_P, V_P, Q_P, W_P, R_B, V_B, Q_B, W_B, WORK = 0, 3, 6, 10, 13, 16, 19, 23, 26
@@ -84,8 +84,8 @@ def _responses(t, y, p, e_p, e_b, e_c):
     r_p, v_p, w_p = y[R_P : R_P + 3], y[V_P : V_P + 3], y[W_P : W_P + 3]
     r_b, v_b, w_b = y[R_B : R_B + 3], y[V_B : V_B + 3], y[W_B : W_B + 3]
     rho_p = density(r_p[1], p)
-    wind_p, dw_dy, dw_dt = wind3(r_p, t, p)
-    u_p = v_p - wind_p
+    wind_p, dw_dy, dw_dt = wind3_tuples(r_p, t, p)
+    u_p = vec(v_p[0] - wind_p[0], v_p[1] - wind_p[1], v_p[2] - wind_p[2])
     coefficients = apparent_mass_at(t, rho_p, p)
     f_p, m_p = parachute_loads3_from(t, u_p, e_p, rho_p, p)
     m_axes, i_axes, k_force, k_moment = kirchhoff_terms3_from(
@@ -94,19 +94,21 @@ def _responses(t, y, p, e_p, e_b, e_c):
     _, dT_dt, frozen = apparent_energy3_from(
         r_p[1], v_p, e_p, w_p, rho_p, coefficients, wind_p, dw_dt, p
     )
-    f_b, m_b = projectile_aero3(v_b - wind3(r_b, t, p)[0], e_b, density(r_b[1], p), p)
+    wind_b = wind3_tuples(r_b, t, p)[0]
+    u_b = (v_b[0] - wind_b[0], v_b[1] - wind_b[1], v_b[2] - wind_b[2])
+    f_b, m_b = projectile_aero3(u_b, e_b, density(r_b[1], p), p)
     mp, mb, g = p[P.MP], p[P.MB], p[P.G]
     # mp I + M_a and I_p + I_a are axisymmetric about e_p, B's inertia about e_b
     mass_along, mass_across = mp + m_axes[0], mp + m_axes[1]
     inertia_along, inertia_across = p[P.IAX_P] + i_axes[0], p[P.JP] + i_axes[1]
     gyro_p = gyroscopic_moment(w_p, e_p, p[P.IAX_P], p[P.JP])
     gyro_b = gyroscopic_moment(w_b, e_b, p[P.IAX_B], p[P.JB])
-    force_p, moment_p, force_b, moment_b = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
+    # the sums in the Kirchhoff terms' and the gyroscopic moments' own arrays
+    force_p, moment_p, force_b, moment_b = k_force, k_moment, f_b / mb, gyro_b
     for i in range(3):
-        force_p[i] = f_p[i] + k_force[i]
-        moment_p[i] = m_p[i] + k_moment[i] + gyro_p[i]
-        force_b[i] = f_b[i] / mb
-        moment_b[i] = m_b[i] + gyro_b[i]
+        force_p[i] += f_p[i]
+        moment_p[i] = (moment_p[i] + m_p[i]) + gyro_p[i]
+        moment_b[i] += m_b[i]
     force_p[1] -= mp * g
     force_b[1] -= g
     base = (
@@ -116,10 +118,12 @@ def _responses(t, y, p, e_p, e_b, e_c):
         solve_axisymmetric(e_b, p[P.IAX_B], p[P.JB], moment_b),
     )
     uf_p, um_p, uf_b, um_b = riser_pull(1.0, e_c, e_p, e_b, p)
+    for i in range(3):
+        uf_b[i] = uf_b[i] / mb
     unit = (
         solve_axisymmetric(e_p, mass_along, mass_across, uf_p),
         solve_axisymmetric(e_p, inertia_along, inertia_across, um_p),
-        uf_b / mb,
+        uf_b,
         solve_axisymmetric(e_b, p[P.IAX_B], p[P.JB], um_b),
     )
     return base, unit, (f_p, m_p, f_b, m_b), (dT_dt, frozen)
@@ -131,12 +135,13 @@ def _constraint(y, base, unit, p, e_p, e_b):
     ``base`` + T ``unit`` (each (a_p, α_p, a_b, α_b))."""
     lp, lb = p[P.LP], p[P.LB]
     w_p, w_b = y[W_P : W_P + 3], y[W_B : W_B + 3]
-    arm_p, arm_b = lp * e_p, -lb * e_b
+    arm_p = (lp * e_p[0], lp * e_p[1], lp * e_p[2])
+    arm_b = (-lb * e_b[0], -lb * e_b[1], -lb * e_b[2])
     a_c = point_acceleration(base[0], base[1], w_p, arm_p)
     a_a = point_acceleration(base[2], base[3], w_b, arm_b)
-    turn_p, turn_b = cross(w_p, arm_p), cross(w_b, arm_b)
+    turn_p, turn_b = cross3(w_p, arm_p), cross3(w_b, arm_b)
     # per unit tension the joints' accelerations have no velocity terms: a + α × r
-    unit_p, unit_b = cross(unit[1], arm_p), cross(unit[3], arm_b)
+    unit_p, unit_b = cross3(unit[1], arm_p), cross3(unit[3], arm_b)
     gap = rate = second = slope = 0.0
     for i in range(3):
         chord = (y[R_B + i] + arm_b[i]) - (y[R_P + i] + arm_p[i])

@@ -42,6 +42,13 @@ def cross(a, b):
 
 
 @njit(cache=True)
+def cross3(a, b):
+    """a × b as a tuple of three floats (no array: for the inner loops of a right-hand side;
+    ``a`` and ``b`` may be arrays or tuples)."""
+    return a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]
+
+
+@njit(cache=True)
 def norm(a) -> float:
     """|a|."""
     return math.sqrt(dot(a, a))

@@ -29,7 +29,7 @@ from numba import njit
 
 from .apparent_mass import apparent_mass_at, current_apparent_mass
 from .atmosphere import density, density_gradient
-from .frames import cross, dot
+from .frames import cross, cross3, dot
 from .spatial_wind import wind3
 
 
@@ -105,7 +105,11 @@ def munk_moment(u, e, a11: float, a22: float):
     It turns the axis toward u when a11 > a22 (the drogue's k11 > k22) and away from it
     otherwise; it is ∂T_a/∂θ of a rotation of e at fixed u, and has no component along e.
     """
-    return (a11 - a22) * dot(u, e) * cross(e, u)
+    k = (a11 - a22) * dot(u, e)
+    out = cross(e, u)
+    for i in range(3):
+        out[i] = k * out[i]
+    return out
 
 
 @njit(cache=True)
@@ -117,13 +121,17 @@ def kirchhoff_from3(v, u, e, omega, a11, a22, a66, d11, d22, d66, dw_dy, dw_dt):
     gradients.  See :func:`kirchhoff_terms3`.
     """
     ue = dot(u, e)
-    e_dot = cross(omega, e)
+    e_dot = cross3(omega, e)
     ed_u = dot(e_dot, u)
     we = dot(omega, e)
     munk = munk_moment(u, e, a11, a22)
     gusty = dw_dy[0] != 0.0 or dw_dy[2] != 0.0 or dot(dw_dt, dw_dt) != 0.0
     if gusty:
-        acc = dw_dy * v[1] + dw_dt  # ∂w/∂y ẏ + ∂w/∂t
+        acc = (  # ∂w/∂y ẏ + ∂w/∂t
+            dw_dy[0] * v[1] + dw_dt[0],
+            dw_dy[1] * v[1] + dw_dt[1],
+            dw_dy[2] * v[1] + dw_dt[2],
+        )
         acc_e = dot(acc, e)
         mu_shear = 0.0  # (M_a u)·∂w/∂y, M_a u = a11 e (e·u) + a22 (u − e (e·u))
         for i in range(3):
@@ -226,6 +234,7 @@ def apparent_energy3_from(y: float, v, e, omega, rho: float, coefficients, w, dw
         + a22 * ((dot(v, v) - ve * ve) - (dot(w, w) - we * we))
         + a66 * (dot(omega, omega) - oe * oe)
     )
-    dT_dt = apparent_time_rate(v - w, e, omega, a11, a22, d11, d22, d66, dw_dt)
+    u = (v[0] - w[0], v[1] - w[1], v[2] - w[2])
+    dT_dt = apparent_time_rate(u, e, omega, a11, a22, d11, d22, d66, dw_dt)
     rate = density_gradient(y, p) * v[1] / rho if rho > 0.0 else 0.0
     return h_a, dT_dt, rate * h_a

@@ -12,7 +12,7 @@ import numpy as np
 from numba import njit
 
 from . import params as P
-from .frames import cross, dot, norm
+from .frames import cross, cross3, dot, norm
 from .riser import elastic_tension
 
 
@@ -29,7 +29,7 @@ def riser_geometry(r_p, e_p, v_p, omega_p, r_b, e_b, v_b, omega_b, p):
     for i in range(3):
         chord[i] = (r_b[i] - lb * e_b[i]) - (r_p[i] + lp * e_p[i])
     d = norm(chord)
-    w_c, w_a = cross(omega_p, e_p), cross(omega_b, e_b)
+    w_c, w_a = cross3(omega_p, e_p), cross3(omega_b, e_b)
     rate = 0.0  # (v_a − v_c)·ê, v_c = v_p + lp ω_p × e_p, v_a = v_b − lb ω_b × e_b
     for i in range(3):
         chord[i] = chord[i] / d

@@ -10,10 +10,10 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
 from . import params as P
+from .frames import vec
 from .wind import _profile, gust_shape
 
 
@@ -24,17 +24,26 @@ def wind3(r, t: float, p):
     m/s, 1/s, m/s².  The profile depends on the altitude r[1] alone and the gust on t alone,
     so ∂w/∂x = ∂w/∂z = 0 and these are all the wind's derivatives.  All zero in still air.
     """
-    w, dw_dy, dw_dt = np.zeros(3), np.zeros(3), np.zeros(3)
+    w, dw_dy, dw_dt = wind3_tuples(r, t, p)
+    return (
+        vec(w[0], w[1], w[2]),
+        vec(dw_dy[0], dw_dy[1], dw_dy[2]),
+        vec(dw_dt[0], dw_dt[1], dw_dt[2]),
+    )
+
+
+@njit(cache=True)
+def wind3_tuples(r, t: float, p):
+    """:func:`wind3` as three tuples of three floats (no arrays: for the inner loops of a
+    right-hand side)."""
     if p[P.WIND_PROFILE] == P.NO_WIND:
-        return w, dw_dy, dw_dt
+        return (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
     speed, shear = _profile(r[1], p)
     c, s = math.cos(p[P.WIND_DIRECTION]), math.sin(p[P.WIND_DIRECTION])
     shape, rate = gust_shape(t, p)
     ax, ay, az = p[P.GUST_AX], p[P.GUST_AY], p[P.GUST_AZ]
-    w[0], w[1], w[2] = speed * c + shape * ax, shape * ay, speed * s + shape * az
-    dw_dy[0], dw_dy[2] = shear * c, shear * s
-    dw_dt[0], dw_dt[1], dw_dt[2] = rate * ax, rate * ay, rate * az
-    return w, dw_dy, dw_dt
+    w = (speed * c + shape * ax, shape * ay, speed * s + shape * az)
+    return w, (shear * c, 0.0, shear * s), (rate * ax, rate * ay, rate * az)
 
 
 @njit(cache=True)
