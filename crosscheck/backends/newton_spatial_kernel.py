@@ -104,13 +104,13 @@ def _responses(t, y, p, e_p, e_b, e_c):
     gyro_p = gyroscopic_moment(w_p, e_p, p[P.IAX_P], p[P.JP])
     gyro_b = gyroscopic_moment(w_b, e_b, p[P.IAX_B], p[P.JB])
     # the sums in the Kirchhoff terms' and the gyroscopic moments' own arrays
-    force_p, moment_p, force_b, moment_b = k_force, k_moment, f_b / mb, gyro_b
+    force_p, moment_p, moment_b = k_force, k_moment, gyro_b
     for i in range(3):
         force_p[i] += f_p[i]
         moment_p[i] = (moment_p[i] + m_p[i]) + gyro_p[i]
         moment_b[i] += m_b[i]
     force_p[1] -= mp * g
-    force_b[1] -= g
+    force_b = (f_b[0] / mb, f_b[1] / mb - g, f_b[2] / mb)
     base = (
         solve_axisymmetric(e_p, mass_along, mass_across, force_p),
         solve_axisymmetric(e_p, inertia_along, inertia_across, moment_p),
@@ -118,12 +118,10 @@ def _responses(t, y, p, e_p, e_b, e_c):
         solve_axisymmetric(e_b, p[P.IAX_B], p[P.JB], moment_b),
     )
     uf_p, um_p, uf_b, um_b = riser_pull(1.0, e_c, e_p, e_b, p)
-    for i in range(3):
-        uf_b[i] = uf_b[i] / mb
     unit = (
         solve_axisymmetric(e_p, mass_along, mass_across, uf_p),
         solve_axisymmetric(e_p, inertia_along, inertia_across, um_p),
-        uf_b,
+        (uf_b[0] / mb, uf_b[1] / mb, uf_b[2] / mb),
         solve_axisymmetric(e_b, p[P.IAX_B], p[P.JB], um_b),
     )
     return base, unit, (f_p, m_p, f_b, m_b), (dT_dt, frozen)
@@ -156,6 +154,12 @@ def _constraint(y, base, unit, p, e_p, e_b):
 
 
 @njit(cache=True)
+def _combined(a, tension, b):
+    """a + T b of two 3-vectors, a tuple."""
+    return a[0] + tension * b[0], a[1] + tension * b[1], a[2] + tension * b[2]
+
+
+@njit(cache=True)
 def solve_tension(t, y, p):
     """(tension, (a_p, α_p, a_b, α_b), dh/dt): the riser's tension (the stabilized
     constraint's, or the elastic law's), the bodies' accelerations and the energy balance's
@@ -174,10 +178,12 @@ def solve_tension(t, y, p):
         base, unit, loads, rates = _responses(t, y, p, e_p, e_b, e_c)
         r0, r1 = _constraint(y, base, unit, p, e_p, e_b)
         tension = -r0 / r1  # the residual is affine in T
-    for k in range(4):  # base + T unit, in place
-        for i in range(3):
-            base[k][i] += tension * unit[k][i]
-    acc = base
+    acc = (
+        _combined(base[0], tension, unit[0]),
+        _combined(base[1], tension, unit[1]),
+        _combined(base[2], tension, unit[2]),
+        _combined(base[3], tension, unit[3]),
+    )
     f_p, m_p, f_b, m_b = loads
     dh = power3_from(
         v_p, w_p, f_p, m_p, v_b, w_b, f_b, m_b, tension, d, d_dot, rates[0], rates[1], p

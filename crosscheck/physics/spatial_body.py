@@ -58,13 +58,11 @@ def point_acceleration(a, alpha, omega, arm):
 @njit(cache=True)
 def solve_axisymmetric(e, along: float, across: float, b):
     """x with (along·e eᵀ + across·(I − e eᵀ)) x = b: b's part along the unit axis ``e`` over
-    ``along`` and the rest over ``across`` (the bodies' and the apparent mass's tensors)."""
+    ``along`` and the rest over ``across`` (the bodies' and the apparent mass's tensors).
+    A tuple of three floats (no array: this runs at every evaluation of a right-hand side)."""
     be = dot(b, e)
     k = be / along - be / across
-    out = np.empty(3)
-    for i in range(3):
-        out[i] = k * e[i] + b[i] / across
-    return out
+    return k * e[0] + b[0] / across, k * e[1] + b[1] / across, k * e[2] + b[2] / across
 
 
 @njit(cache=True)
