@@ -30,7 +30,7 @@ from ..integrate import RECORD, SWITCH, TERMINAL, specialize
 from ..physics import params as P
 from ..physics.apparent_mass import apparent_mass_at
 from ..physics.atmosphere import density
-from ..physics.frames import body_axis, cross3, quaternion_rate, vec
+from ..physics.frames import body_axis, cross3, quaternion_rate
 from ..physics.riser import closing_on_each_other, switch_value
 from ..physics.spatial_apparent_mass import apparent_energy3_from, kirchhoff_terms3_from
 from ..physics.spatial_body import gyroscopic_moment, point_acceleration, solve_axisymmetric
@@ -59,6 +59,12 @@ def _axes(y):
 def riser_state(y, p):
     """(d, ḋ, ê) of the state ``y``."""
     e_p, e_b = _axes(y)
+    return _riser(y, p, e_p, e_b)
+
+
+@njit(cache=True)
+def _riser(y, p, e_p, e_b):
+    """:func:`riser_state` of the bodies' axes already computed."""
     return riser_geometry(
         y[R_P : R_P + 3],
         e_p,
@@ -85,7 +91,7 @@ def _responses(t, y, p, e_p, e_b, e_c):
     r_b, v_b, w_b = y[R_B : R_B + 3], y[V_B : V_B + 3], y[W_B : W_B + 3]
     rho_p = density(r_p[1], p)
     wind_p, dw_dy, dw_dt = wind3_tuples(r_p, t, p)
-    u_p = vec(v_p[0] - wind_p[0], v_p[1] - wind_p[1], v_p[2] - wind_p[2])
+    u_p = (v_p[0] - wind_p[0], v_p[1] - wind_p[1], v_p[2] - wind_p[2])
     coefficients = apparent_mass_at(t, rho_p, p)
     f_p, m_p = parachute_loads3_from(t, u_p, e_p, rho_p, p)
     m_axes, i_axes, k_force, k_moment = kirchhoff_terms3_from(
@@ -171,10 +177,10 @@ def solve_tension(t, y, p):
         tension, d, d_dot, _, _, _, _ = elastic_riser_loads(
             r_p, e_p, v_p, w_p, r_b, e_b, v_b, w_b, p
         )
-        _, _, e_c = riser_state(y, p)
+        _, _, e_c = _riser(y, p, e_p, e_b)
         base, unit, loads, rates = _responses(t, y, p, e_p, e_b, e_c)
     else:
-        d, d_dot, e_c = riser_state(y, p)
+        d, d_dot, e_c = _riser(y, p, e_p, e_b)
         base, unit, loads, rates = _responses(t, y, p, e_p, e_b, e_c)
         r0, r1 = _constraint(y, base, unit, p, e_p, e_b)
         tension = -r0 / r1  # the residual is affine in T
