@@ -28,20 +28,16 @@ from numba import njit
 
 from ..integrate import RECORD, SWITCH, TERMINAL, specialize
 from ..physics import params as P
-from ..physics.frames import body_axis, cross, dot, quaternion_rate
+from ..physics.apparent_mass import apparent_mass_at
+from ..physics.atmosphere import density
+from ..physics.frames import body_axis, cross3, quaternion_rate
 from ..physics.riser import closing_on_each_other, switch_value
-from ..physics.spatial_apparent_mass import kirchhoff_terms3
-from ..physics.spatial_body import (
-    apply3,
-    body_inertia,
-    gyroscopic_moment,
-    inverse3,
-    point_acceleration,
-)
-from ..physics.spatial_energy import power3
-from ..physics.spatial_loads import flying_backwards, parachute_loads3, projectile_loads3
+from ..physics.spatial_apparent_mass import apparent_energy3_from, kirchhoff_terms3_from
+from ..physics.spatial_body import gyroscopic_moment, point_acceleration, solve_axisymmetric
+from ..physics.spatial_energy import power3_from
+from ..physics.spatial_loads import flying_backwards, parachute_loads3_from, projectile_aero3
 from ..physics.spatial_riser import elastic_riser_loads, riser_geometry, riser_pull
-from ..physics.spatial_wind import relative_velocity3
+from ..physics.spatial_wind import relative_velocity3, wind3_tuples
 
 # the state's layout
 R_P, V_P, Q_P, W_P, R_B, V_B, Q_B, W_B, WORK = 0, 3, 6, 10, 13, 16, 19, 23, 26
@@ -63,6 +59,12 @@ def _axes(y):
 def riser_state(y, p):
     """(d, ḋ, ê) of the state ``y``."""
     e_p, e_b = _axes(y)
+    return _riser(y, p, e_p, e_b)
+
+
+@njit(cache=True)
+def _riser(y, p, e_p, e_b):
+    """:func:`riser_state` of the bodies' axes already computed."""
     return riser_geometry(
         y[R_P : R_P + 3],
         e_p,
@@ -80,47 +82,55 @@ def riser_state(y, p):
 def _responses(t, y, p, e_p, e_b, e_c):
     """The bodies' accelerations without the riser and per unit tension.
 
-    Returns (base, unit, loads): ``base`` and ``unit`` are (a_p, α_p, a_b, α_b) at T = 0 and
-    their change per newton of tension; ``loads`` = (f_p, m_p, f_b, m_b) the external loads
-    without weight, for the energy balance.
+    Returns (base, unit, loads, rates): ``base`` and ``unit`` are (a_p, α_p, a_b, α_b) at
+    T = 0 and their change per newton of tension; ``loads`` = (f_p, m_p, f_b, m_b) the
+    external loads without weight, and ``rates`` = (∂T_a/∂t, frozen) the apparent mass's
+    terms, for the energy balance.  The density and the wind at each CM are evaluated once.
     """
     r_p, v_p, w_p = y[R_P : R_P + 3], y[V_P : V_P + 3], y[W_P : W_P + 3]
     r_b, v_b, w_b = y[R_B : R_B + 3], y[V_B : V_B + 3], y[W_B : W_B + 3]
-    f_p, m_p = parachute_loads3(t, r_p, v_p, e_p, p)
-    m_a, i_a, k_force, k_moment = kirchhoff_terms3(t, r_p, v_p, e_p, w_p, p)
-    f_b, m_b = projectile_loads3(t, r_b, v_b, e_b, p)
+    rho_p = density(r_p[1], p)
+    wind_p, dw_dy, dw_dt = wind3_tuples(r_p, t, p)
+    u_p = (v_p[0] - wind_p[0], v_p[1] - wind_p[1], v_p[2] - wind_p[2])
+    coefficients = apparent_mass_at(t, rho_p, p)
+    f_p, m_p = parachute_loads3_from(t, u_p, e_p, rho_p, p)
+    m_axes, i_axes, k_force, k_moment = kirchhoff_terms3_from(
+        v_p, u_p, e_p, w_p, coefficients, dw_dy, dw_dt
+    )
+    _, dT_dt, frozen = apparent_energy3_from(
+        r_p[1], v_p, e_p, w_p, rho_p, coefficients, wind_p, dw_dt, p
+    )
+    wind_b = wind3_tuples(r_b, t, p)[0]
+    u_b = (v_b[0] - wind_b[0], v_b[1] - wind_b[1], v_b[2] - wind_b[2])
+    f_b, m_b = projectile_aero3(u_b, e_b, density(r_b[1], p), p)
     mp, mb, g = p[P.MP], p[P.MB], p[P.G]
-    inertia_p = body_inertia(e_p, p[P.IAX_P], p[P.JP])
-    for i in range(3):
-        m_a[i, i] += mp  # mp I + M_a
-        for j in range(3):
-            inertia_p[i, j] += i_a[i, j]  # I_p + I_a
-    inv_mass_p, inv_inertia_p = inverse3(m_a), inverse3(inertia_p)
-    inv_inertia_b = inverse3(body_inertia(e_b, p[P.IAX_B], p[P.JB]))
+    # mp I + M_a and I_p + I_a are axisymmetric about e_p, B's inertia about e_b
+    mass_along, mass_across = mp + m_axes[0], mp + m_axes[1]
+    inertia_along, inertia_across = p[P.IAX_P] + i_axes[0], p[P.JP] + i_axes[1]
     gyro_p = gyroscopic_moment(w_p, e_p, p[P.IAX_P], p[P.JP])
     gyro_b = gyroscopic_moment(w_b, e_b, p[P.IAX_B], p[P.JB])
-    force_p, moment_p, force_b, moment_b = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
+    # the sums in the Kirchhoff terms' and the gyroscopic moments' own arrays
+    force_p, moment_p, moment_b = k_force, k_moment, gyro_b
     for i in range(3):
-        force_p[i] = f_p[i] + k_force[i]
-        moment_p[i] = m_p[i] + k_moment[i] + gyro_p[i]
-        force_b[i] = f_b[i] / mb
-        moment_b[i] = m_b[i] + gyro_b[i]
+        force_p[i] += f_p[i]
+        moment_p[i] = (moment_p[i] + m_p[i]) + gyro_p[i]
+        moment_b[i] += m_b[i]
     force_p[1] -= mp * g
-    force_b[1] -= g
+    force_b = (f_b[0] / mb, f_b[1] / mb - g, f_b[2] / mb)
     base = (
-        apply3(inv_mass_p, force_p),
-        apply3(inv_inertia_p, moment_p),
+        solve_axisymmetric(e_p, mass_along, mass_across, force_p),
+        solve_axisymmetric(e_p, inertia_along, inertia_across, moment_p),
         force_b,
-        apply3(inv_inertia_b, moment_b),
+        solve_axisymmetric(e_b, p[P.IAX_B], p[P.JB], moment_b),
     )
     uf_p, um_p, uf_b, um_b = riser_pull(1.0, e_c, e_p, e_b, p)
     unit = (
-        apply3(inv_mass_p, uf_p),
-        apply3(inv_inertia_p, um_p),
-        uf_b / mb,
-        apply3(inv_inertia_b, um_b),
+        solve_axisymmetric(e_p, mass_along, mass_across, uf_p),
+        solve_axisymmetric(e_p, inertia_along, inertia_across, um_p),
+        (uf_b[0] / mb, uf_b[1] / mb, uf_b[2] / mb),
+        solve_axisymmetric(e_b, p[P.IAX_B], p[P.JB], um_b),
     )
-    return base, unit, (f_p, m_p, f_b, m_b)
+    return base, unit, (f_p, m_p, f_b, m_b), (dT_dt, frozen)
 
 
 @njit(cache=True)
@@ -129,18 +139,30 @@ def _constraint(y, base, unit, p, e_p, e_b):
     ``base`` + T ``unit`` (each (a_p, α_p, a_b, α_b))."""
     lp, lb = p[P.LP], p[P.LB]
     w_p, w_b = y[W_P : W_P + 3], y[W_B : W_B + 3]
-    arm_p, arm_b = lp * e_p, -lb * e_b
-    chord = (y[R_B : R_B + 3] + arm_b) - (y[R_P : R_P + 3] + arm_p)
+    arm_p = (lp * e_p[0], lp * e_p[1], lp * e_p[2])
+    arm_b = (-lb * e_b[0], -lb * e_b[1], -lb * e_b[2])
     a_c = point_acceleration(base[0], base[1], w_p, arm_p)
     a_a = point_acceleration(base[2], base[3], w_b, arm_b)
-    # v_A − v_C: its part along ê is ḋ; the rest is the chord's turning
-    v_rel = (y[V_B : V_B + 3] + cross(w_b, arm_b)) - (y[V_P : V_P + 3] + cross(w_p, arm_p))
-    gap = 0.5 * (dot(chord, chord) - p[P.LC] ** 2)
-    rate = dot(chord, v_rel)
-    second = dot(v_rel, v_rel) + dot(chord, a_a - a_c)
+    turn_p, turn_b = cross3(w_p, arm_p), cross3(w_b, arm_b)
     # per unit tension the joints' accelerations have no velocity terms: a + α × r
-    slope = dot(chord, (unit[2] + cross(unit[3], arm_b)) - (unit[0] + cross(unit[1], arm_p)))
+    unit_p, unit_b = cross3(unit[1], arm_p), cross3(unit[3], arm_b)
+    gap = rate = second = slope = 0.0
+    for i in range(3):
+        chord = (y[R_B + i] + arm_b[i]) - (y[R_P + i] + arm_p[i])
+        # v_A − v_C: its part along ê is ḋ; the rest is the chord's turning
+        v_rel = (y[V_B + i] + turn_b[i]) - (y[V_P + i] + turn_p[i])
+        gap += chord * chord
+        rate += chord * v_rel
+        second += v_rel * v_rel + chord * (a_a[i] - a_c[i])
+        slope += chord * ((unit[2][i] + unit_b[i]) - (unit[0][i] + unit_p[i]))
+    gap = 0.5 * (gap - p[P.LC] ** 2)
     return second + p[ZETA_OMEGA] * rate + p[OMEGA2] * gap, slope
+
+
+@njit(cache=True)
+def _combined(a, tension, b):
+    """a + T b of two 3-vectors, a tuple."""
+    return a[0] + tension * b[0], a[1] + tension * b[1], a[2] + tension * b[2]
 
 
 @njit(cache=True)
@@ -155,21 +177,23 @@ def solve_tension(t, y, p):
         tension, d, d_dot, _, _, _, _ = elastic_riser_loads(
             r_p, e_p, v_p, w_p, r_b, e_b, v_b, w_b, p
         )
-        _, _, e_c = riser_state(y, p)
-        base, unit, loads = _responses(t, y, p, e_p, e_b, e_c)
+        _, _, e_c = _riser(y, p, e_p, e_b)
+        base, unit, loads, rates = _responses(t, y, p, e_p, e_b, e_c)
     else:
-        d, d_dot, e_c = riser_state(y, p)
-        base, unit, loads = _responses(t, y, p, e_p, e_b, e_c)
+        d, d_dot, e_c = _riser(y, p, e_p, e_b)
+        base, unit, loads, rates = _responses(t, y, p, e_p, e_b, e_c)
         r0, r1 = _constraint(y, base, unit, p, e_p, e_b)
         tension = -r0 / r1  # the residual is affine in T
     acc = (
-        base[0] + tension * unit[0],
-        base[1] + tension * unit[1],
-        base[2] + tension * unit[2],
-        base[3] + tension * unit[3],
+        _combined(base[0], tension, unit[0]),
+        _combined(base[1], tension, unit[1]),
+        _combined(base[2], tension, unit[2]),
+        _combined(base[3], tension, unit[3]),
     )
     f_p, m_p, f_b, m_b = loads
-    dh = power3(t, r_p, v_p, e_p, w_p, f_p, m_p, v_b, w_b, f_b, m_b, tension, d, d_dot, p)
+    dh = power3_from(
+        v_p, w_p, f_p, m_p, v_b, w_b, f_b, m_b, tension, d, d_dot, rates[0], rates[1], p
+    )
     return tension, acc, dh
 
 
@@ -180,17 +204,20 @@ def dot4(a, b) -> float:
 
 
 @njit(cache=True)
-def _quaternion_rate(q, omega, gain):
-    """½ (0, ω) ⊗ q − γ (|q|² − 1) q."""
-    return quaternion_rate(q, omega) - gain * (dot4(q, q) - 1.0) * q
+def _quaternion_rate(q, omega, gain, out, at):
+    """½ (0, ω) ⊗ q − γ (|q|² − 1) q, written to out[at : at + 4]."""
+    rate = quaternion_rate(q, omega)
+    k = gain * (dot4(q, q) - 1.0)
+    for i in range(4):
+        out[at + i] = rate[i] - k * q[i]
 
 
 @njit(cache=True)
 def rhs(t, y, p, out):
     _, acc, dh = solve_tension(t, y, p)
     gain = p[QUATERNION_GAIN]
-    qp = _quaternion_rate(y[Q_P : Q_P + 4], y[W_P : W_P + 3], gain)
-    qb = _quaternion_rate(y[Q_B : Q_B + 4], y[W_B : W_B + 3], gain)
+    _quaternion_rate(y[Q_P : Q_P + 4], y[W_P : W_P + 3], gain, out, Q_P)
+    _quaternion_rate(y[Q_B : Q_B + 4], y[W_B : W_B + 3], gain, out, Q_B)
     for i in range(3):
         out[R_P + i] = y[V_P + i]
         out[V_P + i] = acc[0][i]
@@ -198,9 +225,6 @@ def rhs(t, y, p, out):
         out[R_B + i] = y[V_B + i]
         out[V_B + i] = acc[2][i]
         out[W_B + i] = acc[3][i]
-    for i in range(4):
-        out[Q_P + i] = qp[i]
-        out[Q_B + i] = qb[i]
     out[WORK] = dh
 
 

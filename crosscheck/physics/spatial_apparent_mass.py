@@ -27,9 +27,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .apparent_mass import apparent_mass, current_apparent_mass, scaled_apparent_mass
+from .apparent_mass import apparent_mass_at, current_apparent_mass
 from .atmosphere import density, density_gradient
-from .frames import cross, dot
+from .frames import cross, cross3, dot
 from .spatial_wind import wind3
 
 
@@ -55,15 +55,29 @@ def _axisymmetric(e, along: float, across: float):
 
 
 @njit(cache=True)
+def translational_axes(a11: float, a22: float):
+    """(along, across) of M_a = along·e eᵀ + across·(I − e eᵀ): (a11, a22), kg."""
+    return a11, a22
+
+
+@njit(cache=True)
+def rotational_axes(a66: float):
+    """(along, across) of I_a: (0, a66), kg m² (no apparent inertia about the axis)."""
+    return 0.0, a66
+
+
+@njit(cache=True)
 def translational_tensor(e, a11: float, a22: float):
     """M_a = a11 e eᵀ + a22 (I − e eᵀ), kg, in world axes."""
-    return _axisymmetric(e, a11, a22)
+    along, across = translational_axes(a11, a22)
+    return _axisymmetric(e, along, across)
 
 
 @njit(cache=True)
 def rotational_tensor(e, a66: float):
     """I_a = a66 (I − e eᵀ), kg m², in world axes (no apparent inertia about the axis)."""
-    return _axisymmetric(e, 0.0, a66)
+    along, across = rotational_axes(a66)
+    return _axisymmetric(e, along, across)
 
 
 @njit(cache=True)
@@ -91,7 +105,11 @@ def munk_moment(u, e, a11: float, a22: float):
     It turns the axis toward u when a11 > a22 (the drogue's k11 > k22) and away from it
     otherwise; it is ∂T_a/∂θ of a rotation of e at fixed u, and has no component along e.
     """
-    return (a11 - a22) * dot(u, e) * cross(e, u)
+    k = (a11 - a22) * dot(u, e)
+    out = cross(e, u)
+    for i in range(3):
+        out[i] = k * out[i]
+    return out
 
 
 @njit(cache=True)
@@ -103,13 +121,17 @@ def kirchhoff_from3(v, u, e, omega, a11, a22, a66, d11, d22, d66, dw_dy, dw_dt):
     gradients.  See :func:`kirchhoff_terms3`.
     """
     ue = dot(u, e)
-    e_dot = cross(omega, e)
+    e_dot = cross3(omega, e)
     ed_u = dot(e_dot, u)
     we = dot(omega, e)
     munk = munk_moment(u, e, a11, a22)
     gusty = dw_dy[0] != 0.0 or dw_dy[2] != 0.0 or dot(dw_dt, dw_dt) != 0.0
     if gusty:
-        acc = dw_dy * v[1] + dw_dt  # ∂w/∂y ẏ + ∂w/∂t
+        acc = (  # ∂w/∂y ẏ + ∂w/∂t
+            dw_dy[0] * v[1] + dw_dt[0],
+            dw_dy[1] * v[1] + dw_dt[1],
+            dw_dy[2] * v[1] + dw_dt[2],
+        )
         acc_e = dot(acc, e)
         mu_shear = 0.0  # (M_a u)·∂w/∂y, M_a u = a11 e (e·u) + a22 (u − e (e·u))
         for i in range(3):
@@ -140,10 +162,26 @@ def kirchhoff_terms3(t: float, r, v, e, omega, p):
     −ω × (I_a ω); P's own −ω × (I_p ω) is the formulation's).  ``r``, ``v``: P's CM position
     and velocity; ``e`` its axis; ``omega`` its angular velocity.
     """
-    a11, a22, a66, d11, d22, d66 = current_apparent_mass(t, r[1], p)
     w, dw_dy, dw_dt = wind3(r, t, p)
-    force, moment = kirchhoff_from3(v, v - w, e, omega, a11, a22, a66, d11, d22, d66, dw_dy, dw_dt)
-    return translational_tensor(e, a11, a22), rotational_tensor(e, a66), force, moment
+    m_axes, i_axes, force, moment = kirchhoff_terms3_from(
+        v, v - w, e, omega, current_apparent_mass(t, r[1], p), dw_dy, dw_dt
+    )
+    m_a = _axisymmetric(e, m_axes[0], m_axes[1])
+    return m_a, _axisymmetric(e, i_axes[0], i_axes[1]), force, moment
+
+
+@njit(cache=True)
+def kirchhoff_terms3_from(v, u, e, omega, coefficients, dw_dy, dw_dt):
+    """:func:`kirchhoff_terms3` of what a formulation has already, with the tensors as their
+    (along, across) pairs about the axis (:func:`translational_axes`, :func:`rotational_axes`).
+
+    ``u`` = v − w at P's CM; ``coefficients`` = (a11, a22, a66, ȧ11, ȧ22, ȧ66)
+    (:func:`~crosscheck.physics.apparent_mass.apparent_mass_at`); the wind's gradients.
+    Returns ((M_a along, across), (I_a along, across), force, moment).
+    """
+    a11, a22, a66, d11, d22, d66 = coefficients
+    force, moment = kirchhoff_from3(v, u, e, omega, a11, a22, a66, d11, d22, d66, dw_dy, dw_dt)
+    return translational_axes(a11, a22), rotational_axes(a66), force, moment
 
 
 @njit(cache=True)
@@ -179,15 +217,24 @@ def apparent_energy3(t: float, r, v, e, omega, p):
     - frozen = (ρ̇/ρ)·h_a, ρ̇ = ρ'(y)·ẏ: the frozen density's rate of change of h.
     """
     rho = density(r[1], p)
-    a11, a22, a66 = apparent_mass(rho, p)
-    a11, a22, a66, d11, d22, d66 = scaled_apparent_mass(a11, a22, a66, t, p)
     w, _, dw_dt = wind3(r, t, p)
+    return apparent_energy3_from(r[1], v, e, omega, rho, apparent_mass_at(t, rho, p), w, dw_dt, p)
+
+
+@njit(cache=True)
+def apparent_energy3_from(y: float, v, e, omega, rho: float, coefficients, w, dw_dt, p):
+    """:func:`apparent_energy3` of what a formulation has already: P's altitude ``y``, the
+    density ``rho`` there, the current apparent mass ``coefficients`` = (a11, a22, a66, ȧ11,
+    ȧ22, ȧ66) (:func:`~crosscheck.physics.apparent_mass.apparent_mass_at`) and the wind ``w``
+    and ∂w/∂t at P's CM.  Returns (h_a, dT_dt, frozen)."""
+    a11, a22, a66, d11, d22, d66 = coefficients
     ve, we, oe = dot(v, e), dot(w, e), dot(omega, e)
     h_a = 0.5 * (
         a11 * (ve * ve - we * we)
         + a22 * ((dot(v, v) - ve * ve) - (dot(w, w) - we * we))
         + a66 * (dot(omega, omega) - oe * oe)
     )
-    dT_dt = apparent_time_rate(v - w, e, omega, a11, a22, d11, d22, d66, dw_dt)
-    rate = density_gradient(r[1], p) * v[1] / rho if rho > 0.0 else 0.0
+    u = (v[0] - w[0], v[1] - w[1], v[2] - w[2])
+    dT_dt = apparent_time_rate(u, e, omega, a11, a22, d11, d22, d66, dw_dt)
+    rate = density_gradient(y, p) * v[1] / rho if rho > 0.0 else 0.0
     return h_a, dT_dt, rate * h_a

@@ -32,14 +32,37 @@ def body_inertia(e, axial: float, transverse: float):
 def gyroscopic_moment(omega, e, axial: float, transverse: float):
     """−ω × (I ω) = −(I_ax − J)(e·ω)(ω × e), N m: the rigid body's own term of Euler's
     equation I ω̇ = M − ω × (I ω) written in world axes (I ω̇ = d(I ω)/dt − İ ω)."""
-    return -(axial - transverse) * dot(e, omega) * cross(omega, e)
+    k = -(axial - transverse) * dot(e, omega)
+    out = cross(omega, e)
+    for i in range(3):
+        out[i] = k * out[i]
+    return out
 
 
 @njit(cache=True)
 def point_acceleration(a, alpha, omega, arm):
     """a + α × r + ω × (ω × r), m/s²: the acceleration of the point at ``arm`` = r from the CM
     of a body whose CM accelerates with ``a``, rotating with ``omega``, ``alpha`` = ω̇."""
-    return a + cross(alpha, arm) + cross(omega, cross(omega, arm))
+    c = cross(omega, arm)
+    ox, oy, oz = omega[0], omega[1], omega[2]
+    ax, ay, az = alpha[0], alpha[1], alpha[2]
+    rx, ry, rz = arm[0], arm[1], arm[2]
+    c[0], c[1], c[2] = (
+        a[0] + (ay * rz - az * ry) + (oy * c[2] - oz * c[1]),
+        a[1] + (az * rx - ax * rz) + (oz * c[0] - ox * c[2]),
+        a[2] + (ax * ry - ay * rx) + (ox * c[1] - oy * c[0]),
+    )
+    return c
+
+
+@njit(cache=True)
+def solve_axisymmetric(e, along: float, across: float, b):
+    """x with (along·e eᵀ + across·(I − e eᵀ)) x = b: b's part along the unit axis ``e`` over
+    ``along`` and the rest over ``across`` (the bodies' and the apparent mass's tensors).
+    A tuple of three floats (no array: this runs at every evaluation of a right-hand side)."""
+    be = dot(b, e)
+    k = be / along - be / across
+    return k * e[0] + b[0] / across, k * e[1] + b[1] / across, k * e[2] + b[2] / across
 
 
 @njit(cache=True)

@@ -8,10 +8,11 @@ Kelvin–Voigt law of the elastic riser, T = 0 when slack.  No I/O here.
 
 from __future__ import annotations
 
+import numpy as np
 from numba import njit
 
 from . import params as P
-from .frames import cross, dot, norm
+from .frames import cross, cross3, dot, norm
 from .riser import elastic_tension
 
 
@@ -23,14 +24,17 @@ def riser_geometry(r_p, e_p, v_p, omega_p, r_b, e_b, v_b, omega_b, p):
     joints' velocities are v_C = v_p + ω_p × lp e_p and v_A = v_b − ω_b × lb e_b.
     """
     lp, lb = p[P.LP], p[P.LB]
-    c = r_p + lp * e_p
-    a = r_b - lb * e_b
-    v_c = v_p + lp * cross(omega_p, e_p)
-    v_a = v_b - lb * cross(omega_b, e_b)
-    chord = a - c
+    # element by element (one array: this runs at every evaluation of a right-hand side)
+    chord = np.empty(3)  # a − c, a = r_b − lb e_b, c = r_p + lp e_p
+    for i in range(3):
+        chord[i] = (r_b[i] - lb * e_b[i]) - (r_p[i] + lp * e_p[i])
     d = norm(chord)
-    e_c = chord / d
-    return d, dot(v_a - v_c, e_c), e_c
+    w_c, w_a = cross3(omega_p, e_p), cross3(omega_b, e_b)
+    rate = 0.0  # (v_a − v_c)·ê, v_c = v_p + lp ω_p × e_p, v_a = v_b − lb ω_b × e_b
+    for i in range(3):
+        chord[i] = chord[i] / d
+        rate += ((v_b[i] - lb * w_a[i]) - (v_p[i] + lp * w_c[i])) * chord[i]
+    return d, rate, chord
 
 
 @njit(cache=True)
@@ -40,7 +44,11 @@ def riser_pull(tension: float, e_c, e_p, e_b, p):
     has a component along its body's axis (the lever arm is along it)."""
     f_p = tension * e_c
     f_b = -f_p
-    return f_p, p[P.LP] * cross(e_p, f_p), f_b, -p[P.LB] * cross(e_b, f_b)
+    m_p, m_b = cross(e_p, f_p), cross(e_b, f_b)
+    lp, lb = p[P.LP], -p[P.LB]
+    for i in range(3):
+        m_p[i], m_b[i] = lp * m_p[i], lb * m_b[i]
+    return f_p, m_p, f_b, m_b
 
 
 @njit(cache=True)
