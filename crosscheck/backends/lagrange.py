@@ -36,9 +36,8 @@ from ..physics.energy import PowerTerms, power_from
 from ..physics.geometry import projectile_state
 from ..physics.loads import parachute_dynamics, projectile_loads
 from ..physics.riser import (
-    closing_on_each_other,
     elastic_tension,
-    switch_value,
+    riser_event_values,
     tension_from_projectile,
 )
 from ..physics.switching import configurator
@@ -208,9 +207,7 @@ def events(t, y, p):
     g[0] = yb - p[P.STOP_ALTITUDE]
     g[1] = yb - p[P.DESIGN_ALTITUDE]
     if n == 6:
-        value = switch_value(y[5], y[n + 5], p)
-        g[2] = value if p[P.RISER_MODE] == P.TAUT else -value
-        g[3] = y[5] - 1e-3 * p[P.LC] if not closing_on_each_other(y[5], p) else -1.0
+        riser_event_values(g, y[5], y[n + 5], p)
     return g
 
 

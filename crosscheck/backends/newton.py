@@ -33,7 +33,7 @@ from ..physics import params as P
 from ..physics.energy import PowerTerms, power_from
 from ..physics.geometry import minimal_from_maximal
 from ..physics.loads import parachute_dynamics, projectile_loads
-from ..physics.riser import closing_on_each_other, elastic_tension, switch_value
+from ..physics.riser import closing_on_each_other, elastic_tension, riser_event_values
 from ..physics.switching import configurator
 from ..tolerances import DRIFT_LIMIT, ENERGY_RESIDUAL_LIMIT, QUATERNION_DRIFT_LIMIT
 from .base import (
@@ -190,9 +190,7 @@ def events(t, y, p):
     g[1] = y[4] - p[P.DESIGN_ALTITUDE]
     if p[P.ELASTIC] != 0.0:
         d, d_dot, _, _ = riser_geometry(y, p)
-        value = switch_value(d, d_dot, p)
-        g[2] = value if p[P.RISER_MODE] == P.TAUT else -value
-        g[3] = d - 1e-3 * p[P.LC] if not closing_on_each_other(d, p) else -1.0
+        riser_event_values(g, d, d_dot, p)
         # d = |A − C| cannot go negative: bodies that pass through each other show only as a
         # minimum of d, which a step can straddle; stop at every minimum and look there
         g[4] = -d * d_dot

@@ -31,7 +31,7 @@ from ..physics import params as P
 from ..physics.apparent_mass import apparent_mass_at
 from ..physics.atmosphere import density
 from ..physics.frames import body_axis, cross3, quaternion_rate
-from ..physics.riser import closing_on_each_other, switch_value
+from ..physics.riser import riser_event_values
 from ..physics.spatial_apparent_mass import apparent_energy3_from, kirchhoff_terms3_from
 from ..physics.spatial_body import gyroscopic_moment, point_acceleration, solve_axisymmetric
 from ..physics.spatial_energy import power3_from
@@ -236,9 +236,7 @@ def events(t, y, p):
     g[1] = y[R_B + 1] - p[P.DESIGN_ALTITUDE]
     if p[P.ELASTIC] != 0.0:
         d, d_dot, _ = riser_state(y, p)
-        value = switch_value(d, d_dot, p)
-        g[2] = value if p[P.RISER_MODE] == P.TAUT else -value
-        g[3] = d - 1e-3 * p[P.LC] if not closing_on_each_other(d, p) else -1.0
+        riser_event_values(g, d, d_dot, p)
         # d = |A − C| cannot go negative: bodies that pass through each other show only as a
         # minimum of d, which a step can straddle; stop at every minimum and look there
         g[4] = -d * d_dot

@@ -93,6 +93,17 @@ def closing_on_each_other(d: float, p) -> bool:
 
 
 @njit(cache=True)
+def riser_event_values(g, d: float, d_dot: float, p) -> None:
+    """The elastic riser's two event functions, written into ``g[2]`` and ``g[3]`` of an
+    integrator's event vector: the taut/slack switch, positive inside the current mode's
+    segment (:func:`switch_value` > 0 is taut), and the closing of the bodies on each other,
+    d − 1e-3·lc (−1 once closed)."""
+    value = switch_value(d, d_dot, p)
+    g[2] = value if p[P.RISER_MODE] == P.TAUT else -value
+    g[3] = d - MIN_LENGTH_FRACTION * p[P.LC] if not closing_on_each_other(d, p) else -1.0
+
+
+@njit(cache=True)
 def tension_from_projectile(mb: float, ax: float, ay: float, fx: float, fy: float, phi_c: float):
     """(tension, transverse) in N from B's Newton equation mb·a_b = F_b − T·e(φc) + R·n(φc).
 
