@@ -125,25 +125,8 @@ def energy_balance(
             auto(p),
         )
         energy = h if energy is None else energy
-        work = cumulative(rate, t) if work is None else work
+        work = piecewise_work(rate, t) if work is None else work
     return {"energy": energy, "work": work, "energy_residual": energy - energy[0] - work}
-
-
-def cumulative(y: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """∫ y dt from t[0]; Simpson on the uniform part, trapezoid for the short last interval."""
-    from scipy.integrate import cumulative_simpson, cumulative_trapezoid  # only when needed
-
-    out = np.zeros_like(y)
-    if len(t) < 2:
-        return out
-    uniform = len(t) - 1 if len(t) > 3 and not np.isclose(t[-1] - t[-2], t[1] - t[0]) else len(t)
-    if uniform >= 3:
-        out[1:uniform] = cumulative_simpson(y[:uniform], x=t[:uniform])
-    else:
-        out[1:uniform] = cumulative_trapezoid(y[:uniform], x=t[:uniform])
-    if uniform < len(t):
-        out[-1] = out[-2] + 0.5 * (y[-1] + y[-2]) * (t[-1] - t[-2])
-    return out
 
 
 @njit(cache=True)
