@@ -447,3 +447,40 @@ EXTENSION_AGREEMENT = MappingProxyType(
 def extension_tolerance(backend: str, check: str) -> float | None:
     """The declared §10 tolerance, or None when the backend makes no claim for that check."""
     return EXTENSION_VERIFICATION.get(backend, {}).get(check)
+
+
+# Agreement in three dimensions (MODEL.md §11) with newton, the spatial reference, over the
+# whole descent of each spatial scenario of models/: metric -> limit.
+#   position_m        max |r_b − r_b,newton| (the 3-D distance), m
+#   tension_rel_peak  max |T − T_newton| / max T_newton
+#   riser_length_m    max |d − d_newton|, m
+#   alpha_rad         max |Δα_t| of either body (the total angles of attack), rad
+#   spin_rel          max |Δ(ω_b·e_b)| relative to max |ω_b·e_b| (the projectile's spin)
+# Every backend with the SPATIAL capability that can represent a scenario has a row there (a
+# test checks it).
+SPATIAL_AGREEMENT = MappingProxyType(
+    {
+        "zhu_liu_2009_crosswind": {
+            # the other exact formulation (Kane, minimal coordinates), measured: 1.8e-10 m,
+            # 7.4e-13 of the peak, 1.6e-11 m, 9.6e-10 rad, 2.5e-15
+            "symbolic": {
+                "position_m": 1e-6,
+                "tension_rel_peak": 1e-6,
+                "riser_length_m": 1e-6,
+                "alpha_rad": 1e-6,
+                "spin_rel": 1e-6,
+            },
+            "point-mass": {"position_m": 2.0},  # as in the plane (measured 0.53 m)
+        },
+        "zhu_liu_2009_crosswind_opening": {
+            # measured: 1.2e-10 m, 5.2e-9 of the peak, 2.0e-10 m, 5.3e-10 rad, 6.0e-15
+            "symbolic": {
+                "position_m": 1e-6,
+                "tension_rel_peak": 1e-6,
+                "riser_length_m": 1e-6,
+                "alpha_rad": 1e-6,
+                "spin_rel": 1e-6,
+            },
+        },
+    }
+)
