@@ -1,10 +1,10 @@
 """``newton`` in three dimensions (MODEL.md §11.6, §11.7): Newton–Euler with unit quaternions.
 
-The invariants of §11.7 on the solver's own channels: energy and angular momentum without
-air, each body's spin about its axis with every load on, the Jacobi energy balance, the planar
-embedding against planar ``newton``; and mutations of the shared physics (the Munk moment's
-sign, the rotational apparent inertia, the wind's ∂w/∂t), run without numba as the §10
-mutation tests are, which the energy balance must catch.
+The invariants of §11.7 on the solver's own channels: the Jacobi energy balance, the planar
+embedding against planar ``newton`` (no air and the spin about each axis are checked for every
+spatial backend in tests/test_spatial_checks.py); and mutations of the shared physics (the
+Munk moment's sign, the rotational apparent inertia, the wind's ∂w/∂t), run without numba as
+the §10 mutation tests are, which the energy balance must catch.
 """
 
 from __future__ import annotations
@@ -46,19 +46,6 @@ SPATIAL = (
     ("parachute.axial_inertia", 0.002),
 )
 CROSSWIND = MODELS / "zhu_liu_2009_crosswind.toml"
-# the no-air case: spinning and tumbling at deployment
-TUMBLING = (
-    *SPATIAL,
-    ("projectile.spin_rate", 25.0),
-    ("deployment.omega_p", (1.5, -2.0, 3.0)),
-    ("deployment.omega_b", (0.7, 0.4, -1.1)),
-)
-# every load of §11.3 on: the crosswind case with the projectile's lift and moment too and P
-# tumbling at deployment (so that its spin about its axis is not 0 throughout)
-EVERY_LOAD = (
-    ("projectile.lift_slope_per_rad", 2.0),
-    ("projectile.moment_slope_per_rad", -0.5),
-)
 # no aerodynamic loads, the apparent mass on, both bodies tumbling: its Munk moment and its
 # Kirchhoff terms are conservative (constant density, still air), so T + V is conserved.  k66
 # is raised so that the rotational apparent inertia a66 (1.2e-5 kg m² with the paper's k66)
@@ -72,9 +59,6 @@ APPARENT = (
     ("deployment.omega_b", (0.7, 0.4, -1.1)),
     ("simulation.max_time", 1.0),
 )
-#: P's angular velocity at deployment in the cases with [flight] (whose [deployment] keys
-#: cannot be set): given to the solver's deployment state
-TUMBLE_P = (0.8, -0.5, 1.2)
 # a gust across the line of fire in the first second of the crosswind descent, with the canopy
 # inflating: ∂T/∂t of §11.7 from the filling and from the gust
 GUSTY_INFLATION = (
@@ -150,26 +134,6 @@ def conserved_energy(c, p) -> float:
     h = jacobi(c, p)
     kinetic = h[0] - p[P.G] * (p[P.MP] * c["r_p"][0, 1] + p[P.MB] * c["r_b"][0, 1])
     return float(np.max(np.abs(h - h[0])) / kinetic)
-
-
-def angular_momentum(c, p) -> np.ndarray:
-    """L about the system's CM (no apparent mass), at every sample."""
-    mp, mb = p[P.MP], p[P.MB]
-    r_cm = (mp * c["r_p"] + mb * c["r_b"]) / (mp + mb)
-    v_cm = (mp * c["v_p"] + mb * c["v_b"]) / (mp + mb)
-    e_p, e_b = axes(c["q_p"]), axes(c["q_b"])
-    out = mp * np.cross(c["r_p"] - r_cm, c["v_p"] - v_cm)
-    out += mb * np.cross(c["r_b"] - r_cm, c["v_b"] - v_cm)
-    for i in range(len(c["t"])):
-        out[i] += body_inertia(e_p[i], p[P.IAX_P], p[P.JP]) @ c["omega_p"][i]
-        out[i] += body_inertia(e_b[i], p[P.IAX_B], p[P.JB]) @ c["omega_b"][i]
-    return out
-
-
-def spins(c) -> tuple[np.ndarray, np.ndarray]:
-    """(ω_p·e_p, ω_b·e_b) at every sample."""
-    e_p, e_b = axes(c["q_p"]), axes(c["q_b"])
-    return np.sum(c["omega_p"] * e_p, axis=1), np.sum(c["omega_b"] * e_b, axis=1)
 
 
 # ------------------------------------------------------------------- the rigid body's physics
@@ -264,34 +228,6 @@ def test_a_body_flying_backwards_along_its_axis_is_found():
 
 
 # ------------------------------------------------------------------------------- invariants
-def test_no_air_conserves_energy_and_angular_momentum():
-    """MODEL.md §11.7: spinning and tumbling without air, to 1e-9."""
-    c, p = spatial_run(VERIFICATION / "free_fall_vacuum.toml", TUMBLING)
-    assert np.all(c["work"] == 0.0)
-    e_p, e_b = axes(c["q_p"][:1]), axes(c["q_b"][:1])
-    energy = conserved_energy(c, p)
-    L = angular_momentum(c, p)
-    momentum = np.max(np.linalg.norm(L - L[0], axis=1)) / np.linalg.norm(L[0])
-    print(f"no air: energy {energy:.2g}, angular momentum {momentum:.2g}")
-    assert e_p.shape == e_b.shape == (1, 3)
-    assert energy < 1e-9
-    assert momentum < 1e-9
-    # the tumbling is real: P's axis turns through large angles
-    assert np.min(axes(c["q_p"]) @ axes(c["q_p"][:1])[0]) < 0.0
-
-
-def test_each_body_keeps_its_spin_about_its_axis_with_every_load_on():
-    """MODEL.md §11.3: no load has a moment about a body's axis."""
-    c, _ = spatial_run(CROSSWIND, EVERY_LOAD, TUMBLE_P)
-    spin_p, spin_b = spins(c)
-    b = np.max(np.abs(spin_b / spin_b[0] - 1.0))
-    p_ = np.max(np.abs(spin_p - spin_p[0])) / np.max(np.linalg.norm(c["omega_p"], axis=1))
-    print(f"spin: B {b:.2g} (relative to itself), P {p_:.2g} (relative to max |ω_p|)")
-    assert b < 1e-9
-    assert p_ < 1e-9
-    assert abs(spin_p[0]) > 0.1  # P does spin about its axis in this case
-
-
 @pytest.mark.parametrize(
     "case",
     [(CROSSWIND, ()), (CROSSWIND, GUSTY_INFLATION)],

@@ -38,6 +38,12 @@ from .conftest import MODELS, PAPER, VERIFICATION
 SPATIAL_BACKENDS = [n for n, c in REGISTRY.items() if Capability.SPATIAL in c.capabilities]
 CROSSWIND = MODELS / "zhu_liu_2009_crosswind.toml"
 SHORT = ["simulation.stop_altitude=1300"]  # ≈ 2.5 s of descent, through the transient
+#: the keys that make a planar scenario spatial (the crosswind case's axial inertias)
+SPATIAL_KEYS = [
+    "simulation.model=spatial",
+    "projectile.axial_inertia=0.0324",
+    "parachute.axial_inertia=0.002",
+]
 
 # ------------------------------------------------------------------------- the tolerances
 #: planar embedding: max |Δ| of B's CM (m), of the tension relative to its peak, of the
@@ -65,6 +71,19 @@ GALILEAN = {
     # as the planar check's (tolerances.EXTENSION_VERIFICATION); newton 5.4e-11 m and 1.4e-12
     # of the peak, point-mass 4.2e-10 m
     "default": {"position_m": 1e-8, "tension_rel_peak": 1e-9},
+}
+
+
+#: no air (MODEL.md §11.7), both bodies tumbling and B spinning: max |E − E0| relative to the
+#: initial kinetic energy, and max |L − L0| / |L0| about the system's CM
+NO_AIR = {
+    # the issue's 1e-9 for the exact formulations
+    "default": {"energy": 1e-9, "angular_momentum": 1e-9},
+}
+#: spin with every load on (MODEL.md §11.3): max |ω_b·e_b / (ω_b·e_b)0 − 1| and
+#: max |Δ(ω_p·e_p)| / max |ω_p|
+SPIN = {
+    "default": {"spin_b": 1e-9, "spin_p": 1e-9},
 }
 
 
@@ -322,6 +341,112 @@ BAD = [
     ("projectile.spin_rate", "inf", "must be finite"),
     ("wind.direction_deg", "-inf", "must be finite"),
 ]
+
+
+# ------------------------------------------------------------- no air; the spin about an axis
+# no air: spinning and tumbling at deployment (free_fall_vacuum, a second of it)
+TUMBLING = [
+    "projectile.spin_rate=25",
+    "deployment.omega_p=[1.5, -2.0, 3.0]",
+    "deployment.omega_b=[0.7, 0.4, -1.1]",
+    "simulation.max_time=1.0",
+]
+# every load of §11.3 on: the Galilean case's bodies, opening and wind, the wind across the
+# line of fire, the projectile's lift and moment too, and P tumbling (its spin is not 0)
+EVERY_LOAD = [
+    "wind.direction_deg=90",
+    "projectile.lift_slope_per_rad=2.0",
+    "projectile.moment_slope_per_rad=-0.5",
+    "projectile.spin_rate=18.85",
+    "deployment.omega_p=[0.8, -0.5, 1.2]",
+    "deployment.omega_b=[0.3, 0.2, -0.4]",
+    "simulation.output_step=0.01",
+]
+
+
+def _axes(tr: Trajectory, body: str) -> np.ndarray:
+    return np.stack([tr[f"e{a}_{body}"] for a in "xyz"], axis=1)
+
+
+def _vectors(tr: Trajectory, body: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(position, velocity, angular velocity) of a body's CM, world axes, every row."""
+    r = np.stack([tr[f"x_{body}"], tr[f"y_{body}"], tr[f"z_{body}"]], axis=1)
+    v = np.stack([tr[f"vx_{body}"], tr[f"vy_{body}"], tr[f"vz_{body}"]], axis=1)
+    w = np.stack([tr[f"omega_{a}_{body}"] for a in "xyz"], axis=1)
+    return r, v, w
+
+
+def _inertia(e: np.ndarray, axial: float, transverse: float) -> np.ndarray:
+    """I = I_ax e eᵀ + J (I − e eᵀ) at every row (n, 3, 3)."""
+    outer = e[:, :, None] * e[:, None, :]
+    return axial * outer + transverse * (np.eye(3) - outer)
+
+
+def _no_air_invariants(tr: Trajectory, s) -> tuple[float, float]:
+    """(energy, angular momentum) changes of a run without air (the apparent mass is 0)."""
+    g, total, L = s.environment.g, 0.0, 0.0
+    masses = {"p": s.parachute, "b": s.projectile}
+    r_cm = sum(m.mass * _vectors(tr, b)[0] for b, m in masses.items()) / sum(
+        m.mass for m in masses.values()
+    )
+    v_cm = sum(m.mass * _vectors(tr, b)[1] for b, m in masses.items()) / sum(
+        m.mass for m in masses.values()
+    )
+    kinetic = 0.0
+    for b, body in masses.items():
+        r, v, w = _vectors(tr, b)
+        inertia = _inertia(_axes(tr, b), body.axial_inertia, body.inertia)
+        spin = np.einsum("nij,nj->ni", inertia, w)
+        k = 0.5 * body.mass * np.sum(v * v, axis=1) + 0.5 * np.sum(w * spin, axis=1)
+        kinetic = kinetic + k
+        total = total + k + body.mass * g * r[:, 1]
+        L = L + body.mass * np.cross(r - r_cm, v - v_cm) + spin
+    energy = float(np.max(np.abs(total - total[0])) / kinetic[0])
+    momentum = float(np.max(np.linalg.norm(L - L[0], axis=1)) / np.linalg.norm(L[0]))
+    return energy, momentum
+
+
+def _spins(tr: Trajectory) -> tuple[np.ndarray, np.ndarray]:
+    """(ω_p·e_p, ω_b·e_b) at every row."""
+    return tuple(np.sum(_vectors(tr, b)[2] * _axes(tr, b), axis=1) for b in "pb")
+
+
+@pytest.mark.parametrize("backend", SPATIAL_BACKENDS)
+def test_no_air_conserves_energy_and_angular_momentum_while_tumbling(backend):
+    """MODEL.md §11.7: spinning and tumbling without air, energy relative to the initial
+    kinetic energy and angular momentum about the system's CM, each backend to its tier."""
+    if Capability.ATTITUDE not in REGISTRY[backend].capabilities:
+        pytest.skip(f"{backend} has no attitude (not applicable)")
+    s = load_scenario(VERIFICATION / "free_fall_vacuum.toml", [*SPATIAL_KEYS, *TUMBLING])
+    _needs(backend, s)
+    tr = get_backend(backend).run(s)
+    energy, momentum = _no_air_invariants(tr, s)
+    print(f"{backend} no air: energy {energy:.2g}, angular momentum {momentum:.2g}")
+    assert energy <= tolerance(NO_AIR, backend, "energy"), energy
+    assert momentum <= tolerance(NO_AIR, backend, "angular_momentum"), momentum
+    # the tumbling is real: P's axis turns through large angles
+    e_p = _axes(tr, "p")
+    assert np.min(e_p @ e_p[0]) < 0.0
+
+
+@pytest.mark.parametrize("backend", SPATIAL_BACKENDS)
+def test_each_body_keeps_its_spin_about_its_axis_with_every_load_on(backend):
+    """MODEL.md §11.3: no load and no ball joint has a moment about a body's axis, so ω·e of
+    each body is constant: B's relative to itself, P's relative to max |ω_p|."""
+    if Capability.ATTITUDE not in REGISTRY[backend].capabilities:
+        pytest.skip(f"{backend} has no attitude (not applicable)")
+    s = load_scenario(VERIFICATION / "galilean_wind.toml", [*SPATIAL_KEYS, *EVERY_LOAD])
+    _needs(backend, s)
+    tr = get_backend(backend).run(s)
+    spin_p, spin_b = _spins(tr)
+    b = float(np.max(np.abs(spin_b / spin_b[0] - 1.0)))
+    omega_p = np.linalg.norm(_vectors(tr, "p")[2], axis=1)
+    p = float(np.max(np.abs(spin_p - spin_p[0])) / np.max(omega_p))
+    print(f"{backend} spin: B {b:.2g} (relative to itself), P {p:.2g} (relative to max |ω_p|)")
+    assert b <= tolerance(SPIN, backend, "spin_b"), b
+    assert p <= tolerance(SPIN, backend, "spin_p"), p
+    assert abs(spin_p[0]) > 0.1 and abs(spin_b[0]) > 10.0  # both do spin about their axes
+    assert np.max(np.abs(tr["z_b"])) > 1.0  # and the crosswind takes the run out of the plane
 
 
 @pytest.mark.parametrize(("key", "value", "word"), BAD)
