@@ -17,7 +17,7 @@ from crosscheck.physics import params as P
 from crosscheck.physics.deployment import prepare
 from crosscheck.physics.riser import axial_frequency, reduced_mass
 from crosscheck.scenario import load_scenario
-from crosscheck.tolerances import EXTENSION_AGREEMENT
+from crosscheck.tolerances import AGREEMENT, EXTENSION_AGREEMENT
 
 from .conftest import MODELS, PAPER
 
@@ -329,3 +329,47 @@ def test_a_riser_beyond_an_explicit_engines_reach_is_refused_in_one_line(name):
         get_backend(name).run(scenario)
     message = str(info.value)
     assert "\n" not in message and "riser.damping = 1e+07" in message and "1e-06 s" in message
+
+
+# ----------------------------------------------- a lightly damped riser over many periods
+# issue 28: on the opening case with the riser's damping ratio 0.06 (its axial mode rings for
+# 2μ/c ≈ 30 ms after each shock, some 240 periods of 10.8 ms in the 2.6 s run) every
+# fixed-step engine resolves the mode over the whole taut spell (the opening window and the
+# transient after it, stepping.riser_transient_end): the tension over the run within the
+# engine's planar tier (tolerances.AGREEMENT), and after the first second, 90 periods in, no
+# drift in phase (measured in brackets)
+LIGHTLY_DAMPED_RATIO = 0.06
+LIGHT_LATE = {
+    "exudyn": 1e-5,  # (3.1e-7; over the whole run 1.9e-5)
+    "exudyn-tree": 1e-6,  # (2.9e-8; 3.4e-6)
+    "mujoco": 1e-6,  # (3.5e-9; 1.6e-5)
+    # first order (1.6e-4; 7.0e-4: before issue 28, with the mode resolved over the opening
+    # window only, 3.0e-3, beyond its tier)
+    "pymunk": 5e-4,
+}
+
+
+@pytest.fixture(scope="module")
+def lightly_damped():
+    """The opening case with ζ = 0.06, to 2.6 s after deployment, and lagrange's tight run."""
+    base = load_scenario(OPENING)
+    _, p = prepare(base)
+    damping = 2.0 * LIGHTLY_DAMPED_RATIO * math.sqrt(p[P.RISER_K] * reduced_mass(p))
+    s = load_scenario(OPENING, [f"riser.damping={damping!r}", "simulation.max_time=2.6"])
+    periods = 2.6 * axial_frequency(p) / (2.0 * math.pi)
+    assert periods >= 200
+    return s, get_backend("lagrange").run(s, rtol=1e-11, atol=1e-11).on_grid()
+
+
+@pytest.mark.parametrize("name", sorted(LIGHT_LATE))
+def test_a_lightly_damped_riser_keeps_its_phase_over_hundreds_of_periods(name, lightly_damped):
+    s, ref = lightly_damped
+    tr = get_backend(name).run(s).on_grid()
+    n = min(len(tr), len(ref)) - 1
+    assert np.allclose(tr.t[:n], ref.t[:n], rtol=0, atol=1e-9)
+    peak = np.max(ref["tension"])
+    error = np.abs(tr["tension"][:n] - ref["tension"][:n]) / peak
+    late = ref.t[:n] - ref.t[0] > 1.0
+    print(f"{name}: tension {error.max():.2g} of the peak, after 1 s {error[late].max():.2g}")
+    assert error.max() <= AGREEMENT[name]["tension_rel_peak"]
+    assert error[late].max() <= LIGHT_LATE[name]

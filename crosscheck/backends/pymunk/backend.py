@@ -39,8 +39,13 @@ For the paper's case at deployment (309 m/s) that is ω ≈ 700 rad/s and h < 2.
   μ = mp mb/(mp + mb).  The paper's opening lasts 3.6 ms and its peak load is the jump of
   the tension at t_f (∂M_a/∂t ends), which the step averages approach from half a step
   before: at 1 ms steps the peak comes out 17 % low, 2.3 % at 30 steps per fill, 0.9 % at
-  100 and at most T'·h/2 = 0.3 % at the default 300 (12 µs).  After the window the elastic
-  riser's step keeps ω h below ``axial_fraction`` of the scheme's stability limit
+  100 and at most T'·h/2 = 0.3 % at the default 300 (12 µs).  After the window, while the
+  riser's axial transient lasts (``riser_decay`` time constants 2μ/c of its damping,
+  :func:`~crosscheck.backends.stepping.riser_transient_end`: the whole taut spell that the
+  opening's shock sets ringing), ω h ≤ ``riser_axial_phase`` (issue 28: with the mode resolved
+  over the window only, a riser at damping ratio 0.06 rang on at 1 ms steps and its tension
+  was off by 3.0e-3 of the peak; 7.0e-4 now).  After that the elastic riser's step keeps ω h
+  below ``axial_fraction`` of the scheme's stability limit
   2(√(1 + ζ²) − ζ) (ζ its damping ratio; the damper acts on the old velocity), so the
   defaults are stable at any stiffness, at a cost that grows as √k (1e6 N/m on the paper's
   masses: ω = 2600 rad/s, 0.33 ms steps after the window, 0.77 µs in it).  The times
@@ -131,7 +136,7 @@ step series interpolated as above).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -161,6 +166,7 @@ from ..stepping import (
     StepPlan,
     linear_crossing,
     require_stable_step,
+    riser_transient_end,
     steps_per_interval,
 )
 from .bodies import (
@@ -199,6 +205,8 @@ class PymunkSettings(BackendSettings):
     fill_steps: int = 300  # steps per fill time t_f over the opening window (inflation)
     axial_fraction: float = 0.5  # elastic riser: ω h over its stability limit (after the window)
     opening_axial_phase: float = 0.002  # rad; elastic riser: ω h over the opening window
+    riser_axial_phase: float = 0.02  # rad; elastic riser: ω h while its axial transient lasts
+    riser_decay: float = 9.0  # time constants 2μ/c of the riser's damping resolved after it
     max_energy_residual: float = ENERGY_RESIDUAL_LIMIT["pymunk"]
 
     def validate(self):
@@ -214,9 +222,10 @@ class PymunkSettings(BackendSettings):
             return "fill_steps", "must be at least 1"
         if not 0.0 < self.axial_fraction < 1.0:
             return "axial_fraction", "must be in (0, 1) (a fraction of the stability limit)"
-        if not 0.0 < self.opening_axial_phase <= 1.0:
-            return "opening_axial_phase", "must be in (0, 1] rad"
-        return self.check_positive("max_drift", "max_energy_residual")
+        for name in ("opening_axial_phase", "riser_axial_phase"):
+            if not 0.0 < getattr(self, name) <= 1.0:
+                return name, "must be in (0, 1] rad"
+        return self.check_positive("max_drift", "max_energy_residual", "riser_decay")
 
 
 def steps_per_sample(step: float, output_step: float) -> int:
@@ -259,6 +268,12 @@ def plan_steps(scenario, start, p: np.ndarray, settings: PymunkSettings) -> Step
             refine = max(refine, _ceil(h * settings.fill_steps / p[P.FILL_TIME]))
         window = max(after, per_output * refine)
     resolution = Resolution(coarse=dt_out / after, opening=dt_out / window)
+    if omega:  # the axial mode resolved while its transient lasts (the whole taut spell)
+        resolution = replace(
+            resolution,
+            riser=dt_out / (per_output * _ceil(h * omega / settings.riser_axial_phase)),
+            riser_until=riser_transient_end(start.time, p, settings.riser_decay),
+        )
     return StepPlan(start.time, sim, resolution, p, False, split_breakpoints=True)
 
 
@@ -516,10 +531,13 @@ class PymunkBackend(Backend):
             row_t.append(t)
             row_step.append(k)
             row_work.append(work)
-        h_window, h_after = plan.step_sizes()
+        h_window, _ = plan.step_sizes()
+        riser = plan.resolution
         stats = {
             "steps": k,
-            "step_size": h_after,
+            "step_size": plan.step_at(max(plan.fine_until, riser.riser_until, plan.t0)),
+            "riser_step": riser.riser if math.isfinite(riser.riser) else None,
+            "riser_until": riser.riser_until if math.isfinite(riser.riser) else None,
             "opening_step": h_window if plan.window_intervals else None,
             "opening_window_end": window_end if plan.window_intervals else None,
             "apparent_mass_passes": most_passes,
