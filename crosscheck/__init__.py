@@ -77,17 +77,44 @@ def __dir__() -> list[str]:
 
 
 def backend_names() -> list[str]:
-    """The names of the registered backends."""
+    """The names of the registered backends.
+
+    Returns
+    -------
+    list of str
+        The registry's names, as ``crosscheck backends`` lists them.
+    """
     from .backends import REGISTRY
 
     return list(REGISTRY)
 
 
 def run(scenario: Scenario | str, backend: str = "lagrange", **settings) -> Trajectory:
-    """Run ``backend`` on ``scenario`` (a :class:`Scenario` or the path of a scenario file).
+    """Run one backend on a scenario.
 
-    ``settings`` override the backend's numerical settings (``rtol=1e-12``).  Raises
-    :class:`BackendError` on a numerical failure and :class:`ScenarioError` on a bad value.
+    Parameters
+    ----------
+    scenario : Scenario or str or pathlib.Path
+        A scenario, or the path of a scenario file.
+    backend : str
+        A registered backend's name (:func:`backend_names`); default ``"lagrange"``.
+    **settings
+        Overrides of the backend's numerical settings, e.g. ``rtol=1e-12`` (each backend's
+        ``Settings`` dataclass documents its fields and defaults).
+
+    Returns
+    -------
+    Trajectory
+        The samples from deployment to the stop, with the run's record in ``meta``.
+
+    Raises
+    ------
+    ScenarioError
+        When the file or a setting is wrong (one line naming the key and the value).
+    NotApplicableError
+        When the backend cannot represent the scenario (a spatial case for a planar backend).
+    BackendError
+        When the integration fails (one line).
     """
     from .backends import get_backend
     from .scenario import Scenario, load_scenario
@@ -98,8 +125,26 @@ def run(scenario: Scenario | str, backend: str = "lagrange", **settings) -> Traj
 
 
 def compare(trajectory: Trajectory, reference: Trajectory):
-    """Metrics of ``trajectory`` against ``reference`` on their common time grid, per channel
-    (:func:`crosscheck.compare.compare`)."""
+    """Metrics of a trajectory against a reference on their common time grid, per channel.
+
+    Parameters
+    ----------
+    trajectory : Trajectory
+        The run compared.
+    reference : Trajectory
+        The run it is compared with.
+
+    Returns
+    -------
+    crosscheck.compare.Comparison
+        Per channel: the largest absolute difference, RMS, normalised RMS and Theil's U, read with
+        ``comparison.metric(channel, name)`` or ``comparison.to_frame()``.
+
+    Raises
+    ------
+    ComparisonError
+        When the two runs share no time span.
+    """
     from .compare import compare as compare_trajectories
 
     return compare_trajectories(trajectory, reference)

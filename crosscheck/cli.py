@@ -88,10 +88,14 @@ def command_of(argv: Sequence[str]) -> str | None:
     return next((a for a in argv if not a.startswith("-")), None)
 
 
+EVERY_COMMAND = "*"  # build_parser's command: every command in full
+
+
 def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     """The command line's parser: every built-in command in full, and the command of
-    :data:`EXTENSIONS` named ``command``; each other one is a stand-in that carries only its
-    name and help line, so that its module is not imported."""
+    :data:`EXTENSIONS` named ``command`` (every one with :data:`EVERY_COMMAND`); each other one
+    is a stand-in that carries only its name and help line, so that its module is not
+    imported."""
     parser = argparse.ArgumentParser(
         prog="crosscheck",
         description="Multibody cross-check of a parachute-projectile system, in the plane of "
@@ -152,11 +156,22 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     p.add_argument("--format", choices=("table", "json"), default="table")
 
     for name, (module, line) in EXTENSIONS.items():
-        if name == command:
+        if command == EVERY_COMMAND or name == command:
             importlib.import_module(module).add_parser(sub)
         else:
             sub.add_parser(name, help=line, add_help=False)
     return parser
+
+
+def complete_parser() -> argparse.ArgumentParser:
+    """The parser with every command in full: the documentation's CLI reference.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        ``crosscheck``'s parser, each command's options included.
+    """
+    return build_parser(EVERY_COMMAND)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -46,7 +46,19 @@ class CrosscheckError(Exception):
 
 
 class ScenarioError(CrosscheckError, ValueError):
-    """A user's mistake in a scenario: one line naming the file, the key and the value."""
+    """A user's mistake in a scenario: one line naming the file, the key and the value.
+
+    Parameters
+    ----------
+    source : str
+        The file (or ``--set``) the value came from.
+    key : str
+        The ``section.key`` at fault.
+    value : object
+        The value given (``crosscheck.errors.MISSING`` when the key is absent).
+    problem : str
+        What is wrong with it.
+    """
 
     def __init__(self, source: str, key: str, value: Any, problem: str):
         self.source, self.key, self.value, self.problem = source, key, value, problem

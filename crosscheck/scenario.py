@@ -46,6 +46,20 @@ _MISSING = MISSING
 # ----------------------------------------------------------------------------- dataclasses
 @dataclass(frozen=True)
 class Meta:
+    """The scenario's name and provenance (``[meta]``).
+
+    Parameters
+    ----------
+    name : str
+        A plain slug (letters, digits, ``_``, ``-``, ``.``, not starting with ``-`` or ``.``):
+        it names every file and directory
+        that the scenario's runs write.
+    description : str
+        One line said in the report.
+    source : str
+        Where the case comes from (a paper, a test campaign).
+    """
+
     name: str  # a plain slug: it names files and directories (NAME_PATTERN)
     description: str = ""
     source: str = ""
@@ -53,6 +67,18 @@ class Meta:
 
 @dataclass(frozen=True)
 class Environment:
+    """Gravity and the atmosphere (``[environment]``).
+
+    Parameters
+    ----------
+    g : float
+        Gravity, m/s², downwards.
+    atmosphere : str
+        ``"isa"`` (the 1976 standard atmosphere's density at each altitude) or ``"constant"``.
+    density : float or None
+        kg/m³, only with ``atmosphere = "constant"``.
+    """
+
     g: float
     atmosphere: str  # "isa" | "constant"
     density: float | None = None  # kg/m³, only for atmosphere = "constant"
@@ -60,7 +86,29 @@ class Environment:
 
 @dataclass(frozen=True)
 class Flight:
-    """Phase 1, ballistic: the closed projectile as a point mass (MODEL.md §5)."""
+    """Phase 1, ballistic: the closed projectile as a point mass (``[flight]``, docs/model.md §5).
+
+    The state at deployment is where this flight is at ``deploy_time``.
+
+    Parameters
+    ----------
+    mass : float
+        The closed projectile's mass, kg.
+    reference_area : float
+        Its drag reference area, m².
+    drag_coefficient : float
+        Its drag coefficient, constant.
+    launch_speed : float
+        m/s.
+    launch_angle_deg : float
+        The elevation, degrees (``crosscheck calibrate`` finds it from ``[design]``).
+    launch_altitude : float
+        m.
+    deploy_time : float
+        s after the launch.
+    azimuth_deg : float or None
+        ψ0, the line of fire's azimuth, degrees (spatial only; default 0).
+    """
 
     mass: float
     reference_area: float
@@ -74,7 +122,24 @@ class Flight:
 
 @dataclass(frozen=True)
 class Deployment:
-    """The projectile CM state at deployment, given directly."""
+    """The projectile's CM state at deployment, given directly (``[deployment]``).
+
+    Parameters
+    ----------
+    time : float
+        The clock at deployment, s.
+    x, y : float
+        Position, m (y up).
+    vx, vy : float
+        Velocity, m/s.
+    z, vz : float or None
+        The spatial model's cross-range position (m) and velocity (m/s); default 0.
+    azimuth_deg : float or None
+        The line of fire's azimuth, degrees (spatial only; default 0).
+    omega_p, omega_b : tuple of float or None
+        The parachute's and the projectile's angular velocities at deployment, rad/s, world axes
+        (spatial only; default 0; the projectile's adds to its ``spin_rate``).
+    """
 
     time: float
     x: float
@@ -91,6 +156,32 @@ class Deployment:
 
 @dataclass(frozen=True)
 class Projectile:
+    """The projectile B after the casing drops (``[projectile]``).
+
+    Parameters
+    ----------
+    mass : float
+        kg.
+    inertia : float
+        About a transverse axis through the CM, kg m².
+    attachment_offset : float
+        lb: from the CM forward to the riser's attachment point A, m.
+    reference_area : float
+        Aerodynamic reference area, m².
+    reference_length : float
+        Aerodynamic reference length (the moment's), m.
+    drag_coefficient : float
+        Drag coefficient.
+    lift_slope_per_rad : float
+        Lift coefficient per radian of angle of attack.
+    moment_slope_per_rad : float
+        Pitching-moment coefficient per radian (negative: restoring).
+    axial_inertia : float or None
+        About the axis, kg m² (spatial only, required there; 0 < I_ax ≤ 2 ``inertia``).
+    spin_rate : float or None
+        About the axis at deployment, rad/s (spatial only; default 0).
+    """
+
     mass: float
     inertia: float
     attachment_offset: float  # lb: attachment point A to B's CM, m
@@ -105,6 +196,18 @@ class Projectile:
 
 @dataclass(frozen=True)
 class ApparentMass:
+    """The canopy's apparent-mass coefficients (``[parachute.apparent_mass]``, docs/model.md §2).
+
+    Parameters
+    ----------
+    k11 : float
+        Along the axis.
+    k22 : float
+        Normal to the axis.
+    k66 : float
+        The apparent moment of inertia about a transverse axis.
+    """
+
     k11: float
     k22: float
     k66: float
@@ -112,6 +215,32 @@ class ApparentMass:
 
 @dataclass(frozen=True)
 class Parachute:
+    """The drogue parachute P with its lines (``[parachute]``).
+
+    Parameters
+    ----------
+    mass : float
+        kg.
+    inertia : float
+        About a transverse axis through the CM, kg m².
+    attachment_offset : float
+        lp: from the CM to the confluence point C, m.
+    reference_area : float
+        The canopy's reference area S_p, m² (the full area when it inflates).
+    tangential_coefficient : float
+        C_T along the axis.
+    normal_force_slope_per_deg : float
+        C_N per degree of angle of attack.
+    cp_offset : float
+        Lp: the centre of pressure behind the CM, m.
+    apparent_mass : ApparentMass
+        The apparent-mass coefficients.
+    apparent_mass_weight : bool
+        The paper's eq. 24 weight term of the apparent mass (a term of the firing plane).
+    axial_inertia : float or None
+        About the axis, kg m² (spatial only, required there).
+    """
+
     mass: float
     inertia: float
     attachment_offset: float  # lp: P's CM to confluence point C, m
@@ -126,9 +255,24 @@ class Parachute:
 
 @dataclass(frozen=True)
 class Riser:
-    """The riser: rigid (the paper's) or a tension-only Kelvin–Voigt link (MODEL.md §10.2).
+    """The riser: rigid (the paper's) or a tension-only Kelvin–Voigt link (``[riser]``,
+    docs/model.md §10.2).
 
     Keys not given are None (so that a rigid riser's file, and its digest, are as before).
+
+    Parameters
+    ----------
+    length : float
+        lc: the rigid riser's length, the elastic riser's unstretched length, m.
+    model : str or None
+        ``"rigid"`` (also when None) or ``"elastic"``.
+    stiffness : float or None
+        k, N/m (elastic).
+    damping : float or None
+        c, N s/m (elastic).
+    stretch_speed : float or None
+        Δv at line stretch: how much slower than the projectile the canopy moves, m/s
+        (elastic; default 0).
     """
 
     length: float  # lc; the unstretched length of an elastic riser, m
@@ -149,7 +293,20 @@ class Riser:
 
 @dataclass(frozen=True)
 class Inflation:
-    """Canopy inflation after deployment (MODEL.md §10.1); exactly one of the fill keys."""
+    """Canopy inflation after deployment (``[inflation]``, docs/model.md §10.1); exactly one
+    of the fill keys.
+
+    Parameters
+    ----------
+    initial_area_fraction : float
+        s0, the area's fraction at deployment, 0 ≤ s0 < 1.
+    area_exponent : float
+        j ≥ 1: the area grows as the fill time's fraction to this power.
+    fill_time : float or None
+        t_f, s.
+    fill_constant : float or None
+        n, with t_f = n·d_p/v_d (d_p the canopy's diameter, v_d the speed at deployment).
+    """
 
     initial_area_fraction: float  # s0, 0 ≤ s0 < 1
     area_exponent: float  # j ≥ 1
@@ -159,7 +316,19 @@ class Inflation:
 
 @dataclass(frozen=True)
 class Gust:
-    """A 1 − cos gust (MODEL.md §10.3), on the scenario's clock."""
+    """A 1 − cos gust on the scenario's clock (``[wind.gust]``, docs/model.md §10.3).
+
+    Parameters
+    ----------
+    start_time : float
+        s, on the scenario's clock.
+    duration : float
+        s.
+    amplitude_x, amplitude_y : float or None
+        The gust's peak velocity components, m/s (default 0).
+    amplitude_z : float or None
+        Its cross-range component, m/s (spatial only; default 0).
+    """
 
     start_time: float  # s
     duration: float  # s
@@ -170,7 +339,27 @@ class Gust:
 
 @dataclass(frozen=True)
 class Wind:
-    """The horizontal wind profile w_x(y) and an optional gust (MODEL.md §10.3)."""
+    """The horizontal wind profile and an optional gust (``[wind]``, docs/model.md §10.3).
+
+    Parameters
+    ----------
+    profile : str
+        ``"constant"``, ``"power"`` (speed·(y/reference_altitude)^exponent) or ``"table"``.
+    speed : float or None
+        m/s (constant, power).
+    reference_altitude : float or None
+        m (power).
+    exponent : float or None
+        The power law's exponent (power).
+    altitudes : tuple of float or None
+        m, strictly increasing (table).
+    speeds : tuple of float or None
+        m/s at those altitudes (table).
+    gust : Gust or None
+        An optional gust.
+    direction_deg : float or None
+        The wind blows toward h(direction), degrees (spatial only; default 0).
+    """
 
     profile: str  # "constant" | "power" | "table"
     speed: float | None = None  # m/s (constant, power)
@@ -184,7 +373,16 @@ class Wind:
 
 @dataclass(frozen=True)
 class Design:
-    """The design requirement: a speed at an altitude (the paper's 85 m/s at 1000 m)."""
+    """The design requirement: a speed at an altitude (``[design]``, the paper's 85 m/s at
+    1000 m).
+
+    Parameters
+    ----------
+    altitude : float
+        m.
+    speed : float
+        m/s.
+    """
 
     altitude: float  # m
     speed: float  # m/s
@@ -192,6 +390,23 @@ class Design:
 
 @dataclass(frozen=True)
 class Simulation:
+    """How long, how finely and in which model to run (``[simulation]``).
+
+    Parameters
+    ----------
+    max_time : float
+        The longest descent, s after deployment.
+    output_step : float
+        The output grid's step, s.
+    stop_altitude : float
+        The descent ends when the projectile's CM reaches it, m (default 0).
+    output_grid : str or None
+        ``"resolved"`` (None: the default: rows at each event and finely over the opening) or
+        ``"uniform"``.
+    model : str or None
+        ``"planar"`` (also when None: docs/model.md §1–§10) or ``"spatial"`` (§11).
+    """
+
     max_time: float  # longest descent, s after deployment
     output_step: float
     stop_altitude: float = 0.0
@@ -207,7 +422,32 @@ class Simulation:
 
 @dataclass(frozen=True)
 class Scenario:
-    """A validated scenario. ``solver`` holds per-backend numerical overrides."""
+    """A validated scenario, frozen: one per file, read by :func:`load_scenario`.
+
+    Exactly one of ``flight`` and ``deployment`` is given.  Change a copy with :meth:`replace`.
+
+    Parameters
+    ----------
+    meta, environment, projectile, parachute, riser, simulation
+        The file's tables (:class:`~crosscheck.scenario.Meta`,
+        :class:`~crosscheck.scenario.Environment`, ...).
+    flight : Flight or None
+        The ballistic phase, or None when ``deployment`` is given.
+    deployment : Deployment or None
+        The state at deployment, or None when ``flight`` is given.
+    inflation : Inflation or None
+        Canopy inflation (docs/model.md §10.1), None for a canopy open at deployment.
+    wind : Wind or None
+        The wind (docs/model.md §10.3), None for still air.
+    design : Design or None
+        The design requirement.
+    solver : mapping
+        Per-backend numerical settings (``[solver.NAME]``).
+    source : str
+        The file the scenario was read from.
+    provenance : mapping
+        Where each overridden value came from (the file or ``--set``).
+    """
 
     meta: Meta
     environment: Environment
@@ -253,7 +493,24 @@ class Scenario:
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
     def replace(self, **overrides: Any) -> Scenario:
-        """A copy with ``section.key`` overrides applied and validated again."""
+        """A copy with ``section.key`` overrides applied and validated again.
+
+        Parameters
+        ----------
+        **overrides
+            ``section.key`` names and their values, e.g.
+            ``scenario.replace(**{"riser.length": 1.5})``.
+
+        Returns
+        -------
+        Scenario
+            The new scenario.
+
+        Raises
+        ------
+        ScenarioError
+            When a key is unknown or a value is wrong (one line naming both).
+        """
         data = self.to_dict()
         apply_overrides(data, overrides.items(), self.source)
         return scenario_from_dict(data, self.source, self.provenance)
@@ -872,9 +1129,27 @@ def _read_provenance(text: str) -> dict[str, tuple[str, str]]:
 
 
 def load_scenario(path: str | Path, overrides: Iterable[str | tuple[str, Any]] = ()) -> Scenario:
-    """Read, override (``section.key=value`` strings or pairs) and validate a scenario file.
+    """Read, override and validate a scenario file.
 
-    A value given by an override that is wrong is reported as ``--set``'s, not the file's.
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A scenario TOML file (see ``models/``).
+    overrides : iterable of str or (str, value) pairs
+        ``"section.key=value"`` strings (as ``--set`` takes them) or ``(key, value)`` pairs,
+        applied before validation.
+
+    Returns
+    -------
+    Scenario
+        The validated, frozen scenario.
+
+    Raises
+    ------
+    ScenarioError
+        When the file cannot be read, is not TOML, or a key or value is wrong: one line
+        naming the file, the key and the value.  A wrong value given by an override is
+        reported as ``--set``'s, not the file's.
     """
     path = Path(path)
     source = str(path)

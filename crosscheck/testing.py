@@ -15,7 +15,7 @@ tolerance, time of the worst deviation) when a check fails, and with a one-line 
 the reference cannot be used (missing or corrupt file, missing columns, too short an
 overlap): never a pass.  pytest shows the message as the failure.
 
-For the spatial model's checks (MODEL.md §11.7) two scenario helpers:
+For the spatial model's checks (docs/model.md §12) two scenario helpers:
 :func:`spatial_twin` (a planar scenario run with ``model = "spatial"``: the planar embedding)
 and :func:`rotated_about_vertical` (every azimuth plus Δψ: the azimuth covariance).
 
@@ -57,12 +57,33 @@ def assert_trajectory_matches(
 ) -> RegressionVerdict:
     """Assert that ``trajectory`` matches ``reference`` within ``tolerances``.
 
-    ``reference`` is a trajectory, a table with a ``t`` column (s) or a CSV file of one;
-    it may be sampled at other times than the run, or over part of its span.
-    ``tolerances`` maps a channel (a MODEL.md §7 column in SI units, or ``position`` for
-    |r_b − r_b,ref| in m) to ``{metric: tolerance}`` with metrics ``max_abs``, ``rms``
-    (channel's unit), ``nrms``, ``theil``; a bare number is a ``max_abs`` tolerance.  Every
-    named channel must be in both.  Returns the :class:`RegressionVerdict` when every check passes.
+    The curves are compared on their overlap in time, per channel and per metric.
+
+    Parameters
+    ----------
+    trajectory : Trajectory or pandas.DataFrame
+        The run checked.
+    reference : Trajectory or pandas.DataFrame or str or pathlib.Path
+        A trajectory, a table with a ``t`` column (s) or a CSV file of one; it may be sampled
+        at other times than the run, or over part of its span.
+    tolerances : mapping
+        A channel (a docs/model.md §7 column in SI units, or ``position`` for the distance
+        between the two runs' projectile positions, m) to ``{metric: tolerance}``, with the
+        metrics ``max_abs``, ``rms`` (in the channel's unit), ``nrms`` and ``theil``; a bare
+        number is a ``max_abs`` tolerance.  Every named channel must be in both.
+    min_overlap : float
+        The least fraction of the reference's span that the run must cover.
+
+    Returns
+    -------
+    RegressionVerdict
+        The checks, every one passed.
+
+    Raises
+    ------
+    AssertionError
+        With the table of channel, metric, value and tolerance, when a check fails or the
+        two cannot be compared.
     """
     try:
         wanted = normalise(tolerances)
@@ -89,6 +110,24 @@ def assert_matches_reference(trajectory: Trajectory, directory: str | Path) -> R
     The reference is ``directory/<scenario name>/<backend>.csv`` for the run's scenario and
     backend (from ``trajectory.meta``), checked with ``directory/tolerances.toml``.  The run
     need not use the reference's output step: it is interpolated onto the reference's times.
+
+    Parameters
+    ----------
+    trajectory : Trajectory
+        The run checked (its metadata name its scenario and backend).
+    directory : str or pathlib.Path
+        A reference directory that ``crosscheck regress --update`` wrote.
+
+    Returns
+    -------
+    RegressionVerdict
+        The checks, every one passed.
+
+    Raises
+    ------
+    AssertionError
+        With the table of channel, metric, value and tolerance, when a check fails, or when
+        the reference or its tolerances cannot be read.
     """
     scenario = (trajectory.meta.get("scenario") or {}).get("name")
     if not scenario:
@@ -123,7 +162,25 @@ def spatial_twin(scenario: Scenario, axial_fraction: float = 1.0) -> Scenario:
     """``scenario`` (planar) as a spatial scenario of the same case: ``simulation.model =
     "spatial"`` and each body's ``axial_inertia`` = ``axial_fraction`` × its transverse
     ``inertia`` (0 < fraction ≤ 2; with no spin and nothing out of the plane the axial inertia
-    plays no part, MODEL.md §11.7's planar embedding)."""
+    plays no part, docs/model.md §12's planar embedding).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        A planar scenario.
+    axial_fraction : float
+        Each body's axial inertia as a fraction of its transverse one.
+
+    Returns
+    -------
+    Scenario
+        The spatial scenario.
+
+    Raises
+    ------
+    ValueError
+        When ``scenario`` is spatial already.
+    """
     if scenario.simulation.spatial:
         raise ValueError(f"{scenario.meta.name} is spatial already")
     return scenario.replace(
@@ -136,11 +193,29 @@ def spatial_twin(scenario: Scenario, axial_fraction: float = 1.0) -> Scenario:
 
 
 def rotated_about_vertical(scenario: Scenario, dpsi_deg: float) -> Scenario:
-    """A spatial ``scenario`` with Δψ (degrees) added to every azimuth, MODEL.md §11.7:
+    """A spatial ``scenario`` with Δψ (degrees) added to every azimuth, docs/model.md §12:
     ``flight.azimuth_deg`` or ``deployment.azimuth_deg``, ``wind.direction_deg``, and the
     rotation (x, z) → (x cos Δψ − z sin Δψ, x sin Δψ + z cos Δψ) of a given deployment
     position and velocity, of ``omega_p`` and ``omega_b``, and of the gust's (A_x, A_z).  The
-    run of the result is the run of ``scenario`` rotated the same way about the vertical."""
+    run of the result is the run of ``scenario`` rotated the same way about the vertical.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        A spatial scenario.
+    dpsi_deg : float
+        Δψ, degrees.
+
+    Returns
+    -------
+    Scenario
+        The rotated scenario.
+
+    Raises
+    ------
+    ValueError
+        When ``scenario`` is planar.
+    """
     import numpy as np
 
     from .physics.frames import rotate_about_vertical

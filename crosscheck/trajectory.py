@@ -144,6 +144,19 @@ class Trajectory:
     wall_time, prepare_time, events, invariants, warnings, scenario (name, source, digest),
     capabilities, status: what the JSON record holds.  Read the events and the invariants
     through :attr:`events` and :attr:`invariants`.
+
+    Parameters
+    ----------
+    data : pandas.DataFrame or mapping of str to array
+        The samples, one column per channel; the channels of docs/model.md §7 (or §12 for a
+        spatial run) must all be there, and come first in that order.
+    meta : dict, optional
+        The run's record.
+
+    Raises
+    ------
+    TrajectoryError
+        When a channel is missing or the columns differ in length.
     """
 
     __slots__ = ("_columns", "_frame", "meta")
@@ -241,7 +254,18 @@ class Trajectory:
         """The rows on the output grid only: deployment + k·``step`` (default: the JSON's
         ``output.output_step``, else the most common step) and the stop, without the rows the
         table holds at events and over the opening (docs/model.md §7).  For comparing two
-        tables row by row."""
+        tables row by row.
+
+        Parameters
+        ----------
+        step : float, optional
+            The output grid's step, s.
+
+        Returns
+        -------
+        Trajectory
+            The rows on the grid (this trajectory itself when it has no others).
+        """
         t = np.asarray(self["t"], dtype=float)
         if len(t) < 3:
             return self
@@ -266,18 +290,48 @@ class Trajectory:
 
     # -- export
     def to_frame(self) -> pd.DataFrame:
+        """The samples as a new pandas DataFrame (a copy: changing it changes no run).
+
+        Returns
+        -------
+        pandas.DataFrame
+            One column per channel, one row per sample.
+        """
         return self.data.copy()
 
     def to_csv(self, path: str | Path) -> Path:
         """Write the samples as CSV (atomically), full float precision (``%.17g``, as pandas'
         ``to_csv(float_format="%.17g")`` writes them, NaN as an empty field); the times on the
         output grid as its decimals (``61.01``, not ``61.009999999999998``:
-        :func:`time_strings`)."""
+        :func:`time_strings`).
+
+        Parameters
+        ----------
+        path : str or pathlib.Path
+            The file to write.
+
+        Returns
+        -------
+        pathlib.Path
+            The file written.
+        """
         path = Path(path)
         atomic_write_text(path, csv_text(self))
         return path
 
     def to_parquet(self, path: str | Path) -> Path:
+        """Write the samples as Parquet (atomically).
+
+        Parameters
+        ----------
+        path : str or pathlib.Path
+            The file to write.
+
+        Returns
+        -------
+        pathlib.Path
+            The file written.
+        """
         path = Path(path)
         tmp = path.with_suffix(path.suffix + ".tmp")
         self.data.to_parquet(tmp, index=False)
@@ -285,14 +339,43 @@ class Trajectory:
         return path
 
     def to_json(self, path: str | Path) -> Path:
-        """Write the metadata as JSON (atomically)."""
+        """Write the metadata as JSON (atomically).
+
+        Parameters
+        ----------
+        path : str or pathlib.Path
+            The file to write.
+
+        Returns
+        -------
+        pathlib.Path
+            The file written.
+        """
         path = Path(path)
         atomic_write_text(path, json.dumps(to_jsonable(self.meta), indent=2) + "\n")
         return path
 
     @classmethod
     def from_csv(cls, path: str | Path, meta: dict[str, Any] | None = None) -> Trajectory:
-        """Read a trajectory CSV; the metadata come from the sidecar ``.json`` when present."""
+        """Read a trajectory CSV; the metadata come from the sidecar ``.json`` when present.
+
+        Parameters
+        ----------
+        path : str or pathlib.Path
+            A CSV that ``crosscheck run`` (or :meth:`to_csv`) wrote.
+        meta : dict, optional
+            The metadata, instead of the sidecar's.
+
+        Returns
+        -------
+        Trajectory
+            The samples and their metadata.
+
+        Raises
+        ------
+        TrajectoryError
+            When the file cannot be read as CSV or lacks a channel.
+        """
         import pandas as pd
 
         path = Path(path)

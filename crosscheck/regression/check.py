@@ -54,7 +54,20 @@ class ChannelCheck:
 
 @dataclass(frozen=True)
 class RegressionVerdict:
-    """All checks of one run against one reference."""
+    """All checks of one run against one reference.
+
+    Parameters
+    ----------
+    label : str
+        The run's name in the messages.
+    checks : tuple of ChannelCheck
+        One per (channel, metric): its value, tolerance, unit and the time of the worst
+        difference.
+    t_start, t_end : float
+        The overlap in time over which the curves were compared, s.
+    notes : tuple of str
+        Remarks said under the table.
+    """
 
     label: str
     checks: tuple[ChannelCheck, ...]
@@ -64,17 +77,27 @@ class RegressionVerdict:
 
     @property
     def passed(self) -> bool:
+        """Every check within its tolerance."""
         return all(c.passed for c in self.checks)
 
     @property
     def failures(self) -> list[ChannelCheck]:
+        """The checks beyond their tolerance."""
         return [c for c in self.checks if not c.passed]
 
     @property
     def failed_channels(self) -> list[str]:
+        """The channels that moved, each once, in order."""
         return list(dict.fromkeys(c.channel for c in self.failures))
 
     def summary(self) -> str:
+        """One line: pass or FAIL, the number of checks, the span, the closest or moved ones.
+
+        Returns
+        -------
+        str
+            The line.
+        """
         span = f"t = {self.t_start:.3f} … {self.t_end:.3f} s"
         if self.passed:
             worst = max(self.checks, key=lambda c: c.ratio)
@@ -88,7 +111,14 @@ class RegressionVerdict:
         )
 
     def table(self) -> str:
-        """The readable table: channel, metric, value, tolerance, t of the worst |Δ|, result."""
+        """The readable table: channel, metric, value, tolerance, when the worst difference is,
+        result.
+
+        Returns
+        -------
+        str
+            The summary line, the table and the notes.
+        """
         head = (
             "channel",
             "metric",
