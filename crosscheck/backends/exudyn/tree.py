@@ -21,6 +21,11 @@ function).  No constraints, so Exudyn's explicit solvers apply: RK44 (default), 
 DOPRI5 with step-size control (its samples are interpolated within a step).  The stepping,
 the samples, the located riser switches and the exact stop are in :mod:`.driver`.
 
+A spatial scenario (``simulation.model = "spatial"``, MODEL.md §11) goes to
+:mod:`.tree_spatial`: the same tree in three dimensions, each ball joint as three revolute
+joints (z–y–x, singular at a middle angle of ±90°, which the run refuses to come within 10°
+of), with the same settings and driver.
+
 Riser tension as in MODEL.md §4: T = −(mb a_b − F_b)·e(φc), with a_b from q̈ = M⁻¹ f of
 the sample's own state (Exudyn's mass matrix and right-hand side); the component along
 n(φc), which vanishes for a massless link, is reported as ``transverse_force``.  The elastic
@@ -53,6 +58,7 @@ from .kernels import (
     tree_probe,
     tree_riser_force,
 )
+from .tree_spatial import prepare_spatial, solve_spatial
 
 INTEGRATORS = ("RK44", "RK67", "DOPRI5")
 # the fixed-step methods' stability regions (measured on Exudyn's solvers: RK44 at its
@@ -255,7 +261,8 @@ class ExudynTreeBackend(Backend):
     name = "exudyn-tree"
     description = (
         "Exudyn ObjectKinematicTree in minimal coordinates (the massless riser a "
-        "link; a prismatic joint when elastic), explicit Runge-Kutta"
+        "link; a prismatic joint when elastic; in 3-D each ball joint three revolute joints, "
+        "refused within 10 degrees of their singularity), explicit Runge-Kutta"
     )
     capabilities = (
         Capability.ATTITUDE
@@ -265,6 +272,7 @@ class ExudynTreeBackend(Backend):
         | Capability.INFLATION
         | Capability.ELASTIC_RISER
         | Capability.WIND
+        | Capability.SPATIAL
     )
     integrator = (
         "Exudyn explicit Runge-Kutta (RK44 fixed steps by default, finer over the opening, "
@@ -278,6 +286,8 @@ class ExudynTreeBackend(Backend):
 
     def prepare(self, scenario, start, p, settings):
         import_exudyn()
+        if scenario.simulation.spatial:
+            return prepare_spatial(start, p)
         elastic = p[P.ELASTIC] != 0.0
         q, v = (np.array(x) for x in joint_state(start, elastic))
         if elastic:
@@ -289,6 +299,8 @@ class ExudynTreeBackend(Backend):
         tree_riser_force(start.time, q, v, v, p)
 
     def _solve(self, scenario, start, p, settings) -> RawSolution:
+        if scenario.simulation.spatial:  # MODEL.md §11.6: its own module
+            return solve_spatial(self.name, scenario, start, p, settings, STABILITY)
         exu = import_exudyn()
         model = _TreeModel(exu, start, p)
         ss = simulation_settings(exu, getattr(exu.DynamicSolverType, settings.integrator))
