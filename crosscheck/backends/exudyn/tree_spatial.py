@@ -245,11 +245,21 @@ class SpatialTreeModel:
             )
         )
 
+        chain_ = self.chain
+        last: list = [None, None, None, None]  # (t, q, v) and the terms there
+
+        def terms(t, qq, vv):
+            """M_add and Q at (t, q, v), computed once for the two user functions."""
+            if last[0] != t or last[1] != qq or last[2] != vv:
+                q, v = np.asarray(qq), np.asarray(vv)
+                last[:] = t, list(qq), list(vv), K.tree_terms3(t, q, v, p_run, *chain_)
+            return last[3]
+
         def forces(mbs, t, item, qq, vv):
-            return K.tree_forces3(t, np.asarray(qq), np.asarray(vv), p_run, *self.chain)
+            return terms(t, qq, vv)[1]
 
         def mass(mbs, t, item, qq, vv):
-            return K.tree_apparent_mass3(t, np.asarray(qq), p_run, *self.chain)
+            return terms(t, qq, vv)[0]
 
         mbs.AddObject(
             ObjectGenericODE2(
@@ -337,8 +347,7 @@ def prepare_spatial(start, p: np.ndarray) -> None:
     chain = layout(p, p[P.ELASTIC] != 0.0)
     q, v = joint_state3(start, p, chain)
     c = chain[:4]
-    K.tree_forces3(start.time, q, v, p, *c)
-    K.tree_apparent_mass3(start.time, q, p, *c)
+    K.tree_terms3(start.time, q, v, p, *c)
     K.tree_probe3(start.time, q, v, p, *c)
     K.tree_riser_force3(start.time, q, v, v, p, *c)
     K.tree_channels3(np.array([start.time]), q[None, :], v[None, :], p, *c)

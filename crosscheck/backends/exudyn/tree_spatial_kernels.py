@@ -56,57 +56,89 @@ def _cross(a, b):
 
 
 @njit(cache=True)
-def _rotation(axis: int, angle: float):
-    """The rotation about the local x, y or z axis (0, 1, 2) by ``angle``."""
-    c, s = math.cos(angle), math.sin(angle)
-    r = np.eye(3)
-    i, j = (axis + 1) % 3, (axis + 2) % 3
-    r[i, i], r[i, j], r[j, i], r[j, j] = c, -s, s, c
-    return r
+def _mv(m, x):
+    """m·x of a (3, 3) matrix and a 3-vector, written out (numba's @ calls BLAS, whose
+    overhead is most of the cost at this size)."""
+    out = np.empty(3)
+    for i in range(3):
+        out[i] = m[i, 0] * x[0] + m[i, 1] * x[1] + m[i, 2] * x[2]
+    return out
+
+
+@njit(cache=True)
+def _cross_to(a, b, out):
+    """out = a × b (no allocation: this runs for every link at every evaluation)."""
+    out[0] = a[1] * b[2] - a[2] * b[1]
+    out[1] = a[2] * b[0] - a[0] * b[2]
+    out[2] = a[0] * b[1] - a[1] * b[0]
 
 
 @njit(cache=True)
 def kinematics(q, v, kinds, parents, offsets, turns):
     """(R, o, ω, v_o, α0, a0, s) of every link, world axes: rotation (n, 3, 3), origin,
     angular velocity, origin velocity, the velocity-product angular and origin accelerations
-    (the accelerations at q̈ = 0) and the joint's axis (n, 3 each)."""
+    (the accelerations at q̈ = 0) and the joint's axis (n, 3 each).
+
+    A joint's frame is its parent's moved by the offset (arm = R_parent·offset) and turned by
+    the constant rotation; a revolute joint turns its link about the axis s through the
+    frame's origin (ω = ω_parent + s q̇, α0 = α0_parent + ω_parent × s q̇), a prismatic one
+    slides it along s (v_o gains ω_parent × s q + s q̇, a0 gains α0_parent × s q
+    + ω_parent × (ω_parent × s q) + 2 ω_parent × s q̇)."""
     n = q.shape[0]
-    rot = np.empty((n, 3, 3))
-    origin, omega, vel = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
-    alpha0, acc0, axis = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
+    rot = np.zeros((n, 3, 3))
+    origin, omega, vel = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))
+    alpha0, acc0, axis = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))
+    eye, zero = np.eye(3), np.zeros(3)
+    r_j, turn = np.empty((3, 3)), np.empty((3, 3))
+    arm, c1, c2, c3 = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
     for i in range(n):
         k = parents[i]
         if k < 0:
-            r_par, o_par = np.eye(3), np.zeros(3)
-            w_par, v_par, al_par, a_par = np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3)
+            r_par, o_par, w_par, v_par, al_par, a_par = eye, zero, zero, zero, zero, zero
         else:
             r_par, o_par, w_par = rot[k], origin[k], omega[k]
             v_par, al_par, a_par = vel[k], alpha0[k], acc0[k]
-        arm = r_par @ offsets[i]
-        turn_arm = _cross(w_par, arm)
-        o_j = o_par + arm
-        v_j = v_par + turn_arm
-        a_j = a_par + _cross(al_par, arm) + _cross(w_par, turn_arm)
-        r_j = r_par @ turns[i]
+        off, tr = offsets[i], turns[i]
+        for a in range(3):
+            arm[a] = r_par[a, 0] * off[0] + r_par[a, 1] * off[1] + r_par[a, 2] * off[2]
+            for b in range(3):
+                r_j[a, b] = r_par[a, 0] * tr[0, b] + r_par[a, 1] * tr[1, b] + r_par[a, 2] * tr[2, b]
         local = kinds[i] % 3
-        s = r_j[:, local].copy()
-        axis[i] = s
-        if kinds[i] >= REVOLUTE_X:
-            rot[i] = r_j @ _rotation(local, q[i])
-            origin[i], vel[i], acc0[i] = o_j, v_j, a_j
-            omega[i] = w_par + s * v[i]
-            alpha0[i] = al_par + _cross(w_par, s) * v[i]
+        s = axis[i]
+        for a in range(3):
+            s[a] = r_j[a, local]
+        revolute = kinds[i] >= REVOLUTE_X
+        if not revolute:  # the slide s·q is part of the arm from the parent's origin
+            for a in range(3):
+                arm[a] += s[a] * q[i]
+        _cross_to(w_par, arm, c1)  # ω_parent × arm
+        _cross_to(al_par, arm, c2)
+        _cross_to(w_par, c1, c3)
+        for a in range(3):
+            origin[i, a] = o_par[a] + arm[a]
+            vel[i, a] = v_par[a] + c1[a]
+            acc0[i, a] = a_par[a] + c2[a] + c3[a]
+        _cross_to(w_par, s, c1)  # ω_parent × s
+        if revolute:
+            cq, sq = math.cos(q[i]), math.sin(q[i])
+            turn[:] = 0.0
+            j1, j2 = (local + 1) % 3, (local + 2) % 3
+            turn[local, local], turn[j1, j1], turn[j2, j2] = 1.0, cq, cq
+            turn[j1, j2], turn[j2, j1] = -sq, sq
+            for a in range(3):
+                omega[i, a] = w_par[a] + s[a] * v[i]
+                alpha0[i, a] = al_par[a] + c1[a] * v[i]
+                for b in range(3):
+                    rot[i, a, b] = (
+                        r_j[a, 0] * turn[0, b] + r_j[a, 1] * turn[1, b] + r_j[a, 2] * turn[2, b]
+                    )
         else:
-            rot[i] = r_j
-            slide = s * q[i]
-            turn_slide = _cross(w_par, slide)
-            origin[i] = o_j + slide
-            vel[i] = v_j + turn_slide + s * v[i]
-            acc0[i] = (
-                a_j + _cross(al_par, slide) + _cross(w_par, turn_slide)
-                + 2.0 * _cross(w_par, s) * v[i]
-            )  # fmt: skip
-            omega[i], alpha0[i] = w_par, al_par
+            for a in range(3):
+                omega[i, a], alpha0[i, a] = w_par[a], al_par[a]
+                vel[i, a] += s[a] * v[i]
+                acc0[i, a] += 2.0 * c1[a] * v[i]
+                for b in range(3):
+                    rot[i, a, b] = r_j[a, b]
     return rot, origin, omega, vel, alpha0, acc0, axis
 
 
@@ -133,7 +165,7 @@ def point_jacobian(link: int, r, parents, kinds, origin, axis):
 @njit(cache=True)
 def _point(link: int, local, rot, origin, omega, vel, alpha0, acc0):
     """(r, v, a0) of a point at ``local`` (link axes) on ``link``."""
-    arm = rot[link] @ local
+    arm = _mv(rot[link], local)
     turn = _cross(omega[link], arm)
     r = origin[link] + arm
     v = vel[link] + turn
@@ -170,6 +202,21 @@ def bodies(q, v, p, kinds, parents, offsets, turns):
 
 
 @njit(cache=True)
+def _congruence(jac, m):
+    """Jᵀ·m·J of a (3, n) Jacobian and a (3, 3) matrix, written out (see :func:`_mv`)."""
+    n = jac.shape[1]
+    mj = np.empty((3, n))
+    for a in range(3):
+        for j in range(n):
+            mj[a, j] = m[a, 0] * jac[0, j] + m[a, 1] * jac[1, j] + m[a, 2] * jac[2, j]
+    out = np.empty((n, n))
+    for i in range(n):
+        for j in range(n):
+            out[i, j] = jac[0, i] * mj[0, j] + jac[1, i] * mj[1, j] + jac[2, i] * mj[2, j]
+    return out
+
+
+@njit(cache=True)
 def _project(jv, jw, force, moment, out):
     """out += J_vᵀ F + J_ωᵀ M."""
     for j in range(out.shape[0]):
@@ -180,10 +227,14 @@ def _project(jv, jw, force, moment, out):
 
 
 @njit(cache=True)
-def tree_forces3(t, q, v, p, kinds, parents, offsets, turns):
-    """The generalized force (n,) on the joint coordinates, weight excluded (the tree applies
-    it): P's loads with the apparent mass's Kirchhoff terms and its velocity-product inertia
-    −J_vᵀ M_a a0_p − J_ωᵀ I_a α0_p, B's loads, and the elastic riser's −T on d."""
+def tree_terms3(t, q, v, p, kinds, parents, offsets, turns):
+    """(M_add (n, n), Q (n,)): what the ``ObjectGenericODE2`` adds to the tree's equations.
+
+    M_add = J_vᵀ M_a J_v + J_ωᵀ I_a J_ω, the apparent mass of P's CM and angular velocity
+    at time t (the inflating canopy's); Q the generalized force, weight excluded (the tree
+    applies it): P's loads with the apparent mass's Kirchhoff terms and its velocity-product
+    inertia −J_vᵀ M_a a0_p − J_ωᵀ I_a α0_p, B's loads, and the elastic riser's −T on d.
+    Both at once: Exudyn asks for the two at the same state, one kinematics serves both."""
     (r_p, v_p, a0_p, rot_p, w_p, al0_p, r_b, v_b, _, rot_b, _, _, d, d_dot,
      jvp, jwp, jvb, jwb) = bodies(q, v, p, kinds, parents, offsets, turns)  # fmt: skip
     e_p, e_b = rot_p[:, 0].copy(), rot_b[:, 0].copy()
@@ -191,22 +242,11 @@ def tree_forces3(t, q, v, p, kinds, parents, offsets, turns):
     m_a, i_a, k_f, k_m = kirchhoff_terms3(t, r_p, v_p, e_p, w_p, p)
     f_b, m_b = projectile_loads3(t, r_b, v_b, e_b, p)
     out = np.zeros(q.shape[0])
-    _project(jvp, jwp, f_p + k_f - m_a @ a0_p, m_p + k_m - i_a @ al0_p, out)
+    _project(jvp, jwp, f_p + k_f - _mv(m_a, a0_p), m_p + k_m - _mv(i_a, al0_p), out)
     _project(jvb, jwb, f_b, m_b, out)
     if q.shape[0] == D_INDEX + 4:
         out[D_INDEX] -= elastic_tension(d, d_dot, p)
-    return out
-
-
-@njit(cache=True)
-def tree_apparent_mass3(t, q, p, kinds, parents, offsets, turns):
-    """The apparent mass's part (n, n) of the mass matrix: J_vᵀ M_a J_v + J_ωᵀ I_a J_ω of
-    P's CM and angular velocity, at time t (the inflating canopy's)."""
-    v = np.zeros(q.shape[0])
-    (r_p, v_p, _, rot_p, w_p, _, _, _, _, _, _, _, _, _,
-     jvp, jwp, _, _) = bodies(q, v, p, kinds, parents, offsets, turns)  # fmt: skip
-    m_a, i_a, _, _ = kirchhoff_terms3(t, r_p, v_p, rot_p[:, 0].copy(), w_p, p)
-    return jvp.T @ m_a @ jvp + jwp.T @ i_a @ jwp
+    return _congruence(jvp, m_a) + _congruence(jwp, i_a), out
 
 
 @njit(cache=True)
