@@ -471,6 +471,19 @@ SPATIAL_AGREEMENT = MappingProxyType(
                 "spin_rel": 1e-6,
             },
             "point-mass": {"position_m": 2.0},  # as in the plane (measured 0.53 m)
+            # the kinematic tree, RK44 at 2.5 ms, measured: 2.0e-8 m, 3.1e-9 of the peak,
+            # 1.6e-11 m, 1.1e-5 rad, 4.7e-10.  α_t is P's: its pitch against the riser is a
+            # lightly damped 44 Hz mode (ω = 277 rad/s, 1.3e-5 rad after the deployment)
+            # that the fixed step (ω·h = 0.69) carries out of phase with newton's (halving
+            # the step leaves 9.0e-6 rad; at a 0.5 ms step 1e-4 rad/s of ω_p against 3.5e-3);
+            # B's α_t agrees to 4.0e-8 rad, the positions and the tension are untouched
+            "exudyn-tree": {
+                "position_m": 1e-6,
+                "tension_rel_peak": 1e-6,
+                "riser_length_m": 1e-6,
+                "alpha_rad": 1e-4,
+                "spin_rel": 1e-8,
+            },
         },
         "zhu_liu_2009_crosswind_opening": {
             # measured: 1.2e-10 m, 5.2e-9 of the peak, 2.0e-10 m, 5.3e-10 rad, 6.0e-15
@@ -480,6 +493,16 @@ SPATIAL_AGREEMENT = MappingProxyType(
                 "riser_length_m": 1e-6,
                 "alpha_rad": 1e-6,
                 "spin_rel": 1e-6,
+            },
+            # the kinematic tree (RK44, the step refined over the opening and with the
+            # riser's axial mode), measured: 1.5e-7 m, 9.7e-7 of the peak, 4.9e-8 m,
+            # 3.9e-5 rad (P's pitch mode, as above), 1.5e-10
+            "exudyn-tree": {
+                "position_m": 1e-6,
+                "tension_rel_peak": 1e-5,
+                "riser_length_m": 1e-6,
+                "alpha_rad": 1e-4,
+                "spin_rel": 1e-8,
             },
         },
     }

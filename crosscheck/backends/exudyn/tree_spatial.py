@@ -246,14 +246,17 @@ class SpatialTreeModel:
         )
 
         chain_ = self.chain
-        last: list = [None, None, None, None]  # (t, q, v) and the terms there
+        last: list = [None, None, None, None, None]  # (t, q, v, p_run) and the terms there
 
         def terms(t, qq, vv):
-            """M_add and Q at (t, q, v), computed once for the two user functions."""
-            if last[0] != t or last[1] != qq or last[2] != vv:
+            """M_add and Q at (t, q, v), computed once for the two user functions (and again
+            when the driver has set another run's parameters: a breakpoint's, a switch's
+            first evaluation is at the state the previous run ended in)."""
+            key = p_run.tobytes()
+            if last[0] != t or last[1] != qq or last[2] != vv or last[3] != key:
                 q, v = np.asarray(qq), np.asarray(vv)
-                last[:] = t, list(qq), list(vv), K.tree_terms3(t, q, v, p_run, *chain_)
-            return last[3]
+                last[:] = t, list(qq), list(vv), key, K.tree_terms3(t, q, v, p_run, *chain_)
+            return last[4]
 
         def forces(mbs, t, item, qq, vv):
             return terms(t, qq, vv)[1]
