@@ -79,11 +79,19 @@ GALILEAN = {
 NO_AIR = {
     # the issue's 1e-9 for the exact formulations
     "default": {"energy": 1e-9, "angular_momentum": 1e-9},
+    # RK44 at fixed 2.5 ms steps, its truncation error (measured 7.9e-11 and 1.1e-9; 4.9e-12
+    # and 6.6e-11 at 1.25 ms)
+    "exudyn-tree": {"energy": 1e-9, "angular_momentum": 1e-8},
 }
 #: spin with every load on (MODEL.md §11.3): max |ω_b·e_b / (ω_b·e_b)0 − 1| and
 #: max |Δ(ω_p·e_p)| / max |ω_p|
 SPIN = {
     "default": {"spin_b": 1e-9, "spin_p": 1e-9},
+    # ω·e is no coordinate of the tree (the sum of the z-y-x joints' rates on the axis) and
+    # RK44 at fixed 2.5 ms steps keeps it to its truncation error, in the tumbling transient
+    # after deployment (measured 7.9e-5 and 2.0e-4; 3.0e-6 and 1.0e-5 at 1.25 ms, fourth
+    # order); on the crosswind case B's spin agrees with newton's to 4.7e-10
+    "exudyn-tree": {"spin_b": 3e-4, "spin_p": 1e-3},
 }
 
 
