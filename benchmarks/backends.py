@@ -13,6 +13,8 @@ folded into the plane: the spatial keys left out, so the same wind blows along t
 fire and the projectile does not spin), and the other spatial backends as ratios to spatial
 newton.  Their accuracy is |Δr_b| in three dimensions against spatial newton at rtol = 1e-12
 (at 1e-13 its steps reach the rounding of the state and the run does not end in minutes).
+Measured (2 shared cores, best of 3): exudyn-tree 5.0× spatial newton on the crosswind case
+(0.91 s, |Δr_b| 2.0e-8 m) and 6.6× on the paper's case made spatial (2.3 s, 1.8e-8 m).
 
     python benchmarks/backends.py [--backends lagrange,symbolic,...] [--repeat 3] [--rtol 1e-10]
 """
