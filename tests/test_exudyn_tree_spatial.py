@@ -200,16 +200,21 @@ def test_an_angle_just_inside_the_margin_runs():
 def test_the_crosswind_descents_stay_far_from_the_singularity(short_runs):
     """The crosswind case's middle angles: P's axis within 6° of the vertical plane of the
     line of fire, the riser within 1° of P's axis and B's within 1° of the riser (the
-    refusal is at 80°; over the whole descent newton measures 5.6°, 0.16°, 0.67°)."""
+    refusal is at 80°; over the whole descent 5.6°, 0.16°, 0.51°), as the run's statistic
+    and as the angles between the table's axes bound them."""
     tree = short_runs[0]
+    tilt = tree.meta["stats"]["max_tilt_deg"]
+    assert 0.1 < tilt["b_p"] < 6.0 and tilt["b_c"] < 1.0 and tilt["b_b"] < 1.0, tilt
     axes = {k: np.stack([tree[f"e{a}_{k}"] for a in "xyz"], axis=1) for k in "pcb"}
 
     def angle(a, b):
         return np.degrees(np.arccos(np.clip(np.sum(a * b, axis=1), -1.0, 1.0)))
 
-    assert 0.1 < np.degrees(np.max(np.arcsin(np.abs(axes["p"][:, 2])))) < 6.0
-    assert np.max(angle(axes["p"], axes["c"])) < 1.0
-    assert np.max(angle(axes["c"], axes["b"])) < 1.0
+    assert np.degrees(np.max(np.arcsin(np.abs(axes["p"][:, 2])))) == pytest.approx(
+        tilt["b_p"], abs=1e-6
+    )
+    assert tilt["b_c"] <= np.max(angle(axes["p"], axes["c"])) + 1e-9 < 1.0
+    assert tilt["b_b"] <= np.max(angle(axes["c"], axes["b"])) + 1e-9 < 1.0
 
 
 def test_a_tilt_during_the_run_is_refused_with_its_time():

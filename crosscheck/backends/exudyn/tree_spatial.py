@@ -32,8 +32,9 @@ along ±F.z (horizontal, square to the line of fire, as the ``symbolic`` model's
 riser square to P's axis, B's axis square to the riser.  The run stops with a one-line
 :class:`~crosscheck.errors.BackendError` naming the angle and the time when one comes within
 90° − :data:`MAX_TILT_DEG` = 10° of it (the step's end is checked, and the deployment).  On
-the crosswind cases P's tilt stays below 5.7° and the riser's and B's relative angles below
-0.2° and 0.7° (measured with newton over the whole descent): a margin of 74° or more.
+the crosswind cases b_p stays below 5.7°, b_c below 0.16° and b_b below 0.51° over the whole
+descent (the run's ``max_tilt_deg`` statistic; newton's axes give the same): a margin of 74°
+or more.
 
 Loads and apparent mass as in the plane (:mod:`.tree`): an ``ObjectGenericODE2`` on the
 tree's node adds, through the shared spatial physics (:mod:`.tree_spatial_kernels`), the
@@ -399,10 +400,16 @@ def solve_spatial(name: str, scenario, start, p: np.ndarray, settings, stability
         resolution,
         limits,
     ).descend()
+    n = model.n
+    tilts = np.degrees(np.abs(run.rows[:, 1 + np.array([K.P_TILT, K.RISER_TILT, n - 2])]))
+    stats = dict(run.stats)  # the largest middle angles at the samples (the refusal: 80°)
+    stats["max_tilt_deg"] = dict(
+        zip(("b_p", "b_c", "b_b"), np.max(tilts, axis=0).tolist(), strict=True)
+    )
     return RawSolution(
         channels=model.channels_of(run.rows),
         reached_stop=run.reached_stop,
-        stats=run.stats,
+        stats=stats,
         events=run.events,
         fine=run.fine,
         rows_at=lambda t_end, step: model.channels_of(run.rows_at(t_end, step)),
