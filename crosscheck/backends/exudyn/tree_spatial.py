@@ -1,26 +1,21 @@
 """``exudyn-tree`` in three dimensions (MODEL.md §11.6): the chain as an Exudyn
 ``ObjectKinematicTree`` whose two ball joints are three revolute joints each.
 
-The joints, parents before children (each revolute joint's frame is its parent's, turned
-about one local axis; Exudyn's convention):
+The joints, parents before children (each joint's frame is its parent link's, moved by a
+constant offset and turned by a constant rotation; the joint slides or turns its link along or
+about one local axis: Exudyn's convention):
 
-====  ===========  ======  ====================================================================
-q     joint        parent  link
-====  ===========  ======  ====================================================================
-0–2   PrismaticX,  chain   P's CM (x, y, z) in world axes (massless links)
-      Y, Z
-3     RevoluteZ    2       a_p, from the line of fire's frame F (F.x = h(ψ), F.y = ŷ, F.z =
-                           F.x × F.y): the joint's constant rotation is F's
-4     RevoluteY    3       b_p: P's axis leaves F's vertical plane by b_p (the tilt)
-5     RevoluteX    4       c_p, P's spin angle: link P (mass mp, inertia diag(I_ax, J, J))
-6     RevoluteZ    4       a_c at C, lp along P's axis (its parent is P's frame before the spin,
-                           so that the riser does not turn with P's spin; massless)
-7     RevoluteY    6       b_c: the riser's frame, x along ê (massless)
-(8)   PrismaticX   7       the elastic riser's length d (massless; MODEL.md §10.2)
-8–10  RevoluteZ,   7 (8)   a_b, b_b, c_b at A, lc along the riser (or d): link B (mass mb,
-(9–   Y, X                 inertia diag(I_ax, J, J), CM lb along its axis)
-11)
-====  ===========  ======  ====================================================================
+- q0–q2, PrismaticX, Y, Z: P's CM (x, y, z), world axes (massless links);
+- q3, RevoluteZ (the constant rotation: the line of fire's frame F, F.x = h(ψ), F.y = ŷ,
+  F.z = F.x × F.y): a_p;
+- q4, RevoluteY: b_p, P's axis out of F's vertical plane (its tilt);
+- q5, RevoluteX: c_p, P's spin angle; the link is P (mass mp, inertia diag(I_ax, J, J));
+- q6, RevoluteZ at C, lp along P's axis, child of q4 (P's frame before its spin, so that the
+  riser does not turn with P's spin; massless): a_c;
+- q7, RevoluteY: b_c, the riser's frame, x along ê (massless);
+- (q8, PrismaticX: the elastic riser's length d, massless; MODEL.md §10.2);
+- the last three, RevoluteZ, Y, X at A, lc (or d) along the riser: a_b, b_b, c_b; the last
+  link is B (mass mb, inertia diag(I_ax, J, J), CM lb along its axis).
 
 11 coordinates for the rigid riser, 12 for the elastic one, as MODEL.md §11.1 counts them.
 In the plane (ψ = 0) a_p = −φp, a_c = φp − φc, a_b = φc − φb and every other angle but the
@@ -43,6 +38,13 @@ Kirchhoff terms, the apparent mass's velocity-product inertia and the elastic ri
 d to the right-hand side; the tree has its own mass matrix, gyroscopic and Coriolis terms and
 weight.  The stepping, events and samples are the planar driver's (:mod:`.driver`); the
 rigid riser's tension from B's Newton equation with a_b from q̈ = M⁻¹ f (Exudyn's M and f).
+
+**Accuracy** (RK44 at its default 2.5 ms, against newton on the crosswind case): B's position
+to 2e-8 m, the tension to 3e-9 of its peak, B's spin to 5e-10; P's α_t to 1.1e-5 rad only:
+P pitches against the riser in a lightly damped 44 Hz mode (ω·h = 0.69) that the fixed step
+carries out of phase (RK67, weakly unstable there, to 1.7e-4 rad; DOPRI5 at its default
+tolerances to 1.6e-6 rad).  ω·e is no coordinate of the tree: with every load on and the
+bodies tumbling it is kept to RK44's truncation error (fourth order in the step).
 """
 
 from __future__ import annotations
