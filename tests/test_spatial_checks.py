@@ -57,6 +57,10 @@ EMBEDDING = {
     # 2e-10 m in still air and 3.5e-7 m in the wind case (61 s of flight, 1.9e-11 of the
     # range); the descents then agree to 1e-9 m of that offset
     "point-mass": {"position_m": 1e-6},
+    # the planar tree's joints in the plane, the same steps: measured 2.7e-10 m but the wind
+    # case's 3.5e-7 m (its 3-D ballistic phase, as point-mass's), 1.3e-11 of the peak
+    # tension, 1.8e-12 m of riser length
+    "exudyn-tree": {"position_m": 1e-6, "tension_rel_peak": 1e-9},
 }
 #: azimuth covariance: max |r_b' − R r_b| (m), |ΔT| relative to the peak, |Δα_t| (rad)
 COVARIANCE = {
