@@ -57,6 +57,10 @@ EMBEDDING = {
     # 2e-10 m in still air and 3.5e-7 m in the wind case (61 s of flight, 1.9e-11 of the
     # range); the descents then agree to 1e-9 m of that offset
     "point-mass": {"position_m": 1e-6},
+    # the planar tree's joints in the plane, the same steps: measured 2.7e-10 m but the wind
+    # case's 3.5e-7 m (its 3-D ballistic phase, as point-mass's), 1.3e-11 of the peak
+    # tension, 1.8e-12 m of riser length
+    "exudyn-tree": {"position_m": 1e-6, "tension_rel_peak": 1e-9},
 }
 #: azimuth covariance: max |r_b' − R r_b| (m), |ΔT| relative to the peak, |Δα_t| (rad)
 COVARIANCE = {
@@ -79,11 +83,19 @@ GALILEAN = {
 NO_AIR = {
     # the issue's 1e-9 for the exact formulations
     "default": {"energy": 1e-9, "angular_momentum": 1e-9},
+    # RK44 at fixed 2.5 ms steps, its truncation error (measured 7.9e-11 and 1.1e-9; 4.9e-12
+    # and 6.6e-11 at 1.25 ms)
+    "exudyn-tree": {"energy": 1e-9, "angular_momentum": 1e-8},
 }
 #: spin with every load on (MODEL.md §11.3): max |ω_b·e_b / (ω_b·e_b)0 − 1| and
 #: max |Δ(ω_p·e_p)| / max |ω_p|
 SPIN = {
     "default": {"spin_b": 1e-9, "spin_p": 1e-9},
+    # ω·e is no coordinate of the tree (the sum of the z-y-x joints' rates on the axis) and
+    # RK44 at fixed 2.5 ms steps keeps it to its truncation error, in the tumbling transient
+    # after deployment (measured 7.9e-5 and 2.0e-4; 3.0e-6 and 1.0e-5 at 1.25 ms, fourth
+    # order); on the crosswind case B's spin agrees with newton's to 4.7e-10
+    "exudyn-tree": {"spin_b": 3e-4, "spin_p": 1e-3},
 }
 
 
