@@ -23,6 +23,8 @@ VERIFICATION = MODELS / "verification"
 LONGEST_FIRST = (
     "test_reliability3.py",  # 220 with -n 0 on a loaded machine: real processes, kill -9
     "test_agreement.py",  # 30
+    "test_docs.py",  # ≈ 80: two Sphinx builds, the examples run once
+    "test_spatial_agreement.py",  # ≈ 60: every spatial backend on both crosswind cases
     "test_usability.py",  # ≈ 30, estimated: two reports and two fresh processes
     "test_extensions.py",  # 28
     "test_report.py",  # 26
