@@ -33,6 +33,7 @@ LONGEST_FIRST = (
     "test_sweep.py",  # 16
     "test_sweep_review.py",  # 8
     "test_reliability.py",  # 10
+    "test_plugin.py",  # 12 with -n 0: a user's suite run in-process by pytester, 12 times
     "test_symbolic.py",  # 8
     "test_symbolic_spatial.py",  # 34 with -n 0, cached kernels: 3 embeddings, newton twice
     "test_pymunk.py",  # 7
