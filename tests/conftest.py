@@ -23,6 +23,7 @@ VERIFICATION = MODELS / "verification"
 LONGEST_FIRST = (
     "test_reliability3.py",  # 220 with -n 0 on a loaded machine: real processes, kill -9
     "test_agreement.py",  # 30
+    "test_examples.py",  # 60 on a loaded machine: the four examples, quick, with processes
     "test_usability.py",  # ≈ 30, estimated: two reports and two fresh processes
     "test_extensions.py",  # 28
     "test_report.py",  # 26
@@ -34,6 +35,7 @@ LONGEST_FIRST = (
     "test_sweep_review.py",  # 8
     "test_reliability.py",  # 10
     "test_plugin.py",  # 12 with -n 0: a user's suite run in-process by pytester, 12 times
+    "test_project_files.py",  # < 0.1
     "test_symbolic.py",  # 8
     "test_symbolic_spatial.py",  # 34 with -n 0, cached kernels: 3 embeddings, newton twice
     "test_pymunk.py",  # 7
