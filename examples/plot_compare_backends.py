@@ -24,7 +24,9 @@ import crosscheck
 from crosscheck.tolerances import AGREEMENT
 
 QUICK = os.environ.get("CROSSCHECK_EXAMPLES_QUICK") == "1"
-MODELS = Path(__file__).resolve().parents[1] / "models"
+# the checkout's models/ (sphinx-gallery runs an example in its folder, without __file__)
+HERE = Path(__file__).parent if "__file__" in globals() else Path.cwd()
+MODELS = HERE.resolve().parent / "models"
 
 scenario = crosscheck.load_scenario(MODELS / "zhu_liu_2009.toml")
 if QUICK:
@@ -45,6 +47,7 @@ for tr, style in ((reference, "-"), (other, "--")):
     axes[0].plot(tr["x_b"] / 1e3, tr["y_b"], style, label=tr.backend)
     axes[1].plot(tr["t"], tr["tension"], style, label=tr.backend)
 axes[0].set(xlabel="downrange x_b [km]", ylabel="altitude y_b [m]", title="path of B")
+axes[0].locator_params(axis="x", nbins=4)
 axes[1].set(xlabel="t [s]", ylabel="T [N]", title="riser tension")
 axes[1].set_xlim(reference["t"][0], reference["t"][0] + min(3.0, np.ptp(reference["t"])))
 t = reference["t"][:-1]  # the grid both share (each backend's exact stop row left out)

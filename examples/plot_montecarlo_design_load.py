@@ -28,7 +28,9 @@ import matplotlib.pyplot as plt
 import pandas as pd
 
 QUICK = os.environ.get("CROSSCHECK_EXAMPLES_QUICK") == "1"
-MODELS = Path(__file__).resolve().parents[1] / "models"
+# the checkout's models/ (sphinx-gallery runs an example in its folder, without __file__)
+HERE = Path(__file__).parent if "__file__" in globals() else Path.cwd()
+MODELS = HERE.resolve().parent / "models"
 out = Path(tempfile.mkdtemp(prefix="crosscheck-montecarlo-"))
 PERCENTILE = 90 if QUICK else 99
 

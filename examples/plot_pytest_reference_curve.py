@@ -31,7 +31,9 @@ import matplotlib.pyplot as plt
 import pandas as pd
 
 QUICK = os.environ.get("CROSSCHECK_EXAMPLES_QUICK") == "1"
-MODELS = Path(__file__).resolve().parents[1] / "models"
+# the checkout's models/ (sphinx-gallery runs an example in its folder, without __file__)
+HERE = Path(__file__).parent if "__file__" in globals() else Path.cwd()
+MODELS = HERE.resolve().parent / "models"
 suite = Path(tempfile.mkdtemp(prefix="crosscheck-pytest-"))
 
 # %%
@@ -39,7 +41,7 @@ suite = Path(tempfile.mkdtemp(prefix="crosscheck-pytest-"))
 # ----------------------
 # One test: the paper's case with ``lagrange``, checked against the reference ``paper_case``
 # with tolerances of its own (a bare number is a ``max_abs`` tolerance in the channel's SI
-# unit; ``position`` is the distance |r_b − r_b,ref| in m).  The drag area comes from the
+# unit; ``position`` is the distance ``|r_b − r_b,ref|`` in m).  The drag area comes from the
 # environment so that this example can change it.
 
 test_module = textwrap.dedent(
