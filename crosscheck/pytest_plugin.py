@@ -67,6 +67,7 @@ not use it.  ``-p no:crosscheck`` disables it.
 
 from __future__ import annotations
 
+import re
 from collections.abc import Mapping
 from pathlib import Path
 from types import SimpleNamespace
@@ -211,8 +212,8 @@ class CrosscheckRegression:
 
     # ------------------------------------------------------------------------ helpers
     def _name(self, name: str | None) -> str:
-        if name is None:
-            name = self._request.node.name
+        if name is None:  # the test's name, a parametrized test's id made a plain name
+            name = re.sub(r"[/\\\x00]", "_", self._request.node.name)
         if (
             not isinstance(name, str)
             or not name
@@ -246,10 +247,19 @@ class CrosscheckRegression:
         )
 
     def _write(self, trajectory, name, channels, declared, old) -> None:
+        from .errors import ReferenceStoreError
         from .regression.references import write_reference
         from .regression.session import changes
 
-        new = write_reference(self.datadir, _AsRun(trajectory, name), trajectory, channels)
+        try:
+            new = write_reference(self.datadir, _AsRun(trajectory, name), trajectory, channels)
+        except (ReferenceStoreError, OSError) as exc:
+            csv = self._files(name, trajectory.backend)[0]
+            problem = f"cannot write the reference {self._relative(csv)}: {exc}"
+        else:
+            problem = None
+        if problem is not None:
+            _fail(f"crosscheck_regression: {problem}")
         where = self._relative(new.path)
         if old is None:
             _fail(
@@ -332,11 +342,14 @@ def _stored_channels(trajectory: Trajectory, declared: Mapping[str, Any]) -> lis
         else:
             wanted.append(c)
     # a tolerance file's channels of the other model (z_b for a planar run) do not apply
-    wanted = [
-        c
-        for c in dict.fromkeys(wanted)
-        if c in trajectory.columns or c not in other_model(trajectory)
-    ]
+    wanted = list(dict.fromkeys(wanted))
+    other = [c for c in wanted if c not in trajectory.columns and c in other_model(trajectory)]
+    wanted = [c for c in wanted if c not in other]
+    if not wanted:
+        raise ReferenceStoreError(
+            f"the tolerances name only {', '.join(other)}, of the other model: this "
+            f"{trajectory.model} run has none"
+        )
     absent = [c for c in wanted if c not in trajectory.columns]
     if absent:
         raise ReferenceStoreError(

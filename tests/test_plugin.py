@@ -231,3 +231,24 @@ def test_the_entry_point_names_the_plugin():
 
     found = {e.name: e.value for e in entry_points(group="pytest11")}
     assert found.get("crosscheck") == "crosscheck.pytest_plugin"
+
+
+def test_a_parametrized_tests_own_name_is_its_folder(pytester, _loaded):
+    """Without a name the test's is used: a parametrized test's id, with a path's '/' made
+    '_', so that each case keeps its own reference."""
+    header = textwrap.dedent(USER_TESTS.split("def test_lagrange")[0])
+    pytester.makepyfile(
+        test_ids="import pytest\n"
+        + header
+        + textwrap.dedent(
+            """
+            @pytest.mark.parametrize("backend", ["point-mass", "lagrange"], ids=["a/b", "c"])
+            def test_it(crosscheck_regression, backend):
+                crosscheck_regression.check(descent(backend))
+            """
+        )
+    )
+    pytester.runpytest().assert_outcomes(failed=2)
+    assert (pytester.path / "test_ids" / "test_it[a_b]" / "point-mass.csv").is_file()
+    assert (pytester.path / "test_ids" / "test_it[c]" / "lagrange.csv").is_file()
+    pytester.runpytest().assert_outcomes(passed=2)
