@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import ast
 import runpy
+import tempfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -20,8 +22,9 @@ SCRIPTS = sorted(p.name for p in EXAMPLES.glob("plot_*.py"))
 
 
 @pytest.fixture
-def run_example(monkeypatch):
-    """Run one example on its small setting; its globals, with its figures still open."""
+def run_example(monkeypatch, tmp_path):
+    """Run one example on its small setting; its globals, with its figures still open.  Its
+    temporary directories are made in ``tmp_path`` (pytest removes them in time)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -30,6 +33,7 @@ def run_example(monkeypatch):
     monkeypatch.setenv("CROSSCHECK_EXAMPLES_QUICK", "1")
     monkeypatch.setenv("MPLBACKEND", "Agg")
     monkeypatch.delenv("PYTEST_ADDOPTS", raising=False)
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
     plt.close("all")
 
     def run(name: str) -> dict:
@@ -96,7 +100,7 @@ def test_plot_sensitivity_oat(run_example):
     area = swing.loc["parachute.reference_area", "peak_tension"]
     assert area > 0 and abs(swing.loc["riser.length", "peak_tension"]) < 1e-3 * area
     assert len(_figure().axes) == 2
-    assert not ns["out"].is_relative_to(ROOT)  # written into a temporary directory
+    assert ns["out"].parent == Path(tempfile.gettempdir())  # written into a temporary directory
 
 
 def test_plot_montecarlo_design_load(run_example):
@@ -123,4 +127,4 @@ def test_plot_pytest_reference_curve(run_example):
     assert list(reference.columns) == ["t", "x_b", "y_b", "v_b", "tension"]
     assert reference["t"].iloc[0] == pytest.approx(61.0)
     assert reference["y_b"].iloc[-1] == pytest.approx(1400.0, abs=1e-6)
-    assert not ns["suite"].is_relative_to(ROOT)
+    assert ns["suite"].parent == Path(tempfile.gettempdir())
