@@ -73,7 +73,7 @@ test_module = textwrap.dedent(
     """
 )
 (suite / "test_descent.py").write_text(test_module)
-print(test_module)
+print(test_module.replace(f"{MODELS.parent}/", ""))  # the path shown from the checkout
 
 
 def pytest(*args, area=None):
