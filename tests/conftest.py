@@ -23,7 +23,8 @@ VERIFICATION = MODELS / "verification"
 LONGEST_FIRST = (
     "test_reliability3.py",  # 220 with -n 0 on a loaded machine: real processes, kill -9
     "test_agreement.py",  # 30
-    "test_docs.py",  # ≈ 80: two Sphinx builds, the examples run once
+    "test_examples.py",  # 60 on a loaded machine: the four examples, quick, with processes
+    "test_docs.py",  # ≈ 40: two Sphinx builds (the examples run in test_examples.py)
     "test_spatial_agreement.py",  # ≈ 60: every spatial backend on both crosswind cases
     "test_usability.py",  # ≈ 30, estimated: two reports and two fresh processes
     "test_extensions.py",  # 28
@@ -35,6 +36,8 @@ LONGEST_FIRST = (
     "test_sweep.py",  # 16
     "test_sweep_review.py",  # 8
     "test_reliability.py",  # 10
+    "test_plugin.py",  # 12 with -n 0: a user's suite run in-process by pytester, 12 times
+    "test_project_files.py",  # < 0.1
     "test_symbolic.py",  # 8
     "test_symbolic_spatial.py",  # 34 with -n 0, cached kernels: 3 embeddings, newton twice
     "test_pymunk.py",  # 7
