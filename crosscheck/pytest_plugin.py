@@ -21,19 +21,20 @@ Where the references live
     backend.  Without a name the test's own name is used.
 
 First use, and ``--crosscheck-update``
-    A missing reference is written and the test **fails**, saying which file it wrote; the
-    next run compares with it.  With ``--crosscheck-update`` a reference the run does not
-    match (or that cannot be used) is rewritten, the test fails and its message lists what
-    changed (per channel max |Δ| against its tolerance, as ``regress --update`` prints); a
-    reference the run matches is left as it is and the test passes.  This is what
-    pytest-regressions does (``--force-regen``), on purpose: a run that wrote a reference
-    has checked nothing, so it must not look like a passing one (a reference not committed
-    would otherwise pass unseen on every CI run).  Commit the files it writes.
+    A missing reference is written and the test **fails**, saying which file it wrote; the next run
+    compares with it.  With ``--crosscheck-update`` a reference the run does not match (or that
+    cannot be used) is rewritten, the test fails and its message lists what changed (per channel the
+    largest difference against its tolerance, as ``regress --update`` prints); a reference the run
+    matches is left as it is and the test passes.  This is what pytest-regressions does
+    (``--force-regen``), on purpose: a run that wrote a reference has checked nothing, so it must
+    not look like a passing one (a reference not committed would otherwise pass unseen on every CI
+    run).  Commit the files it writes.
 
 Tolerances
     Per channel and metric, as in :func:`crosscheck.testing.assert_trajectory_matches`:
     ``check(trajectory, "name", tolerances={"v_b": 1e-3, "tension": {"max_abs": 5,
-    "nrms": 1e-3}})`` (a bare number is ``max_abs``; ``position`` is |r_b − r_b,ref| in m).
+    "nrms": 1e-3}})`` (a bare number is ``max_abs``; ``position`` is the distance between the
+    two runs' projectile positions, m).
     Without ``tolerances=`` the table comes from ``--crosscheck-tolerances FILE`` (or the ini
     value ``crosscheck_tolerances``), a file in the layout of ``tolerances.toml``
     (:mod:`crosscheck.regression.tolerance_file`; ``[scenario.NAME]`` there applies to the
@@ -53,8 +54,9 @@ How it differs from pytest-regressions' ``dataframe_regression``
     tolerances, plus ``position``, a derived channel.  A failure is the readable table of
     :meth:`crosscheck.regression.check.RegressionVerdict.table` (channel, metric, value,
     tolerance, time of the worst deviation) with notes such as a changed scenario digest,
-    not a list of differing cells.  The comparison is :func:`crosscheck.regression.check.
-    check_reference`, the one ``crosscheck regress`` and :mod:`crosscheck.testing` use.
+    not a list of differing cells.  The comparison is
+    :func:`crosscheck.regression.check.check_reference`, the one ``crosscheck regress`` and
+    :mod:`crosscheck.testing` use.
 
 A user's mistake (not a Trajectory, a name that is not a plain file name, an unknown channel
 or metric, a bad tolerance file) fails the test with one line, no traceback.
@@ -127,7 +129,14 @@ def crosscheck_regression(request: pytest.FixtureRequest) -> CrosscheckRegressio
 
 
 class CrosscheckRegression:
-    """The object the ``crosscheck_regression`` fixture gives a test."""
+    """The object the ``crosscheck_regression`` fixture gives a test.
+
+    Parameters
+    ----------
+    request : pytest.FixtureRequest
+        The test's request: its module names the reference store (``datadir``), its
+        configuration the options ``--crosscheck-update`` and ``--crosscheck-tolerances``.
+    """
 
     def __init__(self, request: pytest.FixtureRequest):
         self._request = request
@@ -154,10 +163,26 @@ class CrosscheckRegression:
     ) -> RegressionVerdict | None:
         """Compare ``trajectory`` with the reference ``name`` of its backend, or write it.
 
-        ``name`` defaults to the test's name.  ``tolerances`` (channel → ``max_abs`` or
-        ``{metric: tolerance}``) replace the tolerance file's or :data:`DEFAULT_TOLERANCES`.
-        Returns the verdict when the run matches; fails the test with the verdict's table
-        when it does not, and after writing a reference (first use, ``--crosscheck-update``).
+        Parameters
+        ----------
+        trajectory : Trajectory
+            The run checked.
+        name : str, optional
+            The reference's name, a plain file name; default the test's name.
+        tolerances : mapping, optional
+            Channel → ``max_abs`` or ``{metric: tolerance}``; they replace the tolerance
+            file's or :data:`DEFAULT_TOLERANCES`.
+
+        Returns
+        -------
+        RegressionVerdict or None
+            The verdict when the run matches its reference.
+
+        Raises
+        ------
+        pytest.fail.Exception
+            With the verdict's table when the run does not match, after writing a reference
+            (first use, ``--crosscheck-update``), and in one line on a user's mistake.
         """
         from .compare import ComparisonError
         from .errors import ReferenceStoreError

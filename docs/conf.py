@@ -46,6 +46,8 @@ nitpick_ignore_regex = [
     (r"py:.*", r"crosscheck\.(physics|backends|tolerances|processes|compare\.)[\w.]*"),
     (r"py:.*", r"(base_columns|time_strings|spatial_columns|COLUMNS|SPATIAL_COLUMNS)"),
     (r"py:.*", r"(BackendSettings|ChannelCheck)"),
+    (r"py:.*", r"crosscheck\.regression\.(references|tolerance_file|check\.check_reference)"),
+    (r"py:mod", r"crosscheck"),  # the package: its names are documented one by one
 ]
 exclude_patterns = ["_build", "auto_examples/*.ipynb", "auto_examples/*.py.md5"]
 myst_enable_extensions = ["dollarmath", "deflist", "colon_fence"]

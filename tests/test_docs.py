@@ -27,7 +27,9 @@ pytest.importorskip("sphinx")
 
 
 def _build(source, out, extra_page: str | None = None) -> subprocess.CompletedProcess:
-    """Build a copy of docs/ (with ``extra_page`` added to it, the examples not run then)."""
+    """Build a copy of docs/, with ``extra_page`` added to it.  The examples' pages are made
+    without running them (``plot_gallery=0``): tests/test_examples.py runs each one and checks
+    its result; README's command runs them into the pages."""
     docs = source / "docs"
     shutil.copytree(ROOT / "docs", docs, ignore=shutil.ignore_patterns("auto_examples", "sg_*"))
     if extra_page is not None:
@@ -43,8 +45,7 @@ def _build(source, out, extra_page: str | None = None) -> subprocess.CompletedPr
         "MPLBACKEND": "Agg",
     }
     cmd = [sys.executable, "-m", "sphinx", "-W", "--keep-going", "-q", "-b", "html"]
-    if extra_page is not None:
-        cmd += ["-D", "plot_gallery=0"]
+    cmd += ["-D", "plot_gallery=0"]
     return subprocess.run(
         [*cmd, str(docs), str(out)], capture_output=True, text=True, env=env, timeout=900
     )
@@ -65,6 +66,9 @@ def test_the_site_builds_with_warnings_as_errors(site):
         assert (site / "howto" / f"{page}.html").exists(), page
     assert (site / "howto" / "regression.html").exists()
     assert (site / "howto" / "add-backend.html").exists()
+    # the examples' gallery, a page per example
+    for example in (ROOT / "examples").glob("plot_*.py"):
+        assert (site / "auto_examples" / f"{example.stem}.html").exists(), example.name
     # the model page is docs/model.md, every section of it
     model = (site / "model.html").read_text()
     for section in ("§1 The system", "§10 Beyond the paper", "§12 Beyond the plane"):
