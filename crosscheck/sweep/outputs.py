@@ -49,6 +49,19 @@ event, never an error):
     When the largest riser tension occurs (``events["peak_tension"]["t"]``): 61.006 s in
     the opening scenario, deployment being at 61 s.
 
+A spatial scenario's (``simulation.model = "spatial"``, MODEL.md §11; NaN where the backend
+cannot give them, e.g. the attitude of ``point-mass``), from :mod:`crosscheck.spatial_metrics`:
+
+``landing_z`` (m)
+    B's CM z at the stop: the landing point's second ground coordinate (with ``landing_x``).
+``cross_range`` (m)
+    The landing point's signed distance from the line of fire, positive along d̂ × ŷ (to the
+    right looking downrange; +z when the line of fire is along +x).
+``max_alpha_p``, ``max_alpha_b`` (degrees)
+    The largest total angle of attack α_t of the parachute, of the projectile (the coning).
+``spin_at_stop`` (rad/s)
+    B's spin ω_b·e_b at the last row.
+
 Each metric's ``needs`` names the scenario feature without which it is always NaN;
 :func:`available` says whether a scenario has it.
 """
@@ -56,11 +69,12 @@ Each metric's ``needs`` names the scenario feature without which it is always Na
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
+from .. import spatial_metrics as sm
 from ..calibrate import design_crossing
 from ..scenario import Scenario
 from ..trajectory import Trajectory
@@ -71,6 +85,7 @@ __all__ = [
     "DEFAULT_METRICS",
     "MONTECARLO_METRICS",
     "NEEDS_DESIGN",
+    "SPATIAL_METRICS",
     "STEADY_FRACTION",
     "default_metrics",
     "montecarlo_metrics",
@@ -89,7 +104,9 @@ class Metric:
     label: str
     unit: str
     compute: Callable[[Trajectory, Scenario], float]  # (run, the case's scenario) -> value
-    needs: str = ""  # "design", "inflation", "elastic riser": NaN in a scenario without it
+    #: "design", "inflation", "elastic riser": NaN in a scenario without it; "spatial":
+    #: refused for a planar scenario (:func:`~.session.check_names`)
+    needs: str = ""
 
 
 def _event(tr: Trajectory, event: str, key: str) -> float:
@@ -195,6 +212,41 @@ METRICS: dict[str, Metric] = {
             "s",
             lambda tr, sc: _event(tr, "peak_tension", "t"),
         ),
+        Metric(
+            "landing_z",
+            "z_b at the stop",
+            "m",
+            lambda tr, sc: sm.landing_point(tr)[1],
+            "spatial",
+        ),
+        Metric(
+            "cross_range",
+            "landing distance from the line of fire (+ to the right looking downrange)",
+            "m",
+            lambda tr, sc: float(sm.cross_range(*sm.landing_point(tr), sc)),
+            "spatial",
+        ),
+        Metric(
+            "max_alpha_p",
+            "largest total angle of attack α_t of the parachute",
+            "deg",
+            lambda tr, sc: sm.max_total_angle_of_attack(tr, "p"),
+            "spatial",
+        ),
+        Metric(
+            "max_alpha_b",
+            "largest total angle of attack α_t of the projectile",
+            "deg",
+            lambda tr, sc: sm.max_total_angle_of_attack(tr, "b"),
+            "spatial",
+        ),
+        Metric(
+            "spin_at_stop",
+            "spin ω_b·e_b of the projectile at the stop",
+            "rad/s",
+            lambda tr, sc: sm.spin_at_stop(tr),
+            "spatial",
+        ),
     )
 }
 DEFAULT_METRICS: tuple[str, ...] = (
@@ -206,6 +258,16 @@ DEFAULT_METRICS: tuple[str, ...] = (
     "peak_alpha_deg",
 )
 NEEDS_DESIGN = frozenset({"v_design"})  # metrics of a scenario with a [design] table
+#: the outputs every study of a spatial scenario adds to its planar defaults (the landing
+#: point with ``landing_x``, the drift off the line of fire, the coning, the spin); its
+#: ``max_alpha_b`` replaces ``peak_alpha_deg``, which is the same number there (α_t ≥ 0)
+SPATIAL_METRICS: tuple[str, ...] = (
+    "landing_z",
+    "cross_range",
+    "max_alpha_p",
+    "max_alpha_b",
+    "spin_at_stop",
+)
 #: a Monte Carlo study's outputs (those the scenario can give): the design loads, the landing
 #: range, the speed at the design altitude and the peak angle of attack
 MONTECARLO_METRICS: tuple[str, ...] = (
@@ -227,24 +289,38 @@ def available(metric: str, scenario: Scenario) -> bool:
         return scenario.inflation is not None
     if needs == "elastic riser":
         return bool(scenario.riser.elastic)
+    if needs == "spatial":
+        return bool(scenario.simulation.spatial)
     return True
 
 
+def _with_spatial(names: Iterable[str], scenario: Scenario) -> tuple[str, ...]:
+    """``names``, and for a spatial scenario :data:`SPATIAL_METRICS` after ``landing_x`` (at
+    the end without it) in place of ``peak_alpha_deg``; a planar scenario's unchanged."""
+    names = list(names)
+    if not scenario.simulation.spatial:
+        return tuple(names)
+    names = [m for m in names if m != "peak_alpha_deg"]
+    at = names.index("landing_x") + 1 if "landing_x" in names else len(names)
+    return tuple(names[:at] + list(SPATIAL_METRICS) + names[at:])
+
+
 def default_metrics(scenario: Scenario) -> tuple[str, ...]:
-    """:data:`DEFAULT_METRICS`, without ``v_design`` for a scenario that has no [design]."""
+    """:data:`DEFAULT_METRICS`, without ``v_design`` for a scenario that has no [design], with
+    :data:`SPATIAL_METRICS` for a spatial one (:func:`_with_spatial`)."""
     if scenario.design is not None:
-        return DEFAULT_METRICS
-    return tuple(m for m in DEFAULT_METRICS if m not in NEEDS_DESIGN)
+        return _with_spatial(DEFAULT_METRICS, scenario)
+    return _with_spatial((m for m in DEFAULT_METRICS if m not in NEEDS_DESIGN), scenario)
 
 
 def montecarlo_metrics(scenario: Scenario) -> tuple[str, ...]:
     """:data:`MONTECARLO_METRICS` that ``scenario`` can give; ``peak_tension`` only where
     there is no opening load (with instant inflation it is the deployment artefact, but the
-    only load there is)."""
+    only load there is); with :data:`SPATIAL_METRICS` for a spatial scenario."""
     names = [m for m in MONTECARLO_METRICS if available(m, scenario)]
     if "opening_load" in names:
         names.remove("peak_tension")
-    return tuple(names)
+    return _with_spatial(names, scenario)
 
 
 def design_outputs(

@@ -9,7 +9,7 @@ from collections.abc import Sequence
 from ..backends import REGISTRY
 from ..scenario import Scenario, ScenarioError
 from .design import Design
-from .outputs import METRICS, NEEDS_DESIGN
+from .outputs import METRICS, NEEDS_DESIGN, SPATIAL_METRICS
 
 __all__ = ["check_names", "identity"]
 
@@ -17,8 +17,8 @@ __all__ = ["check_names", "identity"]
 def check_names(
     backends: Sequence[str], metrics: Sequence[str], scenario: Scenario | None = None
 ) -> None:
-    """Unknown backend or metric names are one-line errors, and so is a metric of the design
-    point for a ``scenario`` without a [design] table."""
+    """Unknown backend or metric names are one-line errors, and so are a metric of the design
+    point for a ``scenario`` without a [design] table and a spatial metric for a planar one."""
     for b in backends:
         if b not in REGISTRY:
             raise ScenarioError(
@@ -30,6 +30,13 @@ def check_names(
                 "--metrics", "metric", m, f"unknown metric (known: {', '.join(METRICS)})"
             )
     for m in metrics:
+        if scenario is not None and not scenario.simulation.spatial and m in SPATIAL_METRICS:
+            raise ScenarioError(
+                "--metrics",
+                "metric",
+                m,
+                f'{scenario.source} is planar: {m} needs simulation.model = "spatial"',
+            )
         if scenario is not None and scenario.design is None and m in NEEDS_DESIGN:
             raise ScenarioError(
                 "--metrics",
