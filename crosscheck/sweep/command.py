@@ -5,7 +5,8 @@
         [--scheduler ADDRESS] [--workers N] [--timeout SECONDS] [--out DIR] [--resume]
     crosscheck sweep SCENARIO --method montecarlo --vary KEY=DISTRIBUTION [--vary ...]
         [--samples N] [--sampling random|lhs] [--lhs-block N] [--seed S]
-        [--until OUTPUT:PERCENTILE:HALFWIDTH] [--batch N] [--interval order|bootstrap] ...
+        [--until OUTPUT:PERCENTILE:HALFWIDTH | cep50::HALFWIDTH] [--batch N]
+        [--interval order|bootstrap] ...
 
 Writes DIR/results.parquet and DIR/results.csv (one row per case and backend: parameters,
 metrics, status, error, wall time), DIR/summary.html with its figures in DIR/plots/, and
@@ -96,7 +97,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         default=None,
         metavar="OUTPUT:PERCENTILE:HALFWIDTH",
         help="stop once that percentile's 95%% interval has a half-width at most HALFWIDTH "
-        "(in the output's unit, or relative with %%), e.g. opening_load:99.865:2%%",
+        "(in the output's unit, or relative with %%), e.g. opening_load:99.865:2%%; or, "
+        "for a spatial scenario, a CEP of the landing dispersion without a percentile: "
+        "cep50::HALFWIDTH or cep90::HALFWIDTH (m, or relative with %%), e.g. cep50::5%%",
     )
     mc.add_argument(
         "--batch",
@@ -263,8 +266,9 @@ def _run_montecarlo(args, scenario) -> int:
     until = parse_until(args.until, scenario) if args.until is not None else None
     backends = _names(args.backends)
     metrics = list(montecarlo_metrics(scenario)) if args.metrics is None else _names(args.metrics)
-    if until is not None and until.output not in metrics:
-        metrics.append(until.output)
+    for output in until.outputs if until is not None else ():
+        if output not in metrics:
+            metrics.append(output)
     check_names(backends, metrics, scenario)
     samples = args.samples
     if samples is None and until is not None:
@@ -334,14 +338,41 @@ def _run_montecarlo(args, scenario) -> int:
             if row["statistic"] in ("mean", "p50", "p99.865"):
                 cells.append(f"{row['statistic']} {interval_text(row, '{:.6g}'.format)}")
         print(f"  {output} ({row['unit']}), {backend}: " + "; ".join(cells))
+    for line in _footprint_lines(study.dispersion):
+        print(line)
     print(
         f"  {study.summary.parent / 'results.parquet'}, results.csv, statistics.csv, "
-        f"{study.summary}"
+        + ("dispersion.csv, " if not study.dispersion.empty else "")
+        + f"{study.summary}"
     )
     for line in study.warnings:
         print(f"warning: {line}", file=sys.stderr)
     ok = len(res) - failed - na
     return EXIT_FAILED if ok == 0 and len(res) else EXIT_OK
+
+
+def _footprint_lines(dispersion) -> list[str]:
+    """One line per backend of the landing footprint: the mean point, CEP50 and CEP90 and
+    the 99.7 % ellipse, each with its 95 % interval."""
+    out = []
+    if dispersion.empty:
+        return out
+    for backend, group in dispersion.groupby("backend", sort=False):
+        if not group["n"].iloc[0] or group["estimate"].isna().all():
+            continue
+        row = group.set_index("statistic")
+
+        def cell(name, row=row):
+            r = row.loc[name]
+            return f"{r['estimate']:.6g} [{r['lower']:.6g}, {r['upper']:.6g}]"
+
+        out.append(
+            f"  landing footprint (m), {backend}, {int(group['n'].iloc[0])} landings: mean "
+            f"point x {cell('mean_x')}, z {cell('mean_z')}; CEP50 {cell('cep50')}; CEP90 "
+            f"{cell('cep90')}; 99.7 % ellipse {cell('ellipse997_major')} × "
+            f"{cell('ellipse997_minor')} at azimuth {cell('ellipse_azimuth_deg')}°"
+        )
+    return out
 
 
 def _say_expected_time(backends: list[str], cases: int, workers: int) -> None:

@@ -6,7 +6,11 @@
 - :func:`distributions`: per output, a histogram and the empirical CDF of every backend, the
   percentiles marked and the nominal case's value dashed;
 - :func:`scatter`: per backend, each output against each drawn input, with Spearman's rank
-  correlation and its interval in the panel's title.
+  correlation and its interval in the panel's title;
+- :func:`footprint`: the landing footprint of a spatial scenario's study on the ground seen
+  from above (x to the right, z down the page, y toward the reader): every landing point,
+  each backend's mean point, its 50 % and 99.7 % ellipses and its CEP50 and CEP90 circles
+  (:mod:`.dispersion`), the line of fire and the nominal case's landing.
 """
 
 from __future__ import annotations
@@ -17,12 +21,12 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..figure import COLORS, axis_label, draw_all, legend, panels, save
+from ..figure import COLORS, axis_label, draw_all, legend, panels, pyplot, save
 from ..units import parameter_label
 from ..worker import OK
 from .statistics import sample_values, stat_name
 
-__all__ = ["convergence", "distributions", "scatter", "montecarlo_plots"]
+__all__ = ["convergence", "distributions", "scatter", "footprint", "montecarlo_plots"]
 
 
 def _given(results: pd.DataFrame, backends: Sequence[str], output: str) -> list[str]:
@@ -178,15 +182,98 @@ def scatter(
     return [save(fig, out / f"scatter_{backend}.png")]
 
 
+def _ellipse(ax, cx, cz, major, minor, azimuth_deg, **style) -> None:
+    t = np.linspace(0.0, 2.0 * np.pi, 181)
+    a = np.radians(azimuth_deg)  # the major axis along h(ψ) = (cos ψ, sin ψ) in (x, z)
+    u, v = major * np.cos(t), minor * np.sin(t)
+    ax.plot(cx + u * np.cos(a) - v * np.sin(a), cz + u * np.sin(a) + v * np.cos(a), **style)
+
+
+def footprint(
+    results: pd.DataFrame,
+    dispersion: pd.DataFrame,
+    backends: Sequence[str],
+    scenario,
+    out: Path,
+) -> list[Path]:
+    """plots/footprint.png (see the module docstring); nothing without landing points."""
+    from ...spatial_metrics import line_of_fire
+    from .dispersion import landing_points
+
+    if dispersion.empty or not (dispersion["n"] > 0).any():
+        return []
+    fig, axes = panels(1, 1, w=7.5, h=6.0)
+    ax = axes[0]
+    nominal = results[(results["case"].astype(int) == 0) & (results["status"] == OK)]
+    every = []
+    for k, b in enumerate(backends):
+        points = landing_points(results, b)[0]
+        row = dispersion[dispersion["backend"] == b].set_index("statistic")["estimate"]
+        if not len(points) or row.isna().all():
+            continue
+        every.append(points)
+        color = COLORS[k % len(COLORS)]
+        ax.plot(points[:, 0], points[:, 1], ".", ms=3, alpha=0.5, color=color, label=b)
+        cx, cz = row["mean_x"], row["mean_z"]
+        ax.plot([cx], [cz], "X", ms=9, color=color, mec="black", mew=0.6)
+        for name, ls in (("ellipse50", "-"), ("ellipse997", "--")):
+            _ellipse(
+                ax, cx, cz, row[f"{name}_major"], row[f"{name}_minor"],
+                row["ellipse_azimuth_deg"], color=color, ls=ls, lw=1.2,
+            )  # fmt: skip
+        for name in ("cep50", "cep90"):
+            t = np.linspace(0.0, 2.0 * np.pi, 121)
+            r = row[name]
+            ax.plot(cx + r * np.cos(t), cz + r * np.sin(t), ":", color=color, lw=0.9)
+        mine = nominal[nominal["backend"] == b]
+        if len(mine) and np.isfinite(mine[["landing_x", "landing_z"]].to_numpy(float)).all():
+            ax.plot(mine["landing_x"], mine["landing_z"], "*", ms=11, color=color, mec="black")
+    if not every:
+        pyplot().close(fig)
+        return []
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.autoscale_view()
+    x0, z0, psi = line_of_fire(scenario)
+    (xa, xb), (za, zb) = ax.get_xlim(), ax.get_ylim()
+    reach = 2.0 * np.hypot(max(abs(xa - x0), abs(xb - x0)), max(abs(za - z0), abs(zb - z0)))
+    s = np.array([-reach, reach])
+    ax.plot(
+        x0 + s * np.cos(psi),
+        z0 + s * np.sin(psi),
+        "-.",
+        color="black",
+        lw=1.0,
+        label="line of fire",
+        scalex=False,
+        scaley=False,
+    )
+    ax.invert_yaxis()  # seen from above: y toward the reader, so +z is down the page
+    ax.set_xlabel("x (m)", fontsize=8)
+    ax.set_ylabel("z (m), down the page: seen from above", fontsize=8)
+    ax.tick_params(labelsize=7)
+    ax.grid(True, lw=0.3, alpha=0.5)
+    legend(fig, axes)
+    fig.suptitle(
+        "landing footprint seen from above: every landing (dots), each backend's mean point "
+        "(X), 50 % ellipse (solid), 99.7 % ellipse (dashed), CEP50 and CEP90 circles "
+        "(dotted), the nominal case (★), the line of fire (dash-dot)",
+        fontsize=8,
+        wrap=True,
+    )
+    return [save(fig, out / "footprint.png")]
+
+
 def montecarlo_plots(
     study,
     backends: Sequence[str],
     outputs: Sequence[str],
     out: Path,
     record: Callable[[list[Path]], None] | None = None,
+    scenario=None,
 ) -> list[Path]:
     """Every figure of ``study`` (a :class:`~.montecarlo.MonteCarloStudy`) under ``out``;
-    ``record`` is called with each figure's paths as soon as they are written."""
+    ``record`` is called with each figure's paths as soon as they are written.  The
+    footprint needs the ``scenario`` (its line of fire)."""
     percentiles = sorted(p for p in study.statistics["percentile"].dropna().unique())
     jobs: list[Callable[[], list[Path]]] = [
         lambda: convergence(study.convergence, backends, outputs, percentiles, out),
@@ -198,4 +285,6 @@ def montecarlo_plots(
                 study.results, study.correlations, study.design.keys, b, outputs, out
             )
         )
+    if scenario is not None and not study.dispersion.empty:
+        jobs.insert(0, lambda: footprint(study.results, study.dispersion, backends, scenario, out))
     return draw_all(jobs, record)

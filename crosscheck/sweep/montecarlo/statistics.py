@@ -40,6 +40,13 @@ number of cases n, a multiple of :data:`CHECK_EVERY` (fixed, so that the answer 
 depend on how many cases run between checks), at which the interval of that percentile has
 a half-width (upper − lower)/2 at most HALFWIDTH, in the output's unit or, with ``%``,
 relative to the estimate, for every backend that gives the output.
+
+The landing dispersion's CEPs (:mod:`.dispersion`) are outputs of ``--until`` too, without a
+percentile (each is itself a quantile of the landing distances): ``--until cep50::5%`` stops
+once the 95 % interval of CEP50 (its percentile bootstrap, :mod:`.dispersion`) has a
+half-width at most 5 % of CEP50 (or at most that many metres without ``%``), for every
+backend that gives landing points; a study of a spatial scenario only, checked every
+:data:`DISPERSION_CHECK_EVERY` cases.
 """
 
 from __future__ import annotations
@@ -64,6 +71,7 @@ __all__ = [
     "BOOTSTRAP_RESAMPLES",
     "BOOTSTRAP_MIN_TAIL",
     "CHECK_EVERY",
+    "DISPERSION_CHECK_EVERY",
     "DEFAULT_BATCH",
     "DEFAULT_UNTIL_SAMPLES",
     "Until",
@@ -78,6 +86,7 @@ __all__ = [
     "correlation_table",
     "convergence_table",
     "stopping_point",
+    "until_given",
     "progress_note",
 ]
 
@@ -88,6 +97,7 @@ BOOTSTRAP_RESAMPLES = 1000
 BOOTSTRAP_MIN_TAIL = 5.0  # values expected beyond a percentile for its bootstrap interval
 #: --until checks every this many cases (per interval method: a bootstrap costs more)
 CHECK_EVERY = {"order": 10, "bootstrap": 100}
+DISPERSION_CHECK_EVERY = 10  # --until cep50/cep90 checks every this many cases
 DEFAULT_BATCH = 200  # cases run between two looks for the stopping point
 DEFAULT_UNTIL_SAMPLES = 100_000  # the most cases a study stopped by accuracy draws
 
@@ -416,18 +426,44 @@ def convergence_table(
 
 
 # ----------------------------------------------------------------------------- stopping
-_UNTIL = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*):([^:]+):([^:]+?)(%?)$")
+_UNTIL = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*):([^:]*):([^:]+?)(%?)$")
 
 
 @dataclass(frozen=True)
 class Until:
-    """``--until OUTPUT:PERCENTILE:HALFWIDTH`` (see the module docstring)."""
+    """``--until OUTPUT:PERCENTILE:HALFWIDTH`` or ``--until cep50::HALFWIDTH`` (see the
+    module docstring)."""
 
-    output: str
+    output: str  # a metric, or a CEP of the landing dispersion (``percentile`` NaN)
     percentile: float
     half_width: float  # in the output's unit, or a fraction of the estimate when relative
     relative: bool
     text: str
+
+    @property
+    def dispersion(self) -> bool:
+        """Whether the criterion is on a CEP of the landing dispersion."""
+        from .dispersion import CEP_FRACTIONS
+
+        return self.output in CEP_FRACTIONS
+
+    @property
+    def outputs(self) -> tuple[str, ...]:
+        """The study outputs the criterion is computed from."""
+        return ("landing_x", "landing_z") if self.dispersion else (self.output,)
+
+    @property
+    def unit(self) -> str:
+        return "m" if self.dispersion else METRICS[self.output].unit
+
+    @property
+    def statistic(self) -> str:
+        """``p99.865``, or ``cep50``."""
+        return self.output if self.dispersion else stat_name(self.percentile)
+
+    def check_every(self, interval: str) -> int:
+        """Cases between two looks (:data:`CHECK_EVERY`, :data:`DISPERSION_CHECK_EVERY`)."""
+        return DISPERSION_CHECK_EVERY if self.dispersion else CHECK_EVERY[interval]
 
     def met(self, estimate: float, lower: float, upper: float) -> bool:
         half = (upper - lower) / 2.0
@@ -444,16 +480,25 @@ class Until:
 
 def parse_until(text: str, scenario: Scenario) -> Until:
     """Parse ``--until``; an unknown output, or one the scenario cannot give, is an error."""
+    from .dispersion import CEP_FRACTIONS
 
     def fail(problem: str) -> ScenarioError:
         return ScenarioError("--until", "until", text, problem)
 
     m = _UNTIL.match(text.strip())
     if not m:
-        raise fail("expected OUTPUT:PERCENTILE:HALFWIDTH, e.g. opening_load:99.865:2%")
+        raise fail(
+            "expected OUTPUT:PERCENTILE:HALFWIDTH, e.g. opening_load:99.865:2%, or "
+            "cep50::HALFWIDTH, e.g. cep50::5%"
+        )
     output, pct, width, percent = m.groups()
+    if output in CEP_FRACTIONS:
+        return _parse_cep_until(text, output, pct, width, percent, scenario, fail)
     if output not in METRICS:
-        raise fail(f"unknown output {output!r} (known: {', '.join(METRICS)})")
+        raise fail(
+            f"unknown output {output!r} (known: {', '.join(METRICS)}; "
+            f"{', '.join(CEP_FRACTIONS)} as {next(iter(CEP_FRACTIONS))}::HALFWIDTH)"
+        )
     if not available(output, scenario):
         raise fail(
             f"{scenario.source} gives no {output}: it needs {METRICS[output].needs} "
@@ -471,12 +516,40 @@ def parse_until(text: str, scenario: Scenario) -> Until:
     return Until(output, percentile, half / 100.0 if relative else half, relative, text)
 
 
+def _parse_cep_until(text, output, pct, width, percent, scenario, fail) -> Until:
+    """``cep50::HALFWIDTH`` (no percentile: a CEP is itself one), for a spatial scenario."""
+    if pct.strip():
+        raise fail(
+            f"{output} is itself a quantile of the landing distances: give no percentile, "
+            f"{output}::HALFWIDTH (e.g. {output}::5%)"
+        )
+    if not scenario.simulation.spatial:
+        raise fail(
+            f"{scenario.source} is planar: {output} needs the landing points of "
+            'simulation.model = "spatial"'
+        )
+    try:
+        half = float(width)
+    except ValueError:
+        raise fail("HALFWIDTH must be a number") from None
+    if not (math.isfinite(half) and half > 0.0):
+        raise fail(f"the half-width {width}{percent} must be a positive number")
+    relative = percent == "%"
+    return Until(output, math.nan, half / 100.0 if relative else half, relative, text)
+
+
 def _interval_at(
     values: np.ndarray, n: int, until: Until, interval: str, seed: int, backend: str
 ) -> tuple[float, float, float] | None:
-    """(estimate, lower, upper) of the stopping percentile over the first ``n`` cases of one
-    backend's ``values``; None for fewer than two finite values."""
+    """(estimate, lower, upper) of the stopping percentile (or CEP) over the first ``n`` cases
+    of one backend's ``values`` ((n,), or the landing points (n, 2) for a CEP); None for too
+    few finite values."""
     head = values[:n]
+    if until.dispersion:
+        from .dispersion import cep_interval, dispersion_rng
+
+        points = head[np.isfinite(head).all(axis=1)]
+        return cep_interval(points, until.output, dispersion_rng(seed, backend, n))
     head = head[np.isfinite(head)]
     if len(head) < 2:
         return None
@@ -498,7 +571,7 @@ def stopping_point(
     """The first n in (after, upto], a multiple of :data:`CHECK_EVERY`, at which the
     criterion holds for every backend that gives the output over the first n cases; with the
     backends' (estimate, lower, upper, achieved) there.  None when it holds nowhere."""
-    step = CHECK_EVERY[interval]
+    step = until.check_every(interval)
     series = _series(results, backends, until)
     if not series:
         return None
@@ -521,8 +594,21 @@ def stopping_point(
 
 
 def _series(results: pd.DataFrame, backends: Sequence[str], until: Until) -> dict:
-    series = {b: sample_values(results, b, until.output).to_numpy() for b in backends}
-    return {b: v for b, v in series.items() if np.isfinite(v).any()}
+    """Per backend that gives the criterion's outputs, their values in case order (the
+    landing points (n, 2) for a CEP, a row NaN where either coordinate is)."""
+    series = {}
+    for b in backends:
+        columns = [sample_values(results, b, o).to_numpy() for o in until.outputs]
+        values = columns[0] if len(columns) == 1 else np.column_stack(columns)
+        finite = np.isfinite(values) if values.ndim == 1 else np.isfinite(values).all(axis=1)
+        if finite.any():
+            series[b] = values
+    return series
+
+
+def until_given(results: pd.DataFrame, backends: Sequence[str], until: Until) -> bool:
+    """Whether any backend gives the criterion's outputs in ``results``."""
+    return bool(_series(results, backends, until))
 
 
 def progress_note(
@@ -543,13 +629,15 @@ def progress_note(
         if got is not None:
             widths.append(until.achieved(*got))
     known = [w for w in widths if math.isfinite(w)]
-    unit = "%" if until.relative else f" {METRICS[until.output].unit}"
+    unit = "%" if until.relative else f" {until.unit}"
     scale = 100.0 if until.relative else 1.0
     if known and len(known) == len(widths):
         now = f"half-width {max(known) * scale:.3g}{unit}"
     else:
         now = "half-width not bounded yet"
     return (
-        f"{stat_name(until.percentile)} of {until.output}: {now} (target "
+        f"{until.statistic}"
+        + ("" if until.dispersion else f" of {until.output}")
+        + f": {now} (target "
         f"{until.half_width * scale:g}{unit}) at {max(n, 0)} cases of at most {ceiling}"
     )

@@ -13,7 +13,10 @@ Files, besides the sweep's (``sweep.json``, ``design.parquet``, ``parts/``):
 ``results.parquet`` and ``results.csv`` (one row per case and backend: case, role, backend,
 the draws, the outputs, status, error, warnings, wall time, worker), ``statistics.csv``,
 ``agreement.csv`` (two or more backends), ``correlations.csv``, ``convergence.csv``,
-``summary.html`` and ``plots/*.png``.
+``summary.html`` and ``plots/*.png``; with the landing points (a spatial scenario, whose
+outputs hold ``landing_x`` and ``landing_z``) also ``dispersion.csv`` (:mod:`.dispersion`:
+the mean point, the 50 % and 99.7 % ellipses, CEP50 and CEP90, each with its interval), whose
+agreement across the backends joins ``agreement.csv``, and ``plots/footprint.png``.
 """
 
 from __future__ import annotations
@@ -44,9 +47,9 @@ from .statistics import (
     convergence_table,
     correlation_table,
     progress_note,
-    sample_values,
     statistics_table,
     stopping_point,
+    until_given,
 )
 
 __all__ = ["MonteCarloStudy", "Stop", "run_montecarlo"]
@@ -62,7 +65,8 @@ class Stop:
     cases: int
     backends: dict[str, dict[str, float]] = field(default_factory=dict)
 
-    def as_dict(self, check_every: int) -> dict[str, Any]:
+    def as_dict(self, interval: str) -> dict[str, Any]:
+        check_every = self.until.check_every(interval)
         return {
             "until": self.until.text,
             "met": self.met,
@@ -85,6 +89,8 @@ class MonteCarloStudy:
     summary: Path | None
     stop: Stop | None
     warnings: list[str]
+    #: dispersion.csv's rows (:func:`.dispersion.dispersion_table`), empty without landings
+    dispersion: pd.DataFrame = field(default_factory=pd.DataFrame)
 
 
 def _contiguous(store: SweepStore, backends: Sequence[str], upto: int) -> int:
@@ -142,9 +148,11 @@ def run_montecarlo(
         raise ValueError(f"interval must be one of {', '.join(INTERVALS)}")
     backends = list(backends)
     metrics = list(montecarlo_metrics(scenario) if metrics is None else metrics)
-    if until is not None and until.output not in metrics:
-        metrics.append(until.output)
-    percentiles = sorted(set(percentiles) | ({until.percentile} if until is not None else set()))
+    for output in until.outputs if until is not None else ():
+        if output not in metrics:
+            metrics.append(output)
+    stopping = {until.percentile} if until is not None and not until.dispersion else set()
+    percentiles = sorted(set(percentiles) | stopping)
     check_names(backends, metrics, scenario)
     store = SweepStore(out)
     ident = identity(scenario, design, metrics)
@@ -171,12 +179,10 @@ def run_montecarlo(
             previous = done
             if until is not None and done > checked:
                 results = store.read_parts()
-                if runs and not any(
-                    sample_values(results, b, until.output).notna().any() for b in backends
-                ):
+                if runs and not until_given(results, backends, until):
                     raise SweepError(
-                        f"--until {until.text}: no backend gives {until.output} in the "
-                        "first cases (every value NaN or failed); nothing to stop on"
+                        f"--until {until.text}: no backend gives {' and '.join(until.outputs)} "
+                        "in the first cases (every value NaN or failed); nothing to stop on"
                     )
                 found = stopping_point(
                     results, backends, until, interval, design.seed, checked, done
@@ -246,12 +252,15 @@ def _finish(
     percentiles: Sequence[float],
     plots: bool,
 ) -> MonteCarloStudy:
-    from .statistics import CHECK_EVERY
+    from .dispersion import dispersion_table
     from .summary import study_warnings, write_montecarlo_report
 
     seed = design.seed
     statistics = statistics_table(results, backends, metrics, percentiles, interval, seed)
+    dispersion = dispersion_table(results, backends, seed)
     agreement = agreement_table(statistics)
+    if not dispersion.empty:  # do the backends' footprints lie within each other's intervals
+        agreement = pd.concat([agreement, agreement_table(dispersion)], ignore_index=True)
     correlations = correlation_table(results, design.keys, backends, metrics)
     convergence = convergence_table(results, backends, metrics, percentiles, interval, seed)
     tables = {
@@ -259,15 +268,16 @@ def _finish(
         "agreement.csv": agreement,
         "correlations.csv": correlations,
         "convergence.csv": convergence,
+        "dispersion.csv": dispersion,
     }
     for name, table in tables.items():
-        if name == "agreement.csv" and table.empty:
+        if name in ("agreement.csv", "dispersion.csv") and table.empty:
             continue
         atomic_write_text(store.dir / name, table.to_csv(index=False))
         store.record_files([store.dir / name])
     record = {"cases": cases, "interval": interval, "percentiles": list(percentiles)}
     if stop is not None:
-        record["stop"] = stop.as_dict(CHECK_EVERY[interval])
+        record["stop"] = stop.as_dict(interval)
     store.record_entry("montecarlo", record)
     manifest = store.manifest() or {}
     study = MonteCarloStudy(
@@ -282,6 +292,7 @@ def _finish(
         None,
         stop,
         [],
+        dispersion,
     )
     study.warnings = study_warnings(study, backends)
     study.summary = write_montecarlo_report(

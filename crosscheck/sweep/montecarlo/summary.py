@@ -161,6 +161,33 @@ def _correlations(corr: pd.DataFrame, backend: str) -> pd.DataFrame:
     return wide.reset_index()
 
 
+def _dispersion_html(dispersion: pd.DataFrame) -> list[str]:
+    """The landing dispersion's section: one row per backend, each statistic as
+    ``estimate [lower, upper]`` (dispersion.csv holds the numbers)."""
+    from .dispersion import DISPERSION_RESAMPLES, chi2_2dof
+
+    rows = []
+    for b, group in dispersion.groupby("backend", sort=False):
+        row: dict[str, Any] = {"backend": b, "landings": int(group["n"].iloc[0])}
+        for _, r in group.iterrows():
+            row[f"{r['statistic']} ({r['unit']})"] = interval_text({**r, "percentile": None})
+        rows.append(row)
+    return [
+        "<h2>Landing dispersion</h2>",
+        "<p>From each backend's landing points (x, z) = (landing_x, landing_z) of the drawn "
+        "cases that ran (failed runs and NaN landings left out, counted in dispersion.csv): "
+        "the mean point; the covariance ellipses about it holding 50 % and 99.7 % of a "
+        f"normal footprint (semi-axes √(λ·χ²₂), χ²₂ = {chi2_2dof(0.5):.4g} and "
+        f"{chi2_2dof(0.997):.4g}; the azimuth ψ of the major axis, from +x toward +z); CEP50 "
+        "and CEP90, the radii about the mean point holding half and 90 % of the landings "
+        f"(distribution-free).  Each with its {CONF_LEVEL:.0%} bootstrap interval, "
+        f"{DISPERSION_RESAMPLES} resamples of the landing points seeded from the study's "
+        "seed: BCa for the mean point, the ellipses and the azimuth, percentile for the "
+        "CEPs.  The footprint is plots/footprint.png.</p>",
+        table(pd.DataFrame(rows)),
+    ]
+
+
 def write_montecarlo_report(
     directory: Path,
     study,
@@ -179,7 +206,9 @@ def write_montecarlo_report(
     record = record or (lambda paths: None)
     design = study.design
     figures = (
-        montecarlo_plots(study, backends, metrics, directory / "plots", record) if plots else []
+        montecarlo_plots(study, backends, metrics, directory / "plots", record, scenario)
+        if plots
+        else []
     )
     method = study.statistics["method"].iloc[0] if len(study.statistics) else "order"
     sampling = (
@@ -241,6 +270,8 @@ def write_montecarlo_report(
     for m in metrics:
         parts.append(f"<h3>{html.escape(m)} ({html.escape(METRICS[m].unit)})</h3>")
         parts.append(table(_statistics(study.statistics, m)))
+    if not study.dispersion.empty:
+        parts += _dispersion_html(study.dispersion)
     if not study.agreement.empty:
         parts.append(
             "<h2>Agreement of the backends</h2><p>The same draws through each backend: "
