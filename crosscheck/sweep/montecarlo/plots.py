@@ -48,6 +48,7 @@ def convergence(
     for i, output in enumerate(shown):
         for j, statistic in enumerate(statistics):
             ax = axes[i * len(statistics) + j]
+            drawn = False
             for k, b in enumerate(backends):
                 t = table[
                     (table["backend"] == b)
@@ -64,6 +65,7 @@ def convergence(
                 closed = np.isfinite(lo) & np.isfinite(hi)
                 ax.fill_between(n, lo, hi, where=closed, color=color, alpha=0.2, lw=0)
                 ax.plot(n, est, "-", color=color, lw=1.2, label=b)
+                drawn = drawn or bool(np.isfinite(est).any())
                 # an end without a bound: the other bound dashed, ▲ at the estimate
                 ax.plot(
                     n, np.where(closed | ~np.isfinite(lo), np.nan, lo), "--", color=color, lw=0.8
@@ -74,7 +76,10 @@ def convergence(
                 open_up = ~np.isfinite(hi)
                 if open_up.any():
                     ax.plot(n[open_up], est[open_up], "^", ms=3, color=color)
-            ax.set_xscale("log")
+            if drawn:
+                ax.set_xscale("log")
+            else:  # a log axis of nothing fails to draw: a small study's extreme percentile
+                ax.text(0.5, 0.5, "not estimable at these n", ha="center", transform=ax.transAxes)
             ax.set_title(f"{output}: {statistic}", fontsize=8)
             ax.set_xlabel("cases", fontsize=7)
             ax.set_ylabel(axis_label(output), fontsize=7)
