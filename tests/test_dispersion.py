@@ -103,6 +103,31 @@ def test_the_spatial_outputs_are_each_runs_own(crosswind):
         assert out["spin_at_stop"] == pytest.approx(spin, rel=1e-9)
 
 
+def test_a_spatial_sweep_records_the_spatial_outputs(pool, crosswind, tmp_path):
+    """An OAT sweep of the crosswind case (point-mass): its default outputs are the planar
+    ones with the spatial ones after landing_x, each case's the run's own; a stronger
+    crosswind drifts the landing further to the right of the line of fire."""
+    from crosscheck.sweep import run_study
+
+    names = default_metrics(crosswind)
+    assert names == (
+        "v_design", "peak_tension", "t_steady", "descent_range", "landing_x", *SPATIAL_METRICS,
+    )  # fmt: skip
+    design = make_design(crosswind, ["wind.speed=6,10"], "oat")
+    study = run_study(
+        crosswind, design, tmp_path, pool, backends=["point-mass"], progress=False, plots=False
+    )
+    res = pd.read_csv(tmp_path / "results.csv").set_index("case")
+    assert set(SPATIAL_METRICS) <= set(res.columns) and (res["status"] == "ok").all()
+    weak, strong = (res.index[res["wind.speed"] == v][0] for v in (6.0, 10.0))
+    assert 0 < res.loc[weak, "cross_range"] < res.loc[strong, "cross_range"]
+    varied = crosswind.replace(**design.overrides(strong))
+    own = design_outputs(get_backend("point-mass").run(varied), varied, names)
+    assert res.loc[strong, "landing_z"] == own["landing_z"]
+    assert res.loc[strong, "cross_range"] == own["cross_range"]
+    assert study.results["spin_at_stop"].isna().all()  # point-mass: no attitude
+
+
 def test_a_planar_study_keeps_its_outputs_and_values(pool, tmp_path):
     """A planar scenario's default outputs are those of before, in order; a study of it
     writes no dispersion and no footprint, and its values are the runs' own."""
