@@ -17,13 +17,23 @@ draw and is left out; a failed run or a NaN landing is counted, never used):
   mean point that holds half (90 %) of the landings: numpy's default (linear) sample quantile
   of the distances |(x, z) − mean point|.  Distribution-free.
 
-Every statistic has a 95 % **percentile bootstrap** interval: the landing points resampled
-(pairs, with replacement) :data:`DISPERSION_RESAMPLES` times with a generator seeded from the
-study's seed, the backend and n (the same study gives the same intervals), each statistic
-recomputed on each resample (its own mean point), and the 2.5th and 97.5th percentiles of
-those values taken (the azimuth's unwrapped to within 90° of the estimate first); an
-interval is widened, where needed, to hold its estimate.  Fewer than
-:data:`MIN_LANDINGS` landings: every statistic NaN.
+Every statistic has a 95 % bootstrap interval.  The landing points are resampled (pairs, with
+replacement) :data:`DISPERSION_RESAMPLES` times with a generator seeded from the study's seed,
+the backend and n (:func:`dispersion_rng`: the same study gives the same intervals), and each
+statistic is recomputed on each resample (about its own mean point):
+
+- the CEPs: the **percentile** interval, the 2.5th and 97.5th percentiles of the resampled
+  values (a quantile has no smooth jackknife for BCa's acceleration; the percentile interval
+  covered 95–96 % in the synthetic check of tests/test_dispersion.py);
+- the mean point, the ellipses and the azimuth: the **BCa** interval (Efron 1987), the
+  resampled values' quantiles moved by the bias correction z0 and the acceleration a from the
+  jackknife (its leave-one-out moments written out, O(n)); the percentile interval of the
+  minor semi-axis, whose sample value is biased low (the eigenvalues repel), covered only
+  88 % at n = 100, BCa 92 % (95 % at n = 300).  The azimuth's values are unwrapped to within
+  90° of the estimate first (an axis at ψ is the axis at ψ + 180°).
+
+An interval is widened, where needed, to hold its estimate.  Fewer than :data:`MIN_LANDINGS`
+landings: every statistic NaN.
 """
 
 from __future__ import annotations
