@@ -32,7 +32,7 @@ LONGEST_FIRST = (
     "test_montecarlo.py",  # 17
     "test_sweep.py",  # 16
     "test_sweep_review.py",  # 8
-    "test_dispersion.py",  # ≈ 60 with -n 0: newton and point-mass on the crosswind case to 1300 m
+    "test_dispersion.py",  # 48 on a loaded machine: point-mass and newton, crosswind to 1300 m
     "test_reliability.py",  # 10
     "test_symbolic.py",  # 8
     "test_symbolic_spatial.py",  # 34 with -n 0, cached kernels: 3 embeddings, newton twice

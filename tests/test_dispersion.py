@@ -353,6 +353,24 @@ def test_until_cep50_stops_where_its_interval_first_meets_the_rule(pool, crosswi
     assert recorded["met"] and recorded["cases"] == n and recorded["check_every"] == 10
 
 
+def test_the_command_line_stops_on_cep90_and_prints_the_footprint(tmp_path, capsys):
+    argv = ["sweep", str(CROSSWIND), *sum([["--set", s] for s in SHORT], [])]
+    argv += ["--method", "montecarlo", "--backends", "point-mass", "--samples", "60"]
+    argv += [*sum([["--vary", v] for v in WIND], []), "--until", "cep90::30%", "--batch", "20"]
+    argv += ["--metrics", "landing_x", "--workers", "1", "--no-plots", "--out", str(tmp_path)]
+    assert main(argv) == 0
+    out = capsys.readouterr().out
+    assert "--until cep90::30%: met at" in out
+    assert "landing footprint (m), point-mass" in out and "CEP90" in out
+    stop = json.loads((tmp_path / "sweep.json").read_text())["montecarlo"]["stop"]
+    table = pd.read_csv(tmp_path / "dispersion.csv").set_index("statistic")
+    assert stop["met"] and table.loc["cep90", "n"] == stop["cases"] < 60
+    # the same resamples: dispersion.csv's interval is the one the rule was met on
+    found = stop["backends"]["point-mass"]
+    assert table.loc["cep90", ["lower", "upper"]].tolist() == [found["lower"], found["upper"]]
+    assert table.loc["cep90", "half_width"] <= 0.30 * table.loc["cep90", "estimate"]
+
+
 def test_nothing_computed_is_lost_when_cases_fail(pool, crosswind, tmp_path):
     """Draws of the energy-balance limit about the runs' residual (≈ 7e-13): the runs past
     it fail in one line; the others' landings make the dispersion, which counts the failed."""
