@@ -79,6 +79,15 @@ def test_cross_range_is_positive_along_d_cross_y_to_the_right_of_the_line_of_fir
     # along +x, the right looking downrange is +z: cross_range = z
     plain = load_scenario(CROSSWIND)
     assert cross_range(3.0, -7.0, plain) == -7.0 and downrange(3.0, -7.0, plain) == 3.0
+    # without [flight]: the line of fire through the given deployment point, along its azimuth
+    spatial = ["simulation.model=spatial", "projectile.axial_inertia=0.03"]
+    spatial += ["parachute.axial_inertia=0.002", "deployment.azimuth_deg=-90"]
+    given = load_scenario(VERTICAL, [*spatial, "deployment.x=40", "deployment.z=5"])
+    assert line_of_fire(given) == (40.0, 5.0, pytest.approx(math.radians(-90)))
+    # d̂ = h(−90°) = −z, its right d̂ × ŷ = +x: 12 m beyond x = 40 is 12 m to the right
+    assert cross_range(52.0, 9.0, given) == pytest.approx(12.0)
+    assert cross_range(28.0, 9.0, given) == pytest.approx(-12.0)
+    assert downrange(52.0, 9.0, given) == pytest.approx(-4.0)
 
 
 def test_the_spatial_outputs_are_each_runs_own(crosswind):
