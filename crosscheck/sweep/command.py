@@ -28,7 +28,13 @@ from .design import DEFAULT_SAMPLES, METHODS
 from .executor import EXECUTORS, open_executor
 from .montecarlo.draws import LHS_UNTIL_BLOCK, SAMPLINGS
 from .montecarlo.statistics import DEFAULT_BATCH, DEFAULT_UNTIL_SAMPLES, INTERVALS
-from .outputs import DEFAULT_METRICS, METRICS, MONTECARLO_METRICS, default_metrics
+from .outputs import (
+    DEFAULT_METRICS,
+    METRICS,
+    MONTECARLO_METRICS,
+    SPATIAL_METRICS,
+    default_metrics,
+)
 
 _MONTECARLO_OPTIONS = ("sampling", "lhs_block", "until", "batch", "interval")
 
@@ -123,7 +129,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         help=f"comma-separated metrics (default: {','.join(DEFAULT_METRICS)}; without "
         "v_design for a scenario with no [design] table; montecarlo: those of "
         f"{','.join(MONTECARLO_METRICS)} the scenario gives, peak_tension only without "
-        "an opening load)",
+        f"an opening load; a spatial scenario adds {','.join(SPATIAL_METRICS)} after "
+        "landing_x, max_alpha_b in place of peak_alpha_deg)",
     )
     p.add_argument(
         "--executor",
