@@ -323,6 +323,16 @@ def test_a_spatial_study_writes_the_dispersion_its_agreement_and_the_footprint(
     assert list(landing.index) == list(STATISTICS)
     assert (landing["backends"] == "point-mass,newton").all()
     assert (landing.loc[["cep50", "cep90"], "verdict"] == "agree").all()
+    # the CEPs' convergence: at the study's n, the dispersion.csv interval (the same resamples)
+    conv = pd.read_csv(tmp_path / "convergence.csv")
+    ceps = conv[(conv["output"] == "landing") & (conv["cases"] == 12)].set_index(
+        ["backend", "statistic"]
+    )
+    assert sorted(set(conv.loc[conv["output"] == "landing", "statistic"])) == ["cep50", "cep90"]
+    both = table.set_index(["backend", "statistic"]).loc[ceps.index]
+    assert np.array_equal(
+        ceps[["estimate", "lower", "upper"]], both[["estimate", "lower", "upper"]]
+    )
     footprint = tmp_path / "plots" / "footprint.png"
     assert footprint.stat().st_size > 0
     page = study.summary.read_text()

@@ -60,6 +60,7 @@ __all__ = [
     "dispersion_estimates",
     "describe_dispersion",
     "cep_interval",
+    "cep_convergence",
     "dispersion_rng",
     "dispersion_table",
 ]
@@ -249,12 +250,38 @@ def _row(
 
 
 def dispersion_rng(seed: int, backend: str, n: int) -> np.random.Generator:
-    """The bootstrap's generator for ``backend``'s first ``n`` cases of a study of ``seed``
-    (its own stream, as the statistics' of :mod:`.statistics`)."""
+    """The bootstrap's generator for ``backend``'s first ``n`` drawn cases of a study of
+    ``seed`` (its own stream, as the statistics' of :mod:`.statistics`): dispersion.csv, the
+    convergence rows and ``--until cep50`` at the same n resample alike."""
     from .draws import name_key
 
     key = (*name_key(f"{backend}:{DISPERSION_OUTPUT}"), n)
     return np.random.Generator(np.random.PCG64(np.random.SeedSequence(seed, spawn_key=key)))
+
+
+def cep_convergence(
+    results: pd.DataFrame, backends: Sequence[str], counts: Sequence[int], seed: int = 1
+) -> pd.DataFrame:
+    """CEP50 and CEP90 with their intervals over the first n drawn cases, for each n of
+    ``counts`` and each backend that gives landing points: rows (backend, output, cases,
+    statistic, estimate, lower, upper, half_width, method) in convergence.csv's shape."""
+    rows = []
+    for b in backends:
+        mine = results[(results["backend"] == b) & (results["case"].astype(int) >= 1)]
+        mine = mine.sort_values("case")
+        xz = mine[["landing_x", "landing_z"]].to_numpy(dtype=float)
+        usable = (mine["status"] == OK).to_numpy() & np.isfinite(xz).all(axis=1)
+        if usable.sum() < MIN_LANDINGS:
+            continue
+        for n in counts:
+            points = xz[:n][usable[:n]]
+            found = describe_dispersion(
+                points, dispersion_rng(seed, b, n), statistics=CEP_FRACTIONS
+            )
+            for r in found:
+                r = {k: v for k, v in r.items() if k != "unit"}
+                rows.append({"backend": b, "output": DISPERSION_OUTPUT, "cases": n, **r})
+    return pd.DataFrame(rows)
 
 
 def dispersion_table(results: pd.DataFrame, backends: Sequence[str], seed: int = 1) -> pd.DataFrame:
@@ -266,7 +293,8 @@ def dispersion_table(results: pd.DataFrame, backends: Sequence[str], seed: int =
     rows = []
     for b in backends:
         points, failed, not_applicable, nan = landing_points(results, b)
-        rng = dispersion_rng(seed, b, len(points))
+        drawn = int(((results["backend"] == b) & (results["case"].astype(int) >= 1)).sum())
+        rng = dispersion_rng(seed, b, drawn)  # the stream --until's check at n = drawn used
         for r in describe_dispersion(points, rng):
             rows.append(
                 {

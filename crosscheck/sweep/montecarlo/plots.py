@@ -200,14 +200,21 @@ def footprint(
     backends: Sequence[str],
     scenario,
     out: Path,
+    convergence: pd.DataFrame | None = None,
 ) -> list[Path]:
-    """plots/footprint.png (see the module docstring); nothing without landing points."""
+    """plots/footprint.png (see the module docstring), with CEP50 and CEP90 against the number
+    of cases beside it when ``convergence`` holds them; nothing without landing points."""
     from ...spatial_metrics import line_of_fire
     from .dispersion import landing_points
 
     if dispersion.empty or not (dispersion["n"] > 0).any():
         return []
-    fig, axes = panels(1, 1, w=7.5, h=6.0)
+    from .dispersion import CEP_FRACTIONS, DISPERSION_OUTPUT
+
+    ceps = pd.DataFrame()
+    if convergence is not None and not convergence.empty:
+        ceps = convergence[convergence["output"] == DISPERSION_OUTPUT]
+    fig, axes = panels(2 if len(ceps) else 1, 2, w=6.5, h=5.5)
     ax = axes[0]
     nominal = results[(results["case"].astype(int) == 0) & (results["status"] == OK)]
     every = []
@@ -257,6 +264,8 @@ def footprint(
     ax.set_ylabel("z (m), down the page: seen from above", fontsize=8)
     ax.tick_params(labelsize=7)
     ax.grid(True, lw=0.3, alpha=0.5)
+    if len(ceps):
+        _cep_convergence(axes[1], ceps, backends, list(CEP_FRACTIONS))
     legend(fig, axes)
     fig.suptitle(
         "landing footprint seen from above: every landing (dots), each backend's mean point "
@@ -266,6 +275,26 @@ def footprint(
         wrap=True,
     )
     return [save(fig, out / "footprint.png")]
+
+
+def _cep_convergence(ax, ceps: pd.DataFrame, backends: Sequence[str], names) -> None:
+    """CEP50 (solid) and CEP90 (dashed) and their 95 % intervals (bands) against the cases."""
+    for k, b in enumerate(backends):
+        color = COLORS[k % len(COLORS)]
+        for name, ls in zip(names, ("-", "--"), strict=False):
+            t = ceps[(ceps["backend"] == b) & (ceps["statistic"] == name)]
+            if t.empty:
+                continue
+            n = t["cases"].to_numpy(dtype=float)
+            ax.fill_between(n, t["lower"].to_numpy(float), t["upper"].to_numpy(float),
+                            color=color, alpha=0.15, lw=0)  # fmt: skip
+            ax.plot(n, t["estimate"].to_numpy(float), ls, color=color, lw=1.2)
+    ax.set_xscale("log")
+    ax.set_xlabel("cases", fontsize=8)
+    ax.set_ylabel("CEP50 (solid), CEP90 (dashed), m", fontsize=8)
+    ax.set_title("the CEPs and their 95 % intervals against the number of cases", fontsize=8)
+    ax.tick_params(labelsize=7)
+    ax.grid(True, lw=0.3, alpha=0.5)
 
 
 def montecarlo_plots(

@@ -252,7 +252,8 @@ def _finish(
     percentiles: Sequence[float],
     plots: bool,
 ) -> MonteCarloStudy:
-    from .dispersion import dispersion_table
+    from .dispersion import cep_convergence, dispersion_table
+    from .statistics import convergence_points
     from .summary import study_warnings, write_montecarlo_report
 
     seed = design.seed
@@ -263,6 +264,11 @@ def _finish(
         agreement = pd.concat([agreement, agreement_table(dispersion)], ignore_index=True)
     correlations = correlation_table(results, design.keys, backends, metrics)
     convergence = convergence_table(results, backends, metrics, percentiles, interval, seed)
+    if not dispersion.empty:  # the CEPs' convergence beside the outputs' percentiles
+        counts = convergence_points(cases)
+        convergence = pd.concat(
+            [convergence, cep_convergence(results, backends, counts, seed)], ignore_index=True
+        )
     tables = {
         "statistics.csv": statistics,
         "agreement.csv": agreement,
