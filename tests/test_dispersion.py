@@ -334,7 +334,10 @@ def test_a_spatial_study_writes_the_dispersion_its_agreement_and_the_footprint(
         ceps[["estimate", "lower", "upper"]], both[["estimate", "lower", "upper"]]
     )
     footprint = tmp_path / "plots" / "footprint.png"
-    assert footprint.stat().st_size > 0
+    from PIL import Image
+
+    width, height = Image.open(footprint).size
+    assert width > 1.8 * height  # two panels: the footprint and the CEPs' convergence
     page = study.summary.read_text()
     assert "Landing dispersion" in page and "plots/footprint.png" in page
     manifest = json.loads((tmp_path / "sweep.json").read_text())

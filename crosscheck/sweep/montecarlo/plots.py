@@ -320,5 +320,10 @@ def montecarlo_plots(
             )
         )
     if scenario is not None and not study.dispersion.empty:
-        jobs.insert(0, lambda: footprint(study.results, study.dispersion, backends, scenario, out))
+        jobs.insert(
+            0,
+            lambda: footprint(
+                study.results, study.dispersion, backends, scenario, out, study.convergence
+            ),
+        )
     return draw_all(jobs, record)
