@@ -35,6 +35,7 @@ LONGEST_FIRST = (
     "test_montecarlo.py",  # 17
     "test_sweep.py",  # 16
     "test_sweep_review.py",  # 8
+    "test_dispersion.py",  # 48 on a loaded machine: point-mass and newton, crosswind to 1300 m
     "test_reliability.py",  # 10
     "test_plugin.py",  # 12 with -n 0: a user's suite run in-process by pytester, 12 times
     "test_project_files.py",  # < 0.1
