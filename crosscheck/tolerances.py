@@ -457,7 +457,8 @@ def extension_tolerance(backend: str, check: str) -> float | None:
 #   alpha_rad         max |Δα_t| of either body (the total angles of attack), rad
 #   spin_rel          max |Δ(ω_b·e_b)| relative to max |ω_b·e_b| (the projectile's spin)
 # Every backend with the SPATIAL capability that can represent a scenario has a row there (a
-# test checks it).
+# test checks it).  SPATIAL_REFERENCE names that reference (the report compares with it).
+SPATIAL_REFERENCE = "newton"
 SPATIAL_AGREEMENT = MappingProxyType(
     {
         "zhu_liu_2009_crosswind": {
