@@ -1,6 +1,6 @@
 """Every figure of the report, in the report's order: the paper's figures (drawn by
-:class:`~.figures.Plotter`) and those of the docs/model.md §10 sections
-(:mod:`.extension_figures`, drawn with the same plotter).
+:class:`~.figures.Plotter`), those of a spatial scenario (:mod:`.spatial_figures`) and those
+of the docs/model.md §10 sections (:mod:`.extension_figures`, drawn with the same plotter).
 
 The one module that knows both: :mod:`.figures` holds the plotter and the figures of every
 report, :mod:`.extension_figures` builds on it, and neither imports the other back.
@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 
-from . import extension_figures
+from . import extension_figures, spatial_figures
 from .figures import FigureInfo, Plotter
 from .metrics import ConvergenceRow, CurveScore
 from .runner import BackendResult
@@ -83,6 +83,8 @@ def draw_all(
         "N",
         "Absolute difference of the riser tension from the reference's.",
     )
+    if scenario is not None and scenario.simulation.spatial:
+        spatial_figures.draw(pl)
     if sections is not None:
         if sections.opening is not None:
             extension_figures.opening(pl, sections.opening)

@@ -30,7 +30,7 @@ from ..physics.spatial_deployment import spatial_deployment_state
 from ..scenario import load_scenario
 from ..summary import INSTANT_INFLATION, peak_tension_kind
 from ..trajectory import UNITS
-from . import companions, html, metrics, modeldoc, outdir, overview, sections
+from . import companions, html, metrics, modeldoc, outdir, overview, sections, spatial
 from .all_figures import draw_all
 from .figures import backend_styles
 from .runner import BackendResult, ErrataResult, run_all
@@ -70,13 +70,18 @@ class ReportOptions:
 
 def default_reference(scenario, names) -> str | None:
     """The backend a report compares with when none was chosen and the default cannot run
-    ``scenario``: the first of ``names`` (then of the registry) that can, preferring one with
-    attitude and the exact apparent mass; None when none can."""
+    ``scenario``: for a spatial scenario :data:`crosscheck.tolerances.SPATIAL_REFERENCE` (the
+    spatial tiers are measured against it) where it can; else the first of ``names`` (then
+    of the registry) that can, preferring one with attitude and the exact apparent mass;
+    None when none can."""
     from ..backends import REGISTRY, Capability
     from ..backends.base import required_capabilities
+    from ..tolerances import SPATIAL_REFERENCE
 
     need = required_capabilities(scenario)
     able = [n for n in dict.fromkeys([*names, *REGISTRY]) if need in REGISTRY[n].capabilities]
+    if scenario.simulation.spatial and SPATIAL_REFERENCE in able:
+        return SPATIAL_REFERENCE  # the spatial tiers are declared against it
     full = Capability.ATTITUDE | Capability.APPARENT_MASS_EXACT
     return next((n for n in able if full in REGISTRY[n].capabilities), able[0] if able else None)
 
@@ -217,11 +222,11 @@ def compute(options: ReportOptions, scenario, names, results, errata) -> Compute
     records = errata.records if errata is not None else None
     extended = sections.sections(scenario, results, ref)
     facts = overview.key_facts(scenario, results, ref, design)
+    starts = ("landing point", "stop point")
+    at = next((i + 1 for i, f in enumerate(facts) if f.label.startswith(starts)), len(facts))
     drift = overview.wind_fact(extended.wind)
-    if drift is not None:  # after the landing (stop) point
-        starts = ("landing point", "stop point")
-        at = next((i + 1 for i, f in enumerate(facts) if f.label.startswith(starts)), len(facts))
-        facts.insert(at, drift)
+    # after the landing (stop) point: a spatial run's drift, coning and spin, the wind's drift
+    facts[at:at] = spatial.spatial_facts(scenario, results, ref) + ([drift] if drift else [])
     return Computed(
         names=names,
         results=results,

@@ -96,7 +96,8 @@ TIME = "time t since launch (s)"
 @dataclass(frozen=True)
 class FigureInfo:
     """One figure of the report: an anchor name, title, caption, section and the PNG image
-    as a ``data:`` URI; ``table``: rows of a small table shown under it (may be empty)."""
+    as a ``data:`` URI; ``table``: rows of a small table shown under it (may be empty), with
+    its ``columns``."""
 
     file: str
     title: str
@@ -104,6 +105,9 @@ class FigureInfo:
     section: str
     data_uri: str = ""
     table: tuple[dict[str, Any], ...] = field(default_factory=tuple)
+    #: the table's columns, (key, header (HTML), significant digits); empty: the design
+    #: crossings' (t, v_b) of the speed figure
+    columns: tuple[tuple[str, str, int], ...] = field(default_factory=tuple)
 
 
 def plain(text: str) -> str:
@@ -281,10 +285,12 @@ class Plotter:
         return " ".join(parts)
 
     def _save(
-        self, fig: Figure, file: str, title: str, caption: str, section: str, table=()
+        self, fig: Figure, file: str, title: str, caption: str, section: str, table=(), columns=()
     ) -> None:
         self.figures.append(
-            FigureInfo(file, title, caption, section, _legend_and_png(fig), tuple(table))
+            FigureInfo(
+                file, title, caption, section, _legend_and_png(fig), tuple(table), tuple(columns)
+            )
         )
 
     def _deploy_time(self) -> float:
@@ -369,12 +375,17 @@ class Plotter:
     def range_height(self) -> None:
         fig, (full, descent) = _new(1, 2, height=4.8)
         if self.scenario is not None and self.scenario.flight is not None:
-            from ..physics.deployment import ballistic_path
+            if self.scenario.simulation.spatial:  # its x and y (a crosswind bends it out)
+                from ..physics.spatial_deployment import spatial_ballistic_path
 
-            path = ballistic_path(self.scenario.flight, P.pack(self.scenario))
-            full.plot(
-                path.x, path.y, color="0.55", linewidth=2.0, label="ballistic phase (common to all)"
-            )
+                path3 = spatial_ballistic_path(self.scenario.flight, P.pack(self.scenario))
+                px, py = path3.r[:, 0], path3.r[:, 1]
+            else:
+                from ..physics.deployment import ballistic_path
+
+                path = ballistic_path(self.scenario.flight, P.pack(self.scenario))
+                px, py = path.x, path.y
+            full.plot(px, py, color="0.55", linewidth=2.0, label="ballistic phase (common to all)")
         missing = self._plot(full, "y_b", x="x_b")
         self._plot(descent, "y_b", x="x_b")
         for a in (full, descent):
@@ -638,7 +649,10 @@ def _difference(tr, ref, channel: str):
     if channel == "position":
         dx = np.interp(t_ref[m], t, a["x_b"].to_numpy()) - r["x_b"].to_numpy()[m]
         dy = np.interp(t_ref[m], t, a["y_b"].to_numpy()) - r["y_b"].to_numpy()[m]
-        return t_ref[m], np.hypot(dx, dy)
+        if not (_has(a, "z_b") and _has(r, "z_b")):
+            return t_ref[m], np.hypot(dx, dy)
+        dz = np.interp(t_ref[m], t, a["z_b"].to_numpy()) - r["z_b"].to_numpy()[m]
+        return t_ref[m], np.sqrt(dx * dx + dy * dy + dz * dz)  # two spatial runs: in 3-D
     if not (_has(a, channel) and _has(r, channel)):
         return None, None
     d = np.abs(np.interp(t_ref[m], t, _values(a, channel)) - _values(r, channel)[m])

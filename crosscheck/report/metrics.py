@@ -12,10 +12,12 @@ command line), with the metric names defined there:
 - ``riser_length_m``: max |d − d_ref|, m (an elastic riser's length);
 - ``load_rel_peak``: the largest |load − load_ref| / peak T_ref over the snatch and opening
   loads the reference records (located on the backends' fine opening series).
+- ``alpha_rad``: max |Δα_t| of either body, rad, and ``spin_rel``: max |Δ(ω_b·e_b)| / max
+  |ω_b·e_b|_ref, the spatial tiers of :data:`crosscheck.tolerances.SPATIAL_AGREEMENT`.
 
-A scenario of MODEL.md §10 that has its own table in
-:data:`crosscheck.tolerances.EXTENSION_AGREEMENT` is judged by that table
-(:func:`declared_tolerances`); every other scenario by ``AGREEMENT``.
+A spatial scenario is judged by :data:`crosscheck.tolerances.SPATIAL_AGREEMENT`, a scenario of
+MODEL.md §10 that has its own table in :data:`crosscheck.tolerances.EXTENSION_AGREEMENT` by
+that table (:func:`declared_tolerances`); every other scenario by ``AGREEMENT``.
 """
 
 from __future__ import annotations
@@ -42,27 +44,51 @@ from ..physics.atmosphere import density
 from ..physics.loads import parachute_drag_area, projectile_drag_area
 from ..physics.loads import terminal_speed as _terminal_speed
 from ..summary import LOAD_EVENTS, design_crossing
-from ..tolerances import AGREEMENT, EXTENSION_AGREEMENT
+from ..tolerances import AGREEMENT, EXTENSION_AGREEMENT, SPATIAL_AGREEMENT
 from ..trajectory import COLUMNS, EXTENSION_COLUMNS, Trajectory
 from .convergence import ConvergencePoint, observed_order, position_difference
 from .runner import NOT_APPLICABLE, BackendResult
 
-
 # ----------------------------------------------------------------------------- comparisons
+#: a spatial run's axis vectors (MODEL.md §11.5: e_p, the riser's ê, e_b in world axes)
+AXIS_CHANNELS = tuple(f"e{a}_{body}" for body in ("p", "c", "b") for a in "xyz")
+#: each body's spin ω·e about its own axis, derived from a spatial table's ω and e columns
+SPIN_CHANNELS = ("spin_p", "spin_b")
+
+
 def compared_channels(scenario) -> tuple[str, ...]:
     """The channels compared with the reference: :data:`crosscheck.compare.DEFAULT_CHANNELS`,
     and ``riser_length`` when the scenario's riser is elastic (its length is then a
-    coordinate of the motion, not a constant or a constraint's drift); a spatial scenario's
-    cross-range ``z_b`` too (``position`` is then the distance in three dimensions)."""
-    extra = ("riser_length",) if scenario is not None and scenario.riser.elastic else ()
-    if scenario is not None and scenario.simulation.spatial:
-        extra = ("z_b", *extra)
+    coordinate of the motion, not a constant or a constraint's drift).  A spatial
+    scenario's spatial channels too: the cross-range ``z_b`` (``position`` is then the
+    distance in three dimensions), the riser length (the spatial tiers declare it, rigid or
+    elastic), the axis vectors and the spins ω·e (:data:`SPIN_CHANNELS`)."""
+    spatial = scenario is not None and scenario.simulation.spatial
+    elastic = scenario is not None and scenario.riser.elastic
+    extra = ("riser_length",) if elastic or spatial else ()
+    if spatial:
+        extra = ("z_b", *extra, *AXIS_CHANNELS, *SPIN_CHANNELS)
     return (*DEFAULT_CHANNELS, *extra)
+
+
+def with_spins(data: pd.DataFrame) -> pd.DataFrame:
+    """``data`` with the columns of :data:`SPIN_CHANNELS` (ω·e of each body,
+    :func:`crosscheck.spatial_metrics.axis_spin`) where it has the axes and rates; the
+    same frame otherwise."""
+    from ..spatial_metrics import axis_spin
+
+    spins = {f"spin_{b}": axis_spin(data, b) for b in ("p", "b")}
+    spins = {k: v for k, v in spins.items() if v is not None}
+    return data.assign(**spins) if spins else data
 
 
 def _has_channel(tr: Trajectory, channel: str) -> bool:
     if channel == "position":
         return True
+    if channel in SPIN_CHANNELS:
+        from ..spatial_metrics import axis_spin
+
+        return axis_spin(tr.data, channel[-1]) is not None
     return channel in tr.data and bool(np.isfinite(tr.data[channel].to_numpy(float)).any())
 
 
@@ -94,7 +120,17 @@ def reference_comparisons(
             if _has_channel(res.trajectory, c) and _has_channel(ref.trajectory, c)
         ]
         try:
-            out[name] = compare(res.trajectory.on_grid(), ref.trajectory.on_grid(), both)
+            if any(c in SPIN_CHANNELS for c in both):  # derived: ω·e of each body
+                a, r = res.trajectory.on_grid(), ref.trajectory.on_grid()
+                out[name] = compare_frames(
+                    with_spins(a.data.iloc[:-1]),
+                    with_spins(r.data.iloc[:-1]),
+                    name=a.backend,
+                    reference_name=r.backend,
+                    channels=both,
+                )
+            else:
+                out[name] = compare(res.trajectory.on_grid(), ref.trajectory.on_grid(), both)
         except ComparisonError as exc:
             out[name] = str(exc)
     return out
@@ -124,6 +160,22 @@ def _load_rel_peak(cmp: Comparison, ref: Trajectory, tr: Trajectory) -> float:
     return max(abs(events[e]["tension"] - ref_events[e]["tension"]) / peak for e in loads)
 
 
+def _alpha_rad(cmp: Comparison, ref: Trajectory, tr: Trajectory) -> float:
+    """max |Δα_t| of either body (a spatial run's total angles of attack), rad."""
+    return max(cmp.metric(c, "max_abs") for c in ("alpha_p", "alpha_b"))
+
+
+def _spin_rel(cmp: Comparison, ref: Trajectory, tr: Trajectory) -> float:
+    """max |Δ(ω_b·e_b)| / max |ω_b·e_b| of the reference (the projectile's spin)."""
+    from ..spatial_metrics import axis_spin
+
+    spin = axis_spin(ref.on_grid().data.iloc[:-1], "b")
+    peak = 0.0 if spin is None else float(np.nanmax(np.abs(spin)))
+    if peak == 0.0:
+        raise KeyError("spin_b (the reference's projectile does not spin)")
+    return cmp.metric("spin_b", "max_abs") / peak
+
+
 #: metric name of AGREEMENT -> (meaning, unit, evaluation on (comparison, reference, run))
 VERDICT_METRICS: dict[
     str, tuple[str, str, Callable[[Comparison, Trajectory, Trajectory], float]]
@@ -136,19 +188,30 @@ VERDICT_METRICS: dict[
         "–",
         _load_rel_peak,
     ),
+    "alpha_rad": ("max |Δα_t| of either body, the total angles of attack", "rad", _alpha_rad),
+    "spin_rel": (
+        "max |Δ(ω_b·e_b)| / max |ω_b·e_b|_ref, the projectile's spin",
+        "–",
+        _spin_rel,
+    ),
 }
 
 
 def declared_tolerances(scenario) -> tuple[Mapping[str, Mapping[str, float]], str]:
     """The declared tolerance table that judges ``scenario`` and its name.
 
-    A scenario of MODEL.md §10 (an [inflation] or [wind] table, an elastic riser) with an
-    entry in :data:`~crosscheck.tolerances.EXTENSION_AGREEMENT` is judged by that entry (a
-    backend missing from it makes no claim); every other scenario by ``AGREEMENT``.
+    A spatial scenario (MODEL.md §11) is judged by its entry of
+    :data:`~crosscheck.tolerances.SPATIAL_AGREEMENT` (the tiers against newton; a backend
+    missing from it makes no claim).  A scenario of MODEL.md §10 (an [inflation] or [wind]
+    table, an elastic riser) with an entry in
+    :data:`~crosscheck.tolerances.EXTENSION_AGREEMENT` is judged by that entry (a backend
+    missing from it makes no claim); every other scenario by ``AGREEMENT``.
     """
     from ..backends.base import required_capabilities
 
     name = scenario.meta.name
+    if scenario.simulation.spatial:  # judged against SPATIAL_REFERENCE in three dimensions
+        return SPATIAL_AGREEMENT.get(name, {}), f'crosscheck.tolerances.SPATIAL_AGREEMENT["{name}"]'
     if required_capabilities(scenario) and name in EXTENSION_AGREEMENT:
         return EXTENSION_AGREEMENT[name], f'crosscheck.tolerances.EXTENSION_AGREEMENT["{name}"]'
     return AGREEMENT, "crosscheck.tolerances.AGREEMENT"

@@ -59,7 +59,8 @@ def find() -> Path | None:
 
 def cited(scenario) -> tuple[str, ...]:
     """The sections a report of ``scenario`` cites: §2 (the kinetic energy) and §11 (the
-    errata), and §10 with the subsections of the tables the scenario has."""
+    errata), §10 with the subsections of the tables the scenario has, and §12 (the spatial
+    model) for a spatial scenario."""
     extensions = [
         number
         for number, present in (
@@ -69,7 +70,8 @@ def cited(scenario) -> tuple[str, ...]:
         )
         if present
     ]
-    return ("2", *(["10", *extensions] if extensions else []), "11")
+    spatial = ("12",) if scenario.simulation.spatial else ()  # the spatial model
+    return ("2", *(["10", *extensions] if extensions else []), "11", *spatial)
 
 
 def embedded(sections: tuple[str, ...]) -> ModelDoc | None:

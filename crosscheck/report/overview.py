@@ -200,15 +200,24 @@ def key_facts(
     ev = tr.events["stop"]
     xs = [t.events["stop"]["x_b"] for t in ok.values()]
     place = "landing point" if stop == 0.0 else f"stop point (y_b = {stop:g} m, not the ground)"
-    facts.append(
-        Fact(
-            place,
-            f"x_b = {ev['x_b']:.2f} m"
-            + (f", z_b = {ev['z_b']:.2f} m" if "z_b" in ev else "")  # a spatial run's
-            + f" at t = {ev['t']:.3f} s{by}",
-            _span(xs, "m", 2),
+    if "z_b" in ev:  # a spatial run's: downrange and cross-range, each with its spread
+        zs = [t.events["stop"]["z_b"] for t in ok.values() if "z_b" in t.events["stop"]]
+        facts.append(
+            Fact(
+                place,
+                f"x_b = {ev['x_b']:.2f} m downrange, z_b = {ev['z_b']:.2f} m cross-range "
+                f"at t = {ev['t']:.3f} s{by}",
+                f"downrange x_b: {_span(xs, 'm', 2)}; cross-range z_b: {_span(zs, 'm', 2)}",
+            )
         )
-    )
+    else:
+        facts.append(
+            Fact(
+                place,
+                f"x_b = {ev['x_b']:.2f} m at t = {ev['t']:.3f} s{by}",
+                _span(xs, "m", 2),
+            )
+        )
     p = P.pack(scenario)
     vt = terminal_speed(p, stop)
     v_end = ev["v_b"]
@@ -270,6 +279,12 @@ class Agreement:
     note: str = ""
     riser_length_m: float | None = None
     riser_length_tolerance: float | None = None
+    #: a spatial run's worst |Δα_t| of either body (rad) and worst |Δ(ω_b·e_b)| / max spin
+    #: (the metrics ``alpha_rad``, ``spin_rel`` of SPATIAL_AGREEMENT); None in the plane
+    alpha_rad: float | None = None
+    alpha_tolerance: float | None = None
+    spin_rel: float | None = None
+    spin_tolerance: float | None = None
 
 
 def agreements(
@@ -291,6 +306,9 @@ def agreements(
         declared = tolerances.get(name, {})
         tol = (declared.get("position_m"), declared.get("tension_rel_peak"))
         length_tol = {"riser_length_tolerance": declared.get("riser_length_m")}
+        length_tol.update(
+            alpha_tolerance=declared.get("alpha_rad"), spin_tolerance=declared.get("spin_rel")
+        )
         if not res.ok:
             state = res.status if res.not_applicable else "failed to run"
             out.append(Agreement(name, None, None, state, "", *tol, res.error or "", **length_tol))
@@ -313,7 +331,24 @@ def agreements(
         note = "" if ten is not None else "no tension"
         if length is not None and pos is not None and length > pos:
             note = "tier set by the riser length"
-        out.append(Agreement(name, pos, ten, name_t, meaning, *tol, note, length, **length_tol))
+        spatial = _spatial_differences(cmp, ref, res) if "z_b" in cmp.channels else {}
+        out.append(
+            Agreement(name, pos, ten, name_t, meaning, *tol, note, length, **length_tol, **spatial)
+        )
+    return out
+
+
+def _spatial_differences(cmp: Comparison, ref: BackendResult, res: BackendResult) -> dict:
+    """A spatial comparison's ``alpha_rad`` and ``spin_rel`` (the metrics of the verdicts,
+    :data:`.metrics.VERDICT_METRICS`), each None where a run lacks the quantity."""
+    from .metrics import VERDICT_METRICS
+
+    out = {}
+    for field_name, metric in (("alpha_rad", "alpha_rad"), ("spin_rel", "spin_rel")):
+        try:
+            out[field_name] = VERDICT_METRICS[metric][2](cmp, ref.trajectory, res.trajectory)
+        except KeyError:  # a point mass has no attitude, a still projectile no spin
+            out[field_name] = None
     return out
 
 
@@ -330,6 +365,9 @@ def agreement_chart(rows: Sequence[Agreement], styles: Mapping[str, Mapping[str,
     keys = [("position_m", "position_tolerance"), ("tension_rel", "tension_tolerance")]
     if length:
         keys.append(("riser_length_m", "riser_length_tolerance"))
+    for key, tol_key in (("alpha_rad", "alpha_tolerance"), ("spin_rel", "spin_tolerance")):
+        if any(getattr(r, key) is not None for r in rows):  # a spatial scenario's
+            keys.append((key, tol_key))
     values = [getattr(r, k) for r in rows for k, _ in keys]
     values = [v for v in values if v and v > 0]
     values += [getattr(r, t) for r in rows for _, t in keys if getattr(r, t)]
@@ -340,11 +378,13 @@ def agreement_chart(rows: Sequence[Agreement], styles: Mapping[str, Mapping[str,
     if hi <= lo:
         hi = lo + 1
     label_w, gap, row_h, top, axis_h = 120, 40, 22, 24, 30
-    strip_w = 330 if not length else 300
+    strip_w = {2: 330, 3: 300, 4: 250}.get(len(keys), 210)
     titles = {
         "position_m": "worst position difference |Δr_b| (m)",
         "tension_rel": "worst tension difference / peak tension",
         "riser_length_m": "worst riser-length difference |Δd| (m)",
+        "alpha_rad": "worst |Δα_t| of either body (rad)",
+        "spin_rel": "worst spin difference / max spin",
     }
     strips = tuple(
         (label_w + i * (strip_w + gap), titles[key], key, tol_key)
