@@ -87,8 +87,13 @@ def test_unchanged_run_passes(name, backend):
     # not vacuous: the positions, the speed, and (where modelled) the attitude and tension
     checked = {c.channel for c in verdict.checks}
     assert {"position", "x_b", "y_b", "v_b"} <= checked
-    if "tension" in read_reference(REFERENCE, name, backend).channels:
+    stored = read_reference(REFERENCE, name, backend).channels
+    if "tension" in stored:
         assert {"tension", "phi_p", "phi_b"} <= checked
+    if "z_b" in stored:  # a spatial reference: the out-of-plane position, and with an
+        assert {"z_b", "z_p", "vz_b"} <= checked  # attitude, the axes and the spin's rates
+        if "tension" in stored:
+            assert {"ez_p", "ez_c", "ez_b", "omega_x_b", "omega_y_b", "omega_z_b"} <= checked
     assert verdict.t_end - verdict.t_start > 0.9 * (
         _run(name, backend).t[-1] - _run(name, backend).t[0]
     )
@@ -118,6 +123,30 @@ def test_one_percent_riser_length_fails_and_names_the_channels(backend):
     if "tension" in read_reference(REFERENCE, "zhu_liu_2009", backend).channels:
         # and in the multibody backends the projectile's path and the tension move too
         assert {"position", "tension"} <= set(verdict.failed_channels)
+
+
+SPATIAL = "zhu_liu_2009_crosswind"
+
+
+@pytest.mark.parametrize("name", [SPATIAL, f"{SPATIAL}_opening"])
+def test_the_spatial_cases_have_a_reference_of_newton(name):
+    assert "newton" in stored_backends(REFERENCE, name)
+    channels = read_reference(REFERENCE, name, "newton").channels
+    assert {"z_b", "ez_b", "omega_x_b"} <= set(channels)
+
+
+def test_one_percent_more_spin_fails_on_the_spin_and_the_projectiles_axis():
+    verdict = _verdict(SPATIAL, "newton", "projectile.spin_rate=19.0385")  # 18.85 × 1.01
+    assert not verdict.passed
+    assert {"omega_x_b", "omega_y_b", "omega_z_b", "ez_b"} <= set(verdict.failed_channels)
+    # the trajectory hardly moves: without the spatial channels the change would pass
+    assert not {"position", "x_b", "y_b", "z_b", "tension"} & set(verdict.failed_channels)
+
+
+def test_a_crosswind_one_degree_off_fails_on_the_cross_range():
+    verdict = _verdict(SPATIAL, "point-mass", "wind.direction_deg=91.0")
+    assert not verdict.passed
+    assert {"position", "z_b", "vz_b"} <= set(verdict.failed_channels)
 
 
 def test_the_command_prints_the_table_and_exits_1_on_a_change(capsys):
