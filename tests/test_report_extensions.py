@@ -467,3 +467,230 @@ def test_the_fixed_step_engines_pass_their_declared_tiers_in_the_report(tmp_path
         assert all(c["passed"] for c in checks.values()), (name, checks)
         # not vacuous: the comparison is on the grid, not on one row
         assert doc["backends"][name]["metrics"]["tension"]["n"] > 100
+
+
+# ----------------------------------------------------------------------------- spatial (§12)
+SPATIAL_FIGURES = ("ground_track", "altitude_range", "descent_3d", "coning", "riser_spin")
+
+
+@pytest.fixture(scope="module")
+def crosswind(tmp_path_factory):
+    """The crosswind case stopped at 1300 m with lagrange (planar only: not applicable),
+    newton (the spatial reference) and point-mass."""
+    return _report(tmp_path_factory, "zhu_liu_2009_crosswind")
+
+
+def _fact(doc, start: str) -> dict:
+    return next(f for f in doc["summary"]["facts"] if f["label"].startswith(start))
+
+
+def _spin(frame: pd.DataFrame) -> np.ndarray:
+    """ω_b·e_b from the CSV's own columns."""
+    return sum(frame[f"omega_{a}_b"] * frame[f"e{a}_b"] for a in "xyz").to_numpy()
+
+
+def test_a_spatial_report_is_judged_against_newton_by_the_spatial_tiers(crosswind):
+    from crosscheck.tolerances import SPATIAL_AGREEMENT, SPATIAL_REFERENCE
+
+    out, code, doc = crosswind
+    assert code == 0, doc["check"]["failures"]
+    assert doc["reference_backend"] == SPATIAL_REFERENCE
+    assert doc["tolerance_table"] == (
+        'crosscheck.tolerances.SPATIAL_AGREEMENT["zhu_liu_2009_crosswind"]'
+    )
+    pm = doc["backends"]["point-mass"]
+    declared = SPATIAL_AGREEMENT["zhu_liu_2009_crosswind"]["point-mass"]
+    assert {c["metric"]: c["tolerance"] for c in pm["verdict"]["checks"]} == declared
+    # the position is the 3-D distance, recomputed from the two CSVs on the shared grid
+    a, r = (pd.read_csv(out / f"{n}.csv").iloc[:-1] for n in ("point-mass", "newton"))
+    n = min(len(a), len(r))
+    assert np.allclose(a.t[:n], r.t[:n], atol=1e-9)
+    d = np.sqrt(sum((a[c][:n] - r[c][:n]) ** 2 for c in ("x_b", "y_b", "z_b")))
+    assert pm["metrics"]["position"]["max_abs"] == pytest.approx(float(d.max()), rel=1e-9)
+    assert "z_b" in pm["metrics"]
+    row = next(x for x in doc["summary"]["agreement"] if x["backend"] == "point-mass")
+    assert row["position_m"] == pytest.approx(float(d.max()), rel=1e-9)
+    assert row["alpha_rad"] is None and row["spin_rel"] is None  # no attitude
+    # the planar-only backend: not applicable, the reason from its capabilities
+    lag = next(x for x in doc["summary"]["agreement"] if x["backend"] == "lagrange")
+    assert lag["tier"] == "not applicable" and lag["note"].startswith("planar only")
+    assert "SPATIAL capability" in lag["note"]
+    assert doc["backends"]["lagrange"]["verdict"]["status"] == "not applicable"
+    tables = _page(out).tables["agreement"][0]
+    assert any("|Δα" in cell for cell in tables[0]) and any("ω" in cell for cell in tables[0])
+
+
+def test_the_spatial_summary_lines_come_from_the_runs_columns(crosswind):
+    out, _, doc = crosswind
+    runs = {n: pd.read_csv(out / f"{n}.csv") for n in ("newton", "point-mass")}
+    ref = runs["newton"]
+    stop = _fact(doc, "stop point")
+    x, z = ref.x_b.iloc[-1], ref.z_b.iloc[-1]
+    assert stop["value"].startswith(f"x_b = {x:.2f} m downrange, z_b = {z:.2f} m cross-range")
+    zs = sorted(f"{r.z_b.iloc[-1]:.2f}" for r in runs.values())
+    assert f"cross-range z_b: {len(runs)} backends within {zs[0]} … {zs[-1]} m" in stop["note"] or (
+        zs[0] == zs[-1] and f"cross-range z_b: all {len(runs)} at {zs[0]} m" in stop["note"]
+    )
+    # the line of fire is +x through the launch point (azimuth 0): the drift is z itself
+    drift = _fact(doc, "cross-range drift from the line of fire")
+    assert drift["value"] == f"{z:+.2f} m at the stop (newton)"
+    for body, label in (("p", "parachute"), ("b", "projectile")):
+        fact = _fact(doc, f"largest total angle of attack of the {label}")
+        i = int(ref[f"alpha_{body}"].idxmax())
+        peak = math.degrees(ref[f"alpha_{body}"][i])
+        assert fact["value"] == f"α_t = {peak:.3f}° at t = {ref.t[i]:.3f} s (newton)"
+        assert "all 1 at" in fact["note"]  # the point mass has no attitude
+    spin = _fact(doc, "spin at the stop")
+    s = _spin(ref)[-1]
+    assert spin["value"].startswith(f"ω_b·e_b = {s:.4f} rad/s ({s / (2 * math.pi):.3f} rev/s)")
+    # the order: stop point, drift, coning, spin, then the wind's drift
+    labels = [f["label"] for f in doc["summary"]["facts"]]
+    at = labels.index(stop["label"])
+    assert labels[at + 1 : at + 5] == [
+        "cross-range drift from the line of fire",
+        "largest total angle of attack of the parachute (coning)",
+        "largest total angle of attack of the projectile (coning)",
+        "spin at the stop",
+    ]
+    assert labels[at + 5] == "drift caused by the wind"
+
+
+def test_the_spatial_figures_are_drawn_with_their_numbers(crosswind):
+    out, _, _ = crosswind
+    page = _page(out)
+    for fig in (*SPATIAL_FIGURES, "diff_spatial"):
+        assert fig in page.ids, fig
+    assert "spatial" in page.ids
+    assert len(page.images) == len(set(page.images))  # each figure its own image
+    tables = page.tables["spatial"]
+    ref = pd.read_csv(out / "newton.csv")
+    # the ground track's table: each backend's stop point and distance from the line of fire
+    track = next(t for t in tables if any("from the line of fire" in c for c in t[0]))
+    row = next(r for r in track if "newton" in r[0])
+    assert [float(v) for v in row[2:5]] == pytest.approx(
+        [ref.x_b.iloc[-1], ref.z_b.iloc[-1], ref.z_b.iloc[-1]], rel=1e-8
+    )
+    coning = next(t for t in tables if any("largest α" in c for c in t[0]))
+    row = next(r for r in coning if "newton" in r[0])
+    assert float(row[1]) == pytest.approx(math.degrees(ref.alpha_p.max()), rel=1e-5)
+    assert float(row[3]) == pytest.approx(math.degrees(ref.alpha_b.max()), rel=1e-5)
+    spin = next(t for t in tables if any("at deployment" in c for c in t[0]))
+    row = next(r for r in spin if "newton" in r[0])
+    assert [float(v) for v in row[1:3]] == pytest.approx(list(_spin(ref)[[0, -1]]), rel=1e-9)
+    assert not any("point-mass" in r[0] for r in coning)  # no attitude: not in the table
+    text = _text(out)
+    assert "Not drawn (the backend does not have the quantity): point-mass" in text
+    assert "line of fire" in text
+
+
+def test_the_tip_path_is_the_axis_about_its_airflow():
+    from crosscheck.report.spatial_figures import tip_path
+
+    t = np.linspace(0.0, 5.0, 51)
+    a = 0.01 * t  # the axis turns away from a steady airflow along −y
+    data = pd.DataFrame(
+        {
+            "t": t,
+            "ex_p": np.sin(a),
+            "ez_p": 0 * t,
+            "vx_p": 0 * t,
+            "vy_p": -10 + 0 * t,
+            "vz_p": 0 * t,
+            "wind_x": 0 * t,
+            "wind_y": 0 * t,
+            "wind_z": -2.0 + 0 * t,  # the air moves toward −z: the airflow leans toward +z
+        }
+    )
+    x, z = tip_path(data, 3.0)
+    assert len(x) == 31  # the first 3 s
+    u = np.array([0.0, -10.0, 2.0]) / math.hypot(10.0, 2.0)
+    assert x == pytest.approx(np.degrees(np.sin(a[:31]) - u[0]))
+    assert z == pytest.approx(np.degrees(0.0 - u[2]))
+
+
+def _spatial_results(out: Path, change=None):
+    """newton's trajectory of the crosswind report, and a copy named symbolic changed by
+    ``change(frame)``."""
+    ref = Trajectory.from_csv(out / "newton.csv")
+    frame = pd.read_csv(out / "newton.csv")
+    if change is not None:
+        change(frame)
+    other = Trajectory(frame, {**ref.meta, "backend": "symbolic"})
+    return {
+        "newton": BackendResult("newton", "ok", ref),
+        "symbolic": BackendResult("symbolic", "ok", other),
+    }
+
+
+def test_the_spatial_agreement_rows_measure_alpha_and_spin(crosswind):
+    from crosscheck.scenario import load_scenario
+
+    out, _, _ = crosswind
+    scenario = load_scenario(MODELS / "zhu_liu_2009_crosswind.toml", SHORT[1:])
+
+    def change(frame):
+        frame.loc[5, "alpha_b"] += 3e-4  # rad
+        frame.loc[7, "omega_x_b"] *= 1.001
+
+    results = _spatial_results(out, change)
+    path = str(MODELS / "zhu_liu_2009_crosswind.toml")
+    options = build.ReportOptions(path, ("symbolic",), reference_chosen=False)
+    options = build.with_reference(options, scenario)
+    assert options.reference == "newton"
+    c = build.compute(options, scenario, ["newton", "symbolic"], results, None)
+    row = next(a for a in c.agreements if a.backend == "symbolic")
+    assert row.alpha_rad == pytest.approx(3e-4, rel=1e-9)
+    ref = pd.read_csv(out / "newton.csv")
+    changed = ref.copy()
+    changed.loc[7, "omega_x_b"] *= 1.001
+    peak = np.abs(_spin(ref.iloc[:-1])).max()
+    expected = np.abs(_spin(changed) - _spin(ref))[:-1].max() / peak
+    assert row.spin_rel == pytest.approx(expected, rel=1e-6) and row.spin_rel > 0
+    checks = {ch.metric: ch for ch in c.verdicts["symbolic"].checks}
+    assert not checks["alpha_rad"].passed and not checks["spin_rel"].passed
+    assert checks["position_m"].passed and checks["position_m"].value == 0.0
+    assert {"ez_p", "ex_c", "ey_b", "spin_b", "spin_p", "z_b"} <= set(
+        c.comparisons["symbolic"].channels
+    )
+
+
+def test_a_planar_report_is_unchanged(paper_report):
+    """The paper case's summary and agreement rows, recomputed from the committed report's
+    own trajectories, are those of the committed report (built before the spatial report
+    existed), and none of the spatial lines, columns or figures appear."""
+    from crosscheck.compare import DEFAULT_CHANNELS
+    from crosscheck.report import metrics
+    from crosscheck.scenario import load_scenario
+
+    committed = json.loads((COMMITTED / "metrics.json").read_text())
+    scenario = load_scenario(PAPER)
+    names = list(committed["backends"])
+    results = {
+        n: BackendResult(n, "ok", Trajectory.from_csv(COMMITTED / f"{n}.csv")) for n in names
+    }
+    options = build.ReportOptions(str(PAPER), tuple(names))
+    c = build.compute(options, scenario, names, results, None)
+    assert metrics.compared_channels(scenario) == DEFAULT_CHANNELS
+    assert c.tolerance_table == committed["tolerance_table"]
+    assert [dataclasses_dict(f) for f in c.facts] == committed["summary"]["facts"]
+    for row, old in zip(c.agreements, committed["summary"]["agreement"], strict=True):
+        new = dataclasses_dict(row)
+        assert {k: new[k] for k in old} == old
+        assert all(new[k] is None for k in ("alpha_rad", "spin_rel", "alpha_tolerance"))
+    # the page: no spatial section, figure or column; the same figures as the committed page
+    out, code = paper_report
+    page = _page(out)
+    committed_page = _page(COMMITTED)
+    figures = {i for i in page.ids if i.startswith(("fig", "diff_", "tension", "angles"))}
+    assert figures == {
+        i for i in committed_page.ids if i.startswith(("fig", "diff_", "tension", "angles"))
+    }
+    assert not {"spatial", *SPATIAL_FIGURES, "diff_spatial"} & page.ids
+    assert page.tables["agreement"][0][0] == committed_page.tables["agreement"][0][0]
+    assert "In three dimensions" not in _text(out)
+
+
+def dataclasses_dict(obj) -> dict:
+    import dataclasses
+
+    return json.loads(json.dumps(dataclasses.asdict(obj), ensure_ascii=False))

@@ -218,7 +218,9 @@ def compute(options: ReportOptions, scenario, names, results, errata) -> Compute
     design = None
     if scenario.design is not None:
         design = metrics.design_point(P.pack(scenario), scenario.design, events)
-    rows = overview.agreements(results, comparisons, ref, tolerances)
+    rows = overview.agreements(
+        results, comparisons, ref, tolerances, scenario if scenario.simulation.spatial else None
+    )
     records = errata.records if errata is not None else None
     extended = sections.sections(scenario, results, ref)
     facts = overview.key_facts(scenario, results, ref, design)
@@ -244,7 +246,8 @@ def compute(options: ReportOptions, scenario, names, results, errata) -> Compute
         attitude_note=overview.attitude_note(
             results, ref, {n: REGISTRY[n].capabilities for n in results}
         ),
-        reference_reasons=overview.reference_reasons(ref, results, rows, records),
+        reference_reasons=overview.reference_reasons(ref, results, rows, records)
+        + spatial.reference_reasons(scenario, ref),
         failures=_failures(verdicts, curves, errata, results, ref),
         sections=extended,
         tolerance_table=table,

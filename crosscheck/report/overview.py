@@ -287,13 +287,36 @@ class Agreement:
     spin_tolerance: float | None = None
 
 
+def capability_reason(name: str, scenario) -> str | None:
+    """Why backend ``name`` cannot run ``scenario``, from its capability flags: "planar
+    only" when it lacks SPATIAL, and the flags it lacks; None when it has them all (or is not
+    registered)."""
+    from ..backends import REGISTRY, Capability
+    from ..backends.base import required_capabilities
+
+    if name not in REGISTRY:
+        return None
+    have = REGISTRY[name].capabilities
+    missing = [f for f in Capability if f.value and f in required_capabilities(scenario)]
+    missing = [f for f in missing if f not in have]
+    if not missing:
+        return None
+    text = f"it lacks the {', '.join(f.name for f in missing)} capability"
+    if Capability.SPATIAL in missing:
+        text = f"planar only: {text}, so it cannot represent a three-dimensional descent"
+    return text
+
+
 def agreements(
     results: Mapping[str, BackendResult],
     comparisons: Mapping[str, Comparison | str],
     reference: str,
     tolerances: Mapping[str, Mapping[str, float]],
+    scenario=None,
 ) -> list[Agreement]:
-    """Every backend but the reference, in the order of ``results``."""
+    """Every backend but the reference, in the order of ``results``; a backend that is not
+    applicable says why from its capabilities where ``scenario`` is given
+    (:func:`capability_reason`)."""
     ref = results.get(reference)
     peak = None
     if ref is not None and ref.ok and "tension" in ref.trajectory.data:
@@ -311,7 +334,10 @@ def agreements(
         )
         if not res.ok:
             state = res.status if res.not_applicable else "failed to run"
-            out.append(Agreement(name, None, None, state, "", *tol, res.error or "", **length_tol))
+            why = res.error or ""
+            if res.not_applicable and scenario is not None:
+                why = capability_reason(name, scenario) or why
+            out.append(Agreement(name, None, None, state, "", *tol, why, **length_tol))
             continue
         cmp = comparisons.get(name)
         if not isinstance(cmp, Comparison):
@@ -378,7 +404,7 @@ def agreement_chart(rows: Sequence[Agreement], styles: Mapping[str, Mapping[str,
     if hi <= lo:
         hi = lo + 1
     label_w, gap, row_h, top, axis_h = 120, 40, 22, 24, 30
-    strip_w = {2: 330, 3: 300, 4: 250}.get(len(keys), 210)
+    strip_w = {2: 330, 3: 300, 4: 250}.get(len(keys), 200)
     titles = {
         "position_m": "worst position difference |Δr_b| (m)",
         "tension_rel": "worst tension difference / peak tension",
@@ -412,7 +438,8 @@ def agreement_chart(rows: Sequence[Agreement], styles: Mapping[str, Mapping[str,
             parts.append(
                 f'<line x1="{x:.1f}" y1="{top - 4}" x2="{x:.1f}" y2="{y1}" stroke="#ddd"/>'
             )
-            if (k - lo) % max(1, (hi - lo) // 6) == 0:
+            every = max(1, (hi - lo) // 6) if strip_w >= 300 else max(1, -(-(hi - lo) // 4))
+            if (k - lo) % every == 0:
                 parts.append(
                     f'<text x="{x:.1f}" y="{y1 + 14}" text-anchor="middle">{_superscript(k)}</text>'
                 )

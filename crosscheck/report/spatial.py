@@ -93,3 +93,23 @@ def spatial_facts(scenario, results: Mapping[str, BackendResult], reference: str
             )
         )
     return facts
+
+
+def reference_reasons(scenario, reference: str) -> list[str]:
+    """Why ``reference`` is the reference of a spatial scenario (the spatial tiers are
+    declared against :data:`crosscheck.tolerances.SPATIAL_REFERENCE`); [] in the plane."""
+    from ..tolerances import SPATIAL_REFERENCE
+
+    if not scenario.simulation.spatial:
+        return []
+    if reference == SPATIAL_REFERENCE:
+        return [
+            f"In three dimensions every backend's spatial tier "
+            f"(crosscheck.tolerances.SPATIAL_AGREEMENT) is declared against {reference}: "
+            "position, tension, riser length, the total angles of attack and the spin."
+        ]
+    return [
+        f"The spatial tiers (crosscheck.tolerances.SPATIAL_AGREEMENT) are declared against "
+        f"{SPATIAL_REFERENCE}, not {reference}: the verdicts below compare with {reference} "
+        "against tolerances measured for another reference."
+    ]

@@ -22,6 +22,7 @@ from types import SimpleNamespace
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
 from ..physics import params as P
 from ..spatial_metrics import axis_spin, cross_range, line_of_fire, max_alpha
@@ -49,7 +50,7 @@ def _wind_direction(scenario) -> tuple[np.ndarray, str] | None:
     w = scenario.wind
     if w is None:
         return None
-    a = float(P.pack(scenario)[P.WIND_DIRECTION])
+    a = math.radians(w.direction_deg or 0.0)
     speed = f", {w.speed:g} m/s at {w.reference_altitude:g} m" if w.speed else ""
     label = f"wind toward h({math.degrees(a):g}°){speed}"
     return np.array([math.cos(a), 0.0, math.sin(a)]), label
@@ -137,8 +138,8 @@ def ground_track(pl: Plotter) -> None:
         xs.append(path.r[:, 0])
     missing = pl._plot(full, "z_b", x="x_b")
     pl._plot(descent, "z_b", x="x_b")
+    _line_of_fire(full, scenario, np.concatenate(xs))
     for ax in (full, descent):
-        _line_of_fire(ax, scenario, np.concatenate(xs) if ax is full else np.concatenate(xs[:1]))
         ax.set_xlabel("downrange $x_b$ (m)")
         ax.set_ylabel("cross-range $z_b$ (m)")
     rows = _landing_rows(pl)
@@ -157,6 +158,15 @@ def ground_track(pl: Plotter) -> None:
     _wind_arrow(descent, scenario)
     full.set_title("ground track, whole flight (from above)")
     descent.set_title("descent after deployment (equal scales; × the stop)")
+    origin, d = line_of_fire(scenario)
+    if rows:
+        descent.text(
+            0.02,
+            0.02,
+            f"{rows[0]['cross_range']:+.1f} m from the line of fire at the stop",
+            transform=descent.transAxes,
+            fontsize=9,
+        )
     pl._save(
         fig,
         "ground_track",
@@ -166,7 +176,8 @@ def ground_track(pl: Plotter) -> None:
             "vertical, points at the reader). The dashed line is the line of fire, the arrow "
             "the direction the wind blows toward. Left: the ballistic phase (a point mass, "
             "shared by every backend) and the descent; right: the descent alone, with each "
-            "backend's stop. The table gives the stop points and their signed distance from "
+            "backend's stop (the line of fire is off this panel where the drift is large). "
+            "The table gives the stop points and their signed distance from "
             "the line of fire (positive toward h(ψ + 90°)).",
             missing,
         ),
@@ -212,25 +223,37 @@ def view3d(pl: Plotter) -> None:
         pts = np.stack([x, z, y])
         lo, hi = np.minimum(lo, pts.min(axis=1)), np.maximum(hi, pts.max(axis=1))
     wind = _wind_direction(pl.scenario)
-    if wind is not None and np.isfinite(lo).all():
-        h, label = wind
-        span = float(max(hi[0] - lo[0], hi[1] - lo[1]))
-        ax.quiver(
-            lo[0],
-            lo[1],
-            hi[2],
-            h[0],
-            h[2],
-            0.0,
-            length=0.3 * span,
-            color=ARROW["color"],
-            linewidth=2.5,
-            arrow_length_ratio=0.25,
-            label=label,
-        )
+    if np.isfinite(lo).all():
+        # the horizontal axes to one scale (at least a fifth of the larger one each), so
+        # that the wind's direction is drawn true; the vertical compressed to the same size
+        spans = np.maximum(hi - lo, 1e-9)
+        s = float(max(spans[0], spans[1]))
+        mid = 0.5 * (lo + hi)
+        for i, setter in ((0, ax.set_xlim), (1, ax.set_ylim)):
+            half = 0.5 * max(spans[i], 0.3 * s)
+            setter(mid[i] - half, mid[i] + half)
+        ax.set_box_aspect((max(spans[0], 0.3 * s), max(spans[1], 0.3 * s), s))
+        for axis in (ax.xaxis, ax.yaxis, ax.zaxis):  # few ticks: a short axis stays legible
+            axis.set_major_locator(MaxNLocator(4 if axis is not ax.zaxis else 6))
+        if wind is not None:
+            h, label = wind
+            length = 0.35 * s
+            ax.quiver(
+                mid[0] - 0.5 * length * h[0],
+                mid[1] - 0.5 * length * h[2],
+                hi[2],
+                length * h[0],
+                length * h[2],
+                0.0,
+                color=ARROW["color"],
+                linewidth=2.5,
+                arrow_length_ratio=0.25,
+                label=label,
+            )
     ax.set_xlabel("downrange $x_b$ (m)")
     ax.set_ylabel("cross-range $z_b$ (m)")
     ax.set_zlabel("altitude $y_b$ (m)")
+    ax.yaxis.labelpad = 12
     ax.view_init(elev=22, azim=-60)
     ax.set_title("the descent in three dimensions (vertical: altitude y)")
     pl.figures.append(
@@ -238,8 +261,9 @@ def view3d(pl: Plotter) -> None:
             "descent_3d",
             "The descent in three dimensions",
             pl._caption(
-                "B's CM from deployment to the stop; the arrow, drawn at the top of the "
-                "descent, is the direction the wind blows toward (horizontal).",
+                "B's CM from deployment to the stop, the two horizontal axes to one scale "
+                "(the vertical compressed); the arrow, drawn at the top of the descent, is "
+                "the direction the wind blows toward (horizontal).",
                 missing,
             ),
             _legend_and_png(fig),
@@ -249,6 +273,23 @@ def view3d(pl: Plotter) -> None:
 
 def _info(file, title, caption, uri, table=(), columns=()):
     return FigureInfo(file, title, caption, SECTION, uri, tuple(table), tuple(columns))
+
+
+def tip_path(data, window: float) -> tuple[np.ndarray, np.ndarray] | None:
+    """(x, z) components of e_p − û_p in degrees over the first ``window`` s of ``data``, û_p
+    the direction of v_p − w at P's CM (the table's wind columns; still air without them);
+    None without the canopy's axis."""
+    if not all(_has(data, c) for c in ("ex_p", "ez_p", "vx_p", "vy_p", "vz_p")):
+        return None
+    t = data["t"].to_numpy(float)
+    m = t <= t[0] + window
+    u = np.stack([data[f"v{a}_p"].to_numpy(float)[m] for a in "xyz"])
+    for i, a in enumerate("xyz"):
+        if _has(data, f"wind_{a}"):
+            u[i] -= data[f"wind_{a}"].to_numpy(float)[m]
+    u /= np.linalg.norm(u, axis=0)
+    ex, ez = data["ex_p"].to_numpy(float)[m], data["ez_p"].to_numpy(float)[m]
+    return np.degrees(ex - u[0]), np.degrees(ez - u[2])
 
 
 CONING_COLUMNS = (
@@ -286,18 +327,17 @@ def coning(pl: Plotter) -> None:
                     "t_b": peaks[1][1],
                 }
             )
-        if not all(_has(d, c) for c in ("ex_p", "ez_p")):
+        path = tip_path(d, CONING_WINDOW_S)
+        if path is None:
             continue
-        t = d["t"].to_numpy(float)
-        m = t <= t[0] + CONING_WINDOW_S
-        ex, ez = d["ex_p"].to_numpy(float)[m], d["ez_p"].to_numpy(float)[m]
-        tip.plot(ex, ez, label=name, **pl._style(name, linewidth=1.3))
-        tip.plot([ex[0]], [ez[0]], marker="o", color=pl.styles[name]["color"], label="_start")
+        tip.plot(*path, label=name, **pl._style(name, linewidth=1.3))
+        tip.plot([path[0][0]], [path[1][0]], marker="o", color=pl.styles[name]["color"])
     tip.set_aspect("equal", adjustable="datalim")
-    tip.set_xlabel("$e_{p,x}$ (downrange component)")
-    tip.set_ylabel("$e_{p,z}$ (cross-range component)")
+    tip.set_xlabel("downrange component (deg)")
+    tip.set_ylabel("cross-range component (deg)")
     tip.set_title(
-        f"canopy axis tip from above, first {CONING_WINDOW_S:g} s (● at deployment)", fontsize=10
+        f"canopy axis tip about its airflow, from above, first {CONING_WINDOW_S:g} s",
+        fontsize=10,
     )
     fig.suptitle("Coning: the total angles of attack, and the canopy axis seen from above")
     pl.figures.append(
@@ -306,10 +346,11 @@ def coning(pl: Plotter) -> None:
             "Total angles of attack and the canopy axis from above",
             pl._caption(
                 "Left: α_t = atan2(|e × û|, e·û) of each body against the air-relative "
-                "velocity û at its CM, in degrees. Right: the horizontal components of the "
-                f"canopy's unit axis e_p during the first {CONING_WINDOW_S:g} s after "
-                "deployment, seen from above (x to the right, z up): a coning canopy draws a "
-                "loop about the direction it descends along. The table gives each body's "
+                "velocity û at its CM, in degrees. Right: the tip of the canopy's unit axis "
+                "e_p relative to the direction of its airflow û_p, e_p − û_p, seen from above "
+                f"(x to the right, z up; in degrees) during the first {CONING_WINDOW_S:g} s "
+                "after deployment (● at deployment): a coning canopy draws loops about the "
+                "origin, and the distance from it is about α_t,p. The table gives each body's "
                 "largest α_t and when.",
                 missing,
             ),
