@@ -303,23 +303,36 @@ def _wind_profile(pl: Plotter, sec: Wind, scenario) -> None:
     top = max(sec.altitude_range[1], 1.0) * 1.05
     ys = np.linspace(0.0, top, PROFILE_POINTS)
     ax = axes["profile"]
+    spatial = scenario.simulation.spatial  # the wind blows toward h(direction_deg)
     ax.plot(
         _steady_profile(scenario, ys),
         ys,
         color="0.55",
         linewidth=3.0,
-        label=r"the profile $w_x(y)$",
+        label=r"the profile $|w|(y)$" if spatial else r"the profile $w_x(y)$",
     )
     ax.axhspan(*sec.altitude_range, color="0.93", zorder=0, label="altitudes the descent crossed")
-    missing = pl._plot(ax, "y_p", x="wind_x")
-    ax.set_xlabel(r"horizontal wind $w_x$ (m/s)")
+    if spatial:  # the horizontal speed |(w_x, w_z)| each backend met
+        missing = []
+        for name, tr in pl.ok.items():
+            if not all(_has(tr.data, c) for c in ("wind_x", "wind_z")):
+                missing.append(name)
+                continue
+            speed = np.hypot(tr["wind_x"], tr["wind_z"])
+            ax.plot(speed, tr["y_p"], label=name, **pl._style(name))
+        ax.set_xlabel(r"horizontal wind speed $|(w_x, w_z)|$ (m/s)")
+    else:
+        missing = pl._plot(ax, "y_p", x="wind_x")
+        ax.set_xlabel(r"horizontal wind $w_x$ (m/s)")
     ax.set_ylabel(r"altitude $y$ (m)")
     ax.set_title(r"the profile, and the wind at P's CM against $y_p$")
     t0, t1 = sec.t_range
     for i, (key, channel, label) in enumerate(
         (
             ("wx", "wind_x", r"$w_x$ at P's CM (m/s)"),
-            ("wy", "wind_y", r"$w_y$ at P's CM (m/s)"),
+            ("wy", "wind_z", r"$w_z$ at P's CM (m/s)")
+            if spatial
+            else ("wy", "wind_y", r"$w_y$ at P's CM (m/s)"),
             ("alpha", "alpha_p", r"$\alpha_p$, air-relative (deg)"),
         )
     ):
@@ -338,6 +351,12 @@ def _wind_profile(pl: Plotter, sec: Wind, scenario) -> None:
         "gust included) over the altitudes its descent crossed. Right: the wind at P's CM "
         "against time and the canopy's angle of attack relative to the air."
     )
+    if spatial:
+        text = text.replace(
+            "(the wind_x column against y_p,",
+            f"(its horizontal speed |(wind_x, wind_z)| against y_p, blowing toward "
+            f"h({scenario.wind.direction_deg or 0.0:g}°),",
+        )
     if sec.gust is not None:
         g = sec.gust
         text += (
@@ -355,21 +374,33 @@ def _wind_profile(pl: Plotter, sec: Wind, scenario) -> None:
 
 
 def _drift(pl: Plotter, sec: Wind, still_air) -> None:
-    fig, axes = _mosaic([["x", "drift"]], 5.2)
+    spatial = pl.scenario is not None and pl.scenario.simulation.spatial
+    rows = [["x", "drift"], ["z", "zdrift"]] if spatial else [["x", "drift"]]
+    fig, axes = _mosaic(rows, 5.2 * len(rows))
     missing = pl._plot(axes["x"], "x_b")
-    for name, tr in pl.ok.items():
-        dep = tr.events["deployment"]["x_b"]
-        axes["drift"].plot(tr.t, tr["x_b"] - dep, label=name, **pl._style(name))
+    if spatial:  # the crosswind drifts it across the plane of fire
+        pl._plot(axes["z"], "z_b")
     label = f"{sec.still_air_backend} without wind"
-    if still_air is not None:
-        dep = still_air.events["deployment"]["x_b"]
-        style = {"color": "black", "linestyle": (0, (4, 2)), "linewidth": 1.6}
-        axes["x"].plot(still_air.t, still_air["x_b"], label=label, **style)
-        axes["drift"].plot(still_air.t, still_air["x_b"] - dep, label=label, **style)
+    style = {"color": "black", "linestyle": (0, (4, 2)), "linewidth": 1.6}
+    for c, key, dkey in (("x_b", "x", "drift"), ("z_b", "z", "zdrift"))[: len(rows)]:
+        for name, tr in pl.ok.items():
+            dep = tr.events["deployment"][c]
+            axes[dkey].plot(tr.t, tr[c] - dep, label=name, **pl._style(name))
+        if still_air is not None:
+            dep = still_air.events["deployment"][c]
+            axes[key].plot(still_air.t, still_air[c], label=label, **style)
+            axes[dkey].plot(still_air.t, still_air[c] - dep, label=label, **style)
     axes["x"].set_ylabel(LABELS["x_b"])
     axes["x"].set_title("range of B's CM")
     axes["drift"].set_ylabel(r"travel since deployment $x_b - x_b(t_d)$ (m)")
     axes["drift"].set_title("horizontal travel since deployment")
+    if spatial:
+        axes["x"].set_title("downrange x_b of B's CM")
+        axes["drift"].set_title("downrange travel since deployment")
+        axes["z"].set_ylabel(r"cross-range $z_b$ (m)")
+        axes["z"].set_title("cross-range z_b of B's CM")
+        axes["zdrift"].set_ylabel(r"travel since deployment $z_b - z_b(t_d)$ (m)")
+        axes["zdrift"].set_title("cross-range travel since deployment")
     for ax in axes.values():
         ax.set_xlabel(TIME)
     if still_air is not None:

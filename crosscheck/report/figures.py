@@ -514,22 +514,7 @@ class Plotter:
                     transform=ax.transAxes,
                 )
                 continue
-            drawn = False
-            for name, tr in self.ok.items():
-                if name == self.reference:
-                    continue
-                t, d = _difference(tr, ref, channel)
-                if d is None:
-                    notes.append(name)
-                    continue
-                shown = running_max(t, np.where(d > 0, d, np.nan), window)
-                if not np.isfinite(shown).any():
-                    notes.append(f"{name} (identical)")
-                    continue
-                ax.plot(t, shown, label=name, **self._style(name, linewidth=1.4))
-                drawn = True
-            if drawn:
-                ax.set_yscale("log")
+            self._difference_lines(ax, ref, channel, window, notes)
             label = SYMBOLS[channel] if channel == "position" else f"|Δ{SYMBOLS[channel]}|"
             ax.set_ylabel(f"{label} ({unit})")
         axes[-1].set_xlabel(TIME)
@@ -547,6 +532,28 @@ class Plotter:
         if notes:
             text += f" Not drawn: {', '.join(sorted(set(notes)))}."
         self._save(fig, file, title, self._caption(text), "differences")
+
+    def _difference_lines(self, ax, ref, channel: str, window: float, notes: list, frame=None):
+        """Each backend's running maximum of |backend − ``ref``| in ``channel`` on ``ax``,
+        logarithmic where any is drawn; ``notes`` gains the backends not drawn.  ``frame``
+        maps a trajectory to what :func:`_difference` reads (default: itself)."""
+        frame = frame or (lambda tr: tr)
+        drawn = False
+        for name, tr in self.ok.items():
+            if name == self.reference:
+                continue
+            t, d = _difference(frame(tr), frame(ref), channel)
+            if d is None:
+                notes.append(name)
+                continue
+            shown = running_max(t, np.where(d > 0, d, np.nan), window)
+            if not np.isfinite(shown).any():
+                notes.append(f"{name} (identical)")
+                continue
+            ax.plot(t, shown, label=name, **self._style(name, linewidth=1.4))
+            drawn = True
+        if drawn:
+            ax.set_yscale("log")
 
     def convergence(self, table: Mapping[str, ConvergenceRow]) -> None:
         fig, (ax,) = _new(1, 1, height=6.0)

@@ -32,11 +32,9 @@ from .figures import (
     WIDTH,
     FigureInfo,
     Plotter,
-    _difference,
     _has,
     _legend_and_png,
     _new,
-    running_max,
 )
 from .metrics import with_spins
 
@@ -428,23 +426,9 @@ def differences(pl: Plotter) -> None:
         ax.set_title(title, fontsize=10)
         if ref is None:
             continue
-        r = SimpleNamespace(data=with_spins(ref.data))
-        drawn = False
-        for name, tr in pl.ok.items():
-            if name == pl.reference:
-                continue
-            t, d = _difference(SimpleNamespace(data=with_spins(tr.data)), r, channel)
-            if d is None:
-                notes.append(name)
-                continue
-            shown = running_max(t, np.where(d > 0, d, np.nan), window)
-            if not np.isfinite(shown).any():
-                notes.append(f"{name} (identical)")
-                continue
-            ax.plot(t, shown, label=name, **pl._style(name, linewidth=1.4))
-            drawn = True
-        if drawn:
-            ax.set_yscale("log")
+        pl._difference_lines(
+            ax, ref, channel, window, notes, lambda tr: SimpleNamespace(data=with_spins(tr.data))
+        )
     axes[-1].set_xlabel(TIME)
     fig.suptitle(f"Spatial differences: |backend − {pl.reference}|, running maximum, logarithmic")
     text = (
