@@ -543,6 +543,13 @@ def test_the_spatial_summary_lines_come_from_the_runs_columns(crosswind):
     spin = _fact(doc, "spin at the stop")
     s = _spin(ref)[-1]
     assert spin["value"].startswith(f"ω_b·e_b = {s:.4f} rad/s ({s / (2 * math.pi):.3f} rev/s)")
+    # metrics.json holds every run's spatial outputs, in SI units
+    outputs = doc["spatial_outputs"]
+    assert set(outputs) == {"newton", "point-mass"}
+    assert outputs["newton"]["landing_z"] == z and outputs["newton"]["cross_range"] == z
+    assert outputs["newton"]["max_alpha_b"] == ref.alpha_b.max()
+    assert outputs["newton"]["spin_at_stop"] == pytest.approx(_spin(ref)[-1], rel=1e-12)
+    assert outputs["point-mass"]["max_alpha_p"] is None  # no attitude
     # the order: stop point, drift, coning, spin, then the wind's drift
     labels = [f["label"] for f in doc["summary"]["facts"]]
     at = labels.index(stop["label"])
@@ -688,9 +695,29 @@ def test_a_planar_report_is_unchanged(paper_report):
     assert not {"spatial", *SPATIAL_FIGURES, "diff_spatial"} & page.ids
     assert page.tables["agreement"][0][0] == committed_page.tables["agreement"][0][0]
     assert "In three dimensions" not in _text(out)
+    assert json.loads((out / "metrics.json").read_text())["spatial_outputs"] is None
 
 
 def dataclasses_dict(obj) -> dict:
     import dataclasses
 
     return json.loads(json.dumps(dataclasses.asdict(obj), ensure_ascii=False))
+
+
+def test_the_cross_range_is_the_signed_distance_from_the_line_of_fire():
+    from crosscheck.scenario import load_scenario
+    from crosscheck.spatial_metrics import cross_range, line_of_fire
+
+    psi = math.radians(30.0)
+    d = np.array([math.cos(psi), 0.0, math.sin(psi)])
+    origin = np.array([100.0, 0.0, -50.0])
+    # a point 7 m along the line and 3 m to its side h(ψ + 90°), and 3 m to the other side
+    side = np.array([-math.sin(psi), 0.0, math.cos(psi)])
+    for sign in (1.0, -1.0):
+        p = origin + 7.0 * d + sign * 3.0 * side
+        assert cross_range(p[0], p[2], origin, d) == pytest.approx(sign * 3.0, abs=1e-12)
+    # the crosswind case: launched from the origin along +x
+    origin, d = line_of_fire(load_scenario(MODELS / "zhu_liu_2009_crosswind.toml"))
+    assert list(origin) == [0.0, 0.0, 0.0] and list(d) == [1.0, 0.0, 0.0]
+    rotated = load_scenario(MODELS / "zhu_liu_2009_crosswind.toml", ["flight.azimuth_deg=90.0"])
+    assert line_of_fire(rotated)[1] == pytest.approx([0.0, 0.0, 1.0], abs=1e-15)

@@ -113,3 +113,11 @@ def reference_reasons(scenario, reference: str) -> list[str]:
         f"{SPATIAL_REFERENCE}, not {reference}: the verdicts below compare with {reference} "
         "against tolerances measured for another reference."
     ]
+
+
+def outputs(scenario, results: Mapping[str, BackendResult]) -> dict[str, dict] | None:
+    """Each run's :data:`crosscheck.spatial_metrics.OUTPUTS` (NaN where it lacks the
+    quantity); None for a planar scenario."""
+    if not scenario.simulation.spatial:
+        return None
+    return {n: spatial_outputs(r.trajectory.data, scenario) for n, r in results.items() if r.ok}
