@@ -526,7 +526,7 @@ def test_the_spatial_summary_lines_come_from_the_runs_columns(crosswind):
     ref = runs["newton"]
     stop = _fact(doc, "stop point")
     x, z = ref.x_b.iloc[-1], ref.z_b.iloc[-1]
-    assert stop["value"].startswith(f"x_b = {x:.2f} m downrange, z_b = {z:.2f} m cross-range")
+    assert stop["value"].startswith(f"x_b = {x:.2f} m, z_b = {z:.2f} m at t = ")
     zs = sorted(f"{r.z_b.iloc[-1]:.2f}" for r in runs.values())
     assert f"cross-range z_b: {len(runs)} backends within {zs[0]} … {zs[-1]} m" in stop["note"] or (
         zs[0] == zs[-1] and f"cross-range z_b: all {len(runs)} at {zs[0]} m" in stop["note"]

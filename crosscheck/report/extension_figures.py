@@ -409,6 +409,9 @@ def _drift(pl: Plotter, sec: Wind, still_air) -> None:
             "its [wind] table, ballistic phase included: it deploys elsewhere, so the right "
             "panel measures each run from its own deployment point."
         )
+        if spatial:
+            text = text.replace("the right panel measures", "the right-hand panels measure")
+            text += " Below: across the plane of fire, which only the crosswind leaves."
     else:
         text = f"No run without wind: {sec.still_air_error}."
     pl._save(fig, "wind_drift", "Drift with and without wind", pl._caption(text, missing), "wind")

@@ -205,8 +205,7 @@ def key_facts(
         facts.append(
             Fact(
                 place,
-                f"x_b = {ev['x_b']:.2f} m downrange, z_b = {ev['z_b']:.2f} m cross-range "
-                f"at t = {ev['t']:.3f} s{by}",
+                f"x_b = {ev['x_b']:.2f} m, z_b = {ev['z_b']:.2f} m at t = {ev['t']:.3f} s{by}",
                 f"downrange x_b: {_span(xs, 'm', 2)}; cross-range z_b: {_span(zs, 'm', 2)}",
             )
         )

@@ -156,12 +156,12 @@ def ground_track(pl: Plotter) -> None:
     _wind_arrow(descent, scenario)
     full.set_title("ground track, whole flight (from above)")
     descent.set_title("descent after deployment (equal scales; × the stop)")
-    origin, d = line_of_fire(scenario)
     if rows:
+        row = next((r for r in rows if r["backend"] == pl.reference), rows[0])
         descent.text(
             0.02,
             0.02,
-            f"{rows[0]['cross_range']:+.1f} m from the line of fire at the stop",
+            f"{row['cross_range']:+.1f} m from the line of fire at the stop ({row['backend']})",
             transform=descent.transAxes,
             fontsize=9,
         )
