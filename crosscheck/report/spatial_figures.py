@@ -39,6 +39,9 @@ from .figures import (
 from .metrics import with_spins
 
 SECTION = "spatial"
+#: a map seen from above in the world frame (x, z horizontal, y up, right-handed): with x to
+#: the right and y toward the reader, z = x × y points down the page
+FROM_ABOVE = "downrange x to the right, cross-range z down the page (y, up, toward the reader)"
 CONING_WINDOW_S = 3.0  # s after deployment shown in the canopy axis's path from above
 ARROW = dict(arrowstyle="-|>", color="#4a7a9c", linewidth=2.2, mutation_scale=18)
 
@@ -54,8 +57,9 @@ def _wind_direction(scenario) -> tuple[np.ndarray, str] | None:
     return np.array([math.cos(a), 0.0, math.sin(a)]), label
 
 
-def _wind_arrow(ax, scenario, where=(0.82, 0.18)) -> None:
-    """An arrow of the wind's direction in the axes' corner (x to the right, z up)."""
+def _wind_arrow(ax, scenario, where=(0.86, 0.5)) -> None:
+    """An arrow of the wind's direction in the axes' corner, on a map seen from above (x
+    to the right, z down: :data:`FROM_ABOVE`)."""
     wind = _wind_direction(scenario)
     if wind is None:
         return
@@ -64,7 +68,7 @@ def _wind_arrow(ax, scenario, where=(0.82, 0.18)) -> None:
     length = 0.11
     ax.annotate(
         "",
-        xy=(x0 + length * h[0], y0 + length * h[2]),
+        xy=(x0 + length * h[0], y0 - length * h[2]),
         xytext=(x0, y0),
         xycoords="axes fraction",
         arrowprops=ARROW,
@@ -152,6 +156,8 @@ def ground_track(pl: Plotter) -> None:
             label="_landing",
         )
     descent.set_aspect("equal", adjustable="datalim")
+    for ax in (full, descent):
+        ax.invert_yaxis()  # seen from above
     _wind_arrow(full, scenario)
     _wind_arrow(descent, scenario)
     full.set_title("ground track, whole flight (from above)")
@@ -170,8 +176,7 @@ def ground_track(pl: Plotter) -> None:
         "ground_track",
         "Ground track",
         pl._caption(
-            "B's CM seen from above: downrange x to the right, cross-range z up (y, the "
-            "vertical, points at the reader). The dashed line is the line of fire, the arrow "
+            f"B's CM seen from above: {FROM_ABOVE}. The dashed line is the line of fire, the arrow "
             "the direction the wind blows toward. Left: the ballistic phase (a point mass, "
             "shared by every backend) and the descent; right: the descent alone, with each "
             "backend's stop (the line of fire is off this panel where the drift is large). "
@@ -229,8 +234,9 @@ def view3d(pl: Plotter) -> None:
         mid = 0.5 * (lo + hi)
         for i, setter in ((0, ax.set_xlim), (1, ax.set_ylim)):
             half = 0.5 * max(spans[i], 0.3 * s)
-            setter(mid[i] - half, mid[i] + half)
-        ax.set_box_aspect((max(spans[0], 0.3 * s), max(spans[1], 0.3 * s), s))
+            # z reversed: (x, z, y) drawn as the axes (X, Y, Z) would be left-handed
+            setter(*((mid[i] - half, mid[i] + half) if i == 0 else (mid[i] + half, mid[i] - half)))
+        ax.set_box_aspect((max(spans[0], 0.3 * s), max(spans[1], 0.3 * s), s), zoom=0.85)
         for axis in (ax.xaxis, ax.yaxis, ax.zaxis):  # few ticks: a short axis stays legible
             axis.set_major_locator(MaxNLocator(4 if axis is not ax.zaxis else 6))
         if wind is not None:
@@ -273,6 +279,21 @@ def _info(file, title, caption, uri, table=(), columns=()):
     return FigureInfo(file, title, caption, SECTION, uri, tuple(table), tuple(columns))
 
 
+ANGLE_DECADES = 4  # the α_t panels show four decades below the largest angle
+
+
+def _log_angles(ax) -> None:
+    """A logarithmic y axis over :data:`ANGLE_DECADES` below the largest value drawn (a zero
+    angle at deployment is left out)."""
+    ys = [np.asarray(line.get_ydata(), dtype=float) for line in ax.get_lines()]
+    ys = np.concatenate(ys) if ys else np.array([])
+    ys = ys[np.isfinite(ys) & (ys > 0)]
+    if ys.size:
+        ax.set_yscale("log", nonpositive="mask")
+        top = float(ys.max())
+        ax.set_ylim(top * 10.0**-ANGLE_DECADES, top * 2.0)
+
+
 def tip_path(data, window: float) -> tuple[np.ndarray, np.ndarray] | None:
     """(x, z) components of e_p − û_p in degrees over the first ``window`` s of ``data``, û_p
     the direction of v_p − w at P's CM (the table's wind columns; still air without them);
@@ -310,6 +331,8 @@ def coning(pl: Plotter) -> None:
     axes["alpha_p"].set_title("parachute: total angle of attack", fontsize=10)
     axes["alpha_b"].set_title("projectile: total angle of attack", fontsize=10)
     axes["alpha_b"].set_xlabel(TIME)
+    for key in ("alpha_p", "alpha_b"):  # the coning's small angles and the largest, both
+        _log_angles(axes[key])
     tip = axes["tip"]
     rows = []
     for name, tr in pl.ok.items():
@@ -331,6 +354,7 @@ def coning(pl: Plotter) -> None:
         tip.plot(*path, label=name, **pl._style(name, linewidth=1.3))
         tip.plot([path[0][0]], [path[1][0]], marker="o", color=pl.styles[name]["color"])
     tip.set_aspect("equal", adjustable="datalim")
+    tip.invert_yaxis()  # seen from above
     tip.set_xlabel("downrange component (deg)")
     tip.set_ylabel("cross-range component (deg)")
     tip.set_title(
@@ -344,9 +368,11 @@ def coning(pl: Plotter) -> None:
             "Total angles of attack and the canopy axis from above",
             pl._caption(
                 "Left: α_t = atan2(|e × û|, e·û) of each body against the air-relative "
-                "velocity û at its CM, in degrees. Right: the tip of the canopy's unit axis "
-                "e_p relative to the direction of its airflow û_p, e_p − û_p, seen from above "
-                f"(x to the right, z up; in degrees) during the first {CONING_WINDOW_S:g} s "
+                "velocity û at its CM, in degrees, on a logarithmic scale over "
+                f"{ANGLE_DECADES} decades below the largest angle. Right: the tip of the "
+                "canopy's unit axis e_p relative to the direction of its airflow û_p, "
+                "e_p − û_p, seen from above "
+                f"({FROM_ABOVE}; in degrees) during the first {CONING_WINDOW_S:g} s "
                 "after deployment (● at deployment): a coning canopy draws loops about the "
                 "origin, and the distance from it is about α_t,p. The table gives each body's "
                 "largest α_t and when.",
