@@ -246,12 +246,14 @@ def wind_fact(wind) -> Fact | None:
         return None
     cross = wind.cross_shift  # a spatial run's drift across the line of fire
     shift = f"Δx_b = {wind.landing_shift:+.2f} m"
+    across = ""
     if cross is not None:
-        shift += f", Δz_b = {cross:+.2f} m (across the plane of fire)"
+        shift += f", Δz_b = {cross:+.2f} m"
+        across = "Δz_b across the plane of fire; "
     return Fact(
         "drift caused by the wind",
         f"{shift} at the stop ({wind.still_air_backend})",
-        "the stop point with the wind minus that of the same scenario without its [wind] "
+        f"{across}the stop point with the wind minus that of the same scenario without its [wind] "
         "table (ballistic phase included); measured from each run's own deployment point, "
         f"the descent travels {wind.drift_shift:+.2f} m further with the wind (over "
         f"{wind.descent_times[0]:.3f} s of descent instead of {wind.descent_times[1]:.3f} s)",
