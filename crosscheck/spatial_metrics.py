@@ -1,112 +1,89 @@
-"""What a recovery engineer asks of a spatial descent (MODEL.md §11), from a run's table.
+"""The landing facts of a spatial descent, each one number: written once, for the studies'
+outputs (:mod:`crosscheck.sweep.outputs`) and the report's summary lines both.  No I/O.
 
-Free of I/O: every function takes the columns of §11.5 (a :class:`~crosscheck.trajectory.
-Trajectory`'s ``data``, or any mapping of column name -> array) and the scenario where the line
-of fire is needed, and returns numbers.
+Frame (MODEL.md §11.1): x and z horizontal, y up, h(ψ) = (cos ψ, 0, sin ψ); the line of fire
+is the horizontal line along d̂ = h(ψ0), ψ0 the ``[flight] azimuth_deg`` (through the launch
+point, the origin), or, without ``[flight]``, the ``[deployment] azimuth_deg`` (through the
+given deployment point (x, z)); ψ0 defaults to 0.
 
-- :func:`line_of_fire`: the point and direction d̂ = h(ψ) of the line of fire (the launch point
-  and ψ0 with ``[flight]``, else the deployment point and ``deployment.azimuth_deg``);
-- :func:`cross_range`: the signed horizontal distance from that line, positive toward
-  h(ψ + 90°) (+z for ψ = 0), m;
-- :func:`axis_spin`: ω·e of a body at every row (its spin about its own axis, rad/s);
-- :func:`spatial_outputs`: the landing point, the cross-range drift, the largest total angle
-  of attack of each body (the coning) and the spin at the stop, the outputs ``landing_x``,
-  ``landing_z``, ``cross_range``, ``max_alpha_p``, ``max_alpha_b``, ``spin_at_stop``.
-
-A point-mass run (``t, r_b, v_b`` only) has no attitude: its angles and spin are NaN.
+- :func:`landing_point`: B's CM (x_b, z_b) at the stop, m (the landing point when the stop
+  is the ground);
+- :func:`cross_range`: the signed distance of a point from the line of fire, m, positive
+  along d̂ × ŷ = (−sin ψ0, 0, cos ψ0), i.e. to the right of an observer looking downrange
+  (along d̂, upright along +y): with the line of fire along +x that is +z, so
+  ``cross_range = z`` there and a crosswind blowing toward +z drifts the landing to
+  positive cross-range;
+- :func:`downrange`: the distance along d̂ from the line's origin, m;
+- :func:`max_total_angle_of_attack`: the largest α_t of a body over the samples, degrees
+  (α_t ≥ 0 of §11.3; NaN for a backend without attitude);
+- :func:`spin_at_stop`: B's spin ω_b·e_b at the last row, rad/s (right-handed about e_b; NaN
+  without attitude).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
 
 import numpy as np
 
 __all__ = [
-    "OUTPUTS",
-    "axis_spin",
-    "cross_range",
     "line_of_fire",
-    "max_alpha",
-    "spatial_outputs",
+    "cross_range",
+    "downrange",
+    "landing_point",
+    "max_total_angle_of_attack",
+    "spin_at_stop",
 ]
 
-#: output name -> (meaning, unit)
-OUTPUTS: dict[str, tuple[str, str]] = {
-    "landing_x": ("downrange x_b at the stop", "m"),
-    "landing_z": ("cross-range z_b at the stop", "m"),
-    "cross_range": ("signed distance of the stop point from the line of fire", "m"),
-    "max_alpha_p": ("largest total angle of attack of the parachute", "rad"),
-    "max_alpha_b": ("largest total angle of attack of the projectile", "rad"),
-    "spin_at_stop": ("the projectile's spin ω_b·e_b at the stop", "rad/s"),
-}
+NAN = float("nan")
 
 
-def _column(data, name: str) -> np.ndarray | None:
-    if name not in data:
-        return None
-    v = np.asarray(data[name], dtype=float)
-    return v if np.isfinite(v).any() else None
+def line_of_fire(scenario) -> tuple[float, float, float]:
+    """(x0, z0, ψ0): a point of the line of fire on the ground plane (m) and its azimuth
+    (rad): the launch point (0, 0) with ``[flight]``, else the deployment's (x, z)."""
+    if scenario.flight is not None:
+        return 0.0, 0.0, math.radians(scenario.flight.azimuth_deg or 0.0)
+    d = scenario.deployment
+    return float(d.x), float(d.z or 0.0), math.radians(d.azimuth_deg or 0.0)
 
 
-def line_of_fire(scenario) -> tuple[np.ndarray, np.ndarray]:
-    """(origin, d̂): a point of the line of fire (x, 0, z) and its direction h(ψ), world axes.
-
-    With ``[flight]`` the launch point (0, h0, 0) and ψ0 = ``flight.azimuth_deg``; without, the
-    deployment point and ``deployment.azimuth_deg`` (MODEL.md §11.4); both default to 0."""
-    flight, dep = scenario.flight, scenario.deployment
-    if flight is not None:
-        origin = np.zeros(3)
-        psi = flight.azimuth_deg or 0.0
-    else:
-        origin = np.array([dep.x, 0.0, dep.z or 0.0])
-        psi = dep.azimuth_deg or 0.0
-    a = math.radians(psi)
-    return origin, np.array([math.cos(a), 0.0, math.sin(a)])
+def cross_range(x, z, scenario):
+    """Signed distance (m) of the ground point(s) (x, z) from the line of fire, positive
+    along d̂ × ŷ = (−sin ψ0, 0, cos ψ0) (to the right looking downrange); scalars or arrays."""
+    x0, z0, psi = line_of_fire(scenario)
+    return -(np.asarray(x) - x0) * math.sin(psi) + (np.asarray(z) - z0) * math.cos(psi)
 
 
-def cross_range(x, z, origin: np.ndarray, direction: np.ndarray):
-    """The signed horizontal distance of (x, z) from the line through ``origin`` along
-    ``direction`` (a horizontal unit vector d̂), positive toward d̂ × ŷ = h(ψ + 90°), m."""
-    side = np.array([-direction[2], 0.0, direction[0]])  # d̂ × ŷ
-    return (np.asarray(x, dtype=float) - origin[0]) * side[0] + (
-        np.asarray(z, dtype=float) - origin[2]
-    ) * side[2]
+def downrange(x, z, scenario):
+    """Distance (m) of the ground point(s) (x, z) along d̂ = (cos ψ0, 0, sin ψ0) from the line
+    of fire's point (:func:`line_of_fire`); scalars or arrays."""
+    x0, z0, psi = line_of_fire(scenario)
+    return (np.asarray(x) - x0) * math.cos(psi) + (np.asarray(z) - z0) * math.sin(psi)
 
 
-def axis_spin(data: Mapping, body: str) -> np.ndarray | None:
-    """ω·e of ``body`` ("p" or "b") at every row, rad/s; None without its axis and rates."""
-    cols = [_column(data, f"omega_{a}_{body}") for a in "xyz"]
-    axes = [_column(data, f"e{a}_{body}") for a in "xyz"]
-    if any(c is None for c in cols) or any(e is None for e in axes):
-        return None
-    return cols[0] * axes[0] + cols[1] * axes[1] + cols[2] * axes[2]
+def landing_point(trajectory) -> tuple[float, float]:
+    """(x_b, z_b) of B's CM at the stop (m), from the run's ``stop`` event; NaN where the run
+    records none (z_b is 0 for a planar run, which has no third coordinate)."""
+    stop = trajectory.meta.get("events", {}).get("stop", {})
+    x = stop.get("x_b")
+    z = stop.get("z_b", 0.0 if x is not None else None)
+    return (NAN if x is None else float(x)), (NAN if z is None else float(z))
 
 
-def max_alpha(data: Mapping, body: str) -> tuple[float, float] | None:
-    """(largest α_t of ``body``, rad; the time of it, s), or None without the angle."""
-    alpha = _column(data, f"alpha_{body}")
-    if alpha is None:
-        return None
-    i = int(np.nanargmax(alpha))
-    return float(alpha[i]), float(np.asarray(data["t"], dtype=float)[i])
+def max_total_angle_of_attack(trajectory, body: str) -> float:
+    """The largest total angle of attack α_t of ``body`` ("p" or "b") over the samples,
+    degrees; NaN when the run has no attitude (every ``alpha_*`` NaN)."""
+    values = np.abs(np.asarray(trajectory[f"alpha_{body}"], dtype=float))
+    values = values[np.isfinite(values)]
+    return math.degrees(float(values.max())) if values.size else NAN
 
 
-def spatial_outputs(data: Mapping, scenario) -> dict[str, float]:
-    """The outputs of :data:`OUTPUTS` of one spatial run (NaN where the run lacks the
-    quantity: a point mass has no attitude); the stop is the table's last row."""
-    origin, direction = line_of_fire(scenario)
-    x = float(np.asarray(data["x_b"], dtype=float)[-1])
-    z = float(np.asarray(data["z_b"], dtype=float)[-1])
-    out = {
-        "landing_x": x,
-        "landing_z": z,
-        "cross_range": float(cross_range(x, z, origin, direction)),
-    }
-    for body in ("p", "b"):
-        peak = max_alpha(data, body)
-        out[f"max_alpha_{body}"] = math.nan if peak is None else peak[0]
-    spin = axis_spin(data, "b")
-    out["spin_at_stop"] = math.nan if spin is None else float(spin[-1])
-    return out
+def spin_at_stop(trajectory) -> float:
+    """B's spin ω_b·e_b at the last row, rad/s (world-axes ω_b and e_b, §11.5); NaN without
+    attitude or angular-velocity columns."""
+    if "omega_x_b" not in trajectory.columns:
+        return NAN
+    omega = [float(trajectory[f"omega_{a}_b"][-1]) for a in "xyz"]
+    axis = [float(trajectory[f"e{a}_b"][-1]) for a in "xyz"]
+    spin = sum(w * e for w, e in zip(omega, axis, strict=True))
+    return spin if math.isfinite(spin) else NAN

@@ -546,8 +546,9 @@ def test_the_spatial_summary_lines_come_from_the_runs_columns(crosswind):
     # metrics.json holds every run's spatial outputs, in SI units
     outputs = doc["spatial_outputs"]
     assert set(outputs) == {"newton", "point-mass"}
-    assert outputs["newton"]["landing_z"] == z and outputs["newton"]["cross_range"] == z
-    assert outputs["newton"]["max_alpha_b"] == ref.alpha_b.max()
+    assert outputs["newton"]["landing_z"] == pytest.approx(z, rel=1e-12)
+    assert outputs["newton"]["cross_range"] == pytest.approx(z, rel=1e-12)
+    assert outputs["newton"]["max_alpha_b"] == pytest.approx(math.degrees(ref.alpha_b.max()))
     assert outputs["newton"]["spin_at_stop"] == pytest.approx(_spin(ref)[-1], rel=1e-12)
     assert outputs["point-mass"]["max_alpha_p"] is None  # no attitude
     # the order: stop point, drift, coning, spin, then the wind's drift
@@ -708,16 +709,19 @@ def test_the_cross_range_is_the_signed_distance_from_the_line_of_fire():
     from crosscheck.scenario import load_scenario
     from crosscheck.spatial_metrics import cross_range, line_of_fire
 
+    case = MODELS / "zhu_liu_2009_crosswind.toml"
+    assert line_of_fire(load_scenario(case)) == (0.0, 0.0, 0.0)  # launched along +x
+    rotated = load_scenario(case, ["flight.azimuth_deg=30.0"])
     psi = math.radians(30.0)
-    d = np.array([math.cos(psi), 0.0, math.sin(psi)])
-    origin = np.array([100.0, 0.0, -50.0])
-    # a point 7 m along the line and 3 m to its side h(ψ + 90°), and 3 m to the other side
-    side = np.array([-math.sin(psi), 0.0, math.cos(psi)])
+    d = np.array([math.cos(psi), math.sin(psi)])  # (x, z) of d̂
+    side = np.array([-math.sin(psi), math.cos(psi)])  # of d̂ × ŷ = h(ψ + 90°)
+    # a point 7 m along the line and 3 m to either side of it
     for sign in (1.0, -1.0):
-        p = origin + 7.0 * d + sign * 3.0 * side
-        assert cross_range(p[0], p[2], origin, d) == pytest.approx(sign * 3.0, abs=1e-12)
-    # the crosswind case: launched from the origin along +x
-    origin, d = line_of_fire(load_scenario(MODELS / "zhu_liu_2009_crosswind.toml"))
-    assert list(origin) == [0.0, 0.0, 0.0] and list(d) == [1.0, 0.0, 0.0]
-    rotated = load_scenario(MODELS / "zhu_liu_2009_crosswind.toml", ["flight.azimuth_deg=90.0"])
-    assert line_of_fire(rotated)[1] == pytest.approx([0.0, 0.0, 1.0], abs=1e-15)
+        x, z = 7.0 * d + sign * 3.0 * side
+        assert cross_range(x, z, rotated) == pytest.approx(sign * 3.0, abs=1e-12)
+    # the report's ground-track table uses it: the crosswind drifts to positive cross-range
+    from crosscheck.report.spatial_figures import _line
+
+    origin, direction = _line(rotated)
+    assert list(origin) == [0.0, 0.0, 0.0]
+    assert direction == pytest.approx([math.cos(psi), 0.0, math.sin(psi)])

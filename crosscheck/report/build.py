@@ -332,8 +332,8 @@ def _doc(options, scenario, c: Computed, wall: float, out: Path) -> dict[str, An
         },
         "errata": _errata_doc(c.errata),
         "sections": c.sections.as_dict(),
-        # a spatial scenario's outputs of each run (crosscheck.spatial_metrics.OUTPUTS, SI
-        # units; None where a run lacks the quantity); None in the plane
+        # a spatial scenario's outputs of each run (report.spatial.OUTPUTS, the studies'
+        # names and units; None where a run lacks the quantity); None in the plane
         "spatial_outputs": spatial.outputs(scenario, c.results),
         "softness": None if options.softness is None else dataclasses.asdict(options.softness),
         "check": {"passed": not c.failures, "failures": c.failures},

@@ -73,9 +73,9 @@ def compared_channels(scenario) -> tuple[str, ...]:
 
 def with_spins(data: pd.DataFrame) -> pd.DataFrame:
     """``data`` with the columns of :data:`SPIN_CHANNELS` (ω·e of each body,
-    :func:`crosscheck.spatial_metrics.axis_spin`) where it has the axes and rates; the
+    :func:`.spatial_series.axis_spin`) where it has the axes and rates; the
     same frame otherwise."""
-    from ..spatial_metrics import axis_spin
+    from .spatial_series import axis_spin
 
     spins = {f"spin_{b}": axis_spin(data, b) for b in ("p", "b")}
     spins = {k: v for k, v in spins.items() if v is not None}
@@ -86,7 +86,7 @@ def _has_channel(tr: Trajectory, channel: str) -> bool:
     if channel == "position":
         return True
     if channel in SPIN_CHANNELS:
-        from ..spatial_metrics import axis_spin
+        from .spatial_series import axis_spin
 
         return axis_spin(tr.data, channel[-1]) is not None
     return channel in tr.data and bool(np.isfinite(tr.data[channel].to_numpy(float)).any())
@@ -167,7 +167,7 @@ def _alpha_rad(cmp: Comparison, ref: Trajectory, tr: Trajectory) -> float:
 
 def _spin_rel(cmp: Comparison, ref: Trajectory, tr: Trajectory) -> float:
     """max |Δ(ω_b·e_b)| / max |ω_b·e_b| of the reference (the projectile's spin)."""
-    from ..spatial_metrics import axis_spin
+    from .spatial_series import axis_spin
 
     spin = axis_spin(ref.on_grid().data.iloc[:-1], "b")
     peak = 0.0 if spin is None else float(np.nanmax(np.abs(spin)))

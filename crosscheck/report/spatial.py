@@ -5,7 +5,8 @@ the canopy cones, what the spin does.
 the landing point in x and z) the cross-range drift from the line of fire, the largest total
 angle of attack of each body and the projectile's spin at the stop, each from the reference
 (else the first backend that has it) with its spread across the backends that ran, from the
-functions of :mod:`crosscheck.spatial_metrics`.  A planar scenario has none of these.
+functions of :mod:`crosscheck.spatial_metrics` (the studies' outputs too) and
+:mod:`.spatial_series`.  A planar scenario has none of these.
 
 Nothing here branches on a backend's name: a backend without the quantity (a point mass has
 no attitude) is left out of its spread.
@@ -16,9 +17,16 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 
-from ..spatial_metrics import line_of_fire, max_alpha, spatial_outputs
+from ..spatial_metrics import (
+    cross_range,
+    landing_point,
+    line_of_fire,
+    max_total_angle_of_attack,
+    spin_at_stop,
+)
 from .overview import Fact, _span
 from .runner import BackendResult
+from .spatial_series import max_alpha
 
 #: body -> its name in the summary
 BODIES = {"p": "parachute", "b": "projectile"}
@@ -46,12 +54,12 @@ def spatial_facts(scenario, results: Mapping[str, BackendResult], reference: str
         return []
     facts: list[Fact] = []
     at = "ground" if scenario.simulation.stop_altitude == 0.0 else "stop"
-    origin, direction = line_of_fire(scenario)
-    azimuth = math.degrees(math.atan2(direction[2], direction[0]))
+    x0, z0, psi = line_of_fire(scenario)
+    azimuth = math.degrees(psi)
 
     def output(key):
         def value(tr):
-            v = spatial_outputs(tr.data, scenario)[key]
+            v = spatial_outputs(tr, scenario)[key]
             return None if math.isnan(v) else v
 
         return value
@@ -63,7 +71,7 @@ def spatial_facts(scenario, results: Mapping[str, BackendResult], reference: str
                 "cross-range drift from the line of fire",
                 f"{value:+.2f} m at the {at} ({name})",
                 f"signed distance of B's CM from the line of fire d̂ = h({azimuth:g}°) "
-                f"through ({origin[0]:g}, {origin[2]:g}) m, positive toward "
+                f"through ({x0:g}, {z0:g}) m, positive toward "
                 f"h({azimuth + 90:g}°); {_span(values, 'm', 2)}",
             )
         )
@@ -115,9 +123,34 @@ def reference_reasons(scenario, reference: str) -> list[str]:
     ]
 
 
+#: the studies' spatial outputs (crosscheck.sweep's names) -> (meaning, unit)
+OUTPUTS: dict[str, tuple[str, str]] = {
+    "landing_x": ("downrange x_b at the stop", "m"),
+    "landing_z": ("cross-range z_b at the stop", "m"),
+    "cross_range": ("signed distance of the stop point from the line of fire", "m"),
+    "max_alpha_p": ("largest total angle of attack of the parachute", "deg"),
+    "max_alpha_b": ("largest total angle of attack of the projectile", "deg"),
+    "spin_at_stop": ("the projectile's spin ω_b·e_b at the last row", "rad/s"),
+}
+
+
+def spatial_outputs(trajectory, scenario) -> dict[str, float]:
+    """The :data:`OUTPUTS` of one spatial run, from :mod:`crosscheck.spatial_metrics` (NaN
+    where the run lacks the quantity: a point mass has no attitude)."""
+    x, z = landing_point(trajectory)
+    return {
+        "landing_x": x,
+        "landing_z": z,
+        "cross_range": float(cross_range(x, z, scenario)),
+        "max_alpha_p": max_total_angle_of_attack(trajectory, "p"),
+        "max_alpha_b": max_total_angle_of_attack(trajectory, "b"),
+        "spin_at_stop": spin_at_stop(trajectory),
+    }
+
+
 def outputs(scenario, results: Mapping[str, BackendResult]) -> dict[str, dict] | None:
-    """Each run's :data:`crosscheck.spatial_metrics.OUTPUTS` (NaN where it lacks the
-    quantity); None for a planar scenario."""
+    """Each run's :data:`OUTPUTS` (NaN where it lacks the quantity); None for a planar
+    scenario."""
     if not scenario.simulation.spatial:
         return None
-    return {n: spatial_outputs(r.trajectory.data, scenario) for n, r in results.items() if r.ok}
+    return {n: spatial_outputs(r.trajectory, scenario) for n, r in results.items() if r.ok}

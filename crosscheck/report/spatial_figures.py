@@ -11,8 +11,9 @@
 - :func:`differences`: |Δz_b|, |Δα_t| and |Δ(ω_b·e_b)| against the reference.
 
 Each figure but the 3-D view carries a small table of the numbers it shows, from the runs'
-own columns (:mod:`crosscheck.spatial_metrics`).  Nothing here branches on a backend's name: a
-backend without a quantity (a point mass has no attitude) is named in the caption.
+own columns (:mod:`crosscheck.spatial_metrics`, :mod:`.spatial_series`).  Nothing here
+branches on a backend's name: a backend without a quantity (a point mass has no attitude) is
+named in the caption.
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
 from ..physics import params as P
-from ..spatial_metrics import axis_spin, cross_range, line_of_fire, max_alpha
+from ..spatial_metrics import cross_range, line_of_fire
 from .figures import (
     DPI,
     TIME,
@@ -37,6 +38,7 @@ from .figures import (
     _new,
 )
 from .metrics import with_spins
+from .spatial_series import axis_spin, max_alpha
 
 SECTION = "spatial"
 #: a map seen from above in the world frame (x, z horizontal, y up, right-handed): with x to
@@ -76,10 +78,16 @@ def _wind_arrow(ax, scenario, where=(0.86, 0.5)) -> None:
     ax.plot([], [], color=ARROW["color"], linewidth=2.2, label=label)
 
 
+def _line(scenario) -> tuple[np.ndarray, np.ndarray]:
+    """(origin, d̂) of the line of fire (:func:`crosscheck.spatial_metrics.line_of_fire`)."""
+    x0, z0, psi = line_of_fire(scenario)
+    return np.array([x0, 0.0, z0]), np.array([math.cos(psi), 0.0, math.sin(psi)])
+
+
 def _line_of_fire(ax, scenario, xs: np.ndarray) -> None:
     """The line of fire across the x range ``xs`` (its z at each x; a line along z for an
     azimuth of ±90°)."""
-    origin, d = line_of_fire(scenario)
+    origin, d = _line(scenario)
     lo, hi = float(np.min(xs)), float(np.max(xs))
     psi = math.degrees(math.atan2(d[2], d[0]))
     label = f"line of fire, d̂ = h({psi:g}°)"
@@ -98,7 +106,6 @@ def _line_of_fire(ax, scenario, xs: np.ndarray) -> None:
 
 
 def _landing_rows(pl: Plotter) -> list[dict]:
-    origin, d = line_of_fire(pl.scenario)
     rows = []
     for name, tr in pl.ok.items():
         x, z = float(tr.data["x_b"].iloc[-1]), float(tr.data["z_b"].iloc[-1])
@@ -108,7 +115,7 @@ def _landing_rows(pl: Plotter) -> list[dict]:
                 "t": float(tr.data["t"].iloc[-1]),
                 "x_b": x,
                 "z_b": z,
-                "cross_range": float(cross_range(x, z, origin, d)),
+                "cross_range": float(cross_range(x, z, pl.scenario)),
             }
         )
     return rows
