@@ -129,10 +129,13 @@ SPATIAL = "zhu_liu_2009_crosswind"
 
 
 @pytest.mark.parametrize("name", [SPATIAL, f"{SPATIAL}_opening"])
-def test_the_spatial_cases_have_a_reference_of_newton(name):
-    assert "newton" in stored_backends(REFERENCE, name)
-    channels = read_reference(REFERENCE, name, "newton").channels
-    assert {"z_b", "ez_b", "omega_x_b"} <= set(channels)
+def test_the_spatial_cases_have_references_of_two_formulations(name):
+    """newton (Newton–Euler, quaternions) and symbolic (Kane, minimal coordinates), each with
+    the spatial channels: a change to the shared spatial physics moves both."""
+    assert {"newton", "symbolic"} <= set(stored_backends(REFERENCE, name))
+    for backend in ("newton", "symbolic"):
+        channels = read_reference(REFERENCE, name, backend).channels
+        assert {"z_b", "ez_b", "omega_x_b"} <= set(channels), backend
 
 
 def test_one_percent_more_spin_fails_on_the_spin_and_the_projectiles_axis():
