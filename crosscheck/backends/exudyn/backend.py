@@ -40,7 +40,7 @@ import numpy as np
 from ...errors import BackendError
 from ...physics import params as P
 from ...physics.geometry import minimal_from_maximal
-from ...tolerances import DRIFT_LIMIT, ENERGY_RESIDUAL_LIMIT
+from ...tolerances import DRIFT_LIMIT, ENERGY_RESIDUAL_LIMIT, QUATERNION_DRIFT_LIMIT
 from ..base import Backend, BackendSettings, Capability, RawSolution
 from ..stepping import Resolution
 from .driver import (
@@ -60,6 +60,7 @@ from .kernels import (
     body_tension,
     riser_law,
 )
+from .spatial import prepare_kernels, solve_spatial
 
 RISERS = ("distance", "revolute")
 
@@ -111,6 +112,9 @@ class ExudynSettings(BackendSettings):
     riser_decay: float = 9.0  # time constants of the riser's damping resolved after the opening
     max_drift: float = DRIFT_LIMIT["exudyn"]  # m; a riser drift beyond this is a failure
     max_energy_residual: float = ENERGY_RESIDUAL_LIMIT["exudyn"]
+    # the spatial model's Euler parameters (MODEL.md §11.1): their norm is an algebraic
+    # constraint of Exudyn's body, met to Newton's tolerance at every step
+    max_quaternion_drift: float = QUATERNION_DRIFT_LIMIT["exudyn"]
     step_field = "step_size"
 
     def validate(self):
@@ -124,6 +128,7 @@ class ExudynSettings(BackendSettings):
             "riser_decay",
             "max_drift",
             "max_energy_residual",
+            "max_quaternion_drift",
         )
         if problem:
             return problem
@@ -299,6 +304,7 @@ class ExudynBackend(Backend):
         | Capability.INFLATION
         | Capability.ELASTIC_RISER
         | Capability.WIND
+        | Capability.SPATIAL
     )
     integrator = (
         "Exudyn generalized-α (implicit, index 3, fixed steps, finer over the opening; Newton "
@@ -312,6 +318,10 @@ class ExudynBackend(Backend):
 
     def prepare(self, scenario, start, p, settings):
         import_exudyn()
+        riser_law(0.0, 0.0, p)
+        if scenario.simulation.spatial:
+            prepare_kernels(start, p)
+            return
         q, v = _node_state(start)
         body_forces(start.time, q, v, p)
         body_apparent_mass(start.time, q[1], q[2], p)
@@ -321,6 +331,8 @@ class ExudynBackend(Backend):
         riser_law(0.0, 0.0, p)
 
     def _solve(self, scenario, start, p, settings) -> RawSolution:
+        if scenario.simulation.spatial:  # MODEL.md §11: the bodies in three dimensions
+            return solve_spatial(self, scenario, start, p, settings, riser_law)
         exu = import_exudyn()
         if p[P.ELASTIC] != 0.0 and settings.riser == "revolute":
             raise BackendError(

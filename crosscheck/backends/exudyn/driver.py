@@ -69,7 +69,7 @@ from ..stepping import (
 
 SWITCH_TOLERANCE = SWITCH_RTOL  # s (relative to max(1, |t|)): two switches this close chatter
 # a probe's entries (kernels.PROBE_SIZE)
-Y, VY, SPEED, ENERGY, DRIFT, FINITE, D, D_DOT, G, POWER = range(10)
+Y, VY, SPEED, ENERGY, DRIFT, FINITE, D, D_DOT, G, POWER, DELTA = range(11)
 
 
 def import_exudyn():
@@ -89,8 +89,13 @@ def energy_ceiling(h0: float, start, p: np.ndarray, scenario) -> float:
     altitude.  The loads take energy out (the apparent-mass weight and the frozen-density work
     are orders of magnitude smaller), so h beyond this is a runaway solution."""
     m = p[P.MP] + p[P.MB]
-    kinetic = 0.5 * m * (start.vx**2 + start.vy**2)
-    drop = max(start.q[1], start.y_b) - scenario.simulation.stop_altitude
+    if hasattr(start, "v_b"):  # a spatial deployment state (MODEL.md §11.4)
+        kinetic = 0.5 * m * float(start.v_b @ start.v_b)
+        top = max(start.r_p[1], start.r_b[1])
+    else:
+        kinetic = 0.5 * m * (start.vx**2 + start.vy**2)
+        top = max(start.q[1], start.y_b)
+    drop = top - scenario.simulation.stop_altitude
     return h0 + 2.0 * (kinetic + m * p[P.G] * drop) + 1.0
 
 
@@ -105,14 +110,18 @@ class Limits:
 def closest_approach(a: _Step, b: _Step) -> tuple[float, float]:
     """(τ, |Δ(τ)|): the smallest riser length inside a step, from the cubic Hermite
     interpolant of the vector Δ = A − C and its rate at both ends (32 intervals, then a
-    golden-section search in the best two)."""
+    golden-section search in the best two).  The probe ends with Δ and its rate, two
+    components each in the plane and three in space."""
     h = b.t - a.t
     s, e = a.probe, b.probe
+    n = (len(s) - DELTA) // 2
 
     def length(tau: float) -> float:
-        x, _ = cubic_hermite(tau, h, s[10], s[12], e[10], e[12])
-        y, _ = cubic_hermite(tau, h, s[11], s[13], e[11], e[13])
-        return math.hypot(x, y)
+        total = 0.0
+        for k in range(DELTA, DELTA + n):
+            x, _ = cubic_hermite(tau, h, s[k], s[k + n], e[k], e[k + n])
+            total += x * x
+        return math.sqrt(total)
 
     taus = np.linspace(0.0, h, 33)
     k = int(np.argmin([length(tau) for tau in taus]))
