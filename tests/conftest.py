@@ -42,6 +42,7 @@ LONGEST_FIRST = (
     "test_calibrate.py",  # 5
     "test_verification.py",  # 5
     "test_exudyn.py",  # 4
+    "test_exudyn_spatial.py",  # ≈ 4, estimated: five short spatial runs and newton twice
     "test_loads_events.py",  # 3
     "test_stepping.py",  # 3
     "test_spatial_physics.py",  # 3

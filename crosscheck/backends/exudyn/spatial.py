@@ -126,8 +126,8 @@ class SpatialModel:
             )
             obj = mbs.AddObject(
                 ObjectRigidBody(
-                    physicsMass=mass,
-                    physicsInertia=[axial, transverse, transverse, 0.0, 0.0, 0.0],
+                    mass=mass,
+                    inertia=[axial, transverse, transverse, 0.0, 0.0, 0.0],
                     nodeNumber=node,
                 )
             )
@@ -220,9 +220,10 @@ def solve_spatial(backend, scenario, start, p: np.ndarray, settings, riser_law) 
     newton.absoluteTolerance = settings.newton_absolute_tolerance
     newton.maxIterations = settings.newton_max_iterations
     newton.modifiedNewtonJacUpdatePerStep = settings.jacobian_every_step
-    ss.timeIntegration.generalizedAlpha.spectralRadius = (
-        settings.elastic_spectral_radius if model.elastic else settings.spectral_radius
-    )
+    # the Euler parameters' norm is an index-3 constraint of each body, elastic riser or not:
+    # ρ∞ = spectral_radius (with the elastic riser's 0.99, Newton fails 2.9 s after the
+    # opening of the crosswind opening case)
+    ss.timeIntegration.generalizedAlpha.spectralRadius = settings.spectral_radius
     ss.timeIntegration.generalizedAlpha.computeInitialAccelerations = True
     limits = Limits(
         max_energy=energy_ceiling(

@@ -46,7 +46,12 @@ from ...physics.spatial_apparent_mass import (
     translational_tensor,
 )
 from ...physics.spatial_energy import jacobi3, power3
-from ...physics.spatial_loads import flying_backwards, parachute_loads3_from, projectile_loads3
+from ...physics.spatial_loads import (
+    flying_backwards,
+    parachute_loads3_from,
+    projectile_aero3,
+    projectile_loads3,
+)
 from ...physics.spatial_riser import riser_geometry
 from ...physics.spatial_wind import relative_velocity3, wind3
 
@@ -102,56 +107,92 @@ def bodies(q, v):
 
 
 @njit(cache=True)
-def _loads(t, r_p, v_p, e_p, w_p, r_b, v_b, e_b, p):
-    """(f_p, m_p, k_force, k_moment, f_b, m_b): the external loads on both bodies (weight
-    excluded, Exudyn applies it) and the apparent mass's Kirchhoff force and moment on P."""
-    u_p = relative_velocity3(v_p, r_p, t, p)
-    f_p, m_p = parachute_loads3_from(t, u_p, e_p, density(r_p[1], p), p)
-    _, dw_dy, dw_dt = wind3(r_p, t, p)
-    _, _, k_force, k_moment = kirchhoff_terms3_from(
-        v_p, u_p, e_p, w_p, current_apparent_mass(t, r_p[1], p), dw_dy, dw_dt
-    )
-    f_b, m_b = projectile_loads3(t, r_b, v_b, e_b, p)
-    return f_p, m_p, k_force, k_moment, f_b, m_b
+def _air(t, y, projectile: bool, p):
+    """(ρ, w, ∂w/∂y, ∂w/∂t, the apparent mass's (a11, a22, a66, ȧ11, ȧ22, ȧ66)) at the
+    altitude y: what a body's loads take from the air, which depends on y and t alone (the
+    apparent mass only for P)."""
+    w, dw_dy, dw_dt = wind3((0.0, y, 0.0), t, p)
+    coefficients = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    if not projectile:
+        coefficients = current_apparent_mass(t, y, p)
+    return density(y, p), w, dw_dy, dw_dt, coefficients
+
+
+@njit(cache=True)
+def _parachute(t, v_p, e_p, w_p, air, p):
+    """(f_p, m_p, k_force, k_moment): the external loads on P (weight excluded, Exudyn
+    applies it) and the apparent mass's Kirchhoff force and moment, in the ``air`` of
+    :func:`_air` at P's CM."""
+    rho, w, dw_dy, dw_dt, coefficients = air
+    u_p = v_p - w
+    f_p, m_p = parachute_loads3_from(t, u_p, e_p, rho, p)
+    _, _, k_force, k_moment = kirchhoff_terms3_from(v_p, u_p, e_p, w_p, coefficients, dw_dy, dw_dt)
+    return f_p, m_p, k_force, k_moment
+
+
+@njit(cache=True)
+def _body_force(t, q, v, projectile: bool, air, p, out, at: int):
+    """out[at : at + 7] = the generalized force on one body's node coordinates (its 7 of q
+    and v: position, Euler parameters), weight excluded, in the ``air`` at its CM."""
+    psi = q[3:7]
+    g = ep_g(psi)
+    e = body_axis(psi)
+    if projectile:
+        force, moment = projectile_aero3(v[0:3] - air[1], e, air[0], p)
+    else:
+        f_p, m_p, k_force, k_moment = _parachute(t, v[0:3], e, _omega(g, v[3:7]), air, p)
+        force, moment = f_p, k_moment
+        for i in range(3):
+            force[i] += k_force[i]
+            moment[i] += m_p[i]
+    for i in range(3):
+        out[at + i] = force[i]
+    _moment_force(g, moment, out, at + 3)
 
 
 @njit(cache=True)
 def spatial_forces(t, q, v, p):
     """The generalized force (14,) on (r_p, ψ_p, r_b, ψ_b), weight excluded."""
-    r_p, v_p, e_p, w_p, g_p, r_b, v_b, e_b, _, g_b = bodies(q, v)
-    f_p, m_p, k_force, k_moment, f_b, m_b = _loads(t, r_p, v_p, e_p, w_p, r_b, v_b, e_b, p)
     f = np.empty(N)
-    for i in range(3):
-        f[R_P + i] = f_p[i] + k_force[i]
-        f[R_B + i] = f_b[i]
-        k_moment[i] += m_p[i]
-    _moment_force(g_p, k_moment, f, E_P)
-    _moment_force(g_b, m_b, f, E_B)
+    for at in (R_P, R_B):
+        air = _air(t, q[at + 1], at == R_B, p)
+        _body_force(t, q[at : at + 7], v[at : at + 7], at == R_B, air, p, f, at)
     return f
 
 
 @njit(cache=True)
 def spatial_jacobian(t, q, v, p, f_q: float, f_v: float):
     """−f_q ∂F/∂q − f_v ∂F/∂v of :func:`spatial_forces`, by forward differences (the form
-    of Exudyn's ``jacobianUserFunction``, as the planar :func:`~.kernels.body_jacobian`)."""
-    f0 = spatial_forces(t, q, v, p)
+    of Exudyn's ``jacobianUserFunction``, as the planar :func:`~.kernels.body_jacobian`).
+
+    Each body's loads depend on its own coordinates alone, and not on x and z (the air
+    depends on the altitude alone, MODEL.md §10.3): two 7 × 7 blocks, 12 columns of each
+    differenced, the air evaluated again for the altitude's column only."""
     jac = np.zeros((N, N))
-    qq, vv = q.copy(), v.copy()
-    for j in range(N):
-        if f_q != 0.0:
-            eps = 1e-7 * max(1.0, abs(q[j]))
-            qq[j] = q[j] + eps
-            df = spatial_forces(t, qq, v, p)
-            for i in range(N):
-                jac[i, j] -= f_q * (df[i] - f0[i]) / eps
-            qq[j] = q[j]
-        if f_v != 0.0:
-            eps = 1e-7 * max(1.0, abs(v[j]))
-            vv[j] = v[j] + eps
-            df = spatial_forces(t, q, vv, p)
-            for i in range(N):
-                jac[i, j] -= f_v * (df[i] - f0[i]) / eps
-            vv[j] = v[j]
+    f0, df = np.empty(7), np.empty(7)
+    for at in (R_P, R_B):
+        projectile = at == R_B
+        qb, vb = q[at : at + 7].copy(), v[at : at + 7].copy()
+        air = _air(t, qb[1], projectile, p)
+        _body_force(t, qb, vb, projectile, air, p, f0, 0)
+        for j in range(7):
+            if f_q != 0.0 and j != 0 and j != 2:
+                x = qb[j]
+                eps = 1e-7 * max(1.0, abs(x))
+                qb[j] = x + eps
+                moved = _air(t, qb[1], projectile, p) if j == 1 else air
+                _body_force(t, qb, vb, projectile, moved, p, df, 0)
+                for i in range(7):
+                    jac[at + i, at + j] -= f_q * (df[i] - f0[i]) / eps
+                qb[j] = x
+            if f_v != 0.0:
+                x = vb[j]
+                eps = 1e-7 * max(1.0, abs(x))
+                vb[j] = x + eps
+                _body_force(t, qb, vb, projectile, air, p, df, 0)
+                for i in range(7):
+                    jac[at + i, at + j] -= f_v * (df[i] - f0[i]) / eps
+                vb[j] = x
     return jac
 
 
@@ -209,7 +250,8 @@ def spatial_probe(t, q, v, p):
     elastic = p[P.ELASTIC] != 0.0
     tension = elastic_tension(d, d_dot, p) if elastic else 0.0
     h = jacobi3(t, r_p, v_p, e_p, w_p, r_b, v_b, e_b, w_b, d, p)
-    f_p, m_p, _, _, f_b, m_b = _loads(t, r_p, v_p, e_p, w_p, r_b, v_b, e_b, p)
+    f_p, m_p, _, _ = _parachute(t, v_p, e_p, w_p, _air(t, r_p[1], False, p), p)
+    f_b, m_b = projectile_loads3(t, r_b, v_b, e_b, p)
     dh = power3(t, r_p, v_p, e_p, w_p, f_p, m_p, v_b, w_b, f_b, m_b, tension, d, d_dot, p)
     g = switch_value(d, d_dot, p) if elastic else 0.0
     finite = np.isfinite(q).all() and np.isfinite(v).all()
