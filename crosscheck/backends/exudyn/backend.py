@@ -96,6 +96,18 @@ class ExudynSettings(BackendSettings):
     riser's tension is the index-3 constraint's multiplier, whose round-off grows as 1/h² at
     the opening's short steps: about 7e-6 of the peak (the bodies sit with x measured from B's
     deployment point, which keeps the constraint's residual's digits).
+
+    MODEL.md §11 (:mod:`.spatial`): the same steps, measured against newton on the crosswind
+    case: 2.5 ms keeps B's position within 1.7e-4 m over the whole descent and the tension
+    within 2.7e-6 of its peak; the elastic crosswind opening case within 9.4e-5 m and 1.3e-5
+    of the peak.  Each body's Euler parameters carry an index-3 norm constraint, so ρ∞ is
+    ``spectral_radius`` with either riser (with ``elastic_spectral_radius``' 0.99 Newton fails
+    2.9 s after the opening of the elastic case).  ``spatial_newton_relative_tolerance``
+    1e-7: with 1e-6 a tumbling parachute's first step leaves the rigid riser 1.2e-6 m off its
+    length (beyond ``max_drift``), with 1e-7 3.9e-9 m, at 1.3 Newton iterations more a step
+    on the crosswind case (the spinning projectile takes about three at any tolerance).  The
+    projectile's spin about its axis is kept to the method's error, 1.3e-6 of itself at
+    2.5 ms (second order: 2.2e-7 at 1.25 ms), not to round-off.
     """
 
     step_size: float = 2.5e-3
@@ -103,6 +115,7 @@ class ExudynSettings(BackendSettings):
     elastic_spectral_radius: float = 0.99  # ρ∞ with the elastic riser (no constraint)
     riser: str = "distance"  # "distance" (ObjectConnectorDistance) | "revolute" (massless link)
     newton_relative_tolerance: float = 1e-6
+    spatial_newton_relative_tolerance: float = 1e-7  # MODEL.md §11: see above
     newton_absolute_tolerance: float = 1e-10
     newton_max_iterations: int = 25
     jacobian_every_step: bool = True  # False: Exudyn's modified Newton keeps a Jacobian longer
@@ -121,6 +134,7 @@ class ExudynSettings(BackendSettings):
         problem = self.check_positive(
             "step_size",
             "newton_relative_tolerance",
+            "spatial_newton_relative_tolerance",
             "newton_absolute_tolerance",
             "opening_step",
             "riser_steps_per_period",

@@ -216,7 +216,7 @@ def solve_spatial(backend, scenario, start, p: np.ndarray, settings, riser_law) 
     model = SpatialModel(exu, start, p, settings, riser_law)
     ss = simulation_settings(exu, exu.DynamicSolverType.GeneralizedAlpha)
     newton = ss.timeIntegration.newton
-    newton.relativeTolerance = settings.newton_relative_tolerance
+    newton.relativeTolerance = settings.spatial_newton_relative_tolerance
     newton.absoluteTolerance = settings.newton_absolute_tolerance
     newton.maxIterations = settings.newton_max_iterations
     newton.modifiedNewtonJacUpdatePerStep = settings.jacobian_every_step
