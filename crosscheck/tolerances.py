@@ -479,8 +479,27 @@ SPATIAL_AGREEMENT = MappingProxyType(
                 "spin_rel": 1e-6,
             },
             "point-mass": {"position_m": 2.0},  # as in the plane (measured 0.53 m)
+            # the planar tier (1e-3 m, 1e-3 of the peak); measured: 1.7e-4 m, 2.7e-6 of the
+            # peak, 1.5e-9 m, 4.1e-5 rad, 1.2e-6 (generalized-α's error at 2.5 ms steps, second
+            # order; the spin is not kept to round-off by the method)
+            "exudyn": {
+                "position_m": 1e-3,
+                "tension_rel_peak": 1e-3,
+                "riser_length_m": 1e-5,
+                "alpha_rad": 1e-3,
+                "spin_rel": 1e-5,
+            },
         },
         "zhu_liu_2009_crosswind_opening": {
+            # the planar tier; measured: 9.4e-5 m, 1.3e-5 of the peak, 6.1e-7 m, 8.1e-5 rad,
+            # 2.5e-6
+            "exudyn": {
+                "position_m": 1e-3,
+                "tension_rel_peak": 1e-3,
+                "riser_length_m": 1e-5,
+                "alpha_rad": 1e-3,
+                "spin_rel": 1e-5,
+            },
             # measured: 1.2e-10 m, 5.2e-9 of the peak, 2.0e-10 m, 5.3e-10 rad, 6.0e-15
             "symbolic": {
                 "position_m": 1e-6,

@@ -22,8 +22,9 @@ from crosscheck.physics import params as P
 from crosscheck.physics.frames import body_axis, rotation_matrix
 from crosscheck.physics.spatial_deployment import spatial_prepare
 from crosscheck.scenario import ScenarioError, load_scenario
+from crosscheck.testing import spatial_twin
 
-from .conftest import MODELS
+from .conftest import MODELS, VERIFICATION
 
 CROSSWIND = MODELS / "zhu_liu_2009_crosswind.toml"
 SHORT = ["simulation.stop_altitude=1300"]  # ≈ 2.5 s of descent, through the transient
@@ -107,7 +108,7 @@ def test_the_euler_parameters_and_the_riser_do_not_drift(raw):
 
 def test_the_apparent_mass_acts_and_agrees_with_newton():
     """With and without the apparent mass, exudyn follows newton to 1e-4 m (measured 3.2e-5
-    and …); the apparent mass moves the run by far more than that."""
+    m both); the apparent mass moves the run by far more than that."""
     with_am = _position(_run("exudyn"), _run("newton"))
     without = _position(
         _run("exudyn", tuple(NO_APPARENT_MASS)), _run("newton", tuple(NO_APPARENT_MASS))
@@ -117,9 +118,35 @@ def test_the_apparent_mass_acts_and_agrees_with_newton():
     assert effect >= 100.0 * max(with_am, without), effect
 
 
+def _tumbling():
+    """The tumbling verification case in space: no aerodynamic loads, the apparent mass on at
+    constant density with a66 ≈ J_p (k66 = 100), P tumbling at 5 rad/s out of the plane."""
+    planar = load_scenario(VERIFICATION / "tumbling_apparent_mass.toml")
+    return spatial_twin(planar).replace(
+        **{
+            "deployment.omega_p": [0.0, 3.0, 4.0],
+            "deployment.omega_b": [0.5, -1.0, 0.0],
+            "parachute.apparent_mass.k66": 100.0,
+            "simulation.max_time": 2.0,
+        }
+    )
+
+
+def _axis_error(a, b) -> float:
+    """max |Δe_p| between two runs on their common grid."""
+    a, b = a.on_grid(), b.on_grid()
+    n = min(len(a), len(b)) - 1
+    return max(float(np.max(np.abs(a[f"e{c}_p"][:n] - b[f"e{c}_p"][:n]))) for c in "xyz")
+
+
 def test_dropping_the_rotational_apparent_mass_breaks_the_agreement(monkeypatch):
     """A mutation the checks must see: Gᵀ I_a G left out of the mass matrix (the Kirchhoff
-    terms kept) takes exudyn off newton and unbalances the energy."""
+    terms kept).  On the tumbling case exudyn follows newton's axis to 8.4e-3 (the method's
+    phase error at 5 rad/s, second order) with the energy balanced to 7.8e-9; the mutant is
+    0.17 off and 6.1e-7 out of balance (measured)."""
+    scenario = _tumbling()
+    newton = get_backend("newton").run(scenario)
+    good = get_backend("exudyn").run(scenario)
     real = S.spatial_apparent_mass
 
     def without_rotation(t, q, p):
@@ -128,10 +155,12 @@ def test_dropping_the_rotational_apparent_mass_breaks_the_agreement(monkeypatch)
         return m
 
     monkeypatch.setattr(S, "spatial_apparent_mass", without_rotation)
-    mutant = get_backend("exudyn").run(load_scenario(CROSSWIND, SHORT), max_energy_residual=1.0)
-    off = _position(mutant, _run("newton"))
-    assert off >= 10.0 * _position(_run("exudyn"), _run("newton")), off
-    assert off >= 1e-3, off
+    mutant = get_backend("exudyn").run(scenario, max_energy_residual=1.0)
+    assert _axis_error(good, newton) <= 2e-2
+    assert _axis_error(mutant, newton) >= 10.0 * _axis_error(good, newton)
+    residual = "energy_residual_relative"
+    assert good.meta["invariants"][residual] <= 5e-8
+    assert mutant.meta["invariants"][residual] >= 10.0 * good.meta["invariants"][residual]
 
 
 def test_a_planar_only_riser_and_a_bad_limit_are_one_line():

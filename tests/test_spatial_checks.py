@@ -57,6 +57,14 @@ EMBEDDING = {
     # 2e-10 m in still air and 3.5e-7 m in the wind case (61 s of flight, 1.9e-11 of the
     # range); the descents then agree to 1e-9 m of that offset
     "point-mass": {"position_m": 1e-6},
+    # Euler-parameter bodies against the planar nodes, each generalized-α at 2.5 ms (measured,
+    # the worst case): B's CM 2.9e-5 m (zhu_liu_2009_wind); z exactly 0, so z_m only sets
+    # the angles' bound 1e3·z_m (φ and α_t 5.6e-5 rad, galilean_wind: the two methods'
+    # truncation errors in the attitude); the riser 2.0e-6 m (snatch: ρ∞ 0.9 in space, where
+    # the Euler parameters are index-3 constraints, against the plane's 0.99); the tension
+    # 2.8e-3 of the weight on tumbling_apparent_mass (0.33 N, the tumbling's phase error
+    # in either; ≤ 5.3e-6 of the peak on every other case), so looser than the planar tier
+    "exudyn": {"tension_rel_peak": 5e-3, "riser_length_m": 1e-5, "z_m": 1e-7},
 }
 #: azimuth covariance: max |r_b' − R r_b| (m), |ΔT| relative to the peak, |Δα_t| (rad)
 COVARIANCE = {
@@ -65,12 +73,20 @@ COVARIANCE = {
     # rtol 1e-11 and a per-component error norm: the rotated run takes other steps
     # (measured 6.0e-10 m)
     "point-mass": {"position_m": 3e-9},
+    # a fixed-step engine whose Newton iterations stop at a relative tolerance (1e-7): the
+    # rotated run meets it with other iterates (measured 2.2e-8 m, crosswind; the tension
+    # 2.9e-4 of the peak, the constraint's multiplier in the opening window's 19 µs steps,
+    # given_state_gust; α_t 7.5e-7 rad)
+    "exudyn": {"position_m": 1e-7, "tension_rel_peak": 1e-3, "alpha_rad": 1e-5},
 }
 #: Galilean: max |r_b − (r_b,still + w0 (t − t_d))| (m), |ΔT| relative to the peak
 GALILEAN = {
     # as the planar check's (tolerances.EXTENSION_VERIFICATION); newton 5.4e-11 m and 1.4e-12
     # of the peak, point-mass 4.2e-10 m
     "default": {"position_m": 1e-8, "tension_rel_peak": 1e-9},
+    # measured 1.4e-11 m, 4.6e-6 of the peak (the constraint's multiplier in the opening's
+    # short steps, as for the covariance)
+    "exudyn": {"tension_rel_peak": 1e-4},
 }
 
 
@@ -79,11 +95,16 @@ GALILEAN = {
 NO_AIR = {
     # the issue's 1e-9 for the exact formulations
     "default": {"energy": 1e-9, "angular_momentum": 1e-9},
+    # generalized-α (ρ∞ = 0.9) on Euler parameters, 2.5 ms: measured 1.9e-9 and 2.0e-6
+    "exudyn": {"energy": 1e-8, "angular_momentum": 1e-5},
 }
 #: spin with every load on (MODEL.md §11.3): max |ω_b·e_b / (ω_b·e_b)0 − 1| and
 #: max |Δ(ω_p·e_p)| / max |ω_p|
 SPIN = {
     "default": {"spin_b": 1e-9, "spin_p": 1e-9},
+    # the method's error, not round-off (second order: B 1.3e-6 at 2.5 ms, 2.2e-7 at 1.25 ms
+    # on the crosswind case); measured 2.7e-6 and 1.4e-5
+    "exudyn": {"spin_b": 1e-5, "spin_p": 5e-5},
 }
 
 
