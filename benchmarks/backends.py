@@ -40,6 +40,8 @@ SPATIAL_PAPER = (
     ("projectile.axial_inertia", 0.0324),
     ("parachute.axial_inertia", 0.002),
 )
+#: the issue's targets for the spatial engines' wall time, as a ratio to spatial newton
+SPATIAL_TARGET = {"exudyn": 10.0}
 #: the spatial keys of MODEL.md §11.4, left out of the crosswind case's planar counterpart
 SPATIAL_KEYS = {
     "flight": ("azimuth_deg",),
@@ -97,7 +99,7 @@ def spatial_rows(names: list[str], repeat: int) -> None:
     )
     print(
         f"{'case':<10} {'backend':<12} {'wall s':>9} {'÷ newton 2-D':>13} {'÷ lagrange 2-D':>15} "
-        f"{'÷ newton 3-D':>13} {'prepare s':>10} {'pos err m':>10}"
+        f"{'÷ newton 3-D':>13} {'prepare s':>10} {'pos err m':>10} {'target':>7}"
     )
     for label, scenario, planar in cases:
         walls = {}
@@ -118,10 +120,11 @@ def spatial_rows(names: list[str], repeat: int) -> None:
             n = min(len(grid.t), len(ref.t)) - 1
             d = np.stack([grid[c][:n] - ref[c][:n] for c in ("x_b", "y_b", "z_b")], axis=1)
             pos = float(np.max(np.linalg.norm(d, axis=1)))
+            target = f"≤ {SPATIAL_TARGET[name]:g}×" if name in SPATIAL_TARGET else ""
             print(
                 f"{label:<10} {name:<12} {wall:9.4f} {wall / walls['newton']:13.2f} "
                 f"{wall / walls['lagrange']:15.2f} {wall / newton3:13.2f} "
-                f"{tr.meta['prepare_time']:10.2f} {pos:10.2e}"
+                f"{tr.meta['prepare_time']:10.2f} {pos:10.2e} {target:>7}"
             )
         print(
             f"{label:<10} {'(planar)':<12} newton {walls['newton']:.4f} s, "

@@ -254,9 +254,10 @@ QUATERNION_DRIFT_LIMIT = MappingProxyType(
     {
         "newton": 1e-8,
         # Exudyn's Euler parameters: their norm is an algebraic constraint of each body (index
-        # 3), met to Newton's tolerance at every step: measured 1.9e-12 with the rigid riser,
-        # 1.0e-8 with the elastic one (one Newton iteration a step) on the crosswind cases
-        "exudyn": 1e-7,
+        # 3), met to Newton's tolerance at every step: measured 1.7e-13 and 1.4e-12 on the
+        # crosswind cases, 8e-11 tumbling at 5 rad/s (1.0e-8 on the elastic case with
+        # Newton's relative tolerance 1e-6, one iteration a step: the spatial default is 1e-7)
+        "exudyn": 1e-8,
     }
 )
 
@@ -479,8 +480,8 @@ SPATIAL_AGREEMENT = MappingProxyType(
                 "spin_rel": 1e-6,
             },
             "point-mass": {"position_m": 2.0},  # as in the plane (measured 0.53 m)
-            # the planar tier (1e-3 m, 1e-3 of the peak); measured: 1.7e-4 m, 2.7e-6 of the
-            # peak, 1.5e-9 m, 4.1e-5 rad, 1.2e-6 (generalized-α's error at 2.5 ms steps, second
+            # the planar tier (1e-3 m, 1e-3 of the peak); measured: 1.5e-4 m, 5.7e-7 of the
+            # peak, 1.6e-11 m, 2.5e-5 rad, 1.2e-6 (generalized-α's error at 2.5 ms steps, second
             # order; the spin is not kept to round-off by the method)
             "exudyn": {
                 "position_m": 1e-3,
@@ -491,8 +492,8 @@ SPATIAL_AGREEMENT = MappingProxyType(
             },
         },
         "zhu_liu_2009_crosswind_opening": {
-            # the planar tier; measured: 9.4e-5 m, 1.3e-5 of the peak, 6.1e-7 m, 8.1e-5 rad,
-            # 2.5e-6
+            # the planar tier; measured: 1.1e-4 m, 1.3e-5 of the peak, 6.1e-7 m, 8.0e-5 rad,
+            # 1.2e-6
             "exudyn": {
                 "position_m": 1e-3,
                 "tension_rel_peak": 1e-3,

@@ -96,7 +96,7 @@ def test_the_raw_channels_are_the_spatial_contract(raw):
 
 def test_the_euler_parameters_and_the_riser_do_not_drift(raw):
     """The Euler parameters' norm is the body's algebraic constraint: it holds to Newton's
-    tolerance (measured 1.9e-12); the distance constraint likewise (measured 1.4e-10 m)."""
+    tolerance (measured 1.7e-13); the distance constraint likewise (measured 1.4e-10 m)."""
     *_, sol = raw
     assert sol.stats["quaternion_drift_max"] <= 1e-10
     assert np.max(sol.channels["quaternion_drift"]) <= 1e-10
