@@ -29,6 +29,7 @@ LONGEST_FIRST = (
     "test_report_extensions.py",  # 24
     "test_regression.py",  # 23
     "test_spatial_checks.py",  # 20 with point-mass alone; more as newton and symbolic join
+    "test_spatial_agreement.py",  # ≈ 25 with exudyn: the two crosswind files in full, newton too
     "test_montecarlo.py",  # 17
     "test_sweep.py",  # 16
     "test_sweep_review.py",  # 8
