@@ -28,6 +28,10 @@ The integrator is Exudyn's implicit generalized-α (index 3 with the rigid riser
 explicit solvers reject constraints.  Fixed steps: :mod:`.driver` puts step ends on
 the samples, the fine series over the opening and the breakpoints, locates the riser's
 switches inside a step and the exact stop; it is shared with ``exudyn-tree``.
+
+A spatial scenario (MODEL.md §11) goes to :mod:`.spatial`: the same system in three
+dimensions, ``NodeRigidBodyEP`` + ``ObjectRigidBody`` bodies, the same riser connectors
+between ball joints, the same driver.
 """
 
 from __future__ import annotations
