@@ -19,7 +19,7 @@ import pytest
 from crosscheck.backends import BackendError, get_backend
 from crosscheck.backends.exudyn import spatial as S
 from crosscheck.physics import params as P
-from crosscheck.physics.frames import body_axis, rotation_matrix
+from crosscheck.physics.frames import body_axis, quaternion_rate, rotation_matrix
 from crosscheck.physics.spatial_deployment import spatial_prepare
 from crosscheck.scenario import ScenarioError, load_scenario
 from crosscheck.testing import spatial_twin
@@ -170,3 +170,66 @@ def test_a_planar_only_riser_and_a_bad_limit_are_one_line():
     assert "\n" not in str(info.value) and 'riser = "revolute"' in str(info.value)
     with pytest.raises(ScenarioError, match="solver.exudyn.max_quaternion_drift"):
         get_backend("exudyn").settings_for(scenario, max_quaternion_drift=0.0)
+
+
+def test_exudyn_euler_parameters_are_the_frames_quaternions_and_g_maps_rates():
+    """Exudyn's Euler parameters are physics.frames' unit quaternions (body → world), and
+    ω = G ψ̇ inverts frames.quaternion_rate: the mapping the kernels rest on."""
+    from exudyn.rigidBodyUtilities import EulerParameters2G, EulerParameters2RotationMatrix
+
+    from crosscheck.backends.exudyn.spatial_kernels import ep_g
+    from crosscheck.physics.frames import quaternion_rate
+
+    rng = np.random.default_rng(28)
+    for _ in range(5):
+        q = rng.normal(size=4)
+        q /= np.linalg.norm(q)
+        omega = rng.normal(size=3)
+        assert np.allclose(EulerParameters2RotationMatrix(q), rotation_matrix(q), atol=1e-15)
+        assert np.allclose(EulerParameters2G(q), ep_g(q), atol=1e-15)
+        assert np.allclose(ep_g(q) @ quaternion_rate(q, omega), omega, atol=1e-14)
+
+
+def test_the_generic_object_holds_the_apparent_mass_energy_and_the_loads_power():
+    """On the node coordinates, ½ q̇ᵀ M q̇ of the apparent-mass matrix is T_a of the physics
+    (at u = v_p, still air), and q̇·F is the power of the loads and Kirchhoff terms on both
+    bodies (forces on the CMs, moments on the angular velocities)."""
+    from crosscheck.backends.exudyn import spatial_kernels as K
+    from crosscheck.physics.apparent_mass import current_apparent_mass
+    from crosscheck.physics.spatial_apparent_mass import (
+        apparent_kinetic_energy,
+        kirchhoff_terms3,
+    )
+    from crosscheck.physics.spatial_loads import parachute_loads3, projectile_loads3
+
+    scenario = load_scenario(MODELS / "zhu_liu_2009.toml", SHORT).replace(
+        **{
+            "simulation.model": "spatial",
+            "projectile.axial_inertia": 0.0324,
+            "parachute.axial_inertia": 0.002,
+        }
+    )
+    start, p = spatial_prepare(scenario)
+    rng = np.random.default_rng(7)
+    q, v = S.node_state(start, np.zeros(3))
+    for body in (0, 7):  # tilt both bodies and give them rates
+        turn = rng.normal(size=4) * 0.3
+        q[body + 3 : body + 7] = (q[body + 3 : body + 7] + turn) / np.linalg.norm(
+            q[body + 3 : body + 7] + turn
+        )
+    omega_p, omega_b = rng.normal(size=3), rng.normal(size=3)
+    v = np.concatenate(
+        (start.v_p, quaternion_rate(q[3:7], omega_p), start.v_b, quaternion_rate(q[10:14], omega_b))
+    )
+    t = start.time + 0.3
+    m = K.spatial_apparent_mass(t, q, p)
+    a11, a22, a66, *_ = current_apparent_mass(t, q[1], p)
+    e_p, e_b = body_axis(q[3:7]), body_axis(q[10:14])
+    expected = apparent_kinetic_energy(v[0:3], e_p, omega_p, a11, a22, a66)
+    assert 0.5 * v @ m @ v == pytest.approx(expected, rel=1e-12)
+    f = K.spatial_forces(t, q, v, p)
+    f_p, m_p = parachute_loads3(t, q[0:3], v[0:3], e_p, p)
+    _, _, k_f, k_m = kirchhoff_terms3(t, q[0:3], v[0:3], e_p, omega_p, p)
+    f_b, m_b = projectile_loads3(t, q[7:10], v[7:10], e_b, p)
+    power = (f_p + k_f) @ v[0:3] + (m_p + k_m) @ omega_p + f_b @ v[7:10] + m_b @ omega_b
+    assert f @ v == pytest.approx(power, rel=1e-12)
