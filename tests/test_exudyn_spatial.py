@@ -108,7 +108,7 @@ def test_the_euler_parameters_and_the_riser_do_not_drift(raw):
 
 def test_the_apparent_mass_acts_and_agrees_with_newton():
     """With and without the apparent mass, exudyn follows newton to 1e-4 m (measured 3.2e-5
-    m both); the apparent mass moves the run by far more than that."""
+    m both); the apparent mass moves the run by 0.034 m."""
     with_am = _position(_run("exudyn"), _run("newton"))
     without = _position(
         _run("exudyn", tuple(NO_APPARENT_MASS)), _run("newton", tuple(NO_APPARENT_MASS))
@@ -233,3 +233,28 @@ def test_the_generic_object_holds_the_apparent_mass_energy_and_the_loads_power()
     f_b, m_b = projectile_loads3(t, q[7:10], v[7:10], e_b, p)
     power = (f_p + k_f) @ v[0:3] + (m_p + k_m) @ omega_p + f_b @ v[7:10] + m_b @ omega_b
     assert f @ v == pytest.approx(power, rel=1e-12)
+
+
+def test_the_elastic_riser_is_the_shared_law_on_a_spring_damper_in_space():
+    """The crosswind opening case (elastic riser, inflation) to 1300 m: the tension is the
+    tension-only law at the sampled (d, ḋ), and the run follows newton (measured 2.0e-5 m and
+    1.3e-5 of the peak; the full descent is the agreement test's)."""
+    from crosscheck.physics.riser import elastic_tension
+
+    scenario = load_scenario(MODELS / "zhu_liu_2009_crosswind_opening.toml", SHORT)
+    backend = get_backend("exudyn")
+    settings = backend.settings_for(scenario)
+    start, p = spatial_prepare(scenario)
+    backend.prepare(scenario, start, p, settings)
+    ch = backend._solve(scenario, start, p, settings).channels
+    pairs = zip(ch["riser_length"], ch["riser_rate"], strict=True)
+    law = [elastic_tension(d, rate, p) for d, rate in pairs]
+    # (to the digits the positions keep: x and z are stepped from B's deployment point)
+    assert np.allclose(ch["tension"], law, rtol=1e-9, atol=1e-9)
+    assert np.max(ch["riser_length"]) > p[P.LC] + 1e-3  # it does stretch
+    ex, nw = backend.run(scenario), get_backend("newton").run(scenario)
+    assert _position(ex, nw) <= 1e-4
+    a, b = ex.on_grid(), nw.on_grid()
+    n = min(len(a), len(b)) - 1
+    dT = np.max(np.abs(a["tension"][:n] - b["tension"][:n])) / np.max(b["tension"])
+    assert dT <= 1e-4, dT
