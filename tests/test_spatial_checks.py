@@ -75,8 +75,9 @@ COVARIANCE = {
     "point-mass": {"position_m": 3e-9},
     # a fixed-step engine whose Newton iterations stop at a relative tolerance (1e-7): the
     # rotated run meets it with other iterates (measured 2.2e-8 m, crosswind; the tension
-    # 2.9e-4 of the peak, the constraint's multiplier in the opening window's 19 µs steps,
-    # given_state_gust; α_t 7.5e-7 rad)
+    # 2.9e-4 of the peak 6 ms after deployment, the constraint's multiplier in the opening
+    # window's 19 µs steps, whose error is the tolerance over h², given_state_gust: 1.4e-7
+    # after the first 0.2 s, 2.0e-5 at the tolerance 1e-9; α_t 7.5e-7 rad)
     "exudyn": {"position_m": 1e-7, "tension_rel_peak": 1e-3, "alpha_rad": 1e-5},
 }
 #: Galilean: max |r_b − (r_b,still + w0 (t − t_d))| (m), |ΔT| relative to the peak
