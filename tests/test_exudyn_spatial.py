@@ -170,6 +170,10 @@ def test_a_planar_only_riser_and_a_bad_limit_are_one_line():
     assert "\n" not in str(info.value) and 'riser = "revolute"' in str(info.value)
     with pytest.raises(ScenarioError, match="solver.exudyn.max_quaternion_drift"):
         get_backend("exudyn").settings_for(scenario, max_quaternion_drift=0.0)
+    # the limit is enforced: a drift beyond it (1e-16, below round-off) is one line
+    with pytest.raises(BackendError, match="max_quaternion_drift 1e-16") as info:
+        get_backend("exudyn").run(scenario, max_quaternion_drift=1e-16)
+    assert "\n" not in str(info.value)
 
 
 def test_exudyn_euler_parameters_are_the_frames_quaternions_and_g_maps_rates():

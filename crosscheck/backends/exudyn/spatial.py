@@ -53,9 +53,6 @@ from .spatial_kernels import (
     spatial_tension,
 )
 
-#: the Euler parameters of the node coordinates q = (r_p, ψ_p, r_b, ψ_b), and the positions
-EULER = (slice(3, 7), slice(10, 14))
-POSITIONS = (slice(0, 3), slice(7, 10))
 #: the nodes' reference coordinates (Exudyn wants unit Euler parameters there): its ODE2
 #: coordinates, which the user functions get, are the displacements from it
 REFERENCE = np.zeros(14)
