@@ -262,3 +262,19 @@ def test_the_elastic_riser_is_the_shared_law_on_a_spring_damper_in_space():
     n = min(len(a), len(b)) - 1
     dT = np.max(np.abs(a["tension"][:n] - b["tension"][:n])) / np.max(b["tension"])
     assert dT <= 1e-4, dT
+
+
+def test_bodies_closing_on_each_other_in_space_is_one_line_at_newtons_time():
+    """The snatch case in space, run past the slack onset until the bodies meet (MODEL.md
+    §10.2: at τ = π/ω + lc/Δv = 212 ms): the three-component closest approach of the driver
+    finds it, in one line, where newton does."""
+    scenario = spatial_twin(load_scenario(VERIFICATION / "snatch.toml")).replace(
+        **{"simulation.max_time": 1.0}
+    )
+    times = []
+    for name in ("exudyn", "newton"):
+        with pytest.raises(BackendError, match="close on each other") as info:
+            get_backend(name).run(scenario)
+        assert "\n" not in str(info.value)
+        times.append(float(str(info.value).split("t = ")[1].split(" s")[0]))
+    assert times[0] == pytest.approx(times[1], abs=1e-3), times
