@@ -73,20 +73,20 @@ COVARIANCE = {
     # rtol 1e-11 and a per-component error norm: the rotated run takes other steps
     # (measured 6.0e-10 m)
     "point-mass": {"position_m": 3e-9},
-    # a fixed-step engine whose Newton iterations stop at a relative tolerance (1e-7): the
-    # rotated run meets it with other iterates (measured 2.2e-8 m, crosswind; the tension
-    # 2.9e-4 of the peak 6 ms after deployment, the constraint's multiplier in the opening
-    # window's 19 µs steps, whose error is the tolerance over h², given_state_gust: 1.4e-7
-    # after the first 0.2 s, 2.0e-5 at the tolerance 1e-9; α_t 7.5e-7 rad)
-    "exudyn": {"position_m": 1e-7, "tension_rel_peak": 1e-3, "alpha_rad": 1e-5},
+    # a fixed-step engine whose Newton iterations stop at a relative tolerance (1e-7, less
+    # in the opening's short steps): the rotated run meets it with other iterates (measured
+    # 2.2e-8 m, 1.1e-6 of the peak and 7.5e-7 rad on the crosswind case; 2.2e-10 m, 5.1e-6
+    # of the peak on given_state_gust, whose opening's multiplier was 2.9e-4 off before the
+    # tolerance followed the step)
+    "exudyn": {"position_m": 1e-7, "tension_rel_peak": 3e-5, "alpha_rad": 1e-5},
 }
 #: Galilean: max |r_b − (r_b,still + w0 (t − t_d))| (m), |ΔT| relative to the peak
 GALILEAN = {
     # as the planar check's (tolerances.EXTENSION_VERIFICATION); newton 5.4e-11 m and 1.4e-12
     # of the peak, point-mass 4.2e-10 m
     "default": {"position_m": 1e-8, "tension_rel_peak": 1e-9},
-    # measured 1.4e-11 m, 4.6e-6 of the peak (the constraint's multiplier in the opening's
-    # short steps, as for the covariance)
+    # measured 1.1e-11 m, 4.3e-6 of the peak (the constraint's multiplier in the opening's
+    # short steps, to Newton's tolerance)
     "exudyn": {"tension_rel_peak": 1e-4},
 }
 

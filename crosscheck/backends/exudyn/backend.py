@@ -109,7 +109,10 @@ class ExudynSettings(BackendSettings):
     2.9 s after the opening of the elastic case).  ``spatial_newton_relative_tolerance``
     1e-7: with 1e-6 a tumbling parachute's first step leaves the rigid riser 1.2e-6 m off its
     length (beyond ``max_drift``), with 1e-7 3.9e-9 m, at 1.3 Newton iterations more a step
-    on the crosswind case (the spinning projectile takes about three at any tolerance).  The
+    on the crosswind case (the spinning projectile takes about three at any tolerance); over
+    the opening's short steps h it shrinks as (h/step_size)², down to 1e-10, since the rigid
+    riser's tension is the index-3 multiplier, the position residual over h² (2.9e-4 of the
+    peak between a run and its rotation about the vertical at 1e-7, 5.1e-6 so).  The
     projectile's spin about its axis is kept to the method's error, 1.3e-6 of itself at
     2.5 ms (second order: 2.2e-7 at 1.25 ms), not to round-off.
     """

@@ -537,6 +537,8 @@ class Driver:
         st, mbs = self.st, self.model.mbs
         self._configure(t_a, t_b)
         self.h_run = (t_b - t_a) / n
+        if hasattr(self.model, "tune"):  # the model's settings for this run's step
+            self.model.tune(self.ss, self.h_run, self.h_max)
         st.run_start, st.event = True, None
         st.runs += 1
         mbs.SetPostStepUserFunction(self._post)

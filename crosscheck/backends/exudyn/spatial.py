@@ -186,6 +186,13 @@ class SpatialModel:
         mbs.Assemble()
         self.q0, self.v0 = q0 - REFERENCE, v0  # as the driver's states hold them
 
+    def tune(self, ss, h: float, h_max: float) -> None:
+        """Newton's relative tolerance for a run of steps h: the rigid riser's tension is the
+        index-3 multiplier, whose error is the position residual over h², so the tolerance
+        shrinks as (h/h_max)² over the opening's short steps, down to 1e-10."""
+        scale = min(1.0, (h / h_max) ** 2)
+        ss.timeIntegration.newton.relativeTolerance = max(self.tolerance * scale, 1e-10)
+
     def probe(self, t, q, v):
         return spatial_probe(t, np.asarray(q) + REFERENCE, np.asarray(v), self.p_run)
 
@@ -211,6 +218,7 @@ def solve_spatial(backend, scenario, start, p: np.ndarray, settings, riser_law) 
             f'a distance constraint between two ball joints: use riser = "distance")'
         )
     model = SpatialModel(exu, start, p, settings, riser_law)
+    model.tolerance = settings.spatial_newton_relative_tolerance
     ss = simulation_settings(exu, exu.DynamicSolverType.GeneralizedAlpha)
     newton = ss.timeIntegration.newton
     newton.relativeTolerance = settings.spatial_newton_relative_tolerance
