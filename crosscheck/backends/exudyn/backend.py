@@ -102,14 +102,14 @@ class ExudynSettings(BackendSettings):
     deployment point, which keeps the constraint's residual's digits).
 
     MODEL.md §11 (:mod:`.spatial`): the same steps, measured against newton on the crosswind
-    case: 2.5 ms keeps B's position within 1.7e-4 m over the whole descent and the tension
-    within 2.7e-6 of its peak; the elastic crosswind opening case within 9.4e-5 m and 1.3e-5
-    of the peak.  Each body's Euler parameters carry an index-3 norm constraint, so ρ∞ is
+    case: 2.5 ms keeps B's position within 1.5e-4 m over the whole descent and the tension
+    within 5.7e-7 of its peak; the elastic crosswind opening case within 1.1e-4 m and 1.3e-5
+    of the peak, at 4.6× and 6× newton's wall time (``benchmarks/backends.py``).  Each body's Euler parameters carry an index-3 norm constraint, so ρ∞ is
     ``spectral_radius`` with either riser (with ``elastic_spectral_radius``' 0.99 Newton fails
     2.9 s after the opening of the elastic case).  ``spatial_newton_relative_tolerance``
     1e-7: with 1e-6 a tumbling parachute's first step leaves the rigid riser 1.2e-6 m off its
-    length (beyond ``max_drift``), with 1e-7 3.9e-9 m, at 1.3 Newton iterations more a step
-    on the crosswind case (the spinning projectile takes about three at any tolerance); over
+    length (beyond ``max_drift``), with 1e-7 3.9e-9 m, at 4.8 Newton iterations a step on
+    the crosswind case instead of 3.3 (the spinning projectile's Euler parameters); over
     the opening's short steps h it shrinks as (h/step_size)², down to 1e-10, since the rigid
     riser's tension is the index-3 multiplier, the position residual over h² (2.9e-4 of the
     peak between a run and its rotation about the vertical at 1e-7, 5.1e-6 so).  The
