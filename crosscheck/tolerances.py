@@ -250,7 +250,16 @@ DRIFT_LIMIT = MappingProxyType(
 
 # The largest | |q| − 1 | of a maximal-coordinate spatial backend's unit quaternions before a
 # run fails (MODEL.md §11.1): the default of its ``max_quaternion_drift`` setting.
-QUATERNION_DRIFT_LIMIT = MappingProxyType({"newton": 1e-8})
+QUATERNION_DRIFT_LIMIT = MappingProxyType(
+    {
+        "newton": 1e-8,
+        # Exudyn's Euler parameters: their norm is an algebraic constraint of each body (index
+        # 3), met to Newton's tolerance at every step: measured 1.7e-13 and 1.4e-12 on the
+        # crosswind cases, 8e-11 tumbling at 5 rad/s (1.0e-8 on the elastic case with
+        # Newton's relative tolerance 1e-6, one iteration a step: the spatial default is 1e-7)
+        "exudyn": 1e-8,
+    }
+)
 
 # The verification cases of MODEL.md §10 (models/verification/), per backend.  An empty row
 # means the backend makes no claim yet.
@@ -485,8 +494,27 @@ SPATIAL_AGREEMENT = MappingProxyType(
                 "alpha_rad": 1e-4,
                 "spin_rel": 1e-8,
             },
+            # the planar tier (1e-3 m, 1e-3 of the peak); measured: 1.5e-4 m, 5.7e-7 of the
+            # peak, 1.6e-11 m, 2.5e-5 rad, 1.2e-6 (generalized-α's error at 2.5 ms steps, second
+            # order; the spin is not kept to round-off by the method)
+            "exudyn": {
+                "position_m": 1e-3,
+                "tension_rel_peak": 1e-3,
+                "riser_length_m": 1e-5,
+                "alpha_rad": 1e-3,
+                "spin_rel": 1e-5,
+            },
         },
         "zhu_liu_2009_crosswind_opening": {
+            # the planar tier; measured: 1.1e-4 m, 1.3e-5 of the peak, 6.1e-7 m, 8.0e-5 rad,
+            # 1.2e-6
+            "exudyn": {
+                "position_m": 1e-3,
+                "tension_rel_peak": 1e-3,
+                "riser_length_m": 1e-5,
+                "alpha_rad": 1e-3,
+                "spin_rel": 1e-5,
+            },
             # measured: 1.2e-10 m, 5.2e-9 of the peak, 2.0e-10 m, 5.3e-10 rad, 6.0e-15
             "symbolic": {
                 "position_m": 1e-6,

@@ -32,6 +32,7 @@ LONGEST_FIRST = (
     "test_report_extensions.py",  # 24
     "test_regression.py",  # 23
     "test_spatial_checks.py",  # 20 with point-mass alone; more as newton and symbolic join
+    "test_spatial_agreement.py",  # ≈ 25 with exudyn: the two crosswind files in full, newton too
     "test_montecarlo.py",  # 17
     "test_sweep.py",  # 16
     "test_sweep_review.py",  # 8
@@ -49,6 +50,7 @@ LONGEST_FIRST = (
     "test_verification.py",  # 5
     "test_exudyn.py",  # 4
     "test_exudyn_tree_spatial.py",  # ≈ 15, estimated: the short crosswind descents, a tumble
+    "test_exudyn_spatial.py",  # ≈ 4, estimated: five short spatial runs and newton twice
     "test_loads_events.py",  # 3
     "test_stepping.py",  # 3
     "test_spatial_physics.py",  # 3

@@ -61,6 +61,14 @@ EMBEDDING = {
     # case's 3.5e-7 m (its 3-D ballistic phase, as point-mass's), 1.3e-11 of the peak
     # tension, 1.8e-12 m of riser length
     "exudyn-tree": {"position_m": 1e-6, "tension_rel_peak": 1e-9},
+    # Euler-parameter bodies against the planar nodes, each generalized-α at 2.5 ms (measured,
+    # the worst case): B's CM 2.9e-5 m (zhu_liu_2009_wind); z exactly 0, so z_m only sets
+    # the angles' bound 1e3·z_m (φ and α_t 5.6e-5 rad, galilean_wind: the two methods'
+    # truncation errors in the attitude); the riser 2.0e-6 m (snatch: ρ∞ 0.9 in space, where
+    # the Euler parameters are index-3 constraints, against the plane's 0.99); the tension
+    # 2.8e-3 of the weight on tumbling_apparent_mass (0.33 N, the tumbling's phase error
+    # in either; ≤ 5.3e-6 of the peak on every other case), so looser than the planar tier
+    "exudyn": {"tension_rel_peak": 5e-3, "riser_length_m": 1e-5, "z_m": 1e-7},
 }
 #: azimuth covariance: max |r_b' − R r_b| (m), |ΔT| relative to the peak, |Δα_t| (rad)
 COVARIANCE = {
@@ -69,12 +77,21 @@ COVARIANCE = {
     # rtol 1e-11 and a per-component error norm: the rotated run takes other steps
     # (measured 6.0e-10 m)
     "point-mass": {"position_m": 3e-9},
+    # a fixed-step engine whose Newton iterations stop at a relative tolerance (1e-7, less
+    # in the opening's short steps): the rotated run meets it with other iterates (measured
+    # 2.2e-8 m, 1.1e-6 of the peak and 7.5e-7 rad on the crosswind case; 2.2e-10 m, 5.1e-6
+    # of the peak on given_state_gust, whose opening's multiplier was 2.9e-4 off before the
+    # tolerance followed the step)
+    "exudyn": {"position_m": 1e-7, "tension_rel_peak": 3e-5, "alpha_rad": 1e-5},
 }
 #: Galilean: max |r_b − (r_b,still + w0 (t − t_d))| (m), |ΔT| relative to the peak
 GALILEAN = {
     # as the planar check's (tolerances.EXTENSION_VERIFICATION); newton 5.4e-11 m and 1.4e-12
     # of the peak, point-mass 4.2e-10 m
     "default": {"position_m": 1e-8, "tension_rel_peak": 1e-9},
+    # measured 1.1e-11 m, 4.3e-6 of the peak (the constraint's multiplier in the opening's
+    # short steps, to Newton's tolerance)
+    "exudyn": {"tension_rel_peak": 1e-4},
 }
 
 
@@ -86,6 +103,8 @@ NO_AIR = {
     # RK44 at fixed 2.5 ms steps, its truncation error (measured 7.9e-11 and 1.1e-9; 4.9e-12
     # and 6.6e-11 at 1.25 ms)
     "exudyn-tree": {"energy": 1e-9, "angular_momentum": 1e-8},
+    # generalized-α (ρ∞ = 0.9) on Euler parameters, 2.5 ms: measured 1.9e-9 and 2.0e-6
+    "exudyn": {"energy": 1e-8, "angular_momentum": 1e-5},
 }
 #: spin with every load on (MODEL.md §11.3): max |ω_b·e_b / (ω_b·e_b)0 − 1| and
 #: max |Δ(ω_p·e_p)| / max |ω_p|
@@ -96,6 +115,9 @@ SPIN = {
     # after deployment (measured 7.9e-5 and 2.0e-4; 3.0e-6 and 1.0e-5 at 1.25 ms, fourth
     # order); on the crosswind case B's spin agrees with newton's to 4.7e-10
     "exudyn-tree": {"spin_b": 3e-4, "spin_p": 1e-3},
+    # the method's error, not round-off (second order: B 1.3e-6 at 2.5 ms, 2.2e-7 at 1.25 ms
+    # on the crosswind case); measured 2.7e-6 and 1.4e-5
+    "exudyn": {"spin_b": 1e-5, "spin_p": 5e-5},
 }
 
 

@@ -28,6 +28,10 @@ The integrator is Exudyn's implicit generalized-α (index 3 with the rigid riser
 explicit solvers reject constraints.  Fixed steps: :mod:`.driver` puts step ends on
 the samples, the fine series over the opening and the breakpoints, locates the riser's
 switches inside a step and the exact stop; it is shared with ``exudyn-tree``.
+
+A spatial scenario (MODEL.md §11) goes to :mod:`.spatial`: the same system in three
+dimensions, ``NodeRigidBodyEP`` + ``ObjectRigidBody`` bodies, the same riser connectors
+between ball joints, the same driver.
 """
 
 from __future__ import annotations
@@ -40,7 +44,7 @@ import numpy as np
 from ...errors import BackendError
 from ...physics import params as P
 from ...physics.geometry import minimal_from_maximal
-from ...tolerances import DRIFT_LIMIT, ENERGY_RESIDUAL_LIMIT
+from ...tolerances import DRIFT_LIMIT, ENERGY_RESIDUAL_LIMIT, QUATERNION_DRIFT_LIMIT
 from ..base import Backend, BackendSettings, Capability, RawSolution
 from ..stepping import Resolution
 from .driver import (
@@ -60,6 +64,7 @@ from .kernels import (
     body_tension,
     riser_law,
 )
+from .spatial import prepare_kernels, solve_spatial
 
 RISERS = ("distance", "revolute")
 
@@ -95,6 +100,22 @@ class ExudynSettings(BackendSettings):
     riser's tension is the index-3 constraint's multiplier, whose round-off grows as 1/h² at
     the opening's short steps: about 7e-6 of the peak (the bodies sit with x measured from B's
     deployment point, which keeps the constraint's residual's digits).
+
+    MODEL.md §11 (:mod:`.spatial`): the same steps, measured against newton on the crosswind
+    case: 2.5 ms keeps B's position within 1.5e-4 m over the whole descent and the tension
+    within 5.7e-7 of its peak; the elastic crosswind opening case within 1.1e-4 m and 1.3e-5
+    of the peak, at 4.6× and 6× newton's wall time (``benchmarks/backends.py``).  Each body's
+    Euler parameters carry an index-3 norm constraint, so ρ∞ is ``spectral_radius`` with either
+    riser (with ``elastic_spectral_radius``' 0.99 Newton fails
+    2.9 s after the opening of the elastic case).  ``spatial_newton_relative_tolerance``
+    1e-7: with 1e-6 a tumbling parachute's first step leaves the rigid riser 1.2e-6 m off its
+    length (beyond ``max_drift``), with 1e-7 3.9e-9 m, at 4.8 Newton iterations a step on
+    the crosswind case instead of 3.3 (the spinning projectile's Euler parameters); over
+    the opening's short steps h it shrinks as (h/step_size)², down to 1e-10, since the rigid
+    riser's tension is the index-3 multiplier, the position residual over h² (2.9e-4 of the
+    peak between a run and its rotation about the vertical at 1e-7, 5.1e-6 so).  The
+    projectile's spin about its axis is kept to the method's error, 1.3e-6 of itself at
+    2.5 ms (second order: 2.2e-7 at 1.25 ms), not to round-off.
     """
 
     step_size: float = 2.5e-3
@@ -102,6 +123,7 @@ class ExudynSettings(BackendSettings):
     elastic_spectral_radius: float = 0.99  # ρ∞ with the elastic riser (no constraint)
     riser: str = "distance"  # "distance" (ObjectConnectorDistance) | "revolute" (massless link)
     newton_relative_tolerance: float = 1e-6
+    spatial_newton_relative_tolerance: float = 1e-7  # MODEL.md §11: see above
     newton_absolute_tolerance: float = 1e-10
     newton_max_iterations: int = 25
     jacobian_every_step: bool = True  # False: Exudyn's modified Newton keeps a Jacobian longer
@@ -111,12 +133,16 @@ class ExudynSettings(BackendSettings):
     riser_decay: float = 9.0  # time constants of the riser's damping resolved after the opening
     max_drift: float = DRIFT_LIMIT["exudyn"]  # m; a riser drift beyond this is a failure
     max_energy_residual: float = ENERGY_RESIDUAL_LIMIT["exudyn"]
+    # the spatial model's Euler parameters (MODEL.md §11.1): their norm is an algebraic
+    # constraint of Exudyn's body, met to Newton's tolerance at every step
+    max_quaternion_drift: float = QUATERNION_DRIFT_LIMIT["exudyn"]
     step_field = "step_size"
 
     def validate(self):
         problem = self.check_positive(
             "step_size",
             "newton_relative_tolerance",
+            "spatial_newton_relative_tolerance",
             "newton_absolute_tolerance",
             "opening_step",
             "riser_steps_per_period",
@@ -124,6 +150,7 @@ class ExudynSettings(BackendSettings):
             "riser_decay",
             "max_drift",
             "max_energy_residual",
+            "max_quaternion_drift",
         )
         if problem:
             return problem
@@ -299,6 +326,7 @@ class ExudynBackend(Backend):
         | Capability.INFLATION
         | Capability.ELASTIC_RISER
         | Capability.WIND
+        | Capability.SPATIAL
     )
     integrator = (
         "Exudyn generalized-α (implicit, index 3, fixed steps, finer over the opening; Newton "
@@ -312,6 +340,10 @@ class ExudynBackend(Backend):
 
     def prepare(self, scenario, start, p, settings):
         import_exudyn()
+        riser_law(0.0, 0.0, p)
+        if scenario.simulation.spatial:
+            prepare_kernels(start, p)
+            return
         q, v = _node_state(start)
         body_forces(start.time, q, v, p)
         body_apparent_mass(start.time, q[1], q[2], p)
@@ -321,6 +353,8 @@ class ExudynBackend(Backend):
         riser_law(0.0, 0.0, p)
 
     def _solve(self, scenario, start, p, settings) -> RawSolution:
+        if scenario.simulation.spatial:  # MODEL.md §11: the bodies in three dimensions
+            return solve_spatial(self, scenario, start, p, settings, riser_law)
         exu = import_exudyn()
         if p[P.ELASTIC] != 0.0 and settings.riser == "revolute":
             raise BackendError(
