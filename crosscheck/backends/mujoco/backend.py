@@ -34,11 +34,17 @@ from ...physics.apparent_mass import current_apparent_mass
 from ...physics.geometry import minimal_from_maximal
 from ...physics.loads import parachute_dynamics, projectile_loads
 from ...physics.riser import axial_frequency
-from ...tolerances import DRIFT_LIMIT, ENERGY_RESIDUAL_LIMIT
+from ...tolerances import DRIFT_LIMIT, ENERGY_RESIDUAL_LIMIT, QUATERNION_DRIFT_LIMIT
 from ..base import Backend, BackendSettings, Capability, RawSolution
 from ..stepping import RK4, SYMPLECTIC_EULER, require_stable_step, stable_step
 from .driver import descend
 from .model import W_COLUMNS, MujocoModel, import_mujoco, stage_forces
+from .spatial_model import (
+    SpatialMujocoModel,
+    check_samples,
+    spatial_channels,
+    spatial_precompile,
+)
 
 INTEGRATORS = ("RK4", "Euler", "implicitfast")
 MIN_IMPEDANCE, MAX_IMPEDANCE = 1e-4, 0.9999  # MuJoCo clamps solimp to this range
@@ -61,7 +67,8 @@ class MujocoSettings(BackendSettings):
     ``exact_diagonal`` sets MuJoCo's ``diagexact`` flag (the impedance from the exact
     diagonal of J M⁻¹ Jᵀ at the current state).  ``integrator`` is MuJoCo's: "RK4" (the
     default: the loads are evaluated at each of its four stages), or "Euler" or "implicitfast"
-    (first order; for comparison only).
+    (first order; for comparison only).  ``max_quaternion_drift`` limits | |q| − 1 | of the
+    spatial model's free joints (MODEL.md §11.1; MuJoCo normalises them at every step).
     """
 
     integrator: str = "RK4"
@@ -74,6 +81,7 @@ class MujocoSettings(BackendSettings):
     stability_fraction: float = 0.5  # of the integrator's stable step for the axial mode
     max_drift: float = DRIFT_LIMIT["mujoco"]
     max_energy_residual: float = ENERGY_RESIDUAL_LIMIT["mujoco"]
+    max_quaternion_drift: float = QUATERNION_DRIFT_LIMIT["mujoco"]
     step_field = "timestep"
 
     def validate(self):
@@ -85,6 +93,7 @@ class MujocoSettings(BackendSettings):
             "max_riser_phase_step",
             "max_drift",
             "max_energy_residual",
+            "max_quaternion_drift",
         )
         if problem:
             return problem
@@ -114,8 +123,9 @@ def largest_step(p: np.ndarray, settings: MujocoSettings, name: str = "mujoco") 
 class MujocoBackend(Backend):
     name = "mujoco"
     description = (
-        "MuJoCo bodies on planar joints, the riser a tendon held by a soft equality "
-        "(or the elastic law); apparent mass as armature plus a corrected remainder"
+        "MuJoCo bodies on planar joints (free joints in 3-D), the riser a tendon held by a "
+        "soft equality (or the elastic law); apparent mass as armature plus a corrected "
+        "remainder"
     )
     capabilities = (
         Capability.ATTITUDE
@@ -125,6 +135,7 @@ class MujocoBackend(Backend):
         | Capability.INFLATION
         | Capability.ELASTIC_RISER
         | Capability.WIND
+        | Capability.SPATIAL
     )
     integrator = (
         "MuJoCo RK4 (fixed step; loads in mjcb_passive at every stage; soft riser constraint "
@@ -139,6 +150,9 @@ class MujocoBackend(Backend):
     def prepare(self, scenario, start, p, settings) -> None:
         """Import MuJoCo and load the compiled shared loads (outside the run's wall time)."""
         import_mujoco()
+        if scenario.simulation.spatial:
+            spatial_precompile(start, p)
+            return
         parachute_dynamics(start.time, start.y_b, 1.0, -1.0, 0.5, 0.1, p)
         projectile_loads(start.time, start.y_b, 1.0, -1.0, 0.5, p)
         current_apparent_mass(start.time, start.y_b, p)
@@ -150,8 +164,18 @@ class MujocoBackend(Backend):
     def _solve(self, scenario, start, p, settings) -> RawSolution:
         mujoco = import_mujoco()
         step = largest_step(p, settings, self.name)
-        model = MujocoModel(mujoco, start, p.copy(), settings, step)
+        spatial = scenario.simulation.spatial
+        model = (SpatialMujocoModel if spatial else MujocoModel)(
+            mujoco, start, p.copy(), settings, step
+        )
         run = descend(self.name, model, start, p, scenario.simulation, step, settings.max_drift)
+        stats = dict(run.stats)
+        stats["engine_step"] = float(step)
+        events = dict(run.events)
+        if p[P.ELASTIC] != 0.0:
+            events["riser_switches"] = run.switches[:1000]
+        if spatial:
+            return self._spatial_raw(run, p, settings, stats, events)
 
         def channels_of(rows: np.ndarray) -> dict[str, np.ndarray]:
             s = rows[:, 1:13]
@@ -172,11 +196,6 @@ class MujocoBackend(Backend):
                 "riser_rate": rate,
             }
 
-        stats = dict(run.stats)
-        stats["engine_step"] = float(step)
-        events = dict(run.events)
-        if p[P.ELASTIC] != 0.0:
-            events["riser_switches"] = run.switches[:1000]
         return RawSolution(
             channels=channels_of(run.rows),
             reached_stop=run.reached_stop,
@@ -184,4 +203,20 @@ class MujocoBackend(Backend):
             events=events,
             fine=run.fine,
             rows_at=lambda t_end, step: channels_of(run.rows_at(t_end, step)),
+        )
+
+    def _spatial_raw(self, run, p, settings, stats, events) -> RawSolution:
+        """The spatial raw channels (:mod:`.spatial_model`), the quaternions' and the
+        backwards-flight checks at the samples."""
+        channels = spatial_channels(run.rows, p)
+        stats["quaternion_drift_max"] = check_samples(
+            self.name, channels, run.rows, p, settings.max_quaternion_drift
+        )
+        return RawSolution(
+            channels=channels,
+            reached_stop=run.reached_stop,
+            stats=stats,
+            events=events,
+            fine=run.fine,
+            rows_at=lambda t_end, step: spatial_channels(run.rows_at(t_end, step), p),
         )

@@ -61,7 +61,8 @@ DEADLINE_EVERY = 500  # steps between deadline checks
 class Descent:
     """The samples of one descent.
 
-    ``rows``: t, qpos (6), qvel (6), tension, work, d, ḋ per row.
+    ``rows``: t, qpos, qvel, tension, work, d, ḋ per row (the model's qpos and qvel: 6 and 6
+    in the plane, 14 and 12 with free joints).
     """
 
     rows: np.ndarray
@@ -139,7 +140,7 @@ class _Run:
         state = m.state()
         if not math.isfinite(state.sum() + m.views[2].sum()):
             self.fail("NaN: the state is not finite (the solution diverged)")
-        speed, rate = speed_and_rate(state)
+        speed, rate = m.speed_and_rate(state)
         if speed > MAX_SPEED or rate > MAX_RATE:
             self.fail(
                 f"diverged (speed above {MAX_SPEED:g} m/s or angular rate above "
@@ -188,17 +189,19 @@ class _Run:
         self.repeats += 1
 
     def probe(self) -> Probe:
-        s = self.model.state()
-        g = switch_value(*self.model.riser(), self.p) if self.elastic else 0.0
-        return Probe(self.model.d.time, s[4], s[10], g)
+        m = self.model
+        s = m.state()
+        g = switch_value(*m.riser(), self.p) if self.elastic else 0.0
+        return Probe(m.d.time, s[m.Y_B], s[m.VY_B], g)
 
     def design_crossing(self, prev, s, t: float, h: float) -> None:
         """The design altitude's event inside the step from state ``prev`` at t to ``s``
         (:func:`~crosscheck.backends.stepping.design_crossing`)."""
         if "design_altitude" in self.events:
             return
-        speeds = math.hypot(prev[9], prev[10]), math.hypot(s[9], s[10])
-        a, b = Probe(t, prev[4], prev[10]), Probe(t + h, s[4], s[10])
+        m = self.model
+        speeds = m.speed_b(prev), m.speed_b(s)
+        a, b = Probe(t, prev[m.Y_B], prev[m.VY_B]), Probe(t + h, s[m.Y_B], s[m.VY_B])
         event = design_crossing(a, b, speeds, self.p[P.DESIGN_ALTITUDE])
         if event is not None:
             self.events["design_altitude"] = event
@@ -211,14 +214,6 @@ def closing_threshold(p: np.ndarray) -> float:
     return MIN_LENGTH_FRACTION * p[P.LC]
 
 
-def speed_and_rate(state: np.ndarray) -> tuple[float, float]:
-    """The larger CM speed (m/s) and the larger angular rate (rad/s) of the two bodies."""
-    return (
-        max(math.hypot(state[6], state[7]), math.hypot(state[9], state[10])),
-        max(abs(state[8]), abs(state[11])),
-    )
-
-
 def descend(name, model, start, p, simulation, step: float, max_drift: float) -> Descent:
     """Run ``model`` from deployment to the stop altitude or ``max_time`` (module docstring).
 
@@ -226,6 +221,7 @@ def descend(name, model, start, p, simulation, step: float, max_drift: float) ->
     """
     run = _Run(name, model, start, p, simulation, step, max_drift)
     t0, h0 = run.t0, run.h
+    y_b, vy_b = model.Y_B, model.VY_B  # B's altitude and vertical velocity in the state
     plan = StepPlan(t0, simulation, Resolution(coarse=step), p, False, split_breakpoints=True)
     tol = 1e-9 * h0
     kept = Checkpoints(run.window, simulation.output_step, plan.step_at, p)
@@ -260,8 +256,8 @@ def descend(name, model, start, p, simulation, step: float, max_drift: float) ->
                         run.taut = not run.taut
                         run.switches.append({"t": t_end, "state": "taut" if run.taut else "slack"})
                     s, riser = run.check(prev_riser, t_end - t)
-                if s[4] <= simulation.stop_altitude:
-                    a, b = Probe(t, prev[4], prev[10]), Probe(t_end, s[4], s[10])
+                if s[y_b] <= simulation.stop_altitude:
+                    a, b = Probe(t, prev[y_b], prev[vy_b]), Probe(t_end, s[y_b], s[vy_b])
                     land(run, snap, a, b, simulation.stop_altitude, name)
                     s, _ = run.check(prev_riser, model.d.time - t)
                     run.design_crossing(prev, s, t, model.d.time - t)

@@ -62,6 +62,7 @@ repeated ``mj_forward`` calls would be exact but would no longer be MuJoCo's int
 
 from __future__ import annotations
 
+import math
 import threading
 
 import numpy as np
@@ -92,10 +93,21 @@ def _num(x) -> str:
     return repr(float(x))
 
 
-def model_xml(p: np.ndarray, integrator: str, timestep: float, solref, solimp, exact_diagonal):
+def model_xml(
+    p: np.ndarray,
+    integrator: str,
+    timestep: float,
+    solref,
+    solimp,
+    exact_diagonal,
+    spatial: bool = False,
+):
     """The MJCF text of the two bodies and the riser (the equality only for the rigid riser).
 
     ``solref`` = (time constant s, damping ratio), ``solimp`` the constant impedance d.
+    ``spatial``: each body on a free joint in the model's own world (y up, gravity along −y,
+    inertia diag(I_ax, J, J) about the body's x axis, :mod:`.spatial_model`), instead of the
+    planar joints in MuJoCo's x–z plane.
     """
     elastic = p[P.ELASTIC] != 0.0
     solref, solimp, timestep = tuple(map(_num, solref)), _num(solimp), _num(timestep)
@@ -112,28 +124,37 @@ def model_xml(p: np.ndarray, integrator: str, timestep: float, solref, solimp, e
     if exact_diagonal:
         flags += ' diagexact="enable"'
 
-    def body(name, mass, inertia, site, offset):
-        mass, inertia, offset = _num(mass), _num(inertia), _num(offset)
+    def body(name, mass, axial, inertia, site, offset):
+        mass, axial, inertia, offset = _num(mass), _num(axial), _num(inertia), _num(offset)
+        joints = (
+            f'<freejoint name="{name}_free"/>'
+            if spatial
+            else (
+                f'<joint name="{name}_x" type="slide" axis="1 0 0"/>'
+                f'<joint name="{name}_z" type="slide" axis="0 0 1"/>'
+                f'<joint name="{name}_phi" type="hinge" axis="0 1 0"/>'
+            )
+        )
         return (
-            f'<body name="{name}">'
-            f'<joint name="{name}_x" type="slide" axis="1 0 0"/>'
-            f'<joint name="{name}_z" type="slide" axis="0 0 1"/>'
-            f'<joint name="{name}_phi" type="hinge" axis="0 1 0"/>'
+            f'<body name="{name}">{joints}'
             f'<inertial pos="0 0 0" mass="{mass}" '
-            f'diaginertia="{inertia} {inertia} {inertia}"/>'
+            f'diaginertia="{axial} {inertia} {inertia}"/>'
             f'<site name="{site}" pos="{offset} 0 0"/>'
             "</body>"
         )
 
+    g = _num(-p[P.G])
+    gravity = f"0 {g} 0" if spatial else f"0 0 {g}"
+    axial_p, axial_b = (p[P.IAX_P], p[P.IAX_B]) if spatial else (p[P.JP], p[P.JB])
     return (
         '<mujoco model="parachute_projectile">'
         '<compiler inertiafromgeom="false"/>'
         f'<option timestep="{timestep}" integrator="{integrator}" '
-        f'gravity="0 0 {_num(-p[P.G])}" solver="Newton" tolerance="1e-12" iterations="50">'
+        f'gravity="{gravity}" solver="Newton" tolerance="1e-12" iterations="50">'
         f"<flag {flags}/></option>"
         "<worldbody>"
-        + body("parachute", p[P.MP], p[P.JP], "confluence", p[P.LP])
-        + body("projectile", p[P.MB], p[P.JB], "attachment", -p[P.LB])
+        + body("parachute", p[P.MP], axial_p, p[P.JP], "confluence", p[P.LP])
+        + body("projectile", p[P.MB], axial_b, p[P.JB], "attachment", -p[P.LB])
         + "</worldbody>"
         '<tendon><spatial name="riser"><site site="confluence"/><site site="attachment"/>'
         "</spatial></tendon>" + equality + "</mujoco>"
@@ -221,6 +242,23 @@ class MujocoModel:
     times the first stage's for Euler-type integrators) is kept in ``work``.
     """
 
+    #: the state's layout (:meth:`state`: qpos, then qvel): B's altitude and vertical velocity
+    Y_B, VY_B = 4, 10
+    SPATIAL = False  # the bodies on planar joints (:func:`model_xml`)
+    #: the scratch array's layout (the kernel's ``W_*``) and the kernel
+    W_A1, W_ARMATURE, W_TENSION, W_POWER, W_RATIO, W_COLUMNS = (
+        W_A1,
+        W_ARMATURE,
+        W_TENSION,
+        W_POWER,
+        W_RATIO,
+        W_COLUMNS,
+    )
+    N_HIST = 3  # P's accelerations kept from the first stage (one per dof of P)
+    #: P's dofs that carry the isotropic translational armature, and the rotational one
+    TRANSLATION_DOFS, ROTATION_DOFS = (0, 1), (2,)
+    kernel = staticmethod(stage_forces)
+
     def __init__(self, mujoco, start, p: np.ndarray, settings, timestep: float):
         self.mj, self.p = mujoco, p
         self.rk4 = settings.integrator == "RK4"
@@ -231,6 +269,7 @@ class MujocoModel:
             (settings.solref_timeconst, settings.solref_dampratio),
             settings.solimp,
             settings.exact_diagonal,
+            self.SPATIAL,
         )
         self.m = m = mujoco.MjModel.from_xml_string(xml)
         self.d = d = mujoco.MjData(m)
@@ -238,9 +277,7 @@ class MujocoModel:
         self.elastic = p[P.ELASTIC] != 0.0
         if not self.elastic:
             m.eq_data[0, 0] = p[P.LC] - m.tendon_length0[0]
-        q, dq = start.q, start.dq
-        d.qpos[:] = (q[0], q[1], q[2], start.x_b, start.y_b, q[4])
-        d.qvel[:] = (dq[0], dq[1], dq[2], start.vx, start.vy, dq[4])
+        d.qpos[:], d.qvel[:] = self.initial_state(start)
         d.time = start.time
         adr, nnz = int(m.ten_J_rowadr[0]), int(m.ten_J_rownnz[0])
         # views of MjData's buffers, fixed for its lifetime (the callback reads them often)
@@ -253,23 +290,45 @@ class MujocoModel:
             d.ten_velocity,
             d.ten_J[adr : adr + nnz],
         )
-        self.w = np.zeros(W_COLUMNS + nnz)
-        self.w[W_COLUMNS:] = m.ten_J_colind[adr : adr + nnz]
-        self.hist = self.w[W_A1 : W_A1 + 3]
-        self.armature = self.w[W_ARMATURE : W_ARMATURE + 2]
-        self.power = self.w[W_POWER : W_POWER + 4]
+        self.w = np.zeros(self.W_COLUMNS + nnz)
+        self.w[self.W_COLUMNS :] = m.ten_J_colind[adr : adr + nnz]
+        self.hist = self.w[self.W_A1 : self.W_A1 + self.N_HIST]
+        self.armature = self.w[self.W_ARMATURE : self.W_ARMATURE + 2]
+        self.power = self.w[self.W_POWER : self.W_POWER + 4]
         self.stage, self.h_prev = 0, 0.0
         self.work = 0.0
         self.restart = True  # the next settle repeats the first stage to its fixed point
         self.fresh = True  # the next step does not extrapolate across the restart
         self.set_const_calls = 0
 
+    @staticmethod
+    def initial_state(start) -> tuple[tuple, tuple]:
+        """(qpos, qvel) of the deployment state: (xp, yp, φp, xb, yb, φb) and their rates."""
+        q, dq = start.q, start.dq
+        return (
+            (q[0], q[1], q[2], start.x_b, start.y_b, q[4]),
+            (dq[0], dq[1], dq[2], start.vx, start.vy, dq[4]),
+        )
+
+    @staticmethod
+    def speed_and_rate(state: np.ndarray) -> tuple[float, float]:
+        """The larger CM speed (m/s) and the larger angular rate (rad/s) of the two bodies."""
+        return (
+            max(math.hypot(state[6], state[7]), math.hypot(state[9], state[10])),
+            max(abs(state[8]), abs(state[11])),
+        )
+
+    @staticmethod
+    def speed_b(state: np.ndarray) -> float:
+        """B's CM speed, m/s."""
+        return math.hypot(state[9], state[10])
+
     # ------------------------------------------------------------------ the callback
     def passive(self, m, d) -> None:
         """``mjcb_passive``: the shared loads of this evaluation (see :func:`stage_forces`)."""
         self.stage += 1
         v = self.views
-        stage_forces(
+        self.kernel(
             self.stage if self.rk4 else 1,
             d.time,
             v[0],
@@ -295,8 +354,10 @@ class MujocoModel:
 
     # ------------------------------------------------------------------ stepping
     def _set_armature(self) -> None:
-        """P's armature: max(a11, a22) on both slides and a66 on the hinge at the current
-        state (renewed when it has moved by more than ARMATURE_TOLERANCE)."""
+        """P's armature: max(a11, a22) on its translational dofs (both slides; the free
+        joint's three) and a66 on the rotational ones (the hinge; the free joint's two
+        transverse ones) at the current state (renewed when it has moved by more than
+        ARMATURE_TOLERANCE)."""
         a11, a22, a66, _, _, _ = current_apparent_mass(self.d.time, self.d.qpos[1], self.p)
         a11 = max(a11, a22)  # the larger: the remainder.s fixed point then contracts
         scale = self.p[P.MP] + self.armature[0]
@@ -305,8 +366,8 @@ class MujocoModel:
         ) > ARMATURE_TOLERANCE * (self.p[P.JP] + self.armature[1]):
             self.armature[:] = (a11, a66)
             m = self.m
-            m.dof_armature[0] = m.dof_armature[1] = a11
-            m.dof_armature[2] = a66
+            m.dof_armature[list(self.TRANSLATION_DOFS)] = a11
+            m.dof_armature[list(self.ROTATION_DOFS)] = a66
             self.mj.mj_setConst(m, self.scratch)
             self.set_const_calls += 1
 
@@ -324,7 +385,7 @@ class MujocoModel:
         set to ``t_end`` (the exact grid time, not an accumulated sum)."""
         m, d = self.m, self.d
         m.opt.timestep = h
-        self.w[W_RATIO] = 0.0 if self.fresh else 0.5 * h / self.h_prev
+        self.w[self.W_RATIO] = 0.0 if self.fresh else 0.5 * h / self.h_prev
         if self.rk4:
             self.stage = 1
             self.mj.mj_RungeKutta(m, d, 4)
@@ -344,7 +405,7 @@ class MujocoModel:
     def tension(self) -> float:
         """The riser tension at the settled state, N (positive pulls)."""
         if self.elastic:
-            return float(self.w[W_TENSION])
+            return float(self.w[self.W_TENSION])
         return -float(self.d.efc_force[0]) if self.d.nefc else 0.0
 
     def riser(self) -> tuple[float, float]:
@@ -376,5 +437,6 @@ class MujocoModel:
         self.mj.mj_forward(self.m, self.d)
 
     def state(self) -> np.ndarray:
-        """(qpos, qvel) of the settled state: (xp, yp, φp, xb, yb, φb) and their rates."""
+        """(qpos, qvel) of the settled state (the planar model's: (xp, yp, φp, xb, yb, φb)
+        and their rates)."""
         return np.concatenate((self.views[0], self.views[1]))
