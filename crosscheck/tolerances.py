@@ -250,7 +250,14 @@ DRIFT_LIMIT = MappingProxyType(
 
 # The largest | |q| − 1 | of a maximal-coordinate spatial backend's unit quaternions before a
 # run fails (MODEL.md §11.1): the default of its ``max_quaternion_drift`` setting.
-QUATERNION_DRIFT_LIMIT = MappingProxyType({"newton": 1e-8})
+QUATERNION_DRIFT_LIMIT = MappingProxyType(
+    {
+        "newton": 1e-8,
+        # MuJoCo integrates a free joint's quaternion on the unit sphere (mj_integratePos
+        # normalises it): round-off only
+        "mujoco": 1e-12,
+    }
+)
 
 # The verification cases of MODEL.md §10 (models/verification/), per backend.  An empty row
 # means the backend makes no claim yet.
