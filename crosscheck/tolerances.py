@@ -478,6 +478,16 @@ SPATIAL_AGREEMENT = MappingProxyType(
                 "spin_rel": 1e-6,
             },
             "point-mass": {"position_m": 2.0},  # as in the plane (measured 0.53 m)
+            # the planar tier (AGREEMENT["mujoco"]), measured as in the plane: 2.2e-6 m,
+            # 1.0e-4 of the peak (at deployment: the impedance 1 − d), the soft constraint's
+            # length error 5.5e-6 m, 4.5e-6 rad, 7.3e-13
+            "mujoco": {
+                "position_m": 1e-5,
+                "tension_rel_peak": 3e-4,
+                "riser_length_m": 2e-5,
+                "alpha_rad": 2e-5,
+                "spin_rel": 1e-9,
+            },
         },
         "zhu_liu_2009_crosswind_opening": {
             # measured: 1.2e-10 m, 5.2e-9 of the peak, 2.0e-10 m, 5.3e-10 rad, 6.0e-15
@@ -487,6 +497,15 @@ SPATIAL_AGREEMENT = MappingProxyType(
                 "riser_length_m": 1e-6,
                 "alpha_rad": 1e-6,
                 "spin_rel": 1e-6,
+            },
+            # the planar tier (EXTENSION_AGREEMENT's zhu_liu_2009_opening), measured 3.2e-6 m,
+            # 1.1e-5, 5.1e-7 m (the planar case's own figures), 1.8e-7 rad, 5.2e-13
+            "mujoco": {
+                "position_m": 1e-5,
+                "tension_rel_peak": 3e-5,
+                "riser_length_m": 2e-6,
+                "alpha_rad": 1e-6,
+                "spin_rel": 1e-9,
             },
         },
     }
