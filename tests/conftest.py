@@ -54,6 +54,7 @@ LONGEST_FIRST = (
     "test_result_type.py",  # 0.2
     "test_derivation.py",  # 1.1
     "test_scenario.py",  # 0.8
+    "test_mujoco_spatial.py",  # 20: short 3-D runs, mutants against newton
     "test_mujoco.py",  # 0.5
     "test_compare.py",  # < 0.1
     "test_physics.py",  # < 0.1
