@@ -1,18 +1,22 @@
 """What MuJoCo's soft constraint does to a riser load: tension error and length drift of the
-``mujoco`` backend against ``solref``'s time constant and the timestep, on the paper's case.
+``mujoco`` backend against ``solref``'s time constant and the timestep, on the paper's case
+and, with ``--spatial``, on its crosswind twin in three dimensions (MODEL.md §11: the free
+joints, the spatial tendon; issue 28).
 
-Reference: ``lagrange`` (exact, minimal coordinates) at rtol = atol = 1e-12, on the same
-sample times.  For each (timestep, solref time constant) with time constant ≥ 2·timestep
-(MuJoCo's refsafe limit) the backend runs the paper's case to ``stop_altitude`` (1300 m by
-default: the errors are made in the deployment transient, the first 0.1 s; below it the load
-is quasi-steady and the soft constraint's force is exact) and reports
+Reference: ``lagrange`` (exact, minimal coordinates) at rtol = atol = 1e-12 in the plane,
+``newton`` (Newton–Euler with unit quaternions, the spatial reference) at rtol = atol = 1e-12
+in three dimensions, on the same sample times.  For each (timestep, solref time constant)
+with time constant ≥ 2·timestep (MuJoCo's refsafe limit) the backend runs the case to
+``stop_altitude`` (1300 m by default: the errors are made in the deployment transient, the
+first 0.1 s; below it the load is quasi-steady and the soft constraint's force is exact) and
+reports
 
 - ``tension_error_rel_peak``: max |T − T_ref| over the samples / max T_ref;
 - ``tension_error_first_rel``: the same at deployment alone (the constraint starts at rest
   and delivers d of the hard force: 1 − d for a constant impedance d);
 - ``tension_error_late_rel``: the largest error after the first 0.1 s;
 - ``drift_max_m``: max | |A − C| − lc | at the samples;
-- ``position_error_m``: max |r_b − r_b,ref|;
+- ``position_error_m``: max |r_b − r_b,ref| (the 3-D distance in three dimensions);
 - ``energy_residual``: the relative energy-balance residual; ``wall_time`` (s), ``steps``.
 
 Plotting (for the report's convergence section): :func:`softness_study` returns one row per
@@ -21,7 +25,14 @@ against ``solref_timeconst`` on log axes, one line per ``timestep``.
 
 Run: ``PYTHONPATH=. python benchmarks/mujoco_softness.py`` (about 2 minutes on one core);
 ``--impedances`` adds solimp's d from 0.9 (MuJoCo's default) to 0.9999 at two time constants,
-``--integrators`` MuJoCo's Euler and implicitfast at the default step and time constant.
+``--integrators`` MuJoCo's Euler and implicitfast at the default step and time constant;
+``--spatial`` runs all of it on the crosswind case instead (about 3 minutes).
+
+In three dimensions MuJoCo's constraint acceleration is J·q̈ without the velocity-product term
+J̇·q̇ (the riser's relative centripetal acceleration |v_⊥|²/d and the bodies' ω × (ω × r)), so
+under rotation the length error settles where k·r makes up for it and the tension lags it by
+the reference's time constant; on the crosswind case (a spin about B's axis, which does not
+move A, and slow transverse rates) this is below the impedance's 1 − d at deployment.
 """
 
 from __future__ import annotations
@@ -36,6 +47,7 @@ import pandas as pd
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "models" / "zhu_liu_2009.toml"
+CROSSWIND = ROOT / "models" / "zhu_liu_2009_crosswind.toml"
 TIMESTEPS = (2e-3, 1e-3, 5e-4, 2.5e-4)  # s
 TIMECONSTS = (5e-4, 1e-3, 2e-3, 5e-3, 1e-2, 2e-2)  # s: solref[0]; 0.02 is MuJoCo's default
 TRANSIENT = 0.1  # s after deployment: the deployment transient
@@ -54,7 +66,8 @@ def softness_study(
     """One row per (timestep, solref time constant) run of ``mujoco`` against ``lagrange``.
 
     ``scenario_path`` and ``overrides`` (``key=value`` as for ``--set``) give the scenario,
-    stopped at ``stop_altitude`` (m); ``solimp`` is the constant impedance d, ``dampratio``
+    stopped at ``stop_altitude`` (m); a spatial scenario is compared with ``newton``, a
+    planar one with ``lagrange``; ``solimp`` is the constant impedance d, ``dampratio``
     solref's damping ratio, ``integrator`` MuJoCo's.  Pairs with a time constant below twice
     the timestep are left out (MuJoCo's refsafe would raise it).  Columns: ``timestep``,
     ``solref_timeconst`` (s), ``solimp``, ``integrator``, ``tension_error_rel_peak``,
@@ -69,8 +82,11 @@ def softness_study(
     scenario = load_scenario(
         scenario_path, [f"simulation.stop_altitude={stop_altitude!r}", *overrides]
     )
-    ref = get_backend("lagrange").run(scenario, rtol=1e-12, atol=1e-12)
+    spatial = scenario.simulation.spatial
+    reference = "newton" if spatial else "lagrange"
+    ref = get_backend(reference).run(scenario, rtol=1e-12, atol=1e-12).on_grid()
     peak = float(np.max(ref["tension"]))
+    axes = ("x_b", "y_b", "z_b") if spatial else ("x_b", "y_b")
     backend = get_backend("mujoco")
     rows = []
     for h in timesteps:
@@ -98,10 +114,11 @@ def softness_study(
             except CrosscheckError as exc:
                 rows.append({**row, "error": str(exc), "wall_time": time.perf_counter() - t0})
                 continue
+            tr = tr.on_grid()
             n = min(len(tr), len(ref)) - 1
             err = np.abs(tr["tension"][:n] - ref["tension"][:n]) / peak
             late = tr.t[:n] - tr.t[0] > TRANSIENT
-            pos = np.hypot(tr["x_b"][:n] - ref["x_b"][:n], tr["y_b"][:n] - ref["y_b"][:n])
+            pos = np.sqrt(sum((tr[c][:n] - ref[c][:n]) ** 2 for c in axes))
             rows.append(
                 {
                     **row,
@@ -182,13 +199,17 @@ def main() -> None:
     parser.add_argument("--stop-altitude", type=float, default=1300.0)
     parser.add_argument("--integrators", action="store_true", help="also RK4/Euler/implicitfast")
     parser.add_argument("--impedances", action="store_true", help="also solimp's d: 0.9 to 0.9999")
+    parser.add_argument(
+        "--spatial", action="store_true", help="the crosswind case in 3-D (against newton)"
+    )
     parser.add_argument("--csv", type=Path, help="write the table as CSV too")
     args = parser.parse_args()
-    table = softness_study(solimp=args.solimp, stop_altitude=args.stop_altitude)
+    path = CROSSWIND if args.spatial else PAPER
+    table = softness_study(path, solimp=args.solimp, stop_altitude=args.stop_altitude)
     if args.impedances:
-        table = pd.concat([table, impedance_study(stop_altitude=args.stop_altitude)])
+        table = pd.concat([table, impedance_study(path, stop_altitude=args.stop_altitude)])
     if args.integrators:
-        table = pd.concat([table, integrator_study(stop_altitude=args.stop_altitude)])
+        table = pd.concat([table, integrator_study(path, stop_altitude=args.stop_altitude)])
     print(markdown(table))
     if args.csv:
         table.to_csv(args.csv, index=False)
