@@ -2,8 +2,10 @@
 
 MODEL.md §6.  The model (bodies on planar joints, the riser tendon, the loads through
 ``mjcb_passive`` at every RK4 stage, the apparent mass as armature plus a corrected remainder)
-is described in :mod:`.model`; the step loop (samples on step ends, breakpoints, the
-located riser switches, the exact stop, the loud failures) in :mod:`.driver`.
+is described in :mod:`.model`, its spatial counterpart (MODEL.md §11: two free joints, the
+same tendon, the spatial physics) in :mod:`.spatial_model`; the one step loop of both (samples
+on step ends, breakpoints, the located riser switches, the exact stop, the loud failures) in
+:mod:`.driver`.
 
 What MuJoCo's soft constraint does to the riser.  The equality's force is not a Lagrange
 multiplier: with impedance d (``solimp``) and the exact diagonal A of J M⁻¹ Jᵀ, it makes the

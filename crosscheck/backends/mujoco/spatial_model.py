@@ -43,6 +43,27 @@ Apparent mass (approximate, declared as such; measured in ``tests/test_mujoco_sp
   acceleration estimated as in the plane (:mod:`.model`: the previous stages' accelerations
   extrapolated to the stage's time, O(h²); at a restart the first evaluation repeated to its
   fixed point, which contracts by |a11 − a22|/(mp + a) < 1).
+
+Measured (``tests/test_mujoco_spatial.py``): P's angular acceleration at deployment is
+newton's to 1.6e-12 (the constraint solver's tolerance) on a tumbling canopy with transverse
+rates on both bodies, and off by a66/(J + a66) without the armature; the translational
+equation at a restart holds to 1.6e-6 (0.036⁴, four evaluations); over 8.5 s of tumbling at
+constant density the horizontal momentum, which only the remainder's estimate can move, is
+kept to 4.8e-8 and the energy balance to 2.6e-8.  Against newton on the crosswind case the
+run agrees to 2.2e-6 m and 1.0e-4 of the peak tension with the apparent mass, as without it
+and as the planar model does; without the isotropic armature it is off by 3.3e-2 m, without
+the remainder by 1.2e-3 m.
+
+The soft constraint in three dimensions.  MuJoCo's constraint acceleration is J·q̈: the
+velocity-product term J̇·q̇ of the tendon's length (the joints' relative centripetal
+acceleration, |v_⊥|²/d and ω × (ω × r) at C and A) is not in its reference, so under rotation
+the riser's length error settles where k·r makes up for it (2.6e-5 m on the tumbling case,
+at the default τ = 2 ms) and the tension follows it with the reference's lag: at deployment
+it is the hard tension less μ·J̇q̇ (−0.045 N against newton's 0.642 N on the tumbling case,
+whose tension is a centripetal 1.3 N at most), within a few τ it is within 2 % of it.  On the
+crosswind case (B's spin about its axis does not move A; P's and B's transverse rates are
+slow) this is below the impedance's 1 − d at deployment.  ``benchmarks/mujoco_softness.py
+--spatial`` measures it.
 """
 
 from __future__ import annotations
