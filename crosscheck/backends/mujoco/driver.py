@@ -1,5 +1,9 @@
 """The step loop of the ``mujoco`` backend: fixed steps to the stop, samples on step ends.
 
+One loop for both models, the planar :class:`~.model.MujocoModel` and the spatial
+:class:`~.spatial_model.SpatialMujocoModel`: it reads the state through the model's layout
+(``Y_B``, ``VY_B``, ``speed_and_rate``, ``speed_b``) and nothing else of it.
+
 The steps are the stepping layer's (:mod:`crosscheck.backends.stepping`, a split
 :class:`~crosscheck.backends.stepping.StepPlan`): output_step / k (k the smallest whole
 number with a step not above the largest allowed), so that every sample at
