@@ -79,6 +79,11 @@ GALILEAN = {
 NO_AIR = {
     # the 1e-9 for the exact formulations
     "default": {"energy": 1e-9, "angular_momentum": 1e-9},
+    # MuJoCo's soft riser does work: its length error (2.3e-5 m here), which makes up for the
+    # velocity-product term J̇q̇ that MuJoCo's constraint leaves out, scales as solref's τ²;
+    # measured 1.3e-9 at τ = 2 ms (3.3e-10 at 1 ms, the same at half the step); the angular
+    # momentum 3.1e-10 (the riser's force is central however soft)
+    "mujoco": {"energy": 3e-9},
 }
 #: spin with every load on (MODEL.md §11.3): max |ω_b·e_b / (ω_b·e_b)0 − 1| and
 #: max |Δ(ω_p·e_p)| / max |ω_p|
