@@ -126,6 +126,32 @@ def test_the_rotational_armature_is_the_apparent_inertia_and_adds_no_bias_force(
     assert np.allclose(d.qfrc_bias[3:6], cross(omega, own), rtol=1e-12, atol=1e-15)
 
 
+def test_mujoco_constraint_leaves_out_the_velocity_product_term():
+    """What the soft riser's error in three dimensions comes from (:mod:`.spatial_model`):
+    at deployment (length and rate exact, so the reference acceleration is 0) MuJoCo makes
+    the tendon's J·q̈ vanish, whereas the riser's true length acceleration J·q̈ + J̇·q̇ is what
+    must (newton's accelerations give J·q̈ = −J̇·q̇, the joints' centripetal terms, −4.4 m/s² on
+    the tumbling case)."""
+    scenario = tumbling()
+    model, start, _ = _model(scenario)
+    _settled(model)
+    m, d = model.m, model.d
+    row = np.zeros(m.nv)
+    adr, nnz = int(m.ten_J_rowadr[0]), int(m.ten_J_rownnz[0])
+    row[m.ten_J_colind[adr : adr + nnz]] = d.ten_J[adr : adr + nnz]
+    (a_p, alpha_p, a_b, alpha_b), _, _ = _newton_accelerations(scenario)
+    exact = np.concatenate(
+        (
+            a_p,
+            rotation_matrix(start.q_p).T @ alpha_p,
+            a_b,
+            rotation_matrix(start.q_b).T @ alpha_b,
+        )
+    )
+    assert abs(row @ d.qacc) < 1e-3, row @ d.qacc  # (1 − d) of the free one: 2.9e-5 m/s²
+    assert abs(row @ exact) > 1.0, row @ exact
+
+
 class NoRotationalArmature(SpatialMujocoModel):
     """A mutant: the apparent rotational inertia left out of the mass matrix."""
 
