@@ -26,13 +26,18 @@ against ``solref_timeconst`` on log axes, one line per ``timestep``.
 Run: ``PYTHONPATH=. python benchmarks/mujoco_softness.py`` (about 2 minutes on one core);
 ``--impedances`` adds solimp's d from 0.9 (MuJoCo's default) to 0.9999 at two time constants,
 ``--integrators`` MuJoCo's Euler and implicitfast at the default step and time constant;
-``--spatial`` runs all of it on the crosswind case instead (about 3 minutes).
+``--spatial`` runs all of it on the crosswind case instead (about 3 minutes), ``--tumbling``
+on the tumbling canopy in three dimensions (:data:`TUMBLING_3D`, to 300 m).
 
 In three dimensions MuJoCo's constraint acceleration is J·q̈ without the velocity-product term
 J̇·q̇ (the riser's relative centripetal acceleration |v_⊥|²/d and the bodies' ω × (ω × r)), so
 under rotation the length error settles where k·r makes up for it and the tension lags it by
 the reference's time constant; on the crosswind case (a spin about B's axis, which does not
-move A, and slow transverse rates) this is below the impedance's 1 − d at deployment.
+move A, and slow transverse rates) this is below the impedance's 1 − d at deployment.  On the
+tumbling canopy (``--tumbling``), whose tension is all centripetal, measured: the first
+tension off by 65 % of the peak (the constraint starts at rest and sees no J̇q̇), 6 % after
+0.1 s at the defaults (τ = 2 ms, h = 1 ms), 0.9 % at τ = 1 ms, h = 0.25 ms; the drift
+2.6e-5 m at τ = 2 ms, as τ².
 """
 
 from __future__ import annotations
@@ -48,6 +53,19 @@ import pandas as pd
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "models" / "zhu_liu_2009.toml"
 CROSSWIND = ROOT / "models" / "zhu_liu_2009_crosswind.toml"
+TUMBLING = ROOT / "models" / "verification" / "tumbling_apparent_mass.toml"
+#: the tumbling canopy in three dimensions (no air loads, the apparent mass on): transverse
+#: rates on both bodies and a spin, where the riser's tension (1.3 N at most) is centripetal
+#: and the velocity-product term J̇q̇ that MuJoCo's constraint leaves out is all of it
+TUMBLING_3D = (
+    "simulation.model=spatial",
+    "projectile.axial_inertia=0.029",
+    "parachute.axial_inertia=0.0015",
+    "deployment.omega_p=[2.0, -1.0, 3.0]",
+    "deployment.omega_b=[0.5, 1.0, -0.7]",
+    "deployment.vz=10.0",
+    "projectile.spin_rate=15.0",
+)
 TIMESTEPS = (2e-3, 1e-3, 5e-4, 2.5e-4)  # s
 TIMECONSTS = (5e-4, 1e-3, 2e-3, 5e-3, 1e-2, 2e-2)  # s: solref[0]; 0.02 is MuJoCo's default
 TRANSIENT = 0.1  # s after deployment: the deployment transient
@@ -202,10 +220,16 @@ def main() -> None:
     parser.add_argument(
         "--spatial", action="store_true", help="the crosswind case in 3-D (against newton)"
     )
+    parser.add_argument(
+        "--tumbling", action="store_true", help="the tumbling canopy in 3-D (its main table)"
+    )
     parser.add_argument("--csv", type=Path, help="write the table as CSV too")
     args = parser.parse_args()
     path = CROSSWIND if args.spatial else PAPER
-    table = softness_study(path, solimp=args.solimp, stop_altitude=args.stop_altitude)
+    if args.tumbling:
+        table = softness_study(TUMBLING, stop_altitude=300.0, overrides=TUMBLING_3D)
+    else:
+        table = softness_study(path, solimp=args.solimp, stop_altitude=args.stop_altitude)
     if args.impedances:
         table = pd.concat([table, impedance_study(path, stop_altitude=args.stop_altitude)])
     if args.integrators:
