@@ -318,6 +318,18 @@ def test_the_table_has_the_quaternion_drift_and_the_riser_drift():
     assert tr.meta["model"] == "spatial"
 
 
+def test_the_design_altitude_and_the_stop_are_newton_s():
+    """The stepping layer's events on the free joints' state: the design altitude's crossing
+    (the step's Hermite interpolant) and the stop (the last step's length solved for),
+    against newton's located events (measured 2.1e-8 s, 2.6e-7 m/s, 2.1e-8 s)."""
+    scenario = load_scenario(CROSSWIND, ["simulation.stop_altitude=990"])
+    a, b = get_backend("mujoco").run(scenario), get_backend("newton").run(scenario)
+    design, ref = a.meta["events"]["design_altitude"], b.meta["events"]["design_altitude"]
+    assert abs(design["t"] - ref["t"]) < 1e-6 and abs(design["v_b"] - ref["v_b"]) < 1e-5
+    stop, ref = a.meta["events"]["stop"], b.meta["events"]["stop"]
+    assert abs(stop["t"] - ref["t"]) < 1e-6 and stop["y_b"] == pytest.approx(990.0, abs=1e-9)
+
+
 def test_the_elastic_riser_switches_where_the_planar_run_does():
     """The snatch case run as spatial: the same taut/slack switches as the planar model's,
     located by the one stepping layer on the free joints' state."""
