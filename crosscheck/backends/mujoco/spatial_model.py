@@ -68,6 +68,8 @@ slow) this is below the impedance's 1 − d at deployment.  ``benchmarks/mujoco_
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
@@ -213,16 +215,16 @@ class SpatialMujocoModel(MujocoModel):
     @staticmethod
     def speed_and_rate(state: np.ndarray) -> tuple[float, float]:
         """The larger CM speed (m/s) and the larger angular rate (rad/s) of the two bodies."""
-        v = state[NQ:]
+        v = state[NQ:].tolist()  # floats: math.hypot is far cheaper than a numpy norm here
         return (
-            max(np.linalg.norm(v[V_P : V_P + 3]), np.linalg.norm(v[V_B : V_B + 3])),
-            max(np.linalg.norm(v[W_P : W_P + 3]), np.linalg.norm(v[W_B : W_B + 3])),
+            max(math.hypot(*v[V_P : V_P + 3]), math.hypot(*v[V_B : V_B + 3])),
+            max(math.hypot(*v[W_P : W_P + 3]), math.hypot(*v[W_B : W_B + 3])),
         )
 
     @staticmethod
     def speed_b(state: np.ndarray) -> float:
         """B's CM speed, m/s."""
-        return float(np.linalg.norm(state[NQ + V_B : NQ + V_B + 3]))
+        return math.hypot(*state[NQ + V_B : NQ + V_B + 3].tolist())
 
 
 @njit(cache=True)
