@@ -152,6 +152,33 @@ def test_mujoco_constraint_leaves_out_the_velocity_product_term():
     assert abs(row @ exact) > 1.0, row @ exact
 
 
+def test_the_spatial_loads_are_evaluated_at_every_rk4_stage():
+    """mjcb_passive is called by mj_forward and by each of RK4's three later stages, at t,
+    t + h/2, t + h/2, t + h (then the settle at the step's end), each writing its dh/dt."""
+    model, start, _ = _model(load_scenario(CROSSWIND, SHORT))
+    times, stages = [], []
+
+    def passive(m, d):
+        times.append(d.time)
+        model.passive(m, d)
+        stages.append(model.stage)
+
+    model.install()
+    try:
+        mujoco.set_mjcb_passive(passive)
+        model.settle()
+        times.clear(), stages.clear()
+        model.power[:] = 0.0
+        model.advance(1e-3, start.time + 1e-3)
+    finally:
+        model.uninstall()
+    h = 1e-3
+    assert np.allclose(times, start.time + np.array([h / 2, h / 2, h, h]), atol=1e-12)
+    assert stages == [2, 3, 4, 1]
+    assert np.all(model.power != 0.0)  # every stage's dh/dt (the drag's power)
+    assert mujoco.get_mjcb_passive() is None
+
+
 class NoRotationalArmature(SpatialMujocoModel):
     """A mutant: the apparent rotational inertia left out of the mass matrix."""
 
