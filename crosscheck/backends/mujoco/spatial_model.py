@@ -60,10 +60,10 @@ acceleration, |v_⊥|²/d and ω × (ω × r) at C and A) is not in its referenc
 the riser's length error settles where k·r makes up for it (2.6e-5 m on the tumbling case,
 at the default τ = 2 ms) and the tension follows it with the reference's lag: at deployment
 it is the hard tension less μ·J̇q̇ (−0.045 N against newton's 0.642 N on the tumbling case,
-whose tension is a centripetal 1.3 N at most), within a few τ it is within 2 % of it.  On the
-crosswind case (B's spin about its axis does not move A; P's and B's transverse rates are
-slow) this is below the impedance's 1 − d at deployment.  ``benchmarks/mujoco_softness.py
---spatial`` measures it.
+whose tension is a centripetal 1.3 N at most), and after 0.1 s it follows within 6 % of the
+peak (0.9 % at τ = 1 ms with h = 0.25 ms).  On the crosswind case (B's spin about its axis
+does not move A; P's and B's transverse rates are slow) this is below the impedance's 1 − d
+at deployment.  ``benchmarks/mujoco_softness.py --spatial`` and ``--tumbling`` measure both.
 """
 
 from __future__ import annotations
