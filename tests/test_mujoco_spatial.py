@@ -369,6 +369,31 @@ def test_the_elastic_riser_switches_where_the_planar_run_does():
         assert x["state"] == y["state"] and abs(x["t"] - y["t"]) < 1e-9, (x, y)
 
 
+def test_an_elastic_snatch_out_of_the_plane_is_newton_s():
+    """The elastic riser has no soft constraint (the shared law on the tendon's length and
+    rate): the snatch out of the plane with both bodies tumbling has newton's slack switch,
+    position and tension (measured 4.6e-11 s, 4.8e-12 m, 1.2e-8 of the peak)."""
+    planar = load_scenario(VERIFICATION / "snatch.toml")
+    scenario = spatial_twin(planar).replace(
+        **{
+            "deployment.vz": 20.0,
+            "deployment.omega_p": [1.0, 0.5, -2.0],
+            "deployment.omega_b": [0.3, -0.2, 0.4],
+            "projectile.spin_rate": 10.0,
+        }
+    )
+    a, b = get_backend("mujoco").run(scenario), get_backend("newton").run(scenario)
+    ours, ref = a.meta["events"]["riser_switches"], b.meta["events"]["riser_switches"]
+    assert [x["state"] for x in ours] == [x["state"] for x in ref] and ref
+    assert max(abs(x["t"] - y["t"]) for x, y in zip(ours, ref, strict=True)) < 1e-9
+    a, b = a.on_grid(), b.on_grid()
+    n = min(len(a), len(b)) - 1
+    d = np.stack([a[c][:n] - b[c][:n] for c in ("x_b", "y_b", "z_b")])
+    assert np.max(np.linalg.norm(d, axis=0)) < 1e-9
+    assert np.max(np.abs(a["tension"][:n] - b["tension"][:n])) < 1e-6 * np.max(b["tension"])
+    assert np.max(np.abs(a["z_b"])) > 1.0  # out of the plane
+
+
 # ----------------------------------------------------------------------------- one-line errors
 def _one_line(exc) -> str:
     text = str(exc.value)
