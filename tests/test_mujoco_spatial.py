@@ -253,7 +253,7 @@ def test_the_translational_remainder_is_the_fixed_point_at_a_restart():
     assert error < 1e-5, error  # measured 1.6e-6 ≈ 0.036⁴
 
 
-def test_the_tumbling_canopy_keeps_its_momentum_with_the_estimated_remainder():
+def test_the_tumbling_canopy_keeps_its_momentum_with_the_estimated_remainder(monkeypatch):
     """No horizontal force acts (constant density, no air loads): the system's horizontal
     momentum mp v_p + M_a v_p + mb v_b is constant.  What moves it is the remainder's
     estimate (O(h²) per stage): measured 4.8e-8 and 2.1e-8 of |p| (x, z) over 8.5 s of
@@ -277,17 +277,13 @@ def test_the_tumbling_canopy_keeps_its_momentum_with_the_estimated_remainder():
     assert drift(tr) < 2e-7, drift(tr)
     assert tr.meta["invariants"]["energy_residual_relative"] < 1e-7  # (2.6e-8)
     assert np.max(np.abs(tr["alpha_p"])) > 0.05  # it does tumble
-    original = mujoco_backend.SpatialMujocoModel
-    try:
-        mujoco_backend.SpatialMujocoModel = NoRemainder
-        mutant = backend.run(scenario, max_energy_residual=1.0)
-    finally:
-        mujoco_backend.SpatialMujocoModel = original
+    monkeypatch.setattr(mujoco_backend, "SpatialMujocoModel", NoRemainder)
+    mutant = backend.run(scenario, max_energy_residual=1.0)
     assert drift(mutant) > 1e-5, drift(mutant)
 
 
 @pytest.mark.parametrize("mutant", [NoTranslationalArmature, NoRemainder])
-def test_dropping_part_of_the_apparent_mass_breaks_the_agreement_with_newton(mutant):
+def test_dropping_part_of_the_apparent_mass_breaks_the_agreement_with_newton(mutant, monkeypatch):
     """The crosswind case against newton (1300 m): within the declared tier as built
     (2.2e-6 m); not so without the isotropic armature (3.3e-2 m) or the remainder
     (1.2e-3 m), so the agreement test can fail on the apparent mass."""
@@ -295,12 +291,8 @@ def test_dropping_part_of_the_apparent_mass_breaks_the_agreement_with_newton(mut
     backend = get_backend("mujoco")
     good = _differences(backend.run(scenario), _newton_short())
     assert good["position_m"] <= TOL["position_m"], good
-    original = mujoco_backend.SpatialMujocoModel
-    try:
-        mujoco_backend.SpatialMujocoModel = mutant
-        bad = _differences(backend.run(scenario, max_energy_residual=1.0), _newton_short())
-    finally:
-        mujoco_backend.SpatialMujocoModel = original
+    monkeypatch.setattr(mujoco_backend, "SpatialMujocoModel", mutant)
+    bad = _differences(backend.run(scenario, max_energy_residual=1.0), _newton_short())
     assert bad["position_m"] > 10.0 * TOL["position_m"], bad
 
 
