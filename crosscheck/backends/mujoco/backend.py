@@ -17,7 +17,11 @@ unconstrained relative acceleration (≈ 1.4·10⁴ m/s² when the canopy opens 
   d times the hard one: the peak is low by 1 − d (MuJoCo's largest d, 0.9999, gives 1e-4);
 - under a quasi-steady load r settles at (1 − d)·a_u·τ²·ζ² (5.5 µm at the defaults), where
   the force is exact again; the tension's error after the transient, the position's and the
-  energy balance's all scale as (1 − d)·τ²; the timestep hardly matters with RK4.
+  energy balance's all scale as (1 − d)·τ²; the timestep hardly matters with RK4;
+- under rotation the reference lacks the length's velocity-product term J̇·q̇ (MuJoCo's
+  constraint acceleration is J·q̈), which the length error then makes up for, as k·r: small
+  on the paper's and the crosswind cases, all of the tension on a tumbling canopy
+  (:mod:`.spatial_model`, ``benchmarks/mujoco_softness.py --tumbling``).
 
 The defaults are the stiffest MuJoCo allows at a 1 ms step: τ = 2 ms, the least ``solref``
 that ``refsafe`` accepts at that step (2·timestep), critically damped (ζ = 1), d = 0.9999.
