@@ -258,6 +258,9 @@ QUATERNION_DRIFT_LIMIT = MappingProxyType(
         # crosswind cases, 8e-11 tumbling at 5 rad/s (1.0e-8 on the elastic case with
         # Newton's relative tolerance 1e-6, one iteration a step: the spatial default is 1e-7)
         "exudyn": 1e-8,
+        # MuJoCo integrates a free joint's quaternion on the unit sphere (mj_integratePos
+        # normalises it): round-off only
+        "mujoco": 1e-12,
     }
 )
 
@@ -504,6 +507,16 @@ SPATIAL_AGREEMENT = MappingProxyType(
                 "alpha_rad": 1e-3,
                 "spin_rel": 1e-5,
             },
+            # the planar tier (AGREEMENT["mujoco"]), measured as in the plane: 2.2e-6 m,
+            # 1.0e-4 of the peak (at deployment: the impedance 1 − d), the soft constraint's
+            # length error 5.5e-6 m, 4.5e-6 rad, 7.3e-13
+            "mujoco": {
+                "position_m": 1e-5,
+                "tension_rel_peak": 3e-4,
+                "riser_length_m": 2e-5,
+                "alpha_rad": 2e-5,
+                "spin_rel": 1e-9,
+            },
         },
         "zhu_liu_2009_crosswind_opening": {
             # the planar tier; measured: 1.1e-4 m, 1.3e-5 of the peak, 6.1e-7 m, 8.0e-5 rad,
@@ -532,6 +545,15 @@ SPATIAL_AGREEMENT = MappingProxyType(
                 "riser_length_m": 1e-6,
                 "alpha_rad": 1e-4,
                 "spin_rel": 1e-8,
+            },
+            # the planar tier (EXTENSION_AGREEMENT's zhu_liu_2009_opening), measured 3.2e-6 m,
+            # 1.1e-5, 5.1e-7 m (the planar case's own figures), 1.8e-7 rad, 5.2e-13
+            "mujoco": {
+                "position_m": 1e-5,
+                "tension_rel_peak": 3e-5,
+                "riser_length_m": 2e-6,
+                "alpha_rad": 1e-6,
+                "spin_rel": 1e-9,
             },
         },
     }
