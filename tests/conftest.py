@@ -25,7 +25,6 @@ LONGEST_FIRST = (
     "test_agreement.py",  # 30
     "test_examples.py",  # 60 on a loaded machine: the four examples, quick, with processes
     "test_docs.py",  # ≈ 40: two Sphinx builds (the examples run in test_examples.py)
-    "test_spatial_agreement.py",  # ≈ 60: every spatial backend on both crosswind cases
     "test_usability.py",  # ≈ 30, estimated: two reports and two fresh processes
     "test_extensions.py",  # 28
     "test_report.py",  # 26
