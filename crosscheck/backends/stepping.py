@@ -128,6 +128,23 @@ class Resolution:
         )
         return cls(coarse=min(coarse, stable_step), opening=opening, riser=riser, riser_until=until)
 
+    @classmethod
+    def of_settings(cls, t0, p, simulation, settings, stable_step=math.inf):
+        """:meth:`of` with a fixed-step engine's own settings: ``step_size``,
+        ``opening_step``, ``riser_steps_per_period``, ``riser_decay`` and, where the engine
+        has one, ``riser_phase_error``."""
+        return cls.of(
+            t0,
+            p,
+            simulation,
+            settings.step_size,
+            settings.opening_step,
+            settings.riser_steps_per_period,
+            settings.riser_decay,
+            stable_step=stable_step,
+            phase_error=getattr(settings, "riser_phase_error", math.inf),
+        )
+
 
 class StepPlan:
     """The marks of a fixed-step descent and the runs of equal steps between them.

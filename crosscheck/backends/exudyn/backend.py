@@ -377,16 +377,7 @@ class ExudynBackend(Backend):
             max_energy=energy_ceiling(model.probe(start.time, q0, v0)[3], start, p, scenario),
             max_drift=settings.max_drift if p[P.ELASTIC] == 0.0 else math.inf,
         )
-        resolution = Resolution.of(
-            start.time,
-            p,
-            scenario.simulation,
-            settings.step_size,
-            settings.opening_step,
-            settings.riser_steps_per_period,
-            settings.riser_decay,
-            phase_error=settings.riser_phase_error,
-        )
+        resolution = Resolution.of_settings(start.time, p, scenario.simulation, settings)
         run = Driver(
             self.name,
             model,

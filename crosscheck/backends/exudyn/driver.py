@@ -61,10 +61,13 @@ from ..stepping import (
     SWITCH_RTOL,
     Checkpoints,
     Probe,
+    Resolution,
     StepPlan,
     design_crossing,
     land,
     locate_switch,
+    require_stable_step,
+    stable_step,
 )
 
 SWITCH_TOLERANCE = SWITCH_RTOL  # s (relative to max(1, |t|)): two switches this close chatter
@@ -202,6 +205,19 @@ class _Quiet:
 
     def __exit__(self, *exc):
         self.config.printToConsole = self.saved
+
+
+def explicit_resolution(name, start, p, simulation, settings, stability) -> Resolution:
+    """exudyn-tree's steps, in the plane and in space: DOPRI5 controls its own, up to
+    ``step_size``; a fixed-step Runge–Kutta method takes the plan's, within its stable step
+    for the riser's axial rates (``stability``: the methods' stability regions, refused in
+    one line when the riser is beyond their reach)."""
+    if settings.integrator == "DOPRI5":
+        return Resolution(coarse=settings.step_size)
+    method = stability[settings.integrator]
+    stable = stable_step(p, method, settings.stability_fraction)
+    require_stable_step(name, p, stable, method)
+    return Resolution.of_settings(start.time, p, simulation, settings, stable_step=stable)
 
 
 def simulation_settings(exu, solver_type):

@@ -236,16 +236,7 @@ def solve_spatial(backend, scenario, start, p: np.ndarray, settings, riser_law) 
         ),
         max_drift=settings.max_drift if not model.elastic else math.inf,
     )
-    resolution = Resolution.of(
-        start.time,
-        p,
-        scenario.simulation,
-        settings.step_size,
-        settings.opening_step,
-        settings.riser_steps_per_period,
-        settings.riser_decay,
-        phase_error=settings.riser_phase_error,
-    )
+    resolution = Resolution.of_settings(start.time, p, scenario.simulation, settings)
     run = Driver(
         backend.name,
         model,

@@ -42,12 +42,13 @@ import numpy as np
 from ...physics import params as P
 from ...tolerances import ENERGY_RESIDUAL_LIMIT
 from ..base import Backend, BackendSettings, Capability, RawSolution
-from ..stepping import RK4, RK67, Resolution, require_stable_step, stable_step
+from ..stepping import RK4, RK67
 from .driver import (
     Driver,
     Limits,
     energy_ceiling,
     engine_version,
+    explicit_resolution,
     import_exudyn,
     simulation_settings,
 )
@@ -315,22 +316,9 @@ class ExudynTreeBackend(Backend):
         q0, v0 = (np.array(x) for x in joint_state(start, model.n == 6))
         h0 = model.probe(start.time, q0, v0)[3]
         limits = Limits(max_energy=energy_ceiling(h0, start, p, scenario))
-        if adaptive:  # DOPRI5 controls its own step, up to step_size
-            resolution = Resolution(coarse=settings.step_size)
-        else:
-            method = STABILITY[settings.integrator]
-            stable = stable_step(p, method, settings.stability_fraction)
-            require_stable_step(self.name, p, stable, method)
-            resolution = Resolution.of(
-                start.time,
-                p,
-                scenario.simulation,
-                settings.step_size,
-                settings.opening_step,
-                settings.riser_steps_per_period,
-                settings.riser_decay,
-                stable_step=stable,
-            )
+        resolution = explicit_resolution(
+            self.name, start, p, scenario.simulation, settings, STABILITY
+        )
         run = Driver(
             self.name,
             model,

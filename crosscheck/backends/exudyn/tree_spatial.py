@@ -57,9 +57,8 @@ from ...errors import BackendError
 from ...physics import params as P
 from ...physics.frames import rotation_matrix
 from ..base import RawSolution
-from ..stepping import Resolution, require_stable_step, stable_step
 from . import tree_spatial_kernels as K
-from .driver import Driver, Limits, import_exudyn, simulation_settings
+from .driver import Driver, Limits, explicit_resolution, import_exudyn, simulation_settings
 
 #: the largest middle angle |b| of a z–y–x triple before the run stops (at 90° the joints are
 #: singular; up to 80° the joint rates are at most 1/cos 80° = 5.8 times the angular velocity)
@@ -375,22 +374,7 @@ def solve_spatial(name: str, scenario, start, p: np.ndarray, settings, stability
     model.start_evaluator(exu, ss)
     h0 = model.probe(start.time, model.q0, model.v0)[3]
     limits = Limits(max_energy=energy_ceiling3(h0, start, p, scenario))
-    if adaptive:
-        resolution = Resolution(coarse=settings.step_size)
-    else:
-        method = stability[settings.integrator]
-        stable = stable_step(p, method, settings.stability_fraction)
-        require_stable_step(name, p, stable, method)
-        resolution = Resolution.of(
-            start.time,
-            p,
-            scenario.simulation,
-            settings.step_size,
-            settings.opening_step,
-            settings.riser_steps_per_period,
-            settings.riser_decay,
-            stable_step=stable,
-        )
+    resolution = explicit_resolution(name, start, p, scenario.simulation, settings, stability)
     run = Driver(
         name,
         model,
