@@ -256,7 +256,7 @@ class CrosscheckRegression:
         return folder / f"{backend}.csv", folder / f"{backend}.json"
 
     def _table(self, tolerances: Mapping[str, Any] | None) -> ToleranceTable:
-        from .regression.tolerance_file import normalise, parse_tolerances
+        from .regression.tolerance_file import normalise, parse_tolerances, read_tolerance_file
 
         if tolerances is not None:
             source = "crosscheck_regression.check(tolerances=...)"
@@ -265,7 +265,7 @@ class CrosscheckRegression:
             given = normalise(tolerances, source)
             return parse_tolerances({"default": {c: dict(m) for c, m in given.items()}}, source)
         if self._tolerance_file is not None:
-            return _read_tolerance_file(self._tolerance_file)
+            return read_tolerance_file(self._tolerance_file)
         return parse_tolerances(
             {"default": {c: dict(m) for c, m in DEFAULT_TOLERANCES.items()}},
             "crosscheck.pytest_plugin.DEFAULT_TOLERANCES",
@@ -385,23 +385,6 @@ def _stored_channels(trajectory: Trajectory, declared: Mapping[str, Any]) -> lis
     if not kept:
         raise ReferenceStoreError(f"the {trajectory.backend} run has no finite channel to store")
     return kept
-
-
-def _read_tolerance_file(path: Path) -> ToleranceTable:
-    import tomllib
-
-    from .errors import ReferenceStoreError
-    from .regression.tolerance_file import parse_tolerances
-
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ReferenceStoreError(f"{path}: tolerance file not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ReferenceStoreError(f"{path}: cannot be read ({exc})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ReferenceStoreError(f"{path}: malformed TOML ({exc})") from None
-    return parse_tolerances(data, str(path))
 
 
 def _fail(message: str):

@@ -76,13 +76,22 @@ class ToleranceTable:
 
 def read_tolerances(directory: str | Path) -> ToleranceTable:
     """Read and validate ``directory/tolerances.toml``; :class:`ReferenceStoreError` if bad."""
-    path = Path(directory) / TOLERANCE_FILE
+    return read_tolerance_file(
+        Path(directory) / TOLERANCE_FILE,
+        "tolerance file not found (every reference directory needs one)",
+    )
+
+
+def read_tolerance_file(
+    path: str | Path, missing: str = "tolerance file not found"
+) -> ToleranceTable:
+    """Read and validate a tolerance file at ``path`` (the layout of ``tolerances.toml``;
+    ``missing`` says what an absent file is); :class:`ReferenceStoreError` if bad."""
+    path = Path(path)
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
-        raise ReferenceStoreError(
-            f"{path}: tolerance file not found (every reference directory needs one)"
-        ) from None
+        raise ReferenceStoreError(f"{path}: {missing}") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise ReferenceStoreError(f"{path}: cannot be read ({exc})") from None
     except tomllib.TOMLDecodeError as exc:
