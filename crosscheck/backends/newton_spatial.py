@@ -24,6 +24,7 @@ from ..physics.riser import closing_on_each_other
 from ..physics.switching import configurator
 from . import newton_spatial_kernel as K
 from .base import RawSolution, opening_series, rows_from_runs, solution_to_raw, switch_events
+from .spatial_columns import backwards_flight_error, check_quaternion_drift
 
 
 def spatial_setup(start, p: np.ndarray, settings) -> tuple[np.ndarray, np.ndarray]:
@@ -139,21 +140,12 @@ def solve_spatial(name: str, scenario, start, p: np.ndarray, settings) -> RawSol
         return spatial_channels(s, pp)
 
     raw.channels.update(channels_of(sol))
-    drift = raw.channels["quaternion_drift"]
-    worst = float(np.max(drift))
-    if not worst <= settings.max_quaternion_drift:
-        i = int(np.argmax(drift))
-        raise BackendError(
-            f"{name}: a quaternion's norm drifts by {worst:.3g} (at t = {sol.t[i]:.6g} s) > "
-            f"max_quaternion_drift {settings.max_quaternion_drift:g}: tighten solver.{name}"
-        )
-    raw.stats["quaternion_drift_max"] = worst
+    raw.stats["quaternion_drift_max"] = check_quaternion_drift(
+        name, sol.t, raw.channels["quaternion_drift"], settings.max_quaternion_drift
+    )
     backwards = K.backwards_at(sol.t, sol.y, pp)
     if backwards >= 0:
-        raise BackendError(
-            f"{name}: a body flies backwards along its axis at t = {sol.t[backwards]:.6g} s "
-            "(total angle of attack 180°, where the normal force has no direction)"
-        )
+        raise backwards_flight_error(name, sol.t[backwards])
     raw.rows_at = rows_from_runs(run, channels_of)
     if "design_altitude" in raw.events:
         v = sol.event_y[1][K.V_B : K.V_B + 3]

@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import BackendError
 from ..physics import params as P
 from ..physics.spatial_geometry import body_channels, winds3
 from ..trajectory import SPATIAL_COLUMNS
@@ -114,3 +115,26 @@ def deployment_record(start) -> dict[str, Any]:
         "flight_path_angle_deg": math.degrees(math.atan2(v[1], math.hypot(v[0], v[2]))),
         "azimuth_deg": math.degrees(math.atan2(v[2], v[0])),
     }
+
+
+# ------------------------------------------------------------- a spatial run's own failures
+def check_quaternion_drift(name: str, t: np.ndarray, drift: np.ndarray, limit: float) -> float:
+    """The largest | |q| − 1 | of a maximal-coordinate run's samples (MODEL.md §11.1); a
+    :class:`BackendError` in one line when it exceeds ``limit`` (``max_quaternion_drift``)."""
+    worst = float(np.max(drift))
+    if not worst <= limit:
+        i = int(np.argmax(drift))
+        raise BackendError(
+            f"{name}: a quaternion's norm drifts by {worst:.3g} (at t = {t[i]:.6g} s) > "
+            f"max_quaternion_drift {limit:g}: tighten solver.{name}"
+        )
+    return worst
+
+
+def backwards_flight_error(name: str, t: float) -> BackendError:
+    """The one-line error of a body flying backwards along its axis at ``t`` (α_t = π,
+    MODEL.md §11.3), for the backend ``name`` to raise."""
+    return BackendError(
+        f"{name}: a body flies backwards along its axis at t = {t:.6g} s (total angle of "
+        "attack 180°, where the normal force has no direction)"
+    )

@@ -42,6 +42,7 @@ from ...errors import BackendError
 from ...physics import params as P
 from ...physics.frames import quaternion_rate
 from ..base import RawSolution
+from ..spatial_columns import backwards_flight_error, check_quaternion_drift
 from ..stepping import Resolution
 from .driver import Driver, Limits, energy_ceiling, simulation_settings
 from .spatial_kernels import (
@@ -256,19 +257,8 @@ def solve_spatial(backend, scenario, start, p: np.ndarray, settings, riser_law) 
         v = np.ascontiguousarray(rows[:, 15:29])
         out, riser, drift, backwards = spatial_rows(t, q, v, p)
         if backwards >= 0:
-            raise BackendError(
-                f"{backend.name}: a body flies backwards along its axis at t = "
-                f"{t[backwards]:.6g} s (total angle of attack 180°, where the normal force "
-                "has no direction)"
-            )
-        worst = float(np.max(drift))
-        if not worst <= settings.max_quaternion_drift:
-            i = int(np.argmax(drift))
-            raise BackendError(
-                f"{backend.name}: a quaternion's norm drifts by {worst:.3g} (at t = "
-                f"{t[i]:.6g} s) > max_quaternion_drift {settings.max_quaternion_drift:g}: "
-                f"tighten solver.{backend.name}"
-            )
+            raise backwards_flight_error(backend.name, t[backwards])
+        check_quaternion_drift(backend.name, t, drift, settings.max_quaternion_drift)
         return {
             "t": t,
             "r_p": out[:, 0:3],

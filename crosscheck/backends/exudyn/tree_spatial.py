@@ -57,6 +57,7 @@ from ...errors import BackendError
 from ...physics import params as P
 from ...physics.frames import rotation_matrix
 from ..base import RawSolution
+from ..spatial_columns import backwards_flight_error
 from . import tree_spatial_kernels as K
 from .driver import Driver, Limits, explicit_resolution, import_exudyn, simulation_settings
 
@@ -314,10 +315,7 @@ class SpatialTreeModel:
             t, qs, vs, self.p, *self.chain
         )
         if backwards >= 0:
-            raise BackendError(
-                f"{self.name}: a body flies backwards along its axis at t = {t[backwards]:.6g} "
-                "s (total angle of attack 180°, where the normal force has no direction)"
-            )
+            raise backwards_flight_error(self.name, t[backwards])
         return {
             "t": t,
             "r_p": r_p,

@@ -73,7 +73,6 @@ import math
 import numpy as np
 from numba import njit
 
-from ...errors import BackendError
 from ...physics import params as P
 from ...physics.apparent_mass import apparent_mass_at
 from ...physics.atmosphere import density
@@ -84,6 +83,7 @@ from ...physics.spatial_body import apply3, body_inertia
 from ...physics.spatial_energy import power3_from
 from ...physics.spatial_loads import flying_backwards, parachute_loads3_from, projectile_aero3
 from ...physics.spatial_wind import relative_velocity3, wind3_tuples
+from ..spatial_columns import backwards_flight_error, check_quaternion_drift
 from .model import MujocoModel
 
 # the kernel's scratch array ``w``: P's first-stage accelerations of the last step (6: the
@@ -287,22 +287,12 @@ def spatial_channels(rows: np.ndarray, p: np.ndarray) -> dict[str, np.ndarray]:
 def check_samples(name: str, channels: dict, rows: np.ndarray, p, limit: float) -> float:
     """Fail in one line on a quaternion's norm beyond ``limit`` or a body flying backwards
     along its axis at a sample; returns the largest norm error."""
-    drift = channels["quaternion_drift"]
-    worst = float(np.max(drift))
-    if not worst <= limit:
-        i = int(np.argmax(drift))
-        raise BackendError(
-            f"{name}: a quaternion's norm drifts by {worst:.3g} (at t = {rows[i, 0]:.6g} s) > "
-            f"max_quaternion_drift {limit:g}: tighten solver.{name}"
-        )
+    worst = check_quaternion_drift(name, rows[:, 0], channels["quaternion_drift"], limit)
     qpos = np.ascontiguousarray(rows[:, 1 : 1 + NQ])
     qvel = np.ascontiguousarray(rows[:, 1 + NQ : 1 + NQ + NV])
     backwards = backwards_at(np.ascontiguousarray(rows[:, 0]), qpos, qvel, p)
     if backwards >= 0:
-        raise BackendError(
-            f"{name}: a body flies backwards along its axis at t = {rows[backwards, 0]:.6g} s "
-            "(total angle of attack 180°, where the normal force has no direction)"
-        )
+        raise backwards_flight_error(name, rows[backwards, 0])
     return worst
 
 
